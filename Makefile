@@ -1,0 +1,31 @@
+# Two-command quickstart: `make report` and `make test` each set up first (idempotent).
+VENV   ?= .venv
+PYTHON ?= python3
+PY      = $(VENV)/bin/python
+STAMP   = $(VENV)/.installed-stamp
+
+.PHONY: setup report test test-fast bench clean
+
+setup: $(STAMP)
+	@bash tools/install-ipopt.sh
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -e '.[test]'
+	@touch $(STAMP)
+
+report: setup
+	$(VENV)/bin/sizing report
+
+test: setup
+	$(VENV)/bin/pytest -q
+
+test-fast: setup
+	$(VENV)/bin/pytest -q -m "not slow"
+
+bench: setup
+	$(PY) -m pip install -q --disable-pip-version-check -e '.[test,bench]'
+	$(PY) bench/run.py
+
+clean:
+	rm -rf $(VENV) tools/bin

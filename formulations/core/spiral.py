@@ -1,0 +1,84 @@
+"""Constant-thrust tangential spiral (seed 000 Sec III.B, Eq. 1). SI units.
+
+With tangential thrust and a slowly changing near-circular orbit, Eq. 1
+``dr/dt = 2 a sqrt(r^3/mu)`` is the same statement as ``d(sqrt(mu/r))/dt = -a``: the
+circular speed falls by exactly the accumulated thrust acceleration. With constant
+power the mass falls linearly, so the whole spiral has a closed form:
+
+* delta-V ``= sqrt(mu/r0) - sqrt(mu/rf)`` (6.96 km/s from 500 km to the SOI),
+* final mass from the rocket equation, escape time ``= m_prop / mdot``,
+* orbits ``N = integral dt / P(r) = integral v^3 / (2 pi mu) dt``, integrated numerically.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from formulations.core.constants import MU_EARTH
+from formulations.core.orbits import circular_velocity
+from formulations.core.propulsion import exhaust_velocity, mass_flow
+
+
+@dataclass(frozen=True)
+class Spiral:
+    """A constant-power spiral from r0 to rf.
+
+    Attributes:
+        dv: delta-V, m/s.
+        t_f: time to reach rf, s.
+        m_f: final mass, kg.
+        propellant: propellant used, kg.
+        orbits: revolutions flown.
+        t, r, m: sampled time (s), radius (m) and mass (kg) histories.
+    """
+
+    dv: float
+    t_f: float
+    m_f: float
+    propellant: float
+    orbits: float
+    t: np.ndarray
+    r: np.ndarray
+    m: np.ndarray
+
+
+def spiral_dv(r0, rf, mu=MU_EARTH):
+    """Delta-V of a tangential low-thrust spiral between circular radii, m/s (Eq. 1 integrated)."""
+    return circular_velocity(r0, mu) - circular_velocity(rf, mu)
+
+
+def spiral(r0, rf, m0, delta, p, isp_s, pointing_error_rad=0.0, mu=MU_EARTH, samples=4001) -> Spiral:
+    """Constant-power tangential spiral from circular radius r0 to rf.
+
+    Args:
+        r0, rf: initial and final radius, m.
+        m0: initial mass, kg.
+        delta: mass flow per power, kg/J (Eq. 4).
+        p: thrust power, W.
+        isp_s: specific impulse, s.
+        pointing_error_rad: thrust pointing error, rad; only ``cos`` of it accelerates.
+    """
+    c = exhaust_velocity(isp_s) * np.cos(pointing_error_rad)  # useful exhaust velocity
+    v0 = circular_velocity(r0, mu)
+    dv = float(spiral_dv(r0, rf, mu))
+    mdot = float(mass_flow(delta, p))
+    m_f = m0 * np.exp(-dv / c)
+    t_f = (m0 - m_f) / mdot
+    # Sample uniformly in u = ln(m0/m), where v = v0 - c u is linear (dense early on,
+    # where orbits are short and most revolutions are flown).
+    u = np.linspace(0.0, dv / c, samples)
+    m = m0 * np.exp(-u)
+    t = (m0 - m) / mdot
+    v = v0 - c * u
+    r = mu / v**2
+    rate = v**3 / (2.0 * np.pi * mu)  # revolutions per second, 1/P
+    orbits = float(np.trapezoid(rate, t))
+    return Spiral(dv=dv, t_f=float(t_f), m_f=float(m_f), propellant=float(m0 - m_f),
+                  orbits=orbits, t=t, r=r, m=m)
+
+
+def spiral_time_to_radius(r0, r_target, m0, delta, p, isp_s, mu=MU_EARTH):
+    """Time of a constant-power spiral from r0 to r_target, s."""
+    return spiral(r0, r_target, m0, delta, p, isp_s, mu=mu, samples=3).t_f

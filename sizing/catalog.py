@@ -1,0 +1,447 @@
+"""Component catalogs: the CSV files in ``data/`` loaded into frozen dataclasses.
+
+Each file has a declared :class:`~sizing.tables.TableSchema` (columns, types, units,
+ranges, unique key). :func:`load_catalog` validates every file of a folder, checks the
+cross-references between files, and raises one :class:`~sizing.errors.InputError`
+listing every violation. Values are converted to SI at this boundary (mg/s -> kg/s,
+W h -> J, U stays U because volumes are budgeted in CubeSat units).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Mapping
+
+from sizing.errors import InputError, InputIssue
+from sizing.tables import Column, Row, TableSchema, read_table
+
+WH = 3600.0  # J per W h
+MG = 1e-6  # kg per mg
+U_M3 = 1e-3  # m^3 per CubeSat unit (10 cm cube)
+
+SOURCE = Column("source", "str", doc="where every number of the row comes from, or 'assumption: ...'")
+
+
+def _num(name, unit, doc, **kw) -> Column:
+    return Column(name, "float", unit, doc, **kw)
+
+
+COMPONENTS = TableSchema(
+    "components.csv",
+    "component catalog (seed 000 Table 1, seed 002 Table 4)",
+    (
+        Column("vehicle", "str", doc="vehicle the row belongs to (cat-3u, lps-3u)"),
+        Column("name", "str", doc="component name"),
+        Column("subsystem", "str", doc="subsystem"),
+        Column("role", "enum", choices=("fixed", "thruster", "tank", "storage"),
+               doc="fixed: always carried; thruster/tank: replaced by the chosen thruster and "
+                   "the propellant tank model; storage: extra energy storage"),
+        _num("mass_kg", "kg", "mass", minimum=0),
+        _num("volume_U", "U", "volume in CubeSat units (1 U = 1000 cm^3)", minimum=0, required=False),
+        _num("power_min_W", "W", "lowest operating power", minimum=0, required=False),
+        _num("power_max_W", "W", "highest operating power", minimum=0, required=False),
+        _num("cost_kusd", "kusd", "hardware cost", minimum=0, required=False),
+        SOURCE,
+    ),
+    key=("vehicle", "name"),
+)
+
+THRUSTERS = TableSchema(
+    "thrusters.csv",
+    "thruster catalog (CAT of seed 000, Table 2 of seed 002)",
+    (
+        Column("name", "str", doc="thruster name"),
+        Column("technology", "str", doc="thruster technology"),
+        _num("isp_s", "s", "specific impulse at the nominal point", positive=True),
+        _num("power_min_W", "W", "lowest throttle power", positive=True, required=False),
+        _num("power_max_W", "W", "highest throttle power", positive=True, required=False),
+        _num("power_nom_W", "W", "nominal input power", positive=True),
+        _num("thrust_nom_mN", "mN", "thrust at nominal power", positive=True, required=False),
+        _num("mdot_nom_mg_s", "mg/s", "propellant mass flow at nominal power", positive=True),
+        _num("ttpr_mN_kW", "mN/kW", "thrust-to-power ratio as printed", positive=True, required=False),
+        _num("efficiency_pct", "%", "thruster efficiency as printed", minimum=0, maximum=100,
+             required=False),
+        _num("mass_kg", "kg", "thruster mass", positive=True, required=False),
+        _num("volume_U", "U", "thruster volume", positive=True, required=False),
+        Column("propellant", "str", doc="propellant the datasheet quotes"),
+        SOURCE,
+    ),
+    key=("name",),
+)
+
+PROPELLANTS = TableSchema(
+    "propellants.csv",
+    "propellant catalog (Table 1 of seed 002 plus storage)",
+    (
+        Column("name", "str", doc="propellant name (I2, Xe, Ar)"),
+        Column("element", "str", doc="element"),
+        _num("atomic_mass_u", "u", "atomic mass", positive=True),
+        _num("ionization_energy_eV", "eV", "first ionization energy", positive=True),
+        Column("phase", "enum", choices=("solid", "liquid", "gas", "supercritical"),
+               doc="storage phase"),
+        _num("density_kg_m3", "kg/m3", "storage density in the tank", positive=True),
+        _num("storage_pressure_MPa", "MPa", "storage pressure", minimum=0),
+        SOURCE,
+    ),
+    key=("name",),
+)
+
+THRUSTER_PROPELLANTS = TableSchema(
+    "thruster_propellants.csv",
+    "thruster performance with each propellant",
+    (
+        Column("thruster", "str", doc="a name in thrusters.csv"),
+        Column("propellant", "str", doc="a name in propellants.csv"),
+        _num("isp_s", "s", "specific impulse with this propellant", positive=True),
+        _num("delta_mg_per_Ws", "mg/(W s)", "mass flow per input power (delta of Eq. 4, seed 000)",
+             positive=True),
+        Column("basis", "enum", choices=("paper", "datasheet", "assumption"),
+               doc="paper or datasheet value, or an assumption explained in source"),
+        SOURCE,
+    ),
+    key=("thruster", "propellant"),
+    references=(("thruster", "thrusters.csv", "name"), ("propellant", "propellants.csv", "name")),
+)
+
+ENERGY_STORAGE = TableSchema(
+    "energy_storage.csv",
+    "energy-storage units (18650 cell, ultracapacitor)",
+    (
+        Column("name", "str", doc="unit name"),
+        Column("technology", "enum", choices=("li-ion", "ultracapacitor"), doc="technology"),
+        _num("energy_Wh", "Wh", "energy of one new unit", positive=True),
+        _num("mass_kg", "kg", "mass of one unit", positive=True),
+        _num("volume_U", "U", "volume of one unit", positive=True),
+        _num("max_dod", "-", "largest depth of discharge allowed", positive=True, maximum=1),
+        _num("cycle_life", "cycle", "rated cycle life", positive=True, required=False),
+        _num("deg_A_kJ", "kJ", "A of Eq. 11, seed 000: e_b = A exp(-B c) + C", minimum=0, required=False),
+        _num("deg_B_per_cycle", "1/cycle", "B of Eq. 11", minimum=0, required=False),
+        _num("deg_C_kJ", "kJ", "C of Eq. 11", minimum=0, required=False),
+        SOURCE,
+    ),
+    key=("name",),
+)
+
+FORM_FACTORS = TableSchema(
+    "form_factors.csv",
+    "CubeSat form factors",
+    (
+        Column("name", "str", doc="form factor (3U, 6U)"),
+        _num("volume_usable_U", "U", "usable internal volume", positive=True),
+        _num("mass_max_kg", "kg", "standard mass limit", positive=True),
+        _num("mass_max_waiver_kg", "kg", "mass limit with a waiver", positive=True),
+        SOURCE,
+    ),
+    key=("name",),
+)
+
+LAUNCH_VEHICLES = TableSchema(
+    "launch_vehicles.csv",
+    "very small launch vehicles (seed 002 Table 5)",
+    (
+        Column("name", "str", doc="launch vehicle"),
+        Column("provider", "str", doc="provider"),
+        _num("leo_capacity_kg", "kg", "payload mass to LEO", positive=True),
+        _num("price_kusd_per_kg", "kusd/kg", "price per kg to LEO", positive=True),
+        SOURCE,
+    ),
+    key=("name",),
+)
+
+BASELINES = TableSchema(
+    "baselines.csv",
+    "paper baselines (the project's copy of shared/paper-baselines.csv)",
+    (
+        Column("id", "str", doc="stable baseline id"),
+        Column("seed", "enum", choices=("000", "002"), doc="which paper"),
+        Column("where", "str", doc="place in the paper"),
+        Column("quantity", "str", doc="what the number is"),
+        Column("value", "str", doc="the paper's value (a number, a range a-b, or a pattern)"),
+        Column("unit", "str", doc="its unit"),
+        Column("conditions", "str", required=False, doc="conditions stated with it"),
+    ),
+    key=("id",),
+)
+
+SCHEMAS: tuple[TableSchema, ...] = (
+    COMPONENTS, THRUSTERS, PROPELLANTS, THRUSTER_PROPELLANTS, ENERGY_STORAGE,
+    FORM_FACTORS, LAUNCH_VEHICLES, BASELINES,
+)
+
+
+# --------------------------------------------------------------------------- records
+
+
+@dataclass(frozen=True)
+class Component:
+    """A row of components.csv. Mass in kg, volume in U, power in W, cost in k$."""
+
+    vehicle: str
+    name: str
+    subsystem: str
+    role: str
+    mass_kg: float
+    volume_U: float | None
+    power_min_W: float | None
+    power_max_W: float | None
+    cost_kusd: float | None
+    source: str
+
+
+@dataclass(frozen=True)
+class Thruster:
+    """A row of thrusters.csv, in SI: ``mdot_nom`` kg/s, ``thrust_nom`` N, powers W."""
+
+    name: str
+    technology: str
+    isp_s: float
+    power_min_W: float | None
+    power_max_W: float | None
+    power_nom_W: float
+    thrust_nom_N: float | None
+    mdot_nom_kg_s: float
+    ttpr_mN_kW: float | None
+    efficiency_pct: float | None
+    mass_kg: float | None
+    volume_U: float | None
+    propellant: str
+    source: str
+
+    @property
+    def power_range_W(self) -> tuple[float, float]:
+        """Throttle range; a thruster without one runs only at its nominal power."""
+        lo = self.power_min_W if self.power_min_W is not None else self.power_nom_W
+        hi = self.power_max_W if self.power_max_W is not None else self.power_nom_W
+        return lo, hi
+
+
+@dataclass(frozen=True)
+class Propellant:
+    """A row of propellants.csv; ``density_kg_m3`` is the storage density."""
+
+    name: str
+    element: str
+    atomic_mass_u: float
+    ionization_energy_eV: float
+    phase: str
+    density_kg_m3: float
+    storage_pressure_MPa: float
+    source: str
+
+    @property
+    def volume_U_per_kg(self) -> float:
+        """Tank volume per kg of propellant, U/kg."""
+        return 1.0 / (self.density_kg_m3 * U_M3)
+
+
+@dataclass(frozen=True)
+class ThrusterPropellant:
+    """Performance of a thruster with a propellant: Isp in s, ``delta`` in kg/J (Eq. 4)."""
+
+    thruster: str
+    propellant: str
+    isp_s: float
+    delta_kg_per_J: float
+    basis: str
+    source: str
+
+
+@dataclass(frozen=True)
+class EnergyStorage:
+    """An energy-storage unit. ``energy_J`` is one new unit; Eq. 11 constants in J."""
+
+    name: str
+    technology: str
+    energy_J: float
+    mass_kg: float
+    volume_U: float
+    max_dod: float
+    cycle_life: float | None
+    deg_A_J: float | None
+    deg_B_per_cycle: float | None
+    deg_C_J: float | None
+    source: str
+
+    @property
+    def degrades(self) -> bool:
+        return bool(self.deg_A_J) and bool(self.deg_B_per_cycle)
+
+
+@dataclass(frozen=True)
+class FormFactor:
+    """A CubeSat form factor: usable volume U, mass limits kg."""
+
+    name: str
+    volume_usable_U: float
+    mass_max_kg: float
+    mass_max_waiver_kg: float
+    source: str
+
+
+@dataclass(frozen=True)
+class LaunchVehicle:
+    name: str
+    provider: str
+    leo_capacity_kg: float
+    price_kusd_per_kg: float
+    source: str
+
+
+@dataclass(frozen=True)
+class Baseline:
+    id: str
+    seed: str
+    where: str
+    quantity: str
+    value: str
+    unit: str
+    conditions: str | None
+
+
+@dataclass(frozen=True)
+class Catalog:
+    """Every catalog table of a folder, validated, keyed by name."""
+
+    root: Path
+    components: tuple[Component, ...]
+    thrusters: Mapping[str, Thruster]
+    propellants: Mapping[str, Propellant]
+    thruster_propellants: Mapping[tuple[str, str], ThrusterPropellant]
+    energy_storage: Mapping[str, EnergyStorage]
+    form_factors: Mapping[str, FormFactor]
+    launch_vehicles: Mapping[str, LaunchVehicle]
+    baselines: Mapping[str, Baseline]
+
+    def vehicle(self, vehicle: str) -> tuple[Component, ...]:
+        """Components of one vehicle (``cat-3u``), in file order."""
+        return tuple(c for c in self.components if c.vehicle == vehicle)
+
+    @property
+    def vehicles(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(c.vehicle for c in self.components))
+
+    def performance(self, thruster: str, propellant: str) -> ThrusterPropellant:
+        return self.thruster_propellants[(thruster, propellant)]
+
+    def propellants_for(self, thruster: str) -> tuple[str, ...]:
+        """Propellants the catalog has performance data for with this thruster."""
+        return tuple(p for (t, p) in self.thruster_propellants if t == thruster)
+
+
+def _component(r: Row) -> Component:
+    return Component(**r.values)
+
+
+def _thruster(r: Row) -> Thruster:
+    v = dict(r.values)
+    thrust = v.pop("thrust_nom_mN")
+    mdot = v.pop("mdot_nom_mg_s")
+    return Thruster(thrust_nom_N=None if thrust is None else thrust * 1e-3,
+                    mdot_nom_kg_s=mdot * MG, **v)
+
+
+def _thruster_propellant(r: Row) -> ThrusterPropellant:
+    v = dict(r.values)
+    delta = v.pop("delta_mg_per_Ws")
+    return ThrusterPropellant(delta_kg_per_J=delta * MG, **v)
+
+
+def _storage(r: Row) -> EnergyStorage:
+    v = dict(r.values)
+    kj = {k: v.pop(k) for k in ("deg_A_kJ", "deg_C_kJ")}
+    return EnergyStorage(
+        energy_J=v.pop("energy_Wh") * WH,
+        deg_A_J=None if kj["deg_A_kJ"] is None else kj["deg_A_kJ"] * 1e3,
+        deg_C_J=None if kj["deg_C_kJ"] is None else kj["deg_C_kJ"] * 1e3,
+        **v,
+    )
+
+
+def _check_references(schema: TableSchema, path: Path, rows: list[Row],
+                      tables: dict[str, list[Row]]) -> list[InputIssue]:
+    issues = []
+    for column, other, other_key in schema.references:
+        names = {r[other_key] for r in tables.get(other, [])}
+        for r in rows:
+            if r[column] not in names:
+                issues.append(InputIssue(str(path), r.line, column,
+                                         f"expected a {other_key} in {other}, got {r[column]!r}"))
+    return issues
+
+
+def _check_storage(path: Path, rows: list[Row]) -> list[InputIssue]:
+    issues = []
+    for r in rows:
+        if r["technology"] == "li-ion":
+            for col in ("deg_A_kJ", "deg_B_per_cycle", "deg_C_kJ"):
+                if r[col] is None:
+                    issues.append(InputIssue(str(path), r.line, col,
+                                             "expected a number for a li-ion unit (Eq. 11 degradation)"))
+    return issues
+
+
+def load_catalog(root: str | Path) -> Catalog:
+    """Validate and load every catalog file in ``root``.
+
+    Raises:
+        InputError: listing every violation in every file.
+    """
+    root = Path(root)
+    issues: list[InputIssue] = []
+    if not root.is_dir():
+        raise InputError([InputIssue(str(root), None, None, "expected a catalog folder")])
+    tables: dict[str, list[Row]] = {}
+    for schema in SCHEMAS:
+        rows, found = read_table(root / schema.filename, schema)
+        tables[schema.filename] = rows
+        issues.extend(found)
+    for schema in SCHEMAS:
+        issues.extend(_check_references(schema, root / schema.filename,
+                                        tables[schema.filename], tables))
+    issues.extend(_check_storage(root / ENERGY_STORAGE.filename, tables[ENERGY_STORAGE.filename]))
+    if issues:
+        raise InputError(issues)
+
+    def by(key, rows, make):
+        return MappingProxyType({key(r): make(r) for r in rows})
+
+    return Catalog(
+        root=root,
+        components=tuple(_component(r) for r in tables[COMPONENTS.filename]),
+        thrusters=by(lambda r: r["name"], tables[THRUSTERS.filename], _thruster),
+        propellants=by(lambda r: r["name"], tables[PROPELLANTS.filename],
+                       lambda r: Propellant(**r.values)),
+        thruster_propellants=by(lambda r: (r["thruster"], r["propellant"]),
+                                tables[THRUSTER_PROPELLANTS.filename], _thruster_propellant),
+        energy_storage=by(lambda r: r["name"], tables[ENERGY_STORAGE.filename], _storage),
+        form_factors=by(lambda r: r["name"], tables[FORM_FACTORS.filename],
+                        lambda r: FormFactor(**r.values)),
+        launch_vehicles=by(lambda r: r["name"], tables[LAUNCH_VEHICLES.filename],
+                           lambda r: LaunchVehicle(**r.values)),
+        baselines=by(lambda r: r["id"], tables[BASELINES.filename], lambda r: Baseline(**r.values)),
+    )
+
+
+def assumptions(catalog: Catalog) -> list[dict[str, str]]:
+    """Every catalog row whose source says it rests on an assumption, for the report."""
+    out = []
+
+    def add(file, name, source):
+        if "assumption" in source.lower():
+            out.append({"file": file, "row": name, "source": source})
+
+    for c in catalog.components:
+        add(COMPONENTS.filename, f"{c.vehicle}/{c.name}", c.source)
+    for t in catalog.thrusters.values():
+        add(THRUSTERS.filename, t.name, t.source)
+    for p in catalog.propellants.values():
+        add(PROPELLANTS.filename, p.name, p.source)
+    for tp in catalog.thruster_propellants.values():
+        add(THRUSTER_PROPELLANTS.filename, f"{tp.thruster}/{tp.propellant}", tp.source)
+    for s in catalog.energy_storage.values():
+        add(ENERGY_STORAGE.filename, s.name, s.source)
+    for f in catalog.form_factors.values():
+        add(FORM_FACTORS.filename, f.name, f.source)
+    return out

@@ -1,0 +1,377 @@
+"""Scenarios: the TOML files in ``data/scenarios/`` loaded into frozen dataclasses.
+
+A scenario names one study: the kind of study, the initial orbit, the vehicle (or the
+discrete choices the sizing may make), the thrust strategy, the objective and solver
+limits. Each section is a dataclass whose field metadata is its schema (type, unit,
+bounds, catalog reference, description), so validation, defaults and the key reference
+printed by ``sizing scenarios --keys`` come from one place.
+
+Every violation is reported at once as ``path:line: section.key: message`` (the line
+is found in the TOML text) and raises :class:`~sizing.errors.InputError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from sizing.catalog import Catalog
+from sizing.errors import InputError, InputIssue
+
+KINDS = ("escape", "sizing", "lunar", "lps")
+STRATEGIES = ("constant", "perigee")
+OBJECTIVES = ("min_time", "min_propellant", "min_cells", "min_volume", "min_dose")
+ECLIPSE_MODELS = ("worst-case", "beta", "ephemeris")
+
+
+def spec(default=dataclasses.MISSING, *, kind: str, doc: str, unit: str = "", lo=None, hi=None,
+         choices: tuple = (), ref: str | None = None, positive: bool = False):
+    """A scenario field with its schema in the metadata.
+
+    Args:
+        kind: ``float``, ``int``, ``bool``, ``str``, ``enum``, ``list``, ``date``.
+        ref: a catalog table the value (or each list item) must name a row of:
+            ``thrusters``, ``propellants``, ``energy_storage``, ``form_factors``,
+            ``vehicles``.
+    """
+    meta = dict(kind=kind, doc=doc, unit=unit, lo=lo, hi=hi, choices=choices, ref=ref,
+                positive=positive)
+    if isinstance(default, (list, tuple)):
+        return field(default_factory=lambda d=tuple(default): d, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """Initial orbit and eclipse model."""
+
+    altitude_km: float = spec(500.0, kind="float", unit="km", lo=100.0, hi=1e6,
+                              doc="initial circular altitude above the Earth's equatorial radius")
+    inclination_deg: float = spec(90.0, kind="float", unit="deg", lo=0.0, hi=180.0,
+                                  doc="inclination")
+    beta_deg: float = spec(0.0, kind="float", unit="deg", lo=-90.0, hi=90.0,
+                           doc="Sun beta angle (angle between the orbit plane and the Sun line)")
+    sun_synchronous: bool = spec(False, kind="bool",
+                                 doc="sun-synchronous: beta follows the year (seed 000 Fig. 12)")
+    eclipse: str = spec("beta", kind="enum", choices=ECLIPSE_MODELS,
+                        doc="worst-case (beta 0), beta (fixed beta_deg), ephemeris (Sun through the year)")
+    start_date: str = spec("2015-03-20", kind="date", doc="mission start date (ISO), for the ephemeris")
+    target_radius_km: float = spec(925000.0, kind="float", unit="km", positive=True,
+                                   doc="escape target: apogee (or radius) to reach; Earth SOI of seed 000")
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A fixed vehicle (escape and lunar studies) or the defaults of a sizing study."""
+
+    components: str = spec("cat-3u", kind="str", ref="vehicles",
+                           doc="vehicle in components.csv whose fixed rows make the dry mass")
+    form_factor: str = spec("3U", kind="str", ref="form_factors", doc="bus form factor")
+    mass_limit: str = spec("waiver", kind="enum", choices=("standard", "waiver"),
+                           doc="which mass limit of the form factor applies")
+    thruster: str = spec("CAT", kind="str", ref="thrusters", doc="thruster")
+    propellant: str = spec("I2", kind="str", ref="propellants", doc="propellant")
+    storage: str = spec("18650 Li-ion", kind="str", ref="energy_storage",
+                        doc="extra energy-storage unit type")
+    n_storage_units: int = spec(0, kind="int", lo=0, hi=400, doc="extra storage units carried")
+    bus_battery_Wh: float = spec(25.0, kind="float", unit="W h", lo=0.0,
+                                 doc="bus battery energy (XB1: 25 W h, seed 000 Sec II.B)")
+    m0_kg: float = spec(0.0, kind="float", unit="kg", lo=0.0,
+                        doc="initial mass; 0 = dry mass from components + storage + propellant")
+    propellant_kg: float = spec(0.0, kind="float", unit="kg", lo=0.0,
+                                doc="propellant loaded; 0 = as much as the mission needs")
+
+
+@dataclass(frozen=True)
+class Strategy:
+    """How to fly: constant thrust (spiral) or one burn per orbit at perigee."""
+
+    kind: str = spec("constant", kind="enum", choices=STRATEGIES, doc="thrust strategy")
+    power_W: float = spec(10.0, kind="float", unit="W", positive=True,
+                          doc="constant-thrust power (an upper bound when the battery limits it)")
+    battery_limited: bool = spec(False, kind="bool",
+                                 doc="constant thrust at the largest power the energy constraints allow each orbit")
+    pointing_error_deg: float = spec(0.0, kind="float", unit="deg", lo=0.0, hi=89.0,
+                                     doc="thrust pointing error (cos loss)")
+
+
+@dataclass(frozen=True)
+class Power:
+    """Power generation and consumption (seed 000 Sec V.A)."""
+
+    solar_W: float = spec(30.0, kind="float", unit="W", positive=True, doc="solar power collected in sun")
+    bus_W: float = spec(3.0, kind="float", unit="W", lo=0.0, doc="bus power, always on")
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What to optimize."""
+
+    kind: str = spec("min_time", kind="enum", choices=OBJECTIVES, doc="objective")
+
+
+@dataclass(frozen=True)
+class Choices:
+    """Discrete choices a sizing study may make (empty = the vehicle's value only)."""
+
+    form_factors: tuple = spec((), kind="list", ref="form_factors", doc="allowed form factors")
+    storages: tuple = spec((), kind="list", ref="energy_storage", doc="allowed storage technologies")
+    propellants: tuple = spec((), kind="list", ref="propellants", doc="allowed propellants")
+    thrusters: tuple = spec((), kind="list", ref="thrusters", doc="allowed thrusters")
+    strategies: tuple = spec((), kind="list", choices=STRATEGIES, doc="allowed thrust strategies")
+    n_storage_max: int = spec(100, kind="int", lo=0, hi=400, doc="largest storage-unit count considered")
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Limits for the solvers of this study."""
+
+    max_iter: int = spec(3000, kind="int", lo=1, doc="IPOPT iteration limit")
+    time_limit_s: float = spec(600.0, kind="float", unit="s", positive=True, doc="wall-time limit")
+    tol: float = spec(1e-8, kind="float", positive=True, doc="IPOPT convergence tolerance")
+
+
+SECTIONS: dict[str, type] = {
+    "orbit": Orbit,
+    "vehicle": Vehicle,
+    "strategy": Strategy,
+    "power": Power,
+    "objective": Objective,
+    "choices": Choices,
+    "solver": SolverOptions,
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One validated study definition."""
+
+    name: str
+    description: str
+    kind: str
+    path: Path
+    orbit: Orbit = field(default_factory=Orbit)
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    strategy: Strategy = field(default_factory=Strategy)
+    power: Power = field(default_factory=Power)
+    objective: Objective = field(default_factory=Objective)
+    choices: Choices = field(default_factory=Choices)
+    solver: SolverOptions = field(default_factory=SolverOptions)
+
+    def to_dict(self) -> dict[str, Any]:
+        out = {"name": self.name, "description": self.description, "kind": self.kind}
+        for sec in SECTIONS:
+            out[sec] = dataclasses.asdict(getattr(self, sec))
+        return out
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _locate(text: str, section: str | None, key: str | None) -> int | None:
+    """Line of ``key =`` inside ``[section]`` (or of the section header), 1-based."""
+    current = None
+    header_line = None
+    for i, line in enumerate(text.splitlines(), start=1):
+        s = line.strip()
+        m = re.match(r"^\[([^\]]+)\]", s)
+        if m:
+            current = m.group(1).strip()
+            if current == section:
+                header_line = i
+            continue
+        if key and current == section and re.match(rf"^{re.escape(key)}\s*=", s):
+            return i
+    return header_line
+
+
+def _check_value(meta: dict, value: Any, catalog: Catalog | None) -> str | None:
+    kind = meta["kind"]
+    unit = f" ({meta['unit']})" if meta["unit"] else ""
+    if kind == "bool":
+        return None if isinstance(value, bool) else f"expected true or false, got {value!r}"
+    if kind in ("float", "int"):
+        ok_type = isinstance(value, int) if kind == "int" else isinstance(value, (int, float))
+        if isinstance(value, bool) or not ok_type:
+            noun = "a whole number" if kind == "int" else "a number"
+            return f"expected {noun}{unit}, got {value!r}"
+        lo, hi = meta["lo"], meta["hi"]
+        if meta["positive"] and value <= 0:
+            return f"expected a positive number{unit}, got {value!r}"
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            return f"expected a number in [{lo:g}, {hi:g}]{unit}, got {value!r}" if hi is not None \
+                else f"expected a number >= {lo:g}{unit}, got {value!r}"
+        return None
+    if kind == "date":
+        if isinstance(value, str) and re.match(r"^\d{4}-\d{2}-\d{2}$", value):
+            return None
+        return f"expected a date YYYY-MM-DD, got {value!r}"
+    if kind == "enum":
+        if value in meta["choices"]:
+            return None
+        return "expected one of " + ", ".join(repr(c) for c in meta["choices"]) + f", got {value!r}"
+    if kind == "str":
+        if not isinstance(value, str) or not value:
+            return f"expected a text, got {value!r}"
+        return _check_ref(meta, value, catalog)
+    if kind == "list":
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            return f"expected a list of names, got {value!r}"
+        for v in value:
+            if meta["choices"] and v not in meta["choices"]:
+                return "expected items among " + ", ".join(repr(c) for c in meta["choices"]) + f", got {v!r}"
+            err = _check_ref(meta, v, catalog)
+            if err:
+                return err
+        return None
+    raise AssertionError(kind)
+
+
+_REF_FILES = {
+    "thrusters": "thrusters.csv",
+    "propellants": "propellants.csv",
+    "energy_storage": "energy_storage.csv",
+    "form_factors": "form_factors.csv",
+    "vehicles": "components.csv (vehicle column)",
+}
+
+
+def _check_ref(meta: dict, value: str, catalog: Catalog | None) -> str | None:
+    ref = meta["ref"]
+    if not ref or catalog is None:
+        return None
+    names = catalog.vehicles if ref == "vehicles" else getattr(catalog, ref)
+    if value in names:
+        return None
+    return f"expected a row of {_REF_FILES[ref]}, got {value!r} (known: {', '.join(names)})"
+
+
+def _build_section(cls: type, raw: dict, path: str, text: str, section: str,
+                   catalog: Catalog | None, issues: list[InputIssue]):
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    values = {}
+    for key, value in raw.items():
+        line = _locate(text, section, key)
+        if key not in fields:
+            issues.append(InputIssue(path, line, f"{section}.{key}",
+                                     "unknown key; expected one of " + ", ".join(fields)))
+            continue
+        err = _check_value(fields[key].metadata, value, catalog)
+        if err:
+            issues.append(InputIssue(path, line, f"{section}.{key}", err))
+            continue
+        values[key] = tuple(value) if isinstance(value, list) else value
+    try:
+        return cls(**values)
+    except TypeError as exc:  # pragma: no cover - guarded by the checks above
+        issues.append(InputIssue(path, _locate(text, section, None), section, str(exc)))
+        return cls()
+
+
+def load_scenario(path: str | Path, catalog: Catalog | None = None) -> Scenario:
+    """Read and validate one scenario file, checking catalog references when given.
+
+    Raises:
+        InputError: listing every violation.
+    """
+    path = Path(path)
+    spath = str(path)
+    if not path.is_file():
+        raise InputError([InputIssue(spath, None, None, "missing file: expected a scenario (TOML)")])
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        m = re.search(r"line (\d+)", str(exc))
+        raise InputError([InputIssue(spath, int(m.group(1)) if m else None, None,
+                                     f"invalid TOML: {exc}")]) from None
+    issues: list[InputIssue] = []
+    name = path.stem
+    top = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    for key in top:
+        if key not in ("name", "description", "kind"):
+            issues.append(InputIssue(spath, _locate(text, None, key), key,
+                                     "unknown key; expected name, description, kind or a section "
+                                     + ", ".join(f"[{s}]" for s in SECTIONS)))
+    if "name" in top and top["name"] != name:
+        issues.append(InputIssue(spath, _locate(text, None, "name"), "name",
+                                 f"expected the file name {name!r}, got {top['name']!r}"))
+    description = top.get("description")
+    if not isinstance(description, str) or not description.strip():
+        issues.append(InputIssue(spath, _locate(text, None, "description"), "description",
+                                 "expected a one-line description"))
+    kind = top.get("kind")
+    if kind not in KINDS:
+        issues.append(InputIssue(spath, _locate(text, None, "kind"), "kind",
+                                 "expected one of " + ", ".join(repr(k) for k in KINDS)
+                                 + f", got {kind!r}"))
+    sections = {}
+    for sec, raw in data.items():
+        if not isinstance(raw, dict):
+            continue
+        if sec not in SECTIONS:
+            issues.append(InputIssue(spath, _locate(text, sec, None), f"[{sec}]",
+                                     "unknown section; expected one of "
+                                     + ", ".join(f"[{s}]" for s in SECTIONS)))
+            continue
+        sections[sec] = _build_section(SECTIONS[sec], raw, spath, text, sec, catalog, issues)
+    if issues:
+        raise InputError(issues)
+    return Scenario(name=name, description=description.strip(), kind=kind, path=path, **sections)
+
+
+def scenario_paths(root: str | Path) -> list[Path]:
+    """Scenario files of a catalog folder (``<root>/scenarios/*.toml``), sorted by name."""
+    return sorted(Path(root, "scenarios").glob("*.toml"))
+
+
+def load_scenarios(root: str | Path, catalog: Catalog | None = None,
+                   names: list[str] | None = None) -> list[Scenario]:
+    """Load the scenarios of a folder (all, or those named), reporting every issue at once."""
+    paths = scenario_paths(root)
+    by_name = {p.stem: p for p in paths}
+    issues: list[InputIssue] = []
+    chosen = paths
+    if names:
+        chosen = []
+        for n in names:
+            if n in by_name:
+                chosen.append(by_name[n])
+            else:
+                issues.append(InputIssue(str(Path(root, "scenarios")), None, n,
+                                         "no such scenario; known: " + ", ".join(by_name)))
+    out = []
+    for p in chosen:
+        try:
+            out.append(load_scenario(p, catalog))
+        except InputError as exc:
+            issues.extend(exc.issues)
+    if issues:
+        raise InputError(issues)
+    return out
+
+
+def key_reference() -> list[dict[str, str]]:
+    """Every scenario key with its type, unit, default and description (for help text)."""
+    rows = []
+    for sec, cls in SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            m = f.metadata
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            dom = m["kind"]
+            if m["choices"]:
+                dom += " " + "|".join(m["choices"])
+            if m["ref"]:
+                dom += f" ({_REF_FILES[m['ref']]})"
+            rows.append({"key": f"{sec}.{f.name}", "type": dom, "unit": m["unit"],
+                         "default": repr(default), "doc": m["doc"]})
+    return rows

@@ -1,0 +1,281 @@
+"""Solver management: one place that finds, configures and runs IPOPT, HiGHS and MindtPy.
+
+* IPOPT is the AMPL executable: ``$SIZING_IPOPT``, else ``ipopt`` on PATH, else the one
+  ``tools/install-ipopt.sh`` built into ``tools/bin``. It is registered with Pyomo's
+  executable registry so that MindtPy's sub-solver finds it too.
+* HiGHS runs in-process through ``highspy`` (Pyomo's ``appsi_highs``).
+* MINLPs go to MindtPy (outer approximation) with HiGHS for the MILP master problems and
+  IPOPT for the NLP sub-problems.
+
+Every run writes its log to a file, and returns a :class:`SolveResult` with a status of
+``optimal``, ``feasible``, ``infeasible`` or ``error``. :func:`require_solution` turns a
+failed run into a :class:`~sizing.errors.SolverError` naming the status and the log.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import pyomo.environ as pyo
+from pyomo.common import Executable
+from pyomo.opt import SolverStatus, TerminationCondition
+
+from sizing.errors import SolverError
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+LOCAL_IPOPT = PROJECT_ROOT / "tools" / "bin" / "ipopt"
+DEFAULT_LOG_DIR = Path(tempfile.gettempdir()) / "sizing-logs"
+
+
+class _DropMindtPyDeprecation(logging.Filter):
+    """MindtPy (Pyomo 6.9+) triggers a deprecation notice of Pyomo's own on every solve;
+    it says nothing about the user's model, so it is kept out of the output."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "transform_deactivated_blocks" not in record.getMessage()
+
+
+# The notice is logged under whichever pyomo module raised it, so filter at pyomo's handlers.
+for _h in logging.getLogger("pyomo").handlers:
+    _h.addFilter(_DropMindtPyDeprecation())
+
+
+@dataclass(frozen=True)
+class SolverInfo:
+    """What a solver is: name, version and (IPOPT) linear solver and path."""
+
+    name: str
+    version: str
+    path: str = ""
+    linear_solver: str = ""
+
+
+@dataclass
+class SolveResult:
+    """The outcome of one solver run.
+
+    Attributes:
+        status: ``optimal``, ``feasible``, ``infeasible`` or ``error``.
+        termination: the solver's own termination condition.
+        iterations: IPOPT iterations (or MindtPy outer iterations); -1 if unknown.
+        wall_s: wall time of the run, s.
+        log_path: where the log was written.
+        message: solver message, if any.
+    """
+
+    status: str
+    termination: str
+    iterations: int = -1
+    wall_s: float = 0.0
+    log_path: str | None = None
+    message: str = ""
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("optimal", "feasible")
+
+    def to_json(self) -> dict:
+        return {"status": self.status, "termination": self.termination,
+                "iterations": self.iterations, "wall_s": round(self.wall_s, 4),
+                "log_path": self.log_path, **self.extra}
+
+
+# --------------------------------------------------------------------------- discovery
+
+
+def _runs(path: str) -> bool:
+    try:
+        out = subprocess.run([path, "-v"], capture_output=True, text=True, timeout=20)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return "Ipopt" in (out.stdout + out.stderr)
+
+
+@lru_cache(maxsize=1)
+def ipopt_path() -> str:
+    """Path of the IPOPT executable the suite uses; registers it with Pyomo.
+
+    Raises:
+        SolverError: when none is found (run ``make setup``).
+    """
+    candidates = [os.environ.get("SIZING_IPOPT"), shutil.which("ipopt"), str(LOCAL_IPOPT)]
+    for c in candidates:
+        if c and Path(c).is_file() and _runs(c):
+            Executable("ipopt").set_path(c)
+            return c
+    raise SolverError("no IPOPT executable found: run `make setup` (tools/install-ipopt.sh) "
+                      "or set SIZING_IPOPT", status="missing")
+
+
+@lru_cache(maxsize=1)
+def ipopt_info() -> SolverInfo:
+    path = ipopt_path()
+    out = subprocess.run([path, "-v"], capture_output=True, text=True, timeout=20)
+    m = re.search(r"Ipopt\s+([\d.]+)", out.stdout + out.stderr)
+    version = m.group(1) if m else "unknown"
+    # The linear solver is only printed when a problem runs: solve a one-variable NLP.
+    linear = _probe_linear_solver()
+    return SolverInfo("ipopt", version, path, linear)
+
+
+def _probe_linear_solver() -> str:
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(initialize=1.0)
+    m.o = pyo.Objective(expr=(m.x - 2.0) ** 2)
+    res = solve_nlp(m, name="probe")
+    text = Path(res.log_path).read_text(errors="replace") if res.log_path and Path(res.log_path).exists() else ""
+    hit = re.search(r"running with linear solver (\w+)", text)
+    return hit.group(1) if hit else "unknown"
+
+
+@lru_cache(maxsize=1)
+def highs_info() -> SolverInfo:
+    from importlib.metadata import version
+
+    # The package version is HiGHS's own; constructing a Highs object would print a banner.
+    return SolverInfo("highs", version("highspy"), "highspy (in-process)")
+
+
+# --------------------------------------------------------------------------- running
+
+
+def _log_file(log_dir: Path | None, name: str) -> Path:
+    d = Path(log_dir or DEFAULT_LOG_DIR)
+    d.mkdir(parents=True, exist_ok=True)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+    return d / f"{safe}-{stamp}-{os.getpid()}.log"
+
+
+_TERMINATION = {
+    TerminationCondition.optimal: "optimal",
+    TerminationCondition.locallyOptimal: "optimal",
+    TerminationCondition.globallyOptimal: "optimal",
+    TerminationCondition.feasible: "feasible",
+    TerminationCondition.infeasible: "infeasible",
+    TerminationCondition.infeasibleOrUnbounded: "infeasible",
+}
+
+
+def _status_of(results) -> tuple[str, str]:
+    tc = results.solver.termination_condition
+    status = _TERMINATION.get(tc, "error")
+    if status == "error" and results.solver.status == SolverStatus.warning and tc in (
+        TerminationCondition.maxIterations, TerminationCondition.maxTimeLimit
+    ):
+        status = "error"
+    return status, str(tc)
+
+
+def solve_nlp(model, *, name: str = "nlp", options: dict | None = None, max_iter: int = 3000,
+              time_limit_s: float = 600.0, tol: float = 1e-8, log_dir: Path | None = None,
+              warmstart: bool = False) -> SolveResult:
+    """Solve an NLP with IPOPT, loading the solution into the model when one is found.
+
+    Args:
+        options: extra IPOPT options (they override the defaults here).
+        warmstart: also warm-start the duals (``warm_start_init_point``).
+    """
+    ipopt = pyo.SolverFactory("ipopt", executable=ipopt_path())
+    opts = {"max_iter": max_iter, "tol": tol, "max_cpu_time": time_limit_s,
+            "print_level": 5}
+    if warmstart:
+        opts.update({"warm_start_init_point": "yes", "mu_init": 1e-6})
+    opts.update(options or {})
+    for k, v in opts.items():
+        ipopt.options[k] = v
+    log = _log_file(log_dir, name)
+    t0 = time.perf_counter()
+    try:
+        results = ipopt.solve(model, tee=False, logfile=str(log), load_solutions=False,
+                              timelimit=int(time_limit_s * 1.5) + 10)
+    except Exception as exc:  # the solver crashed or could not be started
+        return SolveResult("error", type(exc).__name__, wall_s=time.perf_counter() - t0,
+                           log_path=str(log), message=str(exc))
+    wall = time.perf_counter() - t0
+    status, term = _status_of(results)
+    if status in ("optimal", "feasible") or term in ("maxIterations", "maxTimeLimit"):
+        model.solutions.load_from(results)
+    text = log.read_text(errors="replace") if log.exists() else ""
+    it = re.search(r"Number of Iterations\.+:\s*(\d+)", text)
+    return SolveResult(status, term, int(it.group(1)) if it else -1, wall, str(log),
+                       str(results.solver.message or ""))
+
+
+def solve_lp(model, *, name: str = "milp", time_limit_s: float = 600.0,
+             log_dir: Path | None = None, mip_rel_gap: float = 1e-6) -> SolveResult:
+    """Solve an LP or MILP with HiGHS (in-process through highspy)."""
+    highs = pyo.SolverFactory("appsi_highs")
+    highs.config.time_limit = time_limit_s
+    highs.config.load_solution = False
+    highs.config.mip_gap = mip_rel_gap
+    log = _log_file(log_dir, name)
+    t0 = time.perf_counter()
+    buf = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(buf):
+            results = highs.solve(model, tee=True)
+    except Exception as exc:
+        log.write_text(buf.getvalue())
+        return SolveResult("error", type(exc).__name__, wall_s=time.perf_counter() - t0,
+                           log_path=str(log), message=str(exc))
+    log.write_text(buf.getvalue())
+    status, term = _status_of(results)
+    if status in ("optimal", "feasible"):
+        model.solutions.load_from(results)
+    return SolveResult(status, term, -1, time.perf_counter() - t0, str(log))
+
+
+def solve_minlp(model, *, name: str = "minlp", strategy: str = "OA", time_limit_s: float = 600.0,
+                iteration_limit: int = 200, log_dir: Path | None = None,
+                nlp_options: dict | None = None, **config) -> SolveResult:
+    """Solve a MINLP with MindtPy: HiGHS for the MILP masters, IPOPT for the NLPs.
+
+    Args:
+        strategy: MindtPy strategy (``OA``, ``GOA``, ``ECP``, ``FP``).
+        config: further MindtPy options (``init_strategy``, ``add_no_good_cuts``, ...).
+    """
+    ipopt_path()  # registers the executable MindtPy's sub-solver looks up
+    log = _log_file(log_dir, name)
+    handler = logging.FileHandler(log)
+    mlog = logging.getLogger("pyomo.contrib.mindtpy")
+    mlog.addHandler(handler)
+    t0 = time.perf_counter()
+    try:
+        nlp_args = {"options": {"max_iter": 3000, "tol": 1e-8, **(nlp_options or {})}}
+        results = pyo.SolverFactory("mindtpy").solve(
+            model, strategy=strategy, mip_solver="appsi_highs", nlp_solver="ipopt",
+            nlp_solver_args=nlp_args, time_limit=time_limit_s, iteration_limit=iteration_limit,
+            logger=mlog, **config,
+        )
+    except Exception as exc:
+        return SolveResult("error", type(exc).__name__, wall_s=time.perf_counter() - t0,
+                           log_path=str(log), message=str(exc))
+    finally:
+        mlog.removeHandler(handler)
+        handler.close()
+    status, term = _status_of(results)
+    iters = getattr(results.solver, "iterations", None)
+    return SolveResult(status, term, int(iters) if iters is not None else -1,
+                       time.perf_counter() - t0, str(log))
+
+
+def require_solution(result: SolveResult, what: str) -> SolveResult:
+    """Raise a clear :class:`SolverError` unless the run found a solution."""
+    if not result.ok:
+        detail = f": {result.message}" if result.message else ""
+        raise SolverError(f"{what} did not solve{detail}", status=result.termination,
+                          log_path=result.log_path)
+    return result
