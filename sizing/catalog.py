@@ -365,7 +365,7 @@ def _check_references(schema: TableSchema, path: Path, rows: list[Row],
     for column, other, other_key in schema.references:
         names = {r[other_key] for r in tables.get(other, [])}
         for r in rows:
-            if r[column] not in names:
+            if r.ok and r[column] not in names:
                 issues.append(InputIssue(str(path), r.line, column,
                                          f"expected a {other_key} in {other}, got {r[column]!r}"))
     return issues
@@ -374,7 +374,7 @@ def _check_references(schema: TableSchema, path: Path, rows: list[Row],
 def _check_storage(path: Path, rows: list[Row]) -> list[InputIssue]:
     issues = []
     for r in rows:
-        if r["technology"] == "li-ion":
+        if r.ok and r["technology"] == "li-ion":
             for col in ("deg_A_kJ", "deg_B_per_cycle", "deg_C_kJ"):
                 if r[col] is None:
                     issues.append(InputIssue(str(path), r.line, col,
@@ -403,6 +403,7 @@ def load_catalog(root: str | Path) -> Catalog:
     issues.extend(_check_storage(root / ENERGY_STORAGE.filename, tables[ENERGY_STORAGE.filename]))
     if issues:
         raise InputError(issues)
+    tables = {name: [r for r in rows if r.ok] for name, rows in tables.items()}
 
     def by(key, rows, make):
         return MappingProxyType({key(r): make(r) for r in rows})

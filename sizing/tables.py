@@ -113,6 +113,9 @@ class Row:
 
     line: int
     values: dict[str, Any]
+    ok: bool = True
+    """False when a cell failed validation (its value is None); kept so that
+    cross-references to the row's key are not reported a second time."""
 
     def __getitem__(self, name: str) -> Any:
         return self.values[name]
@@ -149,8 +152,8 @@ def parse_cell(col: Column, raw: str) -> tuple[Any, str | None]:
 def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIssue]]:
     """Read and validate one CSV file against its schema.
 
-    Returns the rows that validated and every issue found. Rows with a bad cell are
-    left out of the result but do not stop the check of the rest of the file.
+    Returns every row (``Row.ok`` is False for a row with a bad cell) and every issue
+    found; a bad cell does not stop the check of the rest of the file.
     """
     issues: list[InputIssue] = []
     spath = str(path)
@@ -225,6 +228,5 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
                 ok = False
             else:
                 keys[key] = line
-        if ok:
-            rows.append(Row(line, values))
+        rows.append(Row(line, values, ok))
     return rows, issues

@@ -44,3 +44,19 @@ M_ELECTRON = 9.1093837015e-31
 
 WH = 3600.0
 """Joules per watt-hour."""
+
+# Planar bicircular restricted four-body problem, Earth-Moon synodic frame (seed 002 Sec 3.2).
+PBRFBP_MU = 1.21506683e-2
+"""Earth-Moon mass parameter, - (seed 002 Sec 3.2)."""
+PBRFBP_MS = 3.28900541e5
+"""Scaled Sun mass, - (in Earth+Moon masses)."""
+PBRFBP_RHO = 3.88811143e2
+"""Scaled Sun-(Earth+Moon) distance, DU."""
+PBRFBP_WS = -9.25195985e-1
+"""Scaled angular velocity of the Sun in the synodic frame, 1/TU."""
+DU = 3.844e8
+"""Distance unit, m: the Earth-Moon distance."""
+TU_DAYS = 4.348
+"""Time unit as printed, days: the Earth-Moon period over 2 pi."""
+MU_EARTH_MOON = MU_EARTH + MU_MOON
+"""G (M_Earth + M_Moon), m^3/s^2."""

@@ -67,3 +67,13 @@ def rocket_propellant(m0, dv, v_ex):
 def rocket_dv(m0, mf, v_ex):
     """Delta-V from mass ``m0`` to ``mf`` (Tsiolkovsky), m/s."""
     return v_ex * np.log(np.asarray(m0, dtype=float) / np.asarray(mf, dtype=float))
+
+
+def ecr_resonance_field(frequency_hz):
+    """Magnetic field for electron cyclotron resonance at a microwave frequency, T.
+
+    ``Omega_e = e B / m_e = 2 pi f``, so ``B = 2 pi f m_e / e`` (seed 002 Sec 2.1.1).
+    """
+    from formulations.core.constants import E_CHARGE, M_ELECTRON
+
+    return 2.0 * np.pi * np.asarray(frequency_hz, dtype=float) * M_ELECTRON / E_CHARGE

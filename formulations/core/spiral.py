@@ -82,3 +82,19 @@ def spiral(r0, rf, m0, delta, p, isp_s, pointing_error_rad=0.0, mu=MU_EARTH, sam
 def spiral_time_to_radius(r0, r_target, m0, delta, p, isp_s, mu=MU_EARTH):
     """Time of a constant-power spiral from r0 to r_target, s."""
     return spiral(r0, r_target, m0, delta, p, isp_s, mu=mu, samples=3).t_f
+
+
+def per_orbit(sp: Spiral, mu=MU_EARTH) -> dict[str, np.ndarray]:
+    """The spiral sampled at the start of every revolution (row 0 is the initial state).
+
+    Returns arrays ``orbit``, ``t`` (s), ``r`` (m), ``m`` (kg) and ``period`` (s, of the
+    circular orbit at that radius).
+    """
+    v = np.sqrt(mu / sp.r)
+    rate = v**3 / (2.0 * np.pi * mu)
+    revs = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(sp.t))])
+    k = np.arange(0, int(np.floor(revs[-1])) + 1)
+    t = np.interp(k, revs, sp.t)
+    m = np.interp(k, revs, sp.m)
+    r = np.interp(k, revs, sp.r)
+    return {"orbit": k, "t": t, "r": r, "m": m, "period": 2.0 * np.pi * np.sqrt(r**3 / mu)}

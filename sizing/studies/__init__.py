@@ -1,0 +1,38 @@
+"""One module per study kind; :func:`run` dispatches a scenario to its solver.
+
+A study takes a validated scenario and catalog and returns a
+:class:`~sizing.results.StudyResult`. Bad input raises
+:class:`~sizing.errors.InputError`; an infeasible design is a result with status
+``infeasible`` and its binding constraints; a solver failure is a result with status
+``error`` (or a :class:`~sizing.errors.SolverError`, which :func:`run` folds into one).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+from sizing.catalog import Catalog
+from sizing.errors import SolverError
+from sizing.results import StudyResult
+from sizing.scenario import Scenario
+from sizing.studies import escape
+
+SOLVERS: dict[str, Callable[..., StudyResult]] = {
+    "escape": escape.solve,
+}
+
+
+def run(scn: Scenario, cat: Catalog, **options) -> StudyResult:
+    """Solve one scenario; never raises for solver trouble (InputError still propagates)."""
+    t0 = time.perf_counter()
+    solver = SOLVERS.get(scn.kind)
+    if solver is None:
+        return StudyResult(scn.name, scn.kind, "error",
+                           message=f"study kind {scn.kind!r} is not implemented yet")
+    try:
+        res = solver(scn, cat, **options)
+    except SolverError as exc:
+        res = StudyResult(scn.name, scn.kind, "error", message=str(exc))
+    res.wall_s = time.perf_counter() - t0
+    return res

@@ -1,0 +1,212 @@
+"""The ``sizing`` command.
+
+Exit codes: 0 success (an infeasible design is an answer, not a failure), 2 bad input
+(every issue printed as ``file:line: column: message``), 1 a solver or study failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sizing.errors import InputError, SolverError
+
+EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
+
+
+def _print_json(doc) -> None:
+    from sizing.results import jsonable
+
+    json.dump(jsonable(doc), sys.stdout, indent=1)
+    sys.stdout.write("\n")
+
+
+def _table(rows: list[dict], columns: list[str]) -> str:
+    def fmt(v):
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return "" if v is None else str(v)
+
+    cells = [[fmt(r.get(c)) for c in columns] for r in rows]
+    widths = [max(len(c), *(len(row[i]) for row in cells)) if cells else len(c) for i, c in enumerate(columns)]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(columns, widths))]
+    lines += ["  ".join(v.ljust(w) for v, w in zip(row, widths)) for row in cells]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def cmd_catalog_check(args) -> int:
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+
+    cat = load_catalog(args.dir)
+    scns = load_scenarios(args.dir, cat)
+    print(f"{args.dir}: catalog valid ({len(cat.components)} components, {len(cat.thrusters)} thrusters, "
+          f"{len(cat.propellants)} propellants, {len(cat.energy_storage)} storage units, "
+          f"{len(cat.form_factors)} form factors, {len(cat.launch_vehicles)} launch vehicles, "
+          f"{len(cat.baselines)} baselines); {len(scns)} scenarios valid")
+    return EXIT_OK
+
+
+def cmd_scenarios(args) -> int:
+    from sizing.catalog import load_catalog
+    from sizing.scenario import key_reference, load_scenarios
+
+    if args.keys:
+        rows = key_reference()
+        if args.format == "json":
+            _print_json(rows)
+        else:
+            print(_table(rows, ["key", "type", "unit", "default", "doc"]))
+        return EXIT_OK
+    cat = load_catalog(args.catalog)
+    scns = load_scenarios(args.catalog, cat)
+    rows = [{"name": s.name, "kind": s.kind, "description": s.description} for s in scns]
+    if args.format == "json":
+        _print_json(rows)
+    else:
+        print(_table(rows, ["name", "kind", "description"]))
+    return EXIT_OK
+
+
+def cmd_solve(args) -> int:
+    from sizing import studies
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+
+    cat = load_catalog(args.catalog)
+    (scn,) = load_scenarios(args.catalog, cat, [args.scenario])
+    res = studies.run(scn, cat)
+    if args.format == "json":
+        _print_json(res.to_json())
+    else:
+        print(f"{res.scenario} ({res.kind}): {res.status} in {res.wall_s:.2f} s")
+        for k, v in res.summary.items():
+            print(f"  {k:24s} {v:.6g}" if isinstance(v, float) else f"  {k:24s} {v}")
+        if res.message:
+            print(f"  reason: {res.message}")
+    return EXIT_FAIL if res.status == "error" else EXIT_OK
+
+
+def cmd_baselines(args) -> int:
+    from sizing.baselines import counts, reconcile
+    from sizing.catalog import load_catalog
+
+    cat = load_catalog(args.catalog)
+    records = reconcile(cat)
+    if args.status:
+        records = [r for r in records if r.status == args.status]
+    if args.format == "json":
+        _print_json([r.to_json() for r in records])
+    else:
+        print(_table([r.to_json() for r in records], ["id", "paper", "model", "unit", "rel_dev", "status"]))
+        c = counts(records)
+        print(f"\n{c['reproduced']} reproduced, {c['explained']} explained, {c['open']} open")
+    return EXIT_OK
+
+
+def cmd_doctor(args) -> int:
+    from sizing import doctor
+
+    rep = doctor.run()
+    if args.format == "json":
+        _print_json(rep)
+    else:
+        print(f"python   {rep['python']}  pyomo {rep['pyomo']}  ({rep['platform']})")
+        print(f"ipopt    {rep['ipopt']['version']}  linear solver {rep['ipopt']['linear_solver']}  "
+              f"{rep['ipopt']['path']}")
+        print(f"highs    {rep['highs']['version']}  {rep['highs']['path']}")
+        for c in rep["checks"]:
+            mark = "ok  " if c["ok"] else "FAIL"
+            print(f"{mark}     {c['problem']}: {c['status']}, objective {c['objective']}, "
+                  f"expected {c['expected']:.6g}, {c['iterations']} iterations, {c['wall_s']} s")
+    return EXIT_OK if rep["ok"] else EXIT_FAIL
+
+
+def cmd_report(args) -> int:
+    from sizing.report.build import build_report
+
+    out = build_report(args.out, args.catalog, args.scenario or None)
+    for r in out.failed:
+        print(f"failed: {r.scenario}: {r.message}", file=sys.stderr)
+    return EXIT_OK if out.ok else EXIT_FAIL
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sizing", description=(
+        "Mission and vehicle sizing for small spacecraft with electric propulsion. "
+        "Exit codes: 0 ok, 1 solver or study failure, 2 bad input."))
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def catalog_opt(sp):
+        sp.add_argument("--catalog", default="data", metavar="DIR",
+                        help="catalog folder with the CSVs and scenarios/ (default: data)")
+
+    def format_opt(sp):
+        sp.add_argument("--format", choices=("text", "json"), default="text", help="output format")
+
+    sp = sub.add_parser("report", help="solve the scenarios and write the design-sizing report")
+    sp.add_argument("--out", default="reports", metavar="DIR", help="output folder (default: reports)")
+    catalog_opt(sp)
+    sp.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
+    sp.set_defaults(fn=cmd_report)
+
+    sp = sub.add_parser("solve", help="solve one scenario")
+    sp.add_argument("scenario", help="scenario name (a file data/scenarios/NAME.toml)")
+    catalog_opt(sp)
+    format_opt(sp)
+    sp.set_defaults(fn=cmd_solve)
+
+    sp = sub.add_parser("baselines", help="paper baselines against the model")
+    catalog_opt(sp)
+    format_opt(sp)
+    sp.add_argument("--status", choices=("reproduced", "explained", "open"), help="only this status")
+    sp.set_defaults(fn=cmd_baselines)
+
+    sp = sub.add_parser("catalog", help="catalog tools")
+    csub = sp.add_subparsers(dest="catalog_command", required=True)
+    cp = csub.add_parser("check", help="validate a catalog folder and its scenarios")
+    cp.add_argument("dir", nargs="?", default="data", help="catalog folder (default: data)")
+    cp.set_defaults(fn=cmd_catalog_check)
+
+    sp = sub.add_parser("scenarios", help="list the scenarios (or, with --keys, every scenario key)")
+    catalog_opt(sp)
+    format_opt(sp)
+    sp.add_argument("--keys", action="store_true", help="print the scenario keys with types and defaults")
+    sp.set_defaults(fn=cmd_scenarios)
+
+    sp = sub.add_parser("doctor", help="show the solvers in use and solve a tiny NLP and MINLP")
+    format_opt(sp)
+    sp.set_defaults(fn=cmd_doctor)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.fn(args)
+    except InputError as exc:
+        for issue in exc.issues:
+            print(issue, file=sys.stderr)
+        print(f"{len(exc.issues)} input problem(s); nothing was solved or written", file=sys.stderr)
+        return EXIT_INPUT
+    except SolverError as exc:
+        print(f"solver failure: {exc}", file=sys.stderr)
+        return EXIT_FAIL
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,176 @@
+"""A report document: ordered sections of text, tables and figures, rendered to
+Markdown and HTML, with tables as CSV and figures as PNG beside them."""
+
+from __future__ import annotations
+
+import csv
+import html
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+@dataclass
+class Table:
+    name: str
+    title: str
+    columns: list[str]
+    rows: list[dict[str, Any]]
+    note: str = ""
+
+
+@dataclass
+class Figure:
+    name: str
+    title: str
+    caption: str = ""
+
+
+@dataclass
+class Text:
+    markdown: str
+
+
+@dataclass
+class Heading:
+    title: str
+    level: int = 2
+
+
+@dataclass
+class Document:
+    """Collects the report; :meth:`write` renders it into a folder."""
+
+    title: str
+    items: list = field(default_factory=list)
+    _figures: dict[str, Any] = field(default_factory=dict)
+
+    def heading(self, title: str, level: int = 2) -> None:
+        self.items.append(Heading(title, level))
+
+    def text(self, markdown: str) -> None:
+        self.items.append(Text(markdown))
+
+    def table(self, name: str, title: str, rows: list[dict[str, Any]], columns: list[str] | None = None,
+              note: str = "") -> None:
+        if not rows:
+            raise ValueError(f"table {name} has no rows")
+        cols = columns or list(rows[0].keys())
+        self.items.append(Table(name, title, cols, rows, note))
+
+    def figure(self, name: str, title: str, fig, caption: str = "") -> None:
+        self._figures[name] = fig
+        self.items.append(Figure(name, title, caption))
+
+    # ------------------------------------------------------------------ rendering
+
+    def write(self, folder: Path) -> None:
+        (folder / "tables").mkdir(parents=True, exist_ok=True)
+        (folder / "figures").mkdir(parents=True, exist_ok=True)
+        for item in self.items:
+            if isinstance(item, Table):
+                with (folder / "tables" / f"{item.name}.csv").open("w", newline="") as fh:
+                    w = csv.writer(fh)
+                    w.writerow(item.columns)
+                    for r in item.rows:
+                        w.writerow([_plain(r.get(c)) for c in item.columns])
+        for name, fig in self._figures.items():
+            fig.savefig(folder / "figures" / f"{name}.png", dpi=110, bbox_inches="tight")
+            plt.close(fig)
+        (folder / "index.md").write_text(self.markdown(), encoding="utf-8")
+        (folder / "index.html").write_text(self.html(), encoding="utf-8")
+
+    def markdown(self) -> str:
+        out = [f"# {self.title}", ""]
+        for item in self.items:
+            if isinstance(item, Heading):
+                out += ["#" * item.level + " " + item.title, ""]
+            elif isinstance(item, Text):
+                out += [item.markdown, ""]
+            elif isinstance(item, Table):
+                out += [f"**{item.title}** ([csv](tables/{item.name}.csv))", ""]
+                out.append("| " + " | ".join(item.columns) + " |")
+                out.append("|" + "---|" * len(item.columns))
+                for r in item.rows:
+                    out.append("| " + " | ".join(_cell(r.get(c)).replace("|", "\\|") for c in item.columns) + " |")
+                out.append("")
+                if item.note:
+                    out += [item.note, ""]
+            elif isinstance(item, Figure):
+                out += [f"**{item.title}**", "", f"![{item.title}](figures/{item.name}.png)", ""]
+                if item.caption:
+                    out += [item.caption, ""]
+        return "\n".join(out)
+
+    def html(self) -> str:
+        e = html.escape
+        body = [f"<h1>{e(self.title)}</h1>"]
+        for item in self.items:
+            if isinstance(item, Heading):
+                body.append(f"<h{item.level}>{e(item.title)}</h{item.level}>")
+            elif isinstance(item, Text):
+                for para in item.markdown.split("\n\n"):
+                    body.append(f"<p>{_inline(para)}</p>")
+            elif isinstance(item, Table):
+                body.append(f'<h4>{e(item.title)} <a href="tables/{item.name}.csv">csv</a></h4>')
+                body.append("<table><thead><tr>" + "".join(f"<th>{e(c)}</th>" for c in item.columns)
+                            + "</tr></thead><tbody>")
+                for r in item.rows:
+                    cls = f' class="{e(str(r.get("status")))}"' if "status" in r else ""
+                    body.append(f"<tr{cls}>" + "".join(f"<td>{e(_cell(r.get(c)))}</td>" for c in item.columns)
+                                + "</tr>")
+                body.append("</tbody></table>")
+                if item.note:
+                    body.append(f'<p class="note">{_inline(item.note)}</p>')
+            elif isinstance(item, Figure):
+                body.append(f'<figure><img src="figures/{item.name}.png" alt="{e(item.title)}">'
+                            f"<figcaption><b>{e(item.title)}</b> {e(item.caption)}</figcaption></figure>")
+        return (
+            "<!doctype html><html><head><meta charset='utf-8'>"
+            f"<title>{e(self.title)}</title><style>{_CSS}</style></head><body>"
+            + "\n".join(body) + "</body></html>\n"
+        )
+
+
+_CSS = """
+body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
+table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.85em}
+th,td{border:1px solid #ccc;padding:.25em .5em;text-align:left;vertical-align:top}
+th{background:#f0f0f0} tr.explained td{background:#fff8e0} tr.open td{background:#fde8e8}
+tr.error td{background:#fde8e8} tr.infeasible td{background:#fff0e0}
+figure{margin:1em 0} img{max-width:100%} .note{font-size:.85em;color:#555}
+"""
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return ""
+    return "" if v is None else v
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return ""
+        return f"{v:.4g}" if abs(v) < 1e5 else f"{v:.4e}"
+    return str(v)
+
+
+def _inline(text: str) -> str:
+    """Escape, then turn `code` and **bold** into HTML."""
+    import re
+
+    t = html.escape(text)
+    t = re.sub(r"`([^`]+)`", r"<code>\1</code>", t)
+    t = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", t)
+    return t.replace("\n", "<br>")

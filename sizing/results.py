@@ -1,0 +1,101 @@
+"""Result documents: what a study returns and what ``--format json`` prints.
+
+Every document has ``scenario``, ``status`` (``optimal``, ``feasible``, ``infeasible``,
+``error``) and ``summary``; study kinds add ``schedule`` (per-orbit arrays), ``design``
+and ``budgets`` (sizing) or ``nodes`` (collocation). Quantities carry their unit in the key.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+STATUSES = ("optimal", "feasible", "infeasible", "error")
+
+
+@dataclass(frozen=True)
+class Binding:
+    """A constraint that limits (or breaks) a design.
+
+    Attributes:
+        constraint: its name (``volume``, ``mass``, ``energy balance (Eq. 8)``, ...).
+        used, limit: the amount needed and the amount allowed, in ``unit``.
+        where: when or where it binds (``orbit 412``), if it varies.
+    """
+
+    constraint: str
+    used: float
+    limit: float
+    unit: str
+    where: str = ""
+
+    @property
+    def excess(self) -> float:
+        return self.used - self.limit
+
+    def describe(self) -> str:
+        verb = "exceeds" if self.excess > 0 else "is within"
+        text = f"{self.constraint}: {self.used:.4g} {self.unit} {verb} {self.limit:.4g} {self.unit}"
+        if self.where:
+            text += f" ({self.where})"
+        return text
+
+    def to_json(self) -> dict:
+        return {"constraint": self.constraint, "used": self.used, "limit": self.limit,
+                "unit": self.unit, "excess": self.excess, "where": self.where}
+
+
+@dataclass
+class StudyResult:
+    """The outcome of one scenario."""
+
+    scenario: str
+    kind: str
+    status: str
+    summary: dict[str, Any] = field(default_factory=dict)
+    schedule: dict[str, list] | None = None
+    sections: dict[str, Any] = field(default_factory=dict)
+    """Kind-specific documents: ``design``, ``budgets``, ``nodes``, ``solver``."""
+    binding: list[Binding] = field(default_factory=list)
+    message: str = ""
+    wall_s: float = 0.0
+    artifacts: dict[str, Any] = field(default_factory=dict)
+    """Data for figures and tables that is not part of the JSON document."""
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise ValueError(f"status {self.status!r} not in {STATUSES}")
+
+    def to_json(self) -> dict[str, Any]:
+        doc: dict[str, Any] = {"scenario": self.scenario, "status": self.status}
+        doc.update({k: v for k, v in self.sections.items() if k in ("design", "budgets")})
+        doc["summary"] = self.summary
+        if self.schedule is not None:
+            doc["schedule"] = self.schedule
+        doc.update({k: v for k, v in self.sections.items() if k not in ("design", "budgets")})
+        if self.binding:
+            doc["binding"] = [b.to_json() for b in self.binding]
+        if self.message:
+            doc["message"] = self.message
+        return jsonable(doc)
+
+
+def jsonable(obj: Any) -> Any:
+    """Plain JSON types: numpy to Python, non-finite floats to None."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj

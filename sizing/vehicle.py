@@ -1,0 +1,115 @@
+"""A vehicle assembled from the catalog and a scenario: the numbers the blocks take.
+
+Bookkeeping only (sums of catalog rows); the physics that uses these numbers lives in
+:mod:`formulations`. Budget rule, as in seed 000 Sec V.B (5.78 kg = 3.03 kg of Table 1
++ 1.35 kg of propellant + 28 cells; 2.88 U = 1.49 U + 0.27 U + 1.12 U):
+
+* dry mass and volume = the vehicle's component rows (the thruster row replaced by the
+  chosen thruster's own mass and volume when ``thrusters.csv`` has them) + storage units;
+* propellant volume = propellant mass / storage density, on top of the minimum tank row.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from sizing.catalog import (Catalog, Component, EnergyStorage, FormFactor, Propellant, Thruster,
+                            ThrusterPropellant, WH)
+from sizing.errors import InputError, InputIssue
+from sizing.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Numbers of one vehicle design (SI, volumes in U)."""
+
+    name: str
+    components: tuple[Component, ...]
+    thruster: Thruster
+    propellant: Propellant
+    performance: ThrusterPropellant
+    storage: EnergyStorage
+    n_storage: int
+    bus_battery_J: float
+    bus_cell: EnergyStorage | None
+    """The catalog's Li-ion cell, whose Eq. 11 fade the bus battery follows."""
+    form_factor: FormFactor
+    mass_limit_kg: float
+
+    @property
+    def base_mass_kg(self) -> float:
+        """Mass of everything but storage units and propellant, kg."""
+        return sum(self._mass(c) for c in self.components)
+
+    @property
+    def base_volume_U(self) -> float:
+        """Volume of everything but storage units and propellant, U."""
+        return sum(self._volume(c) for c in self.components)
+
+    @property
+    def storage_mass_kg(self) -> float:
+        return self.n_storage * self.storage.mass_kg
+
+    @property
+    def storage_volume_U(self) -> float:
+        return self.n_storage * self.storage.volume_U
+
+    @property
+    def dry_mass_kg(self) -> float:
+        return self.base_mass_kg + self.storage_mass_kg
+
+    @property
+    def dry_volume_U(self) -> float:
+        return self.base_volume_U + self.storage_volume_U
+
+    @property
+    def storage_energy_J(self) -> float:
+        """Installed energy of the extra storage units, new, J."""
+        return self.n_storage * self.storage.energy_J
+
+    def propellant_volume_U(self, m_prop: float) -> float:
+        return m_prop * self.propellant.volume_U_per_kg
+
+    def _mass(self, c: Component) -> float:
+        if c.role == "thruster" and self.thruster.mass_kg is not None:
+            return self.thruster.mass_kg
+        return c.mass_kg
+
+    def _volume(self, c: Component) -> float:
+        if c.role == "thruster" and self.thruster.volume_U is not None:
+            return self.thruster.volume_U
+        return c.volume_U or 0.0
+
+
+def assemble(scn: Scenario, cat: Catalog, *, form_factor: str | None = None,
+             storage: str | None = None, n_storage: int | None = None,
+             propellant: str | None = None, thruster: str | None = None) -> Vehicle:
+    """The scenario's vehicle, with any discrete choice overridden by keyword.
+
+    Raises:
+        InputError: when the catalog has no performance data for the thruster and
+            propellant pair (``thruster_propellants.csv``).
+    """
+    v = scn.vehicle
+    t_name = thruster or v.thruster
+    p_name = propellant or v.propellant
+    if (t_name, p_name) not in cat.thruster_propellants:
+        known = ", ".join(cat.propellants_for(t_name)) or "none"
+        raise InputError([InputIssue(str(scn.path), None, "vehicle.propellant",
+                                     f"thruster_propellants.csv has no row for {t_name} with "
+                                     f"{p_name} (it has: {known})")])
+    ff = cat.form_factors[form_factor or v.form_factor]
+    limit = ff.mass_max_waiver_kg if v.mass_limit == "waiver" else ff.mass_max_kg
+    return Vehicle(
+        name=v.components,
+        components=cat.vehicle(v.components),
+        thruster=cat.thrusters[t_name],
+        propellant=cat.propellants[p_name],
+        performance=cat.performance(t_name, p_name),
+        storage=cat.energy_storage[storage or v.storage],
+        n_storage=v.n_storage_units if n_storage is None else n_storage,
+        bus_battery_J=v.bus_battery_Wh * WH,
+        bus_cell=next((s for s in cat.energy_storage.values() if s.degrades), None),
+        form_factor=ff,
+        mass_limit_kg=limit,
+    )

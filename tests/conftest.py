@@ -1,0 +1,61 @@
+"""Shared fixtures. Every test carries exactly one of the markers unit, solver, slow."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "data"
+MARKERS = {"unit", "solver", "slow"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        found = MARKERS & {m.name for m in item.iter_markers()}
+        if len(found) != 1:
+            raise pytest.UsageError(f"{item.nodeid}: needs exactly one of {sorted(MARKERS)}, has {sorted(found)}")
+
+
+@pytest.fixture(scope="session")
+def catalog():
+    from sizing.catalog import load_catalog
+
+    return load_catalog(DATA)
+
+
+@pytest.fixture
+def data_copy(tmp_path) -> Path:
+    """A private copy of data/ that a test may break."""
+    dst = tmp_path / "data"
+    shutil.copytree(DATA, dst)
+    return dst
+
+
+@pytest.fixture
+def cli(capsys, monkeypatch):
+    """Run the sizing command in-process: returns (exit code, stdout, stderr)."""
+    from sizing.cli import main
+
+    def run(*args, cwd: Path | None = None):
+        if cwd is not None:
+            monkeypatch.chdir(cwd)
+        code = main([str(a) for a in args])
+        out, err = capsys.readouterr()
+        return code, out, err
+
+    return run
+
+
+def edit_csv(path: Path, line: int, column: str, value: str) -> None:
+    """Set one cell of a CSV file (line 1 is the header)."""
+    import csv
+
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    col = rows[0].index(column)
+    rows[line - 1][col] = value
+    with path.open("w", newline="") as fh:
+        csv.writer(fh).writerows(rows)

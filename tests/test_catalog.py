@@ -1,0 +1,160 @@
+"""Catalog schemas: the shipped catalog is valid; every kind of bad input is reported
+with file, line, column and what was expected, all at once, with exit code 2."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from sizing.catalog import SCHEMAS, load_catalog
+from sizing.errors import InputError
+from tests.conftest import DATA, edit_csv
+
+pytestmark = pytest.mark.unit
+
+
+def issues_of(folder):
+    with pytest.raises(InputError) as exc:
+        load_catalog(folder)
+    return [str(i) for i in exc.value.issues]
+
+
+def test_shipped_catalog_is_valid(catalog):
+    assert {"CAT", "ECRA ONERA"} <= set(catalog.thrusters)
+    assert set(catalog.propellants) == {"I2", "Xe", "Ar"}
+    assert len(catalog.vehicle("cat-3u")) == 8  # every row of seed 000 Table 1
+    assert len(catalog.vehicle("lps-3u")) == 14  # every row of seed 002 Table 4
+    assert len(catalog.launch_vehicles) == 6  # Table 5 of seed 002
+    cat_i2 = catalog.performance("CAT", "I2")
+    assert cat_i2.isp_s == 1010 and cat_i2.delta_kg_per_J == pytest.approx(1e-8)  # 0.1 mg/s at 10 W
+    cell = catalog.energy_storage["18650 Li-ion"]
+    assert cell.energy_J == pytest.approx(15 * 3600) and cell.degrades
+    assert not catalog.energy_storage["Ultracapacitor"].degrades
+
+
+def test_baselines_copy_has_every_shared_id(catalog):
+    shared = DATA.parent.parent / "shared" / "paper-baselines.csv"
+    ids = [r["id"] for r in csv.DictReader((DATA / "baselines.csv").open())]
+    assert len(ids) == len(set(ids)) == len(catalog.baselines)
+    if shared.exists():  # a fresh checkout has no ../shared
+        assert ids == [r["id"] for r in csv.DictReader(shared.open())]
+
+
+def test_every_file_has_a_declared_schema():
+    names = {s.filename for s in SCHEMAS}
+    assert names == {p.name for p in DATA.glob("*.csv")}
+
+
+def test_non_numeric_value_message_format(data_copy):
+    edit_csv(data_copy / "thrusters.csv", 4, "isp_s", "abc")
+    assert f"{data_copy}/thrusters.csv:4: isp_s: expected a positive number (s), got 'abc'" in issues_of(data_copy)
+
+
+def test_negative_value(data_copy):
+    edit_csv(data_copy / "components.csv", 3, "mass_kg", "-0.25")
+    msgs = issues_of(data_copy)
+    assert any(m.endswith("components.csv:3: mass_kg: expected a non-negative number (kg), got '-0.25'") for m in msgs)
+
+
+def test_out_of_range_value(data_copy):
+    edit_csv(data_copy / "energy_storage.csv", 2, "max_dod", "1.5")
+    msgs = issues_of(data_copy)
+    assert any("energy_storage.csv:2: max_dod: expected a positive number <= 1, got '1.5'" in m for m in msgs)
+
+
+def test_missing_file(data_copy):
+    (data_copy / "propellants.csv").unlink()
+    msgs = issues_of(data_copy)
+    assert any(m.endswith("propellants.csv: missing file: expected the propellant catalog "
+                          "(Table 1 of seed 002 plus storage)") for m in msgs)
+
+
+def test_missing_column(data_copy):
+    path = data_copy / "form_factors.csv"
+    rows = list(csv.reader(path.open()))
+    keep = [i for i, c in enumerate(rows[0]) if c != "mass_max_kg"]
+    with path.open("w", newline="") as fh:
+        csv.writer(fh).writerows([[r[i] for i in keep] for r in rows])
+    msgs = issues_of(data_copy)
+    assert any("form_factors.csv:1: mass_max_kg: missing column: expected a positive number (kg)" in m for m in msgs)
+
+
+def test_unknown_column(data_copy):
+    path = data_copy / "launch_vehicles.csv"
+    rows = list(csv.reader(path.open()))
+    rows = [r + (["colour"] if i == 0 else ["red"]) for i, r in enumerate(rows)]
+    with path.open("w", newline="") as fh:
+        csv.writer(fh).writerows(rows)
+    msgs = issues_of(data_copy)
+    assert any("launch_vehicles.csv:1: colour: unknown column; expected one of name, provider" in m for m in msgs)
+
+
+def test_wrong_unit_header(data_copy):
+    path = data_copy / "components.csv"
+    text = path.read_text().replace("mass_kg", "mass_g", 1)
+    path.write_text(text)
+    msgs = issues_of(data_copy)
+    assert any("components.csv:1: mass_g: wrong unit in header: expected 'mass_kg' (kg)" in m for m in msgs)
+    # The wrong-unit column is not also reported as missing.
+    assert not any("mass_kg: missing column" in m for m in msgs)
+
+
+@pytest.mark.parametrize("content", ["", "\n\n"])
+def test_empty_file(data_copy, content):
+    (data_copy / "thrusters.csv").write_text(content)
+    msgs = issues_of(data_copy)
+    assert any("thrusters.csv: empty file: expected a header row with columns name, technology, isp_s" in m
+               for m in msgs)
+
+
+def test_header_only_file(data_copy):
+    path = data_copy / "launch_vehicles.csv"
+    path.write_text(path.read_text().splitlines()[0] + "\n")
+    assert any("launch_vehicles.csv: empty file: a header but no rows" in m for m in issues_of(data_copy))
+
+
+def test_duplicate_key(data_copy):
+    path = data_copy / "propellants.csv"
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(lines + [lines[2]]) + "\n")
+    msgs = issues_of(data_copy)
+    assert any(f"propellants.csv:{len(lines) + 1}: name: duplicate key 'Xe' (first at line 3)" in m for m in msgs)
+
+
+def test_bad_enum(data_copy):
+    edit_csv(data_copy / "energy_storage.csv", 3, "technology", "flywheel")
+    msgs = issues_of(data_copy)
+    assert any("energy_storage.csv:3: technology: expected one of 'li-ion', 'ultracapacitor', got 'flywheel'" in m
+               for m in msgs)
+
+
+def test_cross_reference(data_copy):
+    edit_csv(data_copy / "thruster_propellants.csv", 2, "propellant", "Kr")
+    msgs = issues_of(data_copy)
+    assert any("thruster_propellants.csv:2: propellant: expected a name in propellants.csv, got 'Kr'" in m
+               for m in msgs)
+
+
+def test_liion_needs_degradation(data_copy):
+    edit_csv(data_copy / "energy_storage.csv", 2, "deg_B_per_cycle", "")
+    assert any("energy_storage.csv:2: deg_B_per_cycle: expected a number for a li-ion unit" in m
+               for m in issues_of(data_copy))
+
+
+def test_every_violation_is_reported_not_just_the_first(data_copy):
+    edit_csv(data_copy / "thrusters.csv", 2, "isp_s", "abc")
+    edit_csv(data_copy / "thrusters.csv", 3, "mdot_nom_mg_s", "-1")
+    edit_csv(data_copy / "form_factors.csv", 2, "volume_usable_U", "x")
+    msgs = issues_of(data_copy)
+    assert len(msgs) == 3
+    assert {m.split(": ")[1] for m in msgs} == {"isp_s", "mdot_nom_mg_s", "volume_usable_U"}
+
+
+def test_cli_catalog_check_exit_codes(cli, data_copy):
+    code, out, err = cli("catalog", "check", DATA)
+    assert code == 0 and "catalog valid" in out
+    edit_csv(data_copy / "thrusters.csv", 4, "isp_s", "abc")
+    code, out, err = cli("catalog", "check", data_copy)
+    assert code == 2
+    assert "thrusters.csv:4: isp_s: expected a positive number (s), got 'abc'" in err

@@ -1,0 +1,128 @@
+"""The sizing command end to end on the shipped scenarios, and its exit codes."""
+
+from __future__ import annotations
+
+import json
+import struct
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.unit
+def test_solve_json_document(cli):
+    code, out, _ = cli("solve", "escape-spiral-25w-sso", "--format", "json")
+    doc = json.loads(out)
+    assert code == 0
+    assert set(doc) >= {"scenario", "status", "summary", "schedule"}
+    assert doc["status"] == "optimal"
+    s = doc["summary"]
+    assert set(s) >= {"escape_days", "orbits", "propellant_kg", "m0_kg", "mf_kg", "dose_krad"}
+    sched = doc["schedule"]
+    keys = ["orbit", "t_s", "power_W", "duration_s", "r_p_m", "r_a_m", "mass_kg", "battery_J", "eclipse_s", "sun_s"]
+    assert set(sched) == set(keys)
+    n = len(sched["orbit"])
+    assert all(len(sched[k]) == n for k in keys)
+    assert sched["orbit"][0] == 0 and sched["power_W"][0] == 0 and sched["mass_kg"][0] == s["m0_kg"]
+    assert n - 1 == int(s["orbits"])
+
+
+@pytest.mark.unit
+def test_infeasible_design_is_an_answer(cli):
+    code, out, _ = cli("solve", "escape-spiral-10w", "--format", "json")
+    doc = json.loads(out)
+    assert code == 0 and doc["status"] == "infeasible"
+    (b,) = doc["binding"]
+    assert b["constraint"] == "battery depth of discharge (Eq. 10)"
+    assert b["used"] > b["limit"] and "orbit" in b["where"]
+    assert "exceeds" in doc["message"]
+
+
+@pytest.mark.unit
+def test_unknown_scenario_exit_2(cli):
+    code, _, err = cli("solve", "nope")
+    assert code == 2 and "nope: no such scenario" in err
+
+
+@pytest.mark.solver
+def test_doctor_command(cli):
+    code, out, _ = cli("doctor", "--format", "json")
+    rep = json.loads(out)
+    assert code == 0 and rep["ok"] and rep["ipopt"]["linear_solver"] == "mumps"
+
+
+class _Refs(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.imgs, self.links = [], []
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "img":
+            self.imgs.append(a["src"])
+        if tag == "a":
+            self.links.append(a["href"])
+
+
+def _png_ok(path: Path) -> bool:
+    head = path.read_bytes()[:24]
+    w, h = struct.unpack(">II", head[16:24])
+    return head[:8] == PNG and w > 100 and h > 100
+
+
+@pytest.mark.slow
+def test_report_writes_a_complete_report(cli, tmp_path):
+    out = tmp_path / "reports"
+    code, _, err = cli("report", "--out", out)
+    assert code == 0, err
+    latest = out / "latest"
+    parser = _Refs()
+    parser.feed((latest / "index.html").read_text())
+    assert parser.imgs, "no figures"
+    for src in parser.imgs:
+        assert _png_ok(latest / src), src
+    for href in parser.links:
+        assert (latest / href).is_file() and (latest / href).stat().st_size > 0
+    for csv_file in (latest / "tables").glob("*.csv"):
+        assert len(csv_file.read_text().strip().splitlines()) >= 2, csv_file
+    assert (latest / "index.md").read_text().count("![") == len(parser.imgs)
+    manifest = json.loads((latest / "inputs" / "manifest.json").read_text())
+    assert manifest["solvers"]["ipopt"] and len(manifest["inputs"]) >= 8
+    # The reconciliation counts match `sizing baselines`.
+    code, bl, _ = cli("baselines", "--format", "json")
+    statuses = [d["status"] for d in json.loads(bl)]
+    results = json.loads((latest / "results.json").read_text())
+    assert results["counts"] == {s: statuses.count(s) for s in ("reproduced", "explained", "open")}
+    dated = [p for p in out.iterdir() if p.name[0].isdigit()]
+    assert len(dated) == 1 and (dated[0] / "index.html").read_text() == (latest / "index.html").read_text()
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary folders left
+
+
+@pytest.mark.slow
+def test_failed_study_keeps_the_last_good_report(cli, tmp_path, data_copy):
+    out = tmp_path / "reports"
+    code, _, _ = cli("report", "--out", out, "--catalog", data_copy, "--scenario", "escape-spiral-25w-sso")
+    assert code == 0
+    good = (out / "latest" / "index.html").read_text()
+    (data_copy / "scenarios" / "not-yet.toml").write_text(
+        'description = "a study kind with no solver"\nkind = "lunar"\n')
+    code, _, err = cli("report", "--out", out, "--catalog", data_copy)
+    assert code == 1 and "not-yet" in err
+    assert (out / "latest" / "index.html").read_text() == good
+    failed_run = sorted(p for p in out.iterdir() if p.name[0].isdigit())[-1]
+    text = (failed_run / "index.md").read_text()
+    assert "not-yet" in text and "error" in text and "not implemented" in text
+
+
+@pytest.mark.unit
+def test_bad_input_writes_nothing(cli, tmp_path, data_copy):
+    (data_copy / "thrusters.csv").write_text("")
+    out = tmp_path / "reports"
+    code, _, err = cli("report", "--out", out, "--catalog", data_copy)
+    assert code == 2 and "thrusters.csv: empty file" in err
+    assert not out.exists()

@@ -1,0 +1,116 @@
+"""Scenarios: the shipped ones validate; bad ones get file:line: key: message, exit 2."""
+
+from __future__ import annotations
+
+import pytest
+
+from sizing.errors import InputError
+from sizing.scenario import key_reference, load_scenario, load_scenarios, scenario_paths
+from tests.conftest import DATA
+
+pytestmark = pytest.mark.unit
+
+GOOD = """description = "test scenario"
+kind = "escape"
+
+[orbit]
+altitude_km = 500
+beta_deg = 0
+
+[vehicle]
+thruster = "CAT"
+propellant = "I2"
+
+[strategy]
+kind = "constant"
+power_W = 10
+"""
+
+
+def write(folder, name, text):
+    p = folder / "scenarios" / f"{name}.toml"
+    p.write_text(text)
+    return p
+
+
+def issues(path, catalog):
+    with pytest.raises(InputError) as exc:
+        load_scenario(path, catalog)
+    return [str(i) for i in exc.value.issues]
+
+
+def test_shipped_scenarios_load(catalog):
+    scns = load_scenarios(DATA, catalog)
+    assert [s.name for s in scns] == [p.stem for p in scenario_paths(DATA)]
+    s10 = next(s for s in scns if s.name == "escape-spiral-10w")
+    assert s10.strategy.power_W == 10 and s10.orbit.altitude_km == 500
+    assert s10.power.solar_W == 30  # default from the schema
+
+
+def test_good_scenario(data_copy, catalog):
+    scn = load_scenario(write(data_copy, "t", GOOD), catalog)
+    assert scn.kind == "escape" and scn.vehicle.thruster == "CAT"
+
+
+@pytest.mark.parametrize("old,new,expected", [
+    ("power_W = 10", "power_W = -3", ":14: strategy.power_W: expected a positive number (W), got -3"),
+    ("power_W = 10", 'power_W = "ten"', ":14: strategy.power_W: expected a number (W), got 'ten'"),
+    ("beta_deg = 0", "beta_deg = 120", ":6: orbit.beta_deg: expected a number in [-90, 90] (deg), got 120"),
+    ('kind = "constant"', 'kind = "spiral"', ":13: strategy.kind: expected one of 'constant', 'perigee', got 'spiral'"),
+    ('thruster = "CAT"', 'thruster = "Warp"', ":9: vehicle.thruster: expected a row of thrusters.csv, got 'Warp'"),
+    ("beta_deg = 0", "beta_deg = 0\ncolour = 1", ":7: orbit.colour: unknown key; expected one of altitude_km"),
+    ('kind = "escape"', 'kind = "mars"', ":2: kind: expected one of 'escape', 'sizing', 'lunar', 'lps', got 'mars'"),
+    ("[strategy]", "[warp]", ":12: [warp]: unknown section; expected one of [orbit]"),
+])
+def test_bad_values(data_copy, catalog, old, new, expected):
+    path = write(data_copy, "bad", GOOD.replace(old, new))
+    msgs = issues(path, catalog)
+    assert any(expected in m for m in msgs), msgs
+    assert all(m.startswith(str(path)) for m in msgs)
+
+
+def test_name_must_match_file(data_copy, catalog):
+    path = write(data_copy, "mine", 'name = "other"\n' + GOOD)
+    assert any(":1: name: expected the file name 'mine', got 'other'" in m for m in issues(path, catalog))
+
+
+def test_invalid_toml(data_copy, catalog):
+    path = write(data_copy, "broken", GOOD + "\n[orbit\n")
+    msgs = issues(path, catalog)
+    assert len(msgs) == 1 and "invalid TOML" in msgs[0] and f"{path}:" in msgs[0]
+
+
+def test_all_issues_at_once(data_copy, catalog):
+    text = GOOD.replace("power_W = 10", "power_W = -1").replace('thruster = "CAT"', 'thruster = "X"')
+    msgs = issues(write(data_copy, "two", text), catalog)
+    assert len(msgs) == 2
+
+
+def test_unknown_scenario_name(catalog):
+    with pytest.raises(InputError) as exc:
+        load_scenarios(DATA, catalog, ["no-such-study"])
+    assert "no-such-study: no such scenario; known: escape-spiral-10w" in str(exc.value)
+
+
+def test_missing_catalog_row_fails_cli_with_exit_2(cli, data_copy):
+    write(data_copy, "bad-ref", GOOD.replace('propellant = "I2"', 'propellant = "Kr"'))
+    code, out, err = cli("solve", "bad-ref", "--catalog", data_copy)
+    assert code == 2
+    assert "bad-ref.toml:10: vehicle.propellant: expected a row of propellants.csv, got 'Kr'" in err
+
+
+def test_key_reference_documents_every_key():
+    rows = key_reference()
+    keys = {r["key"] for r in rows}
+    assert {"orbit.altitude_km", "strategy.power_W", "vehicle.n_storage_units", "choices.form_factors"} <= keys
+    assert all(r["doc"] for r in rows)
+    assert next(r for r in rows if r["key"] == "orbit.altitude_km")["unit"] == "km"
+
+
+def test_cli_scenarios_lists_descriptions(cli):
+    code, out, _ = cli("scenarios", "--format", "json")
+    import json
+
+    rows = json.loads(out)
+    assert code == 0 and {r["name"] for r in rows} >= {"escape-spiral-10w"}
+    assert all(r["description"] for r in rows)

@@ -1,0 +1,91 @@
+"""The solver layer runs the real IPOPT, HiGHS and MindtPy, and reports failures clearly."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyomo.environ as pyo
+import pytest
+
+from sizing import doctor, solvers
+from sizing.errors import SolverError
+
+pytestmark = pytest.mark.solver
+
+
+def test_ipopt_is_found_and_reports_version():
+    info = solvers.ipopt_info()
+    assert Path(info.path).is_file()
+    assert info.version[0].isdigit()
+    assert info.linear_solver in ("mumps", "ma27", "ma57", "ma86", "ma97", "pardiso")
+
+
+def test_doctor_solves_tiny_nlp_and_minlp():
+    rep = doctor.run()
+    assert rep["ok"], rep["checks"]
+    assert all(c["status"] == "optimal" for c in rep["checks"])
+
+
+def test_nlp_solution_and_log(tmp_path):
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(initialize=0.0)
+    m.y = pyo.Var(initialize=0.0)
+    m.c = pyo.Constraint(expr=m.x + m.y == 1)
+    m.o = pyo.Objective(expr=m.x**2 + 2 * m.y**2)
+    res = solvers.solve_nlp(m, name="t", log_dir=tmp_path)
+    assert res.status == "optimal" and res.iterations > 0
+    assert pyo.value(m.x) == pytest.approx(2 / 3, rel=1e-7)
+    assert Path(res.log_path).parent == tmp_path and "Ipopt" in Path(res.log_path).read_text()
+
+
+def test_infeasible_nlp_is_a_clear_error(tmp_path):
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(bounds=(0, 1), initialize=0.5)
+    m.c = pyo.Constraint(expr=m.x**2 >= 4)
+    m.o = pyo.Objective(expr=m.x)
+    res = solvers.solve_nlp(m, name="infeasible", log_dir=tmp_path)
+    assert res.status == "infeasible"
+    with pytest.raises(SolverError) as exc:
+        solvers.require_solution(res, "the test model")
+    text = str(exc.value)
+    assert "the test model did not solve" in text and "status: infeasible" in text and res.log_path in text
+
+
+def test_iteration_limit_is_reported(tmp_path):
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(initialize=-1.2)
+    m.y = pyo.Var(initialize=1.0)
+    m.o = pyo.Objective(expr=(1 - m.x) ** 2 + 100 * (m.y - m.x**2) ** 2)
+    res = solvers.solve_nlp(m, name="limit", max_iter=3, log_dir=tmp_path)
+    assert res.status == "error" and res.termination == "maxIterations"
+
+
+def test_milp_with_highs(tmp_path):
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(domain=pyo.NonNegativeIntegers)
+    m.y = pyo.Var(domain=pyo.NonNegativeIntegers)
+    m.c1 = pyo.Constraint(expr=2 * m.x + 2 * m.y <= 7)
+    m.o = pyo.Objective(expr=m.x + 1.5 * m.y, sense=pyo.maximize)
+    res = solvers.solve_lp(m, name="milp", log_dir=tmp_path)
+    assert res.status == "optimal"
+    assert (pyo.value(m.x), pyo.value(m.y)) == (0, 3)
+
+
+def test_minlp_with_mindtpy(tmp_path):
+    m, best = doctor.tiny_minlp()
+    res = solvers.solve_minlp(m, name="minlp", log_dir=tmp_path)
+    assert res.status == "optimal"
+    assert pyo.value(m.obj) == pytest.approx(best, rel=1e-6)
+    assert round(pyo.value(m.b)) == 1 and round(pyo.value(m.n)) == 0
+
+
+def test_missing_ipopt_is_a_clear_error(monkeypatch, tmp_path):
+    solvers.ipopt_path.cache_clear()
+    monkeypatch.setenv("PATH", str(tmp_path))
+    monkeypatch.setenv("SIZING_IPOPT", str(tmp_path / "nothing"))
+    monkeypatch.setattr(solvers, "LOCAL_IPOPT", tmp_path / "none")
+    try:
+        with pytest.raises(SolverError, match="no IPOPT executable found: run `make setup`"):
+            solvers.ipopt_path()
+    finally:
+        solvers.ipopt_path.cache_clear()
