@@ -49,18 +49,16 @@ def run() -> dict:
     out["ipopt"] = {"version": ip.version, "path": ip.path, "linear_solver": ip.linear_solver}
     out["highs"] = {"version": hi.version, "path": hi.path}
     checks = []
-    m, best = tiny_nlp()
-    r = solvers.solve_nlp(m, name="doctor-nlp")
-    val = pyo.value(m.obj) if r.ok else None
-    checks.append({"problem": "NLP (IPOPT): Rosenbrock on a disc", "status": r.status,
-                   "iterations": r.iterations, "objective": val, "expected": best,
-                   "ok": r.ok and abs(val - best) < 1e-6, "wall_s": round(r.wall_s, 3)})
-    m, best = tiny_minlp()
-    r = solvers.solve_minlp(m, name="doctor-minlp")
-    val = pyo.value(m.obj) if r.ok else None
-    checks.append({"problem": "MINLP (MindtPy OA: HiGHS + IPOPT)", "status": r.status,
-                   "iterations": r.iterations, "objective": val, "expected": best,
-                   "ok": r.ok and abs(val - best) < 1e-5, "wall_s": round(r.wall_s, 3)})
+    for problem, build, solve, tol in (
+        ("NLP (IPOPT): Rosenbrock on a disc", tiny_nlp, solvers.solve_nlp, 1e-6),
+        ("MINLP (MindtPy OA: HiGHS + IPOPT)", tiny_minlp, solvers.solve_minlp, 1e-5),
+    ):
+        m, best = build()
+        r = solve(m, name="doctor")
+        val = pyo.value(m.obj) if r.ok else None
+        checks.append({"problem": problem, "status": r.status, "iterations": r.iterations,
+                       "objective": val, "expected": best, "ok": r.ok and abs(val - best) < tol,
+                       "wall_s": round(r.wall_s, 3)})
     out["checks"] = checks
     out["ok"] = all(c["ok"] for c in checks)
     return out

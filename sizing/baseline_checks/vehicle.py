@@ -47,24 +47,22 @@ def _max_vol(ctx):
     return Outcome(ctx.catalog.form_factors["3U"].volume_usable_U, "form_factors.csv 3U usable volume")
 
 
-@check("veh.t1_allow_mass", "closed")
-def _allow_mass(ctx):
-    _, mass, _, _ = _t1(ctx)
-    limit = ctx.catalog.form_factors["3U"].mass_max_waiver_kg
-    return Outcome(limit - mass, (f"{limit:g} kg - {mass:.2f} kg (rows) = {limit - mass:.2f} kg; with the "
-                                  f"printed total, {limit:g} - 3.03 = {limit - 3.03:.2f} kg. The printed "
-                                  "3.68 kg follows from neither (it would need a 3.32 kg total)"),
-                   explained=True)
+def _allowance(quantity: str, unit: str, printed_total: float, printed_allowance: float):
+    """Table 1's allowance row: the limit minus the total, by the rows and by the printed total."""
+    def fn(ctx):
+        _, mass, vol, _ = _t1(ctx)
+        ff = ctx.catalog.form_factors["3U"]
+        limit, total = (ff.mass_max_waiver_kg, mass) if quantity == "mass" else (ff.volume_usable_U, vol)
+        return Outcome(limit - total, (
+            f"{limit:g} {unit} - {total:.2f} {unit} (rows) = {limit - total:.2f} {unit}; with the printed total, "
+            f"{limit:g} - {printed_total:g} = {limit - printed_total:.2f} {unit}. The printed "
+            f"{printed_allowance:g} {unit} follows from neither (it would need a "
+            f"{limit - printed_allowance:.2f} {unit} total)"), explained=True)
+    return fn
 
 
-@check("veh.t1_allow_volume", "closed")
-def _allow_volume(ctx):
-    _, _, vol, _ = _t1(ctx)
-    limit = ctx.catalog.form_factors["3U"].volume_usable_U
-    return Outcome(limit - vol, (f"{limit:g} U - {vol:.2f} U (rows) = {limit - vol:.2f} U; with the printed "
-                                 f"total, {limit:g} - 1.49 = {limit - 1.49:.2f} U. The printed 1.48 U "
-                                 "follows from neither (it would need a 1.80 U total)"),
-                   explained=True)
+check("veh.t1_allow_mass", "closed")(_allowance("mass", "kg", 3.03, 3.68))
+check("veh.t1_allow_volume", "closed")(_allowance("volume", "U", 1.49, 1.48))
 
 
 @check("con.t4_dry_mass", "closed")
