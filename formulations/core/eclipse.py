@@ -44,3 +44,49 @@ def radius_no_eclipse(beta_rad, R=R_EARTH):
     s = np.abs(np.sin(np.asarray(beta_rad, dtype=float)))
     with np.errstate(divide="ignore"):
         return np.where(s > 0, R / np.where(s > 0, s, 1.0), np.inf)
+
+
+def ellipse_eclipse_time(r_p, r_a, sun_pf, mu=MU_EARTH, R=R_EARTH, samples=2001):
+    """Time per revolution in the cylindrical shadow for elliptic orbits, s.
+
+    The orbit is sampled uniformly in eccentric anomaly (dense in time near perigee,
+    where the craft is fast); the shadow boundary is located by linear interpolation of
+    the signed distance to the shadow cylinder, and time follows from Kepler's equation.
+    For a circular orbit this reduces to :func:`eclipse_duration`.
+
+    Args:
+        r_p, r_a: perigee and apogee radius, m (arrays of the same shape, or scalars).
+        sun_pf: unit vector to the Sun in the perifocal frame (x to perigee, z along the
+            angular momentum), shape (3,) or (n, 3). ``(1, 0, 0)`` puts the Sun over
+            perigee, so the apogee side is in shadow: the worst case at beta 0.
+    """
+    r_p = np.atleast_1d(np.asarray(r_p, dtype=float))
+    r_a = np.atleast_1d(np.asarray(r_a, dtype=float))
+    s = np.asarray(sun_pf, dtype=float)
+    s = np.broadcast_to(s / np.linalg.norm(s, axis=-1, keepdims=True), r_p.shape + (3,))
+    a = 0.5 * (r_p + r_a)
+    e = (r_a - r_p) / (r_a + r_p)
+    E = np.linspace(0.0, 2.0 * np.pi, samples)
+    cosE, sinE = np.cos(E)[None, :], np.sin(E)[None, :]
+    x = a[:, None] * (cosE - e[:, None])
+    y = a[:, None] * np.sqrt(1.0 - e[:, None] ** 2) * sinE
+    along = x * s[:, 0:1] + y * s[:, 1:2]
+    # Squared distance from the Sun line: |r|^2 - (r.s)^2 (z = 0 in the orbit plane).
+    perp2 = x**2 + y**2 - along**2
+    # Signed shadow function: > 0 inside (behind the Earth and within R of the axis).
+    g = np.where(along < 0.0, R - np.sqrt(np.maximum(perp2, 0.0)), -np.abs(along) - R)
+    M = E[None, :] - e[:, None] * sinE
+    dM = np.diff(M, axis=1)
+    g0, g1 = g[:, :-1], g[:, 1:]
+    inside = np.where((g0 > 0) & (g1 > 0), 1.0, 0.0)
+    cross = (g0 > 0) != (g1 > 0)
+    frac = np.where(cross, np.where(g0 > 0, g0, g1) / np.where(cross, np.abs(g0 - g1), 1.0), 0.0)
+    shadow_M = np.sum(dM * (inside + frac), axis=1)
+    n = np.sqrt(mu / a**3)
+    return shadow_M / n
+
+
+def sun_perifocal_worst(beta_rad=0.0):
+    """Sun direction in the perifocal frame that shades the apogee side most at a beta:
+    the Sun's in-plane projection over perigee, tilted out of the plane by beta."""
+    return np.array([np.cos(beta_rad), 0.0, np.sin(beta_rad)])
