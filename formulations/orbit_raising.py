@@ -20,7 +20,10 @@ where the Sun is, and the study updates them from the solved trajectory and re-s
 unless a sizing study frees it.
 
 Expressions for objectives: ``T_escape`` (s; last burn time plus the coast to apogee),
-``m_prop`` (kg). :func:`initialize` loads a forward simulation
+``m_prop`` (kg), ``burn_time`` (s). Where only Eq. 8 binds, power and duration enter
+through their product alone, so the split is not unique; objectives add
+``BURN_TIE_BREAK * burn_time`` to prefer the shortest burns, which the idealization of
+short burns centred at perigee assumes (it changes the time by under 0.01 %). :func:`initialize` loads a forward simulation
 (:func:`formulations.core.perigee.simulate_greedy`).
 """
 
@@ -56,6 +59,9 @@ class PerigeeBlockConfig:
         if len(self.t_e) != self.n_orbits:
             raise ValueError(f"t_e has {len(self.t_e)} entries for {self.n_orbits} orbits")
 
+
+BURN_TIE_BREAK = 1e-3
+"""Weight of the total burn time added to objectives to pick the shortest burns, -."""
 
 # Nominal magnitudes: the scaling factor of each quantity is 1 / nominal.
 _NOMINAL = {"p": 100.0, "tau": 1e3, "m": 1.0, "v": 1e4, "r_a": 1e7, "P": 1e4, "n_units": 10.0,
@@ -141,6 +147,7 @@ def build(b: pyo.Block, cfg: PerigeeBlockConfig) -> None:
 
     # ---------------------------------------------------------------- objectives' terms
     b.m_prop = pyo.Expression(expr=b.m[0] - b.m[N], doc="propellant used, kg")
+    b.burn_time = pyo.Expression(expr=sum(b.tau[k] for k in b.K), doc="total burn time, s")
 
     # ---------------------------------------------------------------- scaling
     b.scaling_factor = pyo.Suffix(direction=pyo.Suffix.EXPORT)

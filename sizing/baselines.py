@@ -98,11 +98,23 @@ class Context:
 
     catalog: Catalog
     memo: dict[str, Any] = field(default_factory=dict)
+    results: dict[str, Any] = field(default_factory=dict)
+    """Study results by scenario name (the report passes its own, so nothing is solved twice)."""
 
     def cached(self, key: str, make: Callable[[], Any]) -> Any:
         if key not in self.memo:
             self.memo[key] = make()
         return self.memo[key]
+
+    def study(self, name: str):
+        """The result of a shipped scenario of the catalog folder, solved once."""
+        if name not in self.results:
+            from sizing import studies
+            from sizing.scenario import load_scenarios
+
+            (scn,) = load_scenarios(self.catalog.root, self.catalog, [name])
+            self.results[name] = studies.run(scn, self.catalog)
+        return self.results[name]
 
 
 def parse_paper(value: str) -> float | tuple[float, float] | str:

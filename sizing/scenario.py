@@ -63,7 +63,8 @@ class Orbit:
     sun_synchronous: bool = spec(False, kind="bool",
                                  doc="sun-synchronous: beta follows the year (seed 000 Fig. 12)")
     eclipse: str = spec("beta", kind="enum", choices=ECLIPSE_MODELS,
-                        doc="worst-case (beta 0), beta (fixed beta_deg), ephemeris (Sun through the year)")
+                        doc="worst-case (beta 0, apogee in shadow), beta (fixed beta_deg, apogee on the "
+                            "night side), ephemeris (Sun through the year)")
     start_date: str = spec("2015-03-20", kind="date", doc="mission start date (ISO), for the ephemeris")
     target_radius_km: float = spec(925000.0, kind="float", unit="km", positive=True,
                                    doc="escape target: apogee (or radius) to reach; Earth SOI of seed 000")
@@ -85,6 +86,8 @@ class Vehicle:
     n_storage_units: int = spec(0, kind="int", lo=0, hi=400, doc="extra storage units carried")
     bus_battery_Wh: float = spec(25.0, kind="float", unit="W h", lo=0.0,
                                  doc="bus battery energy (XB1: 25 W h, seed 000 Sec II.B)")
+    battery_fade: bool = spec(True, kind="bool",
+                              doc="Li-ion capacity fades with cycles (Eq. 11); seed 000 Sec IV.C treats it as constant")
     m0_kg: float = spec(0.0, kind="float", unit="kg", lo=0.0,
                         doc="initial mass; 0 = dry mass from components + storage + propellant")
     propellant_kg: float = spec(0.0, kind="float", unit="kg", lo=0.0,
@@ -102,6 +105,8 @@ class Strategy:
                                  doc="constant thrust at the largest power the energy constraints allow each orbit")
     pointing_error_deg: float = spec(0.0, kind="float", unit="deg", lo=0.0, hi=89.0,
                                      doc="thrust pointing error (cos loss)")
+    max_burn_min: float = spec(180.0, kind="float", unit="min", positive=True,
+                               doc="longest perigee burn")
 
 
 @dataclass(frozen=True)

@@ -98,3 +98,68 @@ def per_orbit(sp: Spiral, mu=MU_EARTH) -> dict[str, np.ndarray]:
     m = np.interp(k, revs, sp.m)
     r = np.interp(k, revs, sp.r)
     return {"orbit": k, "t": t, "r": r, "m": m, "period": 2.0 * np.pi * np.sqrt(r**3 / mu)}
+
+
+LIMITS = ("thruster maximum", "energy balance (Eq. 8)", "battery depth of discharge (Eq. 10)")
+
+
+def battery_limited_spiral(r0, rf, m0, delta, isp_s, p_min, p_max, p_solar, p_bus, capacity,
+                           eclipse, cos_loss=1.0, mu=MU_EARTH, max_orbits=100_000):
+    """Constant thrust at the largest power each orbit allows (seed 000 Sec IV.C).
+
+    Orbit by orbit, the thrust power is the largest that the energy balance with thrust
+    all orbit (Eq. 8) and the eclipse flown on the battery (Eq. 10) allow, capped by the
+    thruster; the orbit stays near-circular and the circular speed falls by the rocket
+    equation's delta-V over the orbit (Eq. 1). The period is taken at mid-orbit.
+
+    Args:
+        capacity: ``capacity(k)``, usable battery energy at cycle k, J.
+        eclipse: ``eclipse(r)``, shadow time of the circular orbit of radius r, s.
+
+    Returns:
+        Per-orbit arrays ``t`` (s, start), ``r`` (m, start), ``m`` (kg, start), ``p`` (W),
+        ``P`` (s, time flown this orbit), ``t_e``, ``e_b``, ``limit`` (index into LIMITS),
+        and ``T`` (escape time, s).
+
+    Raises:
+        ValueError: when an orbit allows less than ``p_min`` (no constant thrust possible).
+    """
+    from formulations.core.energy import max_constant_power
+    from formulations.core.orbits import period
+
+    c = float(exhaust_velocity(isp_s)) * cos_loss
+    v_f = float(circular_velocity(rf, mu))
+    r, m, t = float(r0), float(m0), 0.0
+    rows = {k: [] for k in ("t", "r", "m", "p", "P", "t_e", "e_b", "limit")}
+    for k in range(1, max_orbits + 1):
+        P = float(period(r, mu))
+        t_e = float(eclipse(r))
+        e_b = float(capacity(k))
+        caps = (p_max, p_solar * (P - t_e) / P - p_bus,
+                e_b / t_e - p_bus if t_e > 0 else np.inf)
+        p = float(max_constant_power(e_b, p_solar, p_bus, P - t_e, t_e, p_max))
+        if p < p_min:
+            raise ValueError(f"orbit {k}: the largest constant thrust the energy constraints allow "
+                             f"({p:.3g} W) is below the thruster minimum {p_min:g} W "
+                             f"({LIMITS[int(np.argmin(caps))]} binds)")
+        v = float(circular_velocity(r, mu))
+        mdot = delta * p
+        # Mid-orbit period: one fixed-point step on the radius reached halfway.
+        v_half = v - c * np.log(m / (m - mdot * P / 2))
+        P = float(period(mu / v_half**2, mu))
+        m_end = m - mdot * P
+        v_end = v - c * np.log(m / m_end)
+        done = v_end <= v_f
+        if done:
+            m_end = m * np.exp(-(v - v_f) / c)
+            P = (m - m_end) / mdot
+        for key, val in zip(rows, (t, r, m, p, P, t_e, e_b, int(np.argmin(caps)))):
+            rows[key].append(val)
+        t += P
+        if done:
+            out = {key: np.asarray(val) for key, val in rows.items()}
+            out["T"], out["m_f"] = t, m_end
+            return out
+        r, m = mu / v_end**2, m_end
+    raise ValueError(f"target not reached in {max_orbits} orbits")
+

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from formulations.core import constants as K
-from formulations.core.eclipse import beta_no_eclipse
+from formulations.core.eclipse import beta_no_eclipse, radius_no_eclipse
 from formulations.core.spiral import spiral, spiral_dv
 from sizing.baselines import Context, Outcome, check, pending
 
@@ -200,12 +200,202 @@ def _bus_batt(ctx):
     return Outcome(Vehicle().bus_battery_Wh, "scenario default vehicle.bus_battery_Wh")
 
 
-pending("issue 3 (Earth escape)",
-        "esc.no_eclipse_alt_beta0", "esc.sso_beta60_days", "esc.sso_beta60_alt",
-        "esc.batt25_years", "esc.batt25_m0", "esc.batt25_mf", "esc.batt85_years", "esc.batt85_m0",
-        "esc.batt85_mf", "esc.perigee28_days", "esc.perigee28_orbits", "esc.perigee28_prop",
-        "esc.perigee28_prop_volume", "esc.perigee28_total_volume", "esc.perigee28_total_mass",
-        "esc.t4_perigee_thrust_minutes_max", "esc.t4_perigee_power_min",
-        "esc.t4_perigee_prop_batt_mass", "esc.t4_perigee_prop_batt_volume",
-        "esc.t4_const_prop_batt_volume", "esc.t4_dose_const_10w", "esc.t4_dose_const_25w",
-        "esc.t4_dose_perigee", "esc.solar_proton_dose")
+# ----------------------------------------------------------------- eclipses (Sec IV.B, IV.D)
+
+
+@check("esc.sso_beta60_alt", "closed")
+def _sso_alt(ctx):
+    r = float(radius_no_eclipse(np.radians(60.0)))
+    return Outcome((r - K.R_EARTH) / 1e3, "R_E / sin(60 deg) - R_E: the lowest circular orbit without eclipse")
+
+
+@check("esc.sso_beta60_days", "closed")
+def _sso_days(ctx):
+    perf = _cat(ctx)
+    r1 = float(radius_no_eclipse(np.radians(60.0)))
+    sp = spiral(R0, r1, 5.0, perf.delta_kg_per_J, 10, perf.isp_s, samples=3)
+    delta_31 = sp.propellant / (31 * K.DAY * 10)
+    return Outcome(sp.t_f / K.DAY, (
+        f"10 W spiral from 500 km to the no-eclipse radius ({(r1 - K.R_EARTH) / 1e3:.0f} km altitude), m0 5 kg "
+        f"(Fig. 10): dV {sp.dv:.0f} m/s, {sp.propellant * 1e3:.0f} g, {sp.t_f / K.DAY:.1f} d. 31 d would need "
+        f"delta = {delta_31 * 1e6:.4f} mg/(W s), {delta_31 / perf.delta_kg_per_J:.2f} of the stated value; "
+        "thrusting only in sunlight (23 % eclipse at beta 60) gives 19.7 d, still short of 31"),
+        explained=True)
+
+
+@check("esc.no_eclipse_alt_beta0", "closed")
+def _no_eclipse_beta0(ctx):
+    umbra = K.R_EARTH * K.AU / (6.957e8 - K.R_EARTH)  # apex of the Earth's umbra cone
+    return Outcome((umbra - K.R_EARTH) / 1e3, (
+        "the paper gives a lower bound ('greater than 100,000 km'). At beta 0 a cylindrical shadow never ends; "
+        f"the conical umbra ends {(umbra - K.R_EARTH) / 1e3:,.0f} km up, beyond the SOI: consistent with the "
+        "bound, and eclipses last the whole escape"), explained=umbra - K.R_EARTH > 100_000e3)
+
+
+# ----------------------------------------------------------------- battery-limited constant thrust
+
+
+def _battery_case(name, key, paper_years=None):
+    def fn(ctx):
+        res = ctx.study(name)
+        s = res.summary
+        if key == "escape_years":
+            note = (f"largest feasible constant power each orbit (Eqs. 8, 10), beta 0, cylindrical shadow, "
+                    f"{s['orbits_limited_by']['energy balance (Eq. 8)']} orbits limited by Eq. 8 and "
+                    f"{s['orbits_limited_by']['battery depth of discharge (Eq. 10)']} by Eq. 10")
+            if s["battery_limited_from_years"] is not None:
+                note += f", the battery binding from {s['battery_limited_from_years']:.2f} yr (paper: after 0.3 yr)"
+            explained = False
+            if name == "escape-battery-25wh":
+                lo, hi = _battery_with_eclipse_cutoff(ctx, res, 100e6), _battery_with_eclipse_cutoff(ctx, res, 200e6)
+                note += (f". The cylindrical shadow never ends at beta 0, so the eclipse grows to "
+                         f"{res.schedule['eclipse_s'][-1] / 3600:.1f} h near the SOI and Eq. 10 throttles the thrust "
+                         f"to {s['power_min_W']:.1f} W. Taking the paper's statement that eclipses vanish above "
+                         f"100,000 km (Sec IV.B) instead gives {lo:.3f} yr, above 200,000 km {hi:.3f} yr: "
+                         f"the paper's {paper_years} yr lies between")
+                explained = lo < paper_years < hi
+            return Outcome(s["escape_years"], note, explained)
+        return Outcome(s[key], f"scenario {name}")
+    return fn
+
+
+def _battery_with_eclipse_cutoff(ctx, res, cutoff_alt):
+    from formulations.core.eclipse import eclipse_duration
+    from formulations.core.spiral import battery_limited_spiral
+
+    s = res.summary
+    e = s["storage_Wh"] * K.WH
+    run = battery_limited_spiral(R0, K.R_SOI, s["m0_kg"], _cat(ctx).delta_kg_per_J, _cat(ctx).isp_s, 3, 300, 30, 3,
+                                 lambda k: e, lambda r: eclipse_duration(r, 0.0) if r - K.R_EARTH < cutoff_alt else 0.0)
+    return run["T"] / K.YEAR
+
+
+check("esc.batt25_years", "simulated")(_battery_case("escape-battery-25wh", "escape_years", 0.51))
+check("esc.batt25_m0", "input")(_battery_case("escape-battery-25wh", "m0_kg"))
+check("esc.batt25_mf", "simulated")(_battery_case("escape-battery-25wh", "mf_kg"))
+check("esc.batt85_years", "simulated")(_battery_case("escape-battery-85wh", "escape_years", 0.45))
+check("esc.batt85_m0", "input")(_battery_case("escape-battery-85wh", "m0_kg"))
+check("esc.batt85_mf", "simulated")(_battery_case("escape-battery-85wh", "mf_kg"))
+
+
+# ----------------------------------------------------------------- perigee thrusting, 28 cells
+
+
+P28 = "escape-perigee-28cells"
+
+
+def perigee_dv_bound(r_p=R0, r_target=K.R_SOI):
+    """Smallest delta-V that reaches the target apogee from the circular orbit, m/s.
+
+    A single tangential impulse at perigee is the two-body minimum for raising the apogee
+    from a circular orbit; finite burns only add gravity losses.
+    """
+    from formulations.core.orbits import circular_velocity, perigee_velocity
+
+    return float(perigee_velocity(r_p, r_target) - circular_velocity(r_p))
+
+
+@check("esc.perigee28_days", "simulated")
+def _p28_days(ctx):
+    r = ctx.study(P28)
+    s = r.summary
+    v = r.sections["validation"]
+    return Outcome(s["escape_days"], (
+        f"minimum-time NLP, {s['orbits']} burns (the smallest feasible number), to apogee at the SOI; "
+        f"{s['escape_days_full_last_orbit']:.1f} d counting the whole last orbit. The forward policy (largest "
+        f"burn every orbit) takes {s['greedy_escape_days']:.1f} d. Re-flown with finite burns: "
+        f"{v['escape_days']:.1f} d ({v['time_rel_diff'] * 100:+.1f} %, {v['extra_burns']} extra burns)"))
+
+
+@check("esc.perigee28_orbits", "simulated")
+def _p28_orbits(ctx):
+    s = ctx.study(P28).summary
+    return Outcome(s["orbits"], "burns (= battery cycles) of the minimum-time solution, from the solve")
+
+
+@check("esc.perigee28_prop", "simulated")
+def _p28_prop(ctx):
+    s = ctx.study(P28).summary
+    c = _cat(ctx).isp_s * K.G0
+    dv = perigee_dv_bound()
+    bound = s["m0_kg"] * (1 - np.exp(-dv / c))
+    implied = -c * np.log(1 - 1.35 / s["m0_kg"])
+    return Outcome(s["propellant_kg"], (
+        f"impulsive perigee burns need dV = v_p(r_p, r_SOI) - v_c(r_p) = {dv:.0f} m/s whatever the schedule, a "
+        f"two-body lower bound, so m0 {s['m0_kg']} kg needs at least {bound:.3f} kg. The paper's 1.35 kg gives "
+        f"only {implied:.0f} m/s, {(1 - implied / dv) * 100:.0f} % short of the bound"),
+        explained=1.35 < bound)
+
+
+@check("esc.perigee28_prop_volume", "simulated")
+def _p28_pvol(ctx):
+    s = ctx.study(P28).summary
+    rho = ctx.catalog.propellants["I2"].density_kg_m3
+    return Outcome(s["propellant_volume_U"], (
+        f"{s['propellant_kg']:.3f} kg at {rho:g} kg/m3; the paper's 0.27 U is 1.35 kg at 5000 kg/m3, and "
+        f"its 1.35 kg violates the delta-V bound (see esc.perigee28_prop)"),
+        explained=s["propellant_kg"] > 1.35)
+
+
+@check("esc.perigee28_total_volume", "simulated")
+def _p28_tvol(ctx):
+    r = ctx.study(P28)
+    b = r.sections["budgets"]["volume_U"]
+    s = r.summary
+    base = b["used"] - s["storage_volume_U"] - s["propellant_volume_U"]
+    return Outcome(b["used"], (
+        f"Table 1 rows {base:.2f} U + 28 cells {s['storage_volume_U']:.2f} U + propellant "
+        f"{s['propellant_volume_U']:.3f} U = {b['used']:.2f} U, over the 3.28 U of a 3U by {-b['margin']:.2f} U. "
+        f"The paper's 2.88 U adds 1.12 U and 0.27 U to its printed 1.49 U, which is not the sum of its rows "
+        f"(veh.t1_total_volume)"), explained=abs(base - 1.99) < 1e-6)
+
+
+@check("esc.perigee28_total_mass", "simulated")
+def _p28_tmass(ctx):
+    r = ctx.study(P28)
+    b = r.sections["budgets"]["mass_kg"]
+    s = r.summary
+    return Outcome(b["used"], (
+        f"Table 1 rows 3.42 kg + 28 cells 1.40 kg + {s['propellant_kg']:.3f} kg of propellant = {b['used']:.2f} kg; "
+        f"the paper's 5.78 kg is 3.03 + 1.40 + 1.35, its printed Table 1 total and its propellant below the "
+        f"delta-V bound. The trajectory flies the paper's m0 of 5.78 kg"), explained=True)
+
+
+@check("esc.t4_perigee_thrust_minutes_max", "simulated")
+def _t4_burn(ctx):
+    s = ctx.study(P28).summary
+    return Outcome(s["burn_min_max"], f"longest burn of the 28-cell solution (shortest {s['burn_min_min']:.1f} min)")
+
+
+@check("esc.t4_perigee_power_min", "simulated")
+def _t4_pmin(ctx):
+    s = ctx.study(P28).summary
+    return Outcome(s["power_W_min"], (
+        f"lowest power of the 28-cell solution ({s['power_W_max']:.0f} W at most). Where only the energy balance "
+        "(Eq. 8) binds, burn power and duration enter through their product alone, so any power with the same "
+        "energy gives the same escape time: the paper's 50 W is one member of that family; the suite breaks "
+        "the tie toward the shortest burn, as the short-burn idealization assumes"), explained=True)
+
+
+@check("esc.t4_perigee_prop_batt_mass", "simulated")
+def _t4_pb_mass(ctx):
+    s = ctx.study(P28).summary
+    cells = s["n_storage_units"] * ctx.catalog.energy_storage["18650 Li-ion"].mass_kg
+    return Outcome(s["propellant_kg"] + cells, f"propellant {s['propellant_kg']:.3f} kg + 28 cells {cells:.2f} kg")
+
+
+@check("esc.t4_perigee_prop_batt_volume", "simulated")
+def _t4_pb_vol(ctx):
+    s = ctx.study(P28).summary
+    return Outcome(s["propellant_volume_U"] + s["storage_volume_U"], "propellant volume + 28 cells")
+
+
+@check("esc.t4_const_prop_batt_volume", "simulated")
+def _t4_c_vol(ctx):
+    s = ctx.study("escape-spiral-10w").summary
+    rho = ctx.catalog.propellants["I2"].density_kg_m3
+    return Outcome(s["propellant_kg"] / rho / 1e-3, "spiral propellant volume, no extra cells")
+
+
+pending("issue 3 (radiation: AE8/AP8 + SHIELDOSE-2)",
+        "esc.t4_dose_const_10w", "esc.t4_dose_const_25w", "esc.t4_dose_perigee", "esc.solar_proton_dose")

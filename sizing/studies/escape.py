@@ -1,8 +1,10 @@
-"""Earth-escape studies of seed 000: constant-thrust spirals (and, later, perigee thrusting).
+"""Earth-escape studies of seed 000: constant-thrust spirals, battery-limited constant
+thrust, and optimal perigee thrusting.
 
-The constant-thrust spiral is closed-form (:mod:`formulations.core.spiral`); this module
-assembles the vehicle, runs it, checks the energy constraints of every orbit along the
-way (Eqs. 8 and 10 of seed 000, with Eq. 11 battery fade) and writes the result document.
+Each solver assembles the vehicle from the catalog, builds the physical problem from
+:mod:`formulations.core`, solves it, checks the vehicle budgets (mass, volume, power)
+and the energy constraints, and writes the result document. An infeasible design is a
+result with status ``infeasible`` naming each broken constraint and by how much.
 """
 
 from __future__ import annotations
@@ -12,112 +14,295 @@ import time
 import numpy as np
 
 from formulations.core import constants as K
-from formulations.core.eclipse import eclipse_duration
-from formulations.core.energy import degradation_factor
+from formulations.core.eclipse import eclipse_duration, ellipse_eclipse_time, sun_perifocal_worst
+from formulations.core.orbits import circular_velocity, perigee_velocity
+from formulations.core.perigee import PerigeeProblem, Storage
 from formulations.core.propulsion import exhaust_velocity
-from formulations.core.spiral import per_orbit, spiral
-from sizing.catalog import Catalog
+from formulations.core.spiral import LIMITS, battery_limited_spiral, per_orbit, spiral
+from sizing.catalog import Catalog, EnergyStorage
 from sizing.results import Binding, StudyResult
 from sizing.scenario import Scenario
+from sizing.studies import perigee as perigee_solver
+from sizing.validate import validate_perigee, validate_spiral
 from sizing.vehicle import Vehicle, assemble
 
 
-def battery_capacity(veh: Vehicle, cycles):
-    """Usable storage after ``cycles`` full cycles, J: bus battery plus extra units.
+# --------------------------------------------------------------------------- shared pieces
 
-    The bus battery is a Li-ion pack and fades with the Eq. 11 shape of the catalog's
-    Li-ion cell (read normalized, :func:`formulations.core.energy.degradation_factor`);
-    units without degradation data (ultracapacitors) keep their capacity.
-    """
-    def fade(unit):
-        if unit is None or not unit.degrades:
-            return 1.0
-        return degradation_factor(cycles, unit.deg_A_J, unit.deg_B_per_cycle, unit.deg_C_J)
 
-    return veh.bus_battery_J * fade(veh.bus_cell) + veh.storage_energy_J * fade(veh.storage)
+def _fade(unit: EnergyStorage | None, enabled: bool):
+    if not enabled or unit is None or not unit.degrades:
+        return None
+    return (unit.deg_A_J, unit.deg_B_per_cycle, unit.deg_C_J)
+
+
+def storage_of(scn: Scenario, veh: Vehicle) -> Storage:
+    """The battery: bus pack (fading like the catalog's Li-ion cell) plus extra units."""
+    on = scn.vehicle.battery_fade
+    return Storage(bus_J=veh.bus_battery_J, unit_J=veh.storage.energy_J, n_units=veh.n_storage,
+                   bus_fade=_fade(veh.bus_cell, on), units_fade=_fade(veh.storage, on))
+
+
+def beta_of(scn: Scenario) -> float:
+    """Beta angle the eclipse model uses, rad."""
+    return 0.0 if scn.orbit.eclipse == "worst-case" else np.radians(scn.orbit.beta_deg)
+
+
+def circular_eclipse(scn: Scenario):
+    beta = beta_of(scn)
+    return lambda r: eclipse_duration(r, beta)
+
+
+def ellipse_eclipse(scn: Scenario, samples: int = 721):
+    """Eclipse of an elliptic orbit: at the scenario's beta, the apogee on the night side
+    (the worst in-plane orientation; at beta 0 the paper's worst case)."""
+    if scn.orbit.eclipse == "ephemeris":
+        raise NotImplementedError("eclipse = 'ephemeris' for elliptic orbits is not implemented yet")
+    sun = sun_perifocal_worst(beta_of(scn))
+    return lambda r_p, r_a, t: ellipse_eclipse_time(r_p, r_a, sun, samples=samples)
+
+
+def useful_exhaust_velocity(scn: Scenario, veh: Vehicle) -> float:
+    return float(exhaust_velocity(veh.performance.isp_s)) * np.cos(np.radians(scn.strategy.pointing_error_deg))
 
 
 def initial_mass(scn: Scenario, veh: Vehicle, dv: float) -> tuple[float, float]:
-    """(m0, propellant loaded), kg: the scenario's m0 if given, else dry + propellant."""
-    c = float(exhaust_velocity(veh.performance.isp_s)) * np.cos(np.radians(scn.strategy.pointing_error_deg))
+    """(m0, propellant loaded), kg: the scenario's m0 if given, else dry + propellant,
+    with the propellant the delta-V needs when the scenario does not load a quantity."""
+    c = useful_exhaust_velocity(scn, veh)
     if scn.vehicle.m0_kg > 0:
         m0 = scn.vehicle.m0_kg
-        m_prop = scn.vehicle.propellant_kg or m0 * (1 - np.exp(-dv / c))
-        return m0, m_prop
+        return m0, scn.vehicle.propellant_kg or m0 * (1 - np.exp(-dv / c))
     if scn.vehicle.propellant_kg > 0:
         return veh.dry_mass_kg + scn.vehicle.propellant_kg, scn.vehicle.propellant_kg
     m0 = veh.dry_mass_kg * np.exp(dv / c)
     return m0, m0 - veh.dry_mass_kg
 
 
+def budgets(veh: Vehicle, m_prop: float, p_peak: float) -> dict[str, dict[str, float]]:
+    """Mass, volume and power budgets of the vehicle built from the catalog.
+
+    Mass and volume: the catalog rows + storage units + the propellant the mission uses
+    (its volume at the propellant's storage density); power: peak thrust power against
+    the thruster's range.
+    """
+    def entry(used, limit):
+        return {"used": float(used), "limit": float(limit), "margin": float(limit - used)}
+
+    return {
+        "mass_kg": entry(veh.dry_mass_kg + m_prop, veh.mass_limit_kg),
+        "volume_U": entry(veh.dry_volume_U + veh.propellant_volume_U(m_prop), veh.form_factor.volume_usable_U),
+        "power_W": entry(p_peak, veh.thruster.power_range_W[1]),
+    }
+
+
+def budget_bindings(scn: Scenario, veh: Vehicle, b: dict) -> list[Binding]:
+    ff = f"{veh.form_factor.name}"
+    out = []
+    if b["mass_kg"]["margin"] < -1e-9:
+        out.append(Binding(f"mass ({ff}, {scn.vehicle.mass_limit} limit)", b["mass_kg"]["used"],
+                           b["mass_kg"]["limit"], "kg"))
+    if b["volume_U"]["margin"] < -1e-9:
+        out.append(Binding(f"volume ({ff})", b["volume_U"]["used"], b["volume_U"]["limit"], "U"))
+    if b["power_W"]["margin"] < -1e-9:
+        out.append(Binding("thrust power range", b["power_W"]["used"], b["power_W"]["limit"], "W"))
+    return out
+
+
+def _result(scn, status, summary, schedule, binding, extra=None, artifacts=None, t0=0.0):
+    sections = dict(extra or {})
+    return StudyResult(scn.name, "escape", status, summary, schedule, sections=sections, binding=binding,
+                       message="; ".join(b.describe() for b in binding), wall_s=time.perf_counter() - t0,
+                       artifacts=artifacts or {})
+
+
+def _infeasible(scn, reason: str, t0: float) -> StudyResult:
+    return StudyResult(scn.name, "escape", "infeasible", {"strategy": scn.strategy.kind}, message=reason,
+                       wall_s=time.perf_counter() - t0)
+
+
+def _geometry(scn):
+    r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
+    return r0, scn.orbit.target_radius_km * 1e3
+
+
+# --------------------------------------------------------------------------- constant thrust
+
+
 def solve_spiral(scn: Scenario, cat: Catalog) -> StudyResult:
-    """Constant-thrust tangential spiral at the scenario's power."""
+    """Constant-thrust tangential spiral at the scenario's power, with the energy
+    constraints of every orbit checked along the way (Eqs. 8 and 10)."""
     t0 = time.perf_counter()
     veh = assemble(scn, cat)
     p = scn.strategy.power_W
-    lo, hi = veh.thruster.power_range_W
-    r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
-    rf = scn.orbit.target_radius_km * 1e3
+    r0, rf = _geometry(scn)
     err = np.radians(scn.strategy.pointing_error_deg)
-    dv_nominal = float(np.sqrt(K.MU_EARTH / r0) - np.sqrt(K.MU_EARTH / rf))
-    m0, m_prop = initial_mass(scn, veh, dv_nominal)
+    dv = float(circular_velocity(r0) - circular_velocity(rf))
+    m0, m_prop = initial_mass(scn, veh, dv)
     sp = spiral(r0, rf, m0, veh.performance.delta_kg_per_J, p, veh.performance.isp_s, err)
     rows = per_orbit(sp)
-    beta = np.radians(0.0 if scn.orbit.eclipse == "worst-case" else scn.orbit.beta_deg)
-    t_e = eclipse_duration(rows["r"], beta)
+    t_e = circular_eclipse(scn)(rows["r"])
     t_s = rows["period"] - t_e
-    e_b = battery_capacity(veh, rows["orbit"])
+    e_b = storage_of(scn, veh).capacity(rows["orbit"])
     p_n, p_s = scn.power.bus_W, scn.power.solar_W
-    # Eq. 8 with thrust all orbit, and Eq. 10: the eclipse is flown on the battery.
-    balance = p_s * t_s - (p + p_n) * (t_s + t_e)
-    eclipse_draw = (p + p_n) * t_e
     binding: list[Binding] = []
     orbit = rows["orbit"]
     for name, used, limit in (
         ("energy balance (Eq. 8)", (p + p_n) * (t_s + t_e), p_s * t_s),
-        ("battery depth of discharge (Eq. 10)", eclipse_draw, e_b),
+        ("battery depth of discharge (Eq. 10)", (p + p_n) * t_e, e_b),
     ):
         bad = np.flatnonzero(used > limit * (1 + 1e-12))
         if bad.size:
             k = bad[np.argmax((used - limit)[bad])]
             binding.append(Binding(name, float(used[k]), float(limit[k]), "J",
                                    f"from orbit {int(orbit[bad[0]])}, worst at orbit {int(orbit[k])}"))
-    if not lo <= p <= hi:
-        binding.append(Binding("thrust power range", p, hi if p > hi else lo, "W"))
+    lo, hi = veh.thruster.power_range_W
+    if p < lo:
+        binding.append(Binding("thrust power range (minimum)", lo, p, "W"))
     if m_prop + 1e-9 < sp.propellant:
         binding.append(Binding("propellant", sp.propellant, m_prop, "kg"))
-    m_total = m0
-    if m_total > veh.mass_limit_kg:
-        binding.append(Binding(f"mass ({veh.form_factor.name}, {scn.vehicle.mass_limit})", m_total,
-                               veh.mass_limit_kg, "kg"))
-    status = "infeasible" if binding else "optimal"
-    n = len(rows["orbit"])
+    bud = budgets(veh, sp.propellant, p)
+    binding += budget_bindings(scn, veh, bud)
     schedule = {
-        "orbit": rows["orbit"], "t_s": rows["t"], "power_W": np.where(rows["orbit"] > 0, p, 0.0),
-        "duration_s": np.where(rows["orbit"] > 0, rows["period"], 0.0),
-        "r_p_m": rows["r"], "r_a_m": rows["r"], "mass_kg": rows["m"], "battery_J": e_b,
-        "eclipse_s": t_e, "sun_s": t_s,
+        "orbit": orbit, "t_s": rows["t"], "power_W": np.where(orbit > 0, p, 0.0),
+        "duration_s": np.where(orbit > 0, rows["period"], 0.0), "r_p_m": rows["r"], "r_a_m": rows["r"],
+        "mass_kg": rows["m"], "battery_J": e_b, "eclipse_s": t_e, "sun_s": t_s,
     }
-    assert all(len(v) == n for v in schedule.values())
     summary = {
-        "strategy": "constant", "power_W": p, "dv_kms": sp.dv / 1e3,
-        "escape_days": sp.t_f / K.DAY, "orbits": sp.orbits, "propellant_kg": sp.propellant,
-        "m0_kg": m0, "mf_kg": sp.m_f, "dose_krad": None,
-        "min_energy_balance_J": float(balance.min()),
-        "min_battery_margin_J": float((e_b - eclipse_draw).min()),
-        "beta_deg": float(np.degrees(beta)),
+        "strategy": "constant", "power_W": p, "dv_kms": sp.dv / 1e3, "escape_days": sp.t_f / K.DAY,
+        "orbits": sp.orbits, "propellant_kg": sp.propellant, "m0_kg": m0, "mf_kg": sp.m_f, "dose_krad": None,
+        "beta_deg": float(np.degrees(beta_of(scn))),
     }
-    msg = "; ".join(b.describe() for b in binding)
-    return StudyResult(scn.name, "escape", status, summary, schedule, binding=binding,
-                       message=msg, wall_s=time.perf_counter() - t0,
-                       artifacts={"spiral": sp, "rows": rows})
+    check = validate_spiral(r0, rf, m0, veh.performance.delta_kg_per_J, p, veh.performance.isp_s,
+                            float(np.cos(err)), sp.t_f, sp.propellant)
+    return _result(scn, "infeasible" if binding else "optimal", summary, schedule, binding,
+                   {"budgets": bud, "validation": check}, {"spiral": sp}, t0)
 
 
-def solve(scn: Scenario, cat: Catalog, **_) -> StudyResult:
-    """Solve one escape scenario."""
-    if scn.strategy.kind == "constant" and not scn.strategy.battery_limited:
-        return solve_spiral(scn, cat)
-    return StudyResult(scn.name, "escape", "error",
-                       message=f"strategy {scn.strategy.kind!r}"
-                               f"{' (battery-limited)' if scn.strategy.battery_limited else ''} "
-                               "is not implemented yet")
+def solve_battery_limited(scn: Scenario, cat: Catalog) -> StudyResult:
+    """Constant thrust at the largest power the energy constraints allow each orbit."""
+    t0 = time.perf_counter()
+    veh = assemble(scn, cat)
+    r0, rf = _geometry(scn)
+    dv = float(circular_velocity(r0) - circular_velocity(rf))
+    m0, m_prop = initial_mass(scn, veh, dv)
+    store = storage_of(scn, veh)
+    lo, hi = veh.thruster.power_range_W
+    try:
+        run = battery_limited_spiral(r0, rf, m0, veh.performance.delta_kg_per_J, veh.performance.isp_s, lo,
+                                     min(hi, scn.strategy.power_W if scn.strategy.power_W > 0 else hi),
+                                     scn.power.solar_W, scn.power.bus_W, store.capacity, circular_eclipse(scn),
+                                     np.cos(np.radians(scn.strategy.pointing_error_deg)))
+    except ValueError as exc:
+        return _infeasible(scn, str(exc), t0)
+    n = len(run["t"])
+    m_used = m0 - run["m_f"]
+    binding = []
+    if m_prop + 1e-9 < m_used:
+        binding.append(Binding("propellant", m_used, m_prop, "kg"))
+    bud = budgets(veh, m_used, float(run["p"].max()))
+    binding += budget_bindings(scn, veh, bud)
+    t_e = run["t_e"]
+    m_after = np.concatenate([run["m"][1:], [run["m_f"]]])
+    r_after = np.concatenate([run["r"][1:], [rf]])
+    schedule = {
+        "orbit": np.arange(n + 1), "t_s": np.concatenate([[0.0], run["t"]]),
+        "power_W": np.concatenate([[0.0], run["p"]]), "duration_s": np.concatenate([[0.0], run["P"]]),
+        "r_p_m": np.concatenate([[r0], r_after]), "r_a_m": np.concatenate([[r0], r_after]),
+        "mass_kg": np.concatenate([[m0], m_after]),
+        "battery_J": np.concatenate([[store.capacity(0)], run["e_b"]]),
+        "eclipse_s": np.concatenate([[t_e[0]], t_e]), "sun_s": np.concatenate([[run["P"][0] - t_e[0]], run["P"] - t_e]),
+    }
+    limits = np.bincount(run["limit"], minlength=len(LIMITS))
+    first_battery = np.flatnonzero(run["limit"] == 2)
+    summary = {
+        "strategy": "constant (battery-limited)", "escape_days": run["T"] / K.DAY, "escape_years": run["T"] / K.YEAR,
+        "orbits": n, "propellant_kg": m_used, "m0_kg": m0, "mf_kg": run["m_f"], "dose_krad": None,
+        "power_min_W": float(run["p"].min()), "power_max_W": float(run["p"].max()),
+        "orbits_limited_by": {LIMITS[i]: int(limits[i]) for i in range(len(LIMITS))},
+        "battery_limited_from_years": float(run["t"][first_battery[0]] / K.YEAR) if first_battery.size else None,
+        "storage_Wh": (store.bus_J + store.n_units * store.unit_J) / K.WH, "battery_fade": scn.vehicle.battery_fade,
+    }
+    return _result(scn, "infeasible" if binding else "optimal", summary, schedule, binding,
+                   {"budgets": bud}, {"run": run}, t0)
+
+
+# --------------------------------------------------------------------------- perigee thrusting
+
+
+def perigee_problem(scn: Scenario, veh: Vehicle, m0: float) -> PerigeeProblem:
+    r0, rf = _geometry(scn)
+    lo, hi = veh.thruster.power_range_W
+    return PerigeeProblem(
+        r_p=r0, r_target=rf, m0=m0, delta=veh.performance.delta_kg_per_J, isp_s=veh.performance.isp_s,
+        p_min=lo, p_max=hi, p_solar=scn.power.solar_W, p_bus=scn.power.bus_W, storage=storage_of(scn, veh),
+        tau_max=scn.strategy.max_burn_min * 60.0, cos_loss=np.cos(np.radians(scn.strategy.pointing_error_deg)))
+
+
+def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None) -> StudyResult:
+    """Optimal variable thrust at perigee (seed 000 Sec V): one burn per orbit."""
+    t0 = time.perf_counter()
+    veh = assemble(scn, cat)
+    r0, rf = _geometry(scn)
+    # Idealized impulsive perigee burns: the delta-V is exactly v_p(r0, rf) - v_c(r0),
+    # whatever the schedule, so the propellant follows from the rocket equation.
+    dv = float(perigee_velocity(r0, rf) - circular_velocity(r0))
+    m0, m_prop = initial_mass(scn, veh, dv)
+    prob = perigee_problem(scn, veh, m0)
+    eclipse = ellipse_eclipse(scn)
+    objective = "min_propellant" if scn.objective.kind == "min_propellant" else "min_time"
+    try:
+        sol = perigee_solver.optimize(prob, eclipse, objective=objective, log_dir=log_dir,
+                                      max_iter=scn.solver.max_iter, tol=scn.solver.tol, progress=progress)
+    except ValueError as exc:
+        return _infeasible(scn, f"perigee thrusting: {exc}", t0)
+    if sol.status != "optimal":
+        return StudyResult(scn.name, "escape", "error", message=sol.message, wall_s=time.perf_counter() - t0)
+    s = sol.solution
+    n = len(s["tau"])
+    used = m0 - s["m"][-1]
+    binding = []
+    if m_prop + 1e-6 < used:
+        binding.append(Binding("propellant", used, m_prop, "kg"))
+    # The bus must also ride through every eclipse on the battery.
+    short = np.flatnonzero(s["e_b"] < scn.power.bus_W * s["t_e"])
+    if short.size:
+        k = short[np.argmax(scn.power.bus_W * s["t_e"][short] - s["e_b"][short])]
+        binding.append(Binding("battery through eclipse (bus)", float(scn.power.bus_W * s["t_e"][k]),
+                               float(s["e_b"][k]), "J", f"from orbit {short[0] + 1}, worst at orbit {k + 1}"))
+    bud = budgets(veh, used, float(s["p"].max()))
+    binding += budget_bindings(scn, veh, bud)
+    ecl0 = float(eclipse(np.array([r0]), np.array([r0]), np.array([0.0]))[0])
+    P0 = float(2 * np.pi * np.sqrt(r0**3 / K.MU_EARTH))
+    schedule = {
+        "orbit": np.arange(n + 1), "t_s": np.concatenate([[0.0], s["t"]]),
+        "power_W": np.concatenate([[0.0], s["p"]]), "duration_s": np.concatenate([[0.0], s["tau"]]),
+        "r_p_m": np.full(n + 1, r0), "r_a_m": np.concatenate([[r0], s["r_a"]]),
+        "mass_kg": np.concatenate([[m0], s["m"]]), "battery_J": np.concatenate([[prob.storage.capacity(0)], s["e_b"]]),
+        "eclipse_s": np.concatenate([[ecl0], s["t_e"]]), "sun_s": np.concatenate([[P0 - ecl0], s["t_s"]]),
+    }
+    greedy = sol.greedy
+    summary = {
+        "strategy": "perigee", "objective": scn.objective.kind, "escape_days": s["T"] / K.DAY, "orbits": n,
+        "propellant_kg": used, "m0_kg": m0, "mf_kg": float(s["m"][-1]), "dose_krad": None,
+        "dv_kms": dv / 1e3, "n_storage_units": veh.n_storage,
+        "storage_volume_U": veh.storage_volume_U, "propellant_volume_U": veh.propellant_volume_U(used),
+        "burn_min_max": float(s["tau"].max() / 60), "burn_min_min": float(s["tau"].min() / 60),
+        "power_W_min": float(s["p"].min()), "power_W_max": float(s["p"].max()),
+        "escape_days_full_last_orbit": (s["t"][-1] + s["P"][-1]) / K.DAY,
+        "greedy_escape_days": greedy["T"] / K.DAY, "greedy_orbits": len(greedy["tau"]),
+    }
+    solver = {"ipopt_iterations": sol.iterations, "ipopt_wall_s": sol.solver_s, "build_s": sol.build_s,
+              "solves": len(sol.runs), "total_s": sol.total_s, "probes": sol.probes}
+    check = validate_perigee(prob, s)
+    return _result(scn, "infeasible" if binding else "optimal", summary, schedule, binding,
+                   {"budgets": bud, "solver": solver, "validation": check}, {"perigee": sol, "problem": prob}, t0)
+
+
+def solve(scn: Scenario, cat: Catalog, **options) -> StudyResult:
+    """Solve one escape scenario by its strategy."""
+    if scn.strategy.kind == "perigee":
+        return solve_perigee(scn, cat, **options)
+    if scn.strategy.battery_limited:
+        return solve_battery_limited(scn, cat)
+    return solve_spiral(scn, cat)

@@ -66,9 +66,9 @@ def _set_objective(m, b, kind: str):
     if kind == "max_reach":
         m.obj = pyo.Objective(expr=b.v[b.horizon] * 1e-4, sense=pyo.maximize)
     elif kind == "min_propellant":
-        m.obj = pyo.Objective(expr=b.m_prop)
+        m.obj = pyo.Objective(expr=b.m_prop + 1e-6 * OR.BURN_TIE_BREAK * b.burn_time)
     else:  # min_time
-        m.obj = pyo.Objective(expr=b.T_escape * b.objective_scale)
+        m.obj = pyo.Objective(expr=(b.T_escape + OR.BURN_TIE_BREAK * b.burn_time) * b.objective_scale)
 
 
 def _fixed_point(m, b, prob, eclipse, runs, log_dir, max_iter, tol, name, rounds=6):
