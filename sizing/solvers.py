@@ -206,7 +206,7 @@ def solve_nlp(model, *, name: str = "nlp", options: dict | None = None, max_iter
                            log_path=str(log), message=str(exc))
     wall = time.perf_counter() - t0
     status, term = _status_of(results)
-    if status in ("optimal", "feasible") or term in ("maxIterations", "maxTimeLimit"):
+    if status in ("optimal", "feasible"):
         model.solutions.load_from(results)
     text = log.read_text(errors="replace") if log.exists() else ""
     it = re.search(r"Number of Iterations\.+:\s*(\d+)", text)

@@ -109,14 +109,16 @@ def test_failed_study_keeps_the_last_good_report(cli, tmp_path, data_copy):
     code, _, _ = cli("report", "--out", out, "--catalog", data_copy, "--scenario", "escape-spiral-25w-sso")
     assert code == 0
     good = (out / "latest" / "index.html").read_text()
-    (data_copy / "scenarios" / "not-yet.toml").write_text(
-        'description = "a study kind with no solver"\nkind = "lunar"\n')
-    code, _, err = cli("report", "--out", out, "--catalog", data_copy)
-    assert code == 1 and "not-yet" in err
+    # A real solver failure: IPOPT stopped after one iteration on the perigee NLP.
+    base = (data_copy / "scenarios" / "escape-perigee-28cells.toml").read_text()
+    (data_copy / "scenarios" / "one-iteration.toml").write_text(base + "\n[solver]\nmax_iter = 1\n")
+    code, _, err = cli("report", "--out", out, "--catalog", data_copy,
+                       "--scenario", "escape-spiral-25w-sso", "--scenario", "one-iteration")
+    assert code == 1 and "one-iteration" in err and "maxIterations" in err
     assert (out / "latest" / "index.html").read_text() == good
     failed_run = sorted(p for p in out.iterdir() if p.name[0].isdigit())[-1]
     text = (failed_run / "index.md").read_text()
-    assert "not-yet" in text and "error" in text and "not implemented" in text
+    assert "one-iteration" in text and "| error |" in text and "maxIterations" in text
 
 
 @pytest.mark.unit

@@ -89,7 +89,8 @@ def test_all_issues_at_once(data_copy, catalog):
 def test_unknown_scenario_name(catalog):
     with pytest.raises(InputError) as exc:
         load_scenarios(DATA, catalog, ["no-such-study"])
-    assert "no-such-study: no such scenario; known: escape-spiral-10w" in str(exc.value)
+    text = str(exc.value)
+    assert "no-such-study: no such scenario; known: " in text and "escape-spiral-10w" in text
 
 
 def test_missing_catalog_row_fails_cli_with_exit_2(cli, data_copy):

@@ -26,7 +26,7 @@ import numpy as np
 from formulations.core import constants as K
 from formulations.core.propulsion import thruster_efficiency
 from sizing import studies
-from sizing.baselines import Record, counts, reconcile
+from sizing.baselines import Context, Record, counts, reconcile
 from sizing.catalog import SCHEMAS, Catalog, assumptions, load_catalog
 from sizing.report import figures
 from sizing.report.document import Document
@@ -124,6 +124,61 @@ def _table3(results: list[StudyResult]) -> list[dict]:
     return rows
 
 
+def _seed000_table4(cat: Catalog, by_name: dict[str, StudyResult]) -> list[dict] | None:
+    """Seed 000 Table 4 regenerated from the constant-thrust and perigee studies."""
+    c10, c25, per = (by_name.get(n) for n in ("escape-spiral-10w", "escape-spiral-25w-sso", "escape-perigee-28cells"))
+    if not (c10 and c25 and per) or "escape_days" not in per.summary:
+        return None
+    rho = cat.propellants["I2"].density_kg_m3
+    cell = cat.energy_storage["18650 Li-ion"]
+    ps = per.summary
+    pb_mass = ps["propellant_kg"] + ps["n_storage_units"] * cell.mass_kg
+    pb_vol = ps["propellant_volume_U"] + ps["storage_volume_U"]
+    return [
+        {"metric": "thrust power level", "constant_model": "10 W / 25 W (sun-synchronous)",
+         "perigee_model": f"variable ({ps['power_W_min']:.0f}-{ps['power_W_max']:.0f} W)",
+         "paper_constant": "10 W / 25 W", "paper_perigee": "variable (50-300 W)"},
+        {"metric": "thrust duration", "constant_model": "continuous",
+         "perigee_model": f"{ps['burn_min_min']:.1f}-{ps['burn_min_max']:.1f} min",
+         "paper_constant": "continuous", "paper_perigee": "1-60 min"},
+        {"metric": "propellant for escape (kg)", "constant_model": f"{c10.summary['propellant_kg']:.2f}",
+         "perigee_model": f"{ps['propellant_kg']:.2f}", "paper_constant": "2.5", "paper_perigee": "1.35"},
+        {"metric": "propellant and battery mass, volume",
+         "constant_model": f"{c10.summary['propellant_kg']:.2f} kg, {c10.summary['propellant_kg'] / rho / 1e-3:.2f} U",
+         "perigee_model": f"{pb_mass:.2f} kg, {pb_vol:.2f} U", "paper_constant": "2.5 kg, 0.5U",
+         "paper_perigee": "2.84 kg, 1.4U"},
+        {"metric": "time for escape (days)",
+         "constant_model": f"{c10.summary['escape_days']:.0f} / {c25.summary['escape_days']:.0f}",
+         "perigee_model": f"{ps['escape_days']:.0f}", "paper_constant": "269/108", "paper_perigee": "181"},
+        {"metric": "number of orbits",
+         "constant_model": f"{c10.summary['orbits']:.0f} / {c25.summary['orbits']:.0f}",
+         "perigee_model": f"{ps['orbits']}", "paper_constant": "1322/545", "paper_perigee": "701"},
+        {"metric": "dose after one year, 232.5 mil Al (krad)", "constant_model": "not modelled yet",
+         "perigee_model": "not modelled yet", "paper_constant": "5.0/3.1", "paper_perigee": "2.1"},
+    ]
+
+
+def _budget_rows(results: list[StudyResult]) -> list[dict]:
+    rows = []
+    for r in results:
+        for name, b in r.sections.get("budgets", {}).items():
+            rows.append({"scenario": r.scenario, "budget": name, "used": b["used"], "limit": b["limit"],
+                         "margin": b["margin"], "status": "ok" if b["margin"] >= -1e-9 else "exceeded"})
+    return rows
+
+
+def _validation_rows(results: list[StudyResult]) -> list[dict]:
+    rows = []
+    for r in results:
+        v = r.sections.get("validation")
+        if v:
+            rows.append({"scenario": r.scenario, "model_days": v["model_escape_days"], "cartesian_days": v["escape_days"],
+                         "time_diff_pct": 100 * v["time_rel_diff"], "model_prop_kg": v["model_propellant_kg"],
+                         "cartesian_prop_kg": v["propellant_kg"], "prop_diff_pct": 100 * v["propellant_rel_diff"],
+                         "extra_burns": v.get("extra_burns"), "method": v["method"]})
+    return rows
+
+
 def _table2(cat: Catalog) -> list[dict]:
     rows = []
     for t in cat.thrusters.values():
@@ -137,7 +192,7 @@ def _table2(cat: Catalog) -> list[dict]:
     return rows
 
 
-def _table4(cat: Catalog) -> list[dict]:
+def _seed002_table4(cat: Catalog) -> list[dict]:
     rows = [{"item": c.name, "mass_g": c.mass_kg * 1e3, "cost_kusd": c.cost_kusd} for c in cat.vehicle("lps-3u")]
     rows.append({"item": "Total", "mass_g": sum(r["mass_g"] for r in rows),
                  "cost_kusd": sum(r["cost_kusd"] or 0 for r in rows)})
@@ -150,7 +205,7 @@ def _table5(cat: Catalog) -> list[dict]:
 
 
 def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult],
-             records: list[Record], manifest: dict) -> Document:
+             records: list[Record], manifest: dict, trade: list[dict] | None = None) -> Document:
     doc = Document("Design-sizing report: small spacecraft with electric propulsion")
     c = counts(records)
     failed = [r for r in results if r.status == "error"]
@@ -188,12 +243,45 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
                figures.eclipse_vs_altitude(0.0))
     esc = [r for r in results if r.kind == "escape" and r.schedule]
     if esc:
-        doc.figure("escape-histories", "Escape trajectories: altitude and mass vs time",
+        doc.figure("escape-histories", "Escape trajectories: apogee altitude and mass vs time",
                    figures.schedule_history(esc))
+    by_name = {r.scenario: r for r in results}
+    batt = [r for r in results if "run" in r.artifacts]
+    if batt:
+        doc.figure("fig11-battery-limited", "Fig. 11 analogue: battery-limited constant thrust",
+                   figures.battery_limited_power(batt),
+                   caption="Largest constant power each orbit allows (Eqs. 8 and 10), beta 0.")
+    per = by_name.get("escape-perigee-28cells")
+    if per is not None and "perigee" in per.artifacts:
+        doc.figure("fig16-fig9-perigee-28cells", "Figs. 16 and 9 analogues: 28 cells, optimal perigee thrusting",
+                   figures.perigee_history(per))
+    if trade:
+        doc.table("fig13-battery-trade", "Fig. 13 data: minimum escape time vs battery size",
+                  [{k: v for k, v in r.items() if k != "result"} for r in trade])
+        cells_left = cat.form_factors["3U"].volume_usable_U - 1.99 - 0.32
+        doc.figure("fig13-battery-trade", "Fig. 13 analogue: escape time vs battery volume",
+                   figures.battery_trade(trade, cells_left))
+        base = [r for r in trade if r["case"] == trade[0]["case"]]
+        doc.figure("fig14-burns-vs-maneuver", "Fig. 14 analogue: burn duration and energy vs maneuver",
+                   figures.burn_profiles(base, "maneuver"))
+        doc.figure("fig15-burns-vs-time", "Fig. 15 analogue: burn duration and energy vs time",
+                   figures.burn_profiles(base, "time"))
+    t4 = _seed000_table4(cat, by_name)
+    if t4:
+        doc.table("seed000-table4", "Table 4: comparison of maneuver approaches (model vs paper)", t4)
+    bud = _budget_rows(results)
+    if bud:
+        doc.table("budgets", "Vehicle budgets (catalog rows + storage + propellant used)", bud)
+    val = _validation_rows(results)
+    if val:
+        doc.table("validation", "Re-propagation in two-body Cartesian dynamics with finite burns", val,
+                  note="The orbit-averaged spiral (Eq. 1) holds to 0.1 % while the thrust acceleration is small "
+                       "against gravity; near the SOI it is not, and the gap grows with power. Finite perigee "
+                       "burns lose part of the Oberth gain, so extra burns are needed.")
 
     doc.heading("Seed 002: Lunar Positioning System")
     doc.table("seed002-table2", "Table 2: thruster performance, efficiency by Eq. 1", _table2(cat))
-    doc.table("seed002-table4", "Table 4: LPS CubeSat mass and hardware cost", _table4(cat))
+    doc.table("seed002-table4", "Table 4: LPS CubeSat mass and hardware cost", _seed002_table4(cat))
     doc.table("seed002-table5", "Table 5: very small launch vehicles", _table5(cat))
 
     doc.heading("Baseline reconciliation")
@@ -237,8 +325,17 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
         results.append(res)
         extra = f": {res.message}" if res.message else ""
         progress(f"[{i}/{len(scenarios)}] {scn.name}: {res.status} in {res.wall_s:.2f} s{extra}")
+    trade = None
+    per = next((s for s in scenarios if s.name == "escape-perigee-28cells"), None)
+    if per is not None:
+        progress("battery-size trade (Fig. 13) ...")
+        t_trade = time.perf_counter()
+        from sizing.studies.escape import battery_trade
+
+        trade = battery_trade(per, cat, progress=progress)
+        progress(f"battery-size trade: {len(trade)} solves in {time.perf_counter() - t_trade:.1f} s")
     progress("reconciling baselines ...")
-    records = reconcile(cat)
+    records = reconcile(cat, Context(cat, results={r.scenario: r for r in results}))
     stamp = time.strftime("%Y%m%d-%H%M%S")
     manifest = {"generated": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "catalog": str(catalog_dir),
                 "scenarios": [s.name for s in scenarios], "versions": _versions(),
@@ -247,7 +344,7 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
     tmp = Path(tempfile.mkdtemp(prefix=".tmp-report-", dir=out_dir))
     try:
         manifest["inputs"] = _write_inputs(tmp, catalog_dir, scenarios)
-        doc = assemble(cat, scenarios, results, records, manifest)
+        doc = assemble(cat, scenarios, results, records, manifest, trade)
         doc.write(tmp)
         (tmp / "inputs" / "manifest.json").write_text(json.dumps(manifest, indent=2))
         (tmp / "results.json").write_text(json.dumps(

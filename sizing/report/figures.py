@@ -96,3 +96,96 @@ def schedule_history(results):
         ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+def battery_limited_power(results):
+    """Seed 000 Fig. 11 analogue: constant-thrust power each orbit and what limits it."""
+    from formulations.core.spiral import LIMITS
+
+    fig, axes = plt.subplots(1, len(results), figsize=(5.5 * len(results), 3.8), squeeze=False)
+    for ax, res in zip(axes[0], results):
+        run = res.artifacts["run"]
+        t = run["t"] / K.YEAR
+        for i, name in enumerate(LIMITS):
+            sel = run["limit"] == i
+            if sel.any():
+                ax.plot(t[sel], run["p"][sel], ".", ms=2, label=f"limited by {name}")
+        ax.set_title(f"{res.scenario}: {res.summary['escape_years']:.2f} yr")
+        ax.set_xlabel("time (years)")
+        ax.set_ylabel("thrust power (W)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, markerscale=4)
+    fig.tight_layout()
+    return fig
+
+
+def battery_trade(rows, volume_limit_U=None):
+    """Seed 000 Fig. 13 analogue: escape time against battery volume; hollow = infeasible."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for i, case in enumerate(dict.fromkeys(r["case"] for r in rows)):
+        pts = [r for r in rows if r["case"] == case and r["escape_days"] is not None]
+        x = [r["storage_volume_U"] for r in pts]
+        y = [r["escape_days"] for r in pts]
+        color = f"C{i}"
+        ax.plot(x, y, "-", color=color, label=case)
+        for r in pts:
+            ax.plot(r["storage_volume_U"], r["escape_days"], "o", color=color,
+                    mfc=color if r["status"] == "optimal" else "white")
+    if volume_limit_U:
+        ax.axvline(volume_limit_U, color="k", ls=":", lw=0.8, label="volume left in a 3U for cells")
+    ax.set_xlabel("extra battery volume (U)")
+    ax.set_ylabel("minimum escape time (days)")
+    ax.set_title("Perigee thrusting: escape time vs battery size (hollow: budget or energy infeasible)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def burn_profiles(rows, x="maneuver"):
+    """Seed 000 Figs. 14-15 analogues: burn duration and thrust energy per burn."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    for r in rows:
+        sol = r["result"].artifacts.get("perigee")
+        if sol is None:
+            continue
+        s = sol.solution
+        xs = np.arange(1, len(s["tau"]) + 1) if x == "maneuver" else s["t"] / K.DAY
+        axes[0].plot(xs, s["tau"] / 60, lw=0.8, label=f"{r['cells']} cells")
+        axes[1].plot(xs, s["p"] * s["tau"] / 3600, lw=0.8, label=f"{r['cells']} cells")
+    axes[0].set_ylabel("burn duration (min)")
+    axes[1].set_ylabel("thrust energy (W h)")
+    for ax in axes:
+        ax.set_xlabel("maneuver number" if x == "maneuver" else "time (days)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def perigee_history(res):
+    """Seed 000 Figs. 16 and 9 analogues: apogee, perigee speed, period, mass and delta-V."""
+    sol = res.artifacts["perigee"].solution
+    prob = res.artifacts["problem"]
+    t = sol["t"] / K.DAY
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    axes[0, 0].plot(t, (sol["r_a"] - K.R_EARTH) / 1e3)
+    axes[0, 0].set_yscale("log")
+    axes[0, 0].set_ylabel("apogee altitude (km)")
+    axes[0, 1].plot(t, sol["v_p"] / 1e3)
+    axes[0, 1].set_ylabel("perigee speed (km/s)")
+    axes[1, 0].plot(t, sol["P"] / 3600)
+    axes[1, 0].set_yscale("log")
+    axes[1, 0].set_ylabel("orbital period (h)")
+    ax = axes[1, 1]
+    ax.plot(t, sol["m"], label="mass (kg)")
+    ax.set_ylabel("mass (kg)")
+    ax2 = ax.twinx()
+    ax2.plot(t, (sol["v_p"] - sol["v_p"][0] + (sol["v_p"][0] - np.sqrt(K.MU_EARTH / prob.r_p))) / 1e3,
+             color="C1", label="cumulative delta-V")
+    ax2.set_ylabel("cumulative delta-V (km/s)")
+    for a in axes.flat:
+        a.set_xlabel("time (days)")
+        a.grid(alpha=0.3, which="both")
+    fig.suptitle(f"{res.scenario}: {res.summary['orbits']} burns, {res.summary['escape_days']:.1f} days")
+    fig.tight_layout()
+    return fig

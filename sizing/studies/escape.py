@@ -299,6 +299,31 @@ def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda 
                    {"budgets": bud, "solver": solver, "validation": check}, {"perigee": sol, "problem": prob}, t0)
 
 
+def battery_trade(scn: Scenario, cat: Catalog, cells=(5, 10, 15, 20, 28, 40, 55),
+                  cases=(("beta 0 (worst case)", "worst-case", 0.0), ("beta 90 (terminator)", "beta", 90.0)),
+                  progress=lambda s: None) -> list[dict]:
+    """Seed 000 Fig. 13: minimum escape time against battery size, for several Sun geometries.
+
+    Every point is a full perigee optimization of ``scn`` with the cell count and eclipse
+    geometry replaced; infeasible designs are kept with their binding constraint.
+    """
+    import dataclasses
+
+    rows = []
+    for label, eclipse, beta in cases:
+        for n in cells:
+            s = dataclasses.replace(scn, vehicle=dataclasses.replace(scn.vehicle, n_storage_units=n),
+                                    orbit=dataclasses.replace(scn.orbit, eclipse=eclipse, beta_deg=beta))
+            r = solve_perigee(s, cat)
+            progress(f"  battery trade {label}, {n} cells: {r.status}")
+            veh_cell = cat.energy_storage[scn.vehicle.storage]
+            rows.append({"case": label, "cells": n, "storage_volume_U": n * veh_cell.volume_U,
+                         "status": r.status, "escape_days": r.summary.get("escape_days"),
+                         "orbits": r.summary.get("orbits"), "propellant_kg": r.summary.get("propellant_kg"),
+                         "reason": r.message, "result": r})
+    return rows
+
+
 def solve(scn: Scenario, cat: Catalog, **options) -> StudyResult:
     """Solve one escape scenario by its strategy."""
     if scn.strategy.kind == "perigee":
