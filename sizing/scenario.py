@@ -66,6 +66,8 @@ class Orbit:
                         doc="worst-case (beta 0, apogee in shadow), beta (fixed beta_deg, apogee on the "
                             "night side), ephemeris (Sun through the year)")
     start_date: str = spec("2015-03-20", kind="date", doc="mission start date (ISO), for the ephemeris")
+    ltan_h: float = spec(6.0, kind="float", unit="h", lo=0.0, hi=24.0,
+                         doc="local time of the ascending node at the start (6 = dawn-dusk terminator), ephemeris model")
     target_radius_km: float = spec(925000.0, kind="float", unit="km", positive=True,
                                    doc="escape target: apogee (or radius) to reach; Earth SOI of seed 000")
 

@@ -114,7 +114,8 @@ def battery_limited_spiral(r0, rf, m0, delta, isp_s, p_min, p_max, p_solar, p_bu
 
     Args:
         capacity: ``capacity(k)``, usable battery energy at cycle k, J.
-        eclipse: ``eclipse(r)``, shadow time of the circular orbit of radius r, s.
+        eclipse: ``eclipse(r, t)``, shadow time of the circular orbit of radius r at time t, s
+            (called in time order).
 
     Returns:
         Per-orbit arrays ``t`` (s, start), ``r`` (m, start), ``m`` (kg, start), ``p`` (W),
@@ -133,7 +134,7 @@ def battery_limited_spiral(r0, rf, m0, delta, isp_s, p_min, p_max, p_solar, p_bu
     rows = {k: [] for k in ("t", "r", "m", "p", "P", "t_e", "e_b", "limit")}
     for k in range(1, max_orbits + 1):
         P = float(period(r, mu))
-        t_e = float(eclipse(r))
+        t_e = float(eclipse(r, t))
         e_b = float(capacity(k))
         caps = (p_max, p_solar * (P - t_e) / P - p_bus,
                 e_b / t_e - p_bus if t_e > 0 else np.inf)

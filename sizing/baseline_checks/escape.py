@@ -266,7 +266,7 @@ def _battery_with_eclipse_cutoff(ctx, res, cutoff_alt):
     s = res.summary
     e = s["storage_Wh"] * K.WH
     run = battery_limited_spiral(R0, K.R_SOI, s["m0_kg"], _cat(ctx).delta_kg_per_J, _cat(ctx).isp_s, 3, 300, 30, 3,
-                                 lambda k: e, lambda r: eclipse_duration(r, 0.0) if r - K.R_EARTH < cutoff_alt else 0.0)
+                                 lambda k: e, lambda r, t: eclipse_duration(r, 0.0) if r - K.R_EARTH < cutoff_alt else 0.0)
     return run["T"] / K.YEAR
 
 

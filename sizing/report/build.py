@@ -241,6 +241,10 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
                figures.escape_time_vs_power(r0, 5.0, perf.delta_kg_per_J, perf.isp_s, pts))
     doc.figure("fig8-eclipse-vs-altitude", "Fig. 8 analogue: worst-case (beta 0) eclipses vs altitude",
                figures.eclipse_vs_altitude(0.0))
+    doc.figure("fig10-no-eclipse-vs-beta", "Fig. 10 analogue: altitude and time to leave eclipses vs beta",
+               figures.no_eclipse_vs_beta(5.0, perf.delta_kg_per_J, perf.isp_s))
+    doc.figure("fig12-sso-year", "Fig. 12 analogue: a dawn-dusk sun-synchronous orbit through the year",
+               figures.sso_year())
     esc = [r for r in results if r.kind == "escape" and r.schedule]
     if esc:
         doc.figure("escape-histories", "Escape trajectories: apogee altitude and mass vs time",

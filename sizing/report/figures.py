@@ -189,3 +189,51 @@ def perigee_history(res):
     fig.suptitle(f"{res.scenario}: {res.summary['orbits']} burns, {res.summary['escape_days']:.1f} days")
     fig.tight_layout()
     return fig
+
+
+def no_eclipse_vs_beta(m0, delta, isp_s, powers=(10, 20, 25), r0=K.R_EARTH + 500e3):
+    """Seed 000 Fig. 10 analogue: altitude above which a circular orbit sees no eclipse,
+    and the constant-thrust time to get there, against beta."""
+    from formulations.core.eclipse import radius_no_eclipse
+
+    beta = np.radians(np.linspace(5, 89.5, 200))
+    r = np.maximum(radius_no_eclipse(beta), r0)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    axes[0].plot(np.degrees(beta), (r - K.R_EARTH) / 1e3)
+    axes[0].set_yscale("log")
+    axes[0].set_ylabel("altitude without eclipses (km)")
+    for p in powers:
+        days = [spiral(r0, ri, m0, delta, p, isp_s, samples=3).t_f / K.DAY if ri > r0 else 0.0 for ri in r]
+        axes[1].plot(np.degrees(beta), days, label=f"{p} W")
+    axes[1].set_yscale("log")
+    axes[1].set_ylabel(f"time to get there from 500 km (days, m0 {m0:g} kg)")
+    axes[1].legend(fontsize=8)
+    for ax in axes:
+        ax.set_xlabel("beta (deg)")
+        ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    return fig
+
+
+def sso_year(epoch="2015-01-01", altitude_m=500e3, ltan_h=6.0):
+    """Seed 000 Fig. 12 analogue: beta and eclipse fraction through a year for a dawn-dusk
+    sun-synchronous orbit (Sun from astropy's built-in ephemeris, J2 node drift)."""
+    from formulations.core.sun import beta_history, raan_for_ltan, sso_inclination
+
+    a = K.R_EARTH + altitude_m
+    i = sso_inclination(a)
+    t = np.arange(0, 366) * K.DAY
+    beta = beta_history(epoch, t, np.full_like(t, a), i, raan_for_ltan(epoch, ltan_h))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    axes[0].plot(t / K.DAY, eclipse_fraction(a, beta) * 100)
+    axes[0].set_ylabel("eclipse fraction (%)")
+    axes[1].plot(t / K.DAY, np.degrees(np.abs(beta)))
+    axes[1].axhline(np.degrees(np.arcsin(K.R_EARTH / a)), color="k", ls=":", lw=0.8, label="eclipses end above")
+    axes[1].set_ylabel("|beta| (deg)")
+    axes[1].legend(fontsize=8)
+    for ax in axes:
+        ax.set_xlabel(f"days from {epoch}")
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Sun-synchronous {altitude_m / 1e3:.0f} km, i {np.degrees(i):.2f} deg, node at {ltan_h:g} h local time")
+    fig.tight_layout()
+    return fig

@@ -19,6 +19,7 @@ from formulations.core.orbits import circular_velocity, perigee_velocity
 from formulations.core.perigee import PerigeeProblem, Storage
 from formulations.core.propulsion import exhaust_velocity
 from formulations.core.spiral import LIMITS, battery_limited_spiral, per_orbit, spiral
+from formulations.core.sun import EphemerisEclipse, raan_for_ltan, sso_inclination
 from sizing.catalog import Catalog, EnergyStorage
 from sizing.results import Binding, StudyResult
 from sizing.scenario import Scenario
@@ -48,16 +49,27 @@ def beta_of(scn: Scenario) -> float:
     return 0.0 if scn.orbit.eclipse == "worst-case" else np.radians(scn.orbit.beta_deg)
 
 
+def ephemeris(scn: Scenario) -> EphemerisEclipse:
+    """Real Sun from the start date; a sun-synchronous orbit takes its J2 inclination."""
+    r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
+    i = sso_inclination(r0) if scn.orbit.sun_synchronous else np.radians(scn.orbit.inclination_deg)
+    return EphemerisEclipse(scn.orbit.start_date, float(i), raan_for_ltan(scn.orbit.start_date, scn.orbit.ltan_h))
+
+
 def circular_eclipse(scn: Scenario):
+    """Eclipse of a circular orbit, ``f(r, t)`` in s (time-ordered calls for the ephemeris)."""
+    if scn.orbit.eclipse == "ephemeris":
+        return ephemeris(scn).circular
     beta = beta_of(scn)
-    return lambda r: eclipse_duration(r, beta)
+    return lambda r, t=0.0: float(eclipse_duration(r, beta))
 
 
 def ellipse_eclipse(scn: Scenario, samples: int = 721):
-    """Eclipse of an elliptic orbit: at the scenario's beta, the apogee on the night side
-    (the worst in-plane orientation; at beta 0 the paper's worst case)."""
+    """Eclipse of an elliptic orbit ``f(r_p, r_a, t)``: at the scenario's beta with the
+    apogee on the night side (the worst in-plane orientation; at beta 0 the paper's worst
+    case), or with the real Sun (``ephemeris``)."""
     if scn.orbit.eclipse == "ephemeris":
-        raise NotImplementedError("eclipse = 'ephemeris' for elliptic orbits is not implemented yet")
+        return ephemeris(scn).ellipse
     sun = sun_perifocal_worst(beta_of(scn))
     return lambda r_p, r_a, t: ellipse_eclipse_time(r_p, r_a, sun, samples=samples)
 
@@ -141,7 +153,8 @@ def solve_spiral(scn: Scenario, cat: Catalog) -> StudyResult:
     m0, m_prop = initial_mass(scn, veh, dv)
     sp = spiral(r0, rf, m0, veh.performance.delta_kg_per_J, p, veh.performance.isp_s, err)
     rows = per_orbit(sp)
-    t_e = circular_eclipse(scn)(rows["r"])
+    ecl = circular_eclipse(scn)
+    t_e = np.array([ecl(r, t) for r, t in zip(rows["r"], rows["t"])])
     t_s = rows["period"] - t_e
     e_b = storage_of(scn, veh).capacity(rows["orbit"])
     p_n, p_s = scn.power.bus_W, scn.power.solar_W
