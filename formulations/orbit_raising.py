@@ -211,12 +211,15 @@ def set_horizon(b: pyo.Block, n: int) -> None:
     if not 1 <= n <= N:
         raise ValueError(f"horizon {n} outside 1..{N}")
     for k in b.K:
-        if k > n:
-            b.tau[k].fix(0.0)
-            b.p[k].fix(b.p[k].lb)
-        else:
-            b.tau[k].unfix()
-            b.p[k].unfix()
+        for var, nominal, value in ((b.tau[k], _NOMINAL["tau"], 0.0), (b.p[k], _NOMINAL["p"], b.p[k].lb)):
+            if k > n:
+                var.fix(value)
+                b.scaling_factor.pop(var, None)  # fixed variables are not exported
+            else:
+                var.unfix()
+                b.scaling_factor[var] = 1.0 / nominal
+    if hasattr(b, "target"):
+        b.scaling_factor.pop(b.target, None)
     for name in ("target", "T_escape"):
         if hasattr(b, name):
             b.del_component(name)

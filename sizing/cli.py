@@ -188,8 +188,20 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+def _pyomo_logs_to_stderr() -> None:
+    """Pyomo logs to stdout by default, which would corrupt ``--format json`` output."""
+    import logging
+
+    for h in logging.getLogger("pyomo").handlers:
+        if isinstance(h, logging.StreamHandler) and getattr(h, "stream", None) is not sys.stderr:
+            h.setStream(sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    import pyomo.environ  # noqa: F401  (installs pyomo's log handler, redirected next)
+
+    _pyomo_logs_to_stderr()
     try:
         return args.fn(args)
     except InputError as exc:

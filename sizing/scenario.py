@@ -147,6 +147,24 @@ class SolverOptions:
     tol: float = spec(1e-8, kind="float", positive=True, doc="IPOPT convergence tolerance")
 
 
+@dataclass(frozen=True)
+class Radiation:
+    """Total ionizing dose after a year (AE8/AP8 + SHIELDOSE-2, plus solar protons)."""
+
+    enabled: bool = spec(True, kind="bool", doc="compute the dose")
+    shield_mil: float = spec(232.5, kind="float", unit="mil", positive=True,
+                             doc="aluminium shield for the headline dose (seed 000 Table 4: 232.5 mil)")
+    depths_mil: tuple = spec((4.3, 83.0, 230.0, 460.0), kind="list_float", unit="mil",
+                             doc="shield thicknesses of the dose-depth table (seed 000 Sec III.E)")
+    electron_solar: str = spec("max", kind="enum", choices=("min", "max"), doc="AE8 solar-cycle version")
+    proton_solar: str = spec("min", kind="enum", choices=("min", "max"), doc="AP8 solar-cycle version")
+    solar_proton_krad: float = spec(1.1, kind="float", unit="krad", lo=0.0,
+                                    doc="solar-proton dose at 1 AU added to the trapped dose (seed 000 Sec VI, JPL model)")
+    horizon_days: float = spec(365.25, kind="float", unit="day", positive=True, doc="exposure period")
+    arg_perigee_deg: float = spec(0.0, kind="float", unit="deg", lo=-360.0, hi=360.0,
+                                  doc="argument of perigee of elliptic orbits (0: perigee at the equator)")
+
+
 SECTIONS: dict[str, type] = {
     "orbit": Orbit,
     "vehicle": Vehicle,
@@ -155,6 +173,7 @@ SECTIONS: dict[str, type] = {
     "objective": Objective,
     "choices": Choices,
     "solver": SolverOptions,
+    "radiation": Radiation,
 }
 
 
@@ -173,6 +192,7 @@ class Scenario:
     objective: Objective = field(default_factory=Objective)
     choices: Choices = field(default_factory=Choices)
     solver: SolverOptions = field(default_factory=SolverOptions)
+    radiation: Radiation = field(default_factory=Radiation)
 
     def to_dict(self) -> dict[str, Any]:
         out = {"name": self.name, "description": self.description, "kind": self.kind}
@@ -230,6 +250,11 @@ def _check_value(meta: dict, value: Any, catalog: Catalog | None) -> str | None:
         if not isinstance(value, str) or not value:
             return f"expected a text, got {value!r}"
         return _check_ref(meta, value, catalog)
+    if kind == "list_float":
+        if not isinstance(value, list) or not value or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in value):
+            return f"expected a list of positive numbers{unit}, got {value!r}"
+        return None
     if kind == "list":
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
             return f"expected a list of names, got {value!r}"

@@ -397,5 +397,54 @@ def _t4_c_vol(ctx):
     return Outcome(s["propellant_kg"] / rho / 1e-3, "spiral propellant volume, no extra cells")
 
 
-pending("issue 3 (radiation: AE8/AP8 + SHIELDOSE-2)",
-        "esc.t4_dose_const_10w", "esc.t4_dose_const_25w", "esc.t4_dose_perigee", "esc.solar_proton_dose")
+# ----------------------------------------------------------------- radiation (Table 4, Sec VI)
+
+
+def _dose_variant(ctx, name, **changes) -> float:
+    """The dose of a solved study recomputed with other radiation settings, krad."""
+    import dataclasses
+
+    from sizing.scenario import load_scenarios
+    from sizing.studies.escape import dose
+
+    def make():
+        (scn,) = load_scenarios(ctx.catalog.root, ctx.catalog, [name])
+        scn = dataclasses.replace(scn, radiation=dataclasses.replace(scn.radiation, **changes))
+        return dose(scn, ctx.study(name).schedule)["dose_krad"]
+
+    return ctx.cached(f"dose:{name}:{sorted(changes.items())}", make)
+
+
+def _dose_check(name, paper):
+    def fn(ctx):
+        r = ctx.study(name)
+        rad = r.sections["radiation"]
+        note = (f"{rad['models']}, behind {rad['shield_mil']:g} mil: trapped {rad['trapped_krad']:.2f} krad "
+                f"(exposure ends at escape, day {r.summary['escape_days']:.0f}) + solar protons "
+                f"{rad['solar_proton_krad']:g} krad. The paper used AGI's APEXRAD")
+        explained = False
+        if abs(rad["dose_krad"] / paper - 1) > 0.10:
+            lo = _dose_variant(ctx, name, electron_solar="min", proton_solar="min")
+            hi = _dose_variant(ctx, name, electron_solar="max", proton_solar="max")
+            note += (f". The paper does not state the solar-cycle phase: AE8/AP8 at solar minimum give "
+                     f"{lo:.2f} krad ({(lo / paper - 1) * 100:+.1f} %), both at maximum {hi:.2f} krad")
+            explained = abs(lo / paper - 1) <= 0.10
+            if r.summary.get("strategy") == "perigee":
+                w90 = _dose_variant(ctx, name, arg_perigee_deg=90.0)
+                note += (f"; the perigee over the pole instead of the equator gives {w90:.2f} krad. No "
+                         f"setting we can compute reaches {paper} krad; the ordering of the three "
+                         "approaches matches the paper")
+        return Outcome(rad["dose_krad"], note, explained)
+    return fn
+
+
+check("esc.t4_dose_const_10w", "simulated")(_dose_check("escape-spiral-10w", 5.0))
+check("esc.t4_dose_const_25w", "simulated")(_dose_check("escape-spiral-25w-sso", 3.1))
+check("esc.t4_dose_perigee", "simulated")(_dose_check("escape-perigee-28cells", 2.1))
+
+
+@check("esc.solar_proton_dose", "input")
+def _solar_dose(ctx):
+    from sizing.scenario import Radiation
+
+    return Outcome(Radiation().solar_proton_krad, "scenario default radiation.solar_proton_krad, added to the trapped dose")

@@ -153,9 +153,28 @@ def _seed000_table4(cat: Catalog, by_name: dict[str, StudyResult]) -> list[dict]
         {"metric": "number of orbits",
          "constant_model": f"{c10.summary['orbits']:.0f} / {c25.summary['orbits']:.0f}",
          "perigee_model": f"{ps['orbits']}", "paper_constant": "1322/545", "paper_perigee": "701"},
-        {"metric": "dose after one year, 232.5 mil Al (krad)", "constant_model": "not modelled yet",
-         "perigee_model": "not modelled yet", "paper_constant": "5.0/3.1", "paper_perigee": "2.1"},
+        {"metric": "dose after one year, 232.5 mil Al (krad)",
+         "constant_model": f"{_dose(c10)} / {_dose(c25)}", "perigee_model": _dose(per),
+         "paper_constant": "5.0/3.1", "paper_perigee": "2.1"},
     ]
+
+
+def _dose(r: StudyResult) -> str:
+    d = r.summary.get("dose_krad")
+    return "not computed" if d is None else f"{d:.1f}"
+
+
+def _dose_rows(results: list[StudyResult]) -> list[dict]:
+    rows = []
+    for r in results:
+        rad = r.sections.get("radiation")
+        if rad:
+            row = {"scenario": r.scenario, "escape_days": r.summary.get("escape_days"), "models": rad["models"]}
+            row.update({f"trapped_{k}_mil_krad": v for k, v in rad["trapped_krad_by_mil"].items()})
+            row["solar_proton_krad"] = rad["solar_proton_krad"]
+            row["total_krad"] = rad["dose_krad"]
+            rows.append(row)
+    return rows
 
 
 def _budget_rows(results: list[StudyResult]) -> list[dict]:
@@ -273,6 +292,13 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
     t4 = _seed000_table4(cat, by_name)
     if t4:
         doc.table("seed000-table4", "Table 4: comparison of maneuver approaches (model vs paper)", t4)
+    doses = _dose_rows(results)
+    if doses:
+        doc.table("dose", "Total ionizing dose after one year (trapped by shield thickness, plus solar protons)",
+                  doses, columns=sorted({k for r in doses for k in r}, key=lambda k: list(doses[0]).index(k)
+                                        if k in doses[0] else 99))
+        doc.figure("dose-vs-shielding", "Trapped-particle dose vs aluminium shielding",
+                   figures.dose_vs_shielding([r for r in results if "radiation" in r.sections]))
     bud = _budget_rows(results)
     if bud:
         doc.table("budgets", "Vehicle budgets (catalog rows + storage + propellant used)", bud)

@@ -237,3 +237,20 @@ def sso_year(epoch="2015-01-01", altitude_m=500e3, ltan_h=6.0):
     fig.suptitle(f"Sun-synchronous {altitude_m / 1e3:.0f} km, i {np.degrees(i):.2f} deg, node at {ltan_h:g} h local time")
     fig.tight_layout()
     return fig
+
+
+def dose_vs_shielding(results):
+    """Trapped-particle dose after a year against aluminium thickness (seed 000 Sec III.E)."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for res in results:
+        rad = res.sections["radiation"]
+        mils = sorted(rad["trapped_krad_by_mil"], key=float)
+        ax.plot([float(m) for m in mils], [rad["trapped_krad_by_mil"][m] for m in mils], "o-", label=res.scenario)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("aluminium shield (mil)")
+    ax.set_ylabel("trapped dose after one year (krad, Si)")
+    ax.set_title("AE8/AP8 + SHIELDOSE-2, centre of a solid sphere")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return fig

@@ -121,8 +121,49 @@ def budget_bindings(scn: Scenario, veh: Vehicle, b: dict) -> list[Binding]:
     return out
 
 
+def dose(scn: Scenario, schedule: dict) -> dict | None:
+    """Total ionizing dose over the exposure period along a solved trajectory.
+
+    Trapped electrons and protons from AE8/AP8 through SHIELDOSE-2 (centre of solid Al
+    spheres, silicon), plus the scenario's solar-proton dose. Exposure ends at escape.
+    """
+    rad = scn.radiation
+    if not rad.enabled:
+        return None
+    from formulations.core.orbits import period
+    from formulations.core.radiation import mission_dose, spans_from_schedule
+
+    t = np.asarray(schedule["t_s"], dtype=float)
+    r_p = np.asarray(schedule["r_p_m"], dtype=float)
+    r_a = np.asarray(schedule["r_a_m"], dtype=float)
+    P = np.diff(np.concatenate([t, [t[-1] + float(period(0.5 * (r_p[-1] + r_a[-1])))]]))
+    P = np.where(P > 0, P, period(0.5 * (r_p + r_a)))
+    spans = spans_from_schedule(t, r_p, r_a, P, rad.horizon_days * K.DAY)
+    if scn.orbit.sun_synchronous:
+        i = float(sso_inclination(r_p[0]))
+    else:
+        i = np.radians(scn.orbit.inclination_deg)
+    depths = sorted(set(rad.depths_mil) | {rad.shield_mil})
+    d = mission_dose(spans, i, 0.0, scn.orbit.start_date, depths, rad.electron_solar, rad.proton_solar,
+                     argp=np.radians(rad.arg_perigee_deg))
+    trapped = {f"{m:g}": float(v) / 1e3 for m, v in zip(depths, d["total"])}
+    head = trapped[f"{rad.shield_mil:g}"]
+    return {"dose_krad": head + rad.solar_proton_krad, "trapped_krad": head,
+            "solar_proton_krad": rad.solar_proton_krad, "shield_mil": rad.shield_mil,
+            "trapped_krad_by_mil": trapped,
+            "electron_krad_by_mil": {f"{m:g}": float(v) / 1e3 for m, v in zip(depths, d["electron"] + d["bremsstrahlung"])},
+            "proton_krad_by_mil": {f"{m:g}": float(v) / 1e3 for m, v in zip(depths, d["proton"])},
+            "models": f"AE8{rad.electron_solar.upper()}/AP8{rad.proton_solar.upper()}, SHIELDOSE-2 solid sphere, Si",
+            "horizon_days": rad.horizon_days}
+
+
 def _result(scn, status, summary, schedule, binding, extra=None, artifacts=None, t0=0.0):
     sections = dict(extra or {})
+    if schedule is not None and "dose_krad" in summary:
+        rad = dose(scn, schedule)
+        if rad is not None:
+            summary["dose_krad"] = rad["dose_krad"]
+            sections["radiation"] = rad
     return StudyResult(scn.name, "escape", status, summary, schedule, sections=sections, binding=binding,
                        message="; ".join(b.describe() for b in binding), wall_s=time.perf_counter() - t0,
                        artifacts=artifacts or {})

@@ -128,6 +128,7 @@ def optimize(prob: PerigeeProblem, eclipse: EclipseFn, *, objective: str = "min_
     while True:
         # How far past the target can n burns reach, in burns' worth of delta-V?
         OR.set_horizon(b, n)
+        b.scaling_factor.pop(b.target, None)  # a deactivated constraint is not exported
         b.target.deactivate()
         _set_objective(m, b, "max_reach")
         r = _solve(m, b, f"perigee-reach-{n}", log_dir, probe_iter, tol)
