@@ -188,13 +188,23 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+class _Stderr:
+    """Writes to whatever ``sys.stderr`` is at the time (it may be replaced, e.g. in tests)."""
+
+    def write(self, text):
+        return sys.stderr.write(text)
+
+    def flush(self):
+        sys.stderr.flush()
+
+
 def _pyomo_logs_to_stderr() -> None:
     """Pyomo logs to stdout by default, which would corrupt ``--format json`` output."""
     import logging
 
     for h in logging.getLogger("pyomo").handlers:
-        if isinstance(h, logging.StreamHandler) and getattr(h, "stream", None) is not sys.stderr:
-            h.setStream(sys.stderr)
+        if isinstance(h, logging.StreamHandler) and not isinstance(h.stream, _Stderr):
+            h.setStream(_Stderr())
 
 
 def main(argv: list[str] | None = None) -> int:
