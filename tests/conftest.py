@@ -26,6 +26,35 @@ def catalog():
     return load_catalog(DATA)
 
 
+_SOLVED: dict = {}
+
+
+def solved(catalog, name: str):
+    """A shipped scenario's result, solved once per test session."""
+    if name not in _SOLVED:
+        from sizing import studies
+        from sizing.scenario import load_scenarios
+
+        (scn,) = load_scenarios(DATA, catalog, [name])
+        _SOLVED[name] = (scn, studies.run(scn, catalog))
+    return _SOLVED[name]
+
+
+@pytest.fixture(scope="session")
+def solved_results(catalog):
+    """Mapping scenario name -> result, filled lazily and shared by the session."""
+    class _Lazy(dict):
+        def __missing__(self, name):
+            return solved(catalog, name)[1]
+
+        def __contains__(self, name):
+            from sizing.scenario import scenario_paths
+
+            return name in {p.stem for p in scenario_paths(DATA)}
+
+    return _Lazy()
+
+
 @pytest.fixture
 def data_copy(tmp_path) -> Path:
     """A private copy of data/ that a test may break."""

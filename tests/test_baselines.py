@@ -14,19 +14,20 @@ from formulations.core.propulsion import thruster_efficiency
 from formulations.core.spiral import spiral
 from sizing.baselines import Context, deviation, parse_paper, reconcile
 
-pytestmark = pytest.mark.unit
 
 
 @pytest.fixture(scope="module")
-def records(catalog):
-    return {r.id: r for r in reconcile(catalog, Context(catalog))}
+def records(catalog, solved_results):
+    return {r.id: r for r in reconcile(catalog, Context(catalog, results=solved_results))}
 
 
+@pytest.mark.solver
 def test_one_record_per_id(records, catalog):
     assert list(records) == list(catalog.baselines)
     assert {r.status for r in records.values()} <= {"reproduced", "explained", "open"}
 
 
+@pytest.mark.unit
 def test_status_rules():
     assert parse_paper("4-5") == (4.0, 5.0) and parse_paper("60:24/4/1") == "60:24/4/1"
     assert deviation((4.0, 5.0), 4.4) == 0.0
@@ -40,18 +41,21 @@ def test_status_rules():
     "con.link_max_distance", "con.link_max_radius", "con.v0", "con.plane_change_factor", "con.plane_change_dv",
     "con.sk_dv_per_year", "con.t4_dry_mass", "con.t4_known_cost",
 ])
+@pytest.mark.solver
 def test_closed_forms_reproduce(records, bid):
     r = records[bid]
     assert r.status == "reproduced", r
     assert abs(r.rel_dev) <= 0.02
 
 
+@pytest.mark.solver
 def test_inputs_match_what_the_model_uses(records):
     for bid, r in records.items():
         if r.status == "reproduced" and r.model is not None and isinstance(r.rel_dev, float):
             assert abs(r.rel_dev) <= 0.10, bid
 
 
+@pytest.mark.solver
 def test_table3_times_explained_by_mass_flow(records, catalog):
     """Escape time of a constant-power burn is m_prop / (delta p) whatever the trajectory."""
     perf = catalog.performance("CAT", "I2")
@@ -66,6 +70,7 @@ def test_table3_times_explained_by_mass_flow(records, catalog):
         assert 0.07 < r.rel_dev < 0.10
 
 
+@pytest.mark.solver
 def test_table3_orbits_track_the_time_deviation(records):
     for p, days, orbits in ((10, 269, 1322), (20, 134, 681), (25, 108, 545)):
         r = records[f"esc.t3_{p}w_orbits"]
@@ -75,6 +80,7 @@ def test_table3_orbits_track_the_time_deviation(records):
         assert r.status == "explained"
 
 
+@pytest.mark.solver
 def test_pointing_error_explanation(records):
     for err, paper in ((1, 0.02), (10, 1.5), (20, 6.4)):
         fixed_mass = (1 / np.cos(np.radians(err)) - 1) * 100
@@ -84,6 +90,7 @@ def test_pointing_error_explanation(records):
         assert r.status == "explained" and 0 < r.model < fixed_mass
 
 
+@pytest.mark.solver
 def test_table1_totals_explanation(records, catalog):
     rows = catalog.vehicle("cat-3u")
     mass = sum(c.mass_kg for c in rows)
@@ -100,6 +107,7 @@ def test_table1_totals_explanation(records, catalog):
         assert abs(3.28 - total - 1.48) > 0.05
 
 
+@pytest.mark.solver
 def test_ifm_row_inconsistent(records, catalog):
     t = catalog.thrusters["IFM 350 Nano"]
     eta_mdot = thruster_efficiency(t.thrust_nom_N, t.mdot_nom_kg_s, t.power_nom_W) * 100
@@ -109,6 +117,7 @@ def test_ifm_row_inconsistent(records, catalog):
     assert records["lun.t2_ifm_eff"].status == "explained"
 
 
+@pytest.mark.solver
 def test_launch_mass_between_two_readings_of_eq12(records):
     printed = stage_payload(160, 1200, 300, 0.2, 9.8)
     exact = stage_payload_exact(160, 1200, 300, 0.2, 9.8)
@@ -117,6 +126,7 @@ def test_launch_mass_between_two_readings_of_eq12(records):
     assert records["con.mass_per_launch"].status == "explained"
 
 
+@pytest.mark.slow
 def test_cli_baselines_json(cli, records):
     code, out, _ = cli("baselines", "--format", "json")
     docs = json.loads(out)

@@ -16,16 +16,18 @@ from sizing import studies
 from sizing.baseline_checks.escape import perigee_dv_bound
 from sizing.scenario import load_scenarios
 from sizing.studies import escape
-from tests.conftest import DATA
+from tests.conftest import DATA, solved
 
 
 def run(catalog, name, **overrides):
-    (scn,) = load_scenarios(DATA, catalog, [name])
-    if overrides:
-        import dataclasses
+    """A shipped scenario solved (once per session), or re-solved with section overrides."""
+    if not overrides:
+        return solved(catalog, name)
+    import dataclasses
 
-        for sec, vals in overrides.items():
-            scn = dataclasses.replace(scn, **{sec: dataclasses.replace(getattr(scn, sec), **vals)})
+    (scn,) = load_scenarios(DATA, catalog, [name])
+    for sec, vals in overrides.items():
+        scn = dataclasses.replace(scn, **{sec: dataclasses.replace(getattr(scn, sec), **vals)})
     return scn, studies.run(scn, catalog)
 
 
