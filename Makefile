@@ -25,7 +25,7 @@ test-fast: setup
 
 bench: setup
 	$(PY) -m pip install -q --disable-pip-version-check -e '.[test,bench]'
-	$(PY) bench/run.py
+	$(PY) bench/perigee.py
 
 clean:
 	rm -rf $(VENV) tools/bin

@@ -124,6 +124,8 @@ class Objective:
     """What to optimize."""
 
     kind: str = spec("min_time", kind="enum", choices=OBJECTIVES, doc="objective")
+    max_escape_days: float = spec(0.0, kind="float", unit="day", lo=0.0,
+                                  doc="escape-time bound for min_cells / min_volume (0 = none)")
 
 
 @dataclass(frozen=True)

@@ -105,12 +105,18 @@ def test_report_writes_a_complete_report(cli, tmp_path):
 
 @pytest.mark.slow
 def test_failed_study_keeps_the_last_good_report(cli, tmp_path, data_copy):
+    # Only the scenarios this test runs: baseline checks of absent studies report 'open'.
+    keep = {"escape-spiral-25w-sso.toml", "escape-perigee-28cells.toml"}
+    for p in (data_copy / "scenarios").glob("*.toml"):
+        if p.name not in keep:
+            p.unlink()
     out = tmp_path / "reports"
     code, _, _ = cli("report", "--out", out, "--catalog", data_copy, "--scenario", "escape-spiral-25w-sso")
     assert code == 0
     good = (out / "latest" / "index.html").read_text()
     # A real solver failure: IPOPT stopped after one iteration on the perigee NLP.
     base = (data_copy / "scenarios" / "escape-perigee-28cells.toml").read_text()
+    (data_copy / "scenarios" / "escape-perigee-28cells.toml").unlink()
     (data_copy / "scenarios" / "one-iteration.toml").write_text(base + "\n[solver]\nmax_iter = 1\n")
     code, _, err = cli("report", "--out", out, "--catalog", data_copy,
                        "--scenario", "escape-spiral-25w-sso", "--scenario", "one-iteration")

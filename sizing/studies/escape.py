@@ -164,6 +164,11 @@ def _result(scn, status, summary, schedule, binding, extra=None, artifacts=None,
         if rad is not None:
             summary["dose_krad"] = rad["dose_krad"]
             sections["radiation"] = rad
+    if summary:
+        summary.setdefault("objective", scn.objective.kind)
+        key, unit = OBJECTIVE_UNITS[summary["objective"]]
+        summary["objective_value"] = summary.get(key)
+        summary["objective_unit"] = unit
     return StudyResult(scn.name, "escape", status, summary, schedule, sections=sections, binding=binding,
                        message="; ".join(b.describe() for b in binding), wall_s=time.perf_counter() - t0,
                        artifacts=artifacts or {})
@@ -293,8 +298,66 @@ def perigee_problem(scn: Scenario, veh: Vehicle, m0: float) -> PerigeeProblem:
         tau_max=scn.strategy.max_burn_min * 60.0, cos_loss=np.cos(np.radians(scn.strategy.pointing_error_deg)))
 
 
+OBJECTIVE_UNITS = {"min_time": ("escape_days", "day"), "min_propellant": ("propellant_kg", "kg"),
+                   "min_cells": ("n_storage_units", "unit"), "min_volume": ("propulsion_volume_U", "U"),
+                   "min_dose": ("dose_krad", "krad")}
+
+
+def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> StudyResult:
+    """min_cells / min_volume: the fewest storage units that escape within the bound.
+
+    The minimum escape time falls as storage grows (Fig. 13), so bisection over whole
+    units finds the smallest count whose min-time trajectory meets ``max_escape_days``;
+    with one storage technology the propulsion volume falls with the count too.
+    """
+    import dataclasses
+
+    bound = scn.objective.max_escape_days
+    if bound <= 0:
+        from sizing.errors import InputError, InputIssue
+
+        raise InputError([InputIssue(str(scn.path), None, "objective.max_escape_days",
+                                     f"expected a positive bound for objective {scn.objective.kind!r}")])
+    cache: dict[int, StudyResult] = {}
+
+    def at(n: int) -> StudyResult:
+        if n not in cache:
+            s = dataclasses.replace(scn, vehicle=dataclasses.replace(scn.vehicle, n_storage_units=n),
+                                    objective=dataclasses.replace(scn.objective, kind="min_time"))
+            cache[n] = solve_perigee(s, cat)
+            progress(f"  {n} units: {cache[n].status}, {cache[n].summary.get('escape_days', float('nan')):.1f} d")
+        return cache[n]
+
+    def meets(n: int) -> bool:
+        r = at(n)
+        return r.status != "error" and "escape_days" in r.summary and r.summary["escape_days"] <= bound
+
+    lo, hi = -1, max(scn.vehicle.n_storage_units, 1)
+    while not meets(hi):
+        if hi >= scn.choices.n_storage_max:
+            return _infeasible(scn, f"no storage count up to {hi} escapes within {bound:g} days "
+                                    f"(with {hi}: {at(hi).summary.get('escape_days', float('nan')):.1f} d)", 0.0)
+        lo, hi = hi, min(2 * hi, scn.choices.n_storage_max)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if meets(mid) else (mid, hi)
+    best = at(hi)
+    key, unit = OBJECTIVE_UNITS[scn.objective.kind]
+    best.summary.update(objective=scn.objective.kind, objective_value=best.summary[key], objective_unit=unit,
+                        max_escape_days=bound)
+    best.scenario = scn.name
+    best.sections["solver"] = {**best.sections.get("solver", {}), "storage_counts_tried": sorted(cache)}
+    return best
+
+
 def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None) -> StudyResult:
     """Optimal variable thrust at perigee (seed 000 Sec V): one burn per orbit."""
+    if scn.objective.kind in ("min_cells", "min_volume"):
+        return smallest_storage(scn, cat, progress)
+    if scn.objective.kind == "min_dose":
+        return StudyResult(scn.name, "escape", "error",
+                           message="objective 'min_dose' is not implemented for perigee thrusting yet; "
+                                   "every study reports the dose of its trajectory")
     t0 = time.perf_counter()
     veh = assemble(scn, cat)
     r0, rf = _geometry(scn)
@@ -344,6 +407,7 @@ def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda 
         "burn_min_max": float(s["tau"].max() / 60), "burn_min_min": float(s["tau"].min() / 60),
         "power_W_min": float(s["p"].min()), "power_W_max": float(s["p"].max()),
         "escape_days_full_last_orbit": (s["t"][-1] + s["P"][-1]) / K.DAY,
+        "propulsion_volume_U": veh.storage_volume_U + veh.propellant_volume_U(used),
         "greedy_escape_days": greedy["T"] / K.DAY, "greedy_orbits": len(greedy["tau"]),
     }
     solver = {"ipopt_iterations": sol.iterations, "ipopt_wall_s": sol.solver_s, "build_s": sol.build_s,
