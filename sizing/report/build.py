@@ -260,6 +260,10 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
                figures.escape_time_vs_power(r0, 5.0, perf.delta_kg_per_J, perf.isp_s, pts))
     doc.figure("fig8-eclipse-vs-altitude", "Fig. 8 analogue: worst-case (beta 0) eclipses vs altitude",
                figures.eclipse_vs_altitude(0.0))
+    doc.figure("eq11-battery-fade", "Eq. 11: battery capacity against cycles, as the suite reads it",
+               figures.storage_fade(cat.energy_storage["18650 Li-ion"], cat.energy_storage["Ultracapacitor"]),
+               caption="Eq. 11 gives kJ without a cell count; A + C = 2800 kJ is about 52 cells of 15 W h. The suite "
+                       "takes its shape, normalized to 1 when new, and scales it by the installed energy.")
     doc.figure("fig10-no-eclipse-vs-beta", "Fig. 10 analogue: altitude and time to leave eclipses vs beta",
                figures.no_eclipse_vs_beta(5.0, perf.delta_kg_per_J, perf.isp_s))
     doc.figure("fig12-sso-year", "Fig. 12 analogue: a dawn-dusk sun-synchronous orbit through the year",

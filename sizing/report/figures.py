@@ -254,3 +254,27 @@ def dose_vs_shielding(results):
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
     return fig
+
+
+def storage_fade(cell, ultracap, counts=(4, 28, 52)):
+    """Eq. 11 of seed 000 as the suite reads it: the fade shape (A exp(-B c) + C)/(A + C)
+    scaled to N cells of 15 W h, against an ultracapacitor bank of the same mass."""
+    from formulations.core.energy import storage_capacity
+
+    c = np.arange(0, 3001)
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for n in counts:
+        e = storage_capacity(c, n, cell.energy_J, cell.deg_A_J, cell.deg_B_per_cycle, cell.deg_C_J)
+        ax.plot(c, e / 3600, label=f"{n} x 18650 ({n * cell.mass_kg:.2f} kg)")
+        m = n * cell.mass_kg
+        ax.axhline(m / ultracap.mass_kg * ultracap.energy_J / 3600, ls=":", lw=0.9,
+                   color=ax.lines[-1].get_color(), label=f"ultracapacitors of {m:.2f} kg (no fade)")
+    eq11 = (cell.deg_A_J * np.exp(-cell.deg_B_per_cycle * c) + cell.deg_C_J) / 3600
+    ax.plot(c, eq11, "k--", lw=0.8, label="Eq. 11 as printed (kJ -> W h), = 52 cells")
+    ax.set_xlabel("cycles (100 % depth of discharge)")
+    ax.set_ylabel("usable energy (W h)")
+    ax.set_yscale("log")
+    ax.set_title("Battery capacity with cycle fade (Eq. 11 shape, scaled to N cells)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=6.5)
+    return fig
