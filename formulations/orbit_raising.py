@@ -228,3 +228,20 @@ def set_horizon(b: pyo.Block, n: int) -> None:
     b.T_escape = pyo.Expression(expr=sum(b.P[k] for k in range(1, n)) + b.P[n] / 2,
                                 doc="time from burn 1 to apogee after burn n, s (Eq. 13)")
     b.horizon = n
+
+
+def dose_expression(b: pyo.Block, surrogate, n: int | None = None):
+    """Summed per-orbit dose of burns 1..n from a smooth surrogate, rad.
+
+    ``surrogate`` has ``r_p``, ``centers``, ``width`` and ``coef`` (see
+    :class:`formulations.core.radiation.DoseSurrogate`): the dose of the orbit after burn k
+    is ``exp(sum_j c_j exp(-((ln(r_a/r_p) - x_j)/w)^2 / 2))``.
+    """
+    n = b.horizon if n is None else n
+
+    def orbit(k):
+        x = pyo.log(b.r_a[k] / b.r_p)
+        return pyo.exp(sum(c * pyo.exp(-0.5 * ((x - xj) / surrogate.width) ** 2)
+                           for c, xj in zip(surrogate.coef, surrogate.centers)))
+
+    return sum(orbit(k) for k in range(1, n + 1))

@@ -177,3 +177,26 @@ class TestSpiralValidation:
         a_thrust = 1e-8 * p * K.G0 * 1010 / 2.5
         g_soi = K.MU_EARTH / K.R_SOI**2
         assert full - 1 > 0 and (full - 1 > 0.03) == (a_thrust / g_soi > 2.0)
+
+
+@pytest.mark.solver
+class TestObjectives:
+    def test_min_dose_lowers_the_surrogate_dose_of_the_min_time_schedule(self, catalog, p28):
+        _, md = run(catalog, "escape-perigee-min-dose")
+        _, mt = p28
+        scn, _ = run(catalog, "escape-perigee-min-dose")
+        sur = escape.dose_surrogate(scn, K.R_EARTH + 500e3, K.R_SOI)
+        d_md = np.sum(sur(md.artifacts["perigee"].solution["r_a"]))
+        d_mt = np.sum(sur(mt.artifacts["perigee"].solution["r_a"]))
+        assert d_md <= d_mt * (1 + 1e-6)
+        assert md.summary["escape_days"] >= mt.summary["escape_days"] - 1e-6
+        assert md.summary["objective_unit"] == "krad" and md.summary["objective_value"] == md.summary["dose_krad"]
+
+    def test_min_cells_is_the_smallest_count_meeting_the_bound(self, catalog):
+        scn, res = run(catalog, "escape-perigee-min-cells")
+        n = res.summary["n_storage_units"]
+        assert res.summary["objective_value"] == n and res.summary["escape_days"] <= 250
+        assert n - 1 in res.sections["solver"]["storage_counts_tried"]
+        _, fewer = run(catalog, "escape-perigee-min-cells",
+                       vehicle={"n_storage_units": n - 1}, objective={"kind": "min_time"})
+        assert fewer.summary["escape_days"] > 250

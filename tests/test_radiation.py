@@ -43,8 +43,12 @@ def test_time_weights_sum_to_the_flight_time():
     r = np.linalg.norm(x, axis=1)
     assert r[:32] == pytest.approx(np.full(32, 7e6))
     assert r[32:].min() >= 7e6 * (1 - 1e-9) and r[32:].max() <= 4e7 * (1 + 1e-9)
-    # Time-uniform sampling: the craft spends most samples far out on the ellipse.
-    assert np.mean(r[32:] > 2.35e7) > 0.5
+    # Samples are dense near perigee, but their time weights put most of the time far out.
+    # Uniform in eccentric anomaly: half the samples inside r < a, but less than half the time
+    # (Kepler: the craft is fast there), so the brief perigee passage is densely sampled.
+    a = 0.5 * (7e6 + 4e7)
+    assert np.mean(r[32:] < a) == 0.5
+    assert w[32:][r[32:] < a].sum() < 0.3 * w[32:].sum()
     sp = spans_from_schedule(np.arange(10) * 100.0, np.full(10, 7e6), np.full(10, 7e6), np.full(10, 100.0), 550.0, 4)
     assert sum(s.duration for s in sp) == pytest.approx(550.0)
 

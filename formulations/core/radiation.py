@@ -63,24 +63,27 @@ def _gmst(epoch: str, t_s):
 
 def sample_positions(spans: list[OrbitSpan], incl: float, raan: float, argp: float = 0.0,
                      per_orbit: int = 64, mu=MU_EARTH):
-    """Inertial positions (m), times (s) and time weights (s) of each span's samples."""
+    """Inertial positions (m), times (s) and time weights (s) of each span's samples.
+
+    Samples are uniform in eccentric anomaly, so the short perigee passage of a long
+    orbit (where the belts are) is sampled densely; each sample weighs the time it stands
+    for, ``duration (1 - e cos E) / n``, which sums to the span's duration.
+    """
     xs, ts, ws = [], [], []
-    M = (np.arange(per_orbit) + 0.5) / per_orbit * 2 * np.pi
+    E = (np.arange(per_orbit) + 0.5) / per_orbit * 2 * np.pi
     ci, si, cO, sO, cw, sw = np.cos(incl), np.sin(incl), np.cos(raan), np.sin(raan), np.cos(argp), np.sin(argp)
     P_hat = np.array([cO * cw - sO * sw * ci, sO * cw + cO * sw * ci, sw * si])
     Q_hat = np.array([-cO * sw - sO * cw * ci, -sO * sw + cO * cw * ci, cw * si])
     for s in spans:
         a = 0.5 * (s.r_p + s.r_a)
         e = (s.r_a - s.r_p) / (s.r_a + s.r_p)
-        E = M.copy()
-        for _ in range(50):  # Kepler's equation, Newton
-            E -= (E - e * np.sin(E) - M) / (1 - e * np.cos(E))
         x = a * (np.cos(E) - e)
         y = a * np.sqrt(1 - e * e) * np.sin(E)
         period = 2 * np.pi * np.sqrt(a**3 / mu)
+        M = E - e * np.sin(E)
         xs.append(np.outer(x, P_hat) + np.outer(y, Q_hat))
         ts.append(s.t + M / (2 * np.pi) * period)
-        ws.append(np.full(per_orbit, s.duration / per_orbit))
+        ws.append(s.duration * (1 - e * np.cos(E)) / per_orbit)
     return np.concatenate(xs), np.concatenate(ts), np.concatenate(ws)
 
 
@@ -180,7 +183,7 @@ def spans_from_schedule(t, r_p, r_a, P, horizon_s: float, max_spans: int = 240) 
 
 
 def mission_dose(spans: list[OrbitSpan], incl: float, raan: float, epoch: str, depths_mil,
-                 electron_solar: str = "max", proton_solar: str = "min", per_orbit: int = 64,
+                 electron_solar: str = "max", proton_solar: str = "min", per_orbit: int = 128,
                  argp: float = 0.0) -> dict:
     """Trapped-particle dose behind each aluminium depth for a trajectory, rad.
 
@@ -194,3 +197,49 @@ def mission_dose(spans: list[OrbitSpan], incl: float, raan: float, epoch: str, d
     out = dose_depth(fluence_e, fluence_p, depths_mil)
     out["fluence_e"], out["fluence_p"] = fluence_e, fluence_p
     return out
+
+
+def orbit_doses(r_p, r_a, incl, epoch: str, shield_mil: float, electron_solar="max", proton_solar="min",
+                argp=0.0, per_orbit: int = 96) -> np.ndarray:
+    """Trapped dose of one revolution for each apogee of ``r_a`` at perigee ``r_p``, rad."""
+    r_a = np.asarray(r_a, dtype=float)
+    spans = [OrbitSpan(0.0, float(r_p), float(ra), float(2 * np.pi * np.sqrt((0.5 * (r_p + ra)) ** 3 / MU_EARTH)))
+             for ra in r_a]
+    x, t, w = sample_positions(spans, incl, 0.0, argp, per_orbit=per_orbit)
+    fe = trapped_flux(x, t, epoch, "e", electron_solar)
+    fp = trapped_flux(x, t, epoch, "p", proton_solar)
+    out = np.empty(len(r_a))
+    for j in range(len(r_a)):
+        sl = slice(j * per_orbit, (j + 1) * per_orbit)
+        out[j] = dose_depth(w[sl] @ fe[sl], w[sl] @ fp[sl], [shield_mil])["total"][0]
+    return out
+
+
+@dataclass(frozen=True)
+class DoseSurrogate:
+    """Smooth fit of the per-orbit dose: ``log D(r_a) = sum_j c_j exp(-((x - x_j)/w)^2 / 2)``,
+    ``x = ln(r_a / r_p)``; D in rad. Used as an NLP objective, checked against the model."""
+
+    r_p: float
+    centers: tuple[float, ...]
+    width: float
+    coef: tuple[float, ...]
+    max_log_error: float
+
+    def __call__(self, r_a):
+        x = np.log(np.asarray(r_a, dtype=float) / self.r_p)
+        phi = np.exp(-0.5 * ((x[..., None] - np.asarray(self.centers)) / self.width) ** 2)
+        return np.exp(phi @ np.asarray(self.coef))
+
+
+def fit_dose_surrogate(r_p, r_a_max, doses_fn, n_grid: int = 28, n_centers: int = 14) -> DoseSurrogate:
+    """Tabulate ``doses_fn(r_a)`` on a log grid of apogees and fit a :class:`DoseSurrogate`."""
+    x = np.linspace(0.0, np.log(r_a_max / r_p), n_grid)
+    d = np.maximum(doses_fn(r_p * np.exp(x)), 1e-12)
+    centers = np.linspace(x[0], x[-1], n_centers)
+    width = centers[1] - centers[0]
+    phi = np.exp(-0.5 * ((x[:, None] - centers) / width) ** 2)
+    y = np.log(d)
+    coef = np.linalg.solve(phi.T @ phi + 1e-8 * np.eye(n_centers), phi.T @ y)
+    err = float(np.max(np.abs(phi @ coef - y)))
+    return DoseSurrogate(float(r_p), tuple(centers), float(width), tuple(coef), err)

@@ -289,6 +289,17 @@ def solve_battery_limited(scn: Scenario, cat: Catalog) -> StudyResult:
 # --------------------------------------------------------------------------- perigee thrusting
 
 
+def dose_surrogate(scn: Scenario, r_p: float, r_target: float):
+    """Per-orbit trapped dose against apogee at this perigee, fitted smooth for the NLP."""
+    from formulations.core.radiation import fit_dose_surrogate, orbit_doses
+
+    rad = scn.radiation
+    i = float(sso_inclination(r_p)) if scn.orbit.sun_synchronous else np.radians(scn.orbit.inclination_deg)
+    return fit_dose_surrogate(r_p, r_target, lambda r_a: orbit_doses(
+        r_p, r_a, i, scn.orbit.start_date, rad.shield_mil, rad.electron_solar, rad.proton_solar,
+        np.radians(rad.arg_perigee_deg), per_orbit=192))
+
+
 def perigee_problem(scn: Scenario, veh: Vehicle, m0: float) -> PerigeeProblem:
     r0, rf = _geometry(scn)
     lo, hi = veh.thruster.power_range_W
@@ -354,10 +365,6 @@ def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda 
     """Optimal variable thrust at perigee (seed 000 Sec V): one burn per orbit."""
     if scn.objective.kind in ("min_cells", "min_volume"):
         return smallest_storage(scn, cat, progress)
-    if scn.objective.kind == "min_dose":
-        return StudyResult(scn.name, "escape", "error",
-                           message="objective 'min_dose' is not implemented for perigee thrusting yet; "
-                                   "every study reports the dose of its trajectory")
     t0 = time.perf_counter()
     veh = assemble(scn, cat)
     r0, rf = _geometry(scn)
@@ -367,9 +374,10 @@ def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda 
     m0, m_prop = initial_mass(scn, veh, dv)
     prob = perigee_problem(scn, veh, m0)
     eclipse = ellipse_eclipse(scn)
-    objective = "min_propellant" if scn.objective.kind == "min_propellant" else "min_time"
+    objective = scn.objective.kind if scn.objective.kind in ("min_propellant", "min_dose") else "min_time"
+    surrogate = dose_surrogate(scn, r0, rf) if objective == "min_dose" else None
     try:
-        sol = perigee_solver.optimize(prob, eclipse, objective=objective, log_dir=log_dir,
+        sol = perigee_solver.optimize(prob, eclipse, objective=objective, log_dir=log_dir, dose=surrogate,
                                       max_iter=scn.solver.max_iter, tol=scn.solver.tol, progress=progress)
     except ValueError as exc:
         return _infeasible(scn, f"perigee thrusting: {exc}", t0)
@@ -410,6 +418,9 @@ def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda 
         "propulsion_volume_U": veh.storage_volume_U + veh.propellant_volume_U(used),
         "greedy_escape_days": greedy["T"] / K.DAY, "greedy_orbits": len(greedy["tau"]),
     }
+    if surrogate is not None:
+        summary["surrogate_trapped_krad"] = float(np.sum(surrogate(s["r_a"]))) / 1e3
+        summary["surrogate_max_log_error"] = surrogate.max_log_error
     solver = {"ipopt_iterations": sol.iterations, "ipopt_wall_s": sol.solver_s, "build_s": sol.build_s,
               "solves": len(sol.runs), "total_s": sol.total_s, "probes": sol.probes}
     check = validate_perigee(prob, s)

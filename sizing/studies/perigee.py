@@ -60,10 +60,14 @@ def _solve(m, b, name, log_dir, max_iter, tol) -> solvers.SolveResult:
                              log_dir=log_dir)
 
 
-def _set_objective(m, b, kind: str):
+def _set_objective(m, b, kind: str, dose=None):
     if hasattr(m, "obj"):
         m.del_component("obj")
-    if kind == "max_reach":
+    if kind == "min_dose":
+        # rad, plus a small time term (days / 100) so that ties go to the faster schedule
+        m.obj = pyo.Objective(expr=OR.dose_expression(b, dose) + b.T_escape / 8.64e6
+                              + OR.BURN_TIE_BREAK * b.burn_time * 1e-6)
+    elif kind == "max_reach":
         m.obj = pyo.Objective(expr=b.v[b.horizon] * 1e-4, sense=pyo.maximize)
     elif kind == "min_propellant":
         m.obj = pyo.Objective(expr=b.m_prop + 1e-6 * OR.BURN_TIE_BREAK * b.burn_time)
@@ -98,8 +102,9 @@ def _eclipses_all(b, prob, eclipse):
 
 def optimize(prob: PerigeeProblem, eclipse: EclipseFn, *, objective: str = "min_time",
              log_dir=None, max_iter: int = 3000, tol: float = 1e-8, probe_iter: int = 200,
-             progress: Callable[[str], None] = lambda s: None) -> PerigeeSolve:
-    """Minimum-time (or minimum-propellant) perigee thrusting to the target apogee.
+             dose=None, progress: Callable[[str], None] = lambda s: None) -> PerigeeSolve:
+    """Minimum-time, minimum-propellant or minimum-dose (with ``dose``, a per-orbit dose
+    surrogate) perigee thrusting to the target apogee.
 
     Raises:
         ValueError: when even the forward policy cannot escape (the message says why).
@@ -117,8 +122,11 @@ def optimize(prob: PerigeeProblem, eclipse: EclipseFn, *, objective: str = "min_
     OR.initialize(b, cfg, greedy)
     out = PerigeeSolve({}, n, greedy, build_s=time.perf_counter() - t0)
 
-    _set_objective(m, b, objective)
+    _set_objective(m, b, "min_time")
     res, _ = _fixed_point(m, b, prob, eclipse, out.runs, log_dir, max_iter, tol, f"perigee-{n}")
+    if res.ok and objective != "min_time":  # from the time-optimal point to the objective
+        _set_objective(m, b, objective, dose)
+        res, _ = _fixed_point(m, b, prob, eclipse, out.runs, log_dir, max_iter, tol, f"perigee-{n}-{objective}")
     if not res.ok:
         out.status, out.message = "error", f"perigee NLP with {n} burns: {res.termination}"
         return out
@@ -143,7 +151,7 @@ def optimize(prob: PerigeeProblem, eclipse: EclipseFn, *, objective: str = "min_
             break
         cand = n - int(excess // per_burn)
         OR.set_horizon(b, cand)
-        _set_objective(m, b, objective)
+        _set_objective(m, b, objective, dose)
         r, _ = _fixed_point(m, b, prob, eclipse, out.runs, log_dir, probe_iter, tol, f"perigee-{cand}")
         T = float(pyo.value(b.T_escape)) if r.ok else np.inf
         out.probes.append({"n": cand, "kind": objective, "T_days": T / 86400 if r.ok else None})
@@ -153,7 +161,7 @@ def optimize(prob: PerigeeProblem, eclipse: EclipseFn, *, objective: str = "min_
         n, best = cand, (cand, T, _snapshot(b))
 
     OR.set_horizon(b, best[0])
-    _set_objective(m, b, objective)
+    _set_objective(m, b, objective, dose)
     _restore(b, best[2])
     out.solution, out.n_orbits = OR.solution(b), best[0]
     out.model = m
