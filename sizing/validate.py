@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 
 from formulations.core.constants import DAY
 from formulations.core.perigee import PerigeeProblem

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from formulations.core.constants import MU_EARTH, R_EARTH
+from formulations.core.constants import MU_EARTH
 
 ENERGY_E_MEV = np.geomspace(0.04, 7.0, 25)
 """Electron energy grid, MeV (the AE8 range)."""

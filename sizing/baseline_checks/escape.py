@@ -7,7 +7,7 @@ import numpy as np
 from formulations.core import constants as K
 from formulations.core.eclipse import beta_no_eclipse, radius_no_eclipse
 from formulations.core.spiral import spiral, spiral_dv
-from sizing.baselines import Context, Outcome, check, pending
+from sizing.baselines import Context, Outcome, check
 
 R0 = K.R_EARTH + 500e3
 M0_TABLE3 = 5.0  # kg: 3U standard limit; with 2.5 kg of propellant Table 3 implies m0 near 5 kg
