@@ -167,6 +167,39 @@ class Radiation:
                                   doc="argument of perigee of elliptic orbits (0: perigee at the equator)")
 
 
+@dataclass(frozen=True)
+class Constellation:
+    """Lunar Positioning System constellation and its budgets (seed 002 Sec 4)."""
+
+    inclination_deg: float = spec(60.0, kind="float", unit="deg", lo=0.0, hi=180.0, doc="Walker inclination i")
+    satellites: int = spec(24, kind="int", lo=1, hi=400, doc="Walker T, satellites")
+    planes: int = spec(4, kind="int", lo=1, hi=100, doc="Walker P, planes")
+    phasing: int = spec(1, kind="int", lo=0, hi=99, doc="Walker F, phasing")
+    radius_km: float = spec(4000.0, kind="float", unit="km", lo=1800.0, hi=60000.0, doc="orbital radius")
+    min_elev_deg: float = spec(10.0, kind="float", unit="deg", lo=0.0, hi=60.0, doc="elevation mask")
+    grid_deg: float = spec(5.0, kind="float", unit="deg", positive=True, doc="lunar-surface grid step")
+    time_steps: int = spec(48, kind="int", lo=4, hi=2000, doc="time samples over one orbital period")
+    tx_power_W: float = spec(10.0, kind="float", unit="W", positive=True, doc="transmit power")
+    tx_gain_dB: float = spec(0.0, kind="float", unit="dB", doc="transmit antenna gain (isotropic: 0)")
+    rx_gain_dB: float = spec(0.0, kind="float", unit="dB", doc="receive antenna gain")
+    rx_threshold_dBW: float = spec(-160.0, kind="float", unit="dBW", doc="receiver threshold (GPS receiver limit)")
+    link_margin_dB: float = spec(5.0, kind="float", unit="dB", lo=0.0, doc="link margin")
+    frequency_MHz: float = spec(1575.42, kind="float", unit="MHz", positive=True, doc="carrier (GPS L1)")
+    m0_kg: float = spec(6.5, kind="float", unit="kg", positive=True, doc="wet mass at GEO departure")
+    dry_mass_kg: float = spec(4.5, kind="float", unit="kg", positive=True, doc="dry mass (seed 002 Table 4)")
+    transfer_mf_m0: float = spec(0.8668, kind="float", lo=0.0, hi=1.0,
+                                 doc="mass ratio of the lunar transfer (seed 002 Table 3 until the transfer block supplies it)")
+    plane_change_deg: float = spec(60.0, kind="float", unit="deg", lo=0.0, hi=180.0, doc="plane change after arrival")
+    drift_deg_per_year: float = spec(2.0, kind="float", unit="deg/yr", lo=0.0, doc="inclination drift corrected yearly")
+    sat_cost_kusd: float = spec(400.0, kind="float", unit="kusd", positive=True,
+                                doc="cost per satellite (seed 002 Sec 4.3.2 estimate)")
+    launch_leo_kg: float = spec(400.0, kind="float", unit="kg", positive=True, doc="launcher capacity to LEO")
+    geo_leo_ratio: float = spec(0.4, kind="float", lo=0.0, hi=1.0, doc="GEO/LEO payload ratio")
+    kick_isp_s: float = spec(300.0, kind="float", unit="s", positive=True, doc="third-stage Isp")
+    kick_structure: float = spec(0.2, kind="float", lo=0.0, hi=0.9, doc="third-stage structure fraction")
+    dv0_kms: float = spec(1.2, kind="float", unit="km/s", lo=0.0, doc="GEO departure impulse given by the third stage")
+
+
 SECTIONS: dict[str, type] = {
     "orbit": Orbit,
     "vehicle": Vehicle,
@@ -176,6 +209,7 @@ SECTIONS: dict[str, type] = {
     "choices": Choices,
     "solver": SolverOptions,
     "radiation": Radiation,
+    "constellation": Constellation,
 }
 
 
@@ -195,6 +229,7 @@ class Scenario:
     choices: Choices = field(default_factory=Choices)
     solver: SolverOptions = field(default_factory=SolverOptions)
     radiation: Radiation = field(default_factory=Radiation)
+    constellation: Constellation = field(default_factory=Constellation)
 
     def to_dict(self) -> dict[str, Any]:
         out = {"name": self.name, "description": self.description, "kind": self.kind}

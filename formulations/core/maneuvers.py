@@ -34,3 +34,26 @@ def stage_payload_exact(m0, dv, isp_s, structure_fraction, g0):
     the burn ``m0 exp(-dv / (Isp g0))`` is left, of which ``s m0`` is structure.
     """
     return m0 * np.exp(-dv / (isp_s * g0)) - structure_fraction * m0
+
+
+def lifetime_budget(m_arrival, prop_arrival, dv_plane, dv_sk_per_year, c):
+    """Plane change then yearly station keeping on the propellant left (seed 002 Sec 4.1.1).
+
+    Args:
+        m_arrival: mass on arrival in lunar orbit, kg; prop_arrival: propellant left, kg.
+        dv_plane: plane-change delta-V, m/s; dv_sk_per_year: station-keeping delta-V, m/s/yr.
+        c: exhaust velocity, m/s.
+    Returns:
+        dict: plane-change propellant (kg), propellant left after it (kg), first-year
+        station-keeping propellant (kg/yr) and the lifetime (yr) until the propellant is gone,
+        each burn on the actual mass at that point (rocket equation).
+    """
+    m_pc = m_arrival * (1 - np.exp(-dv_plane / c))
+    left = prop_arrival - m_pc
+    m1 = m_arrival - m_pc
+    sk_year = m1 * (1 - np.exp(-dv_sk_per_year / c))
+    # Mass after t years of station keeping: m1 exp(-dv_sk t / c); the propellant runs out at
+    # m1 - left, so t = c ln(m1 / (m1 - left)) / dv_sk.
+    life = c * np.log(m1 / (m1 - left)) / dv_sk_per_year if left > 0 else 0.0
+    return {"plane_change_prop_kg": float(m_pc), "prop_after_plane_change_kg": float(left),
+            "sk_prop_kg_per_year": float(sk_year), "lifetime_years": float(life)}

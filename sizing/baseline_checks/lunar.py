@@ -150,7 +150,113 @@ def _walker(ctx):
 
 pending("issue 5 (lunar transfer)", "lun.t3_3kg_dv0", "lun.t3_3kg_days", "lun.t3_3kg_mf_m0",
         "lun.t3_65kg_dv0", "lun.t3_65kg_days", "lun.t3_65kg_mf_m0", "lun.guess_days")
-pending("issue 6 (Lunar Positioning System)", "con.radius", "con.min_elev", "con.min_visible_pole",
-        "con.min_visible_anywhere", "con.plane_change_prop", "con.prop_after_transfer",
-        "con.prop_after_plane_change", "con.sk_prop_per_year", "con.lifetime", "con.sat_cost",
-        "con.constellation_cost", "con.launches", "con.launch_cost", "con.gto_dv0")
+LPS = "lps-constellation"
+
+
+def _lps(ctx: Context):
+    return ctx.study(LPS).summary
+
+
+def _lps_input(key, note):
+    def fn(ctx):
+        from sizing.scenario import load_scenarios
+
+        (scn,) = load_scenarios(ctx.catalog.root, ctx.catalog, [LPS])
+        return Outcome(getattr(scn.constellation, key), note)
+    return fn
+
+
+check("con.radius", "input")(_lps_input("radius_km", "scenario lps-constellation, constellation.radius_km"))
+check("con.min_elev", "input")(_lps_input("min_elev_deg", "scenario lps-constellation, constellation.min_elev_deg"))
+check("con.sat_cost", "input")(_lps_input("sat_cost_kusd", "scenario input (the paper's estimate, Sec 4.3.2)"))
+check("con.gto_dv0", "input")(_lps_input("dv0_kms", "scenario input constellation.dv0_kms"))
+
+
+@check("con.min_visible_pole", "simulated")
+def _pole(ctx):
+    s = _lps(ctx)
+    return Outcome(s["min_visible_pole"], (
+        f"fewest satellites above 10 deg at either pole over one period: {s['min_visible_pole']}; the paper's Fig. 4b "
+        f"claims 'at least 5', which the computed minimum satisfies. With the link budget closed at the user, "
+        f"only {s['min_usable_pole']} are usable there"), explained=s["min_visible_pole"] >= 5)
+
+
+@check("con.min_visible_anywhere", "simulated")
+def _anywhere(ctx):
+    s = _lps(ctx)
+    return Outcome(s["min_visible"], (
+        f"the requirement is 4 from any point at any time; the 60:24/4/1 pattern at 4000 km gives a minimum of "
+        f"{s['min_visible']} (at lat {s['worst_point_lat_deg']:g}, lon {s['worst_point_lon_deg']:g}; mean "
+        f"{s['mean_visible']:.1f}). The paper shows only the poles. Usable (link closes): minimum "
+        f"{s['min_usable']}, mean {s['mean_usable']:.1f}: a satellite at 10 deg elevation is 3314 km away, beyond the "
+        f"{s['link_max_distance_km']:.0f} km link reach"), explained=s["min_visible"] < 4)
+
+
+@check("con.prop_after_transfer", "closed")
+def _prop_transfer(ctx):
+    s = _lps(ctx)
+    return Outcome(s["prop_after_transfer_kg"], "(6.5 - 4.5) kg - 6.5 kg x (1 - m_f/m0 of Table 3)")
+
+
+@check("con.plane_change_prop", "closed")
+def _pc_prop(ctx):
+    s = _lps(ctx)
+    c = 1000 * K.G0
+    on_launch_mass = 6.5 * (1 - np.exp(-s["plane_change_dv_kms"] * 1e3 / c))
+    return Outcome(s["plane_change_prop_kg"], (
+        f"rocket equation on the {s['m_arrival_kg']:.3f} kg on arrival: {s['plane_change_prop_kg']:.3f} kg. The "
+        f"paper's 1.01 kg matches the 6.5 kg launch mass instead ({on_launch_mass:.3f} kg)"),
+        explained=abs(on_launch_mass / 1.01 - 1) < 0.03)
+
+
+@check("con.prop_after_plane_change", "closed")
+def _pc_left(ctx):
+    s = _lps(ctx)
+    return Outcome(s["prop_after_plane_change_kg"] * 1e3, (
+        f"{s['prop_after_transfer_kg']:.3f} - {s['plane_change_prop_kg']:.3f} kg; the paper's 124 g is "
+        f"1.134 - 1.01 kg, its plane change on the launch mass (con.plane_change_prop)"), explained=True)
+
+
+@check("con.sk_prop_per_year", "closed")
+def _sk_prop(ctx):
+    s = _lps(ctx)
+    c = 1000 * K.G0
+    paper_mass = 4.5 + 0.124
+    on_paper_mass = paper_mass * (1 - np.exp(-s["sk_dv_ms_per_year"] / c)) * 1e3
+    return Outcome(s["sk_prop_kg_per_year"] * 1e3, (
+        f"first year on the mass after the plane change ({s['m_arrival_kg'] - s['plane_change_prop_kg']:.3f} kg). "
+        f"On the paper's mass after its plane change (4.5 kg + 124 g) it is {on_paper_mass:.1f} g/yr"),
+        explained=abs(on_paper_mass / 28 - 1) < 0.03)
+
+
+@check("con.lifetime", "closed")
+def _life(ctx):
+    s = _lps(ctx)
+    return Outcome(s["lifetime_years"], (
+        f"{s['prop_after_plane_change_kg'] * 1e3:.0f} g left for station keeping at {s['sk_prop_kg_per_year'] * 1e3:.1f} "
+        f"g/yr on the actual masses: {s['lifetime_years']:.1f} yr. With the paper's 124 g and 28 g/yr: "
+        f"{0.124 / 0.028:.1f} yr, its '4-5 years'"), explained=4 <= 0.124 / 0.028 <= 5)
+
+
+@check("con.constellation_cost", "closed")
+def _con_cost(ctx):
+    s = _lps(ctx)
+    return Outcome(s["constellation_cost_musd"], "24 satellites x 400 k$; the paper writes 'in the order of $10m'",
+                   explained=abs(s["constellation_cost_musd"] - 10) <= 0.5)
+
+
+@check("con.launches", "closed")
+def _launches(ctx):
+    s = _lps(ctx)
+    return Outcome(s["launches"], (
+        f"{s['constellation_mass_kg']:.0f} kg / {s['mass_per_launch_kg']:.1f} kg per launch (third-stage structure "
+        f"counted on its initial mass), rounded up; with Eq. 12 as printed ({s['mass_per_launch_eq12_as_printed_kg']:.1f} "
+        f"kg) {s['launches_eq12_as_printed']}"))
+
+
+@check("con.launch_cost", "closed")
+def _launch_cost(ctx):
+    s = _lps(ctx)
+    return Outcome(s["launch_cost_musd"], (
+        f"{s['launches']} launches of the cheapest 400 kg-class vehicle ({s['launch_vehicle']}, Table 5); "
+        f"{s['launch_cost_musd_eq12_as_printed']:.0f} M$ with Eq. 12 as printed"))

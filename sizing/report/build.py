@@ -314,6 +314,14 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
                        "burns lose part of the Oberth gain, so extra burns are needed.")
 
     doc.heading("Seed 002: Lunar Positioning System")
+    for r in results:
+        if r.kind == "lps" and "coverage" in r.artifacts:
+            doc.figure(f"fig4-coverage-{r.scenario}", f"Fig. 4 analogue: coverage of {r.summary['walker']}",
+                       figures.lps_coverage(r),
+                       caption="Usable: in view above the mask and within the link's reach "
+                               f"({r.summary['link_max_distance_km']:.0f} km for the scenario's transmitter).")
+            doc.table(f"lps-budgets-{r.scenario}", "LPS coverage, fuel, lifetime, launch and cost budgets",
+                      [{"quantity": k, "value": v} for k, v in r.summary.items()])
     doc.table("seed002-table2", "Table 2: thruster performance, efficiency by Eq. 1", _table2(cat))
     doc.table("seed002-table4", "Table 4: LPS CubeSat mass and hardware cost", _seed002_table4(cat))
     doc.table("seed002-table5", "Table 5: very small launch vehicles", _table5(cat))

@@ -278,3 +278,29 @@ def storage_fade(cell, ultracap, counts=(4, 28, 52)):
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=6.5)
     return fig
+
+
+def lps_coverage(res):
+    """Seed 002 Fig. 4 analogues: fewest satellites in view (and usable) over one period
+    across the lunar surface, and the count over time at the poles and the worst point."""
+    cov, lat, lon = res.artifacts["coverage"], res.artifacts["lat"], res.artifacts["lon"]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    for ax, key, title in ((axes[0], "visible", "fewest in view (>= mask)"),
+                           (axes[1], "usable", "fewest usable (link closes)")):
+        sc = ax.scatter(lon, lat, c=cov[key].min(axis=0), cmap="viridis", s=9, vmin=0)
+        fig.colorbar(sc, ax=ax, label="satellites")
+        ax.set_title(f"{cov['walker'].label} at {res.summary['radius_km']:g} km: {title}")
+        ax.set_xlabel("longitude (deg)")
+        ax.set_ylabel("latitude (deg)")
+    t = cov["t"] / 3600
+    k_worst = int(np.argmin(cov["visible"].min(axis=0)))
+    for idx, label in ((len(lat) - 1, "north pole"), (0, "south pole"), (k_worst, "worst point")):
+        axes[2].step(t, cov["visible"][:, idx], where="post", label=f"{label}: in view")
+        axes[2].step(t, cov["usable"][:, idx], where="post", ls="--", label=f"{label}: usable")
+    axes[2].axhline(4, color="k", lw=0.8, ls=":", label="requirement")
+    axes[2].set_xlabel("time (h, one orbital period)")
+    axes[2].set_ylabel("satellites")
+    axes[2].legend(fontsize=6.5)
+    axes[2].grid(alpha=0.3)
+    fig.tight_layout()
+    return fig

@@ -16,10 +16,11 @@ from sizing.catalog import Catalog
 from sizing.errors import SolverError
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
-from sizing.studies import escape
+from sizing.studies import escape, lps
 
 SOLVERS: dict[str, Callable[..., StudyResult]] = {
     "escape": escape.solve,
+    "lps": lps.solve,
 }
 
 

@@ -1,0 +1,105 @@
+"""Lunar Positioning System (seed 002 Secs 2.3, 4): Walker coverage with the link budget,
+plane-change and station-keeping fuel, lifetime, and mass, cost and launch budgets.
+
+Coverage counts satellites above the elevation mask over a lunar-surface grid through one
+orbital period (the Moon turning underneath); *usable* satellites are those whose signal
+also closes the link budget at the point (slant range within the link's reach), which the
+paper does not check. Fuel uses the rocket equation on the actual mass at each step,
+starting from the mass on arrival in lunar orbit (the transfer's mass ratio comes from the
+scenario until the lunar-transfer block supplies it).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from formulations.core import constants as K
+from formulations.core.link import dbw, max_distance
+from formulations.core.maneuvers import edelbaum_plane_change, lifetime_budget, stage_payload, stage_payload_exact
+from formulations.core.orbits import circular_velocity
+from formulations.core.walker import Walker, surface_grid, visibility
+from sizing.catalog import Catalog
+from sizing.results import Binding, StudyResult
+from sizing.scenario import Scenario
+
+
+def coverage(c, lat, lon) -> dict:
+    """Visible and usable satellite counts for the scenario's constellation."""
+    w = Walker(c.inclination_deg, c.satellites, c.planes, c.phasing, c.radius_km * 1e3)
+    t = np.linspace(0.0, w.period, c.time_steps, endpoint=False)
+    d_max = float(max_distance(float(dbw(c.tx_power_W)), c.tx_gain_dB, c.rx_gain_dB, c.rx_threshold_dBW,
+                               c.link_margin_dB, c.frequency_MHz * 1e6))
+    vis = visibility(w, lat, lon, t, c.min_elev_deg)
+    use = visibility(w, lat, lon, t, c.min_elev_deg, d_max)
+    return {"walker": w, "t": t, "visible": vis, "usable": use, "link_max_distance_m": d_max}
+
+
+def solve(scn: Scenario, cat: Catalog, **_) -> StudyResult:
+    t0 = time.perf_counter()
+    c = scn.constellation
+    lat, lon = surface_grid(c.grid_deg)
+    cov = coverage(c, lat, lon)
+    vis, use = cov["visible"], cov["usable"]
+    poles = np.abs(lat) == 90.0
+    k_worst = int(np.argmin(vis.min(axis=0)))
+    # ------------------------------------------------------------------ fuel and lifetime
+    perf = cat.performance(scn.vehicle.thruster, scn.vehicle.propellant)
+    v_exh = K.G0 * perf.isp_s
+    v0 = float(circular_velocity(c.radius_km * 1e3, K.MU_MOON))
+    dv_pc = float(edelbaum_plane_change(v0, np.radians(c.plane_change_deg)))
+    dv_sk = float(edelbaum_plane_change(v0, np.radians(c.drift_deg_per_year)))
+    m_arrival = c.m0_kg * c.transfer_mf_m0
+    prop_arrival = (c.m0_kg - c.dry_mass_kg) - c.m0_kg * (1 - c.transfer_mf_m0)
+    life = lifetime_budget(m_arrival, prop_arrival, dv_pc, dv_sk, v_exh)
+    # ------------------------------------------------------------------ satellite budgets
+    rows = cat.vehicle(scn.vehicle.components)
+    sat_mass = sum(r.mass_kg for r in rows)
+    known_cost = sum(r.cost_kusd for r in rows if r.cost_kusd is not None)
+    unpriced = [r.name for r in rows if r.cost_kusd is None]
+    # ------------------------------------------------------------------ launch
+    m_geo = c.geo_leo_ratio * c.launch_leo_kg
+    per_launch = float(stage_payload_exact(m_geo, c.dv0_kms * 1e3, c.kick_isp_s, c.kick_structure, K.G0))
+    per_launch_eq12 = float(stage_payload(m_geo, c.dv0_kms * 1e3, c.kick_isp_s, c.kick_structure, 9.8))
+    con_mass = c.satellites * c.m0_kg
+    launches = math.ceil(con_mass / per_launch)
+    launches_eq12 = math.ceil(con_mass / per_launch_eq12)
+    vehicles = [v for v in cat.launch_vehicles.values() if v.leo_capacity_kg >= c.launch_leo_kg]
+    cheapest = min(vehicles, key=lambda v: v.leo_capacity_kg * v.price_kusd_per_kg) if vehicles else None
+    launch_price = cheapest.leo_capacity_kg * cheapest.price_kusd_per_kg if cheapest else float("nan")
+    summary = {
+        "walker": cov["walker"].label, "radius_km": c.radius_km, "min_elev_deg": c.min_elev_deg,
+        "min_visible": int(vis.min()), "mean_visible": float(vis.mean()),
+        "min_visible_pole": int(vis[:, poles].min()),
+        "worst_point_lat_deg": float(lat[k_worst]), "worst_point_lon_deg": float(lon[k_worst]),
+        "min_usable": int(use.min()), "mean_usable": float(use.mean()), "min_usable_pole": int(use[:, poles].min()),
+        "fraction_time_4_usable": float(np.mean(use >= 4)),
+        "link_max_distance_km": cov["link_max_distance_m"] / 1e3,
+        "link_max_radius_km": (cov["link_max_distance_m"] + K.R_MOON) / 1e3,
+        "v0_kms": v0 / 1e3, "plane_change_dv_kms": dv_pc / 1e3, "sk_dv_ms_per_year": dv_sk,
+        "m_arrival_kg": m_arrival, "prop_after_transfer_kg": prop_arrival,
+        "plane_change_prop_kg": life["plane_change_prop_kg"],
+        "prop_after_plane_change_kg": life["prop_after_plane_change_kg"],
+        "sk_prop_kg_per_year": life["sk_prop_kg_per_year"], "lifetime_years": life["lifetime_years"],
+        "sat_dry_mass_kg": sat_mass, "sat_known_cost_kusd": known_cost, "sat_unpriced_items": len(unpriced),
+        "mass_per_launch_kg": per_launch, "mass_per_launch_eq12_as_printed_kg": per_launch_eq12,
+        "constellation_mass_kg": con_mass, "launches": launches, "launches_eq12_as_printed": launches_eq12,
+        "launch_vehicle": cheapest.name if cheapest else None,
+        "launch_cost_musd": launches * launch_price / 1e3,
+        "launch_cost_musd_eq12_as_printed": launches_eq12 * launch_price / 1e3,
+        "constellation_cost_musd": c.satellites * c.sat_cost_kusd / 1e3,
+    }
+    binding, words = [], []
+    if vis.min() < 4:  # the requirement: 4 satellites from any point at any time (Sec 4.1)
+        where = f"lat {lat[k_worst]:g} deg, lon {lon[k_worst]:g} deg"
+        binding.append(Binding("coverage: satellites needed in view everywhere", 4.0, float(vis.min()),
+                               "satellites", f"only {int(vis.min())} at {where}"))
+        words.append(f"coverage: {int(vis.min())} satellites in view at worst ({where}) against the 4 required")
+    if life["prop_after_plane_change_kg"] < 0:
+        binding.append(Binding("propellant for the plane change", life["plane_change_prop_kg"], prop_arrival, "kg"))
+        words.append(binding[-1].describe())
+    return StudyResult(scn.name, "lps", "infeasible" if binding else "optimal", summary, binding=binding,
+                       message="; ".join(words), wall_s=time.perf_counter() - t0,
+                       artifacts={"coverage": cov, "lat": lat, "lon": lon})
