@@ -198,6 +198,14 @@ class Constellation:
     kick_isp_s: float = spec(300.0, kind="float", unit="s", positive=True, doc="third-stage Isp")
     kick_structure: float = spec(0.2, kind="float", lo=0.0, hi=0.9, doc="third-stage structure fraction")
     dv0_kms: float = spec(1.2, kind="float", unit="km/s", lo=0.0, doc="GEO departure impulse given by the third stage")
+    search: bool = spec(False, kind="bool", doc="search Walker patterns for the fewest satellites with 4 usable everywhere")
+    search_radii_km: tuple = spec((3000.0, 3500.0, 4000.0, 5000.0, 6000.0), kind="list_float", unit="km",
+                                  doc="radii the search tries")
+    search_powers_W: tuple = spec((10.0, 20.0, 40.0), kind="list_float", unit="W", doc="transmit powers the search tries")
+    search_inclinations_deg: tuple = spec((50.0, 60.0, 70.0, 80.0), kind="list_float", unit="deg",
+                                          doc="inclinations the search tries")
+    search_max_satellites: int = spec(48, kind="int", lo=4, hi=200, doc="largest constellation the search tries")
+    search_max_planes: int = spec(6, kind="int", lo=1, hi=20, doc="most planes the search tries")
 
 
 SECTIONS: dict[str, type] = {

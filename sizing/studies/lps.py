@@ -37,6 +37,42 @@ def coverage(c, lat, lon) -> dict:
     return {"walker": w, "t": t, "visible": vis, "usable": use, "link_max_distance_m": d_max}
 
 
+def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
+    """Fewest satellites (then least transmit power, then lowest orbit) whose Walker pattern
+    gives at least 4 usable satellites at every point and time.
+
+    Enumerates i:T/P/F over the scenario's inclinations, radii and transmit powers in
+    order of T, on a coarse grid first; a coarse pass is checked again on the scenario's
+    grid before it is accepted. The first satellite count with a verified pattern ends the
+    search. Returns the winner (or None) and how many patterns were evaluated.
+    """
+    import dataclasses
+
+    lat_c, lon_c = surface_grid(coarse_deg)
+    lat_f, lon_f = surface_grid(c.grid_deg)
+    tried = 0
+    for T in range(4, c.search_max_satellites + 1):
+        found = []
+        for P in [p for p in range(1, min(c.search_max_planes, T) + 1) if T % p == 0]:
+            for F in range(P):
+                for power in sorted(c.search_powers_W):
+                    for radius in sorted(c.search_radii_km):
+                        for inc in c.search_inclinations_deg:
+                            cand = dataclasses.replace(c, inclination_deg=inc, satellites=T, planes=P, phasing=F,
+                                                       radius_km=radius, tx_power_W=power,
+                                                       time_steps=coarse_steps)
+                            tried += 1
+                            if coverage(cand, lat_c, lon_c)["usable"].min() >= 4:
+                                found.append(cand)
+        for cand in sorted(found, key=lambda x: (x.tx_power_W, x.radius_km)):
+            fine = dataclasses.replace(cand, time_steps=c.time_steps)
+            cov = coverage(fine, lat_f, lon_f)
+            if cov["usable"].min() >= 4:
+                return {"design": fine, "tried": tried, "min_usable": int(cov["usable"].min()),
+                        "mean_usable": float(cov["usable"].mean())}
+    return {"design": None, "tried": tried}
+
+
 def solve(scn: Scenario, cat: Catalog, **_) -> StudyResult:
     t0 = time.perf_counter()
     c = scn.constellation
@@ -100,6 +136,25 @@ def solve(scn: Scenario, cat: Catalog, **_) -> StudyResult:
     if life["prop_after_plane_change_kg"] < 0:
         binding.append(Binding("propellant for the plane change", life["plane_change_prop_kg"], prop_arrival, "kg"))
         words.append(binding[-1].describe())
+    if c.search:
+        t_s = time.perf_counter()
+        found = design_search(c)
+        d = found["design"]
+        summary["search_patterns_tried"] = found["tried"]
+        summary["search_s"] = time.perf_counter() - t_s
+        if d is not None:
+            summary.update({"search_walker": f"{d.inclination_deg:g}:{d.satellites}/{d.planes}/{d.phasing}",
+                            "search_radius_km": d.radius_km, "search_tx_power_W": d.tx_power_W,
+                            "search_min_usable": found["min_usable"], "search_mean_usable": found["mean_usable"],
+                            "search_constellation_mass_kg": d.satellites * d.m0_kg,
+                            "search_constellation_cost_musd": d.satellites * d.sat_cost_kusd / 1e3})
+            # The study's answer is the searched design; the starting pattern's shortfall stays noted.
+            words = [f"search: {summary['search_walker']} at {d.radius_km:g} km with {d.tx_power_W:g} W gives "
+                     f"{found['min_usable']} usable satellites everywhere"] + [f"starting pattern: {w}" for w in words]
+            binding = []
+        else:
+            summary["search_walker"] = None
+            words.append(f"search: no pattern up to {c.search_max_satellites} satellites gives 4 usable everywhere")
     return StudyResult(scn.name, "lps", "infeasible" if binding else "optimal", summary, binding=binding,
                        message="; ".join(words), wall_s=time.perf_counter() - t0,
                        artifacts={"coverage": cov, "lat": lat, "lon": lon})
