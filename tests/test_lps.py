@@ -11,9 +11,7 @@ from formulations.core.maneuvers import lifetime_budget
 from formulations.core.walker import Walker, slant_range, surface_grid, visibility
 from tests.conftest import solved
 
-pytestmark = pytest.mark.unit
-
-
+@pytest.mark.unit
 def test_walker_pattern_geometry():
     w = Walker(60, 24, 4, 1, 4000e3)
     x = w.positions([0.0, 1234.0])
@@ -29,6 +27,7 @@ def test_walker_pattern_geometry():
         Walker(60, 25, 4, 1, 4000e3)
 
 
+@pytest.mark.unit
 def test_visibility_against_a_direct_elevation_count():
     w = Walker(60, 24, 4, 1, 4000e3)
     lat, lon = np.array([90.0, 0.0, -40.0]), np.array([0.0, 30.0, 200.0])
@@ -41,11 +40,13 @@ def test_visibility_against_a_direct_elevation_count():
         assert counts[k] == sum(e >= 10 for e in el)
 
 
+@pytest.mark.unit
 def test_slant_range_limits_the_usable_satellites():
     assert slant_range(4000e3, 0.5 * np.pi) == pytest.approx(4000e3 - K.R_MOON)
     assert slant_range(4000e3, np.radians(10)) / 1e3 == pytest.approx(3313.9, abs=0.5)
 
 
+@pytest.mark.unit
 def test_lifetime_budget_conserves_propellant():
     out = lifetime_budget(5.6342, 1.1342, 1622.6, 60.7, 1000 * K.G0)
     used = out["plane_change_prop_kg"] + out["prop_after_plane_change_kg"]
@@ -61,6 +62,7 @@ def lps(catalog):
     return solved(catalog, "lps-constellation")[1]
 
 
+@pytest.mark.unit
 def test_lps_document(lps):
     doc = lps.to_json()
     s = doc["summary"]
@@ -73,6 +75,7 @@ def test_lps_document(lps):
     assert doc["status"] == "infeasible" and "against the 4 required" in doc["message"]
 
 
+@pytest.mark.unit
 def test_finer_grid_does_not_find_more_coverage(lps, catalog):
     from sizing.studies.lps import coverage
 
