@@ -55,6 +55,14 @@ def solved_results(catalog):
     return _Lazy()
 
 
+@pytest.fixture(scope="session")
+def baseline_records(catalog, solved_results):
+    """Every baseline record, from the session's solved studies, by id."""
+    from sizing.baselines import Context, reconcile
+
+    return {r.id: r for r in reconcile(catalog, Context(catalog, results=solved_results))}
+
+
 @pytest.fixture
 def data_copy(tmp_path) -> Path:
     """A private copy of data/ that a test may break."""

@@ -12,13 +12,13 @@ from formulations.core import constants as K
 from formulations.core.maneuvers import stage_payload, stage_payload_exact
 from formulations.core.propulsion import thruster_efficiency
 from formulations.core.spiral import spiral
-from sizing.baselines import Context, deviation, parse_paper, reconcile
+from sizing.baselines import deviation, parse_paper
 
 
 
 @pytest.fixture(scope="module")
-def records(catalog, solved_results):
-    return {r.id: r for r in reconcile(catalog, Context(catalog, results=solved_results))}
+def records(baseline_records):
+    return baseline_records
 
 
 @pytest.mark.solver

@@ -76,7 +76,7 @@ def _png_ok(path: Path) -> bool:
 
 
 @pytest.mark.slow
-def test_report_writes_a_complete_report(cli, tmp_path):
+def test_report_writes_a_complete_report(cli, tmp_path, baseline_records):
     out = tmp_path / "reports"
     code, _, err = cli("report", "--out", out)
     assert code == 0, err
@@ -93,14 +93,37 @@ def test_report_writes_a_complete_report(cli, tmp_path):
     assert (latest / "index.md").read_text().count("![") == len(parser.imgs)
     manifest = json.loads((latest / "inputs" / "manifest.json").read_text())
     assert manifest["solvers"]["ipopt"] and len(manifest["inputs"]) >= 8
-    # The reconciliation counts match `sizing baselines`.
-    code, bl, _ = cli("baselines", "--format", "json")
-    statuses = [d["status"] for d in json.loads(bl)]
+    # The reconciliation matches `sizing baselines` (whose records the session computed once;
+    # test_baselines checks the command prints the same records).
     results = json.loads((latest / "results.json").read_text())
+    statuses = [r.status for r in baseline_records.values()]
     assert results["counts"] == {s: statuses.count(s) for s in ("reproduced", "explained", "open")}
+    assert {b["id"]: b["status"] for b in results["baselines"]} == {k: r.status for k, r in baseline_records.items()}
+    # The LPS design search found a pattern meeting the usable-satellite requirement.
+    docs = {d["scenario"]: d for d in results["results"]}
+    search = docs["lps-design-search"]["summary"]
+    assert docs["lps-design-search"]["status"] == "optimal" and search["search_min_usable"] >= 4
+    _assert_search_design_verifies(search)
     dated = [p for p in out.iterdir() if p.name[0].isdigit()]
     assert len(dated) == 1 and (dated[0] / "index.html").read_text() == (latest / "index.html").read_text()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary folders left
+
+
+def _assert_search_design_verifies(search):
+    """Recompute the coverage of the searched design on the scenario grid: >= 4 usable."""
+    import dataclasses
+
+    from formulations.core.walker import surface_grid
+    from sizing.scenario import Constellation
+    from sizing.studies.lps import coverage
+
+    i, rest = search["search_walker"].split(":")
+    T, P, F = (int(v) for v in rest.split("/"))
+    design = dataclasses.replace(Constellation(), inclination_deg=float(i), satellites=T, planes=P, phasing=F,
+                                 radius_km=search["search_radius_km"], tx_power_W=search["search_tx_power_W"])
+    lat, lon = surface_grid(design.grid_deg)
+    assert coverage(design, lat, lon)["usable"].min() >= 4
+    assert T < 24  # fewer satellites than the paper's pattern, which misses the requirement
 
 
 @pytest.mark.slow

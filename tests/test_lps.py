@@ -83,21 +83,3 @@ def test_finer_grid_does_not_find_more_coverage(lps, catalog):
     lat, lon = surface_grid(2.5)
     fine = coverage(scn.constellation, lat, lon)
     assert fine["visible"].min() <= lps.summary["min_visible"]
-
-
-@pytest.mark.slow
-def test_design_search_meets_the_usable_requirement(catalog):
-    import dataclasses
-
-    from sizing.studies.lps import coverage
-
-    scn, res = solved(catalog, "lps-design-search")
-    s = res.summary
-    assert res.status == "optimal" and s["search_walker"] is not None
-    i, rest = s["search_walker"].split(":")
-    T, P, F = (int(v) for v in rest.split("/"))
-    design = dataclasses.replace(scn.constellation, inclination_deg=float(i), satellites=T, planes=P, phasing=F,
-                                 radius_km=s["search_radius_km"], tx_power_W=s["search_tx_power_W"])
-    lat, lon = surface_grid(scn.constellation.grid_deg)
-    assert coverage(design, lat, lon)["usable"].min() >= 4
-    assert T < 24  # fewer satellites than the paper's pattern, which misses the requirement

@@ -428,7 +428,7 @@ def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda 
                    {"budgets": bud, "solver": solver, "validation": check}, {"perigee": sol, "problem": prob}, t0)
 
 
-def battery_trade(scn: Scenario, cat: Catalog, cells=(5, 10, 15, 20, 28, 40, 55),
+def battery_trade(scn: Scenario, cat: Catalog, cells=(5, 10, 20, 28, 40),
                   cases=(("beta 0 (worst case)", "worst-case", 0.0), ("beta 90 (terminator)", "beta", 90.0)),
                   progress=lambda s: None) -> list[dict]:
     """Seed 000 Fig. 13: minimum escape time against battery size, for several Sun geometries.
