@@ -211,6 +211,19 @@ def _table2(cat: Catalog) -> list[dict]:
     return rows
 
 
+def _efficiency_rows() -> list[dict]:
+    """Seed 002 Sec 2.3: eta_T = eta_M eta_E eta_D^2 now and projected; Sec 2.1.1: 2.45 GHz ECR field."""
+    from formulations.core.propulsion import ecr_resonance_field, efficiency_decomposition
+
+    rows = []
+    for case, m, e, d in (("now (ONERA ECRA)", 0.62, 0.38, 0.83), ("projected", 0.90, 0.50, 0.83)):
+        rows.append({"case": case, "eta_M": m, "eta_E": e, "eta_D": d,
+                     "eta_T_pct": 100 * efficiency_decomposition(m, e, d), "note": "Eq. 2 of seed 002"})
+    rows.append({"case": "ECR field at 2.45 GHz", "eta_M": None, "eta_E": None, "eta_D": None,
+                 "eta_T_pct": None, "note": f"B = 2 pi f m_e / e = {float(ecr_resonance_field(2.45e9)) * 1e4:.1f} G"})
+    return rows
+
+
 def _seed002_table4(cat: Catalog) -> list[dict]:
     rows = [{"item": c.name, "mass_g": c.mass_kg * 1e3, "cost_kusd": c.cost_kusd} for c in cat.vehicle("lps-3u")]
     rows.append({"item": "Total", "mass_g": sum(r["mass_g"] for r in rows),
@@ -323,6 +336,8 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
             doc.table(f"lps-budgets-{r.scenario}", "LPS coverage, fuel, lifetime, launch and cost budgets",
                       [{"quantity": k, "value": v} for k, v in r.summary.items()])
     doc.table("seed002-table2", "Table 2: thruster performance, efficiency by Eq. 1", _table2(cat))
+    doc.table("seed002-efficiency", "ECRA efficiency decomposition (Eq. 2) and the ECR resonance field",
+              _efficiency_rows())
     doc.table("seed002-table4", "Table 4: LPS CubeSat mass and hardware cost", _seed002_table4(cat))
     doc.table("seed002-table5", "Table 5: very small launch vehicles", _table5(cat))
 
