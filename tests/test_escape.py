@@ -94,7 +94,7 @@ class TestPerigee28:
         OR.build(m.b, cfg)
         OR.initialize(m.b, cfg, sim)
         _set_objective(m, m.b, "min_time")
-        r, _ = _fixed_point(m, m.b, prob, escape.ellipse_eclipse(scn), [], None, 3000, 1e-8, "t")
+        r = _fixed_point(m, m.b, prob, escape.ellipse_eclipse(scn), [], None, 3000, 1e-8, "t")
         assert r.ok
         assert pyo.value(m.b.T_escape) / K.DAY > res.summary["escape_days"]
 

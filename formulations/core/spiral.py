@@ -79,11 +79,6 @@ def spiral(r0, rf, m0, delta, p, isp_s, pointing_error_rad=0.0, mu=MU_EARTH, sam
                   orbits=orbits, t=t, r=r, m=m)
 
 
-def spiral_time_to_radius(r0, r_target, m0, delta, p, isp_s, mu=MU_EARTH):
-    """Time of a constant-power spiral from r0 to r_target, s."""
-    return spiral(r0, r_target, m0, delta, p, isp_s, mu=mu, samples=3).t_f
-
-
 def per_orbit(sp: Spiral, mu=MU_EARTH) -> dict[str, np.ndarray]:
     """The spiral sampled at the start of every revolution (row 0 is the initial state).
 

@@ -323,6 +323,7 @@ def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> St
     """
     import dataclasses
 
+    t0 = time.perf_counter()
     bound = scn.objective.max_escape_days
     if bound <= 0:
         from sizing.errors import InputError, InputIssue
@@ -347,7 +348,7 @@ def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> St
     while not meets(hi):
         if hi >= scn.choices.n_storage_max:
             return _infeasible(scn, f"no storage count up to {hi} escapes within {bound:g} days "
-                                    f"(with {hi}: {at(hi).summary.get('escape_days', float('nan')):.1f} d)", 0.0)
+                                    f"(with {hi}: {at(hi).summary.get('escape_days', float('nan')):.1f} d)", t0)
         lo, hi = hi, min(2 * hi, scn.choices.n_storage_max)
     while hi - lo > 1:
         mid = (lo + hi) // 2

@@ -82,13 +82,13 @@ def _fixed_point(m, b, prob, eclipse, runs, log_dir, max_iter, tol, name, rounds
         res = _solve(m, b, name, log_dir, max_iter, tol)
         runs.append(res)
         if not res.ok:
-            return res, np.inf
+            return res
         te = _eclipses_all(b, prob, eclipse)
         change = float(np.max(np.abs(te - np.array([pyo.value(b.t_e[k]) for k in b.K]))))
         OR.set_eclipses(b, te)
         if change < 1.0:
-            return res, change
-    return res, change
+            return res
+    return res
 
 
 def _eclipses_all(b, prob, eclipse):
@@ -123,10 +123,10 @@ def optimize(prob: PerigeeProblem, eclipse: EclipseFn, *, objective: str = "min_
     out = PerigeeSolve({}, n, greedy, build_s=time.perf_counter() - t0)
 
     _set_objective(m, b, "min_time")
-    res, _ = _fixed_point(m, b, prob, eclipse, out.runs, log_dir, max_iter, tol, f"perigee-{n}")
+    res = _fixed_point(m, b, prob, eclipse, out.runs, log_dir, max_iter, tol, f"perigee-{n}")
     if res.ok and objective != "min_time":  # from the time-optimal point to the objective
         _set_objective(m, b, objective, dose)
-        res, _ = _fixed_point(m, b, prob, eclipse, out.runs, log_dir, max_iter, tol, f"perigee-{n}-{objective}")
+        res = _fixed_point(m, b, prob, eclipse, out.runs, log_dir, max_iter, tol, f"perigee-{n}-{objective}")
     if not res.ok:
         out.status, out.message = "error", f"perigee NLP with {n} burns: {res.termination}"
         return out
@@ -152,7 +152,7 @@ def optimize(prob: PerigeeProblem, eclipse: EclipseFn, *, objective: str = "min_
         cand = n - int(excess // per_burn)
         OR.set_horizon(b, cand)
         _set_objective(m, b, objective, dose)
-        r, _ = _fixed_point(m, b, prob, eclipse, out.runs, log_dir, probe_iter, tol, f"perigee-{cand}")
+        r = _fixed_point(m, b, prob, eclipse, out.runs, log_dir, probe_iter, tol, f"perigee-{cand}")
         T = float(pyo.value(b.T_escape)) if r.ok else np.inf
         out.probes.append({"n": cand, "kind": objective, "T_days": T / 86400 if r.ok else None})
         if not r.ok or (objective == "min_time" and T >= best[1]):
