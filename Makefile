@@ -26,6 +26,7 @@ test-fast: setup
 bench: setup
 	$(PY) -m pip install -q --disable-pip-version-check -e '.[test,bench]'
 	$(PY) bench/perigee.py
+	$(PY) bench/lunar.py
 
 clean:
 	rm -rf $(VENV) tools/bin

@@ -113,8 +113,21 @@ class Context:
             from sizing.scenario import load_scenarios
 
             (scn,) = load_scenarios(self.catalog.root, self.catalog, [name])
-            self.results[name] = studies.run(scn, self.catalog)
+            self.results[name] = studies.run(scn, self.catalog, upstream=_Upstream(self))
         return self.results[name]
+
+
+class _Upstream:
+    """Studies another study starts from, solved once through the context."""
+
+    def __init__(self, ctx: Context):
+        self.ctx = ctx
+
+    def __contains__(self, name: str) -> bool:
+        return True
+
+    def __getitem__(self, name: str):
+        return self.ctx.study(name)
 
 
 def parse_paper(value: str) -> float | tuple[float, float] | str:

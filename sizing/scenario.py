@@ -187,8 +187,12 @@ class Constellation:
     frequency_MHz: float = spec(1575.42, kind="float", unit="MHz", positive=True, doc="carrier (GPS L1)")
     m0_kg: float = spec(6.5, kind="float", unit="kg", positive=True, doc="wet mass at GEO departure")
     dry_mass_kg: float = spec(4.5, kind="float", unit="kg", positive=True, doc="dry mass (seed 002 Table 4)")
+    transfer_scenario: str = spec("", kind="str",
+                                  doc="lunar-transfer scenario whose optimized arrival mass the fuel budget starts from "
+                                      "(empty: use transfer_mf_m0)")
     transfer_mf_m0: float = spec(0.8668, kind="float", lo=0.0, hi=1.0,
-                                 doc="mass ratio of the lunar transfer (seed 002 Table 3 until the transfer block supplies it)")
+                                 doc="mass ratio of the lunar transfer when no transfer_scenario is named "
+                                     "(seed 002 Table 3, 6.5 kg)")
     plane_change_deg: float = spec(60.0, kind="float", unit="deg", lo=0.0, hi=180.0, doc="plane change after arrival")
     drift_deg_per_year: float = spec(2.0, kind="float", unit="deg/yr", lo=0.0, doc="inclination drift corrected yearly")
     sat_cost_kusd: float = spec(400.0, kind="float", unit="kusd", positive=True,
@@ -208,6 +212,31 @@ class Constellation:
     search_max_planes: int = spec(6, kind="int", lo=1, hi=20, doc="most planes the search tries")
 
 
+@dataclass(frozen=True)
+class Transfer:
+    """Minimum-fuel GEO-to-lunar-orbit low-thrust transfer (seed 002 Sec 3)."""
+
+    m0_kg: float = spec(3.0, kind="float", unit="kg", positive=True, doc="mass after the GEO departure impulse")
+    n_segments: int = spec(400, kind="int", lo=20, hi=5000, doc="Hermite-Simpson segments (uniform in regularized time)")
+    clock_c0: float = spec(3.0, kind="float", unit="1/TU", positive=True,
+                           doc="weight of physical time in the regularized clock dt/ds = 1/(c0 + n_E + n_M)")
+    r_target_km: float = spec(4000.0, kind="float", unit="km", lo=1800.0, hi=60000.0, doc="final circular lunar orbit radius")
+    band_km: float = spec(50.0, kind="float", unit="km", positive=True, doc="half-width of the final-radius band (Eq. 8)")
+    tf_min_days: float = spec(100.0, kind="float", unit="day", positive=True, doc="shortest transfer allowed")
+    tf_max_days: float = spec(240.0, kind="float", unit="day", positive=True, doc="longest transfer allowed")
+    dv0_max_kms: float = spec(0.0, kind="float", unit="km/s", lo=0.0,
+                              doc="largest departure impulse; 0 = V_GEO / 2 as in Eq. 7")
+    scan_angles: int = spec(48, kind="int", lo=4, hi=720, doc="departure angles and Sun phases of the ballistic scan (each)")
+    scan_dv_ms: tuple = spec((1150.0, 1170.0, 1190.0), kind="list_float", unit="m/s",
+                             doc="departure impulses of the ballistic scan")
+    scan_window_days: tuple = spec((130.0, 175.0), kind="list_float", unit="day",
+                                   doc="window in which the scan looks for the lunar pass")
+    candidates: int = spec(6, kind="int", lo=1, hi=100, doc="best scan arcs tried for the capture guess")
+    continue_from_m0_kg: float = spec(0.0, kind="float", unit="kg", lo=0.0,
+                                      doc="solve first at this lighter mass and continue to m0_kg from its optimum "
+                                          "(0 = start from the capture guess at m0_kg)")
+
+
 SECTIONS: dict[str, type] = {
     "orbit": Orbit,
     "vehicle": Vehicle,
@@ -218,6 +247,7 @@ SECTIONS: dict[str, type] = {
     "solver": SolverOptions,
     "radiation": Radiation,
     "constellation": Constellation,
+    "transfer": Transfer,
 }
 
 
@@ -238,6 +268,7 @@ class Scenario:
     solver: SolverOptions = field(default_factory=SolverOptions)
     radiation: Radiation = field(default_factory=Radiation)
     constellation: Constellation = field(default_factory=Constellation)
+    transfer: Transfer = field(default_factory=Transfer)
 
     def to_dict(self) -> dict[str, Any]:
         out = {"name": self.name, "description": self.description, "kind": self.kind}

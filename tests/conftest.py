@@ -36,8 +36,21 @@ def solved(catalog, name: str):
         from sizing.scenario import load_scenarios
 
         (scn,) = load_scenarios(DATA, catalog, [name])
-        _SOLVED[name] = (scn, studies.run(scn, catalog))
+        _SOLVED[name] = (scn, studies.run(scn, catalog, upstream=_Upstream(catalog)))
     return _SOLVED[name]
+
+
+class _Upstream:
+    """Results other studies start from (the LPS fuel budget from a lunar transfer), solved once."""
+
+    def __init__(self, catalog):
+        self.catalog = catalog
+
+    def __contains__(self, name):
+        return True
+
+    def __getitem__(self, name):
+        return solved(self.catalog, name)[1]
 
 
 @pytest.fixture(scope="session")

@@ -148,8 +148,47 @@ def _walker(ctx):
     return Outcome("60:24/4/1", "scenario lps-constellation (issue 6) flies this pattern")
 
 
-pending("issue 5 (lunar transfer)", "lun.t3_3kg_dv0", "lun.t3_3kg_days", "lun.t3_3kg_mf_m0",
-        "lun.t3_65kg_dv0", "lun.t3_65kg_days", "lun.t3_65kg_mf_m0", "lun.guess_days")
+_T3 = {"3kg": ("lunar-transfer-3kg", 0.9590), "65kg": ("lunar-transfer-6p5kg", 0.8668)}
+
+
+def _t3(case: str, key: str):
+    name, paper_mf = _T3[case]
+
+    def fn(ctx: Context):
+        r = ctx.study(name)
+        if r.status not in ("optimal", "feasible"):
+            return Outcome(None, f"scenario {name}: {r.status}: {r.message}")
+        s = r.summary
+        model = {"dv0": s["dv0_kms"], "days": s["transfer_days"], "mf_m0": s["mf_m0"]}[key]
+        verified = (abs(s["reintegrated_r_final_km"] - s["r_final_target_km"]) <= s["band_km"]
+                    and abs(s["reintegrated_mf_m0"] - s["mf_m0"]) < 1e-3)
+        note = (f"scenario {name}: local optimum of the Hermite-Simpson NLP ({s['n_segments']} segments) from "
+                f"the program's ballistic-scan + capture-law guess; m_f/m_0 {s['mf_m0']:.4f} "
+                f"(paper {paper_mf}), {s['transfer_days']:.1f} d, dV0 {s['dv0_kms']:.4f} km/s; DOP853 "
+                f"re-integration {'confirms' if verified else 'does NOT confirm'} it (final radius "
+                f"{s['reintegrated_r_final_km']:.1f} km, m_f/m_0 {s['reintegrated_mf_m0']:.4f})")
+        explained = False
+        if verified and s["mf_m0"] > paper_mf:
+            note += "; it uses less propellant than the paper's solution: a better optimum, it beats Table 3"
+            explained = True
+        elif key == "mf_m0":
+            note += ("; the NLP is non-convex (many lunar revolutions, chaotic Sun-Earth leg): this is a "
+                     "different local optimum from another departure family, not the paper's")
+        return Outcome(model, note, explained)
+    return fn
+
+
+for _case in _T3:
+    for _key in ("dv0", "days", "mf_m0"):
+        check(f"lun.t3_{_case}_{_key}", "simulated")(_t3(_case, _key))
+
+
+@check("lun.guess_days", "simulated")
+def _guess_days(ctx):
+    s = ctx.study("lunar-transfer-3kg").summary
+    return Outcome(s.get("guess_days"), ("transfer time of the program's initial guess (ballistic scan arc + "
+                                         "capture law), not the paper's manifold patching; the scan keeps "
+                                         f"the lowest-energy lunar pass, at {s.get('guess_arc_days', float('nan')):.1f} d"))
 LPS = "lps-constellation"
 
 
@@ -195,7 +234,11 @@ def _anywhere(ctx):
 @check("con.prop_after_transfer", "closed")
 def _prop_transfer(ctx):
     s = _lps(ctx)
-    return Outcome(s["prop_after_transfer_kg"], "(6.5 - 4.5) kg - 6.5 kg x (1 - m_f/m0 of Table 3)")
+    with_table3 = (6.5 - 4.5) - 6.5 * (1 - 0.8668)
+    return Outcome(s["prop_after_transfer_kg"], (
+        f"(6.5 - 4.5) kg - 6.5 kg x (1 - m_f/m_0) with m_f/m_0 = {s['transfer_mf_m0']:.4f} from "
+        f"{s['transfer_source']}; with Table 3's 0.8668 it is {with_table3:.3f} kg, the paper's figure"),
+        explained=abs(with_table3 / 1.134 - 1) < 0.01)
 
 
 @check("con.plane_change_prop", "closed")

@@ -19,7 +19,7 @@ import time
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -198,6 +198,23 @@ def _validation_rows(results: list[StudyResult]) -> list[dict]:
     return rows
 
 
+_PAPER_T3 = {3.0: (1.1772, 155.7, 0.9590), 6.5: (1.1436, 156.0, 0.8668)}
+
+
+def _table3_lunar(results: list[StudyResult]) -> list[dict]:
+    rows = []
+    for r in results:
+        s = r.summary
+        paper = _PAPER_T3.get(round(s["m0_kg"], 3), (None, None, None))
+        rows.append({"scenario": r.scenario, "m0_kg": s["m0_kg"], "dv0_kms": s["dv0_kms"], "paper_dv0_kms": paper[0],
+                     "transfer_days": s["transfer_days"], "paper_days": paper[1], "mf_m0": s["mf_m0"],
+                     "paper_mf_m0": paper[2], "propellant_kg": s["propellant_kg"],
+                     "reintegrated_r_final_km": s["reintegrated_r_final_km"],
+                     "reintegrated_mf_m0": s["reintegrated_mf_m0"], "segments": s["n_segments"],
+                     "ipopt_iterations": s["nlp_iterations"]})
+    return rows
+
+
 def _table2(cat: Catalog) -> list[dict]:
     rows = []
     for t in cat.thrusters.values():
@@ -326,6 +343,17 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
                        "against gravity; near the SOI it is not, and the gap grows with power. Finite perigee "
                        "burns lose part of the Oberth gain, so extra burns are needed.")
 
+    doc.heading("Seed 002: lunar transfer (Sec 3)")
+    lunar = [r for r in results if r.kind == "lunar" and r.status in ("optimal", "feasible") and "nodes" in r.sections]
+    if lunar:
+        doc.table("seed002-table3", "Table 3 analogue: optimized transfers (paper values beside)",
+                  _table3_lunar(lunar))
+        for r in lunar:
+            doc.figure(f"fig2-trajectory-{r.scenario}", f"Fig. 2 analogue: {r.scenario}",
+                       figures.lunar_trajectory(r),
+                       caption="Hermite-Simpson nodes of the optimized transfer; thrust arcs coloured by throttle.")
+        doc.figure("fig3-lunar-controls", "Fig. 3 analogue: mass, throttle and thrust angle psi",
+                   figures.lunar_controls(lunar))
     doc.heading("Seed 002: Lunar Positioning System")
     for r in results:
         if r.kind == "lps" and "coverage" in r.artifacts:
@@ -363,9 +391,12 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
 
 def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "data",
                  names: list[str] | None = None,
-                 progress: Callable[[str], None] = lambda s: print(s, file=sys.stderr, flush=True)
-                 ) -> ReportOutcome:
+                 progress: Callable[[str], None] = lambda s: print(s, file=sys.stderr, flush=True),
+                 solved: Mapping[str, StudyResult] | None = None) -> ReportOutcome:
     """Solve every scenario (or those named) and write the report.
+
+    ``solved`` supplies results already computed by name (the tests pass the session's, so
+    that each study is solved once); every other scenario is solved here.
 
     Raises:
         InputError: bad catalog or scenarios; nothing is written.
@@ -376,10 +407,16 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
     scenarios = load_scenarios(catalog_dir, cat, names)
     t_start = time.perf_counter()
     results = []
-    for i, scn in enumerate(scenarios, 1):
+    done: dict[str, StudyResult] = {}
+    # lunar transfers first: the LPS study starts from their arrival mass
+    for i, scn in enumerate(sorted(scenarios, key=lambda s: s.kind != "lunar"), 1):
         progress(f"[{i}/{len(scenarios)}] {scn.name} ({scn.kind}) ...")
-        res = studies.run(scn, cat)
+        if solved is not None and scn.name in solved:
+            res = solved[scn.name]
+        else:
+            res = studies.run(scn, cat, upstream=done, progress=progress)
         results.append(res)
+        done[scn.name] = res
         extra = f": {res.message}" if res.message else ""
         progress(f"[{i}/{len(scenarios)}] {scn.name}: {res.status} in {res.wall_s:.2f} s{extra}")
     trade = None

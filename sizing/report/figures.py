@@ -304,3 +304,73 @@ def lps_coverage(res):
     axes[2].grid(alpha=0.3)
     fig.tight_layout()
     return fig
+
+
+def lunar_trajectory(res):
+    """Seed 002 Fig. 2 analogue: the optimized transfer in the Earth-Moon and Sun-Earth synodic frames."""
+    from formulations.core import pbrfbp as P
+
+    n = res.sections["nodes"]
+    x, y, t = np.asarray(n["x"]), np.asarray(n["y"]), np.asarray(n["t"])
+    thr = np.asarray(n["throttle"])
+    phi0 = res.summary["sun_phase0_rad"]
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.6))
+    ax = axes[0]
+    ax.plot(x, y, lw=0.6, color="0.4")
+    on = thr > 0.05
+    ax.scatter(x[on], y[on], s=2, c=thr[on], cmap="autumn_r", vmin=0, vmax=1, label="thrusting (colour: throttle)")
+    ax.plot([-P.MU], [0], "bo", label="Earth")
+    ax.plot([1 - P.MU], [0], "o", color="0.5", label="Moon")
+    ax.set_title("Earth-Moon synodic frame")
+    ax.set_xlabel("x (DU)")
+    ax.set_ylabel("y (DU)")
+    ax.axis("equal")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    # Sun-Earth rotating frame centred on the Earth, x away from the Sun, in km
+    ang = P.WS * t + phi0                     # Sun direction in the Earth-Moon frame
+    ex, ey = x + P.MU, y                       # Earth-centred
+    c, s = np.cos(ang), np.sin(ang)
+    xs, ys = -(ex * c + ey * s), -(-ex * s + ey * c)   # rotate so the Sun lies on -x
+    mx, my = -((1) * c), -(-(1) * s)           # the Moon (1 DU from the Earth) in that frame
+    ax = axes[1]
+    ax.plot(xs * P.DU / 1e6, ys * P.DU / 1e6, lw=0.8, label="spacecraft")
+    ax.plot(mx * P.DU / 1e6, my * P.DU / 1e6, lw=0.4, color="0.6", ls="--", label="Moon")
+    ax.plot([0], [0], "bo", label="Earth")
+    l2 = 1.5e9 / 1e6
+    ax.plot([l2, -l2], [0, 0], "k+", label="Sun-Earth L2 / L1 (~1.5e6 km)")
+    ax.set_title("Sun-Earth synodic frame (Sun towards -x)")
+    ax.set_xlabel("x (1000 km)")
+    ax.set_ylabel("y (1000 km)")
+    ax.axis("equal")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.suptitle(f"{res.scenario}: m0 {res.summary['m0_kg']:g} kg, {res.summary['transfer_days']:.1f} d, "
+                 f"m_f/m_0 {res.summary['mf_m0']:.4f}")
+    fig.tight_layout()
+    return fig
+
+
+def lunar_controls(results):
+    """Seed 002 Fig. 3 analogues: mass, throttle and the thrust-to-velocity angle psi over time."""
+    from formulations.core import pbrfbp as P
+
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
+    for res in results:
+        n = res.sections["nodes"]
+        t = np.asarray(n["t"]) * P.TU / 86400
+        vx, vy, th = (np.asarray(n[k]) for k in ("vx", "vy", "theta"))
+        psi = np.degrees(np.angle(np.exp(1j * (th - np.arctan2(vy, vx)))))
+        lab = f"{res.summary['m0_kg']:g} kg"
+        axes[0].plot(t, n["m"], label=lab)
+        axes[1].plot(t, n["throttle"], lw=0.7, label=lab)
+        axes[2].plot(t, psi, ".", ms=1.5, label=lab)
+    axes[0].set_ylabel("mass (kg)")
+    axes[1].set_ylabel("throttle pi (-)")
+    axes[2].set_ylabel("psi: thrust to synodic velocity (deg)")
+    axes[2].set_xlabel("time since GEO departure (days)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig

@@ -16,11 +16,12 @@ from sizing.catalog import Catalog
 from sizing.errors import SolverError
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
-from sizing.studies import escape, lps
+from sizing.studies import escape, lps, lunar
 
 SOLVERS: dict[str, Callable[..., StudyResult]] = {
     "escape": escape.solve,
     "lps": lps.solve,
+    "lunar": lunar.solve,
 }
 
 

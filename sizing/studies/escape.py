@@ -362,7 +362,7 @@ def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> St
     return best
 
 
-def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None) -> StudyResult:
+def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None, **_) -> StudyResult:
     """Optimal variable thrust at perigee (seed 000 Sec V): one burn per orbit."""
     if scn.objective.kind in ("min_cells", "min_volume"):
         return smallest_storage(scn, cat, progress)

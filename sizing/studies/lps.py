@@ -22,6 +22,7 @@ from formulations.core.maneuvers import edelbaum_plane_change, lifetime_budget, 
 from formulations.core.orbits import circular_velocity
 from formulations.core.walker import Walker, surface_grid, visibility
 from sizing.catalog import Catalog
+from sizing.errors import InputError, InputIssue
 from sizing.results import Binding, StudyResult
 from sizing.scenario import Scenario
 
@@ -73,9 +74,37 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
     return {"design": None, "tried": tried}
 
 
-def solve(scn: Scenario, cat: Catalog, **_) -> StudyResult:
+def transfer_result(scn: Scenario, cat: Catalog, upstream=None, progress=lambda s: None) -> StudyResult | None:
+    """The lunar-transfer study the fuel budget starts from: from ``upstream`` when it holds
+    it (the report solves transfers first), else solved here. None when none is named."""
+    name = scn.constellation.transfer_scenario
+    if not name:
+        return None
+    if upstream is not None and name in upstream:
+        return upstream[name]
+    from sizing import studies
+    from sizing.scenario import load_scenarios
+
+    (tscn,) = load_scenarios(cat.root, cat, [name])
+    if tscn.kind != "lunar":
+        raise InputError([InputIssue(str(scn.path), None, "constellation.transfer_scenario",
+                                     f"expected a lunar-transfer scenario, {name!r} is kind {tscn.kind!r}")])
+    progress(f"  solving {name} for the arrival mass ...")
+    return studies.run(tscn, cat, progress=progress)
+
+
+def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, **_) -> StudyResult:
     t0 = time.perf_counter()
     c = scn.constellation
+    transfer = transfer_result(scn, cat, upstream, progress)
+    if transfer is not None and transfer.status not in ("optimal", "feasible"):
+        return StudyResult(scn.name, "lps", "error",
+                           message=f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}")
+    mf_m0 = transfer.summary["mf_m0"] if transfer is not None else c.transfer_mf_m0
+    if transfer is not None and abs(transfer.summary["m0_kg"] - c.m0_kg) > 1e-9:
+        raise InputError([InputIssue(str(scn.path), None, "constellation.m0_kg",
+                                     f"expected the transfer scenario's m0 {transfer.summary['m0_kg']:g} kg, "
+                                     f"got {c.m0_kg:g} kg")])
     lat, lon = surface_grid(c.grid_deg)
     cov = coverage(c, lat, lon)
     vis, use = cov["visible"], cov["usable"]
@@ -87,8 +116,8 @@ def solve(scn: Scenario, cat: Catalog, **_) -> StudyResult:
     v0 = float(circular_velocity(c.radius_km * 1e3, K.MU_MOON))
     dv_pc = float(edelbaum_plane_change(v0, np.radians(c.plane_change_deg)))
     dv_sk = float(edelbaum_plane_change(v0, np.radians(c.drift_deg_per_year)))
-    m_arrival = c.m0_kg * c.transfer_mf_m0
-    prop_arrival = (c.m0_kg - c.dry_mass_kg) - c.m0_kg * (1 - c.transfer_mf_m0)
+    m_arrival = c.m0_kg * mf_m0
+    prop_arrival = (c.m0_kg - c.dry_mass_kg) - c.m0_kg * (1 - mf_m0)
     life = lifetime_budget(m_arrival, prop_arrival, dv_pc, dv_sk, v_exh)
     # ------------------------------------------------------------------ satellite budgets
     rows = cat.vehicle(scn.vehicle.components)
@@ -115,7 +144,8 @@ def solve(scn: Scenario, cat: Catalog, **_) -> StudyResult:
         "link_max_distance_km": cov["link_max_distance_m"] / 1e3,
         "link_max_radius_km": (cov["link_max_distance_m"] + K.R_MOON) / 1e3,
         "v0_kms": v0 / 1e3, "plane_change_dv_kms": dv_pc / 1e3, "sk_dv_ms_per_year": dv_sk,
-        "m_arrival_kg": m_arrival, "prop_after_transfer_kg": prop_arrival,
+        "transfer_source": c.transfer_scenario or "constellation.transfer_mf_m0",
+        "transfer_mf_m0": mf_m0, "m_arrival_kg": m_arrival, "prop_after_transfer_kg": prop_arrival,
         "plane_change_prop_kg": life["plane_change_prop_kg"],
         "prop_after_plane_change_kg": life["prop_after_plane_change_kg"],
         "sk_prop_kg_per_year": life["sk_prop_kg_per_year"], "lifetime_years": life["lifetime_years"],

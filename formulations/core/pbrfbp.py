@@ -1,0 +1,149 @@
+"""Planar bicircular restricted four-body problem in the Earth-Moon synodic frame (seed 002 Sec 3.2).
+
+Scaled units: DU = Earth-Moon distance, TU = Earth-Moon period / 2 pi, MU = Earth + Moon
+mass. Earth at ``(-mu, 0)``, Moon at ``(1 - mu, 0)``, the Sun at
+``rho (cos(omega_s t + phi0), sin(omega_s t + phi0))``. State ``(x, y, vx, vy)`` in DU and
+DU/TU; the spacecraft mass in kg enters only through the thrust acceleration.
+
+Every function takes numpy arrays (any broadcastable shape), so the same formula serves the
+vectorized ballistic scan, DOP853 re-integration and the collocation block (which builds
+Pyomo expressions from :func:`accel_gravity` by passing Pyomo objects and ``pyo`` math).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from formulations.core.constants import DU, G0, PBRFBP_MS, PBRFBP_MU, PBRFBP_RHO, PBRFBP_WS, TU_DAYS
+
+MU = PBRFBP_MU
+MS = PBRFBP_MS
+RHO = PBRFBP_RHO
+WS = PBRFBP_WS
+
+TU = TU_DAYS * 86400.0
+"""Time unit, s, as the paper prints it (4.348 d; sqrt(DU^3 / G M) gives 4.342 d). It converts
+thrust and time between SI and scaled units, so results follow the paper's scaling."""
+VU = DU / TU
+"""Velocity unit, m/s."""
+AU_ACC = DU / TU**2
+"""Acceleration unit, m/s^2."""
+R_GEO_M = 42164.17e3
+"""GEO radius, m."""
+
+
+def omega4(x, y, t, phi0):
+    """Potential Omega_4 of Eq. (3) of seed 002, DU^2/TU^2 (with Omega_3 of the PCR3BP)."""
+    xs, ys = RHO * np.cos(WS * t + phi0), RHO * np.sin(WS * t + phi0)
+    r1 = np.sqrt((x + MU) ** 2 + y**2)
+    r2 = np.sqrt((x - 1 + MU) ** 2 + y**2)
+    r3 = np.sqrt((x - xs) ** 2 + (y - ys) ** 2)
+    omega3 = 0.5 * (x**2 + y**2) + (1 - MU) / r1 + MU / r2 + 0.5 * MU * (1 - MU)
+    return omega3 + MS / r3 - MS / RHO**2 * (x * np.cos(WS * t + phi0) + y * np.sin(WS * t + phi0))
+
+
+def accel_gravity(x, y, t, phi0, sqrt=np.sqrt, cos=np.cos, sin=np.sin):
+    """Gradient of Omega_4, Eq. (3) of seed 002: (dOmega4/dx, dOmega4/dy), DU/TU^2.
+
+    ``t`` in TU, ``phi0`` the Sun's phase at t = 0, rad. Pass Pyomo's ``sqrt``, ``cos``
+    and ``sin`` to build the same expression in a model.
+    """
+    xs = RHO * cos(WS * t + phi0)
+    ys = RHO * sin(WS * t + phi0)
+    r1 = sqrt((x + MU) ** 2 + y**2)
+    r2 = sqrt((x - 1 + MU) ** 2 + y**2)
+    r3 = sqrt((x - xs) ** 2 + (y - ys) ** 2)
+    r13, r23, r33 = r1**3, r2**3, r3**3
+    ax = (x - (1 - MU) * (x + MU) / r13 - MU * (x - 1 + MU) / r23
+          - MS * (x - xs) / r33 - MS / RHO**2 * xs / RHO)
+    ay = (y - (1 - MU) * y / r13 - MU * y / r23
+          - MS * (y - ys) / r33 - MS / RHO**2 * ys / RHO)
+    return ax, ay
+
+
+def rhs(t, state, phi0, throttle=0.0, theta=0.0, tmax_N=0.0, isp_s=1.0):
+    """Time derivative of ``(x, y, vx, vy, m)``, Eq. (3) of seed 002; m in kg, t in TU.
+
+    ``state`` has shape (5, ...). Thrust ``throttle * tmax_N`` (N) along ``theta`` (rad from
+    the synodic x axis).
+    """
+    x, y, vx, vy, m = state
+    ax, ay = accel_gravity(x, y, t, phi0)
+    a_t = throttle * tmax_N / m / AU_ACC
+    return np.array([vx, vy,
+                     ax + 2 * vy + a_t * np.cos(theta),
+                     ay - 2 * vx + a_t * np.sin(theta),
+                     -throttle * tmax_N / (isp_s * G0) * TU])
+
+
+def geo_departure(gamma0, dv0_ms, r_geo_m: float = R_GEO_M):
+    """State just after a tangential impulse on GEO, Eqs. (5)-(7) of seed 002.
+
+    ``gamma0``: angle of the departure point about the Earth from the synodic x axis, rad;
+    ``dv0_ms``: impulse, m/s, along the inertial (prograde) GEO velocity. Returns
+    ``(x, y, vx, vy)`` in DU, DU/TU.
+    """
+    r = r_geo_m / DU
+    v_geo = np.sqrt((1 - MU) / r)
+    v = v_geo + np.asarray(dv0_ms) / VU
+    c, s = np.cos(gamma0), np.sin(gamma0)
+    x = -MU + r * c
+    y = r * s
+    # inertial velocity (-v s, v c) seen in the rotating frame: subtract omega x r
+    vx = -v * s + y
+    vy = v * c - (x + MU)
+    return np.array([x, y, vx, vy])
+
+
+def departure_impulse(state) -> float:
+    """Impulse, m/s, implied by a post-impulse state on GEO: the left side of Eq. (7)."""
+    x, y, vx, vy = state[:4]
+    r = math.hypot(x + MU, y)
+    gamma = math.atan2(y, x + MU)
+    v_geo = math.sqrt((1 - MU) / r)
+    return math.hypot(vx - y + v_geo * math.sin(gamma), vy + x + MU - v_geo * math.cos(gamma)) * VU
+
+
+def moon_relative(state):
+    """Moon-centred position and inertial-frame velocity (DU, DU/TU) and two-body energy.
+
+    Returns ``(dx, dy, wx, wy, r2, energy)``; energy = w^2/2 - mu/r2 in DU^2/TU^2.
+    """
+    x, y, vx, vy = state[0], state[1], state[2], state[3]
+    dx, dy = x - 1 + MU, y
+    wx, wy = vx - y, vy + dx
+    r2 = np.sqrt(dx**2 + dy**2)
+    energy = 0.5 * (wx**2 + wy**2) - MU / r2
+    return dx, dy, wx, wy, r2, energy
+
+
+def lunar_elements(state):
+    """Osculating Moon-centred semi-major axis (DU), eccentricity and periapsis radius (DU)."""
+    dx, dy, wx, wy, r2, energy = moon_relative(state)
+    h = dx * wy - dy * wx
+    a = -MU / (2 * energy)
+    e = np.sqrt(np.maximum(0.0, 1 + 2 * energy * h**2 / MU**2))
+    return a, e, h**2 / MU / (1 + e)
+
+
+def arrival_residual(state) -> tuple[float, float]:
+    """Final-orbit radius (m) and the Eq. (9) circular-velocity residual (m/s)."""
+    dx, dy, wx, wy, r2, _ = moon_relative(state)
+    gamma = math.atan2(dy, dx)
+    v_c = math.sqrt(MU / r2)
+    return r2 * DU, math.hypot(wx + v_c * math.sin(gamma), wy - v_c * math.cos(gamma)) * VU
+
+
+def sundman_rate(x, y, c0, sqrt=np.sqrt):
+    """dt/ds of the regularized clock: 1 / (c0 + n_E + n_M), TU per unit of s.
+
+    ``n_E = sqrt((1-mu)/r1^3)`` and ``n_M = sqrt(mu/r2^3)`` are the local two-body mean
+    motions about the Earth and the Moon (1/TU): equal steps in s are equal steps in time
+    far from both and equal angles of the orbit near either body, so a uniform mesh in s
+    resolves the GEO departure and the lunar spiral as well as the long coast.
+    """
+    r1 = sqrt((x + MU) ** 2 + y**2)
+    r2 = sqrt((x - 1 + MU) ** 2 + y**2)
+    return 1.0 / (c0 + sqrt((1 - MU) / r1**3) + sqrt(MU / r2**3))

@@ -1,0 +1,152 @@
+"""Lunar-transfer study: minimum-fuel GEO-to-lunar-orbit transfer (seed 002 Sec 3).
+
+Steps: ballistic scan of departures (:func:`formulations.lunar_guess.scan`), a capture
+simulation on the best arcs until one reaches the target orbit
+(:func:`formulations.lunar_guess.simulate`), the Hermite-Simpson NLP from that guess
+(:mod:`formulations.lunar_transfer`) with IPOPT, then an independent DOP853 re-integration
+of the optimized controls (:func:`formulations.lunar_transfer.reintegrate`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+import pyomo.environ as pyo
+
+from formulations import lunar_guess as guess
+from formulations import lunar_transfer as lt
+from formulations.core import pbrfbp as P
+from sizing.catalog import Catalog
+from sizing.errors import InputError, InputIssue
+from sizing.results import StudyResult
+from sizing.scenario import Scenario
+from sizing.solvers import solve_nlp
+
+
+def thruster_numbers(scn: Scenario, cat: Catalog) -> tuple[float, float]:
+    """Maximum thrust (N) and Isp (s) of the scenario's thruster and propellant."""
+    thr = cat.thrusters[scn.vehicle.thruster]
+    if thr.thrust_nom_N is None:
+        raise InputError([InputIssue(str(scn.path), None, "vehicle.thruster",
+                                     f"thruster {thr.name!r} has no thrust in thrusters.csv; "
+                                     "the lunar transfer needs T_max")])
+    return thr.thrust_nom_N, cat.performance(thr.name, scn.vehicle.propellant).isp_s
+
+
+def config(scn: Scenario, cat: Catalog, n_segments: int | None = None) -> lt.TransferConfig:
+    tr = scn.transfer
+    tmax, isp = thruster_numbers(scn, cat)
+    return lt.TransferConfig(m0_kg=tr.m0_kg, tmax_N=tmax, isp_s=isp,
+                             n_segments=n_segments or tr.n_segments, c0=tr.clock_c0,
+                             r_target_m=tr.r_target_km * 1e3, band_m=tr.band_km * 1e3,
+                             dv0_max_ms=tr.dv0_max_kms * 1e3 if tr.dv0_max_kms > 0 else None,
+                             tf_days=(tr.tf_min_days, tr.tf_max_days))
+
+
+def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -> dict:
+    """Scan, then simulate the capture on the best arcs until one reaches the target orbit."""
+    tr = scn.transfer
+    angles = np.linspace(0.0, 2 * np.pi, tr.scan_angles, endpoint=False)
+    t0 = time.perf_counter()
+    arcs = guess.scan(angles, np.asarray(tr.scan_dv_ms), angles, window_days=tuple(tr.scan_window_days),
+                      c0=cfg.c0)
+    scan_s = time.perf_counter() - t0
+    near = sorted((a for a in arcs if a.r_min_m < 40000e3), key=lambda a: a.energy)
+    progress(f"  scan: {len(arcs)} arcs in {scan_s:.1f} s, {len(near)} pass within 40000 km of the Moon")
+    tried = []
+    for arc in near[: tr.candidates]:
+        law = guess.CaptureLaw(r_target_m=cfg.r_target_m, t_on_days=arc.t_min_days - 3.0)
+        sol, reached = guess.simulate(arc, cfg.m0_kg, cfg.tmax_N, cfg.isp_s, law=law, c0=cfg.c0,
+                                      t_max_days=cfg.tf_days[1])
+        tried.append((arc, reached))
+        if reached:
+            t_f = sol.y[0, -1] * P.TU / 86400
+            progress(f"  capture guess: arc r_min {arc.r_min_m / 1e3:.0f} km at {arc.t_min_days:.1f} d "
+                     f"reaches the target at {t_f:.1f} d, m_f/m_0 {sol.y[5, -1] / cfg.m0_kg:.4f}")
+            return {"arc": arc, "sol": sol, "law": law, "scan_arcs": len(arcs), "scan_s": scan_s,
+                    "tried": len(tried), "tf_days": t_f, "mf_m0": sol.y[5, -1] / cfg.m0_kg}
+    return {"arc": None, "scan_arcs": len(arcs), "scan_s": scan_s, "tried": len(tried)}
+
+
+def solve_collocation(cfg: lt.TransferConfig, sampled: dict, *, max_iter: int, tol: float,
+                      time_limit_s: float, log_dir=None, name: str = "lunar"):
+    """Build the block, load the guess and solve with IPOPT; returns (model, SolveResult, build_s)."""
+    t0 = time.perf_counter()
+    m = pyo.ConcreteModel()
+    m.transfer = pyo.Block()
+    lt.build(m.transfer, cfg)
+    lt.initialize(m.transfer, sampled)
+    build_s = time.perf_counter() - t0
+    res = solve_nlp(m, name=name, max_iter=max_iter, tol=tol, time_limit_s=time_limit_s, log_dir=log_dir,
+                    options={"mu_strategy": "adaptive", "constr_viol_tol": 1e-9})
+    return m, res, build_s
+
+
+def summarize(sol: dict, cfg: lt.TransferConfig) -> dict:
+    """The issue's summary keys from a collocation solution."""
+    state0 = np.array([sol[k][0] for k in ("x", "y", "vx", "vy")])
+    return {"dv0_kms": P.departure_impulse(state0) / 1e3,
+            "transfer_days": float(sol["t"][-1] * P.TU / 86400),
+            "mf_m0": float(sol["mr"][-1]), "m0_kg": cfg.m0_kg, "tmax_N": cfg.tmax_N, "isp_s": cfg.isp_s,
+            "sun_phase0_rad": float(sol["phi0"] % (2 * math.pi)),
+            "propellant_kg": cfg.m0_kg * (1 - float(sol["mr"][-1])),
+            "n_segments": cfg.n_segments, "r_final_target_km": cfg.r_target_m / 1e3,
+            "band_km": cfg.band_m / 1e3}
+
+
+def nodes(sol: dict, cfg: lt.TransferConfig) -> dict:
+    """Every collocation point (mesh nodes and segment midpoints interleaved, departure first)."""
+    n = cfg.n_segments
+    return {"s": np.linspace(0.0, float(sol["S"]), 2 * n + 1), "t": sol["t"], "x": sol["x"], "y": sol["y"],
+            "vx": sol["vx"], "vy": sol["vy"], "m": sol["mr"] * cfg.m0_kg, "throttle": sol["pi"],
+            "theta": sol["th"], "is_midpoint": (np.arange(2 * n + 1) % 2 == 1)}
+
+
+def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None, **_) -> StudyResult:
+    t_start = time.perf_counter()
+    cfg = config(scn, cat)
+    tr = scn.transfer
+    # continuation in mass: a heavier spacecraft brakes too slowly for the capture law, so
+    # its guess is the optimum of a lighter one (same trajectory family, less thrust per kg)
+    cfg_guess = dataclasses.replace(cfg, m0_kg=tr.continue_from_m0_kg) if tr.continue_from_m0_kg > 0 else cfg
+    g = find_guess(scn, cfg_guess, progress)
+    if g["arc"] is None:
+        return StudyResult(scn.name, "lunar", "error",
+                           message=f"no initial guess: none of the {g['tried']} best scan arcs was captured "
+                                   f"into the {cfg.r_target_m / 1e3:g} km orbit by the feedback law at "
+                                   f"{cfg_guess.m0_kg:g} kg; widen [transfer] scan_*, raise candidates or set "
+                                   "continue_from_m0_kg", summary={"scan_arcs": g["scan_arcs"]})
+    sampled = guess.sample(g["sol"], g["law"], cfg_guess.m0_kg, g["arc"].phi0, cfg.n_segments)
+    stages = [cfg_guess] if cfg_guess is cfg else [cfg_guess, cfg]
+    solver = {"scan_s": g["scan_s"], "stages": []}
+    start = sampled
+    for k, c in enumerate(stages):
+        m, res, build_s = solve_collocation(c, start, max_iter=scn.solver.max_iter, tol=scn.solver.tol,
+                                            time_limit_s=scn.solver.time_limit_s, log_dir=log_dir,
+                                            name=f"{scn.name}-{c.m0_kg:g}kg")
+        progress(f"  collocation at {c.m0_kg:g} kg: {res.status} after {res.iterations} IPOPT iterations "
+                 f"in {res.wall_s:.1f} s")
+        solver["stages"].append({"m0_kg": c.m0_kg, "nlp_iterations": res.iterations, "nlp_wall_s": res.wall_s,
+                                 "build_s": build_s, "status": res.status, "log": res.log_path})
+        if res.status not in ("optimal", "feasible"):
+            return StudyResult(scn.name, "lunar", "error", sections={"solver": solver},
+                               message=f"IPOPT {res.status} ({res.termination}) at {c.m0_kg:g} kg; log {res.log_path}")
+        start = lt.solution(m.transfer)
+    sol = start
+    solver["nlp_iterations"] = sum(st["nlp_iterations"] for st in solver["stages"])
+    solver["nlp_wall_s"] = sum(st["nlp_wall_s"] for st in solver["stages"])
+    summary = summarize(sol, cfg)
+    check = lt.reintegrate(sol, cfg)
+    summary.update({"reintegrated_r_final_km": check["r_final_m"] / 1e3,
+                    "reintegrated_v_residual_ms": check["v_residual_ms"],
+                    "reintegrated_mf_m0": check["mf_m0"],
+                    "guess_days": g["tf_days"], "guess_mf_m0": g["mf_m0"], "guess_m0_kg": cfg_guess.m0_kg,
+                    "guess_arc_r_min_km": g["arc"].r_min_m / 1e3, "guess_arc_days": g["arc"].t_min_days,
+                    "scan_arcs": g["scan_arcs"], "nlp_iterations": solver["nlp_iterations"]})
+    return StudyResult(scn.name, "lunar", res.status, summary,
+                       sections={"nodes": nodes(sol, cfg), "solver": solver},
+                       wall_s=time.perf_counter() - t_start,
+                       artifacts={"solution": sol, "guess": sampled, "config": cfg, "check": check})

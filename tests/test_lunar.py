@@ -1,0 +1,159 @@
+"""Lunar transfer (seed 002 Sec 3): PBRFBP dynamics, boundary conditions, collocation and verification."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from formulations.core import pbrfbp as P
+
+
+@pytest.mark.unit
+def test_gravity_is_the_gradient_of_omega4():
+    rng = np.random.default_rng(3)
+    x, y = rng.uniform(-2, 2, 20), rng.uniform(-2, 2, 20)
+    t, phi = rng.uniform(0, 30, 20), rng.uniform(0, 6, 20)
+    ax, ay = P.accel_gravity(x, y, t, phi)
+    h = 1e-6
+    gx = (P.omega4(x + h, y, t, phi) - P.omega4(x - h, y, t, phi)) / (2 * h)
+    gy = (P.omega4(x, y + h, t, phi) - P.omega4(x, y - h, t, phi)) / (2 * h)
+    # Omega4 is ~ m_s / rho ~ 846; central differences leave ~1e-6 of noise
+    assert np.allclose(ax, gx, atol=2e-5) and np.allclose(ay, gy, atol=2e-5)
+
+
+@pytest.mark.unit
+def test_geo_departure_meets_eqs_5_to_7():
+    for gamma0, dv in ((0.3, 1177.2), (2.5, 1143.6), (5.0, 0.0)):
+        x, y, vx, vy = P.geo_departure(gamma0, dv)
+        assert math.hypot(x + P.MU, y) * P.DU == pytest.approx(P.R_GEO_M, rel=1e-12)      # Eq. 5
+        assert abs((x + P.MU) * (vx - y) + y * (vy + x + P.MU)) < 1e-12                   # Eq. 6
+        assert P.departure_impulse(np.array([x, y, vx, vy])) == pytest.approx(dv, abs=1e-6)  # Eq. 7
+
+
+@pytest.mark.unit
+def test_circular_lunar_orbit_has_no_arrival_residual():
+    r, g = 4000e3 / P.DU, 1.1
+    vc = math.sqrt(P.MU / r)
+    dx, dy = r * math.cos(g), r * math.sin(g)
+    # inertial circular velocity (-vc sin g, vc cos g), seen in the rotating frame
+    state = np.array([1 - P.MU + dx, dy, -vc * math.sin(g) + dy, vc * math.cos(g) - dx])
+    r_m, dv = P.arrival_residual(state)
+    assert r_m == pytest.approx(4000e3, rel=1e-12) and dv < 1e-9
+    a, e, rp = P.lunar_elements(state)
+    assert a * P.DU == pytest.approx(4000e3, rel=1e-9) and e < 1e-9
+
+
+@pytest.mark.unit
+def test_geo_orbit_without_impulse_stays_on_geo_for_a_day():
+    """With the Sun and Moon, GEO holds its radius to within a few hundred km over one orbit."""
+    from scipy.integrate import solve_ivp
+
+    z0 = np.concatenate([P.geo_departure(0.0, 0.0), [3.0]])
+    day = 86400 / P.TU
+    sol = solve_ivp(lambda t, z: P.rhs(t, z, 0.0), (0, day), z0, method="DOP853", rtol=1e-11, atol=1e-13)
+    r = np.hypot(sol.y[0] + P.MU, sol.y[1]) * P.DU
+    assert np.max(np.abs(r - P.R_GEO_M)) < 500e3
+
+
+@pytest.mark.unit
+def test_capture_law_reaches_circular_orbit_from_an_ellipse():
+    """Near the Moon only (Sun far, no Earth pass), the steering law circularizes a captured ellipse."""
+    from formulations import lunar_guess as L
+
+    law = L.CaptureLaw(t_on_days=0.0)
+    # perilune 4000 km, apolune 12000 km, prograde, at perilune
+    rp, ra = 4000e3 / P.DU, 12000e3 / P.DU
+    a = 0.5 * (rp + ra)
+    vp = math.sqrt(P.MU * (2 / rp - 1 / a))
+    state = np.array([1 - P.MU + rp, 0.0, 0.0 + 0.0, vp - rp])
+    pi, th = law.control(0.0, state)
+    # at perilune the best use of thrust is braking against the inertial velocity (+y here)
+    assert pi == 1.0 and math.cos(th - (-math.pi / 2)) > 0.99
+    assert not law.done(state)
+    vc = math.sqrt(P.MU / (4000e3 / P.DU))
+    assert law.done(np.array([1 - P.MU + rp, 0.0, 0.0, vc - rp]))
+
+
+def _defects_on_a_coast(n_segments: int):
+    """Hermite-Simpson defects of the block evaluated on a DOP853 coast from GEO."""
+    import pyomo.environ as pyo
+    from scipy.integrate import solve_ivp
+
+    from formulations import lunar_transfer as LT
+
+    cfg = LT.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0, n_segments=n_segments)
+    z0 = np.concatenate([[0.0], P.geo_departure(0.4, 1180.0)])
+
+    def f(_s, z):
+        w = P.sundman_rate(z[1], z[2], cfg.c0)
+        ax, ay = P.accel_gravity(z[1], z[2], z[0], 0.7)
+        return [w, w * z[3], w * z[4], w * (ax + 2 * z[4]), w * (ay - 2 * z[3])]
+
+    S = 12.0   # about two GEO revolutions' worth of clock, out past the first apogee
+    s = np.linspace(0, S, 2 * n_segments + 1)
+    z = solve_ivp(f, (0, S), z0, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True).sol(s)
+    guess = {"S": S, "phi0": 0.7, "t": z[0], "x": z[1], "y": z[2], "vx": z[3], "vy": z[4],
+             "mr": np.ones_like(s), "pi": np.zeros_like(s), "th": np.zeros_like(s)}
+    m = pyo.ConcreteModel()
+    m.b = pyo.Block()
+    LT.build(m.b, cfg)
+    LT.initialize(m.b, guess)
+
+    def worst(comp):
+        return max(abs(pyo.value(c.body) - pyo.value(c.upper)) for c in comp.values())
+    return {name: worst(getattr(m.b, name)) for name in ("interp", "simpson", "grav", "clock")}, m.b, cfg, z
+
+
+@pytest.mark.solver
+def test_hermite_simpson_defects_shrink_at_their_order_and_reintegration_matches():
+    """On an exact trajectory the defects are truncation error only: halving the segments'
+    length divides the midpoint (Hermite) defect by ~2^4 and the Simpson defect by ~2^5."""
+    from formulations import lunar_transfer as LT
+
+    coarse, *_ = _defects_on_a_coast(80)
+    fine, block, cfg, z = _defects_on_a_coast(160)
+    assert coarse["grav"] == fine["grav"] == 0.0 and fine["clock"] == 0.0
+    assert coarse["interp"] / fine["interp"] > 12
+    assert coarse["simpson"] / fine["simpson"] > 24
+    assert fine["simpson"] < 1e-7
+    check = LT.reintegrate(LT.solution(block), cfg)
+    assert check["mf_m0"] == pytest.approx(1.0)
+    r_end = math.hypot(z[1, -1] - 1 + P.MU, z[2, -1]) * P.DU
+    assert check["r_final_m"] == pytest.approx(r_end, rel=1e-8)
+
+
+@pytest.mark.slow
+def test_transfer_3kg_is_verified_by_reintegration(solved_results):
+    r = solved_results["lunar-transfer-3kg"]
+    assert r.status == "optimal", r.message
+    s = r.summary
+    # Eq. 8 band and Eq. 9 on the collocation solution
+    check = r.artifacts["check"]
+    assert abs(check["r_final_col_m"] - 4000e3) <= 50e3 + 1.0
+    assert check["v_residual_col_ms"] < 1e-3
+    # Independent DOP853 re-integration of the interpolated controls
+    assert 3950.0 <= s["reintegrated_r_final_km"] <= 4050.0
+    assert abs(s["reintegrated_mf_m0"] - s["mf_m0"]) < 1e-3
+    # The optimizer improves on its own guess; the impulse respects Eq. 7
+    assert s["mf_m0"] > s["guess_mf_m0"]
+    v_geo = math.sqrt((1 - P.MU) / (P.R_GEO_M / P.DU)) * P.VU
+    assert 0 < s["dv0_kms"] * 1e3 <= v_geo / 2 + 1e-6
+    doc = r.to_json()
+    assert set(doc) >= {"scenario", "status", "summary", "nodes"}
+    assert set(s) >= {"dv0_kms", "transfer_days", "mf_m0", "m0_kg", "tmax_N", "isp_s", "sun_phase0_rad"}
+    n = doc["nodes"]
+    assert len(n["t"]) == 2 * s["n_segments"] + 1 and n["t"][0] == 0.0
+    assert all(len(n[k]) == len(n["t"]) for k in ("x", "y", "vx", "vy", "m", "throttle", "theta"))
+    assert max(n["throttle"]) <= 1.0 + 1e-9 and min(n["throttle"]) >= -1e-9
+
+
+@pytest.mark.slow
+def test_heavier_spacecraft_spends_a_larger_fraction(solved_results):
+    """Seed 002 Sec 3.3: the 6.5 kg CubeSat arrives with a smaller mass fraction than the 3 kg one."""
+    light, heavy = solved_results["lunar-transfer-3kg"], solved_results["lunar-transfer-6p5kg"]
+    assert heavy.status == "optimal", heavy.message
+    assert heavy.summary["mf_m0"] < light.summary["mf_m0"]
+    assert 3950.0 <= heavy.summary["reintegrated_r_final_km"] <= 4050.0
+    assert abs(heavy.summary["reintegrated_mf_m0"] - heavy.summary["mf_m0"]) < 1e-3
