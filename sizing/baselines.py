@@ -106,6 +106,17 @@ class Context:
             self.memo[key] = make()
         return self.memo[key]
 
+    def computed(self, name: str) -> bool:
+        """True when the result of ``name`` is already at hand (nothing is solved to tell)."""
+        return name in self.results.keys()
+
+    def in_default_run(self, name: str) -> bool:
+        """Whether a shipped scenario belongs to the default run (long studies may not)."""
+        from sizing.scenario import load_scenarios
+
+        (scn,) = load_scenarios(self.catalog.root, self.catalog, [name])
+        return scn.in_default_report
+
     def study(self, name: str):
         """The result of a shipped scenario of the catalog folder, solved once."""
         if name not in self.results:

@@ -217,7 +217,10 @@ class Transfer:
     """Minimum-fuel GEO-to-lunar-orbit low-thrust transfer (seed 002 Sec 3)."""
 
     m0_kg: float = spec(3.0, kind="float", unit="kg", positive=True, doc="mass after the GEO departure impulse")
-    n_segments: int = spec(400, kind="int", lo=20, hi=5000, doc="Hermite-Simpson segments (uniform in regularized time)")
+    n_segments: int = spec(400, kind="int", lo=20, hi=5000,
+                           doc="fewest Hermite-Simpson segments (uniform in regularized time); more when max_step needs")
+    max_step: float = spec(1.25, kind="float", positive=True,
+                           doc="longest segment in regularized time s (1 = one radian of a lunar orbit near the Moon)")
     clock_c0: float = spec(3.0, kind="float", unit="1/TU", positive=True,
                            doc="weight of physical time in the regularized clock dt/ds = 1/(c0 + n_E + n_M)")
     r_target_km: float = spec(4000.0, kind="float", unit="km", lo=1800.0, hi=60000.0, doc="final circular lunar orbit radius")
@@ -232,9 +235,9 @@ class Transfer:
     scan_window_days: tuple = spec((130.0, 175.0), kind="list_float", unit="day",
                                    doc="window in which the scan looks for the lunar pass")
     candidates: int = spec(6, kind="int", lo=1, hi=100, doc="best scan arcs tried for the capture guess")
-    continue_from_m0_kg: float = spec(0.0, kind="float", unit="kg", lo=0.0,
-                                      doc="solve first at this lighter mass and continue to m0_kg from its optimum "
-                                          "(0 = start from the capture guess at m0_kg)")
+    continue_from: str = spec("", kind="str",
+                              doc="lunar-transfer scenario whose optimum is this one's initial guess (continuation "
+                                  "in mass; empty = scan and capture guess at m0_kg)")
 
 
 SECTIONS: dict[str, type] = {
@@ -269,6 +272,8 @@ class Scenario:
     radiation: Radiation = field(default_factory=Radiation)
     constellation: Constellation = field(default_factory=Constellation)
     transfer: Transfer = field(default_factory=Transfer)
+    in_default_report: bool = True
+    """False for long studies that run only when named (``sizing report --scenario``, ``sizing solve``)."""
 
     def to_dict(self) -> dict[str, Any]:
         out = {"name": self.name, "description": self.description, "kind": self.kind}
@@ -406,9 +411,9 @@ def load_scenario(path: str | Path, catalog: Catalog | None = None) -> Scenario:
     name = path.stem
     top = {k: v for k, v in data.items() if not isinstance(v, dict)}
     for key in top:
-        if key not in ("name", "description", "kind"):
+        if key not in ("name", "description", "kind", "in_default_report"):
             issues.append(InputIssue(spath, _locate(text, None, key), key,
-                                     "unknown key; expected name, description, kind or a section "
+                                     "unknown key; expected name, description, kind, in_default_report or a section "
                                      + ", ".join(f"[{s}]" for s in SECTIONS)))
     if "name" in top and top["name"] != name:
         issues.append(InputIssue(spath, _locate(text, None, "name"), "name",
@@ -432,9 +437,14 @@ def load_scenario(path: str | Path, catalog: Catalog | None = None) -> Scenario:
                                      + ", ".join(f"[{s}]" for s in SECTIONS)))
             continue
         sections[sec] = _build_section(SECTIONS[sec], raw, spath, text, sec, catalog, issues)
+    in_default = top.get("in_default_report", True)
+    if not isinstance(in_default, bool):
+        issues.append(InputIssue(spath, _locate(text, None, "in_default_report"), "in_default_report",
+                                 f"expected true or false, got {in_default!r}"))
     if issues:
         raise InputError(issues)
-    return Scenario(name=name, description=description.strip(), kind=kind, path=path, **sections)
+    return Scenario(name=name, description=description.strip(), kind=kind, path=path,
+                    in_default_report=in_default, **sections)
 
 
 def scenario_paths(root: str | Path) -> list[Path]:

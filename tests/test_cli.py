@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.conftest import DATA
+
 
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -76,10 +78,14 @@ def _png_ok(path: Path) -> bool:
 
 
 @pytest.mark.slow
-def test_report_writes_a_complete_report(cli, tmp_path, baseline_records):
+def test_report_writes_a_complete_report(tmp_path, baseline_records, solved_results):
+    """The whole default report, from the session's solved studies (each study is solved once
+    per session; the `sizing report` command itself is exercised by the failed-study test)."""
+    from sizing.report.build import build_report
+
     out = tmp_path / "reports"
-    code, _, err = cli("report", "--out", out)
-    assert code == 0, err
+    outcome = build_report(out, DATA, solved=solved_results, progress=lambda s: None)
+    assert outcome.ok, [r.message for r in outcome.results if r.status == "error"]
     latest = out / "latest"
     parser = _Refs()
     parser.feed((latest / "index.html").read_text())

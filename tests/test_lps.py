@@ -83,3 +83,25 @@ def test_finer_grid_does_not_find_more_coverage(lps, catalog):
     lat, lon = surface_grid(2.5)
     fine = coverage(scn.constellation, lat, lon)
     assert fine["visible"].min() <= lps.summary["min_visible"]
+
+
+@pytest.mark.unit
+def test_fuel_budget_starts_from_the_named_transfer(catalog, lps):
+    """With transfer_scenario set, the arrival mass is the transfer result's, not the Table 3 input."""
+    import dataclasses
+
+    from sizing.results import StudyResult
+    from sizing.studies import lps as lps_study
+
+    scn, _ = solved(catalog, "lps-constellation")
+    c = dataclasses.replace(scn.constellation, transfer_scenario="lunar-transfer-6p5kg", grid_deg=30.0, time_steps=8)
+    scn2 = dataclasses.replace(scn, constellation=c)
+    transfer = StudyResult("lunar-transfer-6p5kg", "lunar", "optimal", {"mf_m0": 0.9, "m0_kg": 6.5})
+    out = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": transfer}).summary
+    assert out["transfer_mf_m0"] == 0.9 and out["m_arrival_kg"] == pytest.approx(5.85)
+    assert out["prop_after_transfer_kg"] == pytest.approx(2.0 - 0.65)
+    # Edelbaum plus the rocket equation: the plane-change propellant scales with the arrival mass
+    assert out["plane_change_prop_kg"] == pytest.approx(lps.summary["plane_change_prop_kg"] * 5.85 / lps.summary["m_arrival_kg"])
+    failed = StudyResult("lunar-transfer-6p5kg", "lunar", "error", message="IPOPT gave up")
+    res = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": failed})
+    assert res.status == "error" and "IPOPT gave up" in res.message

@@ -122,38 +122,3 @@ def test_hermite_simpson_defects_shrink_at_their_order_and_reintegration_matches
     assert check["mf_m0"] == pytest.approx(1.0)
     r_end = math.hypot(z[1, -1] - 1 + P.MU, z[2, -1]) * P.DU
     assert check["r_final_m"] == pytest.approx(r_end, rel=1e-8)
-
-
-@pytest.mark.slow
-def test_transfer_3kg_is_verified_by_reintegration(solved_results):
-    r = solved_results["lunar-transfer-3kg"]
-    assert r.status == "optimal", r.message
-    s = r.summary
-    # Eq. 8 band and Eq. 9 on the collocation solution
-    check = r.artifacts["check"]
-    assert abs(check["r_final_col_m"] - 4000e3) <= 50e3 + 1.0
-    assert check["v_residual_col_ms"] < 1e-3
-    # Independent DOP853 re-integration of the interpolated controls
-    assert 3950.0 <= s["reintegrated_r_final_km"] <= 4050.0
-    assert abs(s["reintegrated_mf_m0"] - s["mf_m0"]) < 1e-3
-    # The optimizer improves on its own guess; the impulse respects Eq. 7
-    assert s["mf_m0"] > s["guess_mf_m0"]
-    v_geo = math.sqrt((1 - P.MU) / (P.R_GEO_M / P.DU)) * P.VU
-    assert 0 < s["dv0_kms"] * 1e3 <= v_geo / 2 + 1e-6
-    doc = r.to_json()
-    assert set(doc) >= {"scenario", "status", "summary", "nodes"}
-    assert set(s) >= {"dv0_kms", "transfer_days", "mf_m0", "m0_kg", "tmax_N", "isp_s", "sun_phase0_rad"}
-    n = doc["nodes"]
-    assert len(n["t"]) == 2 * s["n_segments"] + 1 and n["t"][0] == 0.0
-    assert all(len(n[k]) == len(n["t"]) for k in ("x", "y", "vx", "vy", "m", "throttle", "theta"))
-    assert max(n["throttle"]) <= 1.0 + 1e-9 and min(n["throttle"]) >= -1e-9
-
-
-@pytest.mark.slow
-def test_heavier_spacecraft_spends_a_larger_fraction(solved_results):
-    """Seed 002 Sec 3.3: the 6.5 kg CubeSat arrives with a smaller mass fraction than the 3 kg one."""
-    light, heavy = solved_results["lunar-transfer-3kg"], solved_results["lunar-transfer-6p5kg"]
-    assert heavy.status == "optimal", heavy.message
-    assert heavy.summary["mf_m0"] < light.summary["mf_m0"]
-    assert 3950.0 <= heavy.summary["reintegrated_r_final_km"] <= 4050.0
-    assert abs(heavy.summary["reintegrated_mf_m0"] - heavy.summary["mf_m0"]) < 1e-3

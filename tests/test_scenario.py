@@ -115,3 +115,13 @@ def test_cli_scenarios_lists_descriptions(cli):
     rows = json.loads(out)
     assert code == 0 and {r["name"] for r in rows} >= {"escape-spiral-10w"}
     assert all(r["description"] for r in rows)
+
+
+def test_in_default_report_flag(data_copy, catalog):
+    scn = load_scenario(write(data_copy, "t", "in_default_report = false\n" + GOOD), catalog)
+    assert scn.in_default_report is False
+    assert load_scenario(write(data_copy, "u", GOOD), catalog).in_default_report is True
+    (msg,) = issues(write(data_copy, "v", 'in_default_report = "no"\n' + GOOD), catalog)
+    assert msg.endswith(":1: in_default_report: expected true or false, got 'no'")
+    lunar = load_scenarios(DATA, catalog, ["lunar-transfer-3kg"])[0]
+    assert lunar.in_default_report is False and lunar.transfer.n_segments >= 300

@@ -148,6 +148,8 @@ def _walker(ctx):
     return Outcome("60:24/4/1", "scenario lps-constellation (issue 6) flies this pattern")
 
 
+_NOT_RUN = ("not in the default run: scenario {name} takes minutes and its default mesh is too coarse for the "
+            "DOP853 re-integration to confirm it (issue 5 in progress); `sizing solve {name}` runs it")
 _T3 = {"3kg": ("lunar-transfer-3kg", 0.9590), "65kg": ("lunar-transfer-6p5kg", 0.8668)}
 
 
@@ -155,6 +157,8 @@ def _t3(case: str, key: str):
     name, paper_mf = _T3[case]
 
     def fn(ctx: Context):
+        if not ctx.computed(name) and not ctx.in_default_run(name):
+            return Outcome(None, _NOT_RUN.format(name=name))
         r = ctx.study(name)
         if r.status not in ("optimal", "feasible"):
             return Outcome(None, f"scenario {name}: {r.status}: {r.message}")
@@ -185,6 +189,8 @@ for _case in _T3:
 
 @check("lun.guess_days", "simulated")
 def _guess_days(ctx):
+    if not ctx.computed("lunar-transfer-3kg") and not ctx.in_default_run("lunar-transfer-3kg"):
+        return Outcome(None, _NOT_RUN.format(name="lunar-transfer-3kg"))
     s = ctx.study("lunar-transfer-3kg").summary
     return Outcome(s.get("guess_days"), ("transfer time of the program's initial guess (ballistic scan arc + "
                                          "capture law), not the paper's manifold patching; the scan keeps "

@@ -405,6 +405,11 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
     out_dir = Path(out_dir)
     cat = load_catalog(catalog_dir)
     scenarios = load_scenarios(catalog_dir, cat, names)
+    if not names:
+        skipped = [s.name for s in scenarios if not s.in_default_report]
+        scenarios = [s for s in scenarios if s.in_default_report]
+        if skipped:
+            progress("not in the default report (run with --scenario NAME): " + ", ".join(skipped))
     t_start = time.perf_counter()
     results = []
     done: dict[str, StudyResult] = {}

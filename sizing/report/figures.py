@@ -306,6 +306,16 @@ def lps_coverage(res):
     return fig
 
 
+def _plane(ax, title, xlabel, ylabel):
+    """Equal-axis trajectory plot with its labels, legend and grid."""
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.axis("equal")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+
+
 def lunar_trajectory(res):
     """Seed 002 Fig. 2 analogue: the optimized transfer in the Earth-Moon and Sun-Earth synodic frames."""
     from formulations.core import pbrfbp as P
@@ -321,12 +331,7 @@ def lunar_trajectory(res):
     ax.scatter(x[on], y[on], s=2, c=thr[on], cmap="autumn_r", vmin=0, vmax=1, label="thrusting (colour: throttle)")
     ax.plot([-P.MU], [0], "bo", label="Earth")
     ax.plot([1 - P.MU], [0], "o", color="0.5", label="Moon")
-    ax.set_title("Earth-Moon synodic frame")
-    ax.set_xlabel("x (DU)")
-    ax.set_ylabel("y (DU)")
-    ax.axis("equal")
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
+    _plane(ax, "Earth-Moon synodic frame", "x (DU)", "y (DU)")
     # Sun-Earth rotating frame centred on the Earth, x away from the Sun, in km
     ang = P.WS * t + phi0                     # Sun direction in the Earth-Moon frame
     ex, ey = x + P.MU, y                       # Earth-centred
@@ -339,12 +344,7 @@ def lunar_trajectory(res):
     ax.plot([0], [0], "bo", label="Earth")
     l2 = 1.5e9 / 1e6
     ax.plot([l2, -l2], [0, 0], "k+", label="Sun-Earth L2 / L1 (~1.5e6 km)")
-    ax.set_title("Sun-Earth synodic frame (Sun towards -x)")
-    ax.set_xlabel("x (1000 km)")
-    ax.set_ylabel("y (1000 km)")
-    ax.axis("equal")
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
+    _plane(ax, "Sun-Earth synodic frame (Sun towards -x)", "x (1000 km)", "y (1000 km)")
     fig.suptitle(f"{res.scenario}: m0 {res.summary['m0_kg']:g} kg, {res.summary['transfer_days']:.1f} d, "
                  f"m_f/m_0 {res.summary['mf_m0']:.4f}")
     fig.tight_layout()

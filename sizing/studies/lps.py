@@ -25,6 +25,7 @@ from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import Binding, StudyResult
 from sizing.scenario import Scenario
+from sizing.studies.upstream import other_result
 
 
 def coverage(c, lat, lon) -> dict:
@@ -74,29 +75,11 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
     return {"design": None, "tried": tried}
 
 
-def transfer_result(scn: Scenario, cat: Catalog, upstream=None, progress=lambda s: None) -> StudyResult | None:
-    """The lunar-transfer study the fuel budget starts from: from ``upstream`` when it holds
-    it (the report solves transfers first), else solved here. None when none is named."""
-    name = scn.constellation.transfer_scenario
-    if not name:
-        return None
-    if upstream is not None and name in upstream:
-        return upstream[name]
-    from sizing import studies
-    from sizing.scenario import load_scenarios
-
-    (tscn,) = load_scenarios(cat.root, cat, [name])
-    if tscn.kind != "lunar":
-        raise InputError([InputIssue(str(scn.path), None, "constellation.transfer_scenario",
-                                     f"expected a lunar-transfer scenario, {name!r} is kind {tscn.kind!r}")])
-    progress(f"  solving {name} for the arrival mass ...")
-    return studies.run(tscn, cat, progress=progress)
-
-
 def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, **_) -> StudyResult:
     t0 = time.perf_counter()
     c = scn.constellation
-    transfer = transfer_result(scn, cat, upstream, progress)
+    transfer = (other_result(scn, cat, c.transfer_scenario, key="constellation.transfer_scenario", kind="lunar",
+                             upstream=upstream, progress=progress) if c.transfer_scenario else None)
     if transfer is not None and transfer.status not in ("optimal", "feasible"):
         return StudyResult(scn.name, "lps", "error",
                            message=f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}")

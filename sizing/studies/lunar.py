@@ -23,6 +23,7 @@ from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
+from sizing.studies.upstream import other_result
 from sizing.solvers import solve_nlp
 
 
@@ -56,19 +57,24 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
     scan_s = time.perf_counter() - t0
     near = sorted((a for a in arcs if a.r_min_m < 40000e3), key=lambda a: a.energy)
     progress(f"  scan: {len(arcs)} arcs in {scan_s:.1f} s, {len(near)} pass within 40000 km of the Moon")
-    tried = []
+    best = None
+    tried = 0
     for arc in near[: tr.candidates]:
         law = guess.CaptureLaw(r_target_m=cfg.r_target_m, t_on_days=arc.t_min_days - 3.0)
         sol, reached = guess.simulate(arc, cfg.m0_kg, cfg.tmax_N, cfg.isp_s, law=law, c0=cfg.c0,
                                       t_max_days=cfg.tf_days[1])
-        tried.append((arc, reached))
-        if reached:
-            t_f = sol.y[0, -1] * P.TU / 86400
-            progress(f"  capture guess: arc r_min {arc.r_min_m / 1e3:.0f} km at {arc.t_min_days:.1f} d "
-                     f"reaches the target at {t_f:.1f} d, m_f/m_0 {sol.y[5, -1] / cfg.m0_kg:.4f}")
-            return {"arc": arc, "sol": sol, "law": law, "scan_arcs": len(arcs), "scan_s": scan_s,
-                    "tried": len(tried), "tf_days": t_f, "mf_m0": sol.y[5, -1] / cfg.m0_kg}
-    return {"arc": None, "scan_arcs": len(arcs), "scan_s": scan_s, "tried": len(tried)}
+        tried += 1
+        if reached and (best is None or sol.y[5, -1] > best[1].y[5, -1]):
+            best = (arc, sol, law)
+    if best is None:
+        return {"arc": None, "scan_arcs": len(arcs), "scan_s": scan_s, "tried": tried}
+    arc, sol, law = best
+    t_f = sol.y[0, -1] * P.TU / 86400
+    progress(f"  capture guess ({tried} arcs simulated): arc r_min {arc.r_min_m / 1e3:.0f} km at "
+             f"{arc.t_min_days:.1f} d reaches the target at {t_f:.1f} d, m_f/m_0 {sol.y[5, -1] / cfg.m0_kg:.4f}, "
+             f"s {sol.t[-1]:.0f}")
+    return {"arc": arc, "sol": sol, "law": law, "scan_arcs": len(arcs), "scan_s": scan_s,
+            "tried": tried, "tf_days": t_f, "mf_m0": sol.y[5, -1] / cfg.m0_kg}
 
 
 def solve_collocation(cfg: lt.TransferConfig, sampled: dict, *, max_iter: int, tol: float,
@@ -105,48 +111,56 @@ def nodes(sol: dict, cfg: lt.TransferConfig) -> dict:
             "theta": sol["th"], "is_midpoint": (np.arange(2 * n + 1) % 2 == 1)}
 
 
-def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None, **_) -> StudyResult:
+def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None, upstream=None, **_) -> StudyResult:
     t_start = time.perf_counter()
     cfg = config(scn, cat)
     tr = scn.transfer
-    # continuation in mass: a heavier spacecraft brakes too slowly for the capture law, so
-    # its guess is the optimum of a lighter one (same trajectory family, less thrust per kg)
-    cfg_guess = dataclasses.replace(cfg, m0_kg=tr.continue_from_m0_kg) if tr.continue_from_m0_kg > 0 else cfg
-    g = find_guess(scn, cfg_guess, progress)
-    if g["arc"] is None:
-        return StudyResult(scn.name, "lunar", "error",
-                           message=f"no initial guess: none of the {g['tried']} best scan arcs was captured "
-                                   f"into the {cfg.r_target_m / 1e3:g} km orbit by the feedback law at "
-                                   f"{cfg_guess.m0_kg:g} kg; widen [transfer] scan_*, raise candidates or set "
-                                   "continue_from_m0_kg", summary={"scan_arcs": g["scan_arcs"]})
-    sampled = guess.sample(g["sol"], g["law"], cfg_guess.m0_kg, g["arc"].phi0, cfg.n_segments)
-    stages = [cfg_guess] if cfg_guess is cfg else [cfg_guess, cfg]
-    solver = {"scan_s": g["scan_s"], "stages": []}
-    start = sampled
-    for k, c in enumerate(stages):
-        m, res, build_s = solve_collocation(c, start, max_iter=scn.solver.max_iter, tol=scn.solver.tol,
-                                            time_limit_s=scn.solver.time_limit_s, log_dir=log_dir,
-                                            name=f"{scn.name}-{c.m0_kg:g}kg")
-        progress(f"  collocation at {c.m0_kg:g} kg: {res.status} after {res.iterations} IPOPT iterations "
-                 f"in {res.wall_s:.1f} s")
-        solver["stages"].append({"m0_kg": c.m0_kg, "nlp_iterations": res.iterations, "nlp_wall_s": res.wall_s,
-                                 "build_s": build_s, "status": res.status, "log": res.log_path})
-        if res.status not in ("optimal", "feasible"):
-            return StudyResult(scn.name, "lunar", "error", sections={"solver": solver},
-                               message=f"IPOPT {res.status} ({res.termination}) at {c.m0_kg:g} kg; log {res.log_path}")
-        start = lt.solution(m.transfer)
-    sol = start
-    solver["nlp_iterations"] = sum(st["nlp_iterations"] for st in solver["stages"])
-    solver["nlp_wall_s"] = sum(st["nlp_wall_s"] for st in solver["stages"])
+    solver: dict = {"stages": []}
+    if tr.continue_from:
+        # continuation in mass: a heavier spacecraft brakes too slowly for the capture law, so
+        # its guess is the optimum of a lighter one (same trajectory family, less thrust per kg)
+        base = other_result(scn, cat, tr.continue_from, key="transfer.continue_from", kind="lunar",
+                            upstream=upstream, progress=progress)
+        if base.status not in ("optimal", "feasible"):
+            return StudyResult(scn.name, "lunar", "error",
+                               message=f"continuation source {tr.continue_from}: {base.status}: {base.message}")
+        cfg = dataclasses.replace(cfg, n_segments=base.artifacts["config"].n_segments)
+        start = base.artifacts["solution"]
+        g = {k: base.summary[k] for k in ("guess_days", "guess_mf_m0", "guess_m0_kg", "guess_arc_r_min_km",
+                                           "guess_arc_days", "scan_arcs")}
+        solver["continued_from"] = tr.continue_from
+    else:
+        found = find_guess(scn, cfg, progress)
+        if found["arc"] is None:
+            return StudyResult(scn.name, "lunar", "error",
+                               message=f"no initial guess: none of the {found['tried']} best scan arcs was captured "
+                                       f"into the {cfg.r_target_m / 1e3:g} km orbit by the feedback law at "
+                                       f"{cfg.m0_kg:g} kg; widen [transfer] scan_*, raise candidates or set "
+                                       "continue_from", summary={"scan_arcs": found["scan_arcs"]})
+        # enough segments that none spans more than max_step of the clock (about a sixth of
+        # a revolution near the Moon): a coarser mesh cannot represent the guess's spiral
+        n = max(cfg.n_segments, math.ceil(found["sol"].t[-1] / tr.max_step))
+        cfg = dataclasses.replace(cfg, n_segments=n)
+        start = guess.sample(found["sol"], found["law"], cfg.m0_kg, found["arc"].phi0, cfg.n_segments)
+        solver["scan_s"] = found["scan_s"]
+        g = {"guess_days": found["tf_days"], "guess_mf_m0": found["mf_m0"], "guess_m0_kg": cfg.m0_kg,
+             "guess_arc_r_min_km": found["arc"].r_min_m / 1e3, "guess_arc_days": found["arc"].t_min_days,
+             "scan_arcs": found["scan_arcs"]}
+    m, res, build_s = solve_collocation(cfg, start, max_iter=scn.solver.max_iter, tol=scn.solver.tol,
+                                        time_limit_s=scn.solver.time_limit_s, log_dir=log_dir, name=scn.name)
+    progress(f"  collocation: {res.status} after {res.iterations} IPOPT iterations in {res.wall_s:.1f} s")
+    solver.update({"nlp_iterations": res.iterations, "nlp_wall_s": res.wall_s, "build_s": build_s,
+                   "log": res.log_path})
+    if res.status not in ("optimal", "feasible"):
+        return StudyResult(scn.name, "lunar", "error", sections={"solver": solver},
+                           message=f"IPOPT {res.status} ({res.termination}); log {res.log_path}")
+    sol = lt.solution(m.transfer)
     summary = summarize(sol, cfg)
     check = lt.reintegrate(sol, cfg)
     summary.update({"reintegrated_r_final_km": check["r_final_m"] / 1e3,
                     "reintegrated_v_residual_ms": check["v_residual_ms"],
-                    "reintegrated_mf_m0": check["mf_m0"],
-                    "guess_days": g["tf_days"], "guess_mf_m0": g["mf_m0"], "guess_m0_kg": cfg_guess.m0_kg,
-                    "guess_arc_r_min_km": g["arc"].r_min_m / 1e3, "guess_arc_days": g["arc"].t_min_days,
-                    "scan_arcs": g["scan_arcs"], "nlp_iterations": solver["nlp_iterations"]})
+                    "reintegrated_mf_m0": check["mf_m0"], **g, "nlp_iterations": res.iterations})
     return StudyResult(scn.name, "lunar", res.status, summary,
                        sections={"nodes": nodes(sol, cfg), "solver": solver},
                        wall_s=time.perf_counter() - t_start,
-                       artifacts={"solution": sol, "guess": sampled, "config": cfg, "check": check})
+                       artifacts={"solution": sol, "guess": start, "config": cfg, "check": check})

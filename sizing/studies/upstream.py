@@ -1,0 +1,30 @@
+"""Results one study starts from that another scenario produces (for example the LPS fuel
+budget from a lunar transfer, or the 6.5 kg transfer continued from the 3 kg one)."""
+
+from __future__ import annotations
+
+from sizing.catalog import Catalog
+from sizing.errors import InputError, InputIssue
+from sizing.results import StudyResult
+from sizing.scenario import Scenario
+
+
+def other_result(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: str, upstream=None,
+                 progress=lambda s: None) -> StudyResult:
+    """The result of scenario ``name`` (named by ``scn``'s ``key``): taken from ``upstream``
+    when it holds it (the report solves in dependency order), else solved here.
+
+    Raises:
+        InputError: ``name`` is not a scenario of the catalog folder or not of ``kind``.
+    """
+    if upstream is not None and name in upstream:
+        return upstream[name]
+    from sizing import studies
+    from sizing.scenario import load_scenarios
+
+    (other,) = load_scenarios(cat.root, cat, [name])
+    if other.kind != kind:
+        raise InputError([InputIssue(str(scn.path), None, key,
+                                     f"expected a {kind!r} scenario, {name!r} is kind {other.kind!r}")])
+    progress(f"  solving {name} first ...")
+    return studies.run(other, cat, progress=progress)
