@@ -16,12 +16,13 @@ from sizing.catalog import Catalog
 from sizing.errors import SolverError
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
-from sizing.studies import escape, lps, lunar
+from sizing.studies import escape, lps, lunar, sizing
 
 SOLVERS: dict[str, Callable[..., StudyResult]] = {
     "escape": escape.solve,
     "lps": lps.solve,
     "lunar": lunar.solve,
+    "sizing": sizing.solve,
 }
 
 
