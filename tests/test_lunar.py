@@ -122,3 +122,21 @@ def test_hermite_simpson_defects_shrink_at_their_order_and_reintegration_matches
     assert check["mf_m0"] == pytest.approx(1.0)
     r_end = math.hypot(z[1, -1] - 1 + P.MU, z[2, -1]) * P.DU
     assert check["r_final_m"] == pytest.approx(r_end, rel=1e-8)
+
+
+@pytest.mark.unit
+def test_table3_check_counts_only_verified_transfers(catalog):
+    """An optimum the DOP853 re-integration does not confirm is reported open, never reproduced."""
+    import sizing.baseline_checks.lunar  # noqa: F401  (registers the checks)
+    from sizing.baselines import Context, reconcile_one
+    from sizing.results import StudyResult
+
+    summary = {"dv0_kms": 1.18, "transfer_days": 160.0, "mf_m0": 0.955, "n_segments": 600,
+               "r_final_target_km": 4000.0, "band_km": 50.0, "reintegrated_r_final_km": 4010.0,
+               "reintegrated_mf_m0": 0.9552}
+    good = StudyResult("lunar-transfer-3kg", "lunar", "optimal", summary)
+    rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": good}))
+    assert rec.status == "reproduced" and rec.model == pytest.approx(0.955)
+    bad = StudyResult("lunar-transfer-3kg", "lunar", "optimal", {**summary, "reintegrated_r_final_km": 9e5})
+    rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": bad}))
+    assert rec.status == "open" and rec.model is None and "does NOT confirm" in rec.note

@@ -171,8 +171,11 @@ def _t3(case: str, key: str):
                 f"(paper {paper_mf}), {s['transfer_days']:.1f} d, dV0 {s['dv0_kms']:.4f} km/s; DOP853 "
                 f"re-integration {'confirms' if verified else 'does NOT confirm'} it (final radius "
                 f"{s['reintegrated_r_final_km']:.1f} km, m_f/m_0 {s['reintegrated_mf_m0']:.4f})")
+        if not verified:
+            # an unverified optimum is not a result: reported open, its numbers in the note
+            return Outcome(None, note)
         explained = False
-        if verified and s["mf_m0"] > paper_mf:
+        if s["mf_m0"] > paper_mf:
             note += "; it uses less propellant than the paper's solution: a better optimum, it beats Table 3"
             explained = True
         elif key == "mf_m0":
