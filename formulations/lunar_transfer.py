@@ -251,6 +251,35 @@ def control_interpolant(sol: dict[str, np.ndarray]):
     return u
 
 
+def segment_errors(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1e-11) -> np.ndarray:
+    """Truncation error of every segment: DOP853 restarted from each node with the segment's
+    controls, against the next node. Largest position (DU) or velocity (DU/TU) difference.
+
+    Small everywhere means the collocation solution is a trajectory of the dynamics; the
+    whole-arc re-integration (:func:`reintegrate`) then also tests how the errors grow.
+    """
+    from scipy.integrate import solve_ivp
+
+    u = control_interpolant(sol)
+    phi0 = float(sol["phi0"])
+    n = cfg.n_segments
+    h = float(sol["S"]) / n
+
+    def f(s, z):
+        pi, th = u(s)
+        w = P.sundman_rate(z[1], z[2], cfg.c0)
+        return np.concatenate([[w], w * P.rhs(z[0], z[1:], phi0, pi, th, cfg.tmax_N, cfg.isp_s)])
+
+    out = np.empty(n)
+    for j in range(n):
+        k = 2 * j
+        z = np.array([sol["t"][k], sol["x"][k], sol["y"][k], sol["vx"][k], sol["vy"][k], sol["mr"][k] * cfg.m0_kg])
+        end = solve_ivp(f, (j * h, (j + 1) * h), z, method="DOP853", rtol=rtol, atol=rtol * 1e-2).y[1:5, -1]
+        ref = np.array([sol[name][k + 2] for name in ("x", "y", "vx", "vy")])
+        out[j] = np.max(np.abs(end - ref))
+    return out
+
+
 def reintegrate(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1e-12) -> dict[str, float]:
     """Propagate the optimized controls from the optimized initial state with DOP853.
 

@@ -140,3 +140,19 @@ def test_table3_check_counts_only_verified_transfers(catalog):
     bad = StudyResult("lunar-transfer-3kg", "lunar", "optimal", {**summary, "reintegrated_r_final_km": 9e5})
     rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": bad}))
     assert rec.status == "open" and rec.model is None and "does NOT confirm" in rec.note
+
+
+@pytest.mark.solver
+def test_segment_errors_measure_the_distance_from_the_dynamics():
+    """Nodes sampled from an exact DOP853 coast have no segment error; moving one node's
+    velocity by 1e-4 DU/TU shows up in the two segments that touch it and nowhere else."""
+    from formulations import lunar_transfer as LT
+
+    _, block, cfg, _ = _defects_on_a_coast(40)
+    sol = LT.solution(block)
+    assert LT.segment_errors(sol, cfg).max() < 1e-9
+    sol["vx"] = sol["vx"].copy()
+    sol["vx"][2 * 10] += 1e-4
+    err = LT.segment_errors(sol, cfg)
+    assert err[9] == pytest.approx(1e-4, rel=1e-3)
+    assert err[10] > 1e-5 and np.delete(err, [9, 10]).max() < 1e-9

@@ -211,6 +211,7 @@ def _table3_lunar(results: list[StudyResult]) -> list[dict]:
                      "paper_mf_m0": paper[2], "propellant_kg": s["propellant_kg"],
                      "reintegrated_r_final_km": s["reintegrated_r_final_km"],
                      "reintegrated_mf_m0": s["reintegrated_mf_m0"], "segments": s["n_segments"],
+                     "segment_error_max_DU_TU": s.get("segment_error_max"),
                      "ipopt_iterations": s["nlp_iterations"]})
     return rows
 

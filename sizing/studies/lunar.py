@@ -157,7 +157,9 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
     sol = lt.solution(m.transfer)
     summary = summarize(sol, cfg)
     check = lt.reintegrate(sol, cfg)
-    summary.update({"reintegrated_r_final_km": check["r_final_m"] / 1e3,
+    seg = lt.segment_errors(sol, cfg)
+    summary.update({"segment_error_max": float(seg.max()), "segment_error_median": float(np.median(seg)),
+                    "reintegrated_r_final_km": check["r_final_m"] / 1e3,
                     "reintegrated_v_residual_ms": check["v_residual_ms"],
                     "reintegrated_mf_m0": check["mf_m0"], **g, "nlp_iterations": res.iterations})
     return StudyResult(scn.name, "lunar", res.status, summary,
