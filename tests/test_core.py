@@ -136,3 +136,14 @@ def test_edelbaum_and_stage():
     # Small changes: dV ~ V0 (pi/2) di.
     assert edelbaum_plane_change(1000.0, 1e-4) == pytest.approx(1000 * np.pi / 2 * 1e-4, rel=1e-6)
     assert stage_payload(160, 1200, 300, 0.2, 9.8) > stage_payload_exact(160, 1200, 300, 0.2, 9.8)
+
+
+@pytest.mark.unit
+def test_cycles_until_inverts_eq11():
+    from formulations.core.energy import cycles_until, degradation_factor
+
+    A, B, C = 2735.2e3, 6e-4, 64.8e3
+    c = np.array([0.0, 10.0, 1000.0, 4000.0])
+    assert np.allclose(cycles_until(degradation_factor(c, A, B, C), A, B, C), c, atol=1e-6)
+    floor = C / (A + C)
+    assert np.isinf(cycles_until(floor, A, B, C)) and cycles_until(1.0, A, B, C) == 0.0

@@ -17,6 +17,21 @@ def degradation_factor(c, A, B, C):
     return (A * np.exp(-B * c) + C) / (A + C)
 
 
+def cycles_until(fraction, A, B, C):
+    """Inverse of :func:`degradation_factor`: the cycle count at which the capacity falls to
+    ``fraction`` of new, -. ``inf`` when it never does (fraction at or below the floor
+    C / (A + C)), 0 when it is already there (fraction >= 1).
+
+    Eq. 11 is monotone in the cycle count, so "capacity after c cycles >= f" is exactly
+    "c <= cycles_until(f)": a bound on the mission length for a given storage size.
+    """
+    f = np.asarray(fraction, dtype=float)
+    inner = ((A + C) * f - C) / A
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = -np.log(inner) / B
+    return np.where(f >= 1.0, 0.0, np.where(inner <= 0.0, np.inf, c))
+
+
 def storage_capacity(c, n_units, unit_energy_J, A=None, B=None, C=None):
     """Usable energy of ``n_units`` storage units after ``c`` cycles, J.
 
