@@ -185,6 +185,11 @@ def build(b: pyo.Block, cfg: TransferConfig) -> None:
     b.obj = pyo.Objective(expr=-b.mr[n])
 
 
+def _set_within_bounds(var, value: float) -> None:
+    lb, ub = var.bounds
+    var.set_value(min(max(value, lb if lb is not None else value), ub if ub is not None else value))
+
+
 def initialize(b: pyo.Block, guess: dict[str, np.ndarray]) -> None:
     """Load a guess sampled at the nodes and midpoints of the mesh.
 
@@ -200,13 +205,9 @@ def initialize(b: pyo.Block, guess: dict[str, np.ndarray]) -> None:
             raise ValueError(f"guess {name!r} has {arr.size} samples for {2 * n + 1}")
         node, mid = getattr(b, name), getattr(b, name + "_c")
         for i in range(n + 1):
-            v = arr[2 * i]
-            lb, ub = node[i].bounds
-            node[i].set_value(min(max(v, lb if lb is not None else v), ub if ub is not None else v))
+            _set_within_bounds(node[i], arr[2 * i])
         for j in range(n):
-            v = arr[2 * j + 1]
-            lb, ub = mid[j].bounds
-            mid[j].set_value(min(max(v, lb if lb is not None else v), ub if ub is not None else v))
+            _set_within_bounds(mid[j], arr[2 * j + 1])
     phi0 = b.phi0.value
     for suffix, idx in (("", b.K), ("_c", b.J)):
         x, y, t = (getattr(b, v + suffix) for v in ("x", "y", "t"))
@@ -251,6 +252,18 @@ def control_interpolant(sol: dict[str, np.ndarray]):
     return u
 
 
+def _controlled_rhs(sol: dict[str, np.ndarray], cfg: TransferConfig):
+    """d/ds of ``(t, x, y, vx, vy, m)`` (m in kg) under the solution's interpolated controls."""
+    u = control_interpolant(sol)
+    phi0 = float(sol["phi0"])
+
+    def f(s, z):
+        pi, th = u(s)
+        w = P.sundman_rate(z[1], z[2], cfg.c0)
+        return np.concatenate([[w], w * P.rhs(z[0], z[1:], phi0, pi, th, cfg.tmax_N, cfg.isp_s)])
+    return f
+
+
 def segment_errors(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1e-11) -> np.ndarray:
     """Truncation error of every segment: DOP853 restarted from each node with the segment's
     controls, against the next node. Largest position (DU) or velocity (DU/TU) difference.
@@ -260,16 +273,9 @@ def segment_errors(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float 
     """
     from scipy.integrate import solve_ivp
 
-    u = control_interpolant(sol)
-    phi0 = float(sol["phi0"])
+    f = _controlled_rhs(sol, cfg)
     n = cfg.n_segments
     h = float(sol["S"]) / n
-
-    def f(s, z):
-        pi, th = u(s)
-        w = P.sundman_rate(z[1], z[2], cfg.c0)
-        return np.concatenate([[w], w * P.rhs(z[0], z[1:], phi0, pi, th, cfg.tmax_N, cfg.isp_s)])
-
     out = np.empty(n)
     for j in range(n):
         k = 2 * j
@@ -289,15 +295,8 @@ def reintegrate(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1
     """
     from scipy.integrate import solve_ivp
 
-    u = control_interpolant(sol)
-    phi0 = float(sol["phi0"])
+    f = _controlled_rhs(sol, cfg)
     z0 = np.array([sol["t"][0], sol["x"][0], sol["y"][0], sol["vx"][0], sol["vy"][0], sol["mr"][0] * cfg.m0_kg])
-
-    def f(s, z):
-        pi, th = u(s)
-        w = P.sundman_rate(z[1], z[2], cfg.c0)
-        d = P.rhs(z[0], z[1:], phi0, pi, th, cfg.tmax_N, cfg.isp_s)
-        return np.concatenate([[w], w * d])
 
     # the controls have kinks at the mesh points: integrate segment by segment
     n = cfg.n_segments

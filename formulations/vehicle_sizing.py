@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import pyomo.environ as pyo
 
 from formulations.core.constants import G0
+from formulations.core.energy import degradation_factor
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,10 @@ class PropellantOption:
     isp_s: float
     delta_kg_per_J: float
     volume_U_per_kg: float
+
+    def per_dry_kg(self, dv: float) -> float:
+        """Propellant per kg of dry mass for ``dv`` (m/s): e^{dV / (g0 Isp)} - 1 (rocket equation)."""
+        return math.exp(dv / (G0 * self.isp_s)) - 1
 
 
 @dataclass(frozen=True)
@@ -96,12 +101,9 @@ class SizingConfig:
     objective: str = "min_time"
 
 
-def _fade(cycles, abc, exp=math.exp):
-    """Eq. 11 of seed 000 normalized (see formulations.core.energy.degradation_factor)."""
-    if abc is None:
-        return 1.0
-    A, B, C = abc
-    return (A * exp(-B * cycles) + C) / (A + C)
+def fade(cycles, abc, exp=math.exp):
+    """Capacity fraction after ``cycles`` (Eq. 11 of seed 000, normalized); 1 without fade."""
+    return 1.0 if abc is None else degradation_factor(cycles, *abc, exp=exp)
 
 
 def build(b: pyo.Block, cfg: SizingConfig, fixed: dict | None = None) -> None:
@@ -135,7 +137,7 @@ def build(b: pyo.Block, cfg: SizingConfig, fixed: dict | None = None) -> None:
     b.pk_lo = pyo.Constraint(b.K, rule=lambda _, k: b.pk[k] >= cfg.p_min * b.yK[k])
     b.m_dry = pyo.Expression(expr=cfg.base_mass_kg + sum(b.n[s] * st[s].unit_mass_kg for s in S))
     b.dry_split = pyo.Constraint(expr=sum(b.md[k] for k in K) == b.m_dry)
-    b.rocket = pyo.Constraint(b.K, rule=lambda _, k: b.mp[k] == (math.exp(cfg.dv / (G0 * pr[k].isp_s)) - 1) * b.md[k])
+    b.rocket = pyo.Constraint(b.K, rule=lambda _, k: b.mp[k] == pr[k].per_dry_kg(cfg.dv) * b.md[k])
     b.p = pyo.Expression(expr=sum(b.pk[k] for k in K), doc="thrust power, W")
     b.m_p = pyo.Expression(expr=sum(b.mp[k] for k in K), doc="propellant, kg")
     # T p delta = m_p for the chosen propellant, in kg (T in years for scaling)
@@ -146,8 +148,8 @@ def build(b: pyo.Block, cfg: SizingConfig, fixed: dict | None = None) -> None:
 
     def stored(s):
         o = st[s]
-        return b.n[s] * o.unit_energy_J * o.max_dod * _fade(cycles, o.fade, exp=pyo.exp)
-    b.e_eol = pyo.Expression(expr=cfg.bus_battery_J * _fade(cycles, cfg.bus_fade, exp=pyo.exp)
+        return b.n[s] * o.unit_energy_J * o.max_dod * fade(cycles, o.fade, exp=pyo.exp)
+    b.e_eol = pyo.Expression(expr=cfg.bus_battery_J * fade(cycles, cfg.bus_fade, exp=pyo.exp)
                              + sum(stored(s) for s in S), doc="end-of-life stored energy, J")
     # in kJ for scaling
     b.eclipse_load = pyo.Constraint(expr=b.e_eol / 1e3 >= (b.p + cfg.p_bus) * cfg.t_e0_s / 1e3)
@@ -186,7 +188,7 @@ def initialize(b: pyo.Block, cfg: SizingConfig) -> None:
     p_eq8 = cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) / cfg.period0_s - cfg.p_bus
     p = min(max(p_eq8, cfg.p_min), cfg.p_max)
     m_dry = pyo.value(b.m_dry)
-    g = math.exp(cfg.dv / (G0 * pr[k0].isp_s)) - 1
+    g = pr[k0].per_dry_kg(cfg.dv)
     for k in b.K:
         on = k == k0
         b.md[k].set_value(m_dry if on else 0.0)

@@ -7,7 +7,9 @@ Exit codes: 0 success (an infeasible design is an answer, not a failure), 2 bad 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 
 from sizing.errors import InputError, SolverError
@@ -72,6 +74,21 @@ def cmd_scenarios(args) -> int:
     return EXIT_OK
 
 
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    """Send everything written to file descriptor 1 (solver libraries such as HiGHS print
+    there from C++) to stderr, so that stdout carries only the document."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def cmd_solve(args) -> int:
     from sizing import studies
     from sizing.catalog import load_catalog
@@ -79,7 +96,8 @@ def cmd_solve(args) -> int:
 
     cat = load_catalog(args.catalog)
     (scn,) = load_scenarios(args.catalog, cat, [args.scenario])
-    res = studies.run(scn, cat)
+    with _stdout_to_stderr():
+        res = studies.run(scn, cat)
     if args.format == "json":
         _print_json(res.to_json())
     else:

@@ -58,8 +58,9 @@ def test_geo_orbit_without_impulse_stays_on_geo_for_a_day():
 
 
 @pytest.mark.unit
-def test_capture_law_reaches_circular_orbit_from_an_ellipse():
-    """Near the Moon only (Sun far, no Earth pass), the steering law circularizes a captured ellipse."""
+def test_capture_law_brakes_at_perilune_and_stops_on_the_target_circle():
+    """On a captured 4000 x 12000 km ellipse the steering law brakes at perilune, and it
+    reports done on the 4000 km circular orbit but not on the ellipse."""
     from formulations import lunar_guess as L
 
     law = L.CaptureLaw(t_on_days=0.0)
@@ -67,7 +68,7 @@ def test_capture_law_reaches_circular_orbit_from_an_ellipse():
     rp, ra = 4000e3 / P.DU, 12000e3 / P.DU
     a = 0.5 * (rp + ra)
     vp = math.sqrt(P.MU * (2 / rp - 1 / a))
-    state = np.array([1 - P.MU + rp, 0.0, 0.0 + 0.0, vp - rp])
+    state = np.array([1 - P.MU + rp, 0.0, 0.0, vp - rp])
     pi, th = law.control(0.0, state)
     # at perilune the best use of thrust is braking against the inertial velocity (+y here)
     assert pi == 1.0 and math.cos(th - (-math.pi / 2)) > 0.99
@@ -156,3 +157,19 @@ def test_segment_errors_measure_the_distance_from_the_dynamics():
     err = LT.segment_errors(sol, cfg)
     assert err[9] == pytest.approx(1e-4, rel=1e-3)
     assert err[10] > 1e-5 and np.delete(err, [9, 10]).max() < 1e-9
+
+
+@pytest.mark.unit
+def test_bad_scan_window_is_an_input_error(catalog):
+    import dataclasses
+
+    from sizing.errors import InputError
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+    from tests.conftest import DATA
+
+    (scn,) = load_scenarios(DATA, catalog, ["lunar-transfer-3kg"])
+    bad = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, scan_window_days=(175.0, 130.0)))
+    with pytest.raises(InputError) as exc:
+        lunar.find_guess(bad, lunar.config(bad, catalog))
+    assert "transfer.scan_window_days" in str(exc.value.issues[0])

@@ -40,7 +40,7 @@ def test_fixed_design_nlp_obeys_the_physics(open_cfg):
     t = d["escape_days"] * 86400
     assert d["propellant_kg"] == pytest.approx(i2.delta_kg_per_J * d["power_W"] * t, rel=1e-6)
     cycles = t / cfg.period0_s
-    e_eol = (cfg.bus_battery_J * vs._fade(cycles, cfg.bus_fade) + 6 * li.unit_energy_J * vs._fade(cycles, li.fade))
+    e_eol = (cfg.bus_battery_J * vs.fade(cycles, cfg.bus_fade) + 6 * li.unit_energy_J * vs.fade(cycles, li.fade))
     assert e_eol >= (d["power_W"] + cfg.p_bus) * cfg.t_e0_s * (1 - 1e-6)
 
 
@@ -70,3 +70,20 @@ def test_minlp_answer_is_checked_on_its_own_nlp(catalog):
     assert not [r for r in S.enumerate_designs(cfg) if r["status"] == "optimal"]
     res = S.solve(scn, catalog)
     assert res.status in ("error", "infeasible") and "design" not in res.sections
+
+
+@pytest.mark.solver
+def test_solve_json_stdout_is_only_the_document():
+    """HiGHS prints warnings from C++ on file descriptor 1; `sizing solve --format json`
+    must keep them off stdout so that the output parses (a real process, not capsys)."""
+    import json
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", "from sizing.cli import main; raise SystemExit(main())",
+                           "solve", "sizing-open-default", "--format", "json", "--catalog", str(DATA)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["status"] == "feasible" and set(doc) >= {"scenario", "status", "design", "budgets", "summary", "solver"}
+    assert isinstance(doc["design"]["n_storage_units"], int)

@@ -5,14 +5,17 @@ from __future__ import annotations
 import numpy as np
 
 
-def degradation_factor(c, A, B, C):
+def degradation_factor(c, A, B, C, exp=None):
     """Capacity left after ``c`` full cycles as a fraction of new, -.
 
     Eq. 11 of seed 000 gives ``e_b = A exp(-B c) + C`` in kJ without saying for how
     many cells (A + C = 2800 kJ would be about 52 cells of 15 W h). We read it as the
     shape of the fade, normalized to 1 when new: ``(A exp(-B c) + C) / (A + C)``, and
-    scale it by the installed energy of N cells.
+    scale it by the installed energy of N cells. Pass ``exp=pyo.exp`` (and a Pyomo
+    expression for ``c``) to build the same formula in a model.
     """
+    if exp is not None:
+        return (A * exp(-B * c) + C) / (A + C)
     c = np.asarray(c, dtype=float)
     return (A * np.exp(-B * c) + C) / (A + C)
 

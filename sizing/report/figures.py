@@ -337,7 +337,7 @@ def lunar_trajectory(res):
     ex, ey = x + P.MU, y                       # Earth-centred
     c, s = np.cos(ang), np.sin(ang)
     xs, ys = -(ex * c + ey * s), -(-ex * s + ey * c)   # rotate so the Sun lies on -x
-    mx, my = -((1) * c), -(-(1) * s)           # the Moon (1 DU from the Earth) in that frame
+    mx, my = -c, s                             # the Moon, (1, 0) from the Earth, in that frame
     ax = axes[1]
     ax.plot(xs * P.DU / 1e6, ys * P.DU / 1e6, lw=0.8, label="spacecraft")
     ax.plot(mx * P.DU / 1e6, my * P.DU / 1e6, lw=0.4, color="0.6", ls="--", label="Moon")

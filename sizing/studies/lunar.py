@@ -50,9 +50,13 @@ def config(scn: Scenario, cat: Catalog, n_segments: int | None = None) -> lt.Tra
 def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -> dict:
     """Scan, then simulate the capture on the best arcs until one reaches the target orbit."""
     tr = scn.transfer
+    w = tuple(tr.scan_window_days)
+    if len(w) != 2 or not 0 < w[0] < w[1]:
+        raise InputError([InputIssue(str(scn.path), None, "transfer.scan_window_days",
+                                     f"expected two increasing positive days [start, end], got {list(w)}")])
     angles = np.linspace(0.0, 2 * np.pi, tr.scan_angles, endpoint=False)
     t0 = time.perf_counter()
-    arcs = guess.scan(angles, np.asarray(tr.scan_dv_ms), angles, window_days=tuple(tr.scan_window_days),
+    arcs = guess.scan(angles, np.asarray(tr.scan_dv_ms), angles, window_days=w,
                       c0=cfg.c0)
     scan_s = time.perf_counter() - t0
     near = sorted((a for a in arcs if a.r_min_m < 40000e3), key=lambda a: a.energy)
