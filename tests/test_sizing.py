@@ -1,13 +1,18 @@
-"""Vehicle sizing MINLP, first part (issue 4): constant-thrust escape with discrete choices."""
+"""Vehicle sizing (issue 4): the constant-thrust MINLP certified by enumeration, the
+infeasibility diagnosis, the perigee branch and the strategy choice, the Pareto fronts."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
+import numpy as np
 import pytest
 
 from formulations.core.constants import G0
-from tests.conftest import DATA
+from tests.conftest import DATA, solved
+
+DAY = 86400.0
 
 
 @pytest.fixture(scope="module")
@@ -19,28 +24,44 @@ def open_cfg(catalog):
     return S.config(scn, catalog)
 
 
+@pytest.fixture(scope="module")
+def enumerated(open_cfg):
+    """Every combination's plain NLP: in the MINLP's domain, and without the convexity bound."""
+    from sizing.studies import sizing as S
+
+    return {"domain": S.enumerate_designs(open_cfg), "free": S.enumerate_designs(open_cfg, convex_domain=False)}
+
+
+def _value(row, objective):
+    return {"min_time": row["escape_days"] / 365.25, "min_propellant": row["propellant_kg"],
+            "min_cells": row["n_storage_units"], "min_volume": row["propulsion_volume_U"]}[objective]
+
+
+def _best(rows, objective, max_days=math.inf):
+    ok = [r for r in rows if r["status"] == "optimal" and r["escape_days"] <= max_days * (1 + 1e-9)]
+    return min(ok, key=lambda r: _value(r, objective))
+
+
 @pytest.mark.solver
 def test_fixed_design_nlp_obeys_the_physics(open_cfg):
-    """One discrete combination solved as an NLP: rocket equation on the dry mass, burn time
+    """One combination's plain NLP: rocket equation on the dry mass, burn time
     T = m_p / (delta p), power at the Eq. 8 limit of the first orbit, eclipse load covered."""
     from formulations import vehicle_sizing as vs
-    from sizing.solvers import solve_nlp
     from sizing.studies import sizing as S
 
     cfg = open_cfg
-    m = S._model(cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2", "n": 6})
-    assert solve_nlp(m, name="t-sizing", options={"print_level": 0}).status == "optimal"
-    d = vs.design(m.sizing)
+    d = S.solve_direct(cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2", "n": 6})
+    assert d["status"] == "optimal"
     i2 = next(k for k in cfg.propellants if k.name == "I2")
     li = next(s for s in cfg.storages if s.name == "18650 Li-ion")
     m_dry = cfg.base_mass_kg + 6 * li.unit_mass_kg
     assert d["propellant_kg"] == pytest.approx(m_dry * (math.exp(cfg.dv / (G0 * i2.isp_s)) - 1), rel=1e-7)
     p_eq8 = cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) / cfg.period0_s - cfg.p_bus
     assert d["power_W"] == pytest.approx(p_eq8, rel=1e-6)     # min time: as much power as Eq. 8 allows
-    t = d["escape_days"] * 86400
+    t = d["escape_days"] * DAY
     assert d["propellant_kg"] == pytest.approx(i2.delta_kg_per_J * d["power_W"] * t, rel=1e-6)
     cycles = t / cfg.period0_s
-    e_eol = (cfg.bus_battery_J * vs.fade(cycles, cfg.bus_fade) + 6 * li.unit_energy_J * vs.fade(cycles, li.fade))
+    e_eol = cfg.bus_battery_J * vs.fade(cycles, cfg.bus_fade) + 6 * li.unit_energy_J * vs.fade(cycles, li.fade)
     assert e_eol >= (d["power_W"] + cfg.p_bus) * cfg.t_e0_s * (1 - 1e-6)
 
 
@@ -48,28 +69,148 @@ def test_fixed_design_nlp_obeys_the_physics(open_cfg):
 def test_too_few_cells_cannot_cover_the_faded_eclipse_load(open_cfg):
     """With Eq. 11 fade over ~4800 cycles, four cells (plus the bus battery) are too few at
     any power the thruster allows: the NLP is infeasible, six are enough."""
-    from sizing.solvers import solve_nlp
     from sizing.studies import sizing as S
 
-    status = {}
-    for n in (4, 6):
-        m = S._model(open_cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2", "n": n})
-        status[n] = solve_nlp(m, name="t-sizing", options={"print_level": 0}).status
+    status = {n: S.solve_direct(open_cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2",
+                                           "n": n})["status"] for n in (4, 6)}
     assert status == {4: "infeasible", 6: "optimal"}
 
 
+@pytest.mark.unit
+def test_reformulated_eclipse_function_is_concave_on_every_domain(open_cfg):
+    """The property OA's exactness rests on: psi(w) = -ln(w)(a w + b) has psi'' <= 0 on
+    each combination's domain of w (numerically, by second differences on a fine grid)."""
+    from formulations import vehicle_sizing as vs
+
+    B = open_cfg.fade_rate
+    checked = 0
+    for c in vs.combinations(open_cfg):
+        if not (c.fades and c.possible):
+            continue
+        w_lo, w_hi = np.exp(-B * np.array([c.t_hi, c.t_lo]) / open_cfg.period0_s)
+        w, h = np.linspace(w_lo, w_hi, 401, retstep=True)
+        psi = -np.log(w) * (c.a * w + c.b)
+        d2 = np.diff(psi, 2) / h**2
+        assert np.all(d2 <= 1e-8 * np.abs(psi).max() / h**2), (c.storage, c.n, c.propellant)
+        checked += 1
+    assert checked > 50
+
+
 @pytest.mark.solver
-def test_minlp_answer_is_checked_on_its_own_nlp(catalog):
-    """On the 3U catalog no combination is feasible (enumeration), so the study must not
-    return a design: MindtPy's slack-relaxed answer is rejected by the check NLP."""
+@pytest.mark.parametrize("objective,max_days", [("min_time", 0), ("min_propellant", 0),
+                                                ("min_cells", 300), ("min_volume", 300)])
+def test_minlp_optimum_equals_best_enumerated_design(open_cfg, enumerated, objective, max_days):
+    """Certification: MindtPy OA on the one-hot MINLP returns the best design that solving
+    the plain NLP of every combination of the default catalog (372) finds, to 1e-4."""
+    from sizing.studies import sizing as S
+
+    cfg = dataclasses.replace(open_cfg, objective=objective,
+                              t_max_s=(max_days or S.DEFAULT_MAX_DAYS) * DAY)
+    res, d, _ = S.solve_sizing_minlp(cfg, f"t-{objective}")
+    assert res.status == "optimal"
+    best = _best(enumerated["domain"], objective, max_days or math.inf)
+    assert d["objective"] == pytest.approx(_value(best, objective), rel=1e-4)
+    if objective == "min_time":
+        assert (d["storage"], d["n_storage_units"], d["propellant"]) == (best["storage"], best["n"], best["propellant"])
+
+
+@pytest.mark.solver
+def test_convexity_domain_loses_no_optimum_of_the_default_catalog(enumerated):
+    """The MINLP leaves out designs slower than their convexity bound (module docstring).
+    On the default catalog the ones it leaves out are ultracapacitor designs slower than
+    400 days (their floor energy carries the eclipse only at a trickle of power), far from
+    the 277-day optimum, and no objective's optimum is among them."""
+    dom = {(r["form_factor"], r["storage"], r["n"], r["propellant"]): r for r in enumerated["domain"]}
+    lost = [r for r in enumerated["free"] if r["status"] == "optimal"
+            and dom[(r["form_factor"], r["storage"], r["n"], r["propellant"])]["status"] != "optimal"]
+    assert lost and all(r["storage"] == "Ultracapacitor" and r["escape_days"] > 400 for r in lost)
+    for objective in ("min_time", "min_propellant", "min_cells", "min_volume"):
+        assert _value(_best(enumerated["free"], objective), objective) == pytest.approx(
+            _value(_best(enumerated["domain"], objective), objective), rel=1e-9)
+
+
+@pytest.mark.solver
+def test_oa_converges_in_few_master_iterations(open_cfg):
+    """With the valid tangent cuts the first MILP master already knows the shape of every
+    combination: OA closes in a few iterations on the 186 combinations (the benchmark
+    compares its time with enumeration; a test counts, it does not time)."""
+    from sizing.studies import sizing as S
+
+    res, d, m = S.solve_sizing_minlp(open_cfg, "t-count")
+    assert res.iterations <= 5 and len(m.sizing.combos) == 186
+
+
+@pytest.mark.solver
+def test_3u_constant_thrust_is_infeasible_and_says_what_binds(catalog):
+    """On 3U no constant-thrust design exists (every plain NLP fails). The elastic MINLP
+    names the binding budget and by how much, and that relaxation is enough: the same
+    design with the mass limit raised to the reported mass solves."""
+    from formulations import vehicle_sizing as vs
     from sizing.scenario import load_scenarios
     from sizing.studies import sizing as S
 
     (scn,) = load_scenarios(DATA, catalog, ["sizing-3u-default"])
     cfg = S.config(scn, catalog)
     assert not [r for r in S.enumerate_designs(cfg) if r["status"] == "optimal"]
-    res = S.solve(scn, catalog)
-    assert res.status in ("error", "infeasible") and "design" not in res.sections
+    binding, relaxed, text = S.diagnose(cfg)
+    assert [b.constraint for b in binding] == ["mass (3U)"]
+    assert binding[0].used == pytest.approx(relaxed["mass_kg"]) and binding[0].limit == 7.0
+    assert binding[0].excess > 0 and "exceeds 7 kg" in text
+    looser = dataclasses.replace(cfg, form_factors=(vs.FormFactorOption("3U", 3.28, binding[0].used + 1e-9),))
+    row = S.solve_direct(looser, {"form_factor": "3U", "storage": relaxed["storage"],
+                                  "propellant": relaxed["propellant"], "n": relaxed["n_storage_units"]})
+    assert row["status"] == "optimal"
+
+
+@pytest.mark.solver
+def test_strategy_orderings_of_seed_000_conclusions(catalog):
+    """Seed 000 Sec VII: in a sun-synchronous orbit constant thrust is faster; perigee
+    thrusting always needs less propellant (about half) and, from a worst-case orbit in
+    3U, is the only way out (constant thrust breaks the mass budget)."""
+    _, sso = solved(catalog, "sizing-3u-sso")
+    _, worst = solved(catalog, "sizing-3u-default")
+    s = sso.summary["strategies"]
+    assert sso.status == "optimal" and sso.sections["design"]["strategy"] == "constant"
+    assert s["constant"]["escape_days"] < s["perigee"]["escape_days"]
+    assert s["perigee"]["propellant_kg"] < 0.6 * s["constant"]["propellant_kg"]
+    w = worst.summary["strategies"]
+    assert w["constant"]["status"] == "infeasible" and worst.sections["design"]["strategy"] == "perigee"
+    for key in ("mass_kg", "volume_U"):
+        assert worst.sections["budgets"][key]["margin"] >= 0
+
+
+@pytest.mark.solver
+def test_perigee_branch_takes_the_most_cells_that_fit_and_fewer_are_slower(catalog):
+    """The perigee branch's rule (Fig. 13: time falls with stored energy): its 3U design
+    has the most cells the volume allows (one more breaks it), and fewer cells are slower."""
+    from sizing.studies import escape as E
+    from sizing.studies import sizing as S
+
+    scn, worst = solved(catalog, "sizing-3u-default")
+    d = worst.artifacts["design"]
+    cell = catalog.energy_storage[d["storage"]]
+    assert worst.sections["budgets"]["volume_U"]["margin"] < cell.volume_U * 1.5
+    fewer = S.design_scenario(scn, {**d, "n_storage_units": d["n_storage_units"] - 5})
+    fewer = dataclasses.replace(fewer, strategy=dataclasses.replace(fewer.strategy, kind="perigee"))
+    r = E.solve(fewer, catalog)
+    assert r.summary["escape_days"] > worst.summary["escape_days"] + 5
+
+
+@pytest.mark.solver
+def test_pareto_front_trades_time_for_propellant(open_cfg):
+    """Epsilon-constraint front: every point meets its time bound, propellant never rises as
+    the bound loosens, and the ends are the two single-objective optima."""
+    from sizing.studies import sizing as S
+
+    rows = S.pareto(open_cfg, "min_propellant", points=4)
+    assert len(rows) == 4 and all(r["status"] == "optimal" for r in rows)
+    assert all(r["escape_days"] <= r["epsilon_days"] * (1 + 1e-6) for r in rows)
+    prop = [r["propellant_kg"] for r in rows]
+    assert all(b <= a + 1e-9 for a, b in zip(prop, prop[1:])) and prop[-1] < prop[0]
+    fast = S.solve_sizing_minlp(open_cfg)[1]
+    lean = S.solve_sizing_minlp(dataclasses.replace(open_cfg, objective="min_propellant"))[1]
+    assert rows[0]["escape_days"] == pytest.approx(fast["escape_days"], rel=1e-6)
+    assert prop[-1] == pytest.approx(lean["propellant_kg"], rel=1e-9)
 
 
 @pytest.mark.solver
@@ -81,9 +222,13 @@ def test_solve_json_stdout_is_only_the_document():
     import sys
 
     proc = subprocess.run([sys.executable, "-c", "from sizing.cli import main; raise SystemExit(main())",
-                           "solve", "sizing-open-default", "--format", "json", "--catalog", str(DATA)],
+                           "solve", "sizing-3u-sso", "--format", "json", "--catalog", str(DATA)],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
-    assert doc["status"] == "feasible" and set(doc) >= {"scenario", "status", "design", "budgets", "summary", "solver"}
+    assert doc["status"] == "optimal"
+    assert set(doc) >= {"scenario", "status", "design", "budgets", "summary", "schedule", "solver"}
     assert isinstance(doc["design"]["n_storage_units"], int)
+    assert set(doc["design"]) >= {"form_factor", "storage", "n_storage_units", "propellant", "strategy", "thruster"}
+    assert all(set(doc["budgets"][k]) == {"used", "limit", "margin"} for k in ("mass_kg", "volume_U", "power_W"))
+    assert set(doc["summary"]["objective"]) == {"name", "value", "unit"} and "escape_days" in doc["summary"]

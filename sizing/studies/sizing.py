@@ -1,14 +1,24 @@
-"""Sizing study: vehicle and constant-thrust flight chosen together by a MINLP (issue 4, first part).
+"""Sizing study: vehicle and constant-thrust flight chosen together by a MINLP (issue 4).
 
 The scenario's ``[choices]`` list the allowed form factors, storage technologies and
-propellants (empty = the vehicle's own); the MINLP (:mod:`formulations.vehicle_sizing`) is
-solved by MindtPy outer approximation (HiGHS masters, IPOPT subproblems).
-:func:`enumerate_designs` solves the NLP of every discrete combination: the certificate
-and the benchmark reference.
+propellants (empty = the vehicle's own); the MINLP (:mod:`formulations.vehicle_sizing`),
+convex in its continuous variables, is solved by MindtPy outer approximation (HiGHS
+masters, IPOPT subproblems), which makes its answer the global optimum of the model.
+Then:
+
+* the design is re-solved on its own plain NLP (:func:`~formulations.vehicle_sizing.build_direct`)
+  and flown by the Earth-escape spiral study, which checks Eqs. 8 and 10 on every orbit
+  with that orbit's eclipse and fade and gives the per-orbit schedule;
+* an infeasible catalog is answered by an elastic copy of the MINLP (slack on mass,
+  volume and eclipse energy, least total relative slack): which budget binds and by how
+  much, and the design that the smallest relaxation would admit;
+* :func:`enumerate_designs` solves the plain NLP of every discrete combination: the
+  certificate and the benchmark reference; :func:`pareto` traces epsilon-constraint fronts.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import time
 
@@ -21,18 +31,23 @@ from formulations.core.eclipse import eclipse_duration
 from formulations.core.orbits import circular_velocity, period
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
-from sizing.results import StudyResult
+from sizing.results import Binding, StudyResult
 from sizing.scenario import Scenario
 from sizing.solvers import solve_minlp, solve_nlp
 from sizing.vehicle import assemble
+
+DEFAULT_MAX_DAYS = 5 * 365.25
+UNITS = {"min_time": "yr", "min_propellant": "kg", "min_cells": "unit", "min_volume": "U",
+         "min_storage_volume": "U"}
 
 
 def config(scn: Scenario, cat: Catalog) -> vs.SizingConfig:
     """The MINLP's numbers from the scenario and catalog."""
     ch = scn.choices
-    if scn.strategy.kind != "constant":
-        raise InputError([InputIssue(str(scn.path), None, "strategy.kind",
-                                     "expected 'constant': the sizing MINLP covers the constant-thrust spiral so far")])
+    if scn.objective.kind not in vs.OBJECTIVES:
+        raise InputError([InputIssue(str(scn.path), None, "objective.kind",
+                                     f"expected one of {', '.join(vs.OBJECTIVES)} for a sizing study "
+                                     "(the dose of a design is computed by the escape studies)")])
     base = assemble(scn, cat)
     ffs = ch.form_factors or (scn.vehicle.form_factor,)
     sts = ch.storages or (scn.vehicle.storage,)
@@ -57,77 +72,332 @@ def config(scn: Scenario, cat: Catalog) -> vs.SizingConfig:
     beta = 0.0 if scn.orbit.eclipse == "worst-case" else np.radians(scn.orbit.beta_deg)
     p_lo, p_hi = base.thruster.power_range_W
     bus = base.bus_cell
-    return vs.SizingConfig(
+    days = scn.objective.max_escape_days or DEFAULT_MAX_DAYS
+    cfg = vs.SizingConfig(
         form_factors=form, storages=storages, propellants=tuple(props),
         base_mass_kg=base.base_mass_kg, base_volume_U=base.base_volume_U,
         bus_battery_J=base.bus_battery_J, bus_fade=fade(bus) if bus is not None else None,
         dv=float(circular_velocity(r0) - circular_velocity(rf)),
         period0_s=float(period(r0)), t_e0_s=float(eclipse_duration(r0, beta)),
         p_solar=scn.power.solar_W, p_bus=scn.power.bus_W, p_min=p_lo, p_max=p_hi,
-        n_max=ch.n_storage_max, objective=scn.objective.kind)
+        n_max=ch.n_storage_max, t_max_s=days * K.DAY, objective=scn.objective.kind)
+    try:
+        cfg.fade_rate
+    except ValueError as exc:
+        raise InputError([InputIssue("energy_storage.csv", None, "deg_B_per_cycle", str(exc))]) from None
+    return cfg
 
 
-def _model(cfg: vs.SizingConfig, fixed=None):
+def _model(cfg: vs.SizingConfig, elastic: bool = False):
     m = pyo.ConcreteModel()
     m.sizing = pyo.Block()
-    vs.build(m.sizing, cfg, fixed)
+    vs.build(m.sizing, cfg, elastic=elastic)
     return m
 
 
-def enumerate_designs(cfg: vs.SizingConfig) -> list[dict]:
-    """Solve the NLP of every discrete combination; one row each (status, design)."""
-    rows = []
-    for f, s, k in itertools.product(cfg.form_factors, cfg.storages, cfg.propellants):
-        for n in range(cfg.n_max + 1):
-            fixed = {"form_factor": f.name, "storage": s.name, "propellant": k.name, "n": n}
-            m = _model(cfg, fixed)
-            res = solve_nlp(m, name="sizing-enum", max_iter=500, options={"print_level": 0})
-            row = {**fixed, "status": res.status}
-            if res.status in ("optimal", "feasible"):
-                row.update(vs.design(m.sizing))
-            rows.append(row)
+def _direct(cfg: vs.SizingConfig, fixed: dict, convex_domain: bool = True):
+    m = pyo.ConcreteModel()
+    m.sizing = pyo.Block()
+    vs.build_direct(m.sizing, cfg, fixed, convex_domain)
+    return m
+
+
+def solve_direct(cfg: vs.SizingConfig, fixed: dict, convex_domain: bool = True) -> dict:
+    """Solve one combination's plain NLP: ``{status, ...design}``; a design over the mass
+    or volume of its form factor is ``infeasible`` whatever the NLP says."""
+    m = _direct(cfg, fixed, convex_domain)
+    res = solve_nlp(m, name="sizing-nlp", max_iter=500, options={"print_level": 0})
+    row = {**fixed, "status": res.status, "iterations": res.iterations}
+    if res.status in ("optimal", "feasible"):
+        row.update(vs.direct_design(m.sizing, cfg))
+        if row["mass_kg"] > row["mass_limit_kg"] + 1e-9 or row["volume_U"] > row["volume_limit_U"] + 1e-9:
+            row["status"] = "infeasible"
+    return row
+
+
+def enumerate_designs(cfg: vs.SizingConfig, convex_domain: bool = True) -> list[dict]:
+    """Solve the plain NLP of every form factor x storage x count x propellant (the
+    certificate of the MINLP and the benchmark reference): one row each."""
+    return [solve_direct(cfg, {"form_factor": f.name, "storage": s.name, "propellant": k.name, "n": n},
+                         convex_domain)
+            for f, s, k in itertools.product(cfg.form_factors, cfg.storages, cfg.propellants)
+            for n in range(cfg.n_max + 1)]
+
+
+def best_enumerated(rows: list[dict]) -> dict | None:
+    ok = [r for r in rows if r["status"] == "optimal"]
+    return min(ok, key=lambda r: r["objective"]) if ok else None
+
+
+def solve_sizing_minlp(cfg: vs.SizingConfig, name: str = "sizing", time_limit_s: float = 600.0):
+    """MindtPy OA on the MINLP: ``(SolveResult, design or None, model)``."""
+    m = _model(cfg)
+    res = solve_minlp(m, name=name, time_limit_s=time_limit_s)
+    d = vs.chosen(m.sizing, cfg) if res.status in ("optimal", "feasible") else None
+    return res, d, m
+
+
+def diagnose(cfg: vs.SizingConfig, name: str = "sizing-elastic") -> tuple[list[Binding], dict | None, str]:
+    """Why no design is feasible: the elastic MINLP's least relaxation.
+
+    Returns the bindings (budget or constraint, amount needed, amount allowed), the design
+    the relaxation admits, and a sentence for the report."""
+    combos = vs.combinations(cfg)
+    if not any(c.possible for c in combos):
+        fastest = min(c.t_lo for c in combos) / K.DAY
+        return ([Binding("escape-time bound", fastest, cfg.t_max_s / K.DAY, "day",
+                         "fastest combination at the power cap")], None,
+                f"no combination escapes within {cfg.t_max_s / K.DAY:.0f} d at the power cap "
+                f"{cfg.p_cap:.2f} W (fastest {fastest:.1f} d)")
+    m = _model(cfg, elastic=True)
+    res = solve_minlp(m, name=name)
+    if res.status not in ("optimal", "feasible"):
+        return [], None, f"the elastic model did not solve ({res.termination})"
+    b = m.sizing
+    d = vs.chosen(b, cfg)
+    ff = d["form_factor"]
+    # the relaxed design's own numbers decide what it breaks (slacks below solver tolerance do not count)
+    out = [x for x in (Binding(f"mass ({ff})", d["mass_kg"], d["mass_limit_kg"], "kg"),
+                       Binding(f"volume ({ff})", d["volume_U"], d["volume_limit_U"], "U"),
+                       Binding("battery depth of discharge through eclipse at end of life (Eq. 10)",
+                               d["eclipse_load_J"], d["storage_eol_J"], "J"))
+           if x.used > x.limit * (1 + 1e-6)]
+    relax = "; ".join(f"{x.constraint} {x.used:.4g} {x.unit} exceeds {x.limit:.4g} {x.unit}" for x in out)
+    text = (f"no design is feasible; the smallest relaxation ({relax}) admits {d['n_storage_units']} x "
+            f"{d['storage']} with {d['propellant']} in {ff}, escaping in {d['escape_days']:.1f} d")
+    return out, d, text
+
+
+def budgets_of(d: dict, cfg: vs.SizingConfig) -> dict:
+    p_avail = cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) / cfg.period0_s
+
+    def entry(used, limit):
+        return {"used": float(used), "limit": float(limit), "margin": float(limit - used)}
+    return {"mass_kg": entry(d["mass_kg"], d["mass_limit_kg"]), "volume_U": entry(d["volume_U"], d["volume_limit_U"]),
+            "power_W": entry(d["power_W"] + cfg.p_bus, p_avail),
+            "eclipse_energy_J": entry(d["eclipse_load_J"], d["storage_eol_J"])}
+
+
+def design_scenario(scn: Scenario, d: dict) -> Scenario:
+    """The scenario of the chosen design, flown at the chosen constant power."""
+    return dataclasses.replace(
+        scn, kind="escape",
+        vehicle=dataclasses.replace(scn.vehicle, form_factor=d["form_factor"], storage=d["storage"],
+                                    n_storage_units=d["n_storage_units"], propellant=d["propellant"]),
+        strategy=dataclasses.replace(scn.strategy, kind="constant", power_W=d["power_W"], battery_limited=False))
+
+
+def bill_of_materials(scn: Scenario, cat: Catalog, d: dict) -> list[dict]:
+    """The chosen design as rows: component, quantity, mass (kg), volume (U)."""
+    veh = assemble(design_scenario(scn, d), cat)
+    rows = [{"item": c.name, "qty": 1, "mass_kg": veh._mass(c), "volume_U": veh._volume(c)} for c in veh.components]
+    if d["n_storage_units"]:
+        rows.append({"item": f"{d['storage']} unit", "qty": d["n_storage_units"], "mass_kg": veh.storage_mass_kg,
+                     "volume_U": veh.storage_volume_U})
+    rows.append({"item": f"{d['propellant']} propellant (tank fill)", "qty": 1, "mass_kg": d["propellant_kg"],
+                 "volume_U": veh.propellant_volume_U(d["propellant_kg"])})
+    rows.append({"item": "total", "qty": None, "mass_kg": sum(r["mass_kg"] for r in rows),
+                 "volume_U": sum(r["volume_U"] for r in rows)})
     return rows
 
 
-def solve(scn: Scenario, cat: Catalog, **_) -> StudyResult:
+def pareto(cfg: vs.SizingConfig, against: str, points: int = 8) -> list[dict]:
+    """Epsilon-constraint front: minimize ``against`` (``min_propellant`` or
+    ``min_storage_volume``) with the escape time bounded by each epsilon between the
+    fastest design and the time of the ``against`` optimum. One MINLP per point."""
+    fast = solve_sizing_minlp(dataclasses.replace(cfg, objective="min_time"), "pareto-time")[1]
+    slow = solve_sizing_minlp(dataclasses.replace(cfg, objective=against), f"pareto-{against}")[1]
+    if fast is None or slow is None:
+        return []
+    t_lo, t_hi = fast["escape_days"], max(slow["escape_days"], fast["escape_days"])
+    rows = []
+    for eps in np.linspace(t_lo, t_hi, points):
+        c = dataclasses.replace(cfg, objective=against, t_max_s=float(eps) * K.DAY * (1 + 1e-9))
+        res, d, _ = solve_sizing_minlp(c, f"pareto-{against}")
+        rows.append({"epsilon_days": float(eps), "status": res.status, **(d or {})})
+    return rows
+
+
+def strategies(scn: Scenario) -> tuple[str, ...]:
+    return tuple(scn.choices.strategies) or (scn.strategy.kind,)
+
+
+def solve(scn: Scenario, cat: Catalog, progress=lambda s: None, **_) -> StudyResult:
+    """Both strategy branches the scenario allows, the better by its objective.
+
+    The strategy is a two-way disjunction solved by solving each disjunct: constant
+    thrust by the MINLP over every other choice (:func:`constant_branch`), perigee
+    thrusting by :func:`perigee_branch`. The answer is the better verified design; the
+    summary keeps both branches side by side."""
     t0 = time.perf_counter()
     cfg = config(scn, cat)
-    m = _model(cfg)
-    # the burn-time and fade terms are nonconvex: MindtPy's heuristic_nonconvex relaxes the OA
-    # cuts that would otherwise cut off feasible designs (plain OA reports this model infeasible)
-    res = solve_minlp(m, name=scn.name, time_limit_s=scn.solver.time_limit_s, heuristic_nonconvex=True)
-    solver = {"strategy": "MindtPy OA (HiGHS + IPOPT)", "iterations": res.iterations, "wall_s": res.wall_s,
-              "log": res.log_path}
-    if res.status not in ("optimal", "feasible"):
-        return StudyResult(scn.name, "sizing", "infeasible" if res.status == "infeasible" else "error",
-                           sections={"solver": solver}, message=f"MindtPy: {res.status} ({res.termination})")
-    d = vs.design(m.sizing)
-    # check the design on its own NLP: heuristic_nonconvex works with slacks, so its answer
-    # may violate the model (seen on the 3U catalog, where no combination is feasible)
+    branches = {}
+    for s in strategies(scn):
+        progress(f"  {s} branch ...")
+        branches[s] = {"constant": constant_branch, "perigee": perigee_branch}[s](scn, cat, cfg, progress)
+    ok = {s: r for s, r in branches.items() if r.status == "optimal"}
+    side = {s: _brief(r) for s, r in branches.items()}
+    if not ok:
+        first = next(iter(branches.values()))
+        status = "infeasible" if all(r.status == "infeasible" for r in branches.values()) else "error"
+        res = StudyResult(scn.name, "sizing", status, {**first.summary, "strategies": side},
+                          sections={**first.sections}, binding=first.binding,
+                          message=" | ".join(f"{s}: {r.message}" for s, r in branches.items()),
+                          wall_s=time.perf_counter() - t0, artifacts=first.artifacts)
+        return res
+    best = min(ok.values(), key=lambda r: (r.summary["objective"]["value"], r.summary["escape_days"]))
+    best.summary["strategies"] = side
+    best.wall_s = time.perf_counter() - t0
+    return best
+
+
+def _brief(r: StudyResult) -> dict:
+    s = r.summary
+    return {"status": r.status, "objective": s.get("objective", {}).get("value"),
+            "escape_days": s.get("escape_days"), "propellant_kg": s.get("propellant_kg"),
+            "design": r.sections.get("design") or r.sections.get("relaxation", {}).get("design"),
+            "message": r.message}
+
+
+def _objective(cfg: vs.SizingConfig, d: dict, escape_days: float) -> dict:
+    value = {"min_time": escape_days / 365.25, "min_propellant": d["propellant_kg"],
+             "min_cells": d["n_storage_units"], "min_volume": d["propulsion_volume_U"]}[cfg.objective]
+    return {"name": cfg.objective, "value": value, "unit": UNITS[cfg.objective]}
+
+
+def _sizing_result(scn, cat, cfg, d, flown: StudyResult, solver: dict, strategy: str, t0: float,
+                   budgets: dict, extra: dict | None = None) -> StudyResult:
+    """The sizing document of a design flown by its Earth-escape study."""
+    summary = {"objective": _objective(cfg, d, flown.summary["escape_days"]),
+               **{k: v for k, v in flown.summary.items() if not k.startswith("objective")},
+               "n_storage_units": d["n_storage_units"], "propulsion_volume_U": d["propulsion_volume_U"]}
+    design = {"form_factor": d["form_factor"], "storage": d["storage"], "n_storage_units": d["n_storage_units"],
+              "propellant": d["propellant"], "strategy": strategy, "thruster": scn.vehicle.thruster}
+    if strategy == "constant":
+        design["power_W"] = d["power_W"]
+    return StudyResult(scn.name, "sizing", flown.status, summary, flown.schedule,
+                       sections={"design": design, "budgets": budgets, "solver": solver,
+                                 "bill_of_materials": bill_of_materials(scn, cat, d),
+                                 "validation": flown.sections.get("validation"), **(extra or {})},
+                       binding=flown.binding, message=flown.message, wall_s=time.perf_counter() - t0,
+                       artifacts={"config": cfg, "design": d, **flown.artifacts})
+
+
+def constant_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=lambda s: None) -> StudyResult:
+    """Constant thrust: the MINLP over form factor, storage, count and propellant, the
+    design re-solved on its plain NLP and flown orbit by orbit by the spiral study."""
+    from sizing.studies.escape import solve_spiral
+
+    t0 = time.perf_counter()
+    res, d, m = solve_sizing_minlp(cfg, scn.name, scn.solver.time_limit_s)
+    solver = {"strategy": "MindtPy OA (HiGHS masters + IPOPT subproblems)", "iterations": res.iterations,
+              "wall_s": res.wall_s, "log": res.log_path, "binaries": sum(1 for v in m.component_data_objects(pyo.Var)
+                                                                     if v.is_binary() and not v.fixed),
+              "combinations": len(m.sizing.combos),
+              "convex_domain_days_min": min((c.t_convex for c in m.sizing.combos), default=np.inf) / K.DAY}
+    unit = UNITS[cfg.objective]
+    if res.status == "infeasible":
+        binding, relaxed, text = diagnose(cfg, f"{scn.name}-elastic")
+        sections = {"solver": solver}
+        if relaxed is not None:
+            sections["relaxation"] = {"design": relaxed, "budgets": budgets_of(relaxed, cfg)}
+        return StudyResult(scn.name, "sizing", "infeasible",
+                           {"strategy": "constant", "objective": {"name": cfg.objective, "value": None, "unit": unit}},
+                           sections=sections, binding=binding, message=text, wall_s=time.perf_counter() - t0)
+    if d is None:
+        return StudyResult(scn.name, "sizing", "error", {"strategy": "constant"}, sections={"solver": solver},
+                           message=f"MindtPy: {res.status} ({res.termination})", wall_s=time.perf_counter() - t0)
+    progress(f"  constant-thrust MINLP: {d['n_storage_units']} x {d['storage']}, {d['propellant']}, "
+             f"{d['form_factor']}, {d['escape_days']:.1f} d ({res.wall_s:.1f} s)")
     fixed = {"form_factor": d["form_factor"], "storage": d["storage"], "propellant": d["propellant"],
              "n": d["n_storage_units"]}
-    check = _model(cfg, fixed)
-    chk = solve_nlp(check, name=f"{scn.name}-check", options={"print_level": 0})
-    solver["check_nlp"] = chk.status
-    if chk.status != "optimal":
-        return StudyResult(scn.name, "sizing", "error", sections={"solver": solver},
-                           message=(f"MindtPy returned {fixed} but its NLP is {chk.status}: OA is a heuristic on this "
-                                    "nonconvex model (issue 4 in progress); enumerate_designs gives the certain answer"))
-    d = vs.design(check.sizing)
-    unit = {"min_time": "yr", "min_propellant": "kg"}[cfg.objective]
-    summary = {"objective": {"name": cfg.objective, "value": d["objective"], "unit": unit},
-               "escape_days": d["escape_days"], "propellant_kg": d["propellant_kg"], "power_W": d["power_W"]}
-    design = {"form_factor": d["form_factor"], "storage": d["storage"], "n_storage_units": d["n_storage_units"],
-              "propellant": d["propellant"], "strategy": "constant", "thruster": scn.vehicle.thruster}
-    budgets = {"mass_kg": {"used": d["mass_kg"], "limit": d["mass_limit_kg"], "margin": d["mass_limit_kg"] - d["mass_kg"]},
-               "volume_U": {"used": d["volume_U"], "limit": d["volume_limit_U"],
-                            "margin": d["volume_limit_U"] - d["volume_U"]},
-               "power_W": {"used": d["power_W"] + cfg.p_bus,
-                           "limit": cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) / cfg.period0_s,
-                           "margin": cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) / cfg.period0_s
-                           - d["power_W"] - cfg.p_bus}}
-    # OA is a heuristic on this nonconvex model and is not yet certified against
-    # enumerate_designs (issue 4 in progress): report the design as feasible, not optimal
-    return StudyResult(scn.name, "sizing", "feasible", summary,
-                       sections={"design": design, "budgets": budgets, "solver": solver},
-                       wall_s=time.perf_counter() - t0, artifacts={"config": cfg})
+    check = solve_direct(cfg, fixed)
+    solver["check_nlp"] = {"status": check["status"], "escape_days": check.get("escape_days")}
+    # the design flown orbit by orbit: every orbit's eclipse and fade, and the schedule
+    flown = solve_spiral(design_scenario(scn, d), cat)
+    out = _sizing_result(scn, cat, cfg, d, flown, solver, "constant", t0, budgets_of(d, cfg))
+    if check["status"] != "optimal" or flown.status != "optimal":
+        out.status = "error"
+        out.message = (f"the MINLP design does not verify: plain NLP {check['status']}, orbit-by-orbit spiral "
+                       f"{flown.status} ({flown.message})")
+    return out
+
+
+def perigee_candidates(cfg_p: vs.SizingConfig, e_need_J: float) -> list[dict]:
+    """Perigee-thrusting candidates: for each storage technology and propellant, the
+    combination with the most units that fits a form factor (the smallest that does),
+    among those whose new store can carry the bus through the longest eclipse of the final
+    orbit (``e_need_J``: a necessary condition, capacity only fades).
+
+    ``cfg_p`` carries the impulsive perigee dV, so ``m_p`` of each combination is exact
+    (the perigee study's propellant does not depend on its schedule). Most units = least
+    escape time is the shape of Fig. 13 of seed 000 (time falls with stored energy, then
+    flattens): a rule of this branch, not a proof, and tested on the default catalog."""
+    out = []
+    forms = sorted(cfg_p.form_factors, key=lambda f: (f.volume_U, f.mass_kg))
+    best: dict = {}
+    for c in vs.combinations(cfg_p):
+        if c.a + c.e0 < e_need_J:
+            continue
+        f = next((f for f in forms if c.mass <= f.mass_kg and c.volume <= f.volume_U), None)
+        if f is None:
+            continue
+        key = (c.storage, c.propellant)
+        if key not in best or c.n > best[key][0].n:
+            best[key] = (c, f)
+    for c, f in best.values():
+        out.append({"form_factor": f.name, "storage": c.storage, "n_storage_units": c.n, "propellant": c.propellant,
+                    "propellant_kg": c.m_p, "mass_kg": c.mass, "mass_limit_kg": f.mass_kg, "volume_U": c.volume,
+                    "volume_limit_U": f.volume_U, "propulsion_volume_U": c.propulsion_volume,
+                    "storage_volume_U": c.storage_volume, "power_W": cfg_p.p_max})
+    return out
+
+
+def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=lambda s: None) -> StudyResult:
+    """Perigee thrusting: the candidates of :func:`perigee_candidates`, each solved by the
+    Earth-escape perigee NLP (power and duration of every burn); the best by the objective.
+
+    Only ``min_time`` follows from the most-units rule; the other objectives need the
+    smallest feasible count per candidate and are answered by the constant branch."""
+    from formulations.core.orbits import perigee_velocity
+    from sizing.studies.escape import ellipse_eclipse, solve_perigee
+
+    t0 = time.perf_counter()
+    if cfg.objective != "min_time":
+        return StudyResult(scn.name, "sizing", "error", {"strategy": "perigee"},
+                           message=f"the perigee branch answers min_time only, not {cfg.objective}")
+    r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
+    rf = scn.orbit.target_radius_km * 1e3
+    cfg_p = dataclasses.replace(cfg, dv=float(perigee_velocity(r0, rf) - circular_velocity(r0)))
+    e_need = 0.0
+    if scn.orbit.eclipse != "ephemeris":
+        t_e = float(ellipse_eclipse(scn)(np.array([r0]), np.array([rf]), np.array([0.0]))[0])
+        e_need = scn.power.bus_W * t_e
+    cands = perigee_candidates(cfg_p, e_need)
+    if not cands:
+        return StudyResult(scn.name, "sizing", "infeasible", {"strategy": "perigee"},
+                           message=(f"perigee thrusting: no combination fits a form factor with a store that "
+                                    f"carries the bus through the final orbit's eclipse ({e_need / 1e3:.0f} kJ)"),
+                           wall_s=time.perf_counter() - t0)
+    runs = []
+    for d in cands:
+        s = design_scenario(scn, d)
+        s = dataclasses.replace(s, strategy=dataclasses.replace(s.strategy, kind="perigee"),
+                                objective=dataclasses.replace(s.objective, kind="min_time"))
+        r = solve_perigee(s, cat)
+        progress(f"  perigee {d['n_storage_units']} x {d['storage']}, {d['propellant']}, {d['form_factor']}: "
+                 f"{r.status}, {r.summary.get('escape_days', float('nan')):.1f} d")
+        runs.append((d, r))
+    table = [{**{k: d[k] for k in ("form_factor", "storage", "n_storage_units", "propellant")},
+              "status": r.status, "escape_days": r.summary.get("escape_days"),
+              "propellant_kg": r.summary.get("propellant_kg"), "message": r.message} for d, r in runs]
+    solver = {"strategy": "perigee candidates (most units per storage and propellant) x perigee NLP",
+              "candidates": table, "final_orbit_eclipse_energy_J": e_need}
+    ok = [(d, r) for d, r in runs if r.status == "optimal"]
+    if not ok:
+        return StudyResult(scn.name, "sizing", "infeasible", {"strategy": "perigee"}, sections={"solver": solver},
+                           message="perigee thrusting: " + "; ".join(
+                               f"{t['n_storage_units']} x {t['storage']} {t['propellant']}: {t['message']}" for t in table),
+                           wall_s=time.perf_counter() - t0)
+    d, r = min(ok, key=lambda dr: dr[1].summary["escape_days"])
+    return _sizing_result(scn, cat, cfg_p, d, r, solver, "perigee", t0, r.sections["budgets"])
