@@ -25,7 +25,7 @@ test-fast: setup
 
 bench: setup
 	$(PY) -m pip install -q --disable-pip-version-check -e '.[test,bench]'
-	$(PY) bench/perigee.py
+	$(PY) bench/run.py
 	$(PY) bench/lunar.py
 
 clean:

@@ -12,7 +12,7 @@ import json
 import os
 import sys
 
-from sizing.errors import InputError, SolverError
+from sizing.errors import InputError, InputIssue, SolverError
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
 
@@ -153,6 +153,37 @@ def cmd_report(args) -> int:
     return EXIT_OK if out.ok else EXIT_FAIL
 
 
+def cmd_sweep(args) -> int:
+    from sizing import sweep as SW
+    from sizing.catalog import load_catalog
+
+    cat = load_catalog(args.catalog)
+    spec = SW.load_sweep(args.spec, cat, args.catalog)
+    if args.scheduler:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise InputError([InputIssue(args.spec, None, "--scheduler",
+                                         "running on a Dask cluster needs the dask extra: "
+                                         "pip install -e '.[dask]'")]) from None
+    n = len(spec.points())
+    where = f"Dask cluster {args.scheduler}" if args.scheduler else f"{args.workers} local processes"
+    print(f"sweep {spec.name}: {n} points of {spec.base} on {where}", file=sys.stderr)
+    with _stdout_to_stderr():
+        result = SW.run_sweep(spec, args.catalog, scheduler=args.scheduler, workers=args.workers,
+                              progress=lambda s: print(s, file=sys.stderr, flush=True))
+        folder = SW.write_sweep(result, args.out)
+    failed = [r for r in result.rows if r["status"] == "error"]
+    print(f"sweep {spec.name}: {n} points in {result.wall_s:.1f} s ({result.executor}); {len(failed)} failed; "
+          f"written to {folder} (the next `sizing report --out {args.out}` includes it)", file=sys.stderr)
+    if args.format == "json":
+        _print_json(result.to_json())
+    else:
+        cols = [a.key for a in spec.axes] + ["status"] + list(spec.metrics)
+        print(_table(result.rows, cols))
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -180,6 +211,15 @@ def parser() -> argparse.ArgumentParser:
     catalog_opt(sp)
     format_opt(sp)
     sp.set_defaults(fn=cmd_solve)
+
+    sp = sub.add_parser("sweep", help="run a sensitivity sweep (a TOML of axes over a base scenario)")
+    sp.add_argument("spec", help="sweep file, e.g. data/sweeps/spiral-power-beta.toml")
+    sp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed cluster")
+    sp.add_argument("--workers", type=int, default=2, help="local processes (default 2; 1 = serial)")
+    sp.add_argument("--out", default="reports", metavar="DIR", help="report folder (default: reports)")
+    catalog_opt(sp)
+    format_opt(sp)
+    sp.set_defaults(fn=cmd_sweep)
 
     sp = sub.add_parser("baselines", help="paper baselines against the model")
     catalog_opt(sp)

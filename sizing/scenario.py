@@ -126,6 +126,8 @@ class Objective:
     kind: str = spec("min_time", kind="enum", choices=OBJECTIVES, doc="objective")
     max_escape_days: float = spec(0.0, kind="float", unit="day", lo=0.0,
                                   doc="escape-time bound for min_cells / min_volume (0 = none)")
+    pareto: tuple = spec((), kind="list", choices=("min_propellant", "min_storage_volume"),
+                         doc="sizing: epsilon-constraint fronts of escape time against these")
 
 
 @dataclass(frozen=True)

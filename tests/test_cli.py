@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import struct
 from html.parser import HTMLParser
@@ -78,12 +79,20 @@ def _png_ok(path: Path) -> bool:
 
 
 @pytest.mark.slow
-def test_report_writes_a_complete_report(tmp_path, baseline_records, solved_results):
+def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, solved_results):
     """The whole default report, from the session's solved studies (each study is solved once
     per session; the `sizing report` command itself is exercised by the failed-study test)."""
     from sizing.report.build import build_report
 
     out = tmp_path / "reports"
+    # a sweep written before the report run is part of it (the `sizing sweep` workflow)
+    from sizing.sweep import load_sweep, run_sweep, write_sweep
+
+    spec = tmp_path / "two-powers.toml"
+    spec.write_text('description = "two powers"\nbase = "escape-spiral-25w-sso"\n'
+                    '[[axis]]\nkey = "strategy.power_W"\nvalues = [20.0, 25.0]\n'
+                    '[[axis]]\nkey = "radiation.enabled"\nvalues = [false]\n')
+    write_sweep(run_sweep(load_sweep(spec, catalog, DATA), DATA, workers=1), out)
     outcome = build_report(out, DATA, solved=solved_results, progress=lambda s: None)
     assert outcome.ok, [r.message for r in outcome.results if r.status == "error"]
     latest = out / "latest"
@@ -110,9 +119,33 @@ def test_report_writes_a_complete_report(tmp_path, baseline_records, solved_resu
     search = docs["lps-design-search"]["summary"]
     assert docs["lps-design-search"]["status"] == "optimal" and search["search_min_usable"] >= 4
     _assert_search_design_verifies(search)
+    _assert_fig13_shape(latest / "tables" / "fig13-battery-trade.csv")
+    # The sizing designs are in the report as bills of materials that add up.
+    for name in ("sizing-open-default", "sizing-3u-default", "sizing-3u-sso"):
+        bom = list(csv.DictReader((latest / "tables" / f"bom-{name}.csv").open()))
+        total = next(r for r in bom if r["item"] == "total")
+        assert float(total["mass_kg"]) == pytest.approx(docs[name]["budgets"]["mass_kg"]["used"], rel=1e-6)
+    assert _png_ok(latest / "figures" / "pareto-sizing-open-default.png")
+    assert "figures/sweep-two-powers.png" in (latest / "index.html").read_text()
+    assert (latest / "tables" / "sweep-two-powers.csv").read_text().count("\n") == 3
     dated = [p for p in out.iterdir() if p.name[0].isdigit()]
     assert len(dated) == 1 and (dated[0] / "index.html").read_text() == (latest / "index.html").read_text()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary folders left
+
+
+def _assert_fig13_shape(path):
+    """Seed 000 Fig. 13 (3U, Li-ion, I2): the escape time falls steeply up to about 1 U of
+    cells (25), then flattens: per cell, the fall below 1 U is over four times the fall above."""
+    rows = [r for r in csv.DictReader(path.open()) if r["escape_days"]]
+    for case in {r["case"] for r in rows}:
+        pts = sorted((int(r["cells"]), float(r["escape_days"])) for r in rows if r["case"] == case)
+        days = [d for _, d in pts]
+        assert all(b < a for a, b in zip(days, days[1:])), case
+        below = [(n, d) for n, d in pts if n <= 28]
+        above = [(n, d) for n, d in pts if n >= 20]
+        steep = (below[0][1] - below[-1][1]) / (below[-1][0] - below[0][0])
+        flat = (above[0][1] - above[-1][1]) / (above[-1][0] - above[0][0])
+        assert steep > 4 * flat, (case, steep, flat)
 
 
 def _assert_search_design_verifies(search):

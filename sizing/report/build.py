@@ -102,6 +102,20 @@ def _summary_rows(results: list[StudyResult]) -> list[dict]:
     return rows
 
 
+def _sizing_rows(results: list[StudyResult]) -> list[dict]:
+    rows = []
+    for r in results:
+        chosen = r.sections.get("design", {}).get("strategy")
+        for strategy, b in r.summary.get("strategies", {}).items():
+            d = b.get("design") or {}
+            rows.append({"scenario": r.scenario, "strategy": strategy, "chosen": strategy == chosen,
+                         "status": b["status"], "escape_days": b.get("escape_days"),
+                         "propellant_kg": b.get("propellant_kg"), "form_factor": d.get("form_factor"),
+                         "storage": d.get("storage"), "n_storage_units": d.get("n_storage_units"),
+                         "propellant": d.get("propellant"), "reason": b.get("message")})
+    return rows
+
+
 def _table1(cat: Catalog) -> list[dict]:
     rows = [{"component": c.name, "mass_kg": c.mass_kg, "volume_U": c.volume_U,
              "power_max_W": c.power_max_W, "source": c.source} for c in cat.vehicle("cat-3u")]
@@ -255,7 +269,8 @@ def _table5(cat: Catalog) -> list[dict]:
 
 
 def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult],
-             records: list[Record], manifest: dict, trade: list[dict] | None = None) -> Document:
+             records: list[Record], manifest: dict, trade: list[dict] | None = None,
+             sweeps: list[dict] = ()) -> Document:
     doc = Document("Design-sizing report: small spacecraft with electric propulsion")
     c = counts(records)
     failed = [r for r in results if r.status == "error"]
@@ -344,6 +359,30 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
                        "against gravity; near the SOI it is not, and the gap grows with power. Finite perigee "
                        "burns lose part of the Oberth gain, so extra burns are needed.")
 
+    sizing = [r for r in results if r.kind == "sizing"]
+    if sizing:
+        doc.heading("Vehicle sizing: the vehicle and how to fly it, chosen together")
+        doc.text("Constant thrust: a MINLP over form factor, storage technology, unit count and propellant "
+                 "(MindtPy outer approximation, HiGHS + IPOPT), exact for its convex reformulation and certified "
+                 "by enumeration in the tests; perigee thrusting: the most units that fit per storage and "
+                 "propellant (the shape of Fig. 13), each flown by the perigee NLP. The better branch is the "
+                 "design; every design is flown orbit by orbit by its Earth-escape study.")
+        doc.table("sizing-designs", "Chosen designs and both strategy branches", _sizing_rows(sizing))
+        for r in sizing:
+            if "bill_of_materials" in r.sections:
+                d = r.sections["design"]
+                doc.table(f"bom-{r.scenario}", f"Bill of materials: {r.scenario} ({d['n_storage_units']} x "
+                          f"{d['storage']}, {d['propellant']}, {d['form_factor']}, {d['strategy']} thrust)",
+                          r.sections["bill_of_materials"])
+            if r.sections.get("pareto"):
+                doc.figure(f"pareto-{r.scenario}", f"Pareto fronts (epsilon constraint): {r.scenario}",
+                           figures.pareto_fronts(r.sections["pareto"]),
+                           caption="Each point minimizes the vertical quantity with the escape time bounded by "
+                                   "epsilon; one MINLP per point.")
+                for against, rows in r.sections["pareto"].items():
+                    doc.table(f"pareto-{r.scenario}-{against}", f"Pareto front data: escape time vs {against}",
+                              [{k: v for k, v in row.items() if not isinstance(v, dict)} for row in rows])
+
     doc.heading("Seed 002: lunar transfer (Sec 3)")
     lunar = [r for r in results if r.kind == "lunar" and r.status in ("optimal", "feasible") and "nodes" in r.sections]
     if lunar:
@@ -369,6 +408,14 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
               _efficiency_rows())
     doc.table("seed002-table4", "Table 4: LPS CubeSat mass and hardware cost", _seed002_table4(cat))
     doc.table("seed002-table5", "Table 5: very small launch vehicles", _table5(cat))
+
+    if sweeps:
+        doc.heading("Sensitivity sweeps")
+        for sw in sweeps:
+            doc.text(f"`{sw['name']}`: {sw['description']} (base scenario `{sw['base']}`, {len(sw['rows'])} points, "
+                     f"{sw['executor']}, {sw['wall_s']:.0f} s).")
+            doc.table(f"sweep-{sw['name']}", f"Sweep {sw['name']}", sw["rows"])
+            doc.figure(f"sweep-{sw['name']}", f"Sweep {sw['name']}", figures.sweep(sw))
 
     doc.heading("Baseline reconciliation")
     doc.text(f"**{c['reproduced']} reproduced, {c['explained']} explained, {c['open']} open** of {len(records)}. "
@@ -444,7 +491,9 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
     tmp = Path(tempfile.mkdtemp(prefix=".tmp-report-", dir=out_dir))
     try:
         manifest["inputs"] = _write_inputs(tmp, catalog_dir, scenarios)
-        doc = assemble(cat, scenarios, results, records, manifest, trade)
+        from sizing.sweep import load_written
+
+        doc = assemble(cat, scenarios, results, records, manifest, trade, load_written(out_dir))
         doc.write(tmp)
         (tmp / "inputs" / "manifest.json").write_text(json.dumps(manifest, indent=2))
         (tmp / "results.json").write_text(json.dumps(

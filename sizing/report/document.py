@@ -75,11 +75,7 @@ class Document:
         (folder / "figures").mkdir(parents=True, exist_ok=True)
         for item in self.items:
             if isinstance(item, Table):
-                with (folder / "tables" / f"{item.name}.csv").open("w", newline="") as fh:
-                    w = csv.writer(fh)
-                    w.writerow(item.columns)
-                    for r in item.rows:
-                        w.writerow([_plain(r.get(c)) for c in item.columns])
+                write_csv(folder / "tables" / f"{item.name}.csv", item.rows, item.columns)
         for name, fig in self._figures.items():
             fig.savefig(folder / "figures" / f"{name}.png", dpi=110, bbox_inches="tight")
             plt.close(fig)
@@ -146,6 +142,16 @@ th{background:#f0f0f0} tr.explained td{background:#fff8e0} tr.open td{background
 tr.error td{background:#fde8e8} tr.infeasible td{background:#fff0e0}
 figure{margin:1em 0} img{max-width:100%} .note{font-size:.85em;color:#555}
 """
+
+
+def write_csv(path: Path, rows: list[dict[str, Any]], columns: list[str] | None = None) -> None:
+    """Rows as a CSV with a header (the columns of the first row unless given)."""
+    cols = columns or list(dict.fromkeys(k for r in rows for k in r))
+    with Path(path).open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for r in rows:
+            w.writerow([_plain(r.get(c)) for c in cols])
 
 
 def _plain(v: Any) -> Any:

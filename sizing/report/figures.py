@@ -374,3 +374,57 @@ def lunar_controls(results):
         ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+def pareto_fronts(fronts: dict[str, list[dict]]):
+    """Epsilon-constraint fronts of the sizing MINLP: escape time against propellant and
+    against storage volume; each point labelled with its design."""
+    label = {"min_propellant": ("propellant_kg", "propellant (kg)"),
+             "min_storage_volume": ("storage_volume_U", "storage-unit volume (U)")}
+    fig, axes = plt.subplots(1, len(fronts), figsize=(5.2 * len(fronts), 4.2), squeeze=False)
+    for ax, (against, rows) in zip(axes[0], fronts.items()):
+        key, ylabel = label[against]
+        pts = [r for r in rows if r.get("status") == "optimal"]
+        ax.plot([r["escape_days"] for r in pts], [r[key] for r in pts], "o-", ms=4)
+        for r in pts:
+            ax.annotate(f"{r['n_storage_units']} {r['storage'].split()[-1]}, {r['propellant']}, {r['form_factor']}",
+                        (r["escape_days"], r[key]), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        ax.set_xlabel("escape time (days)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"Constant thrust: {ylabel.split(' (')[0]} vs escape time")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def sweep(doc: dict):
+    """A sweep's metrics against its first axis, one line per value of the other axes;
+    failed points are left out (they are in the table with their reason)."""
+    axes = doc["axes"]
+    metrics = [m for m in doc["metrics"] if any(isinstance(r.get(m), (int, float)) for r in doc["rows"])][:3]
+    x_key = axes[0]["key"]
+    xs = list(axes[0]["values"])
+    numeric = all(isinstance(v, (int, float)) for v in xs)
+    fig, ax_list = plt.subplots(1, max(len(metrics), 1), figsize=(4.6 * max(len(metrics), 1), 3.8), squeeze=False)
+    groups: dict = {}
+    for r in doc["rows"]:
+        groups.setdefault(tuple((a["key"], str(r[a["key"]])) for a in axes[1:]), []).append(r)
+    for ax, m in zip(ax_list[0], metrics):
+        for label, rows in groups.items():
+            pts = [(r[x_key], r[m]) for r in rows if r["status"] in ("optimal", "feasible")
+                   and isinstance(r.get(m), (int, float))]
+            if not pts:
+                continue
+            x = [p[0] if numeric else xs.index(p[0]) for p in pts]
+            ax.plot(x, [p[1] for p in pts], "o-", ms=4,
+                    label=", ".join(f"{k.split('.')[-1]}={v}" for k, v in label) or None)
+        if not numeric:
+            ax.set_xticks(range(len(xs)), [str(v) for v in xs])
+        ax.set_xlabel(x_key)
+        ax.set_ylabel(m.replace("_", " ").replace(" days", " (days)").replace(" kg", " (kg)"))
+        ax.grid(alpha=0.3)
+        if len(groups) > 1:
+            ax.legend(fontsize=7)
+    fig.suptitle(f"Sweep {doc['name']}: {doc['description']}"[:110], fontsize=9)
+    fig.tight_layout()
+    return fig

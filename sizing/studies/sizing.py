@@ -201,7 +201,7 @@ def bill_of_materials(scn: Scenario, cat: Catalog, d: dict) -> list[dict]:
     return rows
 
 
-def pareto(cfg: vs.SizingConfig, against: str, points: int = 8) -> list[dict]:
+def pareto(cfg: vs.SizingConfig, against: str, points: int = 6) -> list[dict]:
     """Epsilon-constraint front: minimize ``against`` (``min_propellant`` or
     ``min_storage_volume``) with the escape time bounded by each epsilon between the
     fastest design and the time of the ``against`` optimum. One MINLP per point."""
@@ -214,6 +214,13 @@ def pareto(cfg: vs.SizingConfig, against: str, points: int = 8) -> list[dict]:
     for eps in np.linspace(t_lo, t_hi, points):
         c = dataclasses.replace(cfg, objective=against, t_max_s=float(eps) * K.DAY * (1 + 1e-9))
         res, d, _ = solve_sizing_minlp(c, f"pareto-{against}")
+        if d is not None:
+            # the objective does not see the flight: report the design flown as fast as it can
+            fast_d = solve_direct(dataclasses.replace(c, objective="min_time"), {
+                "form_factor": d["form_factor"], "storage": d["storage"], "propellant": d["propellant"],
+                "n": d["n_storage_units"]})
+            if fast_d["status"] == "optimal":
+                d = {**d, **{k: fast_d[k] for k in ("escape_days", "power_W", "cycles")}}
         rows.append({"epsilon_days": float(eps), "status": res.status, **(d or {})})
     return rows
 
@@ -235,6 +242,11 @@ def solve(scn: Scenario, cat: Catalog, progress=lambda s: None, **_) -> StudyRes
     for s in strategies(scn):
         progress(f"  {s} branch ...")
         branches[s] = {"constant": constant_branch, "perigee": perigee_branch}[s](scn, cat, cfg, progress)
+    fronts = {}
+    if "constant" in branches:
+        for against in scn.objective.pareto:
+            progress(f"  Pareto front: escape time vs {against} ...")
+            fronts[against] = pareto(cfg, against)
     ok = {s: r for s, r in branches.items() if r.status == "optimal"}
     side = {s: _brief(r) for s, r in branches.items()}
     if not ok:
@@ -247,6 +259,8 @@ def solve(scn: Scenario, cat: Catalog, progress=lambda s: None, **_) -> StudyRes
         return res
     best = min(ok.values(), key=lambda r: (r.summary["objective"]["value"], r.summary["escape_days"]))
     best.summary["strategies"] = side
+    if fronts:
+        best.sections["pareto"] = fronts
     best.wall_s = time.perf_counter() - t0
     return best
 
