@@ -109,45 +109,65 @@ def solve_casadi(d) -> PeerRun:
                    f"CasADi {ca.__version__}, IPOPT bundled with CasADi")
 
 
-def solve_slsqp(d, time_limit_s: float = 300.0) -> PeerRun:
-    """SciPy SLSQP from the same point, with exact gradients and Jacobians from CasADi
-    (dense, as SLSQP needs them). Stopped at ``time_limit_s``: the run then reports how far
-    it got, and the ratio is a lower bound."""
+def _slsqp_child(d, queue):
+    """SLSQP in its own process; reports every iteration to ``queue``."""
     import casadi as ca
     from scipy.optimize import minimize
 
-    t0 = time.perf_counter()
     x, f, g, lbg, ubg, x0, lbx, ubx = _casadi_nlp(d)
     F = ca.Function("f", [x], [f, ca.gradient(f, x)])
     G = ca.Function("g", [x], [g, ca.jacobian(g, x)])
     eq = lbg == ubg
+
+    def viol(z):
+        gz = np.asarray(G(z)[0]).ravel()
+        return float(max(np.max(np.abs(gz[eq])), np.max(np.maximum(lbg[~eq] - gz[~eq], 0.0)), 0.0))
     cons = [{"type": "eq", "fun": lambda z: np.asarray(G(z)[0]).ravel()[eq],
              "jac": lambda z: np.asarray(ca.densify(G(z)[1]))[eq]},
             {"type": "ineq", "fun": lambda z: np.asarray(G(z)[0]).ravel()[~eq],
              "jac": lambda z: np.asarray(ca.densify(G(z)[1]))[~eq]}]
-    build = time.perf_counter() - t0
     state = {"it": 0}
-
-    class Stop(Exception):
-        pass
+    queue.put(("start", 0, float(F(x0)[0]) / OBJ_SCALE, viol(x0)))
 
     def callback(z):
         state["it"] += 1
-        state["z"] = z
-        if time.perf_counter() - t0 > time_limit_s:
-            raise Stop
-
+        queue.put(("iter", state["it"], float(F(z)[0]) / OBJ_SCALE, viol(z)))
     bounds = list(zip(lbx, np.where(np.isinf(ubx), None, ubx)))
-    status = "optimal"
-    try:
-        res = minimize(lambda z: float(F(z)[0]), x0, jac=lambda z: np.asarray(F(z)[1]).ravel(), method="SLSQP",
-                       bounds=bounds, constraints=cons, callback=callback,
-                       options={"maxiter": 1000, "ftol": 1e-10})
-        z, status = res.x, ("optimal" if res.success else res.message)
-    except Stop:
-        z, status = state["z"], f"stopped at the {time_limit_s:.0f} s limit"
+    res = minimize(lambda z: float(F(z)[0]), x0, jac=lambda z: np.asarray(F(z)[1]).ravel(), method="SLSQP",
+                   bounds=bounds, constraints=cons, callback=callback, options={"maxiter": 1000, "ftol": 1e-10})
+    queue.put(("done" if res.success else str(res.message), state["it"], float(res.fun) / OBJ_SCALE, viol(res.x)))
+
+
+def solve_slsqp(d, time_limit_s: float = 300.0) -> PeerRun:
+    """SciPy SLSQP from the same point, with exact gradients and Jacobians from CasADi
+    (dense, as SLSQP needs them), in a child process stopped at ``time_limit_s`` (one
+    SLSQP iteration on this problem can take minutes: the callback alone cannot stop it).
+    A stopped run reports its last iterate; the ratio is then a lower bound."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    queue = ctx.Queue()
+    t0 = time.perf_counter()
+    proc = ctx.Process(target=_slsqp_child, args=(d, queue), daemon=True)
+    proc.start()
+    last = None
+    while time.perf_counter() - t0 < time_limit_s:
+        try:
+            last = queue.get(timeout=1.0)
+        except Exception:
+            if not proc.is_alive():
+                break
+            continue
+        if last[0] not in ("start", "iter"):
+            break
     wall = time.perf_counter() - t0
-    gz = np.asarray(G(z)[0]).ravel()
-    viol = float(max(np.max(np.abs(gz[eq])), np.max(np.maximum(lbg[~eq] - gz[~eq], 0.0)), 0.0))
-    return PeerRun("SciPy SLSQP", wall, state["it"], float(F(z)[0]) / OBJ_SCALE, status, build,
-                   f"max scaled constraint violation at the end {viol:.2e}")
+    finished = last is not None and last[0] not in ("start", "iter")
+    if proc.is_alive():
+        proc.terminate()
+    proc.join(5)
+    if last is None:
+        return PeerRun("SciPy SLSQP", wall, 0, float("nan"), f"no iterate within {time_limit_s:.0f} s")
+    kind, its, obj, viol = last
+    status = ("optimal" if kind == "done" else kind) if finished else f"stopped at the {time_limit_s:.0f} s limit"
+    return PeerRun("SciPy SLSQP", wall, its, obj, status, 0.0,
+                   f"{its} iterations completed; max scaled constraint violation of the last iterate {viol:.2e}")

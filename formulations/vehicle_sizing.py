@@ -4,8 +4,9 @@ Seed 000 asks for the vehicle and how to fly it in one optimization. This block 
 together:
 
 * discrete: the form factor ``yF[f]``, and one *combination* ``z[c]`` of storage
-  technology, unit count and propellant (one-hot), from which the unit count ``n[s]``
-  (an integer), the technology ``yS[s]`` and the propellant ``yK[k]`` follow;
+  technology, unit count, thruster and propellant (one-hot), from which the unit count
+  ``n[s]`` (an integer), the technology ``yS[s]``, the thruster ``yT[t]`` and the
+  thruster-propellant pair ``yK[k]`` follow;
 * continuous: the constant thrust power, through the escape time it gives.
 
 Physics (SI; Eqs. of seed 000):
@@ -73,10 +74,29 @@ class StorageOption:
 
 @dataclass(frozen=True)
 class PropellantOption:
+    """One thruster with one propellant it has performance data for, and what it brings.
+
+    Attributes:
+        name: the propellant; thruster: the thruster.
+        isp_s, delta_kg_per_J: its performance (Eq. 4: mdot = delta p).
+        volume_U_per_kg: tank volume per kg of propellant, U.
+        base_mass_kg / base_volume_U: the vehicle's fixed components with this thruster.
+        p_min, p_max: the thruster's power range, W.
+    """
+
     name: str
     isp_s: float
     delta_kg_per_J: float
     volume_U_per_kg: float
+    thruster: str = ""
+    base_mass_kg: float = 0.0
+    base_volume_U: float = 0.0
+    p_min: float = 0.0
+    p_max: float = math.inf
+
+    @property
+    def label(self) -> str:
+        return f"{self.thruster} {self.name}".strip()
 
     def per_dry_kg(self, dv: float) -> float:
         """Propellant per kg of dry mass for ``dv`` (m/s): e^{dV / (g0 Isp)} - 1 (rocket equation)."""
@@ -88,12 +108,10 @@ class SizingConfig:
     """Numbers of one sizing problem (all SI but volume in U).
 
     Attributes:
-        base_mass_kg / base_volume_U: fixed components and the thruster.
         bus_battery_J: bus battery energy, new; ``bus_fade`` its Eq. 11 constants.
         dv: spiral delta-v, m/s (Eq. 1 closed form).
         period0_s, t_e0_s: period and eclipse time of the first orbit, s.
         p_solar, p_bus: power collected in sun and bus load, W.
-        p_min, p_max: thruster power range, W.
         n_max: most units of any storage type.
         t_max_s: longest escape considered, s (the scenario's bound, or a default).
         tangents: valid tangent cuts per combination given to the MILP masters up front.
@@ -104,8 +122,6 @@ class SizingConfig:
     form_factors: tuple[FormFactorOption, ...]
     storages: tuple[StorageOption, ...]
     propellants: tuple[PropellantOption, ...]
-    base_mass_kg: float
-    base_volume_U: float
     bus_battery_J: float
     bus_fade: tuple[float, float, float] | None
     dv: float
@@ -113,18 +129,19 @@ class SizingConfig:
     t_e0_s: float
     p_solar: float
     p_bus: float
-    p_min: float
-    p_max: float
     n_max: int
     t_max_s: float = 5 * YEAR
     objective: str = "min_time"
     tangents: int = 8
 
     @property
-    def p_cap(self) -> float:
-        """Largest constant power: the thruster's and Eq. 8's on the first orbit, W."""
-        p_eq8 = self.p_solar * (self.period0_s - self.t_e0_s) / self.period0_s - self.p_bus
-        return min(self.p_max, p_eq8)
+    def p_eq8(self) -> float:
+        """Largest constant thrust power Eq. 8 allows on the first orbit, W."""
+        return self.p_solar * (self.period0_s - self.t_e0_s) / self.period0_s - self.p_bus
+
+    def p_cap(self, k: PropellantOption) -> float:
+        """Largest constant power with thruster option ``k``: its own and Eq. 8's, W."""
+        return min(k.p_max, self.p_eq8)
 
     @property
     def fade_rate(self) -> float | None:
@@ -155,6 +172,7 @@ class Combination:
     storage: str
     n: int
     propellant: str
+    thruster: str
     m_dry: float
     m_p: float
     volume: float
@@ -172,6 +190,11 @@ class Combination:
     @property
     def mass(self) -> float:
         return self.m_dry + self.m_p
+
+    @property
+    def option(self) -> str:
+        """Label of its thruster and propellant (:attr:`PropellantOption.label`)."""
+        return f"{self.thruster} {self.propellant}".strip()
 
     @property
     def fades(self) -> bool:
@@ -198,14 +221,15 @@ def combinations(cfg: SizingConfig) -> list[Combination]:
             if a > 0 and b > 0 and cfg.t_e0_s > 0:     # no eclipse, no Eq. 10 constraint
                 t_convex = cfg.period0_s / B * math.log(a / b) if b < a else 0.0
             for k in cfg.propellants:
-                m_dry = cfg.base_mass_kg + j * s.unit_mass_kg
+                m_dry = k.base_mass_kg + j * s.unit_mass_kg
                 m_p = k.per_dry_kg(cfg.dv) * m_dry
                 energy = m_p / k.delta_kg_per_J        # p T, J
                 vol_p = j * s.unit_volume_U + m_p * k.volume_U_per_kg
                 out.append(Combination(
-                    s.name, j, k.name, m_dry, m_p, cfg.base_volume_U + vol_p, vol_p, j * s.unit_volume_U, a, e0, b,
-                    energy * cfg.t_e0_s, k.delta_kg_per_J, t_lo=energy / cfg.p_cap,
-                    t_hi=min(cfg.t_max_s, energy / cfg.p_min, t_convex), t_convex=t_convex))
+                    s.name, j, k.name, k.thruster, m_dry, m_p, k.base_volume_U + vol_p, vol_p, j * s.unit_volume_U,
+                    a, e0, b, energy * cfg.t_e0_s, k.delta_kg_per_J, t_lo=energy / cfg.p_cap(k),
+                    t_hi=min(cfg.t_max_s, energy / k.p_min if k.p_min > 0 else math.inf, t_convex),
+                    t_convex=t_convex))
     return out
 
 
@@ -233,7 +257,8 @@ def build(b: pyo.Block, cfg: SizingConfig, elastic: bool = False) -> None:
     b.combos = combos
     b.F = pyo.Set(initialize=F)
     b.S = pyo.Set(initialize=[s.name for s in cfg.storages])
-    b.K = pyo.Set(initialize=[k.name for k in cfg.propellants])
+    b.K = pyo.Set(initialize=[k.label for k in cfg.propellants])
+    b.TH = pyo.Set(initialize=list(dict.fromkeys(k.thruster for k in cfg.propellants)))
     b.C = pyo.Set(initialize=range(len(combos)))
     fading = [i for i, c in enumerate(combos) if c.fades]
     b.CF = pyo.Set(initialize=fading, within=b.C)
@@ -241,7 +266,8 @@ def build(b: pyo.Block, cfg: SizingConfig, elastic: bool = False) -> None:
     b.z = pyo.Var(b.C, domain=pyo.Binary, initialize=0, doc="combination chosen")
     b.yF = pyo.Var(b.F, domain=pyo.Binary, initialize=0, doc="form factor chosen")
     b.yS = pyo.Var(b.S, domain=pyo.Binary, doc="storage technology chosen (implied by z)")
-    b.yK = pyo.Var(b.K, domain=pyo.Binary, doc="propellant chosen (implied by z)")
+    b.yK = pyo.Var(b.K, domain=pyo.Binary, doc="thruster and propellant chosen (implied by z)")
+    b.yT = pyo.Var(b.TH, domain=pyo.Binary, doc="thruster chosen (implied by z)")
     b.n = pyo.Var(b.S, domain=pyo.NonNegativeIntegers, bounds=(0, cfg.n_max), doc="storage units, -")
     for i, c in enumerate(combos):
         if not c.possible:
@@ -253,7 +279,9 @@ def build(b: pyo.Block, cfg: SizingConfig, elastic: bool = False) -> None:
     b.yS_def = pyo.Constraint(b.S, rule=lambda _, s: b.yS[s] == sum(b.z[i] for i, c in enumerate(combos)
                                                                      if c.storage == s))
     b.yK_def = pyo.Constraint(b.K, rule=lambda _, k: b.yK[k] == sum(b.z[i] for i, c in enumerate(combos)
-                                                                     if c.propellant == k))
+                                                                     if c.option == k))
+    b.yT_def = pyo.Constraint(b.TH, rule=lambda _, t: b.yT[t] == sum(b.z[i] for i, c in enumerate(combos)
+                                                                      if c.thruster == t))
 
     def w_bounds(_, i):
         c = combos[i]
@@ -363,7 +391,9 @@ def initialize(b: pyo.Block, cfg: SizingConfig) -> None:
         b.yS[s].set_value(1 if s == combos[i0].storage else 0)
         b.n[s].set_value(combos[i0].n if s == combos[i0].storage else 0)
     for k in b.K:
-        b.yK[k].set_value(1 if k == combos[i0].propellant else 0)
+        b.yK[k].set_value(1 if k == combos[i0].option else 0)
+    for t in b.TH:
+        b.yT[t].set_value(1 if t == combos[i0].thruster else 0)
 
 
 def chosen(b: pyo.Block, cfg: SizingConfig) -> dict:
@@ -389,6 +419,7 @@ def design_of(c: Combination, f: FormFactorOption, t: float, cfg: SizingConfig) 
     cycles = t / cfg.period0_s
     e_eol = cfg.bus_battery_J * fade(cycles, cfg.bus_fade) + c.n * st.unit_energy_J * st.max_dod * fade(cycles, st.fade)
     return {"form_factor": f.name, "storage": c.storage, "n_storage_units": c.n, "propellant": c.propellant,
+            "thruster": c.thruster,
             "power_W": p, "propellant_kg": c.m_p, "escape_days": t / 86400, "cycles": cycles,
             "mass_kg": c.mass, "mass_limit_kg": f.mass_kg, "volume_U": c.volume, "volume_limit_U": f.volume_U,
             "propulsion_volume_U": c.propulsion_volume, "dry_mass_kg": c.m_dry,
@@ -400,19 +431,20 @@ def design_of(c: Combination, f: FormFactorOption, t: float, cfg: SizingConfig) 
 
 def build_direct(b: pyo.Block, cfg: SizingConfig, fixed: dict, convex_domain: bool = True) -> None:
     """The plain NLP of one fixed combination ``{"form_factor", "storage", "propellant",
-    "n"}``: power ``p`` (W) and time ``T`` (s) with ``T p delta = m_p`` and the Eq. 11 fade
+    "n", "thruster"}`` (``thruster`` may be left out when the configuration has one): power ``p`` (W) and time ``T`` (s) with ``T p delta = m_p`` and the Eq. 11 fade
     in ``T / P_0`` cycles. ``convex_domain`` bounds ``T`` by the combination's domain of
     :func:`build`; without it only by ``t_max_s``.
 
     An independent formulation of the same design problem, for enumeration and checks.
     """
-    c = next(c for c in combinations(cfg) if (c.storage, c.n, c.propellant)
-             == (fixed["storage"], fixed["n"], fixed["propellant"]))
+    c = next(c for c in combinations(cfg) if (c.storage, c.n, c.propellant) == (fixed["storage"], fixed["n"],
+             fixed["propellant"]) and c.thruster == fixed.get("thruster", c.thruster))
+    k = next(k for k in cfg.propellants if k.label == c.option)
     f = next(f for f in cfg.form_factors if f.name == fixed["form_factor"])
     st = next(s for s in cfg.storages if s.name == c.storage)
     t_hi = min(cfg.t_max_s, c.t_convex) if convex_domain else cfg.t_max_s
     b.combo, b.form_factor = c, f
-    b.p = pyo.Var(bounds=(cfg.p_min, cfg.p_max), initialize=cfg.p_cap, doc="thrust power, W")
+    b.p = pyo.Var(bounds=(k.p_min, k.p_max), initialize=cfg.p_cap(k), doc="thrust power, W")
     b.T = pyo.Var(bounds=(0, t_hi / YEAR), initialize=min(c.t_lo, t_hi) / YEAR, doc="escape time, yr")
     b.burn = pyo.Constraint(expr=b.T * YEAR * b.p * c.delta / c.m_p == 1)      # Eq. 4, normalized
     b.eq8 = pyo.Constraint(expr=cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) >= (b.p + cfg.p_bus) * cfg.period0_s)

@@ -50,11 +50,12 @@ def test_fixed_design_nlp_obeys_the_physics(open_cfg):
     from sizing.studies import sizing as S
 
     cfg = open_cfg
-    d = S.solve_direct(cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2", "n": 6})
+    d = S.solve_direct(cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2", "n": 6,
+                             "thruster": "CAT"})
     assert d["status"] == "optimal"
-    i2 = next(k for k in cfg.propellants if k.name == "I2")
+    i2 = next(k for k in cfg.propellants if (k.thruster, k.name) == ("CAT", "I2"))
     li = next(s for s in cfg.storages if s.name == "18650 Li-ion")
-    m_dry = cfg.base_mass_kg + 6 * li.unit_mass_kg
+    m_dry = i2.base_mass_kg + 6 * li.unit_mass_kg
     assert d["propellant_kg"] == pytest.approx(m_dry * (math.exp(cfg.dv / (G0 * i2.isp_s)) - 1), rel=1e-7)
     p_eq8 = cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) / cfg.period0_s - cfg.p_bus
     assert d["power_W"] == pytest.approx(p_eq8, rel=1e-6)     # min time: as much power as Eq. 8 allows
@@ -72,7 +73,7 @@ def test_too_few_cells_cannot_cover_the_faded_eclipse_load(open_cfg):
     from sizing.studies import sizing as S
 
     status = {n: S.solve_direct(open_cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2",
-                                           "n": n})["status"] for n in (4, 6)}
+                                           "n": n, "thruster": "CAT"})["status"] for n in (4, 6)}
     assert status == {4: "infeasible", 6: "optimal"}
 
 
@@ -101,7 +102,7 @@ def test_reformulated_eclipse_function_is_concave_on_every_domain(open_cfg):
                                                 ("min_cells", 300), ("min_volume", 300)])
 def test_minlp_optimum_equals_best_enumerated_design(open_cfg, enumerated, objective, max_days):
     """Certification: MindtPy OA on the one-hot MINLP returns the best design that solving
-    the plain NLP of every combination of the default catalog (372) finds, to 1e-4."""
+    the plain NLP of every combination of the default catalog (496) finds, to 1e-4."""
     from sizing.studies import sizing as S
 
     cfg = dataclasses.replace(open_cfg, objective=objective,
@@ -111,19 +112,23 @@ def test_minlp_optimum_equals_best_enumerated_design(open_cfg, enumerated, objec
     best = _best(enumerated["domain"], objective, max_days or math.inf)
     assert d["objective"] == pytest.approx(_value(best, objective), rel=1e-4)
     if objective == "min_time":
-        assert (d["storage"], d["n_storage_units"], d["propellant"]) == (best["storage"], best["n"], best["propellant"])
+        assert (d["storage"], d["n_storage_units"], d["thruster"], d["propellant"]) == (
+            best["storage"], best["n"], best["thruster"], best["propellant"])
 
 
 @pytest.mark.solver
 def test_convexity_domain_loses_no_optimum_of_the_default_catalog(enumerated):
     """The MINLP leaves out designs slower than their convexity bound (module docstring).
-    On the default catalog the ones it leaves out are ultracapacitor designs slower than
-    400 days (their floor energy carries the eclipse only at a trickle of power), far from
-    the 277-day optimum, and no objective's optimum is among them."""
-    dom = {(r["form_factor"], r["storage"], r["n"], r["propellant"]): r for r in enumerated["domain"]}
-    lost = [r for r in enumerated["free"] if r["status"] == "optimal"
-            and dom[(r["form_factor"], r["storage"], r["n"], r["propellant"])]["status"] != "optimal"]
-    assert lost and all(r["storage"] == "Ultracapacitor" and r["escape_days"] > 400 for r in lost)
+    On the default catalog the ones it leaves out are slower than 400 days (ultracapacitor
+    designs, whose floor energy carries the eclipse only at a trickle of power, and ECRA
+    designs, which need over 3 years at their 30 W), far from the 277-day optimum, and no
+    objective's optimum is among them."""
+    def key(r):
+        return r["form_factor"], r["storage"], r["n"], r["thruster"], r["propellant"]
+    dom = {key(r): r for r in enumerated["domain"]}
+    lost = [r for r in enumerated["free"] if r["status"] == "optimal" and dom[key(r)]["status"] != "optimal"]
+    assert lost and all(r["escape_days"] > 400 for r in lost)
+    assert {r["storage"] for r in lost if r["thruster"] == "CAT"} == {"Ultracapacitor"}
     for objective in ("min_time", "min_propellant", "min_cells", "min_volume"):
         assert _value(_best(enumerated["free"], objective), objective) == pytest.approx(
             _value(_best(enumerated["domain"], objective), objective), rel=1e-9)
@@ -132,12 +137,12 @@ def test_convexity_domain_loses_no_optimum_of_the_default_catalog(enumerated):
 @pytest.mark.solver
 def test_oa_converges_in_few_master_iterations(open_cfg):
     """With the valid tangent cuts the first MILP master already knows the shape of every
-    combination: OA closes in a few iterations on the 186 combinations (the benchmark
+    combination: OA closes in a few iterations on the 248 combinations (the benchmark
     compares its time with enumeration; a test counts, it does not time)."""
     from sizing.studies import sizing as S
 
     res, d, m = S.solve_sizing_minlp(open_cfg, "t-count")
-    assert res.iterations <= 5 and len(m.sizing.combos) == 186
+    assert res.iterations <= 5 and len(m.sizing.combos) == 248
 
 
 @pytest.mark.solver
@@ -157,7 +162,7 @@ def test_3u_constant_thrust_is_infeasible_and_says_what_binds(catalog):
     assert binding[0].used == pytest.approx(relaxed["mass_kg"]) and binding[0].limit == 7.0
     assert binding[0].excess > 0 and "exceeds 7 kg" in text
     looser = dataclasses.replace(cfg, form_factors=(vs.FormFactorOption("3U", 3.28, binding[0].used + 1e-9),))
-    row = S.solve_direct(looser, {"form_factor": "3U", "storage": relaxed["storage"],
+    row = S.solve_direct(looser, {"form_factor": "3U", "storage": relaxed["storage"], "thruster": relaxed["thruster"],
                                   "propellant": relaxed["propellant"], "n": relaxed["n_storage_units"]})
     assert row["status"] == "optimal"
 

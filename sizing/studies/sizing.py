@@ -62,24 +62,33 @@ def config(scn: Scenario, cat: Catalog) -> vs.SizingConfig:
     storages = tuple(vs.StorageOption(s, cat.energy_storage[s].mass_kg, cat.energy_storage[s].volume_U,
                                       cat.energy_storage[s].energy_J, cat.energy_storage[s].max_dod,
                                       fade(cat.energy_storage[s])) for s in sts)
+    ths = ch.thrusters or (scn.vehicle.thruster,)
     props = []
-    for p in prs:
-        veh = assemble(scn, cat, propellant=p)   # raises InputError for a pair without data
-        props.append(vs.PropellantOption(p, veh.performance.isp_s, veh.performance.delta_kg_per_J,
-                                         veh.propellant.volume_U_per_kg))
+    # every thruster with every allowed propellant it has performance data for
+    for t in ths:
+        for p in prs:
+            if (t, p) not in cat.thruster_propellants:
+                continue
+            veh = assemble(scn, cat, propellant=p, thruster=t)
+            lo, hi = veh.thruster.power_range_W
+            props.append(vs.PropellantOption(p, veh.performance.isp_s, veh.performance.delta_kg_per_J,
+                                             veh.propellant.volume_U_per_kg, t, veh.base_mass_kg,
+                                             veh.base_volume_U, lo, hi))
+    if not props:
+        raise InputError([InputIssue(str(scn.path), None, "choices.propellants",
+                                     f"no allowed thruster ({', '.join(ths)}) has performance data for an allowed "
+                                     f"propellant ({', '.join(prs)}) in thruster_propellants.csv")])
     r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
     rf = scn.orbit.target_radius_km * 1e3
     beta = 0.0 if scn.orbit.eclipse == "worst-case" else np.radians(scn.orbit.beta_deg)
-    p_lo, p_hi = base.thruster.power_range_W
     bus = base.bus_cell
     days = scn.objective.max_escape_days or DEFAULT_MAX_DAYS
     cfg = vs.SizingConfig(
         form_factors=form, storages=storages, propellants=tuple(props),
-        base_mass_kg=base.base_mass_kg, base_volume_U=base.base_volume_U,
         bus_battery_J=base.bus_battery_J, bus_fade=fade(bus) if bus is not None else None,
         dv=float(circular_velocity(r0) - circular_velocity(rf)),
         period0_s=float(period(r0)), t_e0_s=float(eclipse_duration(r0, beta)),
-        p_solar=scn.power.solar_W, p_bus=scn.power.bus_W, p_min=p_lo, p_max=p_hi,
+        p_solar=scn.power.solar_W, p_bus=scn.power.bus_W,
         n_max=ch.n_storage_max, t_max_s=days * K.DAY, objective=scn.objective.kind)
     try:
         cfg.fade_rate
@@ -118,8 +127,8 @@ def solve_direct(cfg: vs.SizingConfig, fixed: dict, convex_domain: bool = True) 
 def enumerate_designs(cfg: vs.SizingConfig, convex_domain: bool = True) -> list[dict]:
     """Solve the plain NLP of every form factor x storage x count x propellant (the
     certificate of the MINLP and the benchmark reference): one row each."""
-    return [solve_direct(cfg, {"form_factor": f.name, "storage": s.name, "propellant": k.name, "n": n},
-                         convex_domain)
+    return [solve_direct(cfg, {"form_factor": f.name, "storage": s.name, "propellant": k.name, "n": n,
+                               "thruster": k.thruster}, convex_domain)
             for f, s, k in itertools.product(cfg.form_factors, cfg.storages, cfg.propellants)
             for n in range(cfg.n_max + 1)]
 
@@ -148,7 +157,7 @@ def diagnose(cfg: vs.SizingConfig, name: str = "sizing-elastic") -> tuple[list[B
         return ([Binding("escape-time bound", fastest, cfg.t_max_s / K.DAY, "day",
                          "fastest combination at the power cap")], None,
                 f"no combination escapes within {cfg.t_max_s / K.DAY:.0f} d at the power cap "
-                f"{cfg.p_cap:.2f} W (fastest {fastest:.1f} d)")
+                f"(Eq. 8: {cfg.p_eq8:.2f} W; fastest {fastest:.1f} d)")
     m = _model(cfg, elastic=True)
     res = solve_minlp(m, name=name)
     if res.status not in ("optimal", "feasible"):
@@ -183,7 +192,8 @@ def design_scenario(scn: Scenario, d: dict) -> Scenario:
     return dataclasses.replace(
         scn, kind="escape",
         vehicle=dataclasses.replace(scn.vehicle, form_factor=d["form_factor"], storage=d["storage"],
-                                    n_storage_units=d["n_storage_units"], propellant=d["propellant"]),
+                                    n_storage_units=d["n_storage_units"], propellant=d["propellant"],
+                                    thruster=d.get("thruster", scn.vehicle.thruster)),
         strategy=dataclasses.replace(scn.strategy, kind="constant", power_W=d["power_W"], battery_limited=False))
 
 
@@ -218,7 +228,7 @@ def pareto(cfg: vs.SizingConfig, against: str, points: int = 6) -> list[dict]:
             # the objective does not see the flight: report the design flown as fast as it can
             fast_d = solve_direct(dataclasses.replace(c, objective="min_time"), {
                 "form_factor": d["form_factor"], "storage": d["storage"], "propellant": d["propellant"],
-                "n": d["n_storage_units"]})
+                "n": d["n_storage_units"], "thruster": d["thruster"]})
             if fast_d["status"] == "optimal":
                 d = {**d, **{k: fast_d[k] for k in ("escape_days", "power_W", "cycles")}}
         rows.append({"epsilon_days": float(eps), "status": res.status, **(d or {})})
@@ -286,7 +296,7 @@ def _sizing_result(scn, cat, cfg, d, flown: StudyResult, solver: dict, strategy:
                **{k: v for k, v in flown.summary.items() if not k.startswith("objective")},
                "n_storage_units": d["n_storage_units"], "propulsion_volume_U": d["propulsion_volume_U"]}
     design = {"form_factor": d["form_factor"], "storage": d["storage"], "n_storage_units": d["n_storage_units"],
-              "propellant": d["propellant"], "strategy": strategy, "thruster": scn.vehicle.thruster}
+              "propellant": d["propellant"], "strategy": strategy, "thruster": d["thruster"]}
     if strategy == "constant":
         design["power_W"] = d["power_W"]
     return StudyResult(scn.name, "sizing", flown.status, summary, flown.schedule,
@@ -324,7 +334,7 @@ def constant_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=
     progress(f"  constant-thrust MINLP: {d['n_storage_units']} x {d['storage']}, {d['propellant']}, "
              f"{d['form_factor']}, {d['escape_days']:.1f} d ({res.wall_s:.1f} s)")
     fixed = {"form_factor": d["form_factor"], "storage": d["storage"], "propellant": d["propellant"],
-             "n": d["n_storage_units"]}
+             "n": d["n_storage_units"], "thruster": d["thruster"]}
     check = solve_direct(cfg, fixed)
     solver["check_nlp"] = {"status": check["status"], "escape_days": check.get("escape_days")}
     # the design flown orbit by orbit: every orbit's eclipse and fade, and the schedule
@@ -356,14 +366,16 @@ def perigee_candidates(cfg_p: vs.SizingConfig, e_need_J: float) -> list[dict]:
         f = next((f for f in forms if c.mass <= f.mass_kg and c.volume <= f.volume_U), None)
         if f is None:
             continue
-        key = (c.storage, c.propellant)
+        key = (c.storage, c.thruster, c.propellant)
         if key not in best or c.n > best[key][0].n:
             best[key] = (c, f)
     for c, f in best.values():
+        k = next(k for k in cfg_p.propellants if k.label == c.option)
         out.append({"form_factor": f.name, "storage": c.storage, "n_storage_units": c.n, "propellant": c.propellant,
+                    "thruster": c.thruster,
                     "propellant_kg": c.m_p, "mass_kg": c.mass, "mass_limit_kg": f.mass_kg, "volume_U": c.volume,
                     "volume_limit_U": f.volume_U, "propulsion_volume_U": c.propulsion_volume,
-                    "storage_volume_U": c.storage_volume, "power_W": cfg_p.p_max})
+                    "storage_volume_U": c.storage_volume, "power_W": k.p_max})
     return out
 
 
