@@ -89,10 +89,13 @@ def peers(slsqp_limit_s: float = 300.0) -> list[dict]:
     sol = solver.optimize(prob, ecl)
     n, t_e = sol.n_orbits, sol.solution["t_e"]
     greedy = simulate_greedy(prob, ecl)
-    ours = [fixed_nlp_suite(prob, t_e, greedy, n) for _ in range(3)]
-    wall, build, its, obj, status = sorted(ours)[1]          # the median of three
     d = P.problem_data(prob, t_e, greedy, n)
-    cas = sorted((P.solve_casadi(d) for _ in range(3)), key=lambda r: r.wall_s)[1]
+    ours, cas_runs = [], []
+    for _ in range(5):   # alternated, so that machine noise hits both alike; medians reported
+        ours.append(fixed_nlp_suite(prob, t_e, greedy, n))
+        cas_runs.append(P.solve_casadi(d))
+    wall, build, its, obj, status = sorted(ours)[2]
+    cas = sorted(cas_runs, key=lambda r: r.wall_s)[2]
     print(f"fixed perigee NLP ({n} burns): suite (Pyomo + IPOPT {status}) {wall:.2f} s "
           f"(build {build:.2f} s), {its} iterations, objective {obj / 86400:.6f} d")
     print(f"  CasADi Opti/nlpsol + IPOPT ({cas.status}): {cas.wall_s:.2f} s (build {cas.build_s:.2f} s), "

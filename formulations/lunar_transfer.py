@@ -311,3 +311,36 @@ def reintegrate(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1
     return {"r_final_m": r_f, "v_residual_ms": dv_res, "mf_m0": z[5] / cfg.m0_kg,
             "tf_days": z[0] * P.TU / 86400, "r_final_col_m": r_col, "v_residual_col_ms": dv_col,
             "mf_m0_col": float(sol["mr"][-1]), "tf_days_col": float(sol["t"][-1] * P.TU / 86400)}
+
+
+def arrival_sensitivity(sol: dict[str, np.ndarray], cfg: TransferConfig, nodes, eps: float = 1e-8,
+                        rtol: float = 1e-12) -> list[dict]:
+    """How much an error in the state at a node grows by the arrival, with the controls held.
+
+    For each node index in ``nodes``: the 4x4 matrix d(x, y, vx, vy)_final / d(x, y, vx, vy)_node
+    by central differences of DOP853 propagations (same dynamics and clock as
+    :func:`reintegrate`), and its largest singular value (DU per DU, mixed units as in the
+    model). A state error e at that node moves the arrival by about sigma_max * |e|; the
+    Hermite-Simpson truncation error of each segment (:func:`segment_errors`) is such an e.
+    """
+    from scipy.integrate import solve_ivp
+
+    f = _controlled_rhs(sol, cfg)
+    n = cfg.n_segments
+    h = float(sol["S"]) / n
+
+    def propagate(k, z):
+        for j in range(k, n):
+            z = solve_ivp(f, (j * h, (j + 1) * h), z, method="DOP853", rtol=rtol, atol=rtol * 1e-2).y[:, -1]
+        return z[1:5]
+    out = []
+    for k in nodes:
+        z0 = np.array([sol["t"][k], sol["x"][k], sol["y"][k], sol["vx"][k], sol["vy"][k], sol["mr"][k] * cfg.m0_kg])
+        J = np.zeros((4, 4))
+        for i in range(4):
+            dz = np.zeros(6)
+            dz[1 + i] = eps
+            J[:, i] = (propagate(k, z0 + dz) - propagate(k, z0 - dz)) / (2 * eps)
+        out.append({"node": int(k), "t_days": float(sol["t"][k] * P.TU / 86400),
+                    "sigma_max": float(np.linalg.svd(J, compute_uv=False)[0])})
+    return out

@@ -237,3 +237,21 @@ def test_solve_json_stdout_is_only_the_document():
     assert set(doc["design"]) >= {"form_factor", "storage", "n_storage_units", "propellant", "strategy", "thruster"}
     assert all(set(doc["budgets"][k]) == {"used", "limit", "margin"} for k in ("mass_kg", "volume_U", "power_W"))
     assert set(doc["summary"]["objective"]) == {"name", "value", "unit"} and "escape_days" in doc["summary"]
+
+
+@pytest.mark.unit
+def test_min_dose_goes_to_the_perigee_branch_and_needs_the_radiation_model(catalog):
+    """min_dose has no constant-thrust MINLP: that branch says so (the perigee branch answers
+    it with the escape study's dose objective); without the radiation model it is bad input."""
+    from sizing.errors import InputError
+    from sizing.scenario import load_scenarios
+    from sizing.studies import sizing as S
+
+    (scn,) = load_scenarios(DATA, catalog, ["sizing-3u-sso"])
+    dose = dataclasses.replace(scn, objective=dataclasses.replace(scn.objective, kind="min_dose"))
+    with pytest.raises(InputError, match="radiation.enabled: expected true"):
+        S.config(dose, catalog)
+    dose = dataclasses.replace(dose, radiation=dataclasses.replace(dose.radiation, enabled=True))
+    cfg = S.config(dose, catalog)
+    r = S.constant_branch(dose, catalog, cfg)
+    assert r.status == "error" and "perigee branch answers it" in r.message

@@ -38,16 +38,22 @@ from sizing.vehicle import assemble
 
 DEFAULT_MAX_DAYS = 5 * 365.25
 UNITS = {"min_time": "yr", "min_propellant": "kg", "min_cells": "unit", "min_volume": "U",
-         "min_storage_volume": "U"}
+         "min_storage_volume": "U", "min_dose": "krad"}
+PERIGEE_OBJECTIVES = ("min_time", "min_dose")
+"""Objectives the perigee branch answers (the most-units rule serves both: more stored
+energy, longer burns, fewer days in the belts); ``min_dose`` has no constant-thrust MINLP
+(a spiral's dose needs the full radiation model per design)."""
 
 
 def config(scn: Scenario, cat: Catalog) -> vs.SizingConfig:
     """The MINLP's numbers from the scenario and catalog."""
     ch = scn.choices
-    if scn.objective.kind not in vs.OBJECTIVES:
+    if scn.objective.kind not in vs.OBJECTIVES + ("min_dose",):
         raise InputError([InputIssue(str(scn.path), None, "objective.kind",
-                                     f"expected one of {', '.join(vs.OBJECTIVES)} for a sizing study "
-                                     "(the dose of a design is computed by the escape studies)")])
+                                     f"expected one of {', '.join(vs.OBJECTIVES + ('min_dose',))} for a sizing study")])
+    if scn.objective.kind == "min_dose" and not scn.radiation.enabled:
+        raise InputError([InputIssue(str(scn.path), None, "radiation.enabled",
+                                     "expected true: objective min_dose needs the radiation model")])
     base = assemble(scn, cat)
     ffs = ch.form_factors or (scn.vehicle.form_factor,)
     sts = ch.storages or (scn.vehicle.storage,)
@@ -269,6 +275,8 @@ def solve(scn: Scenario, cat: Catalog, progress=lambda s: None, **_) -> StudyRes
         return res
     best = min(ok.values(), key=lambda r: (r.summary["objective"]["value"], r.summary["escape_days"]))
     best.summary["strategies"] = side
+    best.sections["solver"] = {"chosen_branch": best.sections["design"]["strategy"],
+                               **{s: r.sections.get("solver", {}) for s, r in branches.items()}}
     if fronts:
         best.sections["pareto"] = fronts
     best.wall_s = time.perf_counter() - t0
@@ -283,16 +291,17 @@ def _brief(r: StudyResult) -> dict:
             "message": r.message}
 
 
-def _objective(cfg: vs.SizingConfig, d: dict, escape_days: float) -> dict:
+def _objective(cfg: vs.SizingConfig, d: dict, escape_days: float, dose_krad: float | None = None) -> dict:
     value = {"min_time": escape_days / 365.25, "min_propellant": d["propellant_kg"],
-             "min_cells": d["n_storage_units"], "min_volume": d["propulsion_volume_U"]}[cfg.objective]
+             "min_cells": d["n_storage_units"], "min_volume": d["propulsion_volume_U"],
+             "min_dose": dose_krad}[cfg.objective]
     return {"name": cfg.objective, "value": value, "unit": UNITS[cfg.objective]}
 
 
 def _sizing_result(scn, cat, cfg, d, flown: StudyResult, solver: dict, strategy: str, t0: float,
                    budgets: dict, extra: dict | None = None) -> StudyResult:
     """The sizing document of a design flown by its Earth-escape study."""
-    summary = {"objective": _objective(cfg, d, flown.summary["escape_days"]),
+    summary = {"objective": _objective(cfg, d, flown.summary["escape_days"], flown.summary.get("dose_krad")),
                **{k: v for k, v in flown.summary.items() if not k.startswith("objective")},
                "n_storage_units": d["n_storage_units"], "propulsion_volume_U": d["propulsion_volume_U"]}
     design = {"form_factor": d["form_factor"], "storage": d["storage"], "n_storage_units": d["n_storage_units"],
@@ -313,9 +322,13 @@ def constant_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=
     from sizing.studies.escape import solve_spiral
 
     t0 = time.perf_counter()
+    if cfg.objective not in vs.OBJECTIVES:
+        return StudyResult(scn.name, "sizing", "error", {"strategy": "constant"},
+                           message=f"{cfg.objective} has no constant-thrust MINLP (the perigee branch answers it)")
     res, d, m = solve_sizing_minlp(cfg, scn.name, scn.solver.time_limit_s)
-    solver = {"strategy": "MindtPy OA (HiGHS masters + IPOPT subproblems)", "iterations": res.iterations,
-              "wall_s": res.wall_s, "log": res.log_path, "binaries": sum(1 for v in m.component_data_objects(pyo.Var)
+    # every OA iteration solves one MILP master (HiGHS) and one NLP subproblem (IPOPT)
+    solver = {"strategy": "MindtPy OA (HiGHS masters + IPOPT subproblems)", "oa_iterations": res.iterations,
+              "milp_solves": res.iterations, "nlp_solves": res.iterations, "wall_s": res.wall_s, "log": res.log_path, "binaries": sum(1 for v in m.component_data_objects(pyo.Var)
                                                                      if v.is_binary() and not v.fixed),
               "combinations": len(m.sizing.combos),
               "convex_domain_days_min": min((c.t_convex for c in m.sizing.combos), default=np.inf) / K.DAY}
@@ -383,15 +396,15 @@ def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=l
     """Perigee thrusting: the candidates of :func:`perigee_candidates`, each solved by the
     Earth-escape perigee NLP (power and duration of every burn); the best by the objective.
 
-    Only ``min_time`` follows from the most-units rule; the other objectives need the
+    Only :data:`PERIGEE_OBJECTIVES` follow from the most-units rule; the others need the
     smallest feasible count per candidate and are answered by the constant branch."""
     from formulations.core.orbits import perigee_velocity
     from sizing.studies.escape import ellipse_eclipse, solve_perigee
 
     t0 = time.perf_counter()
-    if cfg.objective != "min_time":
+    if cfg.objective not in PERIGEE_OBJECTIVES:
         return StudyResult(scn.name, "sizing", "error", {"strategy": "perigee"},
-                           message=f"the perigee branch answers min_time only, not {cfg.objective}")
+                           message=f"the perigee branch answers {' and '.join(PERIGEE_OBJECTIVES)}, not {cfg.objective}")
     r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
     rf = scn.orbit.target_radius_km * 1e3
     cfg_p = dataclasses.replace(cfg, dv=float(perigee_velocity(r0, rf) - circular_velocity(r0)))
@@ -409,14 +422,15 @@ def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=l
     for d in cands:
         s = design_scenario(scn, d)
         s = dataclasses.replace(s, strategy=dataclasses.replace(s.strategy, kind="perigee"),
-                                objective=dataclasses.replace(s.objective, kind="min_time"))
+                                objective=dataclasses.replace(s.objective, kind=cfg.objective))
         r = solve_perigee(s, cat)
         progress(f"  perigee {d['n_storage_units']} x {d['storage']}, {d['propellant']}, {d['form_factor']}: "
                  f"{r.status}, {r.summary.get('escape_days', float('nan')):.1f} d")
         runs.append((d, r))
     table = [{**{k: d[k] for k in ("form_factor", "storage", "n_storage_units", "propellant")},
               "status": r.status, "escape_days": r.summary.get("escape_days"),
-              "propellant_kg": r.summary.get("propellant_kg"), "message": r.message} for d, r in runs]
+              "propellant_kg": r.summary.get("propellant_kg"), "dose_krad": r.summary.get("dose_krad"),
+              "message": r.message} for d, r in runs]
     solver = {"strategy": "perigee candidates (most units per storage and propellant) x perigee NLP",
               "candidates": table, "final_orbit_eclipse_energy_J": e_need}
     ok = [(d, r) for d, r in runs if r.status == "optimal"]
@@ -425,5 +439,6 @@ def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=l
                            message="perigee thrusting: " + "; ".join(
                                f"{t['n_storage_units']} x {t['storage']} {t['propellant']}: {t['message']}" for t in table),
                            wall_s=time.perf_counter() - t0)
-    d, r = min(ok, key=lambda dr: dr[1].summary["escape_days"])
+    key = "dose_krad" if cfg.objective == "min_dose" else "escape_days"
+    d, r = min(ok, key=lambda dr: dr[1].summary[key])
     return _sizing_result(scn, cat, cfg_p, d, r, solver, "perigee", t0, r.sections["budgets"])
