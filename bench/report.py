@@ -11,7 +11,6 @@ import json
 import re
 import resource
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path

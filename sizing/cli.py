@@ -213,7 +213,7 @@ def parser() -> argparse.ArgumentParser:
     sp.set_defaults(fn=cmd_solve)
 
     sp = sub.add_parser("sweep", help="run a sensitivity sweep (a TOML of axes over a base scenario)")
-    sp.add_argument("spec", help="sweep file, e.g. data/sweeps/spiral-power-beta.toml")
+    sp.add_argument("spec", help="sweep file, e.g. data/sweeps/spiral-power-mass.toml")
     sp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed cluster")
     sp.add_argument("--workers", type=int, default=2, help="local processes (default 2; 1 = serial)")
     sp.add_argument("--out", default="reports", metavar="DIR", help="report folder (default: reports)")

@@ -2,7 +2,7 @@
 
 A sweep file (TOML, ``data/sweeps/*.toml``)::
 
-    description = "Constant-thrust escape time against thrust power and beta"
+    description = "Constant-thrust escape time against thrust power and initial mass"
     base = "escape-spiral-10w"                 # a scenario of the catalog folder
     metrics = ["escape_days", "propellant_kg"] # summary keys to tabulate (optional)
 
@@ -11,8 +11,8 @@ A sweep file (TOML, ``data/sweeps/*.toml``)::
     values = [5, 10, 15, 20, 25]
 
     [[axis]]
-    key = "orbit.beta_deg"
-    values = [0, 45, 90]
+    key = "vehicle.m0_kg"
+    values = [4.0, 5.0, 6.0]
 
 The points are the Cartesian product of the axes. Each override is validated like the
 scenario key it replaces (type, range, catalog reference); a bad one is an input error

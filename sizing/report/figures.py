@@ -397,34 +397,42 @@ def pareto_fronts(fronts: dict[str, list[dict]]):
     return fig
 
 
+SWEEP_LABELS = {"escape_days": "escape time (days)", "propellant_kg": "propellant (kg)", "orbits": "orbits",
+                "dose_krad": "dose (krad)", "mf_kg": "final mass (kg)"}
+
+
 def sweep(doc: dict):
-    """A sweep's metrics against its first axis, one line per value of the other axes;
-    failed points are left out (they are in the table with their reason)."""
+    """A sweep's metrics against its first axis, one line per value of the other axes that
+    vary; hollow markers: the design breaks a constraint (status infeasible), error points
+    are left out (they are in the table with their reason)."""
     axes = doc["axes"]
     metrics = [m for m in doc["metrics"] if any(isinstance(r.get(m), (int, float)) for r in doc["rows"])][:3]
     x_key = axes[0]["key"]
     xs = list(axes[0]["values"])
-    numeric = all(isinstance(v, (int, float)) for v in xs)
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in xs)
+    varying = [a["key"] for a in axes[1:] if len(a["values"]) > 1]
     fig, ax_list = plt.subplots(1, max(len(metrics), 1), figsize=(4.6 * max(len(metrics), 1), 3.8), squeeze=False)
     groups: dict = {}
     for r in doc["rows"]:
-        groups.setdefault(tuple((a["key"], str(r[a["key"]])) for a in axes[1:]), []).append(r)
+        groups.setdefault(tuple((k, str(r[k])) for k in varying), []).append(r)
     for ax, m in zip(ax_list[0], metrics):
-        for label, rows in groups.items():
-            pts = [(r[x_key], r[m]) for r in rows if r["status"] in ("optimal", "feasible")
-                   and isinstance(r.get(m), (int, float))]
+        for i, (label, rows) in enumerate(groups.items()):
+            pts = [r for r in rows if r["status"] != "error" and isinstance(r.get(m), (int, float))]
             if not pts:
                 continue
-            x = [p[0] if numeric else xs.index(p[0]) for p in pts]
-            ax.plot(x, [p[1] for p in pts], "o-", ms=4,
-                    label=", ".join(f"{k.split('.')[-1]}={v}" for k, v in label) or None)
+            x = [r[x_key] if numeric else xs.index(r[x_key]) for r in pts]
+            color = f"C{i}"
+            ax.plot(x, [r[m] for r in pts], "-", color=color,
+                    label=", ".join(f"{k.split('.')[-1]} = {v}" for k, v in label) or None)
+            for xi, r in zip(x, pts):
+                ax.plot(xi, r[m], "o", ms=5, color=color, mfc=color if r["status"] == "optimal" else "white")
         if not numeric:
             ax.set_xticks(range(len(xs)), [str(v) for v in xs])
         ax.set_xlabel(x_key)
-        ax.set_ylabel(m.replace("_", " ").replace(" days", " (days)").replace(" kg", " (kg)"))
+        ax.set_ylabel(SWEEP_LABELS.get(m, m))
         ax.grid(alpha=0.3)
         if len(groups) > 1:
             ax.legend(fontsize=7)
-    fig.suptitle(f"Sweep {doc['name']}: {doc['description']}"[:110], fontsize=9)
+    fig.suptitle(f"Sweep {doc['name']} (hollow: infeasible design)", fontsize=9)
     fig.tight_layout()
     return fig
