@@ -1,10 +1,11 @@
-"""Analysis: can the DOP853 re-integration of issue 5 ever land in the 3950-4050 km band?
+"""Analysis: can the DOP853 re-integration of issue 5 land in the 3950-4050 km band?
 
-Solves ``lunar-transfer-3kg`` (default mesh), measures the Hermite-Simpson truncation
-error of every segment and how much an error at a node grows by the arrival (largest
-singular value of the state-to-arrival sensitivity at a few nodes), and prints the
-predicted arrival error sum_k sigma(k) e_k (sigma interpolated between sampled nodes in
-log space) against the band's half-width, and the per-node accuracy the band would need.
+Solves ``lunar-transfer-3kg`` (default mesh), then along the collocated trajectory takes
+every segment's truncation error and state-transition matrix
+(:func:`formulations.lunar_transfer.error_budget`): the first-order prediction of the
+re-integration's arrival error, how strongly each point of the transfer amplifies an
+error (sigma_max of the transition to the arrival), and the segment accuracy the band
+would need. Compares the prediction with the actual re-integration.
 
 Run: ``.venv/bin/python bench/lunar_sensitivity.py`` (about 10 minutes).
 """
@@ -33,27 +34,33 @@ def main() -> dict:
     (scn,) = load_scenarios(ROOT / "data", cat, ["lunar-transfer-3kg"])
     t0 = time.perf_counter()
     res = lunar.solve(scn, cat, progress=print)
-    print(f"solve: {res.status} in {time.perf_counter() - t0:.0f} s; {res.summary.get('mf_m0')}")
+    print(f"solve: {res.status} in {time.perf_counter() - t0:.0f} s; m_f/m_0 {res.summary.get('mf_m0')}")
     sol, cfg = res.artifacts["solution"], res.artifacts["config"]
-    e = lt.segment_errors(sol, cfg)
+    t1 = time.perf_counter()
+    b = lt.error_budget(sol, cfg)
     n = cfg.n_segments
-    nodes = sorted({int(k) for k in np.linspace(0, n - 1, 9)})
-    sens = lt.arrival_sensitivity(sol, cfg, nodes)
-    for s in sens:
-        print(f"  node {s['node']:5d} (day {s['t_days']:6.1f}): sigma_max {s['sigma_max']:.3e}")
-    sig = np.exp(np.interp(np.arange(n), [s["node"] for s in sens], np.log([s["sigma_max"] for s in sens])))
-    predicted_du = float(np.sum(sig * e))
+    days = np.asarray(sol["t"][0:2 * n:2]) * P.TU / 86400
+    for j in np.linspace(0, n - 1, 9).astype(int):
+        print(f"  segment {j:4d} (day {days[j]:6.1f}): error {b['segment_error'][j]:.2e}, "
+              f"amplification to arrival {b['sigma_max'][j]:.3e}")
     band_du = cfg.band_m / P.DU
-    need = band_du / float(np.sum(sig))
-    out = {"segments": n, "segment_error_max": float(e.max()), "segment_error_median": float(np.median(e)),
-           "sensitivity": sens, "predicted_arrival_error_DU": predicted_du,
-           "predicted_arrival_error_km": predicted_du * P.DU / 1e3, "band_half_width_km": cfg.band_m / 1e3,
-           "segment_error_needed": need, "reintegration": res.summary.get("reintegrated_r_final_km"),
-           "mf_m0": res.summary.get("mf_m0")}
-    print(f"predicted arrival error {out['predicted_arrival_error_km']:.3g} km (band +/- {cfg.band_m / 1e3:g} km); "
-          f"segment errors max {e.max():.2e}, median {np.median(e):.2e} DU/TU; the band needs every segment "
-          f"below about {need:.1e}")
-    (ROOT / "bench" / "lunar-sensitivity.json").write_text(json.dumps(out, indent=1))
+    need = band_du / float(np.sum(b["sigma_max"]))
+    out = {"segments": n, "analysis_s": time.perf_counter() - t1,
+           "segment_error_max": float(b["segment_error"].max()),
+           "segment_error_median": float(np.median(b["segment_error"])),
+           "amplification_from_departure": b["sigma_from_start"],
+           "amplification_max": float(b["sigma_max"].max()),
+           "predicted_arrival_error_km": b["arrival_position_error_DU"] * P.DU / 1e3,
+           "predicted_bound_km": b["position_bound_DU"] * P.DU / 1e3,
+           "band_half_width_km": cfg.band_m / 1e3, "segment_error_needed": need,
+           "reintegration": {k: v for k, v in res.summary.items() if k.startswith("reintegrated")},
+           "mf_m0": res.summary.get("mf_m0"), "transfer_days": res.summary.get("transfer_days")}
+    print(f"amplification departure -> arrival {b['sigma_from_start']:.3e} (largest along the way "
+          f"{out['amplification_max']:.3e}); predicted arrival error {out['predicted_arrival_error_km']:.4g} km "
+          f"(bound {out['predicted_bound_km']:.4g} km) against the +/- {cfg.band_m / 1e3:g} km band; "
+          f"the band needs segment errors below about {need:.1e} DU (now max {out['segment_error_max']:.1e}, "
+          f"median {out['segment_error_median']:.1e}); re-integration: {out['reintegration']}")
+    (ROOT / "bench" / "lunar-sensitivity.json").write_text(json.dumps(out, indent=1, default=float))
     return out
 
 

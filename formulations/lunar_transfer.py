@@ -264,6 +264,23 @@ def _controlled_rhs(sol: dict[str, np.ndarray], cfg: TransferConfig):
     return f
 
 
+def _segment_end(f, sol, cfg: TransferConfig, j: int, rtol: float, dz=None) -> np.ndarray:
+    """(x, y, vx, vy) at the end of segment j, propagated by DOP853 from its first node
+    (plus ``dz`` on (x, y, vx, vy)) with the segment's controls."""
+    from scipy.integrate import solve_ivp
+
+    h = float(sol["S"]) / cfg.n_segments
+    k = 2 * j
+    z = np.array([sol["t"][k], sol["x"][k], sol["y"][k], sol["vx"][k], sol["vy"][k], sol["mr"][k] * cfg.m0_kg])
+    if dz is not None:
+        z[1:5] += dz
+    return solve_ivp(f, (j * h, (j + 1) * h), z, method="DOP853", rtol=rtol, atol=rtol * 1e-2).y[1:5, -1]
+
+
+def _node(sol, j: int) -> np.ndarray:
+    return np.array([sol[name][2 * j] for name in ("x", "y", "vx", "vy")])
+
+
 def segment_errors(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1e-11) -> np.ndarray:
     """Truncation error of every segment: DOP853 restarted from each node with the segment's
     controls, against the next node. Largest position (DU) or velocity (DU/TU) difference.
@@ -271,19 +288,45 @@ def segment_errors(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float 
     Small everywhere means the collocation solution is a trajectory of the dynamics; the
     whole-arc re-integration (:func:`reintegrate`) then also tests how the errors grow.
     """
-    from scipy.integrate import solve_ivp
+    f = _controlled_rhs(sol, cfg)
+    return np.array([np.max(np.abs(_segment_end(f, sol, cfg, j, rtol) - _node(sol, j + 1)))
+                     for j in range(cfg.n_segments)])
 
+
+def error_budget(sol: dict[str, np.ndarray], cfg: TransferConfig, eps: float = 1e-7,
+                 rtol: float = 1e-11) -> dict:
+    """What the re-integration's arrival error is made of, to first order.
+
+    Along the collocated trajectory, each segment j has a truncation error e_j (DOP853
+    from node j against node j+1) and a state-transition matrix Phi_j (central differences
+    of DOP853 over that segment, controls held). An error at the end of segment j reaches
+    the arrival multiplied by M_j = Phi_{n-1} ... Phi_{j+1}, so the re-integration's arrival
+    error is about sum_j M_j e_j. Returns that sum (x, y, vx, vy in DU, DU/TU), the bound
+    sum_j |M_j e_j|, and sigma_max(M_j) along the way (how strongly each point amplifies).
+    """
     f = _controlled_rhs(sol, cfg)
     n = cfg.n_segments
-    h = float(sol["S"]) / n
-    out = np.empty(n)
+    e = np.zeros((n, 4))
+    phi = np.zeros((n, 4, 4))
     for j in range(n):
-        k = 2 * j
-        z = np.array([sol["t"][k], sol["x"][k], sol["y"][k], sol["vx"][k], sol["vy"][k], sol["mr"][k] * cfg.m0_kg])
-        end = solve_ivp(f, (j * h, (j + 1) * h), z, method="DOP853", rtol=rtol, atol=rtol * 1e-2).y[1:5, -1]
-        ref = np.array([sol[name][k + 2] for name in ("x", "y", "vx", "vy")])
-        out[j] = np.max(np.abs(end - ref))
-    return out
+        e[j] = _segment_end(f, sol, cfg, j, rtol) - _node(sol, j + 1)
+        for i in range(4):
+            dz = np.zeros(4)
+            dz[i] = eps
+            phi[j][:, i] = (_segment_end(f, sol, cfg, j, rtol, dz) - _segment_end(f, sol, cfg, j, rtol, -dz)) / (2 * eps)
+    M = np.eye(4)
+    total = np.zeros(4)
+    bound = 0.0
+    sigma = np.zeros(n)
+    for j in range(n - 1, -1, -1):
+        contrib = M @ e[j]
+        total += contrib
+        bound += float(np.linalg.norm(contrib[:2]))
+        sigma[j] = float(np.linalg.svd(M, compute_uv=False)[0])
+        M = M @ phi[j]
+    return {"arrival_error": total, "arrival_position_error_DU": float(np.linalg.norm(total[:2])),
+            "position_bound_DU": bound, "sigma_max": sigma, "segment_error": np.max(np.abs(e), axis=1),
+            "sigma_from_start": float(np.linalg.svd(M, compute_uv=False)[0])}
 
 
 def reintegrate(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1e-12) -> dict[str, float]:
@@ -312,35 +355,3 @@ def reintegrate(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1
             "tf_days": z[0] * P.TU / 86400, "r_final_col_m": r_col, "v_residual_col_ms": dv_col,
             "mf_m0_col": float(sol["mr"][-1]), "tf_days_col": float(sol["t"][-1] * P.TU / 86400)}
 
-
-def arrival_sensitivity(sol: dict[str, np.ndarray], cfg: TransferConfig, nodes, eps: float = 1e-8,
-                        rtol: float = 1e-12) -> list[dict]:
-    """How much an error in the state at a node grows by the arrival, with the controls held.
-
-    For each node index in ``nodes``: the 4x4 matrix d(x, y, vx, vy)_final / d(x, y, vx, vy)_node
-    by central differences of DOP853 propagations (same dynamics and clock as
-    :func:`reintegrate`), and its largest singular value (DU per DU, mixed units as in the
-    model). A state error e at that node moves the arrival by about sigma_max * |e|; the
-    Hermite-Simpson truncation error of each segment (:func:`segment_errors`) is such an e.
-    """
-    from scipy.integrate import solve_ivp
-
-    f = _controlled_rhs(sol, cfg)
-    n = cfg.n_segments
-    h = float(sol["S"]) / n
-
-    def propagate(k, z):
-        for j in range(k, n):
-            z = solve_ivp(f, (j * h, (j + 1) * h), z, method="DOP853", rtol=rtol, atol=rtol * 1e-2).y[:, -1]
-        return z[1:5]
-    out = []
-    for k in nodes:
-        z0 = np.array([sol["t"][k], sol["x"][k], sol["y"][k], sol["vx"][k], sol["vy"][k], sol["mr"][k] * cfg.m0_kg])
-        J = np.zeros((4, 4))
-        for i in range(4):
-            dz = np.zeros(6)
-            dz[1 + i] = eps
-            J[:, i] = (propagate(k, z0 + dz) - propagate(k, z0 - dz)) / (2 * eps)
-        out.append({"node": int(k), "t_days": float(sol["t"][k] * P.TU / 86400),
-                    "sigma_max": float(np.linalg.svd(J, compute_uv=False)[0])})
-    return out

@@ -159,6 +159,36 @@ def test_segment_errors_measure_the_distance_from_the_dynamics():
     assert err[10] > 1e-5 and np.delete(err, [9, 10]).max() < 1e-9
 
 
+@pytest.mark.solver
+def test_error_budget_predicts_the_arrival_error_to_first_order():
+    """A node moved by delta makes two segment errors (-delta, then about Phi delta) whose
+    effects cancel at the arrival: the re-integration from the start does not see that node.
+    Moving the *first* node instead shifts the whole arc: the budget predicts the arrival
+    shift Phi(t_f, t_0) delta, which a DOP853 propagation of the shifted start confirms."""
+    from scipy.integrate import solve_ivp
+
+    from formulations import lunar_transfer as LT
+
+    _, block, cfg, _ = _defects_on_a_coast(40)
+    sol = LT.solution(block)
+    base = LT.error_budget(sol, cfg)
+    assert base["arrival_position_error_DU"] < 1e-9 and base["sigma_from_start"] > 1
+    mid = {**sol, "vx": sol["vx"].copy()}
+    mid["vx"][2 * 10] += 1e-6
+    b = LT.error_budget(mid, cfg)
+    assert b["segment_error"][9] == pytest.approx(1e-6, rel=1e-3)
+    assert b["arrival_position_error_DU"] < 1e-3 * b["position_bound_DU"]
+    # the first segment starts at node 0: an error there is the departure state's own
+    start = {**sol, "vy": sol["vy"].copy()}
+    start["vy"][0] += 1e-6
+    f = LT._controlled_rhs(start, cfg)
+    z0 = np.array([start[k][0] for k in ("t", "x", "y", "vx", "vy")] + [start["mr"][0] * cfg.m0_kg])
+    end = solve_ivp(f, (0, float(start["S"])), z0, method="DOP853", rtol=1e-12, atol=1e-14).y[1:3, -1]
+    moved = np.linalg.norm(end - [sol["x"][-1], sol["y"][-1]])
+    predicted = LT.error_budget(start, cfg)["arrival_position_error_DU"]
+    assert predicted == pytest.approx(moved, rel=1e-2) and moved > 1e-6
+
+
 @pytest.mark.unit
 def test_bad_scan_window_is_an_input_error(catalog):
     import dataclasses
