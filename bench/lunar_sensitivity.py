@@ -24,8 +24,6 @@ sys.path.insert(0, str(ROOT))
 
 
 def main() -> dict:
-    from formulations import lunar_transfer as lt
-    from formulations.core import pbrfbp as P
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
     from sizing.studies import lunar
@@ -36,8 +34,25 @@ def main() -> dict:
     res = lunar.solve(scn, cat, progress=print)
     print(f"solve: {res.status} in {time.perf_counter() - t0:.0f} s; m_f/m_0 {res.summary.get('mf_m0')}")
     sol, cfg = res.artifacts["solution"], res.artifacts["config"]
+    np.savez(ROOT / "bench" / "lunar-solution.npz", **{k: np.asarray(v) for k, v in sol.items()})
+    return analyse(sol, cfg, res.summary)
+
+
+def analyse(sol, cfg, summary: dict) -> dict:
+    from formulations import lunar_transfer as lt
+    from formulations.core import pbrfbp as P
+
+    out = {}
+    for steering in lt.STEERING:
+        print(f"steering {steering}:")
+        out[steering] = _one(lt, P, sol, cfg, summary, steering)
+    (ROOT / "bench" / "lunar-sensitivity.json").write_text(json.dumps(out, indent=1, default=float))
+    return out
+
+
+def _one(lt, P, sol, cfg, summary, steering):
     t1 = time.perf_counter()
-    b = lt.error_budget(sol, cfg)
+    b = lt.error_budget(sol, cfg, steering=steering)
     n = cfg.n_segments
     days = np.asarray(sol["t"][0:2 * n:2]) * P.TU / 86400
     for j in np.linspace(0, n - 1, 9).astype(int):
@@ -53,14 +68,13 @@ def main() -> dict:
            "predicted_arrival_error_km": b["arrival_position_error_DU"] * P.DU / 1e3,
            "predicted_bound_km": b["position_bound_DU"] * P.DU / 1e3,
            "band_half_width_km": cfg.band_m / 1e3, "segment_error_needed": need,
-           "reintegration": {k: v for k, v in res.summary.items() if k.startswith("reintegrated")},
-           "mf_m0": res.summary.get("mf_m0"), "transfer_days": res.summary.get("transfer_days")}
+           "reintegration": lt.reintegrate(sol, cfg, steering=steering),
+           "mf_m0": summary.get("mf_m0"), "transfer_days": summary.get("transfer_days")}
     print(f"amplification departure -> arrival {b['sigma_from_start']:.3e} (largest along the way "
           f"{out['amplification_max']:.3e}); predicted arrival error {out['predicted_arrival_error_km']:.4g} km "
           f"(bound {out['predicted_bound_km']:.4g} km) against the +/- {cfg.band_m / 1e3:g} km band; "
           f"the band needs segment errors below about {need:.1e} DU (now max {out['segment_error_max']:.1e}, "
           f"median {out['segment_error_median']:.1e}); re-integration: {out['reintegration']}")
-    (ROOT / "bench" / "lunar-sensitivity.json").write_text(json.dumps(out, indent=1, default=float))
     return out
 
 

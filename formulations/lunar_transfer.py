@@ -234,31 +234,39 @@ def solution(b: pyo.Block) -> dict[str, np.ndarray]:
     return out
 
 
-def control_interpolant(sol: dict[str, np.ndarray]):
+STEERING = ("theta", "psi")
+"""How the optimized thrust direction is held when the controls are re-integrated: ``theta``
+fixed in the synodic frame (as the NLP has it), or ``psi``, the same thrust expressed as
+its angle to the synodic velocity at the nodes, so that it turns with the velocity."""
+
+
+def control_interpolant(sol: dict[str, np.ndarray], steering: str = "theta"):
     """Throttle and angle as functions of s: the quadratic through node, midpoint, node of
-    each segment (the control representation Hermite-Simpson assumes)."""
+    each segment (the control representation Hermite-Simpson assumes). The angle is theta
+    or, with ``steering="psi"``, the thrust-to-velocity angle (unwrapped)."""
     n = (sol["pi"].size - 1) // 2
     h = float(sol["S"]) / n
+    angle = sol["th"] if steering == "theta" else np.unwrap(sol["th"] - np.arctan2(sol["vy"], sol["vx"]))
 
     def u(s: float) -> tuple[float, float]:
         j = min(max(int(s // h), 0), n - 1)
         tau = s / h - j                      # 0 .. 1 across the segment
         l0, l1, l2 = 2 * (tau - 0.5) * (tau - 1), -4 * tau * (tau - 1), 2 * tau * (tau - 0.5)
-        out = []
-        for name in ("pi", "th"):
-            a = sol[name]
-            out.append(l0 * a[2 * j] + l1 * a[2 * j + 1] + l2 * a[2 * j + 2])
+        out = [l0 * a[2 * j] + l1 * a[2 * j + 1] + l2 * a[2 * j + 2] for a in (sol["pi"], angle)]
         return min(max(out[0], 0.0), 1.0), out[1]
     return u
 
 
-def _controlled_rhs(sol: dict[str, np.ndarray], cfg: TransferConfig):
+def _controlled_rhs(sol: dict[str, np.ndarray], cfg: TransferConfig, steering: str = "theta"):
     """d/ds of ``(t, x, y, vx, vy, m)`` (m in kg) under the solution's interpolated controls."""
-    u = control_interpolant(sol)
+    if steering not in STEERING:
+        raise ValueError(f"steering {steering!r} not in {STEERING}")
+    u = control_interpolant(sol, steering)
     phi0 = float(sol["phi0"])
 
     def f(s, z):
-        pi, th = u(s)
+        pi, a = u(s)
+        th = a if steering == "theta" else a + np.arctan2(z[4], z[3])
         w = P.sundman_rate(z[1], z[2], cfg.c0)
         return np.concatenate([[w], w * P.rhs(z[0], z[1:], phi0, pi, th, cfg.tmax_N, cfg.isp_s)])
     return f
@@ -294,7 +302,7 @@ def segment_errors(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float 
 
 
 def error_budget(sol: dict[str, np.ndarray], cfg: TransferConfig, eps: float = 1e-7,
-                 rtol: float = 1e-11) -> dict:
+                 rtol: float = 1e-11, steering: str = "theta") -> dict:
     """What the re-integration's arrival error is made of, to first order.
 
     Along the collocated trajectory, each segment j has a truncation error e_j (DOP853
@@ -303,8 +311,9 @@ def error_budget(sol: dict[str, np.ndarray], cfg: TransferConfig, eps: float = 1
     the arrival multiplied by M_j = Phi_{n-1} ... Phi_{j+1}, so the re-integration's arrival
     error is about sum_j M_j e_j. Returns that sum (x, y, vx, vy in DU, DU/TU), the bound
     sum_j |M_j e_j|, and sigma_max(M_j) along the way (how strongly each point amplifies).
+    ``steering``: see :data:`STEERING`.
     """
-    f = _controlled_rhs(sol, cfg)
+    f = _controlled_rhs(sol, cfg, steering)
     n = cfg.n_segments
     e = np.zeros((n, 4))
     phi = np.zeros((n, 4, 4))
@@ -329,7 +338,8 @@ def error_budget(sol: dict[str, np.ndarray], cfg: TransferConfig, eps: float = 1
             "sigma_from_start": float(np.linalg.svd(M, compute_uv=False)[0])}
 
 
-def reintegrate(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1e-12) -> dict[str, float]:
+def reintegrate(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1e-12,
+                steering: str = "theta") -> dict[str, float]:
     """Propagate the optimized controls from the optimized initial state with DOP853.
 
     Same dynamics (Eq. 3 of seed 002) and clock; returns the propagated final radius about
@@ -338,7 +348,7 @@ def reintegrate(sol: dict[str, np.ndarray], cfg: TransferConfig, rtol: float = 1
     """
     from scipy.integrate import solve_ivp
 
-    f = _controlled_rhs(sol, cfg)
+    f = _controlled_rhs(sol, cfg, steering)
     z0 = np.array([sol["t"][0], sol["x"][0], sol["y"][0], sol["vx"][0], sol["vy"][0], sol["mr"][0] * cfg.m0_kg])
 
     # the controls have kinks at the mesh points: integrate segment by segment
