@@ -14,15 +14,9 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
@@ -398,17 +392,11 @@ def load_scenario(path: str | Path, catalog: Catalog | None = None) -> Scenario:
     Raises:
         InputError: listing every violation.
     """
+    from sizing.files import read_toml
+
     path = Path(path)
     spath = str(path)
-    if not path.is_file():
-        raise InputError([InputIssue(spath, None, None, "missing file: expected a scenario (TOML)")])
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"line (\d+)", str(exc))
-        raise InputError([InputIssue(spath, int(m.group(1)) if m else None, None,
-                                     f"invalid TOML: {exc}")]) from None
+    text, data = read_toml(path, "a scenario")
     issues: list[InputIssue] = []
     name = path.stem
     top = {k: v for k, v in data.items() if not isinstance(v, dict)}

@@ -31,12 +31,10 @@ import dataclasses
 import functools
 import itertools
 import json
-import os
 import re
 import shutil
 import tempfile
 import time
-import tomllib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -83,16 +81,11 @@ def load_sweep(path: str | Path, catalog, catalog_dir: str | Path) -> SweepSpec:
     """
     from sizing.scenario import SECTIONS, _check_value, load_scenarios, scenario_paths
 
+    from sizing.files import read_toml
+
     path = Path(path)
     sp = str(path)
-    if not path.is_file():
-        raise InputError([InputIssue(sp, None, None, "missing file: expected a sweep (TOML)")])
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        m = re.search(r"line (\d+)", str(exc))
-        raise InputError([InputIssue(sp, int(m.group(1)) if m else None, None, f"invalid TOML: {exc}")]) from None
+    text, data = read_toml(path, "a sweep")
     issues = []
     for key in data:
         if key not in ("name", "description", "base", "metrics", "axis"):
@@ -239,6 +232,7 @@ def run_sweep(spec: SweepSpec, catalog_dir: str | Path, *, scheduler: str | None
 def write_sweep(result: SweepResult, out_dir: str | Path) -> Path:
     """Write ``<out>/sweeps/<name>/`` (sweep.json, table.csv, figure.png) through a
     temporary folder renamed into place: a failed write leaves the previous one."""
+    from sizing.files import swap_into_place
     from sizing.report import figures
     from sizing.report.document import write_csv
 
@@ -251,13 +245,7 @@ def write_sweep(result: SweepResult, out_dir: str | Path) -> Path:
         write_csv(tmp / "table.csv", result.rows)
         fig = figures.sweep(result.to_json())
         fig.savefig(tmp / "figure.png", dpi=110)
-        old = None
-        if final.exists():
-            old = root / f".old-{result.spec.name}-{os.getpid()}"
-            os.rename(final, old)
-        os.rename(tmp, final)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        swap_into_place(tmp, final)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -523,11 +523,6 @@ def _replace_latest(out_dir: Path, dated: Path) -> Path:
     staging = Path(tempfile.mkdtemp(prefix=".tmp-latest-", dir=out_dir))
     shutil.rmtree(staging)
     shutil.copytree(dated, staging)
-    old = None
-    if latest.exists():
-        old = out_dir / f".old-latest-{os.getpid()}"
-        os.rename(latest, old)
-    os.rename(staging, latest)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-    return latest
+    from sizing.files import swap_into_place
+
+    return swap_into_place(staging, latest)
