@@ -217,11 +217,12 @@ def bill_of_materials(scn: Scenario, cat: Catalog, d: dict) -> list[dict]:
     return rows
 
 
-def pareto(cfg: vs.SizingConfig, against: str, points: int = 6) -> list[dict]:
+def pareto(cfg: vs.SizingConfig, against: str, points: int = 6, fast: dict | None = None) -> list[dict]:
     """Epsilon-constraint front: minimize ``against`` (``min_propellant`` or
     ``min_storage_volume``) with the escape time bounded by each epsilon between the
     fastest design and the time of the ``against`` optimum. One MINLP per point."""
-    fast = solve_sizing_minlp(dataclasses.replace(cfg, objective="min_time"), "pareto-time")[1]
+    if fast is None:   # the min-time design, unless the caller has it already
+        fast = solve_sizing_minlp(dataclasses.replace(cfg, objective="min_time"), "pareto-time")[1]
     slow = solve_sizing_minlp(dataclasses.replace(cfg, objective=against), f"pareto-{against}")[1]
     if fast is None or slow is None:
         return []
@@ -262,7 +263,9 @@ def solve(scn: Scenario, cat: Catalog, progress=lambda s: None, **_) -> StudyRes
     if "constant" in branches:
         for against in scn.objective.pareto:
             progress(f"  Pareto front: escape time vs {against} ...")
-            fronts[against] = pareto(cfg, against)
+            const = branches["constant"]
+            fast = const.artifacts.get("design") if cfg.objective == "min_time" and const.status == "optimal" else None
+            fronts[against] = pareto(cfg, against, fast=fast)
     ok = {s: r for s, r in branches.items() if r.status == "optimal"}
     side = {s: _brief(r) for s, r in branches.items()}
     if not ok:
