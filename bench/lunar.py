@@ -67,5 +67,68 @@ def main(meshes: list[int]) -> list[dict]:
     return rows
 
 
+def _ipopt_split(log_path: str) -> tuple[float, float]:
+    """(IPOPT's own CPU s, CPU s in NLP function evaluations) from an IPOPT log."""
+    import re
+
+    text = Path(log_path).read_text(errors="replace")
+    own = re.search(r"Total CPU secs in IPOPT \(w/o function evaluations\)\s*=\s*([\d.]+)", text)
+    ev = re.search(r"Total CPU secs in NLP function evaluations\s*=\s*([\d.]+)", text)
+    return (float(own.group(1)) if own else float("nan")), (float(ev.group(1)) if ev else float("nan"))
+
+
+def peers(max_iter: int | None = None) -> list[dict]:
+    """Issue 8, comparison 3: the 3 kg transfer's collocation NLP in this suite (Pyomo block,
+    NL file, IPOPT executable) and the same transcription in CasADi with its IPOPT, on the
+    study's default mesh from the same sampled guess, with the same options."""
+    import dataclasses
+    import math
+
+    import lunar_peer
+
+    from formulations import lunar_guess as guess
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    cat = load_catalog(ROOT / "data")
+    (scn,) = load_scenarios(ROOT / "data", cat, ["lunar-transfer-3kg"])
+    cfg = lunar.config(scn, cat)
+    g = lunar.find_guess(scn, cfg)
+    n = max(cfg.n_segments, math.ceil(g["sol"].t[-1] / scn.transfer.max_step))   # the study's mesh rule
+    cfg = dataclasses.replace(cfg, n_segments=n)
+    start = guess.sample(g["sol"], g["law"], cfg.m0_kg, g["arc"].phi0, n)
+    its = max_iter or scn.solver.max_iter
+    t0 = time.perf_counter()
+    m, res, build_s = lunar.solve_collocation(cfg, start, max_iter=its, tol=scn.solver.tol,
+                                              time_limit_s=scn.solver.time_limit_s, name="bench-lunar-peer")
+    ours_s = time.perf_counter() - t0
+    own_cpu, eval_cpu = _ipopt_split(res.log_path)
+    mf = float(m.transfer.mr[n].value)
+    cas = lunar_peer.solve(cfg, start, tol=scn.solver.tol, max_iter=its, options=lunar.IPOPT_OPTIONS)
+    ratio = ours_s / cas["wall_s"]
+    print(f"lunar collocation ({n} segments, 3 kg): suite {res.status} {ours_s:.1f} s (build {build_s:.2f} s, "
+          f"IPOPT own {own_cpu:.1f} s CPU, function evaluations {eval_cpu:.1f} s CPU), {res.iterations} "
+          f"iterations, m_f/m_0 {mf:.6f}")
+    print(f"  CasADi + IPOPT {cas['status']}: {cas['wall_s']:.1f} s (build {cas['build_s']:.2f} s, IPOPT "
+          f"{cas['ipopt_s']:.1f} s, function evaluations {cas['eval_s']:.1f} s), {cas['iterations']} iterations, "
+          f"m_f/m_0 {cas['mf_m0']:.6f}; ratio suite/CasADi {ratio:.2f} (target <= 1.5)")
+    per_ours, per_cas = ours_s / max(res.iterations, 1), cas["wall_s"] / max(cas["iterations"], 1)
+    return [{"name": "lunar collocation vs CasADi", "ours_s": ours_s, "peer": "CasADi + IPOPT",
+             "peer_s": cas["wall_s"], "ratio": ratio, "target": "ours <= 1.5x CasADi",
+             "met": ratio <= 1.5,
+             "note": (f"{n} segments, {cas['n_x']} variables, {cas['n_g']} constraints; ours {res.status} in {res.iterations} "
+                      f"iterations (IPOPT own {own_cpu:.1f} s, evaluations {eval_cpu:.1f} s CPU, build "
+                      f"{build_s:.2f} s), m_f/m_0 {mf:.6f}; CasADi {cas['version']} {cas['status']} in "
+                      f"{cas['iterations']} iterations (IPOPT {cas['ipopt_s']:.1f} s, evaluations "
+                      f"{cas['eval_s']:.1f} s, build {cas['build_s']:.2f} s), m_f/m_0 {cas['mf_m0']:.6f}; per "
+                      f"iteration {per_ours:.3f} s vs {per_cas:.3f} s")}]
+
+
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [300, 600])
+    if "--peers" in sys.argv:
+        rest = [a for a in sys.argv[1:] if a != "--peers"]
+        out = peers(int(rest[0]) if rest else None)
+        (ROOT / "bench" / "lunar-peers.json").write_text(json.dumps(out, indent=1))
+    else:
+        main([int(a) for a in sys.argv[1:]] or [300, 600])

@@ -1,6 +1,8 @@
 """Benchmark: the default report (`sizing report`) in a fresh process: wall time per study
 and in total (issue 7 target: at most 10 minutes on this 2-core machine) and the peak
-resident memory of the run, solver processes included (issue 8).
+resident memory of the run, solver processes included (issue 8), with the peak of the
+report process itself per study (sampled every 0.2 s while that study runs), so that the
+study that sets the peak is named.
 
 Run: ``.venv/bin/python bench/report.py`` (or ``make bench``).
 """
@@ -19,12 +21,49 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGET_S = 600.0
 
 
+def _run_sampled(cmd: list[str]) -> tuple[int, str, dict[str, float]]:
+    """Run ``cmd``; return (exit code, stderr, peak RSS in MB of the process and its children
+    at one instant, per study named by the ``[k/n] NAME (`` progress lines)."""
+    import threading
+
+    import psutil
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    lines: list[str] = []
+    current = ["(start-up)"]
+
+    def read():
+        for line in proc.stderr:
+            lines.append(line)
+            m = re.match(r"^\[\d+/\d+\] (\S+) \(", line)
+            if m:
+                current[0] = m.group(1)
+            elif line.startswith("battery-size trade (Fig. 13)"):
+                current[0] = "battery-size trade"
+            elif line.startswith("reconciling baselines"):
+                current[0] = "(baselines, tables, figures, writing)"
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    peaks: dict[str, float] = {}
+    ps = psutil.Process(proc.pid)
+    while proc.poll() is None:
+        try:
+            rss = ps.memory_info().rss + sum(c.memory_info().rss for c in ps.children(recursive=True))
+        except psutil.Error:
+            rss = 0
+        peaks[current[0]] = max(peaks.get(current[0], 0.0), rss / 2**20)
+        time.sleep(0.2)
+    reader.join(10)
+    return proc.returncode, "".join(lines), peaks
+
+
 def main() -> list[dict]:
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        proc = subprocess.run([str(ROOT / ".venv" / "bin" / "sizing"), "report", "--out", out,
-                               "--catalog", str(ROOT / "data")], capture_output=True, text=True, cwd=ROOT)
+        code, stderr, peaks = _run_sampled([str(ROOT / ".venv" / "bin" / "sizing"), "report", "--out", out,
+                                            "--catalog", str(ROOT / "data")])
         wall = time.perf_counter() - t0
+    proc = subprocess.CompletedProcess([], code, "", stderr)
     # ru_maxrss of the children: the largest peak of any process waited for (the report and,
     # through it, every IPOPT run), in KiB on Linux
     peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
@@ -35,13 +74,19 @@ def main() -> list[dict]:
         print(f"  {name:34s} {status:10s} {float(secs):7.1f} s")
     for name, n, secs in other:
         print(f"  {name:34s} {n} solves  {float(secs):7.1f} s")
+    heaviest = sorted(peaks.items(), key=lambda kv: -kv[1])[:4]
+    print("  sampled peak RSS (report process and its solvers) while each study ran:")
+    for name, mb in heaviest:
+        print(f"    {name:32s} {mb:7.0f} MB")
     slowest = sorted(studies, key=lambda s: -float(s[2]))[:3]
     note = "slowest: " + ", ".join(f"{n} {float(s):.0f} s" for n, _, s in slowest)
     return [{"name": "default report wall time", "ours_s": wall, "peer": None, "peer_s": None, "ratio": None,
              "target": f"<= {TARGET_S:.0f} s", "met": proc.returncode == 0 and wall <= TARGET_S, "note": note},
             {"name": "default report peak RSS (MB)", "ours_s": None, "peer": None, "peer_s": None,
              "ratio": None, "target": "reported", "met": proc.returncode == 0,
-             "note": f"{peak_mb:.0f} MB, largest of the report process and its solver subprocesses"}]
+             "note": (f"{peak_mb:.0f} MB, largest of the report process and its solver subprocesses; "
+                      "sampled peak while each study ran: "
+                      + ", ".join(f"{n} {mb:.0f} MB" for n, mb in heaviest))}]
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ sys.path.insert(0, str(ROOT))
 
 
 def main() -> list[dict]:
+    import lunar
     import minlp
     import perigee
     import report
@@ -26,6 +27,7 @@ def main() -> list[dict]:
     rows += perigee.peers()
     rows.append(minlp.main())
     rows += sweeps.main()
+    rows += lunar.peers()
     rows += report.main()
     (ROOT / "bench" / "results.json").write_text(json.dumps(rows, indent=1))
     print()

@@ -418,15 +418,24 @@ def design_of(c: Combination, f: FormFactorOption, t: float, cfg: SizingConfig) 
     st = next(s for s in cfg.storages if s.name == c.storage)
     cycles = t / cfg.period0_s
     e_eol = cfg.bus_battery_J * fade(cycles, cfg.bus_fade) + c.n * st.unit_energy_J * st.max_dod * fade(cycles, st.fade)
-    return {"form_factor": f.name, "storage": c.storage, "n_storage_units": c.n, "propellant": c.propellant,
-            "thruster": c.thruster,
-            "power_W": p, "propellant_kg": c.m_p, "escape_days": t / 86400, "cycles": cycles,
-            "mass_kg": c.mass, "mass_limit_kg": f.mass_kg, "volume_U": c.volume, "volume_limit_U": f.volume_U,
-            "propulsion_volume_U": c.propulsion_volume, "dry_mass_kg": c.m_dry,
-            "storage_eol_J": e_eol, "eclipse_load_J": (p + cfg.p_bus) * cfg.t_e0_s,
-            "storage_volume_U": c.storage_volume,
-            "objective": {"min_time": t / YEAR, "min_propellant": c.m_p, "min_cells": c.n,
-                          "min_volume": c.propulsion_volume, "min_storage_volume": c.storage_volume}[cfg.objective]}
+    d = {"form_factor": f.name, "storage": c.storage, "n_storage_units": c.n, "propellant": c.propellant,
+         "thruster": c.thruster,
+         "power_W": p, "propellant_kg": c.m_p, "escape_days": t / 86400, "cycles": cycles,
+         "mass_kg": c.mass, "mass_limit_kg": f.mass_kg, "volume_U": c.volume, "volume_limit_U": f.volume_U,
+         "propulsion_volume_U": c.propulsion_volume, "dry_mass_kg": c.m_dry,
+         "storage_eol_J": e_eol, "eclipse_load_J": (p + cfg.p_bus) * cfg.t_e0_s,
+         "storage_volume_U": c.storage_volume}
+    d["objective"] = objective_value(cfg.objective, d)
+    return d
+
+
+def objective_value(objective: str, d: dict, dose_krad: float | None = None) -> float | None:
+    """The value ``objective`` ranks designs by, from a design document (:func:`design_of`'s
+    keys): years, kg, units, U, or krad for ``min_dose`` (given separately: only a flown
+    trajectory has a dose)."""
+    return {"min_time": lambda: d["escape_days"] * 86400 / YEAR, "min_propellant": lambda: d["propellant_kg"],
+            "min_cells": lambda: d["n_storage_units"], "min_volume": lambda: d["propulsion_volume_U"],
+            "min_storage_volume": lambda: d["storage_volume_U"], "min_dose": lambda: dose_krad}[objective]()
 
 
 def build_direct(b: pyo.Block, cfg: SizingConfig, fixed: dict, convex_domain: bool = True) -> None:

@@ -83,6 +83,11 @@ class StudyResult:
         return jsonable(doc)
 
 
+def budget_entry(used: float, limit: float) -> dict[str, float]:
+    """One line of a budget (mass, volume, power, energy): used, limit and the margin left."""
+    return {"used": float(used), "limit": float(limit), "margin": float(limit - used)}
+
+
 def jsonable(obj: Any) -> Any:
     """Plain JSON types: numpy to Python, non-finite floats to None."""
     if isinstance(obj, dict):

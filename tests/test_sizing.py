@@ -33,8 +33,9 @@ def enumerated(open_cfg):
 
 
 def _value(row, objective):
-    return {"min_time": row["escape_days"] / 365.25, "min_propellant": row["propellant_kg"],
-            "min_cells": row["n_storage_units"], "min_volume": row["propulsion_volume_U"]}[objective]
+    from formulations.vehicle_sizing import objective_value
+
+    return objective_value(objective, row)
 
 
 def _best(rows, objective, max_days=math.inf):

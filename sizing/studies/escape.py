@@ -21,7 +21,7 @@ from formulations.core.propulsion import exhaust_velocity
 from formulations.core.spiral import LIMITS, battery_limited_spiral, per_orbit, spiral
 from formulations.core.sun import EphemerisEclipse, raan_for_ltan, sso_inclination
 from sizing.catalog import Catalog, EnergyStorage
-from sizing.results import Binding, StudyResult
+from sizing.results import Binding, StudyResult, budget_entry
 from sizing.scenario import Scenario
 from sizing.studies import perigee as perigee_solver
 from sizing.validate import validate_perigee, validate_spiral
@@ -98,13 +98,10 @@ def budgets(veh: Vehicle, m_prop: float, p_peak: float) -> dict[str, dict[str, f
     (its volume at the propellant's storage density); power: peak thrust power against
     the thruster's range.
     """
-    def entry(used, limit):
-        return {"used": float(used), "limit": float(limit), "margin": float(limit - used)}
-
     return {
-        "mass_kg": entry(veh.dry_mass_kg + m_prop, veh.mass_limit_kg),
-        "volume_U": entry(veh.dry_volume_U + veh.propellant_volume_U(m_prop), veh.form_factor.volume_usable_U),
-        "power_W": entry(p_peak, veh.thruster.power_range_W[1]),
+        "mass_kg": budget_entry(veh.dry_mass_kg + m_prop, veh.mass_limit_kg),
+        "volume_U": budget_entry(veh.dry_volume_U + veh.propellant_volume_U(m_prop), veh.form_factor.volume_usable_U),
+        "power_W": budget_entry(p_peak, veh.thruster.power_range_W[1]),
     }
 
 

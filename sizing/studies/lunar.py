@@ -81,6 +81,10 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
             "tried": tried, "tf_days": t_f, "mf_m0": sol.y[5, -1] / cfg.m0_kg}
 
 
+IPOPT_OPTIONS = {"mu_strategy": "adaptive", "constr_viol_tol": 1e-9}
+"""IPOPT options of the collocation solve beyond the solver layer's defaults."""
+
+
 def solve_collocation(cfg: lt.TransferConfig, sampled: dict, *, max_iter: int, tol: float,
                       time_limit_s: float, log_dir=None, name: str = "lunar"):
     """Build the block, load the guess and solve with IPOPT; returns (model, SolveResult, build_s)."""
@@ -91,7 +95,7 @@ def solve_collocation(cfg: lt.TransferConfig, sampled: dict, *, max_iter: int, t
     lt.initialize(m.transfer, sampled)
     build_s = time.perf_counter() - t0
     res = solve_nlp(m, name=name, max_iter=max_iter, tol=tol, time_limit_s=time_limit_s, log_dir=log_dir,
-                    options={"mu_strategy": "adaptive", "constr_viol_tol": 1e-9})
+                    options=IPOPT_OPTIONS)
     return m, res, build_s
 
 

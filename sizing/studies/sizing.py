@@ -31,7 +31,7 @@ from formulations.core.eclipse import eclipse_duration
 from formulations.core.orbits import circular_velocity, period
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
-from sizing.results import Binding, StudyResult
+from sizing.results import Binding, StudyResult, budget_entry
 from sizing.scenario import Scenario
 from sizing.solvers import solve_minlp, solve_nlp
 from sizing.vehicle import assemble
@@ -185,12 +185,10 @@ def diagnose(cfg: vs.SizingConfig, name: str = "sizing-elastic") -> tuple[list[B
 
 def budgets_of(d: dict, cfg: vs.SizingConfig) -> dict:
     p_avail = cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) / cfg.period0_s
-
-    def entry(used, limit):
-        return {"used": float(used), "limit": float(limit), "margin": float(limit - used)}
-    return {"mass_kg": entry(d["mass_kg"], d["mass_limit_kg"]), "volume_U": entry(d["volume_U"], d["volume_limit_U"]),
-            "power_W": entry(d["power_W"] + cfg.p_bus, p_avail),
-            "eclipse_energy_J": entry(d["eclipse_load_J"], d["storage_eol_J"])}
+    return {"mass_kg": budget_entry(d["mass_kg"], d["mass_limit_kg"]),
+            "volume_U": budget_entry(d["volume_U"], d["volume_limit_U"]),
+            "power_W": budget_entry(d["power_W"] + cfg.p_bus, p_avail),
+            "eclipse_energy_J": budget_entry(d["eclipse_load_J"], d["storage_eol_J"])}
 
 
 def design_scenario(scn: Scenario, d: dict) -> Scenario:
@@ -295,9 +293,7 @@ def _brief(r: StudyResult) -> dict:
 
 
 def _objective(cfg: vs.SizingConfig, d: dict, escape_days: float, dose_krad: float | None = None) -> dict:
-    value = {"min_time": escape_days / 365.25, "min_propellant": d["propellant_kg"],
-             "min_cells": d["n_storage_units"], "min_volume": d["propulsion_volume_U"],
-             "min_dose": dose_krad}[cfg.objective]
+    value = vs.objective_value(cfg.objective, {**d, "escape_days": escape_days}, dose_krad)
     return {"name": cfg.objective, "value": value, "unit": UNITS[cfg.objective]}
 
 
