@@ -105,7 +105,11 @@ def peers(max_iter: int | None = None) -> list[dict]:
     ours_s = time.perf_counter() - t0
     own_cpu, eval_cpu = _ipopt_split(res.log_path)
     mf = float(m.transfer.mr[n].value)
-    cas = lunar_peer.solve(cfg, start, tol=scn.solver.tol, max_iter=its, options=lunar.IPOPT_OPTIONS)
+    from sizing.solvers import REPRODUCIBLE
+
+    # the suite's own options, options-file ones (OF_) included, so both use AMD ordering
+    same = {**lunar.IPOPT_OPTIONS, **{k.removeprefix("OF_"): v for k, v in REPRODUCIBLE.items()}}
+    cas = lunar_peer.solve(cfg, start, tol=scn.solver.tol, max_iter=its, options=same)
     ratio = ours_s / cas["wall_s"]
     print(f"lunar collocation ({n} segments, 3 kg): suite {res.status} {ours_s:.1f} s (build {build_s:.2f} s, "
           f"IPOPT own {own_cpu:.1f} s CPU, function evaluations {eval_cpu:.1f} s CPU), {res.iterations} "

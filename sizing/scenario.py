@@ -189,6 +189,17 @@ class Constellation:
     transfer_mf_m0: float = spec(0.8668, kind="float", lo=0.0, hi=1.0,
                                  doc="mass ratio of the lunar transfer when no transfer_scenario is named "
                                      "(seed 002 Table 3, 6.5 kg)")
+    size_satellite: bool = spec(False, kind="bool",
+                                doc="size the satellite first (propellant load and launches, a MINLP), then solve "
+                                    "transfer_scenario's transfer again at the sized wet mass; m0_kg is then the "
+                                    "wet-mass limit")
+    sizing_objective: str = spec("min_cost", kind="enum", choices=("min_cost", "max_life"),
+                                 doc="what the satellite sizing minimizes: launch and satellite cost (then the "
+                                     "longest life), or the lifetime within launches_max")
+    life_min_years: float = spec(0.0, kind="float", unit="yr", lo=0.0, doc="lifetime the sizing must give")
+    launches_max: int = spec(10, kind="int", lo=1, hi=100, doc="most launches the sizing may use")
+    chain_passes: int = spec(3, kind="int", lo=1, hi=10,
+                             doc="sizing -> transfer passes at most (each re-sizes on the last transfer's delta-V)")
     plane_change_deg: float = spec(60.0, kind="float", unit="deg", lo=0.0, hi=180.0, doc="plane change after arrival")
     drift_deg_per_year: float = spec(2.0, kind="float", unit="deg/yr", lo=0.0, doc="inclination drift corrected yearly")
     sat_cost_kusd: float = spec(400.0, kind="float", unit="kusd", positive=True,

@@ -103,6 +103,16 @@ def _runs(path: str) -> bool:
     return "Ipopt" in (out.stdout + out.stderr)
 
 
+REPRODUCIBLE = {"OF_mumps_pivot_order": 0}
+"""IPOPT options every solve gets. MUMPS's automatic choice of fill-reducing ordering picks
+METIS on the larger NLPs here, and METIS as Debian builds it is not seeded: the same NL file
+then takes a different iteration path on every run (measured on the lunar transfer: four
+runs, four different iterates at iteration 100; one converged in 1868 iterations, another
+stopped at 3000). AMD (0) is deterministic and as fast on these problems (100 lunar
+iterations: 15.5 s CPU against 16.7 s with METIS). The AMPL driver of IPOPT 3.11 takes
+MUMPS options only from an options file: Pyomo writes one for the ``OF_`` options."""
+
+
 @lru_cache(maxsize=1)
 def ipopt_path() -> str:
     """Path of the IPOPT executable the suite uses; registers it with Pyomo.
@@ -190,7 +200,7 @@ def solve_nlp(model, *, name: str = "nlp", options: dict | None = None, max_iter
     """
     ipopt = pyo.SolverFactory("ipopt", executable=ipopt_path())
     opts = {"max_iter": max_iter, "tol": tol, "max_cpu_time": time_limit_s,
-            "print_level": 5}
+            "print_level": 5, **REPRODUCIBLE}
     if warmstart:
         opts.update({"warm_start_init_point": "yes", "mu_init": 1e-6})
     opts.update(options or {})
@@ -254,7 +264,7 @@ def solve_minlp(model, *, name: str = "minlp", strategy: str = "OA", time_limit_
     mlog.addHandler(handler)
     t0 = time.perf_counter()
     try:
-        nlp_args = {"options": {"max_iter": 3000, "tol": 1e-8, **(nlp_options or {})}}
+        nlp_args = {"options": {"max_iter": 3000, "tol": 1e-8, **REPRODUCIBLE, **(nlp_options or {})}}
         results = pyo.SolverFactory("mindtpy").solve(
             model, strategy=strategy, mip_solver="appsi_highs", nlp_solver="ipopt",
             nlp_solver_args=nlp_args, time_limit=time_limit_s, iteration_limit=iteration_limit,

@@ -105,3 +105,93 @@ def test_fuel_budget_starts_from_the_named_transfer(catalog, lps):
     failed = StudyResult("lunar-transfer-6p5kg", "lunar", "error", message="IPOPT gave up")
     res = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": failed})
     assert res.status == "error" and "IPOPT gave up" in res.message
+
+
+def _budget_cfg(catalog, scn, dv_transfer, **kw):
+    import dataclasses
+
+    from sizing.studies import lps_chain
+
+    cfg = lps_chain.budget_config(scn, catalog, dv_transfer)
+    return dataclasses.replace(cfg, **kw)
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("life_min", [0.0, 1.0, 5.0, 9.0])
+def test_satellite_sizing_minlp_takes_the_fewest_launches_that_give_the_lifetime(catalog, life_min):
+    """Against the closed form: the lightest satellite with the lifetime is
+    m_dry exp((dV_transfer + dV_plane + L dV_sk) / c); the launches are the fewest that
+    carry T of them; within those launches the heaviest satellite (longest life) wins."""
+    import math
+
+    from formulations.core.maneuvers import lifetime_from_wet_mass
+    from sizing.studies import lps_chain
+
+    scn, _ = solved(catalog, "lps-constellation")
+    c_ms = 1000 * K.G0
+    dv_t = c_ms * math.log(1 / 0.8668)   # seed 002 Table 3, 6.5 kg
+    cfg = _budget_cfg(catalog, scn, dv_t, life_min_years=life_min)
+    out = lps_chain.size(cfg, name="test-lps-sizing")
+    assert out["status"] == "optimal"
+    d = out["design"]
+    m_min = cfg.m_dry_kg * math.exp((dv_t + cfg.dv_plane_ms + life_min * cfg.dv_sk_ms_per_year) / cfg.c_ms)
+    launches = math.ceil(cfg.satellites * max(m_min, cfg.m_dry_kg) / cfg.mass_per_launch_kg - 1e-9)
+    assert d["launches"] == launches
+    m0 = min(cfg.m_wet_max_kg, launches * cfg.mass_per_launch_kg / cfg.satellites)
+    assert d["m0_kg"] == pytest.approx(m0, rel=1e-6)
+    assert d["lifetime_years"] >= life_min - 1e-6
+    # the same lifetime the constellation budget computes on the arrival mass
+    mf, m0 = math.exp(-dv_t / c_ms), d["m0_kg"]
+    ref = lifetime_budget(m0 * mf, m0 * mf - cfg.m_dry_kg, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, c_ms)
+    assert d["lifetime_years"] == pytest.approx(ref["lifetime_years"], rel=1e-9)
+    assert lifetime_from_wet_mass(m0, cfg.m_dry_kg, dv_t, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, c_ms) == \
+        pytest.approx(ref["lifetime_years"], rel=1e-12)
+
+
+@pytest.mark.solver
+def test_satellite_sizing_max_life_and_an_unreachable_lifetime(catalog):
+    import math
+
+    from sizing.studies import lps_chain
+
+    scn, _ = solved(catalog, "lps-constellation")
+    dv_t = 1000 * K.G0 * math.log(1 / 0.8668)
+    cfg = _budget_cfg(catalog, scn, dv_t, objective="max_life", launches_max=2)
+    d = lps_chain.size(cfg, name="test-lps-maxlife")["design"]
+    assert d["launches"] == 2
+    assert d["m0_kg"] == pytest.approx(2 * cfg.mass_per_launch_kg / cfg.satellites, rel=1e-6)
+    out = lps_chain.size(_budget_cfg(catalog, scn, dv_t, life_min_years=12.0), name="test-lps-none")
+    assert out["status"] == "infeasible"
+    b = out["binding"]
+    assert b.used == 12.0 and b.limit < 12.0 and "wet-mass limit" in b.constraint
+
+
+@pytest.mark.solver
+def test_chain_sizes_the_satellite_and_budgets_from_the_transfer_at_that_mass(catalog):
+    """lps with size_satellite: pass 1 sizes on the named transfer's delta-V; when the sized
+    wet mass is the transfer's own, the chain has converged and the budget uses that transfer."""
+    import dataclasses
+
+    from sizing.errors import InputError
+    from sizing.results import StudyResult
+    from sizing.studies import lps as lps_study
+
+    scn, _ = solved(catalog, "lps-constellation")
+    c = dataclasses.replace(scn.constellation, transfer_scenario="lunar-transfer-6p5kg", size_satellite=True,
+                            life_min_years=5.0, grid_deg=30.0, time_steps=8)
+    scn2 = dataclasses.replace(scn, constellation=c)
+    transfer = StudyResult("lunar-transfer-6p5kg", "lunar", "optimal",
+                           {"mf_m0": 0.8668, "m0_kg": 6.5, "transfer_days": 156.0})
+    res = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": transfer})
+    s = res.summary
+    # 5 years need 6.32 kg; 24 of them need 3 launches, whose capacity the 6.5 kg limit caps
+    assert s["sized_launches"] == 3 and s["sized_m0_kg"] == pytest.approx(6.5)
+    assert s["chain_converged"] and s["chain_passes"] == 1 and s["transfer_source"] == "lunar-transfer-6p5kg"
+    assert s["launches"] == s["sized_launches"] and s["lifetime_years"] == pytest.approx(s["sized_lifetime_years"])
+    assert res.sections["chain"][0]["dv_assumed_ms"] == pytest.approx(s["transfer_dv_ms"])
+    infeasible = dataclasses.replace(scn2, constellation=dataclasses.replace(c, life_min_years=12.0))
+    res = lps_study.solve(infeasible, catalog, upstream={"lunar-transfer-6p5kg": transfer})
+    assert res.status == "infeasible" and "lifetime" in res.message
+    with pytest.raises(InputError, match="transfer_scenario"):
+        lps_study.solve(dataclasses.replace(scn2, constellation=dataclasses.replace(c, transfer_scenario="")),
+                        catalog)

@@ -57,3 +57,15 @@ def lifetime_budget(m_arrival, prop_arrival, dv_plane, dv_sk_per_year, c):
     life = c * np.log(m1 / (m1 - left)) / dv_sk_per_year if left > 0 else 0.0
     return {"plane_change_prop_kg": float(m_pc), "prop_after_plane_change_kg": float(left),
             "sk_prop_kg_per_year": float(sk_year), "lifetime_years": float(life)}
+
+
+def lifetime_from_wet_mass(m0, m_dry, dv_transfer, dv_plane, dv_sk_per_year, c, log=np.log):
+    """Years of station keeping a satellite of wet mass ``m0`` (kg) keeps after the transfer
+    and the plane change (seed 002 Sec 4.1.1), all burns on the actual mass:
+    ``m0 exp(-(dv_transfer + dv_plane + t dv_sk) / c) = m_dry`` solved for t.
+
+    Same budget as :func:`lifetime_budget` with the transfer as a delta-V (m/s; a transfer
+    of mass ratio m_f/m_0 is ``c ln(m_0/m_f)``). ``log`` may be Pyomo's, so that the sizing
+    block writes this formula, not a copy. Negative when the propellant does not last.
+    """
+    return (c * (log(m0) - log(m_dry)) - dv_transfer - dv_plane) / dv_sk_per_year

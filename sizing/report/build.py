@@ -403,6 +403,12 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
                                f"({r.summary['link_max_distance_km']:.0f} km for the scenario's transmitter).")
             doc.table(f"lps-budgets-{r.scenario}", "LPS coverage, fuel, lifetime, launch and cost budgets",
                       [{"quantity": k, "value": v} for k, v in r.summary.items()])
+        if r.kind == "lps" and r.sections.get("chain"):
+            doc.text(f"`{r.scenario}` is solved as a chain: the satellite sizing (wet mass and launches) on the "
+                     "delta-V of the last transfer, then the transfer again at the sized wet mass, until the wet "
+                     "mass settles; the budgets above fly the last transfer.")
+            doc.table(f"lps-chain-{r.scenario}", "LPS chain: sizing and transfer passes",
+                      [{k: v for k, v in p.items() if k != "sizing_solver"} for p in r.sections["chain"]])
     doc.table("seed002-table2", "Table 2: thruster performance, efficiency by Eq. 1", _table2(cat))
     doc.table("seed002-efficiency", "ECRA efficiency decomposition (Eq. 2) and the ECR resonance field",
               _efficiency_rows())

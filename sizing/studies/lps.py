@@ -11,6 +11,7 @@ scenario until the lunar-transfer block supplies it).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -18,13 +19,14 @@ import numpy as np
 
 from formulations.core import constants as K
 from formulations.core.link import dbw, max_distance
-from formulations.core.maneuvers import edelbaum_plane_change, lifetime_budget, stage_payload, stage_payload_exact
+from formulations.core.maneuvers import lifetime_budget, stage_payload
 from formulations.core.orbits import circular_velocity
 from formulations.core.walker import Walker, surface_grid, visibility
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import Binding, StudyResult
 from sizing.scenario import Scenario
+from sizing.studies import lps_chain
 from sizing.studies.upstream import other_result
 
 
@@ -75,11 +77,30 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
     return {"design": None, "tried": tried}
 
 
-def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, **_) -> StudyResult:
+def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, log_dir=None,
+          **_) -> StudyResult:
     t0 = time.perf_counter()
     c = scn.constellation
-    transfer = (other_result(scn, cat, c.transfer_scenario, key="constellation.transfer_scenario", kind="lunar",
-                             upstream=upstream, progress=progress) if c.transfer_scenario else None)
+    chained = None
+    if c.size_satellite:
+        # the chain: satellite sizing -> transfer at the sized mass -> (repeat) -> this budget
+        chained = lps_chain.run(scn, cat, upstream=upstream, progress=progress, log_dir=log_dir)
+        if chained["status"] == "error":
+            return StudyResult(scn.name, "lps", "error", message=f"chain: {chained['message']}",
+                               sections={"chain": chained["passes"]})
+        if chained["status"] == "infeasible":
+            b = chained["binding"]
+            return StudyResult(scn.name, "lps", "infeasible", {"chain_passes": len(chained["passes"])},
+                               binding=[b], message=f"satellite sizing: {b.describe()}",
+                               sections={"chain": chained["passes"]}, wall_s=time.perf_counter() - t0)
+        transfer = chained["transfer"]
+        # the transfer was solved at the sized wet mass (or within M0_TOL_KG of it, when
+        # the chain converged): its m0 is the one the budget flies
+        c = dataclasses.replace(c, m0_kg=transfer.summary["m0_kg"])
+    else:
+        transfer = (other_result(scn, cat, c.transfer_scenario, key="constellation.transfer_scenario",
+                                 kind="lunar", upstream=upstream, progress=progress)
+                    if c.transfer_scenario else None)
     if transfer is not None and transfer.status not in ("optimal", "feasible"):
         return StudyResult(scn.name, "lps", "error",
                            message=f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}")
@@ -97,8 +118,7 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     perf = cat.performance(scn.vehicle.thruster, scn.vehicle.propellant)
     v_exh = K.G0 * perf.isp_s
     v0 = float(circular_velocity(c.radius_km * 1e3, K.MU_MOON))
-    dv_pc = float(edelbaum_plane_change(v0, np.radians(c.plane_change_deg)))
-    dv_sk = float(edelbaum_plane_change(v0, np.radians(c.drift_deg_per_year)))
+    dv_pc, dv_sk = lps_chain.maneuver_dv(c)
     m_arrival = c.m0_kg * mf_m0
     prop_arrival = (c.m0_kg - c.dry_mass_kg) - c.m0_kg * (1 - mf_m0)
     life = lifetime_budget(m_arrival, prop_arrival, dv_pc, dv_sk, v_exh)
@@ -108,15 +128,15 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     known_cost = sum(r.cost_kusd for r in rows if r.cost_kusd is not None)
     unpriced = [r.name for r in rows if r.cost_kusd is None]
     # ------------------------------------------------------------------ launch
-    m_geo = c.geo_leo_ratio * c.launch_leo_kg
-    per_launch = float(stage_payload_exact(m_geo, c.dv0_kms * 1e3, c.kick_isp_s, c.kick_structure, K.G0))
+    offer = lps_chain.launch_offer(c, cat)
+    m_geo, per_launch, cheapest, launch_price = (offer[k] for k in ("m_geo_kg", "per_launch_kg", "vehicle",
+                                                                     "price_kusd"))
     per_launch_eq12 = float(stage_payload(m_geo, c.dv0_kms * 1e3, c.kick_isp_s, c.kick_structure, 9.8))
     con_mass = c.satellites * c.m0_kg
-    launches = math.ceil(con_mass / per_launch)
+    # the launch count is ceil(mass / capacity); a sized design sits exactly on a capacity
+    # multiple, which rounding must not push to one launch more
+    launches = math.ceil(con_mass / per_launch - 1e-9)
     launches_eq12 = math.ceil(con_mass / per_launch_eq12)
-    vehicles = [v for v in cat.launch_vehicles.values() if v.leo_capacity_kg >= c.launch_leo_kg]
-    cheapest = min(vehicles, key=lambda v: v.leo_capacity_kg * v.price_kusd_per_kg) if vehicles else None
-    launch_price = cheapest.leo_capacity_kg * cheapest.price_kusd_per_kg if cheapest else float("nan")
     summary = {
         "walker": cov["walker"].label, "radius_km": c.radius_km, "min_elev_deg": c.min_elev_deg,
         "min_visible": int(vis.min()), "mean_visible": float(vis.mean()),
@@ -127,7 +147,7 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         "link_max_distance_km": cov["link_max_distance_m"] / 1e3,
         "link_max_radius_km": (cov["link_max_distance_m"] + K.R_MOON) / 1e3,
         "v0_kms": v0 / 1e3, "plane_change_dv_kms": dv_pc / 1e3, "sk_dv_ms_per_year": dv_sk,
-        "transfer_source": c.transfer_scenario or "constellation.transfer_mf_m0",
+        "transfer_source": (transfer.scenario if transfer is not None else "constellation.transfer_mf_m0"),
         "transfer_mf_m0": mf_m0, "m_arrival_kg": m_arrival, "prop_after_transfer_kg": prop_arrival,
         "plane_change_prop_kg": life["plane_change_prop_kg"],
         "prop_after_plane_change_kg": life["prop_after_plane_change_kg"],
@@ -140,7 +160,20 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         "launch_cost_musd_eq12_as_printed": launches_eq12 * launch_price / 1e3,
         "constellation_cost_musd": c.satellites * c.sat_cost_kusd / 1e3,
     }
+    sections = {}
+    if chained is not None:
+        d = chained["design"]
+        summary.update({"sized_m0_kg": d["m0_kg"], "sized_propellant_kg": d["propellant_kg"],
+                        "sized_launches": d["launches"], "sized_lifetime_years": d["lifetime_years"],
+                        "sizing_objective": scn.constellation.sizing_objective,
+                        "life_min_years": scn.constellation.life_min_years,
+                        "wet_mass_limit_kg": scn.constellation.m0_kg,
+                        "chain_passes": len(chained["passes"]), "chain_converged": chained["converged"],
+                        "transfer_dv_ms": lps_chain.dv_of(transfer, v_exh)})
+        sections["chain"] = chained["passes"]
     binding, words = [], []
+    if chained is not None and not chained["converged"]:
+        words.append(f"chain: {chained['message']}")
     if vis.min() < 4:  # the requirement: 4 satellites from any point at any time (Sec 4.1)
         where = f"lat {lat[k_worst]:g} deg, lon {lon[k_worst]:g} deg"
         binding.append(Binding("coverage: satellites needed in view everywhere", 4.0, float(vis.min()),
@@ -169,5 +202,5 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
             summary["search_walker"] = None
             words.append(f"search: no pattern up to {c.search_max_satellites} satellites gives 4 usable everywhere")
     return StudyResult(scn.name, "lps", "infeasible" if binding else "optimal", summary, binding=binding,
-                       message="; ".join(words), wall_s=time.perf_counter() - t0,
+                       message="; ".join(words), wall_s=time.perf_counter() - t0, sections=sections,
                        artifacts={"coverage": cov, "lat": lat, "lon": lon})

@@ -20,11 +20,22 @@ def other_result(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: str,
     if upstream is not None and name in upstream:
         return upstream[name]
     from sizing import studies
+
+    other = other_scenario(scn, cat, name, key=key, kind=kind)
+    progress(f"  solving {name} first ...")
+    return studies.run(other, cat, progress=progress)
+
+
+def other_scenario(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: str) -> Scenario:
+    """Scenario ``name`` of the catalog folder, named by ``scn``'s ``key``.
+
+    Raises:
+        InputError: ``name`` is not a scenario of the catalog folder or not of ``kind``.
+    """
     from sizing.scenario import load_scenarios
 
     (other,) = load_scenarios(cat.root, cat, [name])
     if other.kind != kind:
         raise InputError([InputIssue(str(scn.path), None, key,
                                      f"expected a {kind!r} scenario, {name!r} is kind {other.kind!r}")])
-    progress(f"  solving {name} first ...")
-    return studies.run(other, cat, progress=progress)
+    return other

@@ -1,0 +1,153 @@
+"""The Lunar Positioning System as one chain (issue 7): satellite sizing (a MINLP) -> the
+lunar transfer at the sized wet mass -> the constellation's fuel, lifetime and budgets.
+
+The coupling quantities pass one way per pass: the sizing takes the transfer's delta-V
+(``c ln(m_0/m_f)``) and gives the wet mass ``m0``; the transfer is solved at that ``m0``
+(continued in mass from the last transfer solved) and gives the mass ratio the budget
+starts from. A heavier satellite spirals longer on the same 1 mN, so the delta-V grows
+with ``m0``: the sizing is repeated on the new delta-V until ``m0`` stops changing
+(``chain_passes`` at most). The first pass takes the delta-V of ``transfer_scenario``'s own
+optimum.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pyomo.environ as pyo
+
+from formulations import constellation_budget as cb
+from formulations.core import constants as K
+from formulations.core.maneuvers import edelbaum_plane_change, lifetime_from_wet_mass, stage_payload_exact
+from formulations.core.orbits import circular_velocity
+from sizing.catalog import Catalog
+from sizing.errors import InputError, InputIssue
+from sizing.results import Binding, StudyResult
+from sizing.scenario import Scenario
+from sizing.solvers import solve_minlp
+from sizing.studies.upstream import other_result, other_scenario
+
+M0_TOL_KG = 1e-4
+"""Wet masses closer than this are the same design: the chain has converged."""
+
+
+def launch_offer(c, cat: Catalog) -> dict:
+    """Mass one launch injects into lunar transfer (third stage on the GEO payload, Eq. 12
+    with the structure on the stage's initial mass) and the cheapest launcher that carries
+    ``launch_leo_kg`` (its price, k$)."""
+    m_geo = c.geo_leo_ratio * c.launch_leo_kg
+    per_launch = float(stage_payload_exact(m_geo, c.dv0_kms * 1e3, c.kick_isp_s, c.kick_structure, K.G0))
+    vehicles = [v for v in cat.launch_vehicles.values() if v.leo_capacity_kg >= c.launch_leo_kg]
+    cheapest = min(vehicles, key=lambda v: v.leo_capacity_kg * v.price_kusd_per_kg) if vehicles else None
+    price = cheapest.leo_capacity_kg * cheapest.price_kusd_per_kg if cheapest else float("nan")
+    return {"m_geo_kg": m_geo, "per_launch_kg": per_launch, "vehicle": cheapest, "price_kusd": price}
+
+
+def maneuver_dv(c) -> tuple[float, float]:
+    """Plane change (Eq. 11, Edelbaum) and yearly station-keeping delta-V at the orbit, m/s."""
+    v0 = float(circular_velocity(c.radius_km * 1e3, K.MU_MOON))
+    return (float(edelbaum_plane_change(v0, np.radians(c.plane_change_deg))),
+            float(edelbaum_plane_change(v0, np.radians(c.drift_deg_per_year))))
+
+
+def budget_config(scn: Scenario, cat: Catalog, dv_transfer_ms: float) -> cb.BudgetConfig:
+    """The sizing block's inputs from the scenario and catalog, for a transfer of this delta-V."""
+    c = scn.constellation
+    perf = cat.performance(scn.vehicle.thruster, scn.vehicle.propellant)
+    offer = launch_offer(c, cat)
+    dv_pc, dv_sk = maneuver_dv(c)
+    return cb.BudgetConfig(
+        satellites=c.satellites, m_dry_kg=c.dry_mass_kg, m_wet_max_kg=c.m0_kg,
+        mass_per_launch_kg=offer["per_launch_kg"], launch_price_kusd=offer["price_kusd"],
+        sat_cost_kusd=c.sat_cost_kusd, c_ms=K.G0 * perf.isp_s, dv_transfer_ms=dv_transfer_ms,
+        dv_plane_ms=dv_pc, dv_sk_ms_per_year=dv_sk, life_min_years=c.life_min_years,
+        launches_max=c.launches_max, objective=c.sizing_objective)
+
+
+def size(cfg: cb.BudgetConfig, *, name: str, log_dir=None, time_limit_s: float = 120.0) -> dict:
+    """Solve the sizing MINLP. An infeasible catalog is an answer: the longest life the
+    heaviest satellite the launches allow can reach, against the one required."""
+    m0_cap = min(cfg.m_wet_max_kg, cfg.launches_max * cfg.mass_per_launch_kg / cfg.satellites)
+    life_cap = float(lifetime_from_wet_mass(m0_cap, cfg.m_dry_kg, cfg.dv_transfer_ms, cfg.dv_plane_ms,
+                                            cfg.dv_sk_ms_per_year, cfg.c_ms))
+    if life_cap < cfg.life_min_years:
+        limit = "wet-mass limit" if m0_cap == cfg.m_wet_max_kg else f"{cfg.launches_max} launches"
+        return {"status": "infeasible", "binding": Binding(
+            f"lifetime (m0 <= {m0_cap:.3f} kg by the {limit})", cfg.life_min_years, life_cap, "yr",
+            f"{life_cap:.2f} yr at most against {cfg.life_min_years:g} yr required")}
+    m = pyo.ConcreteModel()
+    m.size = pyo.Block()
+    cb.build(m.size, cfg)
+    cb.initialize(m.size)
+    res = solve_minlp(m, name=name, log_dir=log_dir, time_limit_s=time_limit_s)
+    if not res.ok:
+        return {"status": "error", "message": f"sizing MINLP {res.status} ({res.termination}); log {res.log_path}"}
+    return {"status": res.status, "design": cb.solution(m.size), "solver": {"status": res.status,
+                                                                            "iterations": res.iterations,
+                                                                            "wall_s": res.wall_s}}
+
+
+def _transfer_at(ref_scn: Scenario, m0_kg: float, prev: StudyResult, cat: Catalog, progress) -> StudyResult:
+    """The transfer of ``ref_scn`` at wet mass ``m0_kg``, continued from ``prev``'s optimum."""
+    from sizing.studies import lunar
+
+    derived = dataclasses.replace(
+        ref_scn, name=f"{ref_scn.name}@{m0_kg:.4f}kg",
+        transfer=dataclasses.replace(ref_scn.transfer, m0_kg=m0_kg, continue_from=prev.scenario))
+    progress(f"  transfer at {m0_kg:.4f} kg, continued from {prev.scenario} ...")
+    return lunar.solve(derived, cat, upstream={prev.scenario: prev}, progress=progress)
+
+
+def dv_of(transfer: StudyResult, c_ms: float) -> float:
+    """Delta-V of a solved transfer, m/s: ``c ln(m_0 / m_f)``."""
+    return c_ms * math.log(1.0 / transfer.summary["mf_m0"])
+
+
+def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, log_dir=None) -> dict:
+    """Sizing -> transfer passes until the wet mass settles. Returns ``status``, the final
+    ``design`` and ``transfer``, the ``passes`` (each: delta-V assumed, design, delta-V of the
+    transfer at that mass) and, when it fails or is infeasible, ``message`` / ``binding``."""
+    c = scn.constellation
+    key = "constellation.transfer_scenario"
+    if not c.transfer_scenario:
+        raise InputError([InputIssue(str(scn.path), None, key,
+                                     "expected a lunar-transfer scenario: size_satellite needs a transfer to start from")])
+    ref_scn = other_scenario(scn, cat, c.transfer_scenario, key=key, kind="lunar")
+    transfer = other_result(scn, cat, c.transfer_scenario, key=key, kind="lunar", upstream=upstream,
+                            progress=progress)
+    passes: list[dict] = []
+    if transfer.status not in ("optimal", "feasible"):
+        return {"status": "error", "passes": passes,
+                "message": f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}"}
+    cfg = budget_config(scn, cat, 0.0)
+    dv = dv_of(transfer, cfg.c_ms)
+    design = None
+    for k in range(1, c.chain_passes + 1):
+        cfg = dataclasses.replace(cfg, dv_transfer_ms=dv)
+        sized = size(cfg, name=f"{scn.name}-sizing-{k}", log_dir=log_dir)
+        if sized["status"] not in ("optimal", "feasible"):
+            return {**sized, "passes": passes, "transfer": transfer, "config": cfg}
+        design = sized["design"]
+        row = {"pass": k, "dv_assumed_ms": dv, **design, "sizing_solver": sized["solver"]}
+        progress(f"  chain pass {k}: transfer delta-V {dv:.1f} m/s -> m0 {design['m0_kg']:.4f} kg, "
+                 f"{design['launches']} launches, {design['lifetime_years']:.2f} yr")
+        if abs(design["m0_kg"] - transfer.summary["m0_kg"]) <= M0_TOL_KG:
+            row["transfer"] = transfer.scenario
+            passes.append(row)
+            return {"status": sized["status"], "design": design, "transfer": transfer, "passes": passes,
+                    "converged": True, "config": cfg}
+        transfer = _transfer_at(ref_scn, design["m0_kg"], transfer, cat, progress)
+        if transfer.status not in ("optimal", "feasible"):
+            passes.append(row)
+            return {"status": "error", "passes": passes, "transfer": transfer, "config": cfg,
+                    "message": f"transfer at {design['m0_kg']:.4f} kg: {transfer.status}: {transfer.message}"}
+        dv = dv_of(transfer, cfg.c_ms)
+        row.update({"transfer": transfer.scenario, "dv_transfer_ms": dv, "transfer_mf_m0": transfer.summary["mf_m0"],
+                    "transfer_days": transfer.summary["transfer_days"],
+                    "lifetime_with_transfer_years": float(lifetime_from_wet_mass(
+                        design["m0_kg"], cfg.m_dry_kg, dv, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, cfg.c_ms))})
+        passes.append(row)
+    return {"status": "feasible", "design": design, "transfer": transfer, "passes": passes, "converged": False,
+            "config": cfg, "message": f"the wet mass had not settled after {c.chain_passes} passes"}
