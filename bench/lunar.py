@@ -105,6 +105,12 @@ def peers(max_iter: int | None = None) -> list[dict]:
     ours_s = time.perf_counter() - t0
     own_cpu, eval_cpu = _ipopt_split(res.log_path)
     mf = float(m.transfer.mr[n].value)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:   # the NL file's share of our wall time
+        t_nl = time.perf_counter()
+        m.write(str(Path(tmp) / "lunar.nl"), format="nl")
+        nl_s = time.perf_counter() - t_nl
     from sizing.solvers import REPRODUCIBLE
 
     # the suite's own options, options-file ones (OF_) included, so both use AMD ordering
@@ -112,7 +118,8 @@ def peers(max_iter: int | None = None) -> list[dict]:
     cas = lunar_peer.solve(cfg, start, tol=scn.solver.tol, max_iter=its, options=same)
     ratio = ours_s / cas["wall_s"]
     print(f"lunar collocation ({n} segments, 3 kg): suite {res.status} {ours_s:.1f} s (build {build_s:.2f} s, "
-          f"IPOPT own {own_cpu:.1f} s CPU, function evaluations {eval_cpu:.1f} s CPU), {res.iterations} "
+          f"NL file {nl_s:.1f} s, IPOPT own {own_cpu:.1f} s CPU, function evaluations {eval_cpu:.1f} s CPU), "
+          f"{res.iterations} "
           f"iterations, m_f/m_0 {mf:.6f}")
     print(f"  CasADi + IPOPT {cas['status']}: {cas['wall_s']:.1f} s (build {cas['build_s']:.2f} s, IPOPT "
           f"{cas['ipopt_s']:.1f} s, function evaluations {cas['eval_s']:.1f} s), {cas['iterations']} iterations, "
@@ -123,7 +130,7 @@ def peers(max_iter: int | None = None) -> list[dict]:
              "met": ratio <= 1.5,
              "note": (f"{n} segments, {cas['n_x']} variables, {cas['n_g']} constraints; ours {res.status} in {res.iterations} "
                       f"iterations (IPOPT own {own_cpu:.1f} s, evaluations {eval_cpu:.1f} s CPU, build "
-                      f"{build_s:.2f} s), m_f/m_0 {mf:.6f}; CasADi {cas['version']} {cas['status']} in "
+                      f"{build_s:.2f} s, NL file {nl_s:.1f} s), m_f/m_0 {mf:.6f}; CasADi {cas['version']} {cas['status']} in "
                       f"{cas['iterations']} iterations (IPOPT {cas['ipopt_s']:.1f} s, evaluations "
                       f"{cas['eval_s']:.1f} s, build {cas['build_s']:.2f} s), m_f/m_0 {cas['mf_m0']:.6f}; per "
                       f"iteration {per_ours:.3f} s vs {per_cas:.3f} s")}]
