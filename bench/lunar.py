@@ -133,7 +133,12 @@ def peers(max_iter: int | None = None) -> list[dict]:
                       f"{build_s:.2f} s, NL file {nl_s:.1f} s), m_f/m_0 {mf:.6f}; CasADi {cas['version']} {cas['status']} in "
                       f"{cas['iterations']} iterations (IPOPT {cas['ipopt_s']:.1f} s, evaluations "
                       f"{cas['eval_s']:.1f} s, build {cas['build_s']:.2f} s), m_f/m_0 {cas['mf_m0']:.6f}; per "
-                      f"iteration {per_ours:.3f} s vs {per_cas:.3f} s")}]
+                      f"iteration {per_ours:.3f} s vs {per_cas:.3f} s: IPOPT's own work "
+                      f"{own_cpu / max(res.iterations, 1):.4f} vs {cas['ipopt_s'] / max(cas['iterations'], 1):.4f} s "
+                      f"(IPOPT 3.11.9 + Debian MUMPS 5.5 + reference BLAS against CasADi's IPOPT build), function "
+                      f"evaluations {eval_cpu / max(res.iterations, 1):.4f} vs "
+                      f"{cas['eval_s'] / max(cas['iterations'], 1):.4f} s (ASL's Lagrangian Hessian against "
+                      f"CasADi's SX graph)")}]
 
 
 if __name__ == "__main__":

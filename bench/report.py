@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import re
-import resource
 import subprocess
 import tempfile
 import time
@@ -64,9 +63,11 @@ def main() -> list[dict]:
                                             "--catalog", str(ROOT / "data")])
         wall = time.perf_counter() - t0
     proc = subprocess.CompletedProcess([], code, "", stderr)
-    # ru_maxrss of the children: the largest peak of any process waited for (the report and,
-    # through it, every IPOPT run), in KiB on Linux
-    peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    # The sampled sum of the report process and its live solver subprocesses. Not
+    # RUSAGE_CHILDREN's ru_maxrss: in `make bench` that is the largest peak of any child this
+    # benchmark process ever waited for (the SLSQP child's dense Jacobians, sweep workers),
+    # which measured 2.6 GB where the report itself never passed 0.6 GB.
+    peak_mb = max(peaks.values()) if peaks else float("nan")
     studies = re.findall(r"^\[\d+/\d+\] (\S+): (\w+) in ([\d.]+) s", proc.stderr, re.M)
     other = re.findall(r"^(battery-size trade): (\d+) solves in ([\d.]+) s", proc.stderr, re.M)
     print(f"default report: exit {proc.returncode}, {wall:.0f} s (target {TARGET_S:.0f} s), peak RSS {peak_mb:.0f} MB")
@@ -84,8 +85,8 @@ def main() -> list[dict]:
              "target": f"<= {TARGET_S:.0f} s", "met": proc.returncode == 0 and wall <= TARGET_S, "note": note},
             {"name": "default report peak RSS (MB)", "ours_s": None, "peer": None, "peer_s": None,
              "ratio": None, "target": "reported", "met": proc.returncode == 0,
-             "note": (f"{peak_mb:.0f} MB, largest of the report process and its solver subprocesses; "
-                      "sampled peak while each study ran: "
+             "note": (f"{peak_mb:.0f} MB, the report process and its solver subprocesses together, sampled "
+                      "every 0.2 s; peak while each study ran: "
                       + ", ".join(f"{n} {mb:.0f} MB" for n, mb in heaviest))}]
 
 
