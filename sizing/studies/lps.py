@@ -20,7 +20,6 @@ import numpy as np
 from formulations.core import constants as K
 from formulations.core.link import dbw, max_distance
 from formulations.core.maneuvers import lifetime_budget, stage_payload
-from formulations.core.orbits import circular_velocity
 from formulations.core.walker import Walker, surface_grid, visibility
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
@@ -117,8 +116,7 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     # ------------------------------------------------------------------ fuel and lifetime
     perf = cat.performance(scn.vehicle.thruster, scn.vehicle.propellant)
     v_exh = K.G0 * perf.isp_s
-    v0 = float(circular_velocity(c.radius_km * 1e3, K.MU_MOON))
-    dv_pc, dv_sk = lps_chain.maneuver_dv(c)
+    v0, dv_pc, dv_sk = lps_chain.maneuver_dv(c)
     m_arrival = c.m0_kg * mf_m0
     prop_arrival = (c.m0_kg - c.dry_mass_kg) - c.m0_kg * (1 - mf_m0)
     life = lifetime_budget(m_arrival, prop_arrival, dv_pc, dv_sk, v_exh)

@@ -45,10 +45,11 @@ def launch_offer(c, cat: Catalog) -> dict:
     return {"m_geo_kg": m_geo, "per_launch_kg": per_launch, "vehicle": cheapest, "price_kusd": price}
 
 
-def maneuver_dv(c) -> tuple[float, float]:
-    """Plane change (Eq. 11, Edelbaum) and yearly station-keeping delta-V at the orbit, m/s."""
+def maneuver_dv(c) -> tuple[float, float, float]:
+    """Circular speed of the orbit, plane change (Eq. 11, Edelbaum) and yearly
+    station-keeping delta-V there, m/s."""
     v0 = float(circular_velocity(c.radius_km * 1e3, K.MU_MOON))
-    return (float(edelbaum_plane_change(v0, np.radians(c.plane_change_deg))),
+    return (v0, float(edelbaum_plane_change(v0, np.radians(c.plane_change_deg))),
             float(edelbaum_plane_change(v0, np.radians(c.drift_deg_per_year))))
 
 
@@ -57,7 +58,7 @@ def budget_config(scn: Scenario, cat: Catalog, dv_transfer_ms: float) -> cb.Budg
     c = scn.constellation
     perf = cat.performance(scn.vehicle.thruster, scn.vehicle.propellant)
     offer = launch_offer(c, cat)
-    dv_pc, dv_sk = maneuver_dv(c)
+    _, dv_pc, dv_sk = maneuver_dv(c)
     return cb.BudgetConfig(
         satellites=c.satellites, m_dry_kg=c.dry_mass_kg, m_wet_max_kg=c.m0_kg,
         mass_per_launch_kg=offer["per_launch_kg"], launch_price_kusd=offer["price_kusd"],
