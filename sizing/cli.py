@@ -147,7 +147,12 @@ def cmd_doctor(args) -> int:
 def cmd_report(args) -> int:
     from sizing.report.build import build_report
 
-    out = build_report(args.out, args.catalog, args.scenario or None)
+    if args.workers < 1:
+        raise InputError([InputIssue("command line", None, "--workers", f"expected at least 1, got {args.workers}")])
+    if args.everything and args.scenario:
+        raise InputError([InputIssue("command line", None, "--all", "--all and --scenario exclude each other")])
+    out = build_report(args.out, args.catalog, args.scenario or None, workers=args.workers,
+                       everything=args.everything)
     for r in out.failed:
         print(f"failed: {r.scenario}: {r.message}", file=sys.stderr)
     return EXIT_OK if out.ok else EXIT_FAIL
@@ -204,6 +209,11 @@ def parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", default="reports", metavar="DIR", help="output folder (default: reports)")
     catalog_opt(sp)
     sp.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
+    sp.add_argument("--all", action="store_true", dest="everything",
+                    help="every scenario, also those not in the default report (the lunar transfers and the "
+                         "LPS chain: about 12 minutes more CPU)")
+    sp.add_argument("--workers", type=int, default=2,
+                    help="studies solved at once, in local processes (default 2; 1 = in this process)")
     sp.set_defaults(fn=cmd_report)
 
     sp = sub.add_parser("solve", help="solve one scenario")

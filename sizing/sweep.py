@@ -35,12 +35,13 @@ import re
 import shutil
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 from sizing.errors import InputError, InputIssue
+from sizing.studies.schedule import process_pool
 
 DEFAULT_METRICS = ("escape_days", "propellant_kg", "orbits")
 
@@ -222,7 +223,7 @@ def run_sweep(spec: SweepSpec, catalog_dir: str | Path, *, scheduler: str | None
             done(i, run_point(*a))
     else:
         executor = f"process pool ({workers})"
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with process_pool(workers) as pool:
             futures = {pool.submit(run_point, *a): i for i, a in enumerate(args)}
             for fut in as_completed(futures):
                 done(futures[fut], fut.result())

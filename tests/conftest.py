@@ -65,6 +65,10 @@ def solved_results(catalog):
 
             return name in {p.stem for p in scenario_paths(DATA)}
 
+        def so_far(self) -> dict:
+            """The results the session has solved until now (nothing is solved to give them)."""
+            return {name: res for name, (_, res) in _SOLVED.items()}
+
     return _Lazy()
 
 

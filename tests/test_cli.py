@@ -52,6 +52,15 @@ def test_unknown_scenario_exit_2(cli):
     assert code == 2 and "nope: no such scenario" in err
 
 
+@pytest.mark.unit
+@pytest.mark.parametrize("args, expected", [(("--workers", "0"), "--workers: expected at least 1, got 0"),
+                                            (("--all", "--scenario", "lps-chain"), "--all: --all and --scenario")])
+def test_bad_report_options_exit_2_before_solving(cli, tmp_path, args, expected):
+    code, _, err = cli("report", "--out", tmp_path / "r", *args)
+    assert code == 2 and expected in err and "nothing was solved" in err
+    assert not (tmp_path / "r").exists()
+
+
 @pytest.mark.solver
 def test_doctor_command(cli):
     code, out, _ = cli("doctor", "--format", "json")
@@ -80,8 +89,9 @@ def _png_ok(path: Path) -> bool:
 
 @pytest.mark.slow
 def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, solved_results):
-    """The whole default report, from the session's solved studies (each study is solved once
-    per session; the `sizing report` command itself is exercised by the failed-study test)."""
+    """The whole default report, from the studies the session has solved and, for the others,
+    the report's own pool of two workers (the `sizing report` command itself is exercised by
+    the failed-study test)."""
     from sizing.report.build import build_report
 
     out = tmp_path / "reports"
@@ -93,7 +103,7 @@ def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, so
                     '[[axis]]\nkey = "strategy.power_W"\nvalues = [20.0, 25.0]\n'
                     '[[axis]]\nkey = "radiation.enabled"\nvalues = [false]\n')
     write_sweep(run_sweep(load_sweep(spec, catalog, DATA), DATA, workers=1), out)
-    outcome = build_report(out, DATA, solved=solved_results, progress=lambda s: None)
+    outcome = build_report(out, DATA, solved=solved_results.so_far(), progress=lambda s: None)
     assert outcome.ok, [r.message for r in outcome.results if r.status == "error"]
     latest = out / "latest"
     parser = _Refs()

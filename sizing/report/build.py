@@ -25,7 +25,6 @@ import numpy as np
 
 from formulations.core import constants as K
 from formulations.core.propulsion import thruster_efficiency
-from sizing import studies
 from sizing.baselines import Context, Record, counts, reconcile
 from sizing.catalog import SCHEMAS, Catalog, assumptions, load_catalog
 from sizing.report import figures
@@ -394,6 +393,11 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
                        caption="Hermite-Simpson nodes of the optimized transfer; thrust arcs coloured by throttle.")
         doc.figure("fig3-lunar-controls", "Fig. 3 analogue: mass, throttle and thrust angle psi",
                    figures.lunar_controls(lunar))
+    elif not any(s.kind == "lunar" for s in scenarios):
+        doc.text("No lunar transfer in this run. Each takes minutes of IPOPT (the 3 kg one about 7, the 6.5 kg "
+                 "continuation and the LPS chain's more) and none is verified by whole-arc re-integration "
+                 "(issue 5), so they are out of the default report. `sizing report --all` adds them: seed 002 "
+                 "Table 3, the Fig. 2 and Fig. 3 analogues and the LPS chain.")
     doc.heading("Seed 002: Lunar Positioning System")
     for r in results:
         if r.kind == "lps" and "coverage" in r.artifacts:
@@ -443,14 +447,72 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
 # --------------------------------------------------------------------------- run
 
 
+TRADE_SCENARIO = "escape-perigee-28cells"
+"""The scenario whose cell count the battery-size trade (seed 000 Fig. 13) varies."""
+
+
+def _trade_case(scn: Scenario, catalog_root: str, case: tuple, progress=None) -> list[dict]:
+    """One Sun geometry of the battery-size trade (a pool task)."""
+    from sizing.studies.escape import battery_trade
+    from sizing.studies.schedule import catalog_at, portable
+
+    rows = battery_trade(scn, catalog_at(catalog_root), cases=(case,),
+                         progress=progress or (lambda s: print(s, file=sys.stderr, flush=True)))
+    if progress is None:
+        for r in rows:
+            r["result"] = portable(r["result"])
+    return rows
+
+
+def solve_studies(scenarios: list[Scenario], catalog_dir: Path, *, workers: int,
+                  progress: Callable[[str], None], solved: Mapping[str, StudyResult] | None = None
+                  ) -> tuple[list[StudyResult], list[dict] | None]:
+    """Every scenario's result (in the scenarios' order) and the battery-size trade's rows
+    (when its scenario is among them), solved as pool tasks in dependency order."""
+    from sizing.studies import escape, schedule
+
+    local = progress if workers <= 1 else None
+    tasks = schedule.study_tasks(scenarios, catalog_dir, progress=local, solved=solved)
+    per = next((s for s in scenarios if s.name == TRADE_SCENARIO), None)
+    cases = escape.TRADE_CASES if per is not None else ()
+    root = str(Path(catalog_dir).resolve())
+    # five perigee solves per case: the longest tasks after the lunar transfers
+    tasks += [schedule.Task(f"battery-size trade, {c[0]}", _trade_case, (per, root, c, local), cost=8.0)
+              for c in cases]
+    n = len(tasks)
+    count = {"started": 0, "done": 0}
+
+    def start(t):
+        count["started"] += 1
+        kind = t.extra["scenario"].kind if "scenario" in t.extra else "Fig. 13"
+        progress(f"[{count['started']}/{n}] {t.name} ({kind}) ...")
+
+    def done(t):
+        count["done"] += 1
+        res = t.result
+        if isinstance(res, StudyResult):
+            extra = f": {res.message}" if res.message else ""
+            progress(f"[{count['done']}/{n} done] {t.name}: {res.status} in {res.wall_s:.2f} s{extra}")
+        else:
+            progress(f"[{count['done']}/{n} done] {t.name}: {len(res)} solves in {t.wall_s:.1f} s")
+
+    out = schedule.run_tasks(tasks, workers=workers, on_start=start, on_done=done)
+    results = [out[s.name].result for s in scenarios]
+    trade = [row for c in cases for row in out[f"battery-size trade, {c[0]}"].result] if cases else None
+    return results, trade
+
+
 def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "data",
                  names: list[str] | None = None,
                  progress: Callable[[str], None] = lambda s: print(s, file=sys.stderr, flush=True),
-                 solved: Mapping[str, StudyResult] | None = None) -> ReportOutcome:
+                 solved: Mapping[str, StudyResult] | None = None, workers: int = 2,
+                 everything: bool = False) -> ReportOutcome:
     """Solve every scenario (or those named) and write the report.
 
     ``solved`` supplies results already computed by name (the tests pass the session's, so
-    that each study is solved once); every other scenario is solved here.
+    that each study is solved once); every other scenario is solved here, on ``workers``
+    processes (:mod:`sizing.studies.schedule`; 1 = in this process). Without ``names`` the
+    report has the scenarios marked ``in_default_report``, or, with ``everything``, all.
 
     Raises:
         InputError: bad catalog or scenarios; nothing is written.
@@ -459,34 +521,13 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
     out_dir = Path(out_dir)
     cat = load_catalog(catalog_dir)
     scenarios = load_scenarios(catalog_dir, cat, names)
-    if not names:
+    if not names and not everything:
         skipped = [s.name for s in scenarios if not s.in_default_report]
         scenarios = [s for s in scenarios if s.in_default_report]
         if skipped:
-            progress("not in the default report (run with --scenario NAME): " + ", ".join(skipped))
+            progress("not in the default report (run with --all, or --scenario NAME): " + ", ".join(skipped))
     t_start = time.perf_counter()
-    results = []
-    done: dict[str, StudyResult] = {}
-    # lunar transfers first: the LPS study starts from their arrival mass
-    for i, scn in enumerate(sorted(scenarios, key=lambda s: s.kind != "lunar"), 1):
-        progress(f"[{i}/{len(scenarios)}] {scn.name} ({scn.kind}) ...")
-        if solved is not None and scn.name in solved:
-            res = solved[scn.name]
-        else:
-            res = studies.run(scn, cat, upstream=done, progress=progress)
-        results.append(res)
-        done[scn.name] = res
-        extra = f": {res.message}" if res.message else ""
-        progress(f"[{i}/{len(scenarios)}] {scn.name}: {res.status} in {res.wall_s:.2f} s{extra}")
-    trade = None
-    per = next((s for s in scenarios if s.name == "escape-perigee-28cells"), None)
-    if per is not None:
-        progress("battery-size trade (Fig. 13) ...")
-        t_trade = time.perf_counter()
-        from sizing.studies.escape import battery_trade
-
-        trade = battery_trade(per, cat, progress=progress)
-        progress(f"battery-size trade: {len(trade)} solves in {time.perf_counter() - t_trade:.1f} s")
+    results, trade = solve_studies(scenarios, catalog_dir, workers=workers, progress=progress, solved=solved)
     progress("reconciling baselines ...")
     records = reconcile(cat, Context(cat, results={r.scenario: r for r in results}))
     stamp = time.strftime("%Y%m%d-%H%M%S")

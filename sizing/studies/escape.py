@@ -426,8 +426,11 @@ def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda 
                    {"budgets": bud, "solver": solver, "validation": check}, {"perigee": sol, "problem": prob}, t0)
 
 
-def battery_trade(scn: Scenario, cat: Catalog, cells=(5, 10, 20, 28, 40),
-                  cases=(("beta 0 (worst case)", "worst-case", 0.0), ("beta 90 (terminator)", "beta", 90.0)),
+TRADE_CASES = (("beta 0 (worst case)", "worst-case", 0.0), ("beta 90 (terminator)", "beta", 90.0))
+"""Sun geometries of the battery-size trade: (label, eclipse model, beta in degrees)."""
+
+
+def battery_trade(scn: Scenario, cat: Catalog, cells=(5, 10, 20, 28, 40), cases=TRADE_CASES,
                   progress=lambda s: None) -> list[dict]:
     """Seed 000 Fig. 13: minimum escape time against battery size, for several Sun geometries.
 

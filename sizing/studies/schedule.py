@@ -1,0 +1,224 @@
+"""Solve many scenarios on a process pool, each after the scenarios it starts from.
+
+A scenario depends on the ones it names as its starting point: a lunar transfer on its
+``transfer.continue_from``, an LPS study on its ``constellation.transfer_scenario``. The
+report gives every scenario's result to the ones that depend on it (``upstream``), so a
+transfer is solved once however many studies start from it.
+
+At most ``workers`` studies are in flight; when one ends, the ready study with the longest
+chain of dependants behind it goes next (the lunar transfers, whose chain sets the
+report's wall time), then the one expected to take longest (``Task.cost``, so that a long
+study does not start last and leave the other workers idle), then the order given. Each study is solved by the
+same function from the same inputs whichever process runs it, so the results do not
+depend on the worker count. ``workers=1`` solves in this process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import multiprocessing
+import pickle
+import sys
+import time
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+from sizing.results import StudyResult
+from sizing.scenario import Scenario
+
+
+def process_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of ``workers`` fresh processes. Spawned, not forked: a forked child inherits
+    HiGHS's thread pool without its threads, and its first MIP then waits for them forever
+    (seen when the parent had solved a MINLP before forking)."""
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+
+def dependencies(scn: Scenario) -> tuple[str, ...]:
+    """Names of the scenarios whose results ``scn`` starts from."""
+    names = []
+    if scn.kind == "lunar" and scn.transfer.continue_from:
+        names.append(scn.transfer.continue_from)
+    if scn.kind == "lps" and scn.constellation.transfer_scenario:
+        names.append(scn.constellation.transfer_scenario)
+    return tuple(names)
+
+
+@dataclass
+class Task:
+    """One unit of work: a scenario to solve, or another function (the battery trade)."""
+
+    name: str
+    fn: Callable[..., Any]
+    args: tuple = ()
+    after: tuple[str, ...] = ()
+    local: bool = False
+    """Run in this process even with a pool (a result at hand, not worth a process)."""
+    cost: float = 1.0
+    """Expected run time (any unit); it orders the ready tasks only."""
+    result: Any = None
+    wall_s: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+
+def _picklable(v) -> bool:
+    try:
+        pickle.dumps(v)
+    except Exception:
+        return False
+    return True
+
+
+def portable(res: StudyResult) -> StudyResult:
+    """A copy of ``res`` with only what can cross a process boundary: an artifact that
+    cannot be pickled is dropped, or, for a dataclass, kept with its unpicklable fields set
+    to None (the Pyomo model a solve keeps, whose rules are local functions). The report
+    and the studies downstream use the solutions, never the models."""
+    keep = {}
+    for k, v in res.artifacts.items():
+        if not _picklable(v) and dataclasses.is_dataclass(v) and not isinstance(v, type):
+            v = dataclasses.replace(v, **{f.name: None for f in dataclasses.fields(v)
+                                          if f.init and not _picklable(getattr(v, f.name))})
+        if _picklable(v):
+            keep[k] = v
+    return dataclasses.replace(res, artifacts=keep)
+
+
+def _stderr(prefix: str, line: str) -> None:
+    print(f"{prefix}{line}", file=sys.stderr, flush=True)
+
+
+@functools.lru_cache(maxsize=4)
+def catalog_at(root: str):
+    """The catalog of folder ``root``, loaded once per process."""
+    from sizing.catalog import load_catalog
+
+    return load_catalog(root)
+
+
+def solve_study(scn: Scenario, catalog_root: str, progress: Callable[[str], None] | None = None,
+                upstream: dict[str, StudyResult] | None = None) -> StudyResult:
+    """Solve one scenario from the given upstream results. Without ``progress`` (in a pool
+    worker) its progress lines go to standard error, named by the scenario, and the result
+    is made :func:`portable`."""
+    from sizing import studies
+
+    in_worker = progress is None
+    if in_worker:
+        progress = functools.partial(_stderr, f"  [{scn.name}] ")
+    res = studies.run(scn, catalog_at(catalog_root), upstream=upstream or {}, progress=progress)
+    return portable(res) if in_worker else res
+
+
+def _depth(tasks: dict[str, Task]) -> dict[str, int]:
+    """Length of the longest chain of tasks waiting on each task."""
+    dependants: dict[str, list[str]] = {n: [] for n in tasks}
+    for t in tasks.values():
+        for a in t.after:
+            if a in dependants:
+                dependants[a].append(t.name)
+
+    memo: dict[str, int] = {}
+
+    def depth(n: str, seen: frozenset = frozenset()) -> int:
+        if n not in memo:
+            # a task on a cycle counts its chain until the cycle closes; run_tasks reports the cycle
+            memo[n] = 1 + max((depth(d, seen | {n}) for d in dependants[n] if d not in seen | {n}), default=0)
+        return memo[n]
+    return {n: depth(n) for n in tasks}
+
+
+def run_tasks(tasks: list[Task], *, workers: int = 2, on_start: Callable[[Task], None] = lambda t: None,
+              on_done: Callable[[Task], None] = lambda t: None) -> dict[str, Task]:
+    """Run every task once its ``after`` tasks (those in the list) are done; a task's
+    function gets ``upstream=`` (the results of its ``after`` tasks by name) when it has
+    any. Returns the tasks by name with their results."""
+    by_name = {t.name: t for t in tasks}
+    order = {t.name: i for i, t in enumerate(tasks)}
+    depth = _depth(by_name)
+    pending = dict(by_name)
+    done: dict[str, Task] = {}
+
+    def ready() -> list[Task]:
+        r = [t for t in pending.values() if all(a in done or a not in by_name for a in t.after)]
+        return sorted(r, key=lambda t: (-depth[t.name], -t.cost, order[t.name]))
+
+    def call_args(t: Task, remote: bool) -> tuple[tuple, dict]:
+        up = {a: done[a].result for a in t.after if a in done}
+        if remote:
+            up = {a: portable(r) if isinstance(r, StudyResult) else r for a, r in up.items()}
+        return t.args, ({"upstream": up} if t.after else {})
+
+    def run_here(t: Task) -> None:
+        del pending[t.name]
+        on_start(t)
+        t0 = time.perf_counter()
+        args, kw = call_args(t, remote=False)
+        t.result = t.fn(*args, **kw)
+        t.wall_s = time.perf_counter() - t0
+        done[t.name] = t
+        on_done(t)
+
+    def next_ready() -> list[Task]:
+        r = ready()
+        if not r and pending and not running:
+            raise ValueError(f"tasks wait on each other: {sorted(pending)}")
+        return r
+
+    running: dict[Future, tuple[Task, float]] = {}
+    if workers <= 1:
+        while pending:
+            run_here(next_ready()[0])
+        return done
+
+    with process_pool(workers) as pool:
+        while pending or running:
+            while any(t.local for t in ready()):
+                run_here(next(t for t in ready() if t.local))
+            for t in [t for t in next_ready() if not t.local][: workers - len(running)]:
+                del pending[t.name]
+                on_start(t)
+                args, kw = call_args(t, remote=True)
+                running[pool.submit(t.fn, *args, **kw)] = (t, time.perf_counter())
+            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                t, t0 = running.pop(fut)
+                t.result = fut.result()
+                t.wall_s = time.perf_counter() - t0
+                done[t.name] = t
+                on_done(t)
+    return done
+
+
+COST = {"lunar": 100.0, "sizing": 5.0}
+"""Expected run time of a study by kind, relative to an Earth-escape or LPS study (about
+20 s here): a lunar transfer takes minutes, a vehicle sizing about a minute."""
+
+
+def expected_cost(scn: Scenario) -> float:
+    if scn.kind == "escape" and scn.strategy.kind == "perigee":
+        return 2.0
+    return COST.get(scn.kind, 1.0)
+
+
+def study_tasks(scenarios: list[Scenario], catalog_root: str | Path, *,
+                progress: Callable[[str], None] | None = None,
+                solved: Mapping[str, StudyResult] | None = None) -> list[Task]:
+    """A task per scenario (those already in ``solved`` return their result). ``progress``
+    is for studies solved in this process; pool workers write to standard error."""
+    root = str(Path(catalog_root).resolve())
+    tasks = []
+    for scn in scenarios:
+        if solved is not None and scn.name in solved:
+            tasks.append(Task(scn.name, _given, (solved[scn.name],), local=True, extra={"scenario": scn}))
+        else:
+            tasks.append(Task(scn.name, solve_study, (scn, root, progress), after=dependencies(scn),
+                              cost=expected_cost(scn), extra={"scenario": scn}))
+    return tasks
+
+
+def _given(res: StudyResult, upstream=None) -> StudyResult:
+    return res
