@@ -8,9 +8,9 @@ transfer is solved once however many studies start from it.
 At most ``workers`` studies are in flight; when one ends, the ready study with the longest
 chain of dependants behind it goes next (the lunar transfers, whose chain sets the
 report's wall time), then the one expected to take longest (``Task.cost``, so that a long
-study does not start last and leave the other workers idle), then the order given. Each study is solved by the
-same function from the same inputs whichever process runs it, so the results do not
-depend on the worker count. ``workers=1`` solves in this process.
+study does not start last and leave the other workers idle), then the order given. Each
+study is solved by the same function from the same inputs whichever process runs it, so
+the results do not depend on the worker count. ``workers=1`` solves in this process.
 """
 
 from __future__ import annotations
