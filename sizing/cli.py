@@ -211,7 +211,7 @@ def parser() -> argparse.ArgumentParser:
     sp.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
     sp.add_argument("--all", action="store_true", dest="everything",
                     help="every scenario, also those not in the default report (the lunar transfers and the "
-                         "LPS chain: about 12 minutes more CPU)")
+                         "LPS chain: about 20 minutes in all on two cores)")
     sp.add_argument("--workers", type=int, default=2,
                     help="studies solved at once, in local processes (default 2; 1 = in this process)")
     sp.set_defaults(fn=cmd_report)

@@ -454,10 +454,9 @@ TRADE_SCENARIO = "escape-perigee-28cells"
 def _trade_case(scn: Scenario, catalog_root: str, case: tuple, progress=None) -> list[dict]:
     """One Sun geometry of the battery-size trade (a pool task)."""
     from sizing.studies.escape import battery_trade
-    from sizing.studies.schedule import catalog_at, portable
+    from sizing.studies.schedule import catalog_at, portable, worker_progress
 
-    rows = battery_trade(scn, catalog_at(catalog_root), cases=(case,),
-                         progress=progress or (lambda s: print(s, file=sys.stderr, flush=True)))
+    rows = battery_trade(scn, catalog_at(catalog_root), cases=(case,), progress=progress or worker_progress())
     if progress is None:
         for r in rows:
             r["result"] = portable(r["result"])
@@ -477,15 +476,14 @@ def solve_studies(scenarios: list[Scenario], catalog_dir: Path, *, workers: int,
     cases = escape.TRADE_CASES if per is not None else ()
     root = str(Path(catalog_dir).resolve())
     # five perigee solves per case: the longest tasks after the lunar transfers
-    tasks += [schedule.Task(f"battery-size trade, {c[0]}", _trade_case, (per, root, c, local), cost=8.0)
-              for c in cases]
+    tasks += [schedule.Task(f"battery-size trade, {c[0]}", _trade_case, (per, root, c, local), cost=8.0,
+                            label="Fig. 13") for c in cases]
     n = len(tasks)
     count = {"started": 0, "done": 0}
 
     def start(t):
         count["started"] += 1
-        kind = t.extra["scenario"].kind if "scenario" in t.extra else "Fig. 13"
-        progress(f"[{count['started']}/{n}] {t.name} ({kind}) ...")
+        progress(f"[{count['started']}/{n}] {t.name} ({t.label}) ...")
 
     def done(t):
         count["done"] += 1

@@ -22,7 +22,7 @@ import pickle
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -59,9 +59,10 @@ class Task:
     """Run in this process even with a pool (a result at hand, not worth a process)."""
     cost: float = 1.0
     """Expected run time (any unit); it orders the ready tasks only."""
+    label: str = ""
+    """What the progress lines call it beside its name (a study's kind)."""
     result: Any = None
     wall_s: float = 0.0
-    extra: dict = field(default_factory=dict)
 
 
 def _picklable(v) -> bool:
@@ -91,6 +92,11 @@ def _stderr(prefix: str, line: str) -> None:
     print(f"{prefix}{line}", file=sys.stderr, flush=True)
 
 
+def worker_progress(prefix: str = "") -> Callable[[str], None]:
+    """Progress for a pool worker: each line to standard error at once, after ``prefix``."""
+    return functools.partial(_stderr, prefix)
+
+
 @functools.lru_cache(maxsize=4)
 def catalog_at(root: str):
     """The catalog of folder ``root``, loaded once per process."""
@@ -108,7 +114,7 @@ def solve_study(scn: Scenario, catalog_root: str, progress: Callable[[str], None
 
     in_worker = progress is None
     if in_worker:
-        progress = functools.partial(_stderr, f"  [{scn.name}] ")
+        progress = worker_progress(f"  [{scn.name}] ")
     res = studies.run(scn, catalog_at(catalog_root), upstream=upstream or {}, progress=progress)
     return portable(res) if in_worker else res
 
@@ -213,10 +219,10 @@ def study_tasks(scenarios: list[Scenario], catalog_root: str | Path, *,
     tasks = []
     for scn in scenarios:
         if solved is not None and scn.name in solved:
-            tasks.append(Task(scn.name, _given, (solved[scn.name],), local=True, extra={"scenario": scn}))
+            tasks.append(Task(scn.name, _given, (solved[scn.name],), local=True, label=scn.kind))
         else:
             tasks.append(Task(scn.name, solve_study, (scn, root, progress), after=dependencies(scn),
-                              cost=expected_cost(scn), extra={"scenario": scn}))
+                              cost=expected_cost(scn), label=scn.kind))
     return tasks
 
 
