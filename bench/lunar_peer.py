@@ -28,7 +28,7 @@ def _bounds(cfg: TransferConfig) -> dict[str, tuple[float, float]]:
     inf = np.inf
     return {"x": (-big, big), "y": (-big, big), "vx": (-big, big), "vy": (-big, big), "mr": (0.3, 1.0),
             "t": (0.0, cfg.tf_days[1] * 86400 / P.TU), "pi": (0.0, 1.0), "th": (-inf, inf),
-            "w": (0.0, 1.0 / cfg.c0), "ax": (-inf, inf), "ay": (-inf, inf)}
+            "w": (0.0, inf), "ax": (-inf, inf), "ay": (-inf, inf)}
 
 
 def build(cfg: TransferConfig, guess: dict[str, np.ndarray]):
@@ -62,13 +62,12 @@ def build(cfg: TransferConfig, guess: dict[str, np.ndarray]):
         ax, ay = P.accel_gravity(v["x"], v["y"], v["t"], phi0, sqrt=ca.sqrt, cos=ca.cos, sin=ca.sin)
         con(v["ax"] - ax)
         con(v["ay"] - ay)
-        con(v["w"] - P.sundman_rate(v["x"], v["y"], cfg.c0, sqrt=ca.sqrt))
+        con(v["w"] - S / n * P.sundman_rate(v["x"], v["y"], cfg.c0, sqrt=ca.sqrt))   # w = dt/dsigma
     f_n, f_c = rhs(node), rhs(mid)
-    h = S / n
-    for k, s in enumerate(STATES):
+    for k, s in enumerate(STATES):   # Hermite-Simpson on a unit step in sigma
         z = node[s]
-        con(mid[s] - (0.5 * (z[:-1] + z[1:]) + h / 8 * (f_n[k][:-1] - f_n[k][1:])))
-        con(z[1:] - z[:-1] - h / 6 * (f_n[k][:-1] + 4 * f_c[k] + f_n[k][1:]))
+        con(mid[s] - (0.5 * (z[:-1] + z[1:]) + (f_n[k][:-1] - f_n[k][1:]) / 8))
+        con(z[1:] - z[:-1] - (f_n[k][:-1] + 4 * f_c[k] + f_n[k][1:]) / 6)
 
     # Eqs. (5)-(9) of seed 002, as in lunar_transfer.build
     x0, y0, vx0, vy0 = node["x"][0], node["y"][0], node["vx"][0], node["vy"][0]
@@ -115,7 +114,8 @@ def _start(cfg: TransferConfig, guess: dict[str, np.ndarray]) -> dict[str, np.nd
     b = _bounds(cfg)
     out = {k: np.clip(np.asarray(guess[k], float), *b[k]) for k in STATES + CONTROLS}
     ax, ay = P.accel_gravity(out["x"], out["y"], out["t"], float(guess["phi0"]))
-    out.update({"ax": ax, "ay": ay, "w": P.sundman_rate(out["x"], out["y"], cfg.c0)})
+    w = float(guess["S"]) / cfg.n_segments * P.sundman_rate(out["x"], out["y"], cfg.c0)
+    out.update({"ax": ax, "ay": ay, "w": w})
     return out
 
 

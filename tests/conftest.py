@@ -12,11 +12,60 @@ DATA = ROOT / "data"
 MARKERS = {"unit", "solver", "slow"}
 
 
+BACKGROUND = ("lunar-transfer-3kg",)
+"""Default scenarios long enough (minutes) to be solved on the second core while the tests
+run on the first: the session starts them at once, and the tests that need them run last."""
+NEEDS_ALL = {"solved_results", "baseline_records", "records"}
+"""Fixtures through which a test may ask for every default scenario's result."""
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         found = MARKERS & {m.name for m in item.iter_markers()}
         if len(found) != 1:
             raise pytest.UsageError(f"{item.nodeid}: needs exactly one of {sorted(MARKERS)}, has {sorted(found)}")
+    late = [_needs_all(item) for item in items]
+    # stable: the other tests keep their order and run while the background solves
+    items[:] = [it for it, need in zip(items, late) if not need] + [it for it, need in zip(items, late) if need]
+
+
+def _needs_all(item) -> bool:
+    return bool(NEEDS_ALL & set(getattr(item, "fixturenames", ())))
+
+
+def pytest_collection_finish(session):
+    # after deselection (-m, -k): only a run that has such a test starts the solves
+    if not session.config.option.collectonly and any(_needs_all(it) for it in session.items):
+        _start_background()
+
+
+_POOL = None
+_FUTURES: dict = {}
+
+
+def _start_background() -> None:
+    global _POOL
+    import multiprocessing
+
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.studies import schedule
+
+    cat = load_catalog(DATA)
+    # spawned, as the report's pool is (schedule.process_pool); a multiprocessing pool so
+    # that a session ending early can terminate a solve still running
+    _POOL = multiprocessing.get_context("spawn").Pool(1)
+    for scn in load_scenarios(DATA, cat, list(BACKGROUND)):
+        _FUTURES[scn.name] = (scn, _POOL.apply_async(schedule.solve_study, (scn, str(DATA))))
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if _POOL is not None:
+        if all(pending.ready() for _, pending in _FUTURES.values()):
+            _POOL.close()
+        else:
+            _POOL.terminate()   # a session ended early: do not wait minutes for the solve
+        _POOL.join()
 
 
 @pytest.fixture(scope="session")
@@ -31,6 +80,9 @@ _SOLVED: dict = {}
 
 def solved(catalog, name: str):
     """A shipped scenario's result, solved once per test session."""
+    if name not in _SOLVED and name in _FUTURES:
+        scn, pending = _FUTURES[name]
+        _SOLVED[name] = (scn, pending.get())
     if name not in _SOLVED:
         from sizing import studies
         from sizing.scenario import load_scenarios
@@ -66,7 +118,10 @@ def solved_results(catalog):
             return name in {p.stem for p in scenario_paths(DATA)}
 
         def so_far(self) -> dict:
-            """The results the session has solved until now (nothing is solved to give them)."""
+            """The results the session has solved until now, and those of the background
+            solves (waited for: they are under way); nothing else is solved to give them."""
+            for name in _FUTURES:
+                solved(catalog, name)
             return {name: res for name, (_, res) in _SOLVED.items()}
 
     return _Lazy()

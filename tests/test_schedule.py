@@ -64,7 +64,8 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
     from sizing.scenario import load_scenarios
 
     scn = {s.name: s for s in load_scenarios(DATA, catalog)}
-    assert S.dependencies(scn["lunar-transfer-6p5kg"]) == ("lunar-transfer-3kg",)
+    assert S.dependencies(scn["lunar-transfer-6p5kg"]) == ("lunar-transfer-4p5kg",)
+    assert S.dependencies(scn["lunar-transfer-4p5kg"]) == ("lunar-transfer-3kg",)
     assert S.dependencies(scn["lps-chain"]) == (scn["lps-chain"].constellation.transfer_scenario,)
     assert S.dependencies(scn["lunar-transfer-3kg"]) == ()
     assert S.dependencies(scn["escape-spiral-10w"]) == ()

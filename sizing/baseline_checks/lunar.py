@@ -148,8 +148,8 @@ def _walker(ctx):
     return Outcome("60:24/4/1", "scenario lps-constellation (issue 6) flies this pattern")
 
 
-_NOT_RUN = ("not in the default run: scenario {name} takes minutes and its default mesh is too coarse for the "
-            "DOP853 re-integration to confirm it (issue 5 in progress); `sizing solve {name}` runs it")
+_NOT_RUN = ("not in the default run: scenario {name} continues in mass from lighter transfers' optima, several "
+            "minutes of IPOPT apiece; `sizing report --all` or `sizing solve {name}` runs it")
 _T3 = {"3kg": ("lunar-transfer-3kg", 0.9590), "65kg": ("lunar-transfer-6p5kg", 0.8668)}
 
 

@@ -269,7 +269,9 @@ def _table5(cat: Catalog) -> list[dict]:
 
 def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult],
              records: list[Record], manifest: dict, trade: list[dict] | None = None,
-             sweeps: list[dict] = ()) -> Document:
+             sweeps: list[dict] = (), left_out: list[Scenario] = ()) -> Document:
+    """The report document. ``left_out``: shipped scenarios not in this run (the report
+    names those whose tables or figures it lacks)."""
     doc = Document("Design-sizing report: small spacecraft with electric propulsion")
     c = counts(records)
     failed = [r for r in results if r.status == "error"]
@@ -394,10 +396,13 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
         doc.figure("fig3-lunar-controls", "Fig. 3 analogue: mass, throttle and thrust angle psi",
                    figures.lunar_controls(lunar))
     elif not any(s.kind == "lunar" for s in scenarios):
-        doc.text("No lunar transfer in this run. Each takes minutes of IPOPT (the 3 kg one about 7, the 6.5 kg "
-                 "continuation and the LPS chain's more) and none is verified by whole-arc re-integration "
-                 "(issue 5), so they are out of the default report. `sizing report --all` adds them: seed 002 "
-                 "Table 3, the Fig. 2 and Fig. 3 analogues and the LPS chain.")
+        doc.text("No lunar transfer in this run: `sizing report --all` adds them (seed 002 Table 3, the Fig. 2 "
+                 "and Fig. 3 analogues and the LPS chain).")
+    later = [s.name for s in left_out if s.kind == "lunar" or (s.kind == "lps" and s.constellation.size_satellite)]
+    if later:
+        doc.text("Not in this run: " + ", ".join(f"`{n}`" for n in later) + ". Each continues in mass from a "
+                 "lighter transfer's optimum, several minutes of IPOPT apiece, one after the other; "
+                 "`sizing report --all` adds them (Table 3's 6.5 kg row and the LPS chain).")
     doc.heading("Seed 002: Lunar Positioning System")
     for r in results:
         if r.kind == "lps" and "coverage" in r.artifacts:
@@ -519,11 +524,13 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
     out_dir = Path(out_dir)
     cat = load_catalog(catalog_dir)
     scenarios = load_scenarios(catalog_dir, cat, names)
+    left_out: list[Scenario] = []
     if not names and not everything:
-        skipped = [s.name for s in scenarios if not s.in_default_report]
+        left_out = [s for s in scenarios if not s.in_default_report]
         scenarios = [s for s in scenarios if s.in_default_report]
-        if skipped:
-            progress("not in the default report (run with --all, or --scenario NAME): " + ", ".join(skipped))
+        if left_out:
+            progress("not in the default report (run with --all, or --scenario NAME): "
+                     + ", ".join(s.name for s in left_out))
     t_start = time.perf_counter()
     results, trade = solve_studies(scenarios, catalog_dir, workers=workers, progress=progress, solved=solved)
     progress("reconciling baselines ...")
@@ -538,7 +545,7 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
         manifest["inputs"] = _write_inputs(tmp, catalog_dir, scenarios)
         from sizing.sweep import load_written
 
-        doc = assemble(cat, scenarios, results, records, manifest, trade, load_written(out_dir))
+        doc = assemble(cat, scenarios, results, records, manifest, trade, load_written(out_dir), left_out)
         doc.write(tmp)
         (tmp / "inputs" / "manifest.json").write_text(json.dumps(manifest, indent=2))
         (tmp / "results.json").write_text(json.dumps(

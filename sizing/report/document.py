@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import html
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,7 +50,7 @@ class Document:
 
     title: str
     items: list = field(default_factory=list)
-    _figures: dict[str, Any] = field(default_factory=dict)
+    _figures: dict[str, bytes] = field(default_factory=dict)   # PNG bytes by name
 
     def heading(self, title: str, level: int = 2) -> None:
         self.items.append(Heading(title, level))
@@ -65,7 +66,11 @@ class Document:
         self.items.append(Table(name, title, cols, rows, note))
 
     def figure(self, name: str, title: str, fig, caption: str = "") -> None:
-        self._figures[name] = fig
+        # rendered now and closed, so that a long report does not hold every figure open
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        self._figures[name] = buf.getvalue()
         self.items.append(Figure(name, title, caption))
 
     # ------------------------------------------------------------------ rendering
@@ -76,9 +81,8 @@ class Document:
         for item in self.items:
             if isinstance(item, Table):
                 write_csv(folder / "tables" / f"{item.name}.csv", item.rows, item.columns)
-        for name, fig in self._figures.items():
-            fig.savefig(folder / "figures" / f"{name}.png", dpi=110, bbox_inches="tight")
-            plt.close(fig)
+        for name, png in self._figures.items():
+            (folder / "figures" / f"{name}.png").write_bytes(png)
         (folder / "index.md").write_text(self.markdown(), encoding="utf-8")
         (folder / "index.html").write_text(self.html(), encoding="utf-8")
 

@@ -81,8 +81,12 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
             "tried": tried, "tf_days": t_f, "mf_m0": sol.y[5, -1] / cfg.m0_kg}
 
 
-IPOPT_OPTIONS = {"mu_strategy": "adaptive", "constr_viol_tol": 1e-9}
-"""IPOPT options of the collocation solve beyond the solver layer's defaults."""
+IPOPT_OPTIONS = {"mu_strategy": "adaptive", "mu_max": 1e-2, "constr_viol_tol": 1e-9}
+"""IPOPT options of the collocation solve beyond the solver layer's defaults. The cap on the
+barrier parameter is measured, not derived: from the same 3 kg guess the transfer converged
+in 1135 iterations with ``mu_max`` 1e-2, 1828 without a cap (the adaptive rule raises mu to
+about 0.03 in the first ten iterations and the throttles leave their bounds) and more slowly
+again with 1e-3 (m_f/m_0 0.945 after 668 iterations, where 1e-2 had 0.951 by 600)."""
 
 
 def solve_collocation(cfg: lt.TransferConfig, sampled: dict, *, max_iter: int, tol: float,

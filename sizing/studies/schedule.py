@@ -207,6 +207,8 @@ COST = {"lunar": 100.0, "sizing": 5.0}
 def expected_cost(scn: Scenario) -> float:
     if scn.kind == "escape" and scn.strategy.kind == "perigee":
         return 2.0
+    if scn.kind == "lps" and scn.constellation.size_satellite:
+        return COST["lunar"]   # the chain solves the transfer again at the sized mass
     return COST.get(scn.kind, 1.0)
 
 
