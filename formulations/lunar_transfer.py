@@ -10,13 +10,13 @@ node and every segment midpoint are variables; the midpoint interpolation and Si
 quadrature are separate constraints), on a uniform mesh of a regularized independent
 variable ``s`` with ``dt/ds = 1 / (c0 + n_E + n_M)``
 (:func:`~formulations.core.pbrfbp.sundman_rate`). Time ``t`` (TU) is a state; the total
-``S`` of ``s`` is free, so the final time is free. The dynamics are written in the segment
-index ``sigma = n s / S`` (one unit per segment), with the clock variable
+``S`` of ``s`` is free, so the final time is free. A uniform mesh in ``s`` puts equal steps
+in time on the long coast and equal angles per revolution at GEO departure and through the
+lunar spiral, where the dynamics are fastest. The dynamics are written in the segment index
+``sigma = n s / S`` (one unit per segment), with the clock variable
 ``w = dt/dsigma = (S / n) dt/ds``: ``S`` then enters only the clock equalities, not every
 collocation constraint, which cuts the Lagrangian Hessian from 166 000 to 54 000 nonzeros
-on the 624-segment transfer and IPOPT's time per iteration by about 40 %. A uniform mesh in ``s`` puts equal steps
-in time on the long coast and equal angles per revolution at GEO departure and through the
-lunar spiral, where the dynamics are fastest.
+on the 624-segment transfer and IPOPT's time per iteration by about 40 %.
 
 Boundary conditions: Eq. (5) start on the GEO radius, Eq. (6) impulse parallel to the GEO
 velocity (no radial inertial velocity), Eq. (7) impulse at most ``V_GEO / 2``; Eq. (8)

@@ -138,6 +138,13 @@ def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, so
     assert _png_ok(latest / "figures" / "pareto-sizing-open-default.png")
     assert "figures/sweep-two-powers.png" in (latest / "index.html").read_text()
     assert (latest / "tables" / "sweep-two-powers.csv").read_text().count("\n") == 3
+    # Seed 002 Table 3 has the default run's 3 kg transfer; the report names the transfers
+    # and the chain it left to --all.
+    t3 = list(csv.DictReader((latest / "tables" / "seed002-table3.csv").open()))
+    assert [r["scenario"] for r in t3] == ["lunar-transfer-3kg"] and float(t3[0]["mf_m0"]) > 0.9
+    assert _png_ok(latest / "figures" / "fig2-trajectory-lunar-transfer-3kg.png")
+    md = (latest / "index.md").read_text()
+    assert "Not in this run: `lps-chain`, `lunar-transfer-4p5kg`, `lunar-transfer-6p5kg`" in md
     dated = [p for p in out.iterdir() if p.name[0].isdigit()]
     assert len(dated) == 1 and (dated[0] / "index.html").read_text() == (latest / "index.html").read_text()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary folders left
