@@ -94,6 +94,11 @@ def _f(w, ax, ay, vx, vy, mr, th, pi, cfg: TransferConfig):
 STATES = ("x", "y", "vx", "vy", "mr", "t")
 
 
+def _clock(b: pyo.Block, x, y):
+    """``w = (S / n) dt/ds`` at a point (x, y) of block ``b``, TU per segment."""
+    return b.S / b.cfg.n_segments * P.sundman_rate(x, y, b.cfg.c0, sqrt=pyo.sqrt)
+
+
 def build(b: pyo.Block, cfg: TransferConfig) -> None:
     """Add variables, collocation constraints, boundary conditions and the objective to ``b``."""
     n = cfg.n_segments
@@ -131,8 +136,7 @@ def build(b: pyo.Block, cfg: TransferConfig) -> None:
         setattr(b, "grav" + suffix, pyo.Constraint(idx, range(2), rule=grav))
         # w = (S / n) dt/ds: the only place S enters the dynamics
         setattr(b, "clock" + suffix, pyo.Constraint(
-            idx, rule=lambda _, i, x=x, y=y, w=w: w[i] == b.S / n * P.sundman_rate(x[i], y[i], cfg.c0,
-                                                                                   sqrt=pyo.sqrt)))
+            idx, rule=lambda _, i, x=x, y=y, w=w: w[i] == _clock(b, x[i], y[i])))
 
     def node(i):
         return (b.x[i], b.y[i], b.vx[i], b.vy[i], b.mr[i], b.t[i])
@@ -222,7 +226,8 @@ def initialize(b: pyo.Block, guess: dict[str, np.ndarray]) -> None:
             ax, ay = P.accel_gravity(xi, yi, ti, phi0)
             getattr(b, "ax" + suffix)[i].set_value(float(ax))
             getattr(b, "ay" + suffix)[i].set_value(float(ay))
-            getattr(b, "w" + suffix)[i].set_value(float(b.S.value / n * P.sundman_rate(xi, yi, b.cfg.c0)))
+            # the clock's own expression, so that its equality holds exactly
+            getattr(b, "w" + suffix)[i].set_value(pyo.value(_clock(b, x[i], y[i])))
 
 
 def solution(b: pyo.Block) -> dict[str, np.ndarray]:

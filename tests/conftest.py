@@ -12,9 +12,9 @@ DATA = ROOT / "data"
 MARKERS = {"unit", "solver", "slow"}
 
 
-BACKGROUND = ("lunar-transfer-3kg",)
-"""Default scenarios long enough (minutes) to be solved on the second core while the tests
-run on the first: the session starts them at once, and the tests that need them run last."""
+# The default scenarios that solve a lunar transfer (minutes) are solved on the second core
+# while the tests run on the first: the session starts them at once, and the tests that may
+# need them run last.
 NEEDS_ALL = {"solved_results", "baseline_records", "records"}
 """Fixtures through which a test may ask for every default scenario's result."""
 
@@ -52,10 +52,15 @@ def _start_background() -> None:
     from sizing.studies import schedule
 
     cat = load_catalog(DATA)
+    # those that start from no other study (a chain's upstream is not worth the bookkeeping)
+    long = [s for s in load_scenarios(DATA, cat) if s.in_default_report and schedule.solves_transfer(s)
+            and not schedule.dependencies(s)]
+    if not long:
+        return
     # spawned, as the report's pool is (schedule.process_pool); a multiprocessing pool so
     # that a session ending early can terminate a solve still running
     _POOL = multiprocessing.get_context("spawn").Pool(1)
-    for scn in load_scenarios(DATA, cat, list(BACKGROUND)):
+    for scn in long:
         _FUTURES[scn.name] = (scn, _POOL.apply_async(schedule.solve_study, (scn, str(DATA))))
 
 

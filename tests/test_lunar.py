@@ -115,9 +115,7 @@ def test_hermite_simpson_defects_shrink_at_their_order_and_reintegration_matches
 
     coarse, *_ = _defects_on_a_coast(80)
     fine, block, cfg, z = _defects_on_a_coast(160)
-    # the loader computes the gravity and clock variables from the states: their equalities
-    # hold to rounding (the clock's (S / n) factor is folded in another order by Pyomo)
-    assert coarse["grav"] == fine["grav"] == 0.0 and fine["clock"] < 1e-16
+    assert coarse["grav"] == fine["grav"] == 0.0 and fine["clock"] == 0.0
     assert coarse["interp"] / fine["interp"] > 12
     assert coarse["simpson"] / fine["simpson"] > 24
     assert fine["simpson"] < 1e-7

@@ -398,11 +398,13 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
     elif not any(s.kind == "lunar" for s in scenarios):
         doc.text("No lunar transfer in this run: `sizing report --all` adds them (seed 002 Table 3, the Fig. 2 "
                  "and Fig. 3 analogues and the LPS chain).")
-    later = [s.name for s in left_out if s.kind == "lunar" or (s.kind == "lps" and s.constellation.size_satellite)]
+    from sizing.studies.schedule import solves_transfer
+
+    later = [s.name for s in left_out if solves_transfer(s)]
     if later:
-        doc.text("Not in this run: " + ", ".join(f"`{n}`" for n in later) + ". Each continues in mass from a "
-                 "lighter transfer's optimum, several minutes of IPOPT apiece, one after the other; "
-                 "`sizing report --all` adds them (Table 3's 6.5 kg row and the LPS chain).")
+        doc.text("Not in this run: " + ", ".join(f"`{n}`" for n in later) + ". Each solves lunar transfers "
+                 "continued in mass from a lighter one's optimum, several minutes of IPOPT apiece, one after the "
+                 "other; `sizing report --all` adds them (Table 3's 6.5 kg row and the LPS chain).")
     doc.heading("Seed 002: Lunar Positioning System")
     for r in results:
         if r.kind == "lps" and "coverage" in r.artifacts:

@@ -204,11 +204,17 @@ COST = {"lunar": 100.0, "sizing": 5.0}
 20 s here): a lunar transfer takes minutes, a vehicle sizing about a minute."""
 
 
+def solves_transfer(scn: Scenario) -> bool:
+    """Whether ``scn`` solves a lunar-transfer NLP (minutes): a lunar study, or an LPS chain,
+    which solves the transfer again at the sized mass."""
+    return scn.kind == "lunar" or (scn.kind == "lps" and scn.constellation.size_satellite)
+
+
 def expected_cost(scn: Scenario) -> float:
     if scn.kind == "escape" and scn.strategy.kind == "perigee":
         return 2.0
-    if scn.kind == "lps" and scn.constellation.size_satellite:
-        return COST["lunar"]   # the chain solves the transfer again at the sized mass
+    if solves_transfer(scn):
+        return COST["lunar"]
     return COST.get(scn.kind, 1.0)
 
 
