@@ -210,8 +210,8 @@ def parser() -> argparse.ArgumentParser:
     catalog_opt(sp)
     sp.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
     sp.add_argument("--all", action="store_true", dest="everything",
-                    help="every scenario, also those not in the default report (the 4.5 and 6.5 kg lunar "
-                         "transfers and the LPS chain: about 14 minutes in all on two cores)")
+                    help="every scenario, also those marked in_default_report = false (the shipped "
+                         "scenarios are all in the default report)")
     sp.add_argument("--workers", type=int, default=2,
                     help="studies solved at once, in local processes (default 2; 1 = in this process)")
     sp.set_defaults(fn=cmd_report)

@@ -243,8 +243,9 @@ class Transfer:
                                    doc="window in which the scan looks for the lunar pass")
     candidates: int = spec(6, kind="int", lo=1, hi=100, doc="best scan arcs tried for the capture guess")
     continue_from: str = spec("", kind="str",
-                              doc="lunar-transfer scenario whose optimum is this one's initial guess (continuation "
-                                  "in mass; empty = scan and capture guess at m0_kg)")
+                              doc="lunar-transfer scenario, or LPS chain (the transfer it solved at the sized mass), "
+                                  "whose optimum and multipliers start this one (continuation in mass; empty = "
+                                  "scan and capture guess at m0_kg)")
 
 
 SECTIONS: dict[str, type] = {

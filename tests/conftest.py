@@ -52,16 +52,16 @@ def _start_background() -> None:
     from sizing.studies import schedule
 
     cat = load_catalog(DATA)
-    # those that start from no other study (a chain's upstream is not worth the bookkeeping)
-    long = [s for s in load_scenarios(DATA, cat) if s.in_default_report and schedule.solves_transfer(s)
-            and not schedule.dependencies(s)]
+    long = schedule.in_dependency_order([s for s in load_scenarios(DATA, cat)
+                                         if s.in_default_report and schedule.solves_transfer(s)])
     if not long:
         return
     # spawned, as the report's pool is (schedule.process_pool); a multiprocessing pool so
-    # that a session ending early can terminate a solve still running
+    # that a session ending early can terminate a solve still running. One process, the
+    # tasks in dependency order: each transfer continues from the one solved before it.
     _POOL = multiprocessing.get_context("spawn").Pool(1)
     for scn in long:
-        _FUTURES[scn.name] = (scn, _POOL.apply_async(schedule.solve_study, (scn, str(DATA))))
+        _FUTURES[scn.name] = (scn, _POOL.apply_async(schedule.solve_after_earlier, (scn, str(DATA))))
 
 
 def pytest_sessionfinish(session, exitstatus):
@@ -122,6 +122,15 @@ def solved_results(catalog):
 
             return name in {p.stem for p in scenario_paths(DATA)}
 
+        def every_default(self) -> None:
+            """Solve every default-report scenario: those of this process first, while the
+            background's transfers may still be running, then wait for the background."""
+            from sizing.scenario import load_scenarios
+
+            names = [s.name for s in load_scenarios(DATA, catalog) if s.in_default_report]
+            for name in sorted(names, key=lambda n: n in _FUTURES):
+                solved(catalog, name)
+
         def so_far(self) -> dict:
             """The results the session has solved until now, and those of the background
             solves (waited for: they are under way); nothing else is solved to give them."""
@@ -137,6 +146,7 @@ def baseline_records(catalog, solved_results):
     """Every baseline record, from the session's solved studies, by id."""
     from sizing.baselines import Context, reconcile
 
+    solved_results.every_default()
     return {r.id: r for r in reconcile(catalog, Context(catalog, results=solved_results))}
 
 

@@ -203,3 +203,29 @@ def test_bad_scan_window_is_an_input_error(catalog):
     with pytest.raises(InputError) as exc:
         lunar.find_guess(bad, lunar.config(bad, catalog))
     assert "transfer.scan_window_days" in str(exc.value.issues[0])
+
+
+@pytest.mark.unit
+def test_a_transfer_continues_from_an_lps_chains_transfer(catalog):
+    """``continue_from`` may name an LPS chain: the transfer it solved at the sized wet mass is
+    the start, even when the chain's design misses a requirement; a chain that kept no
+    transfer is passed on as it is, and an LPS study that sizes nothing is refused."""
+    import dataclasses
+
+    from sizing.errors import InputError
+    from sizing.results import StudyResult
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+    from tests.conftest import DATA
+
+    (scn,) = load_scenarios(DATA, catalog, ["lunar-transfer-6p5kg"])
+    assert scn.transfer.continue_from == "lps-chain"
+    transfer = StudyResult("lunar-transfer-4p5kg@6.2007kg", "lunar", "optimal", {"m0_kg": 6.2007})
+    chain = StudyResult("lps-chain", "lps", "infeasible", artifacts={"transfer": transfer})
+    assert lunar.continuation_source(scn, catalog, {"lps-chain": chain}, print) is transfer
+    failed = StudyResult("lps-chain", "lps", "error", message="sizing MINLP error")
+    assert lunar.continuation_source(scn, catalog, {"lps-chain": failed}, print) is failed
+    plain = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, continue_from="lps-constellation"))
+    with pytest.raises(InputError) as exc:
+        lunar.continuation_source(plain, catalog, {}, print)
+    assert "transfer.continue_from" in str(exc.value.issues[0]) and "solves no transfer" in str(exc.value.issues[0])

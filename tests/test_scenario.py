@@ -123,5 +123,5 @@ def test_in_default_report_flag(data_copy, catalog):
     assert load_scenario(write(data_copy, "u", GOOD), catalog).in_default_report is True
     (msg,) = issues(write(data_copy, "v", 'in_default_report = "no"\n' + GOOD), catalog)
     assert msg.endswith(":1: in_default_report: expected true or false, got 'no'")
-    lunar = load_scenarios(DATA, catalog, ["lunar-transfer-6p5kg"])[0]
-    assert lunar.in_default_report is False and lunar.transfer.n_segments >= 300
+    # every shipped study is in the default report, the mass continuation and the LPS chain too
+    assert [s.name for s in load_scenarios(DATA, catalog) if not s.in_default_report] == []

@@ -64,11 +64,26 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
     from sizing.scenario import load_scenarios
 
     scn = {s.name: s for s in load_scenarios(DATA, catalog)}
-    assert S.dependencies(scn["lunar-transfer-6p5kg"]) == ("lunar-transfer-4p5kg",)
+    assert S.dependencies(scn["lunar-transfer-6p5kg"]) == ("lps-chain",)
     assert S.dependencies(scn["lunar-transfer-4p5kg"]) == ("lunar-transfer-3kg",)
     assert S.dependencies(scn["lps-chain"]) == (scn["lps-chain"].constellation.transfer_scenario,)
     assert S.dependencies(scn["lunar-transfer-3kg"]) == ()
     assert S.dependencies(scn["escape-spiral-10w"]) == ()
+    # the mass continuation in the order the tests' background worker solves it
+    chain = S.in_dependency_order([scn[n] for n in ("lunar-transfer-6p5kg", "lps-chain", "lunar-transfer-4p5kg",
+                                                    "escape-spiral-10w", "lunar-transfer-3kg")])
+    assert [s.name for s in chain] == ["escape-spiral-10w", "lunar-transfer-3kg", "lunar-transfer-4p5kg",
+                                       "lps-chain", "lunar-transfer-6p5kg"]
+
+
+@pytest.mark.unit
+def test_dependency_order_refuses_a_cycle(catalog):
+    from sizing.scenario import load_scenarios
+
+    a, b = load_scenarios(DATA, catalog, ["lunar-transfer-3kg", "lunar-transfer-4p5kg"])
+    a = dataclasses.replace(a, transfer=dataclasses.replace(a.transfer, continue_from=b.name))
+    with pytest.raises(ValueError, match="start from each other"):
+        S.in_dependency_order([a, b])
 
 
 class _Unpicklable:

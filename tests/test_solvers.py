@@ -38,6 +38,39 @@ def test_nlp_solution_and_log(tmp_path):
     assert Path(res.log_path).parent == tmp_path and "Ipopt" in Path(res.log_path).read_text()
 
 
+def _bounded_nlp(a: float):
+    """min (x - a)^2 + (y - 2)^2 with x + y <= 3 and x, y in [0, 2]: a neighbouring problem per a."""
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(bounds=(0, 2), initialize=0.5)
+    m.y = pyo.Var(bounds=(0, 2), initialize=0.5)
+    m.c = pyo.Constraint(expr=m.x + m.y <= 3)
+    m.o = pyo.Objective(expr=(m.x - a) ** 2 + (m.y - 2) ** 2)
+    return m
+
+
+def test_multipliers_come_back_by_name_and_warm_start_a_neighbour(tmp_path):
+    first = _bounded_nlp(1.5)
+    res = solvers.solve_nlp(first, name="first", log_dir=tmp_path, keep_multipliers=True)
+    assert res.status == "optimal" and res.multipliers is not None
+    # KKT at (1.25, 1.75): the shared constraint's multiplier 0.5 (sign as IPOPT reports it),
+    # and no bound active
+    assert abs(res.multipliers.constraints["c"]) == pytest.approx(0.5, rel=1e-6)
+    assert set(res.multipliers.lower) == {"x", "y"} and max(res.multipliers.upper.values()) < 1e-6
+    cold = solvers.solve_nlp(_bounded_nlp(1.6), name="cold", log_dir=tmp_path)
+    near = _bounded_nlp(1.6)
+    near.x.set_value(first.x.value)
+    near.y.set_value(first.y.value)
+    warm = solvers.solve_nlp(near, name="warm", log_dir=tmp_path, multipliers=res.multipliers)
+    assert warm.status == cold.status == "optimal" and warm.iterations < cold.iterations
+    assert pyo.value(near.x) == pytest.approx(_solved_x(1.6), abs=1e-7)
+    assert "warm_start_init_point=yes" in Path(warm.log_path).read_text()
+
+
+def _solved_x(a):
+    """x of the neighbour's optimum: on x + y = 3, x - a = y - 2."""
+    return (a + 1) / 2
+
+
 def test_infeasible_nlp_is_a_clear_error(tmp_path):
     m = pyo.ConcreteModel()
     m.x = pyo.Var(bounds=(0, 1), initialize=0.5)

@@ -148,8 +148,8 @@ def _walker(ctx):
     return Outcome("60:24/4/1", "scenario lps-constellation (issue 6) flies this pattern")
 
 
-_NOT_RUN = ("not in the default run: scenario {name} continues in mass from lighter transfers' optima, several "
-            "minutes of IPOPT apiece; `sizing report --all` or `sizing solve {name}` runs it")
+_NOT_RUN = ("not in this run: scenario {name} (in the default report; `sizing solve {name}` runs it alone, with "
+            "the transfers it continues from)")
 _T3 = {"3kg": ("lunar-transfer-3kg", 0.9590), "65kg": ("lunar-transfer-6p5kg", 0.8668)}
 
 

@@ -8,6 +8,7 @@ no study failed, so a failed run never overwrites the last good report.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -214,6 +215,12 @@ def _validation_rows(results: list[StudyResult]) -> list[dict]:
 _PAPER_T3 = {3.0: (1.1772, 155.7, 0.9590), 6.5: (1.1436, 156.0, 0.8668)}
 
 
+def _chain_transfers(results: list[StudyResult]) -> list[StudyResult]:
+    """The transfers LPS chains solved at their sized wet mass, named ``<chain>-transfer``."""
+    return [dataclasses.replace(r.artifacts["transfer"], scenario=f"{r.scenario}-transfer") for r in results
+            if r.kind == "lps" and "nodes" in getattr(r.artifacts.get("transfer"), "sections", {})]
+
+
 def _table3_lunar(results: list[StudyResult]) -> list[dict]:
     rows = []
     for r in results:
@@ -385,7 +392,8 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
                               [{k: v for k, v in row.items() if not isinstance(v, dict)} for row in rows])
 
     doc.heading("Seed 002: lunar transfer (Sec 3)")
-    lunar = [r for r in results if r.kind == "lunar" and r.status in ("optimal", "feasible") and "nodes" in r.sections]
+    lunar = sorted([r for r in results if r.kind == "lunar" and r.status in ("optimal", "feasible")
+                    and "nodes" in r.sections] + _chain_transfers(results), key=lambda r: r.summary["m0_kg"])
     if lunar:
         doc.table("seed002-table3", "Table 3 analogue: optimized transfers (paper values beside)",
                   _table3_lunar(lunar))
@@ -396,15 +404,14 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
         doc.figure("fig3-lunar-controls", "Fig. 3 analogue: mass, throttle and thrust angle psi",
                    figures.lunar_controls(lunar))
     elif not any(s.kind == "lunar" for s in scenarios):
-        doc.text("No lunar transfer in this run: `sizing report --all` adds them (seed 002 Table 3, the Fig. 2 "
-                 "and Fig. 3 analogues and the LPS chain).")
+        doc.text("No lunar transfer in this run: the scenarios chosen solve none (seed 002 Table 3, the Fig. 2 "
+                 "and Fig. 3 analogues and the LPS chain come from the `lunar-transfer-*` and `lps-chain` scenarios).")
     from sizing.studies.schedule import solves_transfer
 
     later = [s.name for s in left_out if solves_transfer(s)]
     if later:
-        doc.text("Not in this run: " + ", ".join(f"`{n}`" for n in later) + ". Each solves lunar transfers "
-                 "continued in mass from a lighter one's optimum, several minutes of IPOPT apiece, one after the "
-                 "other; `sizing report --all` adds them (Table 3's 6.5 kg row and the LPS chain).")
+        doc.text("Not in this run: " + ", ".join(f"`{n}`" for n in later) + " (`in_default_report = false`). "
+                 "Each solves lunar transfers, minutes of IPOPT apiece; `sizing report --all` adds them.")
     doc.heading("Seed 002: Lunar Positioning System")
     for r in results:
         if r.kind == "lps" and "coverage" in r.artifacts:

@@ -201,4 +201,5 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
             words.append(f"search: no pattern up to {c.search_max_satellites} satellites gives 4 usable everywhere")
     return StudyResult(scn.name, "lps", "infeasible" if binding else "optimal", summary, binding=binding,
                        message="; ".join(words), wall_s=time.perf_counter() - t0, sections=sections,
-                       artifacts={"coverage": cov, "lat": lat, "lon": lon})
+                       artifacts={"coverage": cov, "lat": lat, "lon": lon,
+                                  **({"transfer": transfer} if chained is not None else {})})

@@ -23,8 +23,8 @@ from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
-from sizing.studies.upstream import other_result
-from sizing.solvers import solve_nlp
+from sizing.studies.upstream import other_result, other_scenario
+from sizing.solvers import Multipliers, solve_nlp
 
 
 def thruster_numbers(scn: Scenario, cat: Catalog) -> tuple[float, float]:
@@ -89,9 +89,20 @@ about 0.03 in the first ten iterations and the throttles leave their bounds) and
 again with 1e-3 (m_f/m_0 0.945 after 668 iterations, where 1e-2 had 0.951 by 600)."""
 
 
+WARM_MAX_ITER = 1500
+"""Iterations a continuation gets from the source's multipliers before it starts again from
+the source's primal point alone. The warm path is fast when it works (3 -> 4.5 kg in 797
+iterations against 2121 without the multipliers, 6.2 -> 6.5 kg in 132 against 414) but
+chaotic: 4.5 -> 6.2007 kg took 701 iterations, 911 at the chain's sized 6.20072 kg, and
+had not converged after 3000 at 6.200724907429314 kg (with the barrier's adaptive or
+monotone rule). Every warm run that converged did so in under 1000."""
+
+
 def solve_collocation(cfg: lt.TransferConfig, sampled: dict, *, max_iter: int, tol: float,
-                      time_limit_s: float, log_dir=None, name: str = "lunar"):
-    """Build the block, load the guess and solve with IPOPT; returns (model, SolveResult, build_s)."""
+                      time_limit_s: float, log_dir=None, name: str = "lunar",
+                      multipliers: Multipliers | None = None):
+    """Build the block, load the guess (and, from a neighbouring optimum, its multipliers)
+    and solve with IPOPT; returns (model, SolveResult with the solution's multipliers, build_s)."""
     t0 = time.perf_counter()
     m = pyo.ConcreteModel()
     m.transfer = pyo.Block()
@@ -99,7 +110,7 @@ def solve_collocation(cfg: lt.TransferConfig, sampled: dict, *, max_iter: int, t
     lt.initialize(m.transfer, sampled)
     build_s = time.perf_counter() - t0
     res = solve_nlp(m, name=name, max_iter=max_iter, tol=tol, time_limit_s=time_limit_s, log_dir=log_dir,
-                    options=IPOPT_OPTIONS)
+                    options=IPOPT_OPTIONS, multipliers=multipliers, keep_multipliers=True)
     return m, res, build_s
 
 
@@ -123,6 +134,24 @@ def nodes(sol: dict, cfg: lt.TransferConfig) -> dict:
             "theta": sol["th"], "is_midpoint": (np.arange(2 * n + 1) % 2 == 1)}
 
 
+def continuation_source(scn: Scenario, cat: Catalog, upstream, progress) -> StudyResult:
+    """The transfer ``transfer.continue_from`` names: a lunar study's, or the one an LPS
+    chain solved at its sized wet mass.
+
+    Raises:
+        InputError: the name is not a lunar scenario nor an LPS chain (``size_satellite``).
+    """
+    key, name = "transfer.continue_from", scn.transfer.continue_from
+    src = other_scenario(scn, cat, name, key=key, kind=("lunar", "lps"))
+    if src.kind == "lps" and not src.constellation.size_satellite:
+        raise InputError([InputIssue(str(scn.path), None, key,
+                                     f"expected a lunar scenario or an LPS chain (size_satellite = true), "
+                                     f"{name!r} solves no transfer")])
+    base = other_result(scn, cat, name, key=key, kind=src.kind, upstream=upstream, progress=progress)
+    # a chain whose design misses a requirement (coverage, say) still solved its transfer
+    return base.artifacts.get("transfer", base) if base.kind == "lps" else base
+
+
 def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None, upstream=None, **_) -> StudyResult:
     t_start = time.perf_counter()
     cfg = config(scn, cat)
@@ -131,13 +160,15 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
     if tr.continue_from:
         # continuation in mass: a heavier spacecraft brakes too slowly for the capture law, so
         # its guess is the optimum of a lighter one (same trajectory family, less thrust per kg)
-        base = other_result(scn, cat, tr.continue_from, key="transfer.continue_from", kind="lunar",
-                            upstream=upstream, progress=progress)
+        base = continuation_source(scn, cat, upstream, progress)
         if base.status not in ("optimal", "feasible"):
             return StudyResult(scn.name, "lunar", "error",
                                message=f"continuation source {tr.continue_from}: {base.status}: {base.message}")
         cfg = dataclasses.replace(cfg, n_segments=base.artifacts["config"].n_segments)
         start = base.artifacts["solution"]
+        # the source's multipliers too: from its primal point alone IPOPT's barrier pushes
+        # the iterates off the optimum's active set and the step took 2.7 times as long
+        multipliers = base.artifacts.get("multipliers")
         g = {k: base.summary[k] for k in ("guess_days", "guess_mf_m0", "guess_m0_kg", "guess_arc_r_min_km",
                                            "guess_arc_days", "scan_arcs")}
         solver["continued_from"] = tr.continue_from
@@ -154,15 +185,29 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         n = max(cfg.n_segments, math.ceil(found["sol"].t[-1] / tr.max_step))
         cfg = dataclasses.replace(cfg, n_segments=n)
         start = guess.sample(found["sol"], found["law"], cfg.m0_kg, found["arc"].phi0, cfg.n_segments)
+        multipliers = None
         solver["scan_s"] = found["scan_s"]
         g = {"guess_days": found["tf_days"], "guess_mf_m0": found["mf_m0"], "guess_m0_kg": cfg.m0_kg,
              "guess_arc_r_min_km": found["arc"].r_min_m / 1e3, "guess_arc_days": found["arc"].t_min_days,
              "scan_arcs": found["scan_arcs"]}
-    m, res, build_s = solve_collocation(cfg, start, max_iter=scn.solver.max_iter, tol=scn.solver.tol,
-                                        time_limit_s=scn.solver.time_limit_s, log_dir=log_dir, name=scn.name)
-    progress(f"  collocation: {res.status} after {res.iterations} IPOPT iterations in {res.wall_s:.1f} s")
+
+    def collocate(multipliers, max_iter):
+        m, res, build_s = solve_collocation(cfg, start, max_iter=max_iter, tol=scn.solver.tol,
+                                            time_limit_s=scn.solver.time_limit_s, log_dir=log_dir, name=scn.name,
+                                            multipliers=multipliers)
+        progress(f"  collocation: {res.status} after {res.iterations} IPOPT iterations in {res.wall_s:.1f} s"
+                 + (" (warm start)" if multipliers is not None else ""))
+        return m, res, build_s
+
+    # from the source's multipliers first; if that path gets lost, from its primal point alone
+    warm = None
+    if multipliers is not None:
+        m, res, build_s = collocate(multipliers, min(scn.solver.max_iter, WARM_MAX_ITER))
+        warm = {"status": res.status, "iterations": res.iterations, "wall_s": res.wall_s, "log": res.log_path}
+    if warm is None or res.status not in ("optimal", "feasible"):
+        m, res, build_s = collocate(None, scn.solver.max_iter)
     solver.update({"nlp_iterations": res.iterations, "nlp_wall_s": res.wall_s, "build_s": build_s,
-                   "log": res.log_path})
+                   "log": res.log_path, "warm_start": warm})
     if res.status not in ("optimal", "feasible"):
         return StudyResult(scn.name, "lunar", "error", sections={"solver": solver},
                            message=f"IPOPT {res.status} ({res.termination}); log {res.log_path}")
@@ -177,4 +222,5 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
     return StudyResult(scn.name, "lunar", res.status, summary,
                        sections={"nodes": nodes(sol, cfg), "solver": solver},
                        wall_s=time.perf_counter() - t_start,
-                       artifacts={"solution": sol, "guess": start, "config": cfg, "check": check})
+                       artifacts={"solution": sol, "guess": start, "config": cfg, "check": check,
+                                  "multipliers": res.multipliers})

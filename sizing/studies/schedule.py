@@ -119,6 +119,39 @@ def solve_study(scn: Scenario, catalog_root: str, progress: Callable[[str], None
     return portable(res) if in_worker else res
 
 
+_SOLVED_HERE: dict[str, StudyResult] = {}
+
+
+def solve_after_earlier(scn: Scenario, catalog_root: str) -> StudyResult:
+    """:func:`solve_study` for a one-process pool given scenarios in dependency order:
+    each starts from the results this process solved before it (with everything they
+    keep, such as a transfer's multipliers), and an upstream not solved yet is solved
+    first, here. Returns the result made :func:`portable`."""
+    res = solve_study(scn, catalog_root, worker_progress(f"  [{scn.name}] "), upstream=_SOLVED_HERE)
+    _SOLVED_HERE[scn.name] = res
+    return portable(res)
+
+
+def in_dependency_order(scenarios: list[Scenario]) -> list[Scenario]:
+    """``scenarios`` reordered so that each comes after those of the list it starts from
+    (otherwise in the order given).
+
+    Raises:
+        ValueError: the scenarios start from each other in a cycle.
+    """
+    names = {s.name for s in scenarios}
+    out: list[Scenario] = []
+    left = list(scenarios)
+    while left:
+        placed = {s.name for s in out}
+        ready = [s for s in left if all(d in placed or d not in names for d in dependencies(s))]
+        if not ready:
+            raise ValueError(f"scenarios start from each other: {sorted(s.name for s in left)}")
+        out.append(ready[0])
+        left.remove(ready[0])
+    return out
+
+
 def _depth(tasks: dict[str, Task]) -> dict[str, int]:
     """Length of the longest chain of tasks waiting on each task."""
     dependants: dict[str, list[str]] = {n: [] for n in tasks}

@@ -9,7 +9,7 @@ from sizing.results import StudyResult
 from sizing.scenario import Scenario
 
 
-def other_result(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: str, upstream=None,
+def other_result(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: str | tuple[str, ...], upstream=None,
                  progress=lambda s: None) -> StudyResult:
     """The result of scenario ``name`` (named by ``scn``'s ``key``): taken from ``upstream``
     when it holds it (the report solves in dependency order), else solved here.
@@ -26,7 +26,7 @@ def other_result(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: str,
     return studies.run(other, cat, progress=progress)
 
 
-def other_scenario(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: str) -> Scenario:
+def other_scenario(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: str | tuple[str, ...]) -> Scenario:
     """Scenario ``name`` of the catalog folder, named by ``scn``'s ``key``.
 
     Raises:
@@ -35,7 +35,9 @@ def other_scenario(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: st
     from sizing.scenario import load_scenarios
 
     (other,) = load_scenarios(cat.root, cat, [name])
-    if other.kind != kind:
+    kinds = (kind,) if isinstance(kind, str) else kind
+    if other.kind not in kinds:
+        want = " or ".join(repr(k) for k in kinds)
         raise InputError([InputIssue(str(scn.path), None, key,
-                                     f"expected a {kind!r} scenario, {name!r} is kind {other.kind!r}")])
+                                     f"expected a {want} scenario, {name!r} is kind {other.kind!r}")])
     return other
