@@ -209,8 +209,9 @@ WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound
 """IPOPT options of a solve started from :class:`Multipliers`: the barrier starts small and
 the start is pushed only 1e-6 off its bounds, so that the iterates begin at the previous
 optimum's active set instead of being pushed back into the interior. Measured on the lunar
-mass continuation 3 -> 4.5 kg: 797 iterations, against 2121 from the primal point alone.
-The AMPL driver of IPOPT 3.11 takes the last three from an options file only (``OF_``)."""
+mass continuation 3 -> 4.5 kg: 797 iterations, against 2121 from the primal point alone;
+with the barrier at 1e-6 and pushes of 1e-9 it took 2707. The AMPL driver of IPOPT 3.11
+takes the last three from an options file only (``OF_``)."""
 
 
 def _multiplier_suffixes(model, start: Multipliers | None) -> None:

@@ -95,7 +95,8 @@ the source's primal point alone. The warm path is fast when it works (3 -> 4.5 k
 iterations against 2121 without the multipliers, 6.2 -> 6.5 kg in 132 against 414) but
 chaotic: 4.5 -> 6.2007 kg took 701 iterations, 911 at the chain's sized 6.20072 kg, and
 had not converged after 3000 at 6.200724907429314 kg (with the barrier's adaptive or
-monotone rule). Every warm run that converged did so in under 1000."""
+monotone rule). With :data:`~sizing.solvers.WARM_START` every warm run that converged did
+so in under 1000; the cold runs of the same steps took 414 to 2227."""
 
 
 def solve_collocation(cfg: lt.TransferConfig, sampled: dict, *, max_iter: int, tol: float,
