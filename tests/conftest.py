@@ -15,7 +15,7 @@ MARKERS = {"unit", "solver", "slow"}
 # The default scenarios that solve a lunar transfer (minutes) are solved on the second core
 # while the tests run on the first: the session starts them at once, and the tests that may
 # need them run last.
-NEEDS_ALL = {"solved_results", "baseline_records", "records"}
+NEEDS_ALL = {"solved_results", "baseline_context", "baseline_records", "records"}
 """Fixtures through which a test may ask for every default scenario's result."""
 
 
@@ -142,12 +142,21 @@ def solved_results(catalog):
 
 
 @pytest.fixture(scope="session")
-def baseline_records(catalog, solved_results):
-    """Every baseline record, from the session's solved studies, by id."""
-    from sizing.baselines import Context, reconcile
+def baseline_context(catalog, solved_results):
+    """The reconciliation's context over every default study of the session; its memo keeps
+    what the checks computed themselves (the dose variants: about a minute of AE8/AP8)."""
+    from sizing.baselines import Context
 
     solved_results.every_default()
-    return {r.id: r for r in reconcile(catalog, Context(catalog, results=solved_results))}
+    return Context(catalog, results=solved_results)
+
+
+@pytest.fixture(scope="session")
+def baseline_records(catalog, baseline_context):
+    """Every baseline record, from the session's solved studies, by id."""
+    from sizing.baselines import reconcile
+
+    return {r.id: r for r in reconcile(catalog, baseline_context)}
 
 
 @pytest.fixture

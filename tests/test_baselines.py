@@ -127,12 +127,13 @@ def test_launch_mass_between_two_readings_of_eq12(records):
 
 
 @pytest.mark.slow
-def test_cli_baselines_json(cli, records, solved_results, monkeypatch):
-    """The command's records and JSON. Its studies come from the session's solves (each
-    shipped scenario is solved once per session; solving is what the other tests check)."""
-    from sizing import studies
+def test_cli_baselines_json(cli, records, baseline_context, monkeypatch):
+    """The command's records and JSON. Its studies and the checks' own computations come
+    from the session's context (each shipped scenario is solved, and each dose variant
+    computed, once per session; computing them is what the other tests check)."""
+    from sizing import baselines
 
-    monkeypatch.setattr(studies, "run", lambda scn, cat, **_: solved_results[scn.name])
+    monkeypatch.setattr(baselines, "Context", lambda catalog, **_: baseline_context)
     code, out, _ = cli("baselines", "--format", "json")
     docs = json.loads(out)
     assert code == 0 and len(docs) == len(records)

@@ -88,11 +88,16 @@ def _png_ok(path: Path) -> bool:
 
 
 @pytest.mark.slow
-def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, solved_results):
+def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, baseline_context, solved_results,
+                                        monkeypatch):
     """The whole default report, from the studies the session has solved and, for the others,
     the report's own pool of two workers (the `sizing report` command itself is exercised by
-    the failed-study test)."""
+    the failed-study test). Its reconciliation reuses what the session's checks computed
+    (the dose variants) on the same results."""
+    from sizing.report import build
     from sizing.report.build import build_report
+
+    monkeypatch.setattr(build, "Context", lambda catalog, **_: baseline_context)
 
     out = tmp_path / "reports"
     # a sweep written before the report run is part of it (the `sizing sweep` workflow)
