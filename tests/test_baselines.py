@@ -128,12 +128,14 @@ def test_launch_mass_between_two_readings_of_eq12(records):
 
 @pytest.mark.slow
 def test_cli_baselines_json(cli, records, baseline_context, monkeypatch):
-    """The command's records and JSON. Its studies and the checks' own computations come
-    from the session's context (each shipped scenario is solved, and each dose variant
+    """The command's records and JSON, from a fresh context on the session's results and
+    the checks' memo (each shipped scenario is solved, and each dose variant
     computed, once per session; computing them is what the other tests check)."""
     from sizing import baselines
 
-    monkeypatch.setattr(baselines, "Context", lambda catalog, **_: baseline_context)
+    real = baselines.Context
+    monkeypatch.setattr(baselines, "Context", lambda catalog: real(catalog, memo=baseline_context.memo,
+                                                                   results=baseline_context.results))
     code, out, _ = cli("baselines", "--format", "json")
     docs = json.loads(out)
     assert code == 0 and len(docs) == len(records)

@@ -94,10 +94,11 @@ def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, ba
     the report's own pool of two workers (the `sizing report` command itself is exercised by
     the failed-study test). Its reconciliation reuses what the session's checks computed
     (the dose variants) on the same results."""
+    from sizing.baselines import Context
     from sizing.report import build
     from sizing.report.build import build_report
 
-    monkeypatch.setattr(build, "Context", lambda catalog, **_: baseline_context)
+    monkeypatch.setattr(build, "Context", lambda catalog, **kw: Context(catalog, memo=baseline_context.memo, **kw))
 
     out = tmp_path / "reports"
     # a sweep written before the report run is part of it (the `sizing sweep` workflow)

@@ -225,6 +225,9 @@ def test_a_transfer_continues_from_an_lps_chains_transfer(catalog):
     assert lunar.continuation_source(scn, catalog, {"lps-chain": chain}, print) is transfer
     failed = StudyResult("lps-chain", "lps", "error", message="sizing MINLP error")
     assert lunar.continuation_source(scn, catalog, {"lps-chain": failed}, print) is failed
+    # a chain's second transfer continues from its first, which has no scenario file
+    derived = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, continue_from=transfer.scenario))
+    assert lunar.continuation_source(derived, catalog, {transfer.scenario: transfer}, print) is transfer
     plain = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, continue_from="lps-constellation"))
     with pytest.raises(InputError) as exc:
         lunar.continuation_source(plain, catalog, {}, print)

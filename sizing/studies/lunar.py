@@ -143,12 +143,17 @@ def continuation_source(scn: Scenario, cat: Catalog, upstream, progress) -> Stud
         InputError: the name is not a lunar scenario nor an LPS chain (``size_satellite``).
     """
     key, name = "transfer.continue_from", scn.transfer.continue_from
-    src = other_scenario(scn, cat, name, key=key, kind=("lunar", "lps"))
-    if src.kind == "lps" and not src.constellation.size_satellite:
-        raise InputError([InputIssue(str(scn.path), None, key,
-                                     f"expected a lunar scenario or an LPS chain (size_satellite = true), "
-                                     f"{name!r} solves no transfer")])
-    base = other_result(scn, cat, name, key=key, kind=src.kind, upstream=upstream, progress=progress)
+    base = upstream[name] if upstream is not None and name in upstream else None
+    # a transfer handed on in upstream may have no scenario file (an LPS chain's own
+    # transfer at a sized mass continues from the one before it): only check the others
+    if base is None or base.kind != "lunar":
+        src = other_scenario(scn, cat, name, key=key, kind=("lunar", "lps"))
+        if src.kind == "lps" and not src.constellation.size_satellite:
+            raise InputError([InputIssue(str(scn.path), None, key,
+                                         f"expected a lunar scenario or an LPS chain (size_satellite = true), "
+                                         f"{name!r} solves no transfer")])
+        if base is None:
+            base = other_result(scn, cat, name, key=key, kind=src.kind, progress=progress)
     # a chain whose design misses a requirement (coverage, say) still solved its transfer
     return base.artifacts.get("transfer", base) if base.kind == "lps" else base
 
