@@ -26,7 +26,6 @@ test-fast: setup
 bench: setup
 	$(PY) -m pip install -q --disable-pip-version-check -e '.[test,bench]'
 	$(PY) bench/run.py
-	$(PY) bench/lunar.py
 
 clean:
 	rm -rf $(VENV) tools/bin

@@ -27,7 +27,7 @@ def main() -> list[dict]:
     rows += perigee.peers()
     rows.append(minlp.main())
     rows += sweeps.main()
-    rows += lunar.peers()
+    rows += lunar.main()
     rows += report.main()
     (ROOT / "bench" / "results.json").write_text(json.dumps(rows, indent=1))
     print()

@@ -224,10 +224,22 @@ class Transfer:
     """Minimum-fuel GEO-to-lunar-orbit low-thrust transfer (seed 002 Sec 3)."""
 
     m0_kg: float = spec(3.0, kind="float", unit="kg", positive=True, doc="mass after the GEO departure impulse")
-    n_segments: int = spec(400, kind="int", lo=20, hi=5000,
-                           doc="fewest Hermite-Simpson segments (uniform in regularized time); more when max_step needs")
-    max_step: float = spec(1.25, kind="float", positive=True,
-                           doc="longest segment in regularized time s (1 = one radian of a lunar orbit near the Moon)")
+    departure_segments: int = spec(20, kind="int", lo=2, hi=2000,
+                                   doc="Hermite-Simpson segments of the departure phase (GEO out to r_departure_km) "
+                                       "before refinement, uniform in its clock")
+    cruise_segments: int = spec(150, kind="int", lo=2, hi=5000,
+                                doc="segments of the cruise phase before refinement")
+    capture_segments: int = spec(1500, kind="int", lo=2, hi=20000,
+                                 doc="segments of the capture phase (r_capture_km of the Moon down to the target "
+                                     "orbit) before refinement")
+    r_departure_km: float = spec(100000.0, kind="float", unit="km", lo=50000.0, hi=300000.0,
+                                 doc="distance from the Earth where the departure phase ends")
+    r_capture_km: float = spec(66000.0, kind="float", unit="km", lo=10000.0, hi=150000.0,
+                               doc="distance from the Moon where the capture phase starts")
+    refine_passes: int = spec(6, kind="int", lo=1, hi=20,
+                              doc="solves on refined meshes at most before the final every-segment split")
+    refine_max_pieces: int = spec(4, kind="int", lo=2, hi=16,
+                                  doc="most pieces one segment is cut into in one refinement pass")
     clock_c0: float = spec(3.0, kind="float", unit="1/TU", positive=True,
                            doc="weight of physical time in the regularized clock dt/ds = 1/(c0 + n_E + n_M)")
     r_target_km: float = spec(4000.0, kind="float", unit="km", lo=1800.0, hi=60000.0, doc="final circular lunar orbit radius")

@@ -144,23 +144,13 @@ def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, ba
     assert _png_ok(latest / "figures" / "pareto-sizing-open-default.png")
     assert "figures/sweep-two-powers.png" in (latest / "index.html").read_text()
     assert (latest / "tables" / "sweep-two-powers.csv").read_text().count("\n") == 3
-    # Seed 002 Table 3 has the whole mass continuation, lightest first: 3 kg, 4.5 kg, the LPS
-    # chain's transfer at its sized wet mass, 6.5 kg (continued from the chain's). The same
-    # 1 mN spirals a heavier satellite down for longer: it keeps less of its mass.
-    t3 = list(csv.DictReader((latest / "tables" / "seed002-table3.csv").open()))
-    assert [r["scenario"] for r in t3] == ["lunar-transfer-3kg", "lunar-transfer-4p5kg", "lps-chain-transfer",
-                                           "lunar-transfer-6p5kg"]
-    mf = [float(r["mf_m0"]) for r in t3]
-    assert all(b < a for a, b in zip(mf, mf[1:])) and mf[-1] > 0.9, mf
-    for r in t3:
-        assert _png_ok(latest / "figures" / f"fig2-trajectory-{r['scenario']}.png"), r["scenario"]
-    # The chain sized the satellite, solved the transfer at that wet mass and settled (its
-    # answer is still infeasible, for the 60:24/4/1 pattern's coverage).
-    chain = docs["lps-chain"]
-    assert chain["summary"]["chain_converged"] is True
-    assert float(t3[2]["m0_kg"]) == pytest.approx(chain["summary"]["sized_m0_kg"], abs=1e-4)
-    assert 4.5 < chain["summary"]["sized_m0_kg"] <= 6.5
-    assert "Not in this run" not in (latest / "index.md").read_text()
+    # The verified lunar transfers are left to `--all` (each takes tens of minutes): the report
+    # names them instead of showing a Table 3 of unverified numbers.
+    md = (latest / "index.md").read_text()
+    assert not (latest / "tables" / "seed002-table3.csv").exists()
+    left = md[md.index("Not in this run"):].split("\n", 1)[0]
+    for name in ("lunar-transfer-3kg", "lunar-transfer-4p5kg", "lps-chain", "lunar-transfer-6p5kg"):
+        assert f"`{name}`" in left, name
     dated = [p for p in out.iterdir() if p.name[0].isdigit()]
     assert len(dated) == 1 and (dated[0] / "index.html").read_text() == (latest / "index.html").read_text()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary folders left

@@ -77,116 +77,192 @@ def test_capture_law_brakes_at_perilune_and_stops_on_the_target_circle():
     assert law.done(np.array([1 - P.MU + rp, 0.0, 0.0, vc - rp]))
 
 
-def _defects_on_a_coast(n_segments: int):
-    """Hermite-Simpson defects of the block evaluated on a DOP853 coast from GEO."""
-    import pyomo.environ as pyo
+COAST_CFG = dict(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0, r_departure_m=100000e3, r_capture_m=750000e3)
+"""A 12-day coast from GEO goes out past 100,000 km from the Earth and comes back inside
+750,000 km of the Moon: three phases, as a transfer has."""
+
+
+def _flown(throttle: float = 0.0, s_end: float = 12.0):
+    """A DOP853 flight from GEO in the combined clock: coasting, or thrusting along the
+    synodic velocity at ``throttle``. Returns (dense, s_end, controls)."""
     from scipy.integrate import solve_ivp
+
+    def controls(t, state):
+        return throttle, float(np.arctan2(state[3], state[2]))
+
+    def f(_s, z):
+        pi, th = controls(z[0], z[1:5])
+        w = P.sundman_rate(z[1], z[2], 3.0)
+        return np.concatenate([[w], w * P.rhs(z[0], z[1:6], 0.7, pi, th, 1e-3, 1000.0)])
+
+    z0 = np.concatenate([[0.0], P.geo_departure(0.4, 1180.0), [3.0]])
+    sol = solve_ivp(f, (0, s_end), z0, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True)
+    return sol.sol, s_end, controls
+
+
+def _laid(counts, throttle: float = 0.0):
+    from formulations import lunar_mesh as LM
+    from formulations import lunar_transfer as LT
+
+    cfg = LT.TransferConfig(**COAST_CFG)
+    dense, s_end, controls = _flown(throttle)
+    return LM.lay_trajectory(dense, s_end, 3.0, controls, cfg, 0.7, counts), cfg
+
+
+def _defects(guess, cfg):
+    """Worst residual of each constraint family of the block loaded with ``guess``."""
+    import pyomo.environ as pyo
 
     from formulations import lunar_transfer as LT
 
-    cfg = LT.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0, n_segments=n_segments)
-    z0 = np.concatenate([[0.0], P.geo_departure(0.4, 1180.0)])
-
-    def f(_s, z):
-        w = P.sundman_rate(z[1], z[2], cfg.c0)
-        ax, ay = P.accel_gravity(z[1], z[2], z[0], 0.7)
-        return [w, w * z[3], w * z[4], w * (ax + 2 * z[4]), w * (ay - 2 * z[3])]
-
-    S = 12.0   # about two GEO revolutions' worth of clock, out past the first apogee
-    s = np.linspace(0, S, 2 * n_segments + 1)
-    z = solve_ivp(f, (0, S), z0, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True).sol(s)
-    guess = {"S": S, "phi0": 0.7, "t": z[0], "x": z[1], "y": z[2], "vx": z[3], "vy": z[4],
-             "mr": np.ones_like(s), "pi": np.zeros_like(s), "th": np.zeros_like(s)}
     m = pyo.ConcreteModel()
     m.b = pyo.Block()
-    LT.build(m.b, cfg)
+    LT.build(m.b, cfg, LT.mesh_of(guess))
     LT.initialize(m.b, guess)
 
     def worst(comp):
         return max(abs(pyo.value(c.body) - pyo.value(c.upper)) for c in comp.values())
-    return {name: worst(getattr(m.b, name)) for name in ("interp", "simpson", "grav", "clock")}, m.b, cfg, z
+    names = ("interp", "simpson", "grav", "grav_c", "clock", "clock_c", "clock_e", "departure_end", "capture_start")
+    return {name: worst(getattr(m.b, name)) for name in names}, m.b
 
 
 @pytest.mark.solver
-def test_hermite_simpson_defects_shrink_at_their_order_and_reintegration_matches():
-    """On an exact trajectory the defects are truncation error only: halving the segments'
-    length divides the midpoint (Hermite) defect by ~2^4 and the Simpson defect by ~2^5."""
+def test_hermite_simpson_defects_shrink_at_their_order_on_every_phase():
+    """On an exact trajectory laid on the three phases the defects are truncation error only:
+    halving every segment divides the midpoint (Hermite) defect by ~2^4 and the Simpson
+    defect by ~2^5; clocks, gravity and the phase events hold exactly."""
     from formulations import lunar_transfer as LT
 
-    coarse, *_ = _defects_on_a_coast(80)
-    fine, block, cfg, z = _defects_on_a_coast(160)
-    assert coarse["grav"] == fine["grav"] == 0.0 and fine["clock"] == 0.0
+    coarse, _ = _defects(*_laid((10, 20, 10)))
+    fine, block = _defects(*_laid((20, 40, 20)))
+    for d in (coarse, fine):
+        assert max(d[k] for k in ("grav", "grav_c", "clock", "clock_c", "clock_e")) < 1e-12
+        assert d["departure_end"] < 1e-9 and d["capture_start"] < 1e-9
     assert coarse["interp"] / fine["interp"] > 12
     assert coarse["simpson"] / fine["simpson"] > 24
-    assert fine["simpson"] < 1e-7
-    check = LT.reintegrate(LT.solution(block), cfg)
-    assert check["mf_m0"] == pytest.approx(1.0)
-    r_end = math.hypot(z[1, -1] - 1 + P.MU, z[2, -1]) * P.DU
-    assert check["r_final_m"] == pytest.approx(r_end, rel=1e-8)
+    assert fine["simpson"] < 1e-6
+    sol = LT.solution(block)
+    assert list(LT.mesh_of(sol).counts) == [20, 40, 20] and sol["S"].shape == (3,)
+
+
+@pytest.mark.unit
+def test_mesh_rejects_a_bad_layout_and_splits_within_phases():
+    from formulations import lunar_transfer as LT
+
+    mesh = LT.Mesh.uniform((2, 3, 1))
+    assert mesh.boundaries == [2, 5] and list(mesh.counts) == [2, 3, 1]
+    fine = mesh.split([1, 2, 1, 1, 3, 2])
+    assert list(fine.counts) == [3, 5, 2] and np.allclose(np.bincount(fine.phase, weights=fine.ell), 1)
+    assert np.allclose(fine.ell[:3], [0.5, 0.25, 0.25])
+    with pytest.raises(ValueError):
+        LT.Mesh(np.array([0, 2, 1]), np.array([1.0, 1.0, 1.0]))
+    with pytest.raises(ValueError):
+        LT.Mesh(np.array([0, 1, 2]), np.array([1.0, 0.5, 1.0]))
+
+
+@pytest.mark.solver
+def test_resample_keeps_the_nodes_and_interpolates_at_fourth_order():
+    """Cutting every segment of an exact trajectory in two by the cubic Hermite interpolant
+    keeps the old nodes exactly, and the new points' distance from the exact trajectory
+    falls ~2^4-fold when the mesh it starts from is twice as fine."""
+    from formulations import lunar_mesh as LM
+
+    def error(counts):
+        guess, cfg = _laid(counts)
+        fine = LM.resample(guess, cfg, np.full(sum(counts), 2))
+        exact, _ = _laid(tuple(2 * c for c in counts))
+        assert np.array_equal(fine["x"][0::4], guess["x"][0::2]) and fine["x"].size == 4 * sum(counts) + 1
+        return max(np.abs(fine[k] - exact[k]).max() for k in ("x", "y", "vx", "vy"))
+    coarse, fine = error((10, 20, 10)), error((20, 40, 20))
+    assert coarse / fine > 12 and fine < 1e-4
+
+
+@pytest.mark.unit
+def test_refinement_rule_and_multiplier_remap():
+    """Pieces grow as the fourth root of the error ratio, capped; an unsplit mesh keeps every
+    multiplier; a split one keeps the costates (Simpson), halves the midpoint multipliers and
+    keeps the point multipliers' densities."""
+    from formulations import lunar_mesh as LM
+    from formulations import lunar_transfer as LT
+
+    assert list(LM.refine_pieces(np.array([0.5, 1.0, 15.0, 17.0, 1e6]))) == [1, 1, 2, 3, 4]
+    mesh = LT.Mesh.uniform((1, 2, 1))
+    vals = {"b.simpson[1,2]": 3.0, "b.interp[1,2]": 4.0, "b.grav[2,0]": 6.0, "b.grav_c[1,0]": 8.0,
+            "b.clock_e[1]": 1.0, "b.phi0": 5.0, "b.pi[2]": 2.0, "b.pi_c[1]": 1.0}
+    assert LM.remap_multipliers(vals, "b", mesh, np.ones(4, int)) == vals
+    out = LM.remap_multipliers(vals, "b", mesh, np.array([1, 2, 1, 1]))
+    assert out["b.simpson[1,2]"] == out["b.simpson[2,2]"] == 3.0
+    assert out["b.interp[1,2]"] == out["b.interp[2,2]"] == 2.0
+    assert out["b.phi0"] == 5.0 and out["b.clock_e[1]"] == 1.0
+    # a new node inside the split segment takes the midpoint's density: 8 / (4/6 * 1/2) * (1/4 / 3)
+    assert out["b.grav[2,0]"] == pytest.approx(8.0 / (4 / 6 * 0.5) * (2 * 0.25 / 6))
+    # the old node 2 (now 3) keeps its density, in a phase of twice the segments (clock-free here)
+    assert out["b.grav[3,0]"] == pytest.approx(6.0 / (2 * 0.5 / 6) * ((0.25 + 0.5) / 6))
+
+
+@pytest.mark.solver
+def test_segment_jumps_measure_the_distance_from_the_dynamics():
+    """Nodes sampled from an exact DOP853 flight have no jump above the two integrations'
+    own error (rtol 1e-12 on a state of ~1 DU: millimetres); moving one node's
+    velocity by 1e-6 DU/TU shows up in the segment that ends there (by that amount) and
+    the one that starts there, nowhere else; the vectorized RK4 estimate agrees."""
+    from formulations import lunar_verify as LV
+
+    guess, cfg = _laid((10, 20, 10))
+    j = LV.segment_jumps(guess, cfg)
+    assert j["position_km"].max() < 1e-5 and j["velocity_ms"].max() < 1e-6 and j["mass_rel"].max() < 1e-12
+    bad = {**guess, "vx": guess["vx"].copy()}
+    bad["vx"][2 * 10] += 1e-6
+    j = LV.segment_jumps(bad, cfg)
+    assert j["velocity_ms"][9] == pytest.approx(1e-6 * P.VU, rel=1e-3)
+    assert j["position_km"][10] > 1e-3 and np.delete(j["velocity_ms"], [9, 10]).max() < 1e-6
+    fast = LV.fast_segment_errors(bad, cfg)
+    assert np.allclose(fast["velocity_ms"], j["velocity_ms"], atol=1e-6)
+
+
+@pytest.mark.solver
+def test_thrust_dv_bound_holds_on_a_flown_trajectory_and_catches_made_up_energy():
+    """Thrusting along the velocity, the Jacobi bound is below the thrust delta-V and close
+    to it; a coast whose later nodes are sped up (energy from nowhere: no thrust, mass kept)
+    has a bound above its zero thrust delta-V, which the verification rule reports."""
+    from formulations import lunar_verify as LV
+
+    guess, cfg = _laid((10, 20, 10), throttle=1.0)
+    dv = LV.thrust_dv(guess, cfg)
+    bound = LV.thrust_dv_bound(guess, cfg)["bound_ms"]
+    assert 0.8 * dv < bound <= dv and dv > 5.0
+    coast, cfg = _laid((10, 20, 10))
+    cheat = {**coast, "vx": coast["vx"].copy(), "vy": coast["vy"].copy()}
+    cheat["vx"][40:] *= 1.001
+    cheat["vy"][40:] *= 1.001
+    assert LV.thrust_dv(cheat, cfg) == 0.0
+    check = LV.verify(cheat, cfg)
+    assert check["thrust_dv_bound_ms"] > 0.1
+    failures = LV.Tolerance().failures({**check, "mf_m0_change_last_refinement": 0.0})
+    assert any("below the Jacobi bound" in f for f in failures) and any("velocity jump" in f for f in failures)
 
 
 @pytest.mark.unit
 def test_table3_check_counts_only_verified_transfers(catalog):
-    """An optimum the DOP853 re-integration does not confirm is reported open, never reproduced."""
+    """A transfer that failed its segment-by-segment verification is an error study: its
+    Table 3 rows are open with the reason, never a number; a verified one is a number, with
+    the verification's figures in the note."""
     import sizing.baseline_checks.lunar  # noqa: F401  (registers the checks)
     from sizing.baselines import Context, reconcile_one
     from sizing.results import StudyResult
 
-    summary = {"dv0_kms": 1.18, "transfer_days": 160.0, "mf_m0": 0.955, "n_segments": 600,
-               "r_final_target_km": 4000.0, "band_km": 50.0, "reintegrated_r_final_km": 4010.0,
-               "reintegrated_mf_m0": 0.9552}
+    summary = {"dv0_kms": 1.18, "transfer_days": 160.0, "mf_m0": 0.955, "m0_kg": 3.0, "isp_s": 1000.0,
+               "mesh_segments": 6000, "mesh_passes": 4, "max_position_jump_km": 0.02, "max_velocity_jump_ms": 0.004,
+               "correction_dv_ms": 0.6, "mf_m0_change_last_refinement": 2e-5, "thrust_dv_ms": 451.0,
+               "thrust_dv_bound_ms": 300.0}
     good = StudyResult("lunar-transfer-3kg", "lunar", "optimal", summary)
     rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": good}))
     assert rec.status == "reproduced" and rec.model == pytest.approx(0.955)
-    bad = StudyResult("lunar-transfer-3kg", "lunar", "optimal", {**summary, "reintegrated_r_final_km": 9e5})
+    assert "correction delta-V 0.6 m/s" in rec.note and "Jacobi bound 300" in rec.note
+    bad = StudyResult("lunar-transfer-3kg", "lunar", "error", summary,
+                      message="verification failed: m/s correction delta-V 42.3 exceeds 1")
     rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": bad}))
-    assert rec.status == "open" and rec.model is None and "does NOT confirm" in rec.note
-
-
-@pytest.mark.solver
-def test_segment_errors_measure_the_distance_from_the_dynamics():
-    """Nodes sampled from an exact DOP853 coast have no segment error; moving one node's
-    velocity by 1e-4 DU/TU shows up in the two segments that touch it and nowhere else."""
-    from formulations import lunar_transfer as LT
-
-    _, block, cfg, _ = _defects_on_a_coast(40)
-    sol = LT.solution(block)
-    assert LT.segment_errors(sol, cfg).max() < 1e-9
-    sol["vx"] = sol["vx"].copy()
-    sol["vx"][2 * 10] += 1e-4
-    err = LT.segment_errors(sol, cfg)
-    assert err[9] == pytest.approx(1e-4, rel=1e-3)
-    assert err[10] > 1e-5 and np.delete(err, [9, 10]).max() < 1e-9
-
-
-@pytest.mark.solver
-def test_error_budget_predicts_the_arrival_error_to_first_order():
-    """A node moved by delta makes two segment errors (-delta, then about Phi delta) whose
-    effects cancel at the arrival: the re-integration from the start does not see that node.
-    Moving the *first* node instead shifts the whole arc: the budget predicts the arrival
-    shift Phi(t_f, t_0) delta, which a DOP853 propagation of the shifted start confirms."""
-    from scipy.integrate import solve_ivp
-
-    from formulations import lunar_transfer as LT
-
-    _, block, cfg, _ = _defects_on_a_coast(40)
-    sol = LT.solution(block)
-    base = LT.error_budget(sol, cfg)
-    assert base["arrival_position_error_DU"] < 1e-9 and base["sigma_from_start"] > 1
-    mid = {**sol, "vx": sol["vx"].copy()}
-    mid["vx"][2 * 10] += 1e-6
-    b = LT.error_budget(mid, cfg)
-    assert b["segment_error"][9] == pytest.approx(1e-6, rel=1e-3)
-    assert b["arrival_position_error_DU"] < 1e-3 * b["position_bound_DU"]
-    # the first segment starts at node 0: an error there is the departure state's own
-    start = {**sol, "vy": sol["vy"].copy()}
-    start["vy"][0] += 1e-6
-    f = LT._controlled_rhs(start, cfg)
-    z0 = np.array([start[k][0] for k in ("t", "x", "y", "vx", "vy")] + [start["mr"][0] * cfg.m0_kg])
-    end = solve_ivp(f, (0, float(start["S"])), z0, method="DOP853", rtol=1e-12, atol=1e-14).y[1:3, -1]
-    moved = np.linalg.norm(end - [sol["x"][-1], sol["y"][-1]])
-    predicted = LT.error_budget(start, cfg)["arrival_position_error_DU"]
-    assert predicted == pytest.approx(moved, rel=1e-2) and moved > 1e-6
+    assert rec.status == "open" and rec.model is None and "verification failed" in rec.note
 
 
 @pytest.mark.unit

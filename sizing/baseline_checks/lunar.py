@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from formulations.core import constants as K
@@ -160,27 +162,26 @@ def _t3(case: str, key: str):
         if not ctx.computed(name) and not ctx.in_default_run(name):
             return Outcome(None, _NOT_RUN.format(name=name))
         r = ctx.study(name)
-        if r.status not in ("optimal", "feasible"):
-            return Outcome(None, f"scenario {name}: {r.status}: {r.message}")
         s = r.summary
+        if r.status not in ("optimal", "feasible"):
+            # a transfer that fails its verification is not a number in a table: open, with why
+            return Outcome(None, f"scenario {name}: {r.status}: {r.message}")
         model = {"dv0": s["dv0_kms"], "days": s["transfer_days"], "mf_m0": s["mf_m0"]}[key]
-        verified = (abs(s["reintegrated_r_final_km"] - s["r_final_target_km"]) <= s["band_km"]
-                    and abs(s["reintegrated_mf_m0"] - s["mf_m0"]) < 1e-3)
-        note = (f"scenario {name}: local optimum of the Hermite-Simpson NLP ({s['n_segments']} segments) from "
-                f"the program's ballistic-scan + capture-law guess; m_f/m_0 {s['mf_m0']:.4f} "
-                f"(paper {paper_mf}), {s['transfer_days']:.1f} d, dV0 {s['dv0_kms']:.4f} km/s; DOP853 "
-                f"re-integration {'confirms' if verified else 'does NOT confirm'} it (final radius "
-                f"{s['reintegrated_r_final_km']:.1f} km, m_f/m_0 {s['reintegrated_mf_m0']:.4f})")
-        if not verified:
-            # an unverified optimum is not a result: reported open, its numbers in the note
-            return Outcome(None, note)
+        dv_paper = K.G0 * s["isp_s"] * math.log(1.0 / paper_mf)
+        note = (f"scenario {name}: multi-phase Hermite-Simpson NLP refined to {s['mesh_segments']} segments in "
+                f"{s['mesh_passes']} passes from the program's ballistic-scan + capture-law guess; m_f/m_0 "
+                f"{s['mf_m0']:.4f} (paper {paper_mf}), {s['transfer_days']:.1f} d, dV0 {s['dv0_kms']:.4f} km/s; "
+                f"verified segment by segment (DOP853): largest jumps {s['max_position_jump_km']:.2g} km and "
+                f"{s['max_velocity_jump_ms']:.2g} m/s, correction delta-V {s['correction_dv_ms']:.2g} m/s, "
+                f"m_f/m_0 moved {s['mf_m0_change_last_refinement']:.1g} on the last every-segment split; thrust "
+                f"delta-V {s['thrust_dv_ms']:.0f} m/s against the Jacobi bound {s['thrust_dv_bound_ms']:.0f} m/s")
         explained = False
         if s["mf_m0"] > paper_mf:
-            note += "; it uses less propellant than the paper's solution: a better optimum, it beats Table 3"
+            note += "; it keeps more mass than the paper's solution: a better verified optimum, it beats Table 3"
             explained = True
         elif key == "mf_m0":
-            note += ("; the NLP is non-convex (many lunar revolutions, chaotic Sun-Earth leg): this is a "
-                     "different local optimum from another departure family, not the paper's")
+            note += (f"; it keeps {paper_mf - s['mf_m0']:.4f} less of m0 than the paper (thrust delta-V "
+                     f"{s['thrust_dv_ms']:.0f} m/s against the paper's {dv_paper:.0f} m/s)")
         return Outcome(model, note, explained)
     return fn
 

@@ -226,14 +226,24 @@ def _table3_lunar(results: list[StudyResult]) -> list[dict]:
     for r in results:
         s = r.summary
         paper = _PAPER_T3.get(round(s["m0_kg"], 3), (None, None, None))
-        rows.append({"scenario": r.scenario, "m0_kg": s["m0_kg"], "dv0_kms": s["dv0_kms"], "paper_dv0_kms": paper[0],
+        rows.append({"scenario": r.scenario, "m0_kg": s["m0_kg"], "fixed_time": s["fixed_time"],
+                     "dv0_kms": s["dv0_kms"], "paper_dv0_kms": paper[0],
                      "transfer_days": s["transfer_days"], "paper_days": paper[1], "mf_m0": s["mf_m0"],
                      "paper_mf_m0": paper[2], "propellant_kg": s["propellant_kg"],
-                     "reintegrated_r_final_km": s["reintegrated_r_final_km"],
-                     "reintegrated_mf_m0": s["reintegrated_mf_m0"], "segments": s["n_segments"],
-                     "segment_error_max_DU_TU": s.get("segment_error_max"),
+                     "thrust_dv_ms": s["thrust_dv_ms"], "thrust_dv_bound_ms": s["thrust_dv_bound_ms"],
+                     "segments": s["mesh_segments"], "mesh_passes": s["mesh_passes"],
+                     "max_position_jump_km": s["max_position_jump_km"],
+                     "max_velocity_jump_ms": s["max_velocity_jump_ms"], "correction_dv_ms": s["correction_dv_ms"],
+                     "mf_m0_change_last_refinement": s["mf_m0_change_last_refinement"],
                      "ipopt_iterations": s["nlp_iterations"]})
     return rows
+
+
+def _mesh_passes(r: StudyResult) -> list[dict]:
+    """One row per solve of a transfer's mesh refinement."""
+    keys = ("pass", "kind", "segments", "iterations", "wall_s", "warm", "mf_m0", "max_position_jump_km",
+            "max_velocity_jump_ms", "correction_dv_ms", "segments_over_tolerance")
+    return [{k: p[k] for k in keys} for p in r.sections["solver"]["passes"]]
 
 
 def _table2(cat: Catalog) -> list[dict]:
@@ -401,6 +411,13 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
             doc.figure(f"fig2-trajectory-{r.scenario}", f"Fig. 2 analogue: {r.scenario}",
                        figures.lunar_trajectory(r),
                        caption="Hermite-Simpson nodes of the optimized transfer; thrust arcs coloured by throttle.")
+            doc.figure(f"lunar-verification-{r.scenario}", f"Verification of {r.scenario}: segment jumps",
+                       figures.lunar_jumps(r),
+                       caption=f"Every segment re-propagated by DOP853 from its own first node with the collocated "
+                               f"controls, against its end node. Correction delta-V (sum of the velocity jumps) "
+                               f"{r.summary['correction_dv_ms']:.3g} m/s; the rule: 0.1 km and 1 cm/s per segment, "
+                               f"1 m/s in all.")
+            doc.table(f"lunar-mesh-passes-{r.scenario}", f"Mesh refinement of {r.scenario}", _mesh_passes(r))
         doc.figure("fig3-lunar-controls", "Fig. 3 analogue: mass, throttle and thrust angle psi",
                    figures.lunar_controls(lunar))
     elif not any(s.kind == "lunar" for s in scenarios):
@@ -411,7 +428,8 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
     later = [s.name for s in left_out if solves_transfer(s)]
     if later:
         doc.text("Not in this run: " + ", ".join(f"`{n}`" for n in later) + " (`in_default_report = false`). "
-                 "Each solves lunar transfers, minutes of IPOPT apiece; `sizing report --all` adds them.")
+                 "Each solves lunar transfers verified segment by segment, tens of minutes of IPOPT apiece "
+                 "on this machine; `sizing report --all` adds them.")
     doc.heading("Seed 002: Lunar Positioning System")
     for r in results:
         if r.kind == "lps" and "coverage" in r.artifacts:

@@ -351,6 +351,27 @@ def lunar_trajectory(res):
     return fig
 
 
+def lunar_jumps(res):
+    """Per-segment position and velocity jumps of a transfer's DOP853 verification over time (log scale)."""
+    seg = res.sections["segments"]
+    t = np.asarray(seg["t_days"])
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.8), sharex=True)
+    for ax, key, limit, label in ((axes[0], "position_jump_km", 0.1, "position jump (km)"),
+                                  (axes[1], "velocity_jump_ms", 0.01, "velocity jump (m/s)")):
+        v = np.maximum(np.asarray(seg[key]), 1e-12)
+        for phase in dict.fromkeys(seg["phase"]):
+            on = np.asarray(seg["phase"]) == phase
+            ax.semilogy(t[on], v[on], ".", ms=2, label=phase)
+        ax.axhline(limit, color="r", lw=0.8, ls="--", label="limit per segment")
+        ax.set_xlabel("time since GEO departure (days)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{res.scenario}: {len(t)} segments, correction delta-V {res.summary['correction_dv_ms']:.3g} m/s")
+    fig.tight_layout()
+    return fig
+
+
 def lunar_controls(results):
     """Seed 002 Fig. 3 analogues: mass, throttle and the thrust-to-velocity angle psi over time."""
     from formulations.core import pbrfbp as P

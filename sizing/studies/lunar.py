@@ -1,10 +1,16 @@
-"""Lunar-transfer study: minimum-fuel GEO-to-lunar-orbit transfer (seed 002 Sec 3).
+"""Lunar-transfer study: minimum-fuel GEO-to-lunar-orbit transfer (seed 002 Sec 3), flown and verified.
 
 Steps: ballistic scan of departures (:func:`formulations.lunar_guess.scan`), a capture
 simulation on the best arcs until one reaches the target orbit
-(:func:`formulations.lunar_guess.simulate`), the Hermite-Simpson NLP from that guess
-(:mod:`formulations.lunar_transfer`) with IPOPT, then an independent DOP853 re-integration
-of the optimized controls (:func:`formulations.lunar_transfer.reintegrate`).
+(:func:`formulations.lunar_guess.simulate`), laid on the three phases' meshes
+(:func:`formulations.lunar_mesh.lay_trajectory`); the multi-phase Hermite-Simpson NLP
+(:mod:`formulations.lunar_transfer`) solved with IPOPT and refined where its segments'
+error is above the rule of :class:`formulations.lunar_verify.Tolerance`, each pass started
+from the last one's solution and multipliers (:func:`refine`); a last solve with every
+segment split in two, whose change of m_f/m_0 says the mesh has converged; then the
+verification of the final solution segment by segment with DOP853 and against the
+Jacobi-constant bound on its thrust delta-V (:func:`formulations.lunar_verify.verify`).
+A transfer that fails the verification is an ``error``, with its figures and the reason.
 """
 
 from __future__ import annotations
@@ -17,8 +23,11 @@ import numpy as np
 import pyomo.environ as pyo
 
 from formulations import lunar_guess as guess
+from formulations import lunar_mesh as lm
 from formulations import lunar_transfer as lt
+from formulations import lunar_verify as lv
 from formulations.core import pbrfbp as P
+from formulations.core.constants import DAY
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import StudyResult
@@ -37,14 +46,18 @@ def thruster_numbers(scn: Scenario, cat: Catalog) -> tuple[float, float]:
     return thr.thrust_nom_N, cat.performance(thr.name, scn.vehicle.propellant).isp_s
 
 
-def config(scn: Scenario, cat: Catalog, n_segments: int | None = None) -> lt.TransferConfig:
+def config(scn: Scenario, cat: Catalog) -> lt.TransferConfig:
     tr = scn.transfer
     tmax, isp = thruster_numbers(scn, cat)
-    return lt.TransferConfig(m0_kg=tr.m0_kg, tmax_N=tmax, isp_s=isp,
-                             n_segments=n_segments or tr.n_segments, c0=tr.clock_c0,
+    return lt.TransferConfig(m0_kg=tr.m0_kg, tmax_N=tmax, isp_s=isp, c0=tr.clock_c0,
                              r_target_m=tr.r_target_km * 1e3, band_m=tr.band_km * 1e3,
                              dv0_max_ms=tr.dv0_max_kms * 1e3 if tr.dv0_max_kms > 0 else None,
-                             tf_days=(tr.tf_min_days, tr.tf_max_days))
+                             tf_days=(tr.tf_min_days, tr.tf_max_days),
+                             r_departure_m=tr.r_departure_km * 1e3, r_capture_m=tr.r_capture_km * 1e3)
+
+
+TOLERANCE = lv.Tolerance()
+"""The verification rule every shipped transfer meets (issue 17)."""
 
 
 def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -> dict:
@@ -64,7 +77,8 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
     best = None
     tried = 0
     for arc in near[: tr.candidates]:
-        law = guess.CaptureLaw(r_target_m=cfg.r_target_m, t_on_days=arc.t_min_days - 3.0)
+        # stop within the arrival band (at least 20 km): a wider orbit is perturbed more
+        law = guess.CaptureLaw(r_target_m=cfg.r_target_m, tol_m=max(20e3, cfg.band_m), t_on_days=arc.t_min_days - 3.0)
         sol, reached = guess.simulate(arc, cfg.m0_kg, cfg.tmax_N, cfg.isp_s, law=law, c0=cfg.c0,
                                       t_max_days=cfg.tf_days[1])
         tried += 1
@@ -99,40 +113,140 @@ monotone rule). With :data:`~sizing.solvers.WARM_START` every warm run that conv
 so in under 1000; the cold runs of the same steps took 414 to 2227."""
 
 
-def solve_collocation(cfg: lt.TransferConfig, sampled: dict, *, max_iter: int, tol: float,
+def solve_collocation(cfg: lt.TransferConfig, start: dict, *, max_iter: int, tol: float,
                       time_limit_s: float, log_dir=None, name: str = "lunar",
                       multipliers: Multipliers | None = None):
-    """Build the block, load the guess (and, from a neighbouring optimum, its multipliers)
-    and solve with IPOPT; returns (model, SolveResult with the solution's multipliers, build_s)."""
+    """Build the block on ``start``'s mesh, load it (and, from a neighbouring optimum, its
+    multipliers) and solve with IPOPT; returns (model, SolveResult with the solution's
+    multipliers, build_s)."""
     t0 = time.perf_counter()
     m = pyo.ConcreteModel()
     m.transfer = pyo.Block()
-    lt.build(m.transfer, cfg)
-    lt.initialize(m.transfer, sampled)
+    lt.build(m.transfer, cfg, lt.mesh_of(start))
+    lt.initialize(m.transfer, start)
     build_s = time.perf_counter() - t0
     res = solve_nlp(m, name=name, max_iter=max_iter, tol=tol, time_limit_s=time_limit_s, log_dir=log_dir,
                     options=IPOPT_OPTIONS, multipliers=multipliers, keep_multipliers=True)
     return m, res, build_s
 
 
+def remap(mult: Multipliers | None, old: lt.Mesh, pieces) -> Multipliers | None:
+    """A solve's multipliers moved onto its mesh split by ``pieces``
+    (:func:`formulations.lunar_mesh.remap_multipliers`)."""
+    if mult is None:
+        return None
+    return Multipliers(*(lm.remap_multipliers(getattr(mult, f), "transfer", old, pieces)
+                         for f in ("constraints", "lower", "upper")))
+
+
+def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, warm: bool, est: dict,
+                 ratio: np.ndarray) -> dict:
+    return {"pass": k, "kind": kind, "segments": int(len(sol["phase"])),
+            "segments_per_phase": [int(c) for c in lt.mesh_of(sol).counts],
+            "iterations": res.iterations, "wall_s": res.wall_s, "build_s": build_s, "status": res.status,
+            "warm": warm,
+            "mf_m0": float(sol["mr"][-1]), "max_position_jump_km": float(est["position_km"].max()),
+            "max_velocity_jump_ms": float(est["velocity_ms"].max()),
+            "correction_dv_ms": float(est["velocity_ms"].sum()), "segments_over_tolerance": int((ratio > 1).sum())}
+
+
+def refine(cfg: lt.TransferConfig, start: dict, multipliers: Multipliers | None, scn: Scenario, *,
+           log_dir=None, progress=lambda s: None) -> dict:
+    """Solve, refine where the segments' error is above :data:`TOLERANCE`, solve again from the
+    last solution and multipliers, until no segment is above it (or ``refine_passes``); then
+    once more with every segment split in two, to measure how much m_f/m_0 still moves.
+
+    Returns ``{status, message, sol, multipliers, passes, mf_change}``; ``sol`` is the last
+    solution (the every-segment split's, when it solved).
+    """
+    tr = scn.transfer
+    passes: list[dict] = []
+    sol_in, mult_in = start, multipliers
+
+    def run(sol_in, mult_in, k, kind):
+        # from the multipliers first; if that path gets lost, from the primal point alone
+        if mult_in is not None:
+            m, res, build_s = solve_collocation(cfg, sol_in, max_iter=min(scn.solver.max_iter, WARM_MAX_ITER),
+                                                tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s,
+                                                log_dir=log_dir, name=f"{scn.name}-pass{k}", multipliers=mult_in)
+            if res.status in ("optimal", "feasible"):
+                return m, res, build_s, True
+            progress(f"  pass {k}: warm start {res.status} after {res.iterations} iterations; again from the "
+                     "primal point alone")
+        m, res, build_s = solve_collocation(cfg, sol_in, max_iter=scn.solver.max_iter, tol=scn.solver.tol,
+                                            time_limit_s=scn.solver.time_limit_s, log_dir=log_dir,
+                                            name=f"{scn.name}-pass{k}")
+        return m, res, build_s, False
+
+    sol = None
+    mult = None
+    for k in range(1, tr.refine_passes + 2):
+        final = k == tr.refine_passes + 1 or (passes and passes[-1]["segments_over_tolerance"] == 0)
+        m, res, build_s, warm = run(sol_in, mult_in, k, "split" if final else "refine")
+        if res.status not in ("optimal", "feasible"):
+            return {"status": "error", "passes": passes, "sol": sol, "multipliers": mult,
+                    "message": f"IPOPT {res.status} ({res.termination}) on pass {k} "
+                               f"({len(sol_in['phase'])} segments) after {res.iterations} iterations; "
+                               f"log {res.log_path}"}
+        prev_mf = None if sol is None else float(sol["mr"][-1])
+        sol, mult = lt.solution(m.transfer), res.multipliers
+        est = lv.fast_segment_errors(sol, cfg)
+        ratio = TOLERANCE.error_ratio(est)
+        rec = _pass_record(k, "split" if final else "refine", sol, res, build_s, warm, est, ratio)
+        passes.append(rec)
+        progress(f"  pass {k}: {rec['segments']} segments {rec['segments_per_phase']}, {res.status} after "
+                 f"{res.iterations} IPOPT iterations in {res.wall_s:.1f} s{' (warm start)' if warm else ''}; "
+                 f"m_f/m_0 {rec['mf_m0']:.6f}; estimated largest jumps {rec['max_position_jump_km']:.3g} km, "
+                 f"{rec['max_velocity_jump_ms']:.3g} m/s, correction {rec['correction_dv_ms']:.3g} m/s; "
+                 f"{rec['segments_over_tolerance']} segments over tolerance")
+        if final:
+            return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult,
+                    "mf_change": None if prev_mf is None else rec["mf_m0"] - prev_mf}
+        pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
+        if rec["segments_over_tolerance"] == 0:
+            pieces = np.full(len(sol["phase"]), 2)      # the convergence check: every segment split
+        sol_in = lm.resample(sol, cfg, pieces)
+        mult_in = remap(mult, lt.mesh_of(sol), pieces)
+    raise AssertionError("unreachable")
+
+
 def summarize(sol: dict, cfg: lt.TransferConfig) -> dict:
     """The issue's summary keys from a collocation solution."""
     state0 = np.array([sol[k][0] for k in ("x", "y", "vx", "vy")])
     return {"dv0_kms": P.departure_impulse(state0) / 1e3,
-            "transfer_days": float(sol["t"][-1] * P.TU / 86400),
+            "transfer_days": float(sol["t"][-1] * P.TU / DAY),
             "mf_m0": float(sol["mr"][-1]), "m0_kg": cfg.m0_kg, "tmax_N": cfg.tmax_N, "isp_s": cfg.isp_s,
             "sun_phase0_rad": float(sol["phi0"] % (2 * math.pi)),
             "propellant_kg": cfg.m0_kg * (1 - float(sol["mr"][-1])),
-            "n_segments": cfg.n_segments, "r_final_target_km": cfg.r_target_m / 1e3,
-            "band_km": cfg.band_m / 1e3}
+            "mesh_segments": int(len(sol["phase"])),
+            "segments_per_phase": {p: int(c) for p, c in zip(lt.PHASES, lt.mesh_of(sol).counts)},
+            "r_final_target_km": cfg.r_target_m / 1e3, "band_km": cfg.band_m / 1e3,
+            "fixed_time": cfg.tf_days[0] == cfg.tf_days[1]}
 
 
 def nodes(sol: dict, cfg: lt.TransferConfig) -> dict:
-    """Every collocation point (mesh nodes and segment midpoints interleaved, departure first)."""
-    n = cfg.n_segments
-    return {"s": np.linspace(0.0, float(sol["S"]), 2 * n + 1), "t": sol["t"], "x": sol["x"], "y": sol["y"],
+    """Every collocation point of every phase in time order (node, midpoint, node, ...; a
+    phase boundary once), in the synodic frame: ``phase`` names the phase of the segment a
+    point starts or lies in, ``s`` is the point's regularized time within its phase."""
+    mesh = lt.mesh_of(sol)
+    n = mesh.n_segments
+    ds = lt.segment_ds(sol)
+    seg_start = np.concatenate([[0.0], np.cumsum(ds)])
+    phase_start = np.array([seg_start[np.flatnonzero(mesh.phase == p)[0]] for p in range(len(lt.PHASES))])
+    local = seg_start[:-1] - phase_start[mesh.phase]
+    s = np.empty(2 * n + 1)
+    s[0:-1:2], s[1::2], s[-1] = local, local + ds / 2, local[-1] + ds[-1]
+    ph = np.empty(2 * n + 1, int)
+    ph[0:-1:2], ph[1::2], ph[-1] = mesh.phase, mesh.phase, mesh.phase[-1]
+    return {"s": s, "t": sol["t"], "x": sol["x"], "y": sol["y"],
             "vx": sol["vx"], "vy": sol["vy"], "m": sol["mr"] * cfg.m0_kg, "throttle": sol["pi"],
-            "theta": sol["th"], "is_midpoint": (np.arange(2 * n + 1) % 2 == 1)}
+            "theta": sol["th"], "is_midpoint": (np.arange(2 * n + 1) % 2 == 1),
+            "phase": [lt.PHASES[p] for p in ph]}
+
+
+def initial_counts(scn: Scenario) -> tuple[int, int, int]:
+    tr = scn.transfer
+    return tr.departure_segments, tr.cruise_segments, tr.capture_segments
 
 
 def continuation_source(scn: Scenario, cat: Catalog, upstream, progress) -> StudyResult:
@@ -162,7 +276,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
     t_start = time.perf_counter()
     cfg = config(scn, cat)
     tr = scn.transfer
-    solver: dict = {"stages": []}
+    solver: dict = {}
     if tr.continue_from:
         # continuation in mass: a heavier spacecraft brakes too slowly for the capture law, so
         # its guess is the optimum of a lighter one (same trajectory family, less thrust per kg)
@@ -170,7 +284,6 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         if base.status not in ("optimal", "feasible"):
             return StudyResult(scn.name, "lunar", "error",
                                message=f"continuation source {tr.continue_from}: {base.status}: {base.message}")
-        cfg = dataclasses.replace(cfg, n_segments=base.artifacts["config"].n_segments)
         start = base.artifacts["solution"]
         # the source's multipliers too: from its primal point alone IPOPT's barrier pushes
         # the iterates off the optimum's active set and the step took 2.7 times as long
@@ -186,47 +299,43 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
                                        f"into the {cfg.r_target_m / 1e3:g} km orbit by the feedback law at "
                                        f"{cfg.m0_kg:g} kg; widen [transfer] scan_*, raise candidates or set "
                                        "continue_from", summary={"scan_arcs": found["scan_arcs"]})
-        # enough segments that none spans more than max_step of the clock (about a sixth of
-        # a revolution near the Moon): a coarser mesh cannot represent the guess's spiral
-        n = max(cfg.n_segments, math.ceil(found["sol"].t[-1] / tr.max_step))
-        cfg = dataclasses.replace(cfg, n_segments=n)
-        start = guess.sample(found["sol"], found["law"], cfg.m0_kg, found["arc"].phi0, cfg.n_segments)
+        sim = found["sol"]
+        start = lm.lay_trajectory(sim.sol, float(sim.t[-1]), cfg.c0, found["law"].control, cfg,
+                                  found["arc"].phi0, initial_counts(scn))
         multipliers = None
         solver["scan_s"] = found["scan_s"]
         g = {"guess_days": found["tf_days"], "guess_mf_m0": found["mf_m0"], "guess_m0_kg": cfg.m0_kg,
              "guess_arc_r_min_km": found["arc"].r_min_m / 1e3, "guess_arc_days": found["arc"].t_min_days,
              "scan_arcs": found["scan_arcs"]}
 
-    def collocate(multipliers, max_iter):
-        m, res, build_s = solve_collocation(cfg, start, max_iter=max_iter, tol=scn.solver.tol,
-                                            time_limit_s=scn.solver.time_limit_s, log_dir=log_dir, name=scn.name,
-                                            multipliers=multipliers)
-        progress(f"  collocation: {res.status} after {res.iterations} IPOPT iterations in {res.wall_s:.1f} s"
-                 + (" (warm start)" if multipliers is not None else ""))
-        return m, res, build_s
-
-    # from the source's multipliers first; if that path gets lost, from its primal point alone
-    warm = None
-    if multipliers is not None:
-        m, res, build_s = collocate(multipliers, min(scn.solver.max_iter, WARM_MAX_ITER))
-        warm = {"status": res.status, "iterations": res.iterations, "wall_s": res.wall_s, "log": res.log_path}
-    if warm is None or res.status not in ("optimal", "feasible"):
-        m, res, build_s = collocate(None, scn.solver.max_iter)
-    solver.update({"nlp_iterations": res.iterations, "nlp_wall_s": res.wall_s, "build_s": build_s,
-                   "log": res.log_path, "warm_start": warm})
-    if res.status not in ("optimal", "feasible"):
-        return StudyResult(scn.name, "lunar", "error", sections={"solver": solver},
-                           message=f"IPOPT {res.status} ({res.termination}); log {res.log_path}")
-    sol = lt.solution(m.transfer)
+    out = refine(cfg, start, multipliers, scn, log_dir=log_dir, progress=progress)
+    passes = out["passes"]
+    solver.update({"passes": passes, "nlp_iterations": sum(p["iterations"] for p in passes),
+                   "nlp_wall_s": sum(p["wall_s"] for p in passes)})
+    sol = out["sol"]
+    if out["status"] != "ok":
+        return StudyResult(scn.name, "lunar", "error", sections={"solver": solver}, message=out["message"],
+                           wall_s=time.perf_counter() - t_start)
     summary = summarize(sol, cfg)
-    check = lt.reintegrate(sol, cfg)
-    seg = lt.segment_errors(sol, cfg)
-    summary.update({"segment_error_max": float(seg.max()), "segment_error_median": float(np.median(seg)),
-                    "reintegrated_r_final_km": check["r_final_m"] / 1e3,
-                    "reintegrated_v_residual_ms": check["v_residual_ms"],
-                    "reintegrated_mf_m0": check["mf_m0"], **g, "nlp_iterations": res.iterations})
-    return StudyResult(scn.name, "lunar", res.status, summary,
-                       sections={"nodes": nodes(sol, cfg), "solver": solver},
-                       wall_s=time.perf_counter() - t_start,
-                       artifacts={"solution": sol, "guess": start, "config": cfg, "check": check,
-                                  "multipliers": res.multipliers})
+    t0 = time.perf_counter()
+    check = lv.verify(sol, cfg)
+    solver["verify_s"] = time.perf_counter() - t0
+    jumps = check.pop("jumps")
+    check["mf_m0_change_last_refinement"] = out["mf_change"]
+    failures = TOLERANCE.failures(check)
+    summary.update({k: v for k, v in check.items() if k != "bound_phases"})
+    summary.update({"mesh_passes": len(passes), "verified": not failures, **g,
+                    "nlp_iterations": solver["nlp_iterations"]})
+    progress(f"  verification (DOP853 per segment, {solver['verify_s']:.0f} s): largest jumps "
+             f"{check['max_position_jump_km']:.3g} km, {check['max_velocity_jump_ms']:.3g} m/s; correction "
+             f"{check['correction_dv_ms']:.3g} m/s; thrust {check['thrust_dv_ms']:.1f} m/s against the bound "
+             f"{check['thrust_dv_bound_ms']:.1f}; " + ("passed" if not failures else "FAILED: " + "; ".join(failures)))
+    sections = {"nodes": nodes(sol, cfg), "solver": solver, "segments": {
+        "t_days": (sol["t"][0:-1:2] * P.TU / DAY).tolist(), "phase": [lt.PHASES[p] for p in sol["phase"]],
+        "position_jump_km": jumps["position_km"].tolist(), "velocity_jump_ms": jumps["velocity_ms"].tolist(),
+        "mass_jump_rel": jumps["mass_rel"].tolist()}, "bound": check["bound_phases"]}
+    status, message = ("error", "verification failed: " + "; ".join(failures)) if failures else ("optimal", "")
+    return StudyResult(scn.name, "lunar", status, summary, sections=sections,
+                       wall_s=time.perf_counter() - t_start, message=message,
+                       artifacts={"solution": sol, "guess": start, "config": cfg,
+                                  "multipliers": out["multipliers"]})

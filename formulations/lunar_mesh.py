@@ -1,0 +1,214 @@
+"""Meshes of the multi-phase lunar transfer: laying a simulated guess on one, and refining one.
+
+- :func:`lay_trajectory` cuts a forward simulation (:func:`formulations.lunar_guess.simulate`)
+  into the phases of :mod:`formulations.lunar_transfer` at its events (the departure phase
+  ends where the trajectory first leaves the ``r_departure_m`` sphere about the Earth; the
+  capture phase starts where it last enters the ``r_capture_m`` sphere about the Moon) and
+  samples it on a mesh uniform in each phase's own clock (found by integrating
+  ``dt`` on fine samples: Simpson's rule, cubic splines to invert it).
+- :func:`refine_pieces` is the refinement rule: a segment whose error is ``e`` times the
+  tolerance is cut into ``ceil(e^(1/order))`` equal pieces (the piece count that brings a
+  local error of that order under the tolerance; de Boor's equidistribution on one
+  segment), capped at ``max_pieces`` per pass, as Betts caps point insertion.
+- :func:`resample` moves a solution onto the refined mesh: states by the cubic Hermite
+  interpolant of the segment (node values and node derivatives: the interpolant that
+  Hermite-Simpson collocation itself assumes, so its midpoint condition holds on the old
+  segment), controls by the segment's quadratic, so the refined NLP starts where the
+  coarse one ended.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import cumulative_simpson
+from scipy.interpolate import CubicSpline
+
+from formulations import lunar_transfer as lt
+from formulations.core import pbrfbp as P
+
+
+def _cumulative(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Cumulative integral of samples ``y`` over ``x`` (Simpson's rule, fourth order)."""
+    return cumulative_simpson(y, x=x, initial=0.0)
+
+
+def phase_breaks(s: np.ndarray, z: np.ndarray, cfg: lt.TransferConfig) -> tuple[float, float]:
+    """Values of the simulation's independent variable where the departure phase ends and
+    the capture phase starts (linear interpolation between samples ``s`` of states ``z``,
+    rows ``(t, x, y, ...)``)."""
+    r1 = np.hypot(z[1] + P.MU, z[2]) * P.DU
+    r2 = np.hypot(z[1] - 1 + P.MU, z[2]) * P.DU
+    out = np.flatnonzero((r1[:-1] < cfg.r_departure_m) & (r1[1:] >= cfg.r_departure_m))
+    inn = np.flatnonzero((r2[:-1] > cfg.r_capture_m) & (r2[1:] <= cfg.r_capture_m))
+    if out.size == 0 or inn.size == 0 or inn[-1] <= out[0]:
+        raise ValueError("the trajectory does not leave the departure sphere before it enters the capture sphere")
+
+    def cross(r, i, level):
+        return float(s[i] + (level - r[i]) / (r[i + 1] - r[i]) * (s[i + 1] - s[i]))
+    return cross(r1, out[0], cfg.r_departure_m), cross(r2, inn[-1], cfg.r_capture_m)
+
+
+def lay_trajectory(dense, s_end: float, sim_c0: float, controls, cfg: lt.TransferConfig, phi0: float,
+                   counts, fine: int = 400_000) -> dict:
+    """Sample a simulated trajectory on a mesh of ``counts[p]`` segments per phase.
+
+    ``dense(s)`` gives ``(t, x, y, vx, vy, m)`` (m in kg) of a simulation whose clock is
+    :func:`~formulations.core.pbrfbp.sundman_rate` with ``sim_c0``, over ``[0, s_end]``;
+    ``controls(t, state)`` its throttle and angle. Each phase's mesh is uniform in the
+    phase's own regularized time, found by integrating ``dt`` on ``fine`` samples.
+    Returns a guess in :mod:`formulations.lunar_transfer`'s layout.
+    """
+    s = np.linspace(0.0, s_end, fine)
+    z = dense(s)
+    b1, b2 = phase_breaks(s, z, cfg)
+    mesh = lt.Mesh.uniform(counts)
+    rate_sim = P.sundman_rate(z[1], z[2], sim_c0)
+    points, S = [], []
+    for p, (lo, hi) in enumerate(((0.0, b1), (b1, b2), (b2, s_end))):
+        # s_p(s) = integral of (dt/ds) / (dt/ds_p): the phase's own regularized time
+        sp = _cumulative(rate_sim / cfg.clock(p, z[1], z[2]), s)
+        a, b = CubicSpline(s, sp)([lo, hi])
+        S.append(b - a)
+        n = int(counts[p])
+        target = np.linspace(a, b, 2 * n + 1)
+        pts = CubicSpline(sp, s)(target)
+        points.append(pts if p == 0 else pts[1:])
+    s_pts = np.concatenate(points)
+    zp = dense(s_pts)
+    pi, th = np.array([controls(zp[0, k], zp[1:5, k]) for k in range(s_pts.size)]).T
+    return {"S": np.array(S), "phi0": phi0, "t": zp[0], "x": zp[1], "y": zp[2], "vx": zp[3], "vy": zp[4],
+            "mr": zp[5] / zp[5, 0], "pi": pi, "th": np.unwrap(th), "phase": mesh.phase, "ell": mesh.ell}
+
+
+def refine_pieces(error_ratio: np.ndarray, order: float = 4.0, max_pieces: int = 4) -> np.ndarray:
+    """Pieces to cut every segment into: ``ceil(e^(1/order))`` where its error is ``e`` > 1
+    times the tolerance, at most ``max_pieces``; 1 (kept) where ``e <= 1``."""
+    e = np.asarray(error_ratio, float)
+    k = np.ceil(np.maximum(e, 1.0) ** (1.0 / order) - 1e-12)
+    return np.clip(k, 1, max_pieces).astype(int)
+
+
+def resample(sol: dict, cfg: lt.TransferConfig, pieces) -> dict:
+    """``sol`` on its mesh with every segment j cut into ``pieces[j]`` equal segments."""
+    old = lt.mesh_of(sol)
+    new = old.split(pieces)
+    k = np.asarray(pieces, int)
+    seg = np.repeat(np.arange(old.n_segments), k)                 # old segment of each new one
+    first = np.concatenate([[0], np.cumsum(k)[:-1]])
+    within = np.arange(new.n_segments) - np.repeat(first, k)     # index inside its old segment
+    # fraction of the old segment at each new point (node, midpoint, ...), and its segment
+    frac = np.empty(2 * new.n_segments + 1)
+    frac[0:-1:2] = within / k[seg]
+    frac[1::2] = (within + 0.5) / k[seg]
+    frac[-1] = 1.0
+    jp = np.empty(2 * new.n_segments + 1, int)
+    jp[0:-1:2], jp[1::2], jp[-1] = seg, seg, seg[-1]
+    # derivative in the segment's fraction tau: ds/dtau * dt/ds * dz/dt
+    dzdt = lt.time_derivative(sol, cfg)
+    ds = lt.segment_ds(sol)
+    node_rate = np.empty((2, old.n_segments))   # dt/ds at the start and end node of each segment
+    xs, ys = sol["x"], sol["y"]
+    for p in range(len(lt.PHASES)):
+        on = old.phase == p
+        idx = np.flatnonzero(on)
+        node_rate[0, on] = cfg.clock(p, xs[2 * idx], ys[2 * idx])
+        node_rate[1, on] = cfg.clock(p, xs[2 * idx + 2], ys[2 * idx + 2])
+    tau = frac
+    h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
+    h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
+    out = {"S": np.asarray(sol["S"], float).copy(), "phi0": sol["phi0"], "phase": new.phase, "ell": new.ell}
+    for r, name in enumerate(lt.STATES):
+        z0, z1 = sol[name][2 * jp], sol[name][2 * jp + 2]
+        d0 = ds[jp] * node_rate[0, jp] * dzdt[r, 2 * jp]
+        d1 = ds[jp] * node_rate[1, jp] * dzdt[r, 2 * jp + 2]
+        out[name] = h00 * z0 + h10 * d0 + h01 * z1 + h11 * d1
+    for name in ("pi", "th"):
+        l0, l1, l2 = 2 * (tau - 0.5) * (tau - 1), -4 * tau * (tau - 1), 2 * tau * (tau - 0.5)
+        a = np.asarray(sol[name])
+        out[name] = l0 * a[2 * jp] + l1 * a[2 * jp + 1] + l2 * a[2 * jp + 2]
+    out["pi"] = np.clip(out["pi"], 0.0, 1.0)
+    return out
+
+
+def pieces_for_counts(mesh: lt.Mesh, counts) -> np.ndarray:
+    """Pieces per segment that turn a uniform phase into one of at least ``counts[p]`` segments."""
+    have = mesh.counts
+    per = [max(1, math.ceil(int(c) / int(h))) for c, h in zip(counts, have)]
+    return np.array([per[p] for p in mesh.phase], int)
+
+
+_SEGMENT_ROWS = ("simpson", "interp")
+_MIDPOINT = ("grav_c", "clock_c") + tuple(s + "_c" for s in lt.STATES + ("pi", "w"))
+_NODE = ("grav", "clock") + lt.STATES + ("pi", "th", "w")
+_BOUNDARY = ("clock_e", "w_e")
+_CLOCKS = ("clock", "clock_c", "clock_e")
+
+
+def _point_weights(mesh: lt.Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Simpson weights (in shares of the phase) of every node and midpoint."""
+    node = np.zeros(mesh.n_segments + 1)
+    node[:-1] += mesh.ell / 6
+    node[1:] += mesh.ell / 6
+    return node, 4 * mesh.ell / 6
+
+
+def remap_multipliers(values: dict[str, float], prefix: str, old: lt.Mesh, pieces) -> dict[str, float]:
+    """Multipliers of a solve on ``old`` as a start for the mesh ``old.split(pieces)``.
+
+    ``values`` maps component names (``prefix.simpson[12,3]``, ``prefix.pi[40]``, ...) to
+    multipliers (constraint duals or bound multipliers alike). A defect's Simpson multiplier
+    is the discrete costate, which does not depend on the step, so each piece takes its
+    segment's; the midpoint-interpolation multiplier and those of point-wise constraints
+    and bounds scale with the point's quadrature weight, so they are carried as densities
+    (value / weight) to the new points: an old node keeps its own, a new node inside a
+    segment takes the segment midpoint's. Clock multipliers also scale with the phase's
+    segment count (``w`` is per segment). Scalars and the boundary conditions carry over.
+    """
+    k = np.asarray(pieces, int)
+    new = old.split(k)
+    first = np.concatenate([[0], np.cumsum(k)])                     # new index of old node i
+    w_node_old, w_mid_old = _point_weights(old)
+    w_node_new, w_mid_new = _point_weights(new)
+    ratio = new.counts / old.counts
+    node_phase_old = old.node_phase()
+    head = prefix + "."
+    out: dict[str, float] = {}
+    for name, v in values.items():
+        if not name.startswith(head) or "[" not in name:
+            out[name] = v
+            continue
+        comp, idx = name[len(head):-1].split("[", 1)
+        parts = idx.split(",")
+        i, rest = int(parts[0]), ("," + ",".join(parts[1:])) if len(parts) > 1 else ""
+        if comp in _SEGMENT_ROWS:
+            scale = 1.0 if comp == "simpson" else 1.0 / k[i]
+            for q in range(k[i]):
+                out[f"{head}{comp}[{first[i] + q}{rest}]"] = v * scale
+        elif comp in _MIDPOINT:
+            c = ratio[old.phase[i]] if comp in _CLOCKS else 1.0
+            for q in range(k[i]):
+                out[f"{head}{comp}[{first[i] + q}{rest}]"] = v / k[i] * c
+        elif comp in _NODE:
+            c = ratio[node_phase_old[i]] if comp in _CLOCKS else 1.0
+            out[f"{head}{comp}[{first[i]}{rest}]"] = v / w_node_old[i] * w_node_new[first[i]] * c
+        elif comp in _BOUNDARY:
+            c = ratio[node_phase_old[i] - 1] if comp in _CLOCKS else 1.0
+            out[f"{head}{comp}[{first[i]}{rest}]"] = v * c
+        else:
+            out[name] = v
+    # new nodes inside a segment: the density of that segment's midpoint
+    for name, v in values.items():
+        if not name.startswith(head) or "[" not in name:
+            continue
+        comp, idx = name[len(head):-1].split("[", 1)
+        node_comp = comp[:-2] if comp.endswith("_c") else None
+        if node_comp not in _NODE:
+            continue
+        parts = idx.split(",")
+        j, rest = int(parts[0]), ("," + ",".join(parts[1:])) if len(parts) > 1 else ""
+        c = ratio[old.phase[j]] if node_comp in _CLOCKS else 1.0
+        for q in range(1, k[j]):
+            out[f"{head}{node_comp}[{first[j] + q}{rest}]"] = v / w_mid_old[j] * w_node_new[first[j] + q] * c
+    return out
