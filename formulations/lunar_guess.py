@@ -13,9 +13,8 @@ another honest route that lands in the same family of low-energy transfers:
    prograde perilune pass) are propagated with DOP853 from departure; once inside the
    capture radius a Lyapunov steering law (:class:`CaptureLaw`) drives the osculating
    Moon-centred orbit to the target circle at full throttle. The result is a dynamically
-   consistent trajectory from GEO to (nearly) the target orbit, far from fuel-optimal. The result is a dynamically consistent trajectory from GEO to
-   (nearly) the target orbit.
-3. :func:`sample` maps it onto the collocation mesh, uniform in the regularized time.
+   consistent trajectory from GEO to (nearly) the target orbit, far from fuel-optimal.
+3. :func:`formulations.lunar_mesh.lay_trajectory` lays it on the phases' meshes.
 """
 
 from __future__ import annotations
@@ -189,17 +188,3 @@ def simulate(arc: Arc, m0_kg: float, tmax_N: float, isp_s: float, law: CaptureLa
     sol = solve_ivp(f, (0.0, 1e5), z0, method="DOP853", rtol=rtol, atol=rtol * 1e-2,
                     events=(reached, late, crash), dense_output=True)
     return sol, bool(sol.t_events[0].size)
-
-
-def sample(sol, law: CaptureLaw, m0_kg: float, phi0: float, n_segments: int) -> dict[str, np.ndarray]:
-    """The simulated trajectory at the nodes and midpoints of a uniform mesh in s.
-
-    Returns the guess :func:`formulations.lunar_transfer.initialize` takes: ``S``, ``phi0``
-    and arrays of length ``2 n + 1`` for ``t, x, y, vx, vy, mr, pi, th``.
-    """
-    s_end = float(sol.t[-1])
-    s = np.linspace(0.0, s_end, 2 * n_segments + 1)
-    z = sol.sol(s)
-    pi, th = np.array([law.control(z[0, k], z[1:5, k]) for k in range(s.size)]).T
-    return {"S": s_end, "phi0": phi0, "t": z[0], "x": z[1], "y": z[2], "vx": z[3], "vy": z[4],
-            "mr": z[5] / m0_kg, "pi": pi, "th": np.unwrap(th)}

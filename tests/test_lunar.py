@@ -265,6 +265,37 @@ def test_table3_check_counts_only_verified_transfers(catalog):
     assert rec.status == "open" and rec.model is None and "verification failed" in rec.note
 
 
+@pytest.mark.solver
+def test_report_shows_a_transfers_verification(tmp_path):
+    """The report's lunar pieces from a transfer's result: the Table 3 row with the rule's
+    figures, the mesh passes, the nodes with their phase, and the jumps figure as a PNG."""
+    from formulations import lunar_verify as LV
+    from sizing.report import build, figures
+    from sizing.results import StudyResult
+    from sizing.studies import lunar
+
+    sol, cfg = _laid((10, 20, 10))
+    check = LV.verify(sol, cfg)
+    jumps = check.pop("jumps")
+    summary = {**lunar.summarize(sol, cfg), **{k: v for k, v in check.items() if k != "bound_phases"},
+               "mf_m0_change_last_refinement": 0.0, "mesh_passes": 1, "nlp_iterations": 0}
+    passes = [{"pass": 1, "kind": "split", "segments": 40, "iterations": 0, "wall_s": 0.0, "warm": False,
+               "mf_m0": 1.0, "max_position_jump_km": 0.0, "max_velocity_jump_ms": 0.0, "correction_dv_ms": 0.0,
+               "segments_over_tolerance": 0}]
+    nodes = lunar.nodes(sol, cfg)
+    res = StudyResult("coast", "lunar", "optimal", summary,
+                      sections={"nodes": nodes, "segments": lunar.segment_table(sol, jumps),
+                                "solver": {"passes": passes}})
+    (row,) = build._table3_lunar([res])
+    assert row["segments"] == 40 and row["correction_dv_ms"] == pytest.approx(jumps["velocity_ms"].sum())
+    assert build._mesh_passes(res)[0]["segments"] == 40
+    assert nodes["phase"][0] == "departure" and nodes["phase"][-1] == "capture" and len(nodes["phase"]) == 81
+    assert nodes["phase"][20] == "cruise" and nodes["s"][20] == 0.0 and nodes["s"][19] > 0
+    fig = figures.lunar_jumps(res)
+    fig.savefig(tmp_path / "jumps.png")
+    assert (tmp_path / "jumps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 @pytest.mark.unit
 def test_bad_scan_window_is_an_input_error(catalog):
     import dataclasses

@@ -244,6 +244,13 @@ def nodes(sol: dict, cfg: lt.TransferConfig) -> dict:
             "phase": [lt.PHASES[p] for p in ph]}
 
 
+def segment_table(sol: dict, jumps: dict) -> dict:
+    """Every segment's start time, phase and verification jumps (the report plots them)."""
+    return {"t_days": (sol["t"][0:-1:2] * P.TU / DAY).tolist(), "phase": [lt.PHASES[p] for p in sol["phase"]],
+            "position_jump_km": jumps["position_km"].tolist(), "velocity_jump_ms": jumps["velocity_ms"].tolist(),
+            "mass_jump_rel": jumps["mass_rel"].tolist()}
+
+
 def initial_counts(scn: Scenario) -> tuple[int, int, int]:
     tr = scn.transfer
     return tr.departure_segments, tr.cruise_segments, tr.capture_segments
@@ -330,10 +337,8 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
              f"{check['max_position_jump_km']:.3g} km, {check['max_velocity_jump_ms']:.3g} m/s; correction "
              f"{check['correction_dv_ms']:.3g} m/s; thrust {check['thrust_dv_ms']:.1f} m/s against the bound "
              f"{check['thrust_dv_bound_ms']:.1f}; " + ("passed" if not failures else "FAILED: " + "; ".join(failures)))
-    sections = {"nodes": nodes(sol, cfg), "solver": solver, "segments": {
-        "t_days": (sol["t"][0:-1:2] * P.TU / DAY).tolist(), "phase": [lt.PHASES[p] for p in sol["phase"]],
-        "position_jump_km": jumps["position_km"].tolist(), "velocity_jump_ms": jumps["velocity_ms"].tolist(),
-        "mass_jump_rel": jumps["mass_rel"].tolist()}, "bound": check["bound_phases"]}
+    sections = {"nodes": nodes(sol, cfg), "solver": solver, "segments": segment_table(sol, jumps),
+                "bound": check["bound_phases"]}
     status, message = ("error", "verification failed: " + "; ".join(failures)) if failures else ("optimal", "")
     return StudyResult(scn.name, "lunar", status, summary, sections=sections,
                        wall_s=time.perf_counter() - t_start, message=message,
