@@ -16,16 +16,39 @@ else:  # pragma: no cover
 from sizing.errors import InputError, InputIssue
 
 
+def read_text(path: str | Path) -> str:
+    """A user's text file as UTF-8 (a leading byte-order mark dropped).
+
+    Raises:
+        InputError: a byte that is not UTF-8 (a Latin-1 export, a binary or compressed file)
+            or a NUL byte, with the line it is on.
+    """
+    path = Path(path)
+    data = path.read_bytes()
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise InputError([InputIssue(str(path), line, None,
+                                     f"byte 0x{data[exc.start]:02x} at position {col} is not UTF-8: "
+                                     "expected UTF-8 text (save or export the file as UTF-8)")]) from None
+    if "\x00" in text:
+        line = text.count("\n", 0, text.index("\x00")) + 1
+        raise InputError([InputIssue(str(path), line, None, "NUL byte: expected a text file")])
+    return text
+
+
 def read_toml(path: str | Path, what: str) -> tuple[str, dict]:
     """The text and the parsed table of a TOML file (``what``: "a scenario", "a sweep").
 
     Raises:
-        InputError: missing file, or invalid TOML (with its line).
+        InputError: missing file, text that is not UTF-8, or invalid TOML (with its line).
     """
     path = Path(path)
     if not path.is_file():
         raise InputError([InputIssue(str(path), None, None, f"missing file: expected {what} (TOML)")])
-    text = path.read_text(encoding="utf-8")
+    text = read_text(path)
     try:
         return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -13,12 +13,14 @@ unit rather than as an unknown column.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sizing.errors import InputIssue
+from sizing.errors import InputError, InputIssue
+from sizing.files import read_text
 
 
 @dataclass(frozen=True)
@@ -160,10 +162,19 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
     if not path.is_file():
         issues.append(InputIssue(spath, None, None, f"missing file: expected the {schema.title}"))
         return [], issues
-    with path.open(newline="", encoding="utf-8-sig") as fh:
-        records = list(csv.reader(fh))
-    # Drop blank lines but keep the numbering of the physical file.
-    numbered = [(i + 1, rec) for i, rec in enumerate(records) if any(c.strip() for c in rec)]
+    try:
+        text = read_text(path)
+    except InputError as exc:
+        return [], list(exc.issues)
+    # Drop blank lines but keep the numbering of the physical file: a record starts on the
+    # line after the last one the reader consumed (a quoted cell may span lines).
+    reader = csv.reader(io.StringIO(text, newline=""))
+    numbered = []
+    start = 1
+    for rec in reader:
+        if any(c.strip() for c in rec):
+            numbered.append((start, rec))
+        start = reader.line_num + 1
     if not numbered:
         issues.append(
             InputIssue(spath, None, None, "empty file: expected a header row with columns "

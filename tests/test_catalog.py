@@ -158,3 +158,38 @@ def test_cli_catalog_check_exit_codes(cli, data_copy):
     code, out, err = cli("catalog", "check", data_copy)
     assert code == 2
     assert "thrusters.csv:4: isp_s: expected a positive number (s), got 'abc'" in err
+
+
+def test_bytes_that_are_not_utf8_name_their_line(cli, data_copy):
+    """A Latin-1 export or a gzip by mistake, in a catalog file or a scenario: exit 2 with
+    the file and the line of the first bad byte, never a traceback (issue 20)."""
+    path = data_copy / "thrusters.csv"
+    lines = path.read_bytes().split(b"\n")
+    lines[2] = lines[2].replace(b"ECR", "ÉCR".encode("latin-1"), 1)
+    path.write_bytes(b"\n".join(lines))
+    assert any(m.startswith(f"{path}:3: byte 0xc9") and "expected UTF-8 text" in m for m in issues_of(data_copy))
+    code, out, err = cli("catalog", "check", data_copy)
+    assert code == 2 and "thrusters.csv:3: byte 0xc9" in err and "Traceback" not in err
+    good = b"\n".join(lines).replace("ÉCR".encode("latin-1"), b"ECR")
+    path.write_bytes(good + b"\x00\n")
+    assert any("NUL byte" in m for m in issues_of(data_copy))
+    path.write_bytes(good)
+    import gzip
+
+    scn = data_copy / "scenarios" / "escape-spiral-10w.toml"
+    scn.write_bytes(gzip.compress(scn.read_bytes()))
+    code, out, err = cli("catalog", "check", data_copy)
+    assert code == 2 and "escape-spiral-10w.toml:1: byte 0x8b" in err and "Traceback" not in err
+
+
+def test_line_numbers_count_physical_lines_after_a_multiline_cell(data_copy):
+    """A quoted cell holding a newline: a later error still names its own physical line."""
+    path = data_copy / "thrusters.csv"
+    rows = list(csv.reader(path.open(newline="")))
+    src = rows[0].index("source")
+    rows[1][src] = rows[1][src] + "\nsecond line of the note"
+    rows[3][rows[0].index("isp_s")] = "abc"
+    with path.open("w", newline="") as fh:
+        csv.writer(fh).writerows(rows)
+    # header 1, row 2 spans lines 2-3, row 3 is line 4, row 4 is line 5
+    assert any(m.startswith(f"{path}:5: isp_s: expected a positive number") for m in issues_of(data_copy))
