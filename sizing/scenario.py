@@ -13,6 +13,7 @@ is found in the TOML text) and raises :class:`~sizing.errors.InputError`.
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -332,6 +333,8 @@ def _check_value(meta: dict, value: Any, catalog: Catalog | None) -> str | None:
         if isinstance(value, bool) or not ok_type:
             noun = "a whole number" if kind == "int" else "a number"
             return f"expected {noun}{unit}, got {value!r}"
+        if not math.isfinite(value):   # TOML allows nan and inf; no model takes them
+            return f"expected a finite number{unit}, got {value!r}"
         lo, hi = meta["lo"], meta["hi"]
         if meta["positive"] and value <= 0:
             return f"expected a positive number{unit}, got {value!r}"
@@ -353,7 +356,8 @@ def _check_value(meta: dict, value: Any, catalog: Catalog | None) -> str | None:
         return _check_ref(meta, value, catalog)
     if kind == "list_float":
         if not isinstance(value, list) or not value or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in value):
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+                for v in value):
             return f"expected a list of positive numbers{unit}, got {value!r}"
         return None
     if kind == "list":

@@ -61,6 +61,10 @@ def test_good_scenario(data_copy, catalog):
     ("beta_deg = 0", "beta_deg = 0\ncolour = 1", ":7: orbit.colour: unknown key; expected one of altitude_km"),
     ('kind = "escape"', 'kind = "mars"', ":2: kind: expected one of 'escape', 'sizing', 'lunar', 'lps', got 'mars'"),
     ("[strategy]", "[warp]", ":12: [warp]: unknown section; expected one of [orbit]"),
+    # TOML allows nan and inf; a model would drop the eclipses or size nothing (issue 20)
+    ("beta_deg = 0", "beta_deg = nan", ":6: orbit.beta_deg: expected a finite number (deg), got nan"),
+    ("power_W = 10", "power_W = inf", ":14: strategy.power_W: expected a finite number (W), got inf"),
+    ("altitude_km = 500", "altitude_km = -inf", ":5: orbit.altitude_km: expected a finite number (km), got -inf"),
 ])
 def test_bad_values(data_copy, catalog, old, new, expected):
     path = write(data_copy, "bad", GOOD.replace(old, new))
