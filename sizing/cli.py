@@ -171,6 +171,9 @@ def cmd_sweep(args) -> int:
             raise InputError([InputIssue(args.spec, None, "--scheduler",
                                          "running on a Dask cluster needs the dask extra: "
                                          "pip install -e '.[dask]'")]) from None
+    from sizing.files import ensure_writable
+
+    ensure_writable(args.out, "--out")      # before the points are solved, not after
     n = len(spec.points())
     where = f"Dask cluster {args.scheduler}" if args.scheduler else f"{args.workers} local processes"
     print(f"sweep {spec.name}: {n} points of {spec.base} on {where}", file=sys.stderr)

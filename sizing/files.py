@@ -57,6 +57,27 @@ def read_toml(path: str | Path, what: str) -> tuple[str, dict]:
                                      f"invalid TOML: {exc}")]) from None
 
 
+def ensure_writable(folder: str | Path, key: str) -> Path:
+    """Create ``folder`` if needed and check that a file can be written in it, before any
+    solving, so that a long run does not end on a permission error.
+
+    Raises:
+        InputError: it is a file, or cannot be created or written (read-only, immutable).
+    """
+    import tempfile
+
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".probe-"):
+            pass
+    except OSError as exc:
+        why = "it is a file" if folder.is_file() else (exc.strerror or str(exc)).lower()
+        raise InputError([InputIssue(str(folder), None, key,
+                                     f"expected a folder this run can write to: {why}")]) from None
+    return folder
+
+
 def swap_into_place(staging: Path, final: Path) -> Path:
     """Rename a fully written folder ``staging`` to ``final``, replacing what was there:
     the old one is moved aside first and removed only after the rename, so a reader sees

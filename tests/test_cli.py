@@ -219,3 +219,27 @@ def test_bad_input_writes_nothing(cli, tmp_path, data_copy):
     code, _, err = cli("report", "--out", out, "--catalog", data_copy)
     assert code == 2 and "thrusters.csv: empty file" in err
     assert not out.exists()
+
+
+@pytest.mark.unit
+def test_unwritable_output_is_an_input_error_before_solving(cli, tmp_path):
+    """`--out` naming a file, or a folder that cannot be written, is exit 2 at once, naming
+    it (issue 20): nothing is solved first."""
+    import os
+    import time
+
+    target = tmp_path / "a-file"
+    target.write_text("not a folder")
+    t0 = time.perf_counter()
+    code, _, err = cli("report", "--out", target, "--scenario", "escape-spiral-10w")
+    assert code == 2 and f"{target}: --out: expected a folder this run can write to: it is a file" in err
+    assert time.perf_counter() - t0 < 30 and "Traceback" not in err
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    os.chmod(locked, 0o500)
+    try:
+        if not os.access(locked, os.W_OK):   # root writes through a mode of 0o500
+            code, _, err = cli("report", "--out", locked / "reports", "--scenario", "escape-spiral-10w")
+            assert code == 2 and "expected a folder this run can write to: permission denied" in err
+    finally:
+        os.chmod(locked, 0o700)

@@ -545,12 +545,16 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
     report has the scenarios marked ``in_default_report``, or, with ``everything``, all.
 
     Raises:
-        InputError: bad catalog or scenarios; nothing is written.
+        InputError: bad catalog or scenarios, or an output folder that cannot be written
+            (checked before any solving); nothing is written.
     """
+    from sizing.files import ensure_writable
+
     catalog_dir = Path(catalog_dir)
     out_dir = Path(out_dir)
     cat = load_catalog(catalog_dir)
     scenarios = load_scenarios(catalog_dir, cat, names)
+    ensure_writable(out_dir, "--out")
     left_out: list[Scenario] = []
     if not names and not everything:
         left_out = [s for s in scenarios if not s.in_default_report]
