@@ -209,11 +209,14 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
                                          f"missing column: expected {c.expectation()}"))
     if len(numbered) == 1:
         issues.append(InputIssue(spath, None, None, "empty file: a header but no rows"))
+    if any(c.name not in header for c in schema.columns):
+        # rows without a declared column (the key, say) are not rows of this table
+        return [], issues
     index = {name: i for i, name in enumerate(header)}
     rows: list[Row] = []
     keys: dict[tuple, int] = {}
     for line, rec in numbered[1:]:
-        if len(rec) > len(header):
+        if len(rec) != len(header):
             issues.append(InputIssue(spath, line, None,
                                      f"expected {len(header)} cells, got {len(rec)}"))
             continue

@@ -193,3 +193,22 @@ def test_line_numbers_count_physical_lines_after_a_multiline_cell(data_copy):
         csv.writer(fh).writerows(rows)
     # header 1, row 2 spans lines 2-3, row 3 is line 4, row 4 is line 5
     assert any(m.startswith(f"{path}:5: isp_s: expected a positive number") for m in issues_of(data_copy))
+
+
+def test_a_missing_key_column_or_a_short_row_is_a_schema_error(cli, data_copy):
+    """The `name` column removed from thrusters.csv is a missing column (exit 2, no
+    traceback from the tables that refer to it); a row one cell short is refused like a row
+    one cell long."""
+    path = data_copy / "thrusters.csv"
+    rows = list(csv.reader(path.open(newline="")))
+    good = [list(r) for r in rows]
+    i = rows[0].index("name")
+    with path.open("w", newline="") as fh:
+        csv.writer(fh).writerows([r[:i] + r[i + 1:] for r in rows])
+    code, _, err = cli("catalog", "check", data_copy)
+    assert code == 2 and "thrusters.csv:1: name: missing column" in err and "Traceback" not in err
+    good[3] = good[3][:-1]
+    with path.open("w", newline="") as fh:
+        csv.writer(fh).writerows(good)
+    n = len(good[0])
+    assert any(m.endswith(f"thrusters.csv:4: expected {n} cells, got {n - 1}") for m in issues_of(data_copy))
