@@ -69,6 +69,7 @@ THRUSTERS = TableSchema(
         SOURCE,
     ),
     key=("name",),
+    ordered=(("power_min_W", "power_nom_W", "power_max_W"),),
 )
 
 PROPELLANTS = TableSchema(
@@ -135,6 +136,7 @@ FORM_FACTORS = TableSchema(
         SOURCE,
     ),
     key=("name",),
+    ordered=(("mass_max_kg", "mass_max_waiver_kg"),),
 )
 
 LAUNCH_VEHICLES = TableSchema(

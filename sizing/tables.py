@@ -101,6 +101,9 @@ class TableSchema:
     key: tuple[str, ...]
     references: tuple[tuple[str, str, str], ...] = field(default=())
     """Cross-references ``(column, other_file, other_key_column)`` checked by the catalog."""
+    ordered: tuple[tuple[str, ...], ...] = field(default=())
+    """Columns whose values in a row may not decrease in the order given (empty cells skipped),
+    such as a thruster's minimum, nominal and maximum power."""
 
     def column(self, name: str) -> Column:
         for c in self.columns:
@@ -242,5 +245,19 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
                 ok = False
             else:
                 keys[key] = line
+        if ok:
+            ok = _check_order(schema, spath, line, values, issues)
         rows.append(Row(line, values, ok))
     return rows, issues
+
+
+def _check_order(schema: TableSchema, spath: str, line: int, values: dict, issues: list[InputIssue]) -> bool:
+    """Whether the row keeps every ``schema.ordered`` rule; each break is an issue."""
+    ok = True
+    for names in schema.ordered:
+        given = [(n, values[n]) for n in names if values.get(n) is not None]
+        for (lo_name, lo), (hi_name, hi) in zip(given, given[1:]):
+            if hi < lo:
+                issues.append(InputIssue(spath, line, hi_name, f"expected at least {lo_name} ({lo:g}), got {hi:g}"))
+                ok = False
+    return ok

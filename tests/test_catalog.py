@@ -212,3 +212,14 @@ def test_a_missing_key_column_or_a_short_row_is_a_schema_error(cli, data_copy):
         csv.writer(fh).writerows(good)
     n = len(good[0])
     assert any(m.endswith(f"thrusters.csv:4: expected {n} cells, got {n - 1}") for m in issues_of(data_copy))
+
+
+def test_cross_column_rules(data_copy):
+    """A thruster's minimum, nominal and maximum power may not decrease, nor a form factor's
+    waiver limit fall below its standard limit (issue 20)."""
+    edit_csv(data_copy / "thrusters.csv", 2, "power_min_W", "400")
+    edit_csv(data_copy / "form_factors.csv", 2, "mass_max_waiver_kg", "4")
+    msgs = issues_of(data_copy)
+    assert any(m.endswith("thrusters.csv:2: power_nom_W: expected at least power_min_W (400), got 10") for m in msgs)
+    assert any(m.endswith("form_factors.csv:2: mass_max_waiver_kg: expected at least mass_max_kg (5), got 4")
+               for m in msgs)
