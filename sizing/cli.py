@@ -283,7 +283,9 @@ def main(argv: list[str] | None = None) -> int:
 
     _pyomo_logs_to_stderr()
     try:
-        return args.fn(args)
+        code = args.fn(args)
+        sys.stdout.flush()   # a full disk or closed pipe shows here, not at exit
+        return code
     except InputError as exc:
         for issue in exc.issues:
             print(issue, file=sys.stderr)
@@ -298,6 +300,11 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stderr.close()
         return EXIT_OK
+    except OSError as exc:  # disk full, permission: a message, never a traceback
+        where = exc.filename or "standard output"
+        print(f"cannot write {where}: {exc.strerror or exc}", file=sys.stderr)
+        sys.stdout = open(os.devnull, "w")   # nothing left to flush at exit
+        return EXIT_FAIL
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -243,3 +243,19 @@ def test_unwritable_output_is_an_input_error_before_solving(cli, tmp_path):
             assert code == 2 and "expected a folder this run can write to: permission denied" in err
     finally:
         os.chmod(locked, 0o700)
+
+
+@pytest.mark.unit
+def test_a_full_disk_is_a_message_not_a_traceback():
+    """`sizing scenarios --format json > /dev/full`: exit 1 and one line on what could not be
+    written (issue 20), in a real process, since the failure is at the file descriptor."""
+    import subprocess
+    import sys
+
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full on this system")
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "sizing.cli", "scenarios", "--format", "json"], stdout=full,
+                              stderr=subprocess.PIPE, text=True, cwd=DATA.parent, timeout=120)
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert "cannot write standard output: No space left on device" in proc.stderr
