@@ -13,6 +13,7 @@ is found in the TOML text) and raises :class:`~sizing.errors.InputError`.
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import math
 import re
 from dataclasses import dataclass, field
@@ -344,7 +345,11 @@ def _check_value(meta: dict, value: Any, catalog: Catalog | None) -> str | None:
         return None
     if kind == "date":
         if isinstance(value, str) and re.match(r"^\d{4}-\d{2}-\d{2}$", value):
-            return None
+            try:
+                datetime.date.fromisoformat(value)
+                return None
+            except ValueError as exc:   # 2027-02-30: the right shape, no such day
+                return f"expected a date YYYY-MM-DD that exists, got {value!r} ({exc})"
         return f"expected a date YYYY-MM-DD, got {value!r}"
     if kind == "enum":
         if value in meta["choices"]:

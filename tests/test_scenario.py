@@ -64,6 +64,8 @@ def test_good_scenario(data_copy, catalog):
     # TOML allows nan and inf; a model would drop the eclipses or size nothing (issue 20)
     ("beta_deg = 0", "beta_deg = nan", ":6: orbit.beta_deg: expected a finite number (deg), got nan"),
     ("power_W = 10", "power_W = inf", ":14: strategy.power_W: expected a finite number (W), got inf"),
+    ("beta_deg = 0", 'beta_deg = 0\nstart_date = "2027-02-30"',
+     ":7: orbit.start_date: expected a date YYYY-MM-DD that exists, got '2027-02-30'"),
     ("altitude_km = 500", "altitude_km = -inf", ":5: orbit.altitude_km: expected a finite number (km), got -inf"),
 ])
 def test_bad_values(data_copy, catalog, old, new, expected):
