@@ -44,8 +44,12 @@ def cmd_catalog_check(args) -> int:
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
 
+    from sizing.scenario import check_references
+
     cat = load_catalog(args.dir)
     scns = load_scenarios(args.dir, cat)
+    if issues := check_references(scns, cat):
+        raise InputError(issues)
     print(f"{args.dir}: catalog valid ({len(cat.components)} components, {len(cat.thrusters)} thrusters, "
           f"{len(cat.propellants)} propellants, {len(cat.energy_storage)} storage units, "
           f"{len(cat.form_factors)} form factors, {len(cat.launch_vehicles)} launch vehicles, "

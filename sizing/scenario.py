@@ -516,3 +516,47 @@ def key_reference() -> list[dict[str, str]]:
             rows.append({"key": f"{sec}.{f.name}", "type": dom, "unit": m["unit"],
                          "default": repr(default), "doc": m["doc"]})
     return rows
+
+
+def check_references(scenarios: list[Scenario], catalog: Catalog) -> list[InputIssue]:
+    """What a solve of these scenarios would refuse for an input reason, found without
+    solving: a thruster and propellant with no row of ``thruster_propellants.csv``, a
+    ``transfer.continue_from`` or ``constellation.transfer_scenario`` naming no scenario,
+    one of the wrong kind, itself, or a cycle. ``sizing catalog check`` reports them."""
+    from sizing.files import read_text
+
+    by_name = {s.name: s for s in scenarios}
+    issues: list[InputIssue] = []
+
+    def issue(scn: Scenario, section: str, key: str, message: str) -> None:
+        line = _locate(read_text(scn.path), section, key)
+        issues.append(InputIssue(str(scn.path), line, f"{section}.{key}", message))
+
+    for scn in scenarios:
+        v = scn.vehicle
+        if scn.kind in ("escape", "lunar", "lps") and (v.thruster, v.propellant) not in catalog.thruster_propellants:
+            known = ", ".join(catalog.propellants_for(v.thruster)) or "none"
+            issue(scn, "vehicle", "propellant",
+                  f"thruster_propellants.csv has no row for {v.thruster} with {v.propellant} (it has: {known})")
+        refs = []
+        if scn.kind == "lunar" and scn.transfer.continue_from:
+            refs.append(("transfer", "continue_from", scn.transfer.continue_from, ("lunar", "lps")))
+        if scn.kind == "lps" and scn.constellation.transfer_scenario:
+            refs.append(("constellation", "transfer_scenario", scn.constellation.transfer_scenario, ("lunar",)))
+        for section, key, name, kinds in refs:
+            other = by_name.get(name)
+            if name == scn.name:
+                issue(scn, section, key, "expected another scenario, got the scenario itself")
+            elif other is None:
+                issue(scn, section, key, f"expected a scenario of this folder, got {name!r}")
+            elif other.kind not in kinds or (other.kind == "lps" and not other.constellation.size_satellite):
+                want = "a lunar scenario" + (" or an LPS chain (size_satellite = true)" if "lps" in kinds else "")
+                issue(scn, section, key, f"expected {want}, got {name!r} (kind {other.kind!r})")
+    if not issues:
+        from sizing.studies.schedule import in_dependency_order
+
+        try:
+            in_dependency_order(scenarios)
+        except ValueError as exc:
+            issues.append(InputIssue(str(scenarios[0].path.parent), None, "transfer.continue_from", str(exc)))
+    return issues

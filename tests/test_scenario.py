@@ -136,3 +136,35 @@ def test_in_default_report_flag(data_copy, catalog):
     out = [s for s in load_scenarios(DATA, catalog) if not s.in_default_report]
     assert [s.name for s in out] == ["lps-chain", "lunar-transfer-3kg", "lunar-transfer-4p5kg", "lunar-transfer-6p5kg"]
     assert all(solves_transfer(s) for s in out)
+
+
+def test_catalog_check_resolves_references_as_a_solve_would(cli, data_copy):
+    """`sizing catalog check` refuses what a solve would refuse for an input reason: a
+    thruster-propellant pair with no performance row, a `continue_from` naming no scenario,
+    the scenario itself or one of the wrong kind, a `transfer_scenario` naming no scenario,
+    and a cycle of continuations (issue 20)."""
+    scns = data_copy / "scenarios"
+
+    def edit(name, old, new):
+        p = scns / f"{name}.toml"
+        p.write_text(p.read_text().replace(old, new))
+
+    assert cli("catalog", "check", data_copy)[0] == 0
+    edit("lunar-transfer-3kg", 'propellant = "Xe"', 'propellant = "I2"')
+    edit("lunar-transfer-4p5kg", 'continue_from = "lunar-transfer-3kg"', 'continue_from = "lunar-transfer-9kg"')
+    edit("lunar-transfer-6p5kg", 'continue_from = "lps-chain"', 'continue_from = "lunar-transfer-6p5kg"')
+    edit("lps-chain", 'transfer_scenario = "lunar-transfer-4p5kg"', 'transfer_scenario = "escape-spiral-10w"')
+    code, _, err = cli("catalog", "check", data_copy)
+    assert code == 2 and "Traceback" not in err
+    assert "lunar-transfer-3kg.toml:8: vehicle.propellant: thruster_propellants.csv has no row for ECRA ONERA with I2" in err
+    assert "transfer.continue_from: expected a scenario of this folder, got 'lunar-transfer-9kg'" in err
+    assert "transfer.continue_from: expected another scenario, got the scenario itself" in err
+    assert "constellation.transfer_scenario: expected a lunar scenario, got 'escape-spiral-10w'" in err
+    for name, old, new in (("lunar-transfer-3kg", '"I2"', '"Xe"'),
+                           ("lunar-transfer-4p5kg", '"lunar-transfer-9kg"', '"lunar-transfer-6p5kg"'),
+                           ("lunar-transfer-6p5kg", 'continue_from = "lunar-transfer-6p5kg"',
+                            'continue_from = "lunar-transfer-4p5kg"'),
+                           ("lps-chain", '"escape-spiral-10w"', '"lunar-transfer-4p5kg"')):
+        edit(name, old, new)
+    code, _, err = cli("catalog", "check", data_copy)
+    assert code == 2 and "scenarios start from each other" in err
