@@ -331,6 +331,13 @@ class Catalog:
         """Propellants the catalog has performance data for with this thruster."""
         return tuple(p for (t, p) in self.thruster_propellants if t == thruster)
 
+    def missing_pair(self, thruster: str, propellant: str) -> str | None:
+        """Why the pair has no performance data, or None when it has."""
+        if (thruster, propellant) in self.thruster_propellants:
+            return None
+        known = ", ".join(self.propellants_for(thruster)) or "none"
+        return f"thruster_propellants.csv has no row for {thruster} with {propellant} (it has: {known})"
+
 
 def _component(r: Row) -> Component:
     return Component(**r.values)

@@ -534,10 +534,8 @@ def check_references(scenarios: list[Scenario], catalog: Catalog) -> list[InputI
 
     for scn in scenarios:
         v = scn.vehicle
-        if scn.kind in ("escape", "lunar", "lps") and (v.thruster, v.propellant) not in catalog.thruster_propellants:
-            known = ", ".join(catalog.propellants_for(v.thruster)) or "none"
-            issue(scn, "vehicle", "propellant",
-                  f"thruster_propellants.csv has no row for {v.thruster} with {v.propellant} (it has: {known})")
+        if scn.kind in ("escape", "lunar", "lps") and (why := catalog.missing_pair(v.thruster, v.propellant)):
+            issue(scn, "vehicle", "propellant", why)
         refs = []
         if scn.kind == "lunar" and scn.transfer.continue_from:
             refs.append(("transfer", "continue_from", scn.transfer.continue_from, ("lunar", "lps")))

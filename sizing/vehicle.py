@@ -93,11 +93,8 @@ def assemble(scn: Scenario, cat: Catalog, *, form_factor: str | None = None,
     v = scn.vehicle
     t_name = thruster or v.thruster
     p_name = propellant or v.propellant
-    if (t_name, p_name) not in cat.thruster_propellants:
-        known = ", ".join(cat.propellants_for(t_name)) or "none"
-        raise InputError([InputIssue(str(scn.path), None, "vehicle.propellant",
-                                     f"thruster_propellants.csv has no row for {t_name} with "
-                                     f"{p_name} (it has: {known})")])
+    if (why := cat.missing_pair(t_name, p_name)) is not None:
+        raise InputError([InputIssue(str(scn.path), None, "vehicle.propellant", why)])
     ff = cat.form_factors[form_factor or v.form_factor]
     limit = ff.mass_max_waiver_kg if v.mass_limit == "waiver" else ff.mass_max_kg
     return Vehicle(
