@@ -78,6 +78,58 @@ def ensure_writable(folder: str | Path, key: str) -> Path:
     return folder
 
 
+def point_link(link: Path, target_name: str) -> Path:
+    """Make ``link`` a relative symbolic link to ``target_name`` (a sibling) in one step: a
+    new link is made aside and renamed over the old one (``rename`` replaces a link
+    atomically), so no instant, a kill included, leaves ``link`` missing. A real folder
+    of that name (the layout before links) is moved aside first, once."""
+    link = Path(link)
+    tmp = link.parent / f".tmp-{link.name}-{os.getpid()}"
+    if tmp.is_symlink() or tmp.exists():
+        tmp.unlink()
+    os.symlink(target_name, tmp)
+    if link.is_dir() and not link.is_symlink():
+        old = link.parent / f".old-{link.name}-{os.getpid()}"
+        os.rename(link, old)
+        os.replace(tmp, link)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(tmp, link)
+    return link
+
+
+_LEFTOVER = re.compile(r"^\.(?:tmp|old)-.*?-(\d+)(?:-|$)")
+
+
+def clean_leftovers(folder: Path) -> list[Path]:
+    """Remove the temporary entries (``.tmp-*-PID*``, ``.old-*-PID*``) that runs killed
+    before they could clean up left in ``folder``; those of a live process are kept (a
+    concurrent run writing into the same folder)."""
+    removed = []
+    if not Path(folder).is_dir():
+        return removed
+    for p in Path(folder).iterdir():
+        m = _LEFTOVER.match(p.name)
+        if not m or _alive(int(m.group(1))):
+            continue
+        if p.is_symlink() or p.is_file():
+            p.unlink()
+        else:
+            shutil.rmtree(p, ignore_errors=True)
+        removed.append(p)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def swap_into_place(staging: Path, final: Path) -> Path:
     """Rename a fully written folder ``staging`` to ``final``, replacing what was there:
     the old one is moved aside first and removed only after the rename, so a reader sees

@@ -199,6 +199,16 @@ def test_failed_study_keeps_the_last_good_report(cli, tmp_path, data_copy):
     code, _, _ = cli("report", "--out", out, "--catalog", data_copy, "--scenario", "escape-spiral-25w-sso")
     assert code == 0
     good = (out / "latest" / "index.html").read_text()
+    first = (out / "latest").resolve()
+    assert (out / "latest").is_symlink() and first.parent == out.resolve()
+    # A run killed mid-write left its temporary folder and link (dead PIDs): the next run
+    # removes them; one of a live process (a concurrent run) stays.
+    import os
+
+    dead = 2 ** 22 + 12345   # above the largest pid Linux can give: no such process
+    (out / f".tmp-report-{dead}-abcd1234").mkdir()
+    os.symlink(first.name, out / f".tmp-latest-{dead}")
+    (out / f".tmp-report-{os.getpid()}-live0000").mkdir()
     # A real solver failure: IPOPT stopped after one iteration on the perigee NLP.
     base = (data_copy / "scenarios" / "escape-perigee-28cells.toml").read_text()
     (data_copy / "scenarios" / "escape-perigee-28cells.toml").unlink()
@@ -206,7 +216,8 @@ def test_failed_study_keeps_the_last_good_report(cli, tmp_path, data_copy):
     code, _, err = cli("report", "--out", out, "--catalog", data_copy,
                        "--scenario", "escape-spiral-25w-sso", "--scenario", "one-iteration")
     assert code == 1 and "one-iteration" in err and "maxIterations" in err
-    assert (out / "latest" / "index.html").read_text() == good
+    assert (out / "latest" / "index.html").read_text() == good and (out / "latest").resolve() == first
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == [f".tmp-report-{os.getpid()}-live0000"]
     failed_run = sorted(p for p in out.iterdir() if p.name[0].isdigit())[-1]
     text = (failed_run / "index.md").read_text()
     assert "one-iteration" in text and "| error |" in text and "maxIterations" in text

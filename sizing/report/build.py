@@ -2,8 +2,10 @@
 
 The report is written to a temporary folder inside the output folder and renamed into
 place, so a crash never leaves half a report. The run writes a dated folder
-(``reports/YYYYmmdd-HHMMSS/``) every time; ``reports/latest/`` is replaced only when
-no study failed, so a failed run never overwrites the last good report.
+(``reports/YYYYmmdd-HHMMSS/``) every time; ``reports/latest`` is a symbolic link to the
+last good one, switched in one rename only when no study failed, so a failed or killed
+run never overwrites the last good report nor leaves ``latest`` missing. Temporary
+entries that a killed run left are removed by the next run.
 """
 
 from __future__ import annotations
@@ -548,13 +550,15 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
         InputError: bad catalog or scenarios, or an output folder that cannot be written
             (checked before any solving); nothing is written.
     """
-    from sizing.files import ensure_writable
+    from sizing.files import clean_leftovers, ensure_writable
 
     catalog_dir = Path(catalog_dir)
     out_dir = Path(out_dir)
     cat = load_catalog(catalog_dir)
     scenarios = load_scenarios(catalog_dir, cat, names)
     ensure_writable(out_dir, "--out")
+    for p in clean_leftovers(out_dir):
+        progress(f"removed {p.name}, left by a run that was stopped")
     left_out: list[Scenario] = []
     if not names and not everything:
         left_out = [s for s in scenarios if not s.in_default_report]
@@ -571,7 +575,7 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
                 "scenarios": [s.name for s in scenarios], "versions": _versions(),
                 "solvers": _solver_versions()}
     out_dir.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=".tmp-report-", dir=out_dir))
+    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-report-{os.getpid()}-", dir=out_dir))
     try:
         manifest["inputs"] = _write_inputs(tmp, catalog_dir, scenarios)
         from sizing.sweep import load_written
@@ -601,11 +605,7 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
 
 
 def _replace_latest(out_dir: Path, dated: Path) -> Path:
-    """Point ``latest/`` at a copy of ``dated`` by building it aside and renaming."""
-    latest = out_dir / "latest"
-    staging = Path(tempfile.mkdtemp(prefix=".tmp-latest-", dir=out_dir))
-    shutil.rmtree(staging)
-    shutil.copytree(dated, staging)
-    from sizing.files import swap_into_place
+    """Point ``latest`` at ``dated``: a symbolic link switched in one rename."""
+    from sizing.files import point_link
 
-    return swap_into_place(staging, latest)
+    return point_link(out_dir / "latest", dated.name)
