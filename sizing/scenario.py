@@ -105,6 +105,9 @@ class Strategy:
                                      doc="thrust pointing error (cos loss)")
     max_burn_min: float = spec(180.0, kind="float", unit="min", positive=True,
                                doc="longest perigee burn")
+    horizon_days: float = spec(3650.0, kind="float", unit="day", positive=True, hi=36525.0,
+                               doc="longest escape a study flies orbit by orbit; a slower design is infeasible "
+                                   "(10 years: beyond a CubeSat's design life)")
 
 
 @dataclass(frozen=True)

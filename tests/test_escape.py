@@ -200,3 +200,16 @@ class TestObjectives:
         _, fewer = run(catalog, "escape-perigee-min-cells",
                        vehicle={"n_storage_units": n - 1}, objective={"kind": "min_time"})
         assert fewer.summary["escape_days"] > 250
+
+
+@pytest.mark.solver
+def test_a_spiral_beyond_the_horizon_is_infeasible_at_once(catalog):
+    """At 1 mW the CAT spiral would take thousands of years and millions of orbits: an
+    answer (infeasible, with the time), reached without flying them (issue 20)."""
+    _, res = run(catalog, "escape-spiral-10w", strategy={"power_W": 0.001})
+    assert res.status == "infeasible" and "schedule" not in res.sections
+    assert "beyond the horizon of 3650 days (strategy.horizon_days)" in res.message
+    days = float(res.message.split("escape takes ")[1].split(" days")[0])
+    # the closed form: propellant / mass flow, 10 000 times the shipped 10 W spiral's time
+    _, ten = run(catalog, "escape-spiral-10w")
+    assert days == pytest.approx(ten.summary["escape_days"] * 1e4, rel=1e-3)

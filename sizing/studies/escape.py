@@ -195,6 +195,11 @@ def solve_spiral(scn: Scenario, cat: Catalog) -> StudyResult:
     dv = float(circular_velocity(r0) - circular_velocity(rf))
     m0, m_prop = initial_mass(scn, veh, dv)
     sp = spiral(r0, rf, m0, veh.performance.delta_kg_per_J, p, veh.performance.isp_s, err)
+    if sp.t_f > scn.strategy.horizon_days * K.DAY:
+        # an answer, reached at once: flying millions of orbits one by one would take hours
+        return _infeasible(scn, f"escape takes {sp.t_f / K.DAY:.4g} days ({sp.orbits:.3g} orbits) at {p:g} W, "
+                                f"beyond the horizon of {scn.strategy.horizon_days:g} days "
+                                "(strategy.horizon_days)", t0)
     rows = per_orbit(sp)
     ecl = circular_eclipse(scn)
     t_e = np.array([ecl(r, t) for r, t in zip(rows["r"], rows["t"])])
