@@ -23,6 +23,20 @@ U_M3 = 1e-3  # m^3 per CubeSat unit (10 cm cube)
 
 SOURCE = Column("source", "str", doc="where every number of the row comes from, or 'assumption: ...'")
 
+# Physical ceilings of catalog numbers (issue 20): generous for any small spacecraft, so a
+# typing slip (1e300, a unit off by 1e6) is an input error, not a crash or hang in a solve.
+MASS_MAX_KG = 500.0        # a part, or a whole small spacecraft: above ESPA Grande's 320 kg
+VOLUME_MAX_U = 1000.0      # 1 m^3
+POWER_MAX_W = 10000.0      # above any small-spacecraft bus or electric thruster
+ISP_MAX_S = 20000.0        # above any electric thruster flown or tested
+THRUST_MAX_MN = 10000.0    # 10 N
+MDOT_MAX_MG_S = 1000.0     # 1 g/s
+DELTA_MAX_MG_WS = 10.0     # mass flow per power: a thousand times the CAT's 0.01
+ENERGY_MAX_WH = 1e5        # one storage unit
+ENERGY_MAX_KJ = 3.6e5      # the same 100 kWh, in kJ (Eq. 11 coefficients)
+COST_MAX_KUSD = 1e6        # a billion dollars
+DOD_MIN = 0.01             # a unit allowed under 1 % depth of discharge stores nothing usable
+
 
 def _num(name, unit, doc, **kw) -> Column:
     return Column(name, "float", unit, doc, **kw)
@@ -38,11 +52,11 @@ COMPONENTS = TableSchema(
         Column("role", "enum", choices=("fixed", "thruster", "tank", "storage"),
                doc="fixed: always carried; thruster/tank: replaced by the chosen thruster and "
                    "the propellant tank model; storage: extra energy storage"),
-        _num("mass_kg", "kg", "mass", minimum=0),
-        _num("volume_U", "U", "volume in CubeSat units (1 U = 1000 cm^3)", minimum=0, required=False),
-        _num("power_min_W", "W", "lowest operating power", minimum=0, required=False),
-        _num("power_max_W", "W", "highest operating power", minimum=0, required=False),
-        _num("cost_kusd", "kusd", "hardware cost", minimum=0, required=False),
+        _num("mass_kg", "kg", "mass", minimum=0, maximum=MASS_MAX_KG),
+        _num("volume_U", "U", "volume in CubeSat units (1 U = 1000 cm^3)", minimum=0, required=False, maximum=VOLUME_MAX_U),
+        _num("power_min_W", "W", "lowest operating power", minimum=0, required=False, maximum=POWER_MAX_W),
+        _num("power_max_W", "W", "highest operating power", minimum=0, required=False, maximum=POWER_MAX_W),
+        _num("cost_kusd", "kusd", "hardware cost", minimum=0, required=False, maximum=COST_MAX_KUSD),
         SOURCE,
     ),
     key=("vehicle", "name"),
@@ -54,17 +68,17 @@ THRUSTERS = TableSchema(
     (
         Column("name", "str", doc="thruster name"),
         Column("technology", "str", doc="thruster technology"),
-        _num("isp_s", "s", "specific impulse at the nominal point", positive=True),
-        _num("power_min_W", "W", "lowest throttle power", positive=True, required=False),
-        _num("power_max_W", "W", "highest throttle power", positive=True, required=False),
-        _num("power_nom_W", "W", "nominal input power", positive=True),
-        _num("thrust_nom_mN", "mN", "thrust at nominal power", positive=True, required=False),
-        _num("mdot_nom_mg_s", "mg/s", "propellant mass flow at nominal power", positive=True),
+        _num("isp_s", "s", "specific impulse at the nominal point", positive=True, maximum=ISP_MAX_S),
+        _num("power_min_W", "W", "lowest throttle power", positive=True, required=False, maximum=POWER_MAX_W),
+        _num("power_max_W", "W", "highest throttle power", positive=True, required=False, maximum=POWER_MAX_W),
+        _num("power_nom_W", "W", "nominal input power", positive=True, maximum=POWER_MAX_W),
+        _num("thrust_nom_mN", "mN", "thrust at nominal power", positive=True, required=False, maximum=THRUST_MAX_MN),
+        _num("mdot_nom_mg_s", "mg/s", "propellant mass flow at nominal power", positive=True, maximum=MDOT_MAX_MG_S),
         _num("ttpr_mN_kW", "mN/kW", "thrust-to-power ratio as printed", positive=True, required=False),
         _num("efficiency_pct", "%", "thruster efficiency as printed", minimum=0, maximum=100,
              required=False),
-        _num("mass_kg", "kg", "thruster mass", positive=True, required=False),
-        _num("volume_U", "U", "thruster volume", positive=True, required=False),
+        _num("mass_kg", "kg", "thruster mass", positive=True, required=False, maximum=MASS_MAX_KG),
+        _num("volume_U", "U", "thruster volume", positive=True, required=False, maximum=VOLUME_MAX_U),
         Column("propellant", "str", doc="propellant the datasheet quotes"),
         SOURCE,
     ),
@@ -95,9 +109,9 @@ THRUSTER_PROPELLANTS = TableSchema(
     (
         Column("thruster", "str", doc="a name in thrusters.csv"),
         Column("propellant", "str", doc="a name in propellants.csv"),
-        _num("isp_s", "s", "specific impulse with this propellant", positive=True),
+        _num("isp_s", "s", "specific impulse with this propellant", positive=True, maximum=ISP_MAX_S),
         _num("delta_mg_per_Ws", "mg/(W s)", "mass flow per input power (delta of Eq. 4, seed 000)",
-             positive=True),
+             positive=True, maximum=DELTA_MAX_MG_WS),
         Column("basis", "enum", choices=("paper", "datasheet", "assumption"),
                doc="paper or datasheet value, or an assumption explained in source"),
         SOURCE,
@@ -112,14 +126,14 @@ ENERGY_STORAGE = TableSchema(
     (
         Column("name", "str", doc="unit name"),
         Column("technology", "enum", choices=("li-ion", "ultracapacitor"), doc="technology"),
-        _num("energy_Wh", "Wh", "energy of one new unit", positive=True),
-        _num("mass_kg", "kg", "mass of one unit", positive=True),
-        _num("volume_U", "U", "volume of one unit", positive=True),
-        _num("max_dod", "-", "largest depth of discharge allowed", positive=True, maximum=1),
+        _num("energy_Wh", "Wh", "energy of one new unit", positive=True, maximum=ENERGY_MAX_WH),
+        _num("mass_kg", "kg", "mass of one unit", positive=True, maximum=MASS_MAX_KG),
+        _num("volume_U", "U", "volume of one unit", positive=True, maximum=VOLUME_MAX_U),
+        _num("max_dod", "-", "largest depth of discharge allowed", minimum=DOD_MIN, maximum=1),
         _num("cycle_life", "cycle", "rated cycle life", positive=True, required=False),
-        _num("deg_A_kJ", "kJ", "A of Eq. 11, seed 000: e_b = A exp(-B c) + C", minimum=0, required=False),
+        _num("deg_A_kJ", "kJ", "A of Eq. 11, seed 000: e_b = A exp(-B c) + C", minimum=0, required=False, maximum=ENERGY_MAX_KJ),
         _num("deg_B_per_cycle", "1/cycle", "B of Eq. 11", minimum=0, required=False),
-        _num("deg_C_kJ", "kJ", "C of Eq. 11", minimum=0, required=False),
+        _num("deg_C_kJ", "kJ", "C of Eq. 11", minimum=0, required=False, maximum=ENERGY_MAX_KJ),
         SOURCE,
     ),
     key=("name",),
@@ -130,9 +144,9 @@ FORM_FACTORS = TableSchema(
     "CubeSat form factors",
     (
         Column("name", "str", doc="form factor (3U, 6U)"),
-        _num("volume_usable_U", "U", "usable internal volume", positive=True),
-        _num("mass_max_kg", "kg", "standard mass limit", positive=True),
-        _num("mass_max_waiver_kg", "kg", "mass limit with a waiver", positive=True),
+        _num("volume_usable_U", "U", "usable internal volume", positive=True, maximum=VOLUME_MAX_U),
+        _num("mass_max_kg", "kg", "standard mass limit", positive=True, maximum=MASS_MAX_KG),
+        _num("mass_max_waiver_kg", "kg", "mass limit with a waiver", positive=True, maximum=MASS_MAX_KG),
         SOURCE,
     ),
     key=("name",),

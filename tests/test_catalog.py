@@ -48,19 +48,19 @@ def test_every_file_has_a_declared_schema():
 
 def test_non_numeric_value_message_format(data_copy):
     edit_csv(data_copy / "thrusters.csv", 4, "isp_s", "abc")
-    assert f"{data_copy}/thrusters.csv:4: isp_s: expected a positive number (s), got 'abc'" in issues_of(data_copy)
+    assert f"{data_copy}/thrusters.csv:4: isp_s: expected a positive number <= 20000 (s), got 'abc'" in issues_of(data_copy)
 
 
 def test_negative_value(data_copy):
     edit_csv(data_copy / "components.csv", 3, "mass_kg", "-0.25")
     msgs = issues_of(data_copy)
-    assert any(m.endswith("components.csv:3: mass_kg: expected a non-negative number (kg), got '-0.25'") for m in msgs)
+    assert any(m.endswith("components.csv:3: mass_kg: expected a number in [0, 500] (kg), got '-0.25'") for m in msgs)
 
 
 def test_out_of_range_value(data_copy):
     edit_csv(data_copy / "energy_storage.csv", 2, "max_dod", "1.5")
     msgs = issues_of(data_copy)
-    assert any("energy_storage.csv:2: max_dod: expected a positive number <= 1, got '1.5'" in m for m in msgs)
+    assert any("energy_storage.csv:2: max_dod: expected a number in [0.01, 1], got '1.5'" in m for m in msgs)
 
 
 def test_missing_file(data_copy):
@@ -77,7 +77,7 @@ def test_missing_column(data_copy):
     with path.open("w", newline="") as fh:
         csv.writer(fh).writerows([[r[i] for i in keep] for r in rows])
     msgs = issues_of(data_copy)
-    assert any("form_factors.csv:1: mass_max_kg: missing column: expected a positive number (kg)" in m for m in msgs)
+    assert any("form_factors.csv:1: mass_max_kg: missing column: expected a positive number <= 500 (kg)" in m for m in msgs)
 
 
 def test_unknown_column(data_copy):
@@ -157,7 +157,7 @@ def test_cli_catalog_check_exit_codes(cli, data_copy):
     edit_csv(data_copy / "thrusters.csv", 4, "isp_s", "abc")
     code, out, err = cli("catalog", "check", data_copy)
     assert code == 2
-    assert "thrusters.csv:4: isp_s: expected a positive number (s), got 'abc'" in err
+    assert "thrusters.csv:4: isp_s: expected a positive number <= 20000 (s), got 'abc'" in err
 
 
 def test_bytes_that_are_not_utf8_name_their_line(cli, data_copy):
@@ -223,3 +223,16 @@ def test_cross_column_rules(data_copy):
     assert any(m.endswith("thrusters.csv:2: power_nom_W: expected at least power_min_W (400), got 10") for m in msgs)
     assert any(m.endswith("form_factors.csv:2: mass_max_waiver_kg: expected at least mass_max_kg (5), got 4")
                for m in msgs)
+
+
+def test_numbers_no_real_part_has_are_refused(data_copy):
+    """A typing slip far outside any small spacecraft's parts (issue 20): a 1e300 kg
+    component, a mass flow per power of 1.8e308, a depth of discharge of 1e-9."""
+    edit_csv(data_copy / "components.csv", 3, "mass_kg", "1e300")
+    edit_csv(data_copy / "thruster_propellants.csv", 2, "delta_mg_per_Ws", "1.8e308")
+    edit_csv(data_copy / "energy_storage.csv", 2, "max_dod", "1e-9")
+    msgs = issues_of(data_copy)
+    assert any(m.endswith("components.csv:3: mass_kg: expected a number in [0, 500] (kg), got '1e300'") for m in msgs)
+    assert any(m.endswith("thruster_propellants.csv:2: delta_mg_per_Ws: expected a positive number <= 10 (mg/(W s)), "
+                          "got '1.8e308'") for m in msgs)
+    assert any(m.endswith("energy_storage.csv:2: max_dod: expected a number in [0.01, 1], got '1e-9'") for m in msgs)
