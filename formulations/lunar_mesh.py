@@ -108,21 +108,15 @@ def resample(sol: dict, cfg: lt.TransferConfig, pieces) -> dict:
     # derivative in the segment's fraction tau: ds/dtau * dt/ds * dz/dt
     dzdt = lt.time_derivative(sol, cfg)
     ds = lt.segment_ds(sol)
-    node_rate = np.empty((2, old.n_segments))   # dt/ds at the start and end node of each segment
-    xs, ys = sol["x"], sol["y"]
-    for p in range(len(lt.PHASES)):
-        on = old.phase == p
-        idx = np.flatnonzero(on)
-        node_rate[0, on] = cfg.clock(p, xs[2 * idx], ys[2 * idx])
-        node_rate[1, on] = cfg.clock(p, xs[2 * idx + 2], ys[2 * idx + 2])
+    rate0, _, rate1 = lt.segment_clocks(sol, cfg)   # dt/ds at each segment's start and end node
     tau = frac
     h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
     h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
     out = {"S": np.asarray(sol["S"], float).copy(), "phi0": sol["phi0"], "phase": new.phase, "ell": new.ell}
     for r, name in enumerate(lt.STATES):
         z0, z1 = sol[name][2 * jp], sol[name][2 * jp + 2]
-        d0 = ds[jp] * node_rate[0, jp] * dzdt[r, 2 * jp]
-        d1 = ds[jp] * node_rate[1, jp] * dzdt[r, 2 * jp + 2]
+        d0 = ds[jp] * rate0[jp] * dzdt[r, 2 * jp]
+        d1 = ds[jp] * rate1[jp] * dzdt[r, 2 * jp + 2]
         out[name] = h00 * z0 + h10 * d0 + h01 * z1 + h11 * d1
     for name in ("pi", "th"):
         l0, l1, l2 = 2 * (tau - 0.5) * (tau - 1), -4 * tau * (tau - 1), 2 * tau * (tau - 0.5)

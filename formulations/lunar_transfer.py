@@ -186,6 +186,33 @@ def segment_ds(sol: dict) -> np.ndarray:
     return np.asarray(sol["ell"]) * np.asarray(sol["S"])[np.asarray(sol["phase"])]
 
 
+def point_phase(mesh: Mesh) -> np.ndarray:
+    """Phase of every collocation point (node, midpoint, node, ...): that of the segment the
+    point starts or lies in; the last node, the last phase."""
+    out = np.empty(2 * mesh.n_segments + 1, int)
+    out[0:-1:2], out[1::2], out[-1] = mesh.phase, mesh.phase, mesh.phase[-1]
+    return out
+
+
+def clock_of(cfg: TransferConfig, phase: np.ndarray, x, y) -> np.ndarray:
+    """dt/ds at points (x, y), each with the clock of its own ``phase``."""
+    x, y, phase = np.asarray(x, float), np.asarray(y, float), np.asarray(phase)
+    out = np.empty(np.broadcast(x, phase).shape)
+    for p in range(len(PHASES)):
+        on = phase == p
+        out[on] = cfg.clock(p, x[on], y[on])
+    return out
+
+
+def segment_clocks(sol: dict, cfg: TransferConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """dt/ds of every segment at its first node, midpoint and end node, all with the
+    segment's own phase clock (a boundary node ends one phase and starts the next)."""
+    ph = np.asarray(sol["phase"])
+    x, y = np.asarray(sol["x"]), np.asarray(sol["y"])
+    return (clock_of(cfg, ph, x[0:-1:2], y[0:-1:2]), clock_of(cfg, ph, x[1::2], y[1::2]),
+            clock_of(cfg, ph, x[2::2], y[2::2]))
+
+
 def _g(ax, ay, vx, vy, mr, th, pi, cfg: TransferConfig, cos=np.cos, sin=np.sin):
     """Time derivative of ``(x, y, vx, vy, mr, t)``, Eq. (3) of seed 002, TU^-1 units."""
     at = pi * cfg.a_max / mr

@@ -66,9 +66,11 @@ class Tolerance:
                                ("correction_dv_ms", self.correction_dv_ms, "m/s correction delta-V")):
             if not v[key] <= lim:
                 out.append(f"{what} {v[key]:.3g} exceeds {lim:g}")
-        if v.get("mf_m0_change_last_refinement") is not None and not abs(v["mf_m0_change_last_refinement"]) <= self.mf_change:
-            out.append(f"m_f/m_0 changed by {v['mf_m0_change_last_refinement']:.2g} in the last refinement "
-                       f"(at most {self.mf_change:g})")
+        change = v.get("mf_m0_change_last_refinement")
+        if change is None:
+            out.append("no every-segment split was solved, so the mesh's convergence of m_f/m_0 is unmeasured")
+        elif not abs(change) <= self.mf_change:
+            out.append(f"m_f/m_0 changed by {change:.2g} in the last refinement (at most {self.mf_change:g})")
         if v["thrust_dv_ms"] < v["thrust_dv_bound_ms"]:
             out.append(f"thrust delta-V {v['thrust_dv_ms']:.1f} m/s is below the Jacobi bound "
                        f"{v['thrust_dv_bound_ms']:.1f} m/s")
@@ -150,11 +152,7 @@ def fast_segment_errors(sol: dict, cfg: lt.TransferConfig, substeps: int = 64) -
 
     def f(tau, z):
         pi, th = lt.segment_controls(sol["pi"], sol["th"], j, tau)
-        rate = np.empty(n)
-        for p in range(len(lt.PHASES)):
-            on = ph == p
-            rate[on] = cfg.clock(p, z[1, on], z[2, on])
-        return ds * _rhs_s(z, rate, pi, th, phi0, cfg)
+        return ds * _rhs_s(z, lt.clock_of(cfg, ph, z[1], z[2]), pi, th, phi0, cfg)
 
     d = 1.0 / substeps
     for k in range(substeps):
@@ -185,18 +183,9 @@ def thrust_dv_bound(sol: dict, cfg: lt.TransferConfig, windows: int = 16) -> dic
     speed = np.hypot(vx, vy)
     ph = np.asarray(sol["phase"])
     ds = lt.segment_ds(sol)
-    rate = np.empty_like(x)
-    pt_phase = np.empty(x.size, int)
-    pt_phase[0:-1:2], pt_phase[1::2], pt_phase[-1] = ph, ph, ph[-1]
-    for p in range(len(lt.PHASES)):
-        on = pt_phase == p
-        rate[on] = cfg.clock(p, x[on], y[on])
-    # Simpson per segment of v . a_sun dt; the end node takes its segment's phase clock
-    f0 = power[0:-1:2] * rate[0:-1:2]
-    fc = power[1::2] * rate[1::2]
-    rate_end = np.array([cfg.clock(int(p), xe, ye) for p, xe, ye in zip(ph, x[2::2], y[2::2])])
-    f1 = power[2::2] * rate_end
-    seg_int = ds / 6 * (f0 + 4 * fc + f1)
+    # Simpson per segment of v . a_sun dt, every point with its segment's phase clock
+    r0, rc, r1 = lt.segment_clocks(sol, cfg)
+    seg_int = ds / 6 * (power[0:-1:2] * r0 + 4 * power[1::2] * rc + power[2::2] * r1)
     phases = []
     total = 0.0
     for p in range(len(lt.PHASES)):

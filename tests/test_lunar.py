@@ -240,6 +240,8 @@ def test_thrust_dv_bound_holds_on_a_flown_trajectory_and_catches_made_up_energy(
     assert check["thrust_dv_bound_ms"] > 0.1
     failures = LV.Tolerance().failures({**check, "mf_m0_change_last_refinement": 0.0})
     assert any("below the Jacobi bound" in f for f in failures) and any("velocity jump" in f for f in failures)
+    # a transfer whose refinement ran out before the every-segment split is not verified
+    assert any("no every-segment split" in f for f in LV.Tolerance().failures(check))
 
 
 @pytest.mark.unit

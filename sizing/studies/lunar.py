@@ -156,14 +156,15 @@ def refine(cfg: lt.TransferConfig, start: dict, multipliers: Multipliers | None,
     last solution and multipliers, until no segment is above it (or ``refine_passes``); then
     once more with every segment split in two, to measure how much m_f/m_0 still moves.
 
-    Returns ``{status, message, sol, multipliers, passes, mf_change}``; ``sol`` is the last
-    solution (the every-segment split's, when it solved).
+    Returns ``{status, passes}`` and either ``message`` (a solve failed) or ``sol``,
+    ``multipliers`` and ``mf_change`` (the split's change of m_f/m_0, None when the passes
+    ran out before every segment met the rule, so no split was solved). ``sol`` is the last
+    solution: the split's when it was solved.
     """
     tr = scn.transfer
     passes: list[dict] = []
-    sol_in, mult_in = start, multipliers
 
-    def run(sol_in, mult_in, k, kind):
+    def run(sol_in, mult_in, k):
         # from the multipliers first; if that path gets lost, from the primal point alone
         if mult_in is not None:
             m, res, build_s = solve_collocation(cfg, sol_in, max_iter=min(scn.solver.max_iter, WARM_MAX_ITER),
@@ -178,36 +179,42 @@ def refine(cfg: lt.TransferConfig, start: dict, multipliers: Multipliers | None,
                                             name=f"{scn.name}-pass{k}")
         return m, res, build_s, False
 
-    sol = None
-    mult = None
-    for k in range(1, tr.refine_passes + 2):
-        final = k == tr.refine_passes + 1 or (passes and passes[-1]["segments_over_tolerance"] == 0)
-        m, res, build_s, warm = run(sol_in, mult_in, k, "split" if final else "refine")
+    def solve_pass(sol_in, mult_in, kind):
+        k = len(passes) + 1
+        m, res, build_s, warm = run(sol_in, mult_in, k)
         if res.status not in ("optimal", "feasible"):
-            return {"status": "error", "passes": passes, "sol": sol, "multipliers": mult,
-                    "message": f"IPOPT {res.status} ({res.termination}) on pass {k} "
-                               f"({len(sol_in['phase'])} segments) after {res.iterations} iterations; "
-                               f"log {res.log_path}"}
-        prev_mf = None if sol is None else float(sol["mr"][-1])
-        sol, mult = lt.solution(m.transfer), res.multipliers
+            return None, None, None, (f"IPOPT {res.status} ({res.termination}) on pass {k} "
+                                      f"({len(sol_in['phase'])} segments) after {res.iterations} iterations; "
+                                      f"log {res.log_path}")
+        sol = lt.solution(m.transfer)
         est = lv.fast_segment_errors(sol, cfg)
         ratio = TOLERANCE.error_ratio(est)
-        rec = _pass_record(k, "split" if final else "refine", sol, res, build_s, warm, est, ratio)
+        rec = _pass_record(k, kind, sol, res, build_s, warm, est, ratio)
         passes.append(rec)
-        progress(f"  pass {k}: {rec['segments']} segments {rec['segments_per_phase']}, {res.status} after "
-                 f"{res.iterations} IPOPT iterations in {res.wall_s:.1f} s{' (warm start)' if warm else ''}; "
+        progress(f"  pass {k} ({kind}): {rec['segments']} segments {rec['segments_per_phase']}, {res.status} "
+                 f"after {res.iterations} IPOPT iterations in {res.wall_s:.1f} s{' (warm start)' if warm else ''}; "
                  f"m_f/m_0 {rec['mf_m0']:.6f}; estimated largest jumps {rec['max_position_jump_km']:.3g} km, "
                  f"{rec['max_velocity_jump_ms']:.3g} m/s, correction {rec['correction_dv_ms']:.3g} m/s; "
                  f"{rec['segments_over_tolerance']} segments over tolerance")
-        if final:
-            return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult,
-                    "mf_change": None if prev_mf is None else rec["mf_m0"] - prev_mf}
-        pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
-        if rec["segments_over_tolerance"] == 0:
-            pieces = np.full(len(sol["phase"]), 2)      # the convergence check: every segment split
-        sol_in = lm.resample(sol, cfg, pieces)
-        mult_in = remap(mult, lt.mesh_of(sol), pieces)
-    raise AssertionError("unreachable")
+        return sol, res.multipliers, ratio, None
+
+    def moved(sol, mult, pieces):
+        return lm.resample(sol, cfg, pieces), remap(mult, lt.mesh_of(sol), pieces)
+
+    sol, mult, ratio, err = solve_pass(start, multipliers, "refine")
+    while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
+        sol, mult, ratio, err = solve_pass(*moved(sol, mult, lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)),
+                                           "refine")
+    if err is not None:
+        return {"status": "error", "passes": passes, "message": err}
+    if (ratio > 1).any():
+        # out of passes: no convergence check to make on a mesh that is not yet within the rule
+        return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult, "mf_change": None}
+    fine, fine_mult, _, err = solve_pass(*moved(sol, mult, np.full(len(sol["phase"]), 2)), "split")
+    if err is not None:
+        return {"status": "error", "passes": passes, "message": err}
+    return {"status": "ok", "passes": passes, "sol": fine, "multipliers": fine_mult,
+            "mf_change": float(fine["mr"][-1] - sol["mr"][-1])}
 
 
 def summarize(sol: dict, cfg: lt.TransferConfig) -> dict:
@@ -236,8 +243,7 @@ def nodes(sol: dict, cfg: lt.TransferConfig) -> dict:
     local = seg_start[:-1] - phase_start[mesh.phase]
     s = np.empty(2 * n + 1)
     s[0:-1:2], s[1::2], s[-1] = local, local + ds / 2, local[-1] + ds[-1]
-    ph = np.empty(2 * n + 1, int)
-    ph[0:-1:2], ph[1::2], ph[-1] = mesh.phase, mesh.phase, mesh.phase[-1]
+    ph = lt.point_phase(mesh)
     return {"s": s, "t": sol["t"], "x": sol["x"], "y": sol["y"],
             "vx": sol["vx"], "vy": sol["vy"], "m": sol["mr"] * cfg.m0_kg, "throttle": sol["pi"],
             "theta": sol["th"], "is_midpoint": (np.arange(2 * n + 1) % 2 == 1),
