@@ -592,6 +592,7 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
             n += 1
             dated = out_dir / f"{stamp}-{n}"
         os.rename(tmp, dated)
+        os.chmod(dated, 0o755)   # mkdtemp made it private; latest now points at it
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
