@@ -75,12 +75,12 @@ def peers(slsqp_limit_s: float = 300.0) -> list[dict]:
     """Issue 8, comparison 1: the same fixed perigee NLP in this suite, CasADi and SLSQP."""
     import peers as P
 
+    from formulations.core.perigee import simulate_greedy
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
     from sizing.studies import escape
     from sizing.studies import perigee as solver
     from sizing.vehicle import assemble
-    from formulations.core.perigee import simulate_greedy
 
     cat = load_catalog(ROOT / "data")
     (scn,) = load_scenarios(ROOT / "data", cat, ["escape-perigee-28cells"])

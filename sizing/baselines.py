@@ -14,6 +14,8 @@ Status rules:
 * ``explained``: outside tolerance, and the check's note gives a computed bound or the
   reconciling input (tests assert each of those calculations).
 * ``open``: outside tolerance with no explanation, or not modelled yet.
+* ``not evaluated``: the check needs a study that this run did not solve (a report of
+  the scenarios asked for solves nothing else); counted apart, never as open.
 """
 
 from __future__ import annotations
@@ -26,6 +28,15 @@ from typing import Any, Callable
 from sizing.catalog import Baseline, Catalog
 
 TOLERANCE = {"closed": 0.02, "simulated": 0.10, "input": 1e-9}
+STATUSES = ("reproduced", "explained", "open", "not evaluated")
+
+
+class NotEvaluated(Exception):
+    """A check needs the result of a study that this run does not solve."""
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.name = name
 
 
 @dataclass(frozen=True)
@@ -100,10 +111,23 @@ class Context:
     memo: dict[str, Any] = field(default_factory=dict)
     results: dict[str, Any] = field(default_factory=dict)
     """Study results by scenario name (the report passes its own, so nothing is solved twice)."""
+    solve_missing: bool = True
+    """Solve a study a check needs that ``results`` lacks; when False, the check is
+    ``not evaluated`` (a report of named scenarios never solves others behind the user's back)."""
+    progress: Callable[[str], None] = lambda s: None
+    store: Any = None
+    """A :class:`sizing.cache.StudyCache` that keeps costly check values computed from
+    cached studies (keyed by the studies' keys), or None."""
 
-    def cached(self, key: str, make: Callable[[], Any]) -> Any:
+    def cached(self, key: str, make: Callable[[], Any], study: str | None = None) -> Any:
+        """``make()`` once per run; when it derives from study ``study`` only, once per that
+        study's result (kept in :attr:`store`)."""
         if key not in self.memo:
-            self.memo[key] = make()
+            r = self.results.get(study) if study else None
+            if self.store is not None and r is not None and getattr(r, "key", ""):
+                self.memo[key] = self.store.memo(("check", key, r.key), make)
+            else:
+                self.memo[key] = make()
         return self.memo[key]
 
     def computed(self, name: str) -> bool:
@@ -120,10 +144,13 @@ class Context:
     def study(self, name: str):
         """The result of a shipped scenario of the catalog folder, solved once."""
         if name not in self.results:
+            if not self.solve_missing:
+                raise NotEvaluated(name)
             from sizing import studies
             from sizing.scenario import load_scenarios
 
             (scn,) = load_scenarios(self.catalog.root, self.catalog, [name])
+            self.progress(f"  solving {name} for the baselines ...")
             self.results[name] = studies.run(scn, self.catalog, upstream=_Upstream(self))
         return self.results[name]
 
@@ -179,6 +206,10 @@ def reconcile_one(b: Baseline, ctx: Context) -> Record:
         return Record(b.id, b.value, None, b.unit, None, "open", note)
     try:
         out = chk.fn(ctx)
+    except NotEvaluated as exc:
+        return Record(b.id, b.value, None, b.unit, None, "not evaluated",
+                      f"not evaluated in this run: needs {exc.name} (run the full report, or add --scenario {exc.name})",
+                      chk.kind)
     except Exception as exc:  # a failing check is reported, not fatal to the table
         return Record(b.id, b.value, None, b.unit, None, "open",
                       f"check failed: {type(exc).__name__}: {exc}", chk.kind)
@@ -212,8 +243,14 @@ def reconcile(catalog: Catalog, ctx: Context | None = None) -> list[Record]:
     return [reconcile_one(b, ctx) for b in catalog.baselines.values()]
 
 
+def counts_text(c: dict[str, int]) -> str:
+    """``12 reproduced, 3 explained, 1 open`` (and the ones this run did not evaluate)."""
+    text = f"{c['reproduced']} reproduced, {c['explained']} explained, {c['open']} open"
+    return text + (f", {c['not evaluated']} not evaluated in this run" if c.get("not evaluated") else "")
+
+
 def counts(records: list[Record]) -> dict[str, int]:
-    out = {"reproduced": 0, "explained": 0, "open": 0}
+    out = dict.fromkeys(STATUSES, 0)
     for r in records:
         out[r.status] += 1
     return out

@@ -42,9 +42,7 @@ def _table(rows: list[dict], columns: list[str]) -> str:
 
 def cmd_catalog_check(args) -> int:
     from sizing.catalog import load_catalog
-    from sizing.scenario import load_scenarios
-
-    from sizing.scenario import check_references
+    from sizing.scenario import check_references, load_scenarios
 
     cat = load_catalog(args.dir)
     scns = load_scenarios(args.dir, cat)
@@ -114,11 +112,11 @@ def cmd_solve(args) -> int:
 
 
 def cmd_baselines(args) -> int:
-    from sizing.baselines import counts, reconcile
+    from sizing.baselines import Context, counts, counts_text, reconcile
     from sizing.catalog import load_catalog
 
     cat = load_catalog(args.catalog)
-    records = reconcile(cat)
+    records = reconcile(cat, Context(cat, progress=lambda s: print(s, file=sys.stderr, flush=True)))
     if args.status:
         records = [r for r in records if r.status == args.status]
     if args.format == "json":
@@ -126,7 +124,7 @@ def cmd_baselines(args) -> int:
     else:
         print(_table([r.to_json() for r in records], ["id", "paper", "model", "unit", "rel_dev", "status"]))
         c = counts(records)
-        print(f"\n{c['reproduced']} reproduced, {c['explained']} explained, {c['open']} open")
+        print(f"\n{counts_text(c)}")
     return EXIT_OK
 
 
@@ -155,8 +153,23 @@ def cmd_report(args) -> int:
         raise InputError([InputIssue("command line", None, "--workers", f"expected at least 1, got {args.workers}")])
     if args.everything and args.scenario:
         raise InputError([InputIssue("command line", None, "--all", "--all and --scenario exclude each other")])
+    if args.explain:
+        from sizing.report.build import explain_report
+
+        rows = explain_report(args.out, args.catalog, args.scenario or None, args.everything, args.cache)
+        if args.format == "json":
+            _print_json(rows)
+            return EXIT_OK
+        for r in rows:
+            after = f", starts from {', '.join(r['starts_from'])}" if r["starts_from"] else ""
+            print(f"{r['scenario']} ({r['kind']}{after}): "
+                  + ("cached" if r["status"] == "cached" else "would be solved: " + "; ".join(r["reasons"])))
+            for line in r["reads"]:
+                print(f"    reads {line}")
+        return EXIT_OK
     out = build_report(args.out, args.catalog, args.scenario or None, workers=args.workers,
-                       everything=args.everything)
+                       everything=args.everything, cache_dir=args.cache, fresh=args.fresh,
+                       use_cache=not args.no_cache, scheduler=args.scheduler)
     for r in out.failed:
         print(f"failed: {r.scenario}: {r.message}", file=sys.stderr)
     return EXIT_OK if out.ok else EXIT_FAIL
@@ -217,10 +230,17 @@ def parser() -> argparse.ArgumentParser:
     catalog_opt(sp)
     sp.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
     sp.add_argument("--all", action="store_true", dest="everything",
-                    help="every scenario, also those marked in_default_report = false (the shipped "
-                         "scenarios are all in the default report)")
+                    help="every scenario, also those marked in_default_report = false (the lunar "
+                         "transfers and the LPS chain)")
     sp.add_argument("--workers", type=int, default=2,
                     help="studies solved at once, in local processes (default 2; 1 = in this process)")
+    sp.add_argument("--cache", metavar="DIR", help="study cache folder (default: OUT/.cache); share one between reports")
+    sp.add_argument("--fresh", action="store_true", help="solve every study again (and refresh the cache)")
+    sp.add_argument("--no-cache", action="store_true", help="neither read nor write the study cache")
+    sp.add_argument("--explain", action="store_true",
+                    help="solve nothing: list each study's dependencies and why it would be solved again")
+    sp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="solve the studies on this Dask distributed cluster")
+    format_opt(sp)
     sp.set_defaults(fn=cmd_report)
 
     sp = sub.add_parser("solve", help="solve one scenario")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import re
+import secrets
 import shutil
 import sys
 from pathlib import Path
@@ -98,19 +99,22 @@ def point_link(link: Path, target_name: str) -> Path:
     return link
 
 
-_LEFTOVER = re.compile(r"^\.(?:tmp|old)-.*?-(\d+)(?:-|$)")
+_LEFTOVER = re.compile(r"^\.(?:tmp|old|v)-.*?-(\d+)(?:-|$)")
 
 
 def clean_leftovers(folder: Path) -> list[Path]:
-    """Remove the temporary entries (``.tmp-*-PID*``, ``.old-*-PID*``) that runs killed
-    before they could clean up left in ``folder``; those of a live process are kept (a
-    concurrent run writing into the same folder)."""
+    """Remove the temporary entries (``.tmp-*-PID*``, ``.old-*-PID*``, and versions
+    ``.v-*-PID-*`` that no link points to) that runs killed before they could clean up
+    left in ``folder``; those of a live process are kept (a concurrent run writing into the
+    same folder)."""
     removed = []
     if not Path(folder).is_dir():
         return removed
+    # versions a real link points to (not a temporary link of a killed run)
+    linked = {os.readlink(p) for p in Path(folder).iterdir() if p.is_symlink() and not _LEFTOVER.match(p.name)}
     for p in Path(folder).iterdir():
         m = _LEFTOVER.match(p.name)
-        if not m or _alive(int(m.group(1))):
+        if not m or _alive(int(m.group(1))) or p.name in linked:
             continue
         if p.is_symlink() or p.is_file():
             p.unlink()
@@ -131,14 +135,17 @@ def _alive(pid: int) -> bool:
 
 
 def swap_into_place(staging: Path, final: Path) -> Path:
-    """Rename a fully written folder ``staging`` to ``final``, replacing what was there:
-    the old one is moved aside first and removed only after the rename, so a reader sees
-    the old folder or the new one, never a half-written one."""
-    old = None
-    if final.exists():
-        old = final.parent / f".old-{final.name}-{os.getpid()}"
-        os.rename(final, old)
-    os.rename(staging, final)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    """Put a fully written folder ``staging`` in place as ``final``, replacing what was
+    there, with no instant (a kill included) at which ``final`` is missing or half
+    written: the folder is renamed to a hidden version ``.v-NAME-PID-XXXX`` and ``final``
+    is a symbolic link switched to it in one rename (:func:`point_link`); the version it
+    pointed to before is removed after. A version a killed run left unlinked is removed by
+    :func:`clean_leftovers`."""
+    final = Path(final)
+    version = final.parent / f".v-{final.name}-{os.getpid()}-{secrets.token_hex(4)}"
+    os.rename(staging, version)
+    previous = os.readlink(final) if final.is_symlink() else None
+    point_link(final, version.name)
+    if previous and previous != version.name and "/" not in previous:
+        shutil.rmtree(final.parent / previous, ignore_errors=True)
     return final

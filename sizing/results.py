@@ -64,6 +64,10 @@ class StudyResult:
     wall_s: float = 0.0
     artifacts: dict[str, Any] = field(default_factory=dict)
     """Data for figures and tables that is not part of the JSON document."""
+    key: str = ""
+    """Its key in the study cache (:mod:`sizing.cache`), when it went through one."""
+    origin: str = "solved"
+    """``solved`` in this run, or ``cached`` (taken from the study cache)."""
 
     def __post_init__(self):
         if self.status not in STATUSES:

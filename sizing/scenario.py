@@ -146,7 +146,8 @@ class SolverOptions:
     """Limits for the solvers of this study."""
 
     max_iter: int = spec(3000, kind="int", lo=1, doc="IPOPT iteration limit")
-    time_limit_s: float = spec(600.0, kind="float", unit="s", positive=True, doc="wall-time limit")
+    time_limit_s: float = spec(600.0, kind="float", unit="s", positive=True,
+                                doc="wall-clock guard of each solve (iterations decide convergence; a lunar transfer guards at least 3x its iterations at the measured rate)")
     tol: float = spec(1e-8, kind="float", positive=True, doc="IPOPT convergence tolerance")
 
 
@@ -379,6 +380,31 @@ def _check_value(meta: dict, value: Any, catalog: Catalog | None) -> str | None:
                 return err
         return None
     raise AssertionError(kind)
+
+
+def check_scenario(scn: "Scenario", catalog: Catalog | None = None) -> None:
+    """Check a scenario built in Python (a sweep point, or one the caller made with
+    ``dataclasses.replace``) against the same rules as a scenario file, so that NaN, inf
+    or an out-of-range value never reaches a model however the scenario was made.
+
+    Raises:
+        InputError: naming the scenario's file and ``section.key`` of every bad value.
+    """
+    issues = []
+    for sec in SECTIONS:
+        obj = getattr(scn, sec)
+        for f in dataclasses.fields(obj):
+            if not f.metadata:
+                continue
+            value = getattr(obj, f.name)
+            default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+            if value == default:   # a default stands (an empty name means "none")
+                continue
+            err = _check_value(f.metadata, list(value) if isinstance(value, tuple) else value, catalog)
+            if err:
+                issues.append(InputIssue(str(scn.path), None, f"{sec}.{f.name}", err))
+    if issues:
+        raise InputError(issues)
 
 
 _REF_FILES = {

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import io
 import logging
+import math
 import os
 import re
 import shutil
@@ -240,10 +241,25 @@ def _multipliers_of(model) -> Multipliers:
     return Multipliers(named(model.dual), named(model.ipopt_zL_out), named(model.ipopt_zU_out))
 
 
+_ITERATION_LINE = re.compile(r"^\s*(\d+)r?\s+[-+]?\d\.\d+e[-+]\d+\s+\d\.\d+e[-+]\d+", re.M)
+
+
+def iterations_in_log(text: str) -> int:
+    """The last IPOPT iteration printed in ``text`` (-1 when none was)."""
+    found = _ITERATION_LINE.findall(text)
+    return int(found[-1]) if found else -1
+
+
 def solve_nlp(model, *, name: str = "nlp", options: dict | None = None, max_iter: int = 3000,
               time_limit_s: float = 600.0, tol: float = 1e-8, log_dir: Path | None = None,
               multipliers: Multipliers | None = None, keep_multipliers: bool = False) -> SolveResult:
     """Solve an NLP with IPOPT, loading the solution into the model when one is found.
+
+    Convergence is decided by iterations (``max_iter``), never by the clock, so the answer
+    does not depend on machine load: ``time_limit_s`` is only a wall-clock guard (the
+    process is stopped there). A solve that hits it is ``error`` with the message
+    ``time limit (N s) after K iterations`` (IPOPT writes its own log as it goes, so the
+    iterations done are known even when it is stopped).
 
     Args:
         options: extra IPOPT options (they override the defaults here).
@@ -251,8 +267,10 @@ def solve_nlp(model, *, name: str = "nlp", options: dict | None = None, max_iter
         keep_multipliers: return the solution's multipliers in ``result.multipliers``.
     """
     ipopt = pyo.SolverFactory("ipopt", executable=ipopt_path())
-    opts = {"max_iter": max_iter, "tol": tol, "max_cpu_time": time_limit_s,
-            "print_level": 5, **REPRODUCIBLE}
+    log = _log_file(log_dir, name)
+    live = log.with_suffix(".ipopt.log")
+    opts = {"max_iter": max_iter, "tol": tol, "print_level": 5, "output_file": str(live),
+            "file_print_level": 5, **REPRODUCIBLE}
     if multipliers is not None or keep_multipliers:
         _multiplier_suffixes(model, multipliers)
     if multipliers is not None:
@@ -260,14 +278,23 @@ def solve_nlp(model, *, name: str = "nlp", options: dict | None = None, max_iter
     opts.update(options or {})
     for k, v in opts.items():
         ipopt.options[k] = v
-    log = _log_file(log_dir, name)
     t0 = time.perf_counter()
     try:
         results = ipopt.solve(model, tee=False, logfile=str(log), load_solutions=False,
-                              timelimit=int(time_limit_s * 1.5) + 10)
+                              timelimit=max(1, int(math.ceil(time_limit_s))))
+    except subprocess.TimeoutExpired:
+        wall = time.perf_counter() - t0
+        text = live.read_text(errors="replace") if live.exists() else ""
+        log.write_text(text)
+        k = iterations_in_log(text)
+        return SolveResult("error", "maxTimeLimit", k, wall, str(log),
+                           f"time limit ({time_limit_s:.0f} s) after {k} iterations (log: {log})")
     except Exception as exc:  # the solver crashed or could not be started
         return SolveResult("error", type(exc).__name__, wall_s=time.perf_counter() - t0,
                            log_path=str(log), message=str(exc))
+    finally:
+        if live.exists() and log.exists() and live != log:
+            live.unlink()
     wall = time.perf_counter() - t0
     status, term = _status_of(results)
     kept = None

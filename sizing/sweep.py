@@ -31,17 +31,16 @@ import dataclasses
 import functools
 import itertools
 import json
+import os
 import re
 import shutil
 import tempfile
 import time
-from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 from sizing.errors import InputError, InputIssue
-from sizing.studies.schedule import process_pool
 
 DEFAULT_METRICS = ("escape_days", "propellant_kg", "orbits")
 
@@ -80,9 +79,8 @@ def load_sweep(path: str | Path, catalog, catalog_dir: str | Path) -> SweepSpec:
     Raises:
         InputError: every problem, each with the file, line and key.
     """
-    from sizing.scenario import SECTIONS, _check_value, load_scenarios, scenario_paths
-
     from sizing.files import read_toml
+    from sizing.scenario import SECTIONS, _check_value, load_scenarios, scenario_paths
 
     path = Path(path)
     sp = str(path)
@@ -208,39 +206,36 @@ def run_sweep(spec: SweepSpec, catalog_dir: str | Path, *, scheduler: str | None
         progress(f"  [{n}/{len(pts)}] {point}: {row['status']} ({row['wall_s']:.1f} s, "
                  f"{time.perf_counter() - t0:.0f} s elapsed)")
 
-    if scheduler:
-        from dask.distributed import Client, as_completed as dask_completed
-
-        executor = f"dask {scheduler}"
-        with Client(scheduler, timeout=30) as client:
-            futures = [client.submit(run_point, *a, pure=False) for a in args]
-            index = {f.key: i for i, f in enumerate(futures)}
-            for fut in dask_completed(futures):
-                done(index[fut.key], fut.result())
-    elif workers <= 1:
+    if workers <= 1 and not scheduler:
         executor = "serial"
         for i, a in enumerate(args):
             done(i, run_point(*a))
     else:
-        executor = f"process pool ({workers})"
-        with process_pool(workers) as pool:
-            futures = {pool.submit(run_point, *a): i for i, a in enumerate(args)}
-            for fut in as_completed(futures):
-                done(futures[fut], fut.result())
+        from sizing.studies.schedule import executor as open_executor
+
+        executor = f"dask {scheduler}" if scheduler else f"process pool ({workers})"
+        with open_executor(workers, scheduler) as (submit, wait_first, _):
+            running = {submit(run_point, *a): i for i, a in enumerate(args)}
+            while running:
+                for fut in wait_first(running):
+                    done(running.pop(fut), fut.result())
     return SweepResult(spec, rows, executor, time.perf_counter() - t0)
 
 
 def write_sweep(result: SweepResult, out_dir: str | Path) -> Path:
     """Write ``<out>/sweeps/<name>/`` (sweep.json, table.csv, figure.png) through a
-    temporary folder renamed into place: a failed write leaves the previous one."""
-    from sizing.files import swap_into_place
+    temporary folder put in place in one step (:func:`sizing.files.swap_into_place`): a
+    failed or killed write leaves the previous one, and the next write removes its leftovers."""
+    from sizing.files import clean_leftovers, swap_into_place
     from sizing.report import figures
     from sizing.report.document import write_csv
 
     root = Path(out_dir) / "sweeps"
     root.mkdir(parents=True, exist_ok=True)
     final = root / result.spec.name
-    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{result.spec.name}-", dir=root))
+    clean_leftovers(root)
+    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{result.spec.name}-{os.getpid()}-", dir=root))
+    os.chmod(tmp, 0o755)   # mkdtemp makes it private; it becomes the sweep's folder
     try:
         (tmp / "sweep.json").write_text(json.dumps(result.to_json(), indent=1))
         write_csv(tmp / "table.csv", result.rows)
@@ -256,4 +251,7 @@ def write_sweep(result: SweepResult, out_dir: str | Path) -> Path:
 def load_written(out_dir: str | Path) -> list[dict]:
     """Every sweep written under ``<out>/sweeps/`` (for the report), by name."""
     root = Path(out_dir) / "sweeps"
-    return [json.loads(p.read_text()) for p in sorted(root.glob("*/sweep.json"))] if root.is_dir() else []
+    if not root.is_dir():
+        return []
+    # each sweep is a link to its current version (a hidden folder, not listed itself)
+    return [json.loads(p.read_text()) for p in sorted(root.glob("*/sweep.json")) if not p.parent.name.startswith(".")]

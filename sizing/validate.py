@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import time
 
-
 from formulations.core.constants import DAY
 from formulations.core.perigee import PerigeeProblem
 from formulations.core.propagate import perigee_cartesian, spiral_cartesian

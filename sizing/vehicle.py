@@ -13,8 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from sizing.catalog import (Catalog, Component, EnergyStorage, FormFactor, Propellant, Thruster,
-                            ThrusterPropellant, WH)
+from sizing.catalog import WH, Catalog, Component, EnergyStorage, FormFactor, Propellant, Thruster, ThrusterPropellant
 from sizing.errors import InputError, InputIssue
 from sizing.scenario import Scenario
 

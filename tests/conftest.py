@@ -61,7 +61,8 @@ def _start_background() -> None:
     # tasks in dependency order: each transfer continues from the one solved before it.
     _POOL = multiprocessing.get_context("spawn").Pool(1)
     for scn in long:
-        _FUTURES[scn.name] = (scn, _POOL.apply_async(schedule.solve_after_earlier, (scn, str(DATA))))
+        _FUTURES[scn.name] = (scn, _POOL.apply_async(schedule.solve_after_earlier,
+                                                     (scn, str(DATA), study_cache(), cache_solvers())))
 
 
 def pytest_sessionfinish(session, exitstatus):
@@ -89,12 +90,37 @@ def solved(catalog, name: str):
         scn, pending = _FUTURES[name]
         _SOLVED[name] = (scn, pending.get())
     if name not in _SOLVED:
-        from sizing import studies
         from sizing.scenario import load_scenarios
+        from sizing.studies import schedule
 
         (scn,) = load_scenarios(DATA, catalog, [name])
-        _SOLVED[name] = (scn, studies.run(scn, catalog, upstream=_Upstream(catalog)))
+        # through the session's study cache, so that every result has its key and catalog reads
+        _SOLVED[name] = (scn, schedule.solve_study(scn, str(DATA), lambda s: None, upstream=_Upstream(catalog),
+                                                   cache=study_cache(), solvers=cache_solvers()))
     return _SOLVED[name]
+
+
+_CACHE: list = []
+
+
+def study_cache():
+    """The session's study cache (:mod:`sizing.cache`): every study the session solves is
+    stored in it, in a temporary folder removed at the end."""
+    if not _CACHE:
+        import atexit
+        import tempfile
+
+        from sizing.cache import StudyCache, solver_fingerprint
+
+        folder = tempfile.mkdtemp(prefix="sizing-test-cache-")
+        atexit.register(shutil.rmtree, folder, True)
+        _CACHE.extend([StudyCache(folder), solver_fingerprint()])
+    return _CACHE[0]
+
+
+def cache_solvers() -> dict:
+    study_cache()
+    return _CACHE[1]
 
 
 class _Upstream:
@@ -143,12 +169,13 @@ def solved_results(catalog):
 
 @pytest.fixture(scope="session")
 def baseline_context(catalog, solved_results):
-    """The reconciliation's context over every default study of the session; its memo keeps
-    what the checks computed themselves (the dose variants: about a minute of AE8/AP8)."""
+    """The reconciliation's context over every default study of the session; the session's
+    study cache keeps what the checks computed themselves from those studies (the dose
+    variants: about a minute of AE8/AP8), so that a report on the same cache reuses it."""
     from sizing.baselines import Context
 
     solved_results.every_default()
-    return Context(catalog, results=solved_results)
+    return Context(catalog, results=solved_results, store=study_cache())
 
 
 @pytest.fixture(scope="session")

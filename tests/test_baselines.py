@@ -15,7 +15,6 @@ from formulations.core.spiral import spiral
 from sizing.baselines import deviation, parse_paper
 
 
-
 @pytest.fixture(scope="module")
 def records(baseline_records):
     return baseline_records
@@ -134,8 +133,8 @@ def test_cli_baselines_json(cli, records, baseline_context, monkeypatch):
     from sizing import baselines
 
     real = baselines.Context
-    monkeypatch.setattr(baselines, "Context", lambda catalog: real(catalog, memo=baseline_context.memo,
-                                                                   results=baseline_context.results))
+    monkeypatch.setattr(baselines, "Context", lambda catalog, **kw: real(
+        catalog, memo=baseline_context.memo, results=baseline_context.results, **kw))
     code, out, _ = cli("baselines", "--format", "json")
     docs = json.loads(out)
     assert code == 0 and len(docs) == len(records)

@@ -10,9 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from sizing.baselines import STATUSES
 from tests.conftest import DATA
-
-
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -92,13 +91,10 @@ def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, ba
                                         monkeypatch):
     """The whole default report, from the studies the session has solved and, for the others,
     the report's own pool of two workers (the `sizing report` command itself is exercised by
-    the failed-study test). Its reconciliation reuses what the session's checks computed
-    (the dose variants) on the same results."""
-    from sizing.baselines import Context
-    from sizing.report import build
+    the failed-study test). On the session's study cache, its reconciliation reuses what the
+    session's checks computed (the dose variants) from the same results."""
     from sizing.report.build import build_report
-
-    monkeypatch.setattr(build, "Context", lambda catalog, **kw: Context(catalog, memo=baseline_context.memo, **kw))
+    from tests.conftest import study_cache
 
     out = tmp_path / "reports"
     # a sweep written before the report run is part of it (the `sizing sweep` workflow)
@@ -109,7 +105,8 @@ def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, ba
                     '[[axis]]\nkey = "strategy.power_W"\nvalues = [20.0, 25.0]\n'
                     '[[axis]]\nkey = "radiation.enabled"\nvalues = [false]\n')
     write_sweep(run_sweep(load_sweep(spec, catalog, DATA), DATA, workers=1), out)
-    outcome = build_report(out, DATA, solved=solved_results.so_far(), progress=lambda s: None)
+    outcome = build_report(out, DATA, solved=solved_results.so_far(), progress=lambda s: None,
+                           cache_dir=study_cache().folder)
     assert outcome.ok, [r.message for r in outcome.results if r.status == "error"]
     latest = out / "latest"
     parser = _Refs()
@@ -128,7 +125,8 @@ def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, ba
     # test_baselines checks the command prints the same records).
     results = json.loads((latest / "results.json").read_text())
     statuses = [r.status for r in baseline_records.values()]
-    assert results["counts"] == {s: statuses.count(s) for s in ("reproduced", "explained", "open")}
+    assert results["counts"] == {s: statuses.count(s) for s in STATUSES}
+    assert results["counts"]["not evaluated"] == 0   # the full report solves what the checks need
     assert {b["id"]: b["status"] for b in results["baselines"]} == {k: r.status for k, r in baseline_records.items()}
     # The LPS design search found a pattern meeting the usable-satellite requirement.
     docs = {d["scenario"]: d for d in results["results"]}
@@ -217,7 +215,10 @@ def test_failed_study_keeps_the_last_good_report(cli, tmp_path, data_copy):
                        "--scenario", "escape-spiral-25w-sso", "--scenario", "one-iteration")
     assert code == 1 and "one-iteration" in err and "maxIterations" in err
     assert (out / "latest" / "index.html").read_text() == good and (out / "latest").resolve() == first
-    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == [f".tmp-report-{os.getpid()}-live0000"]
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == [
+        ".cache", f".tmp-report-{os.getpid()}-live0000"]
+    # the study that did not change came from the report folder's study cache
+    assert any("escape-spiral-25w-sso: " in line and ", cached (key " in line for line in err.splitlines()), err
     failed_run = sorted(p for p in out.iterdir() if p.name[0].isdigit())[-1]
     text = (failed_run / "index.md").read_text()
     assert "one-iteration" in text and "| error |" in text and "maxIterations" in text

@@ -12,8 +12,13 @@ from formulations.core.energy import degradation_factor, max_constant_power, sto
 from formulations.core.link import fspl_db, max_distance, received_power_dbw
 from formulations.core.maneuvers import edelbaum_plane_change, stage_payload, stage_payload_exact
 from formulations.core.orbits import apogee_after_burn, circular_velocity, perigee_velocity, period
-from formulations.core.propulsion import (ecr_resonance_field, exhaust_velocity, rocket_propellant, thrust,
-                                          thruster_efficiency)
+from formulations.core.propulsion import (
+    ecr_resonance_field,
+    exhaust_velocity,
+    rocket_propellant,
+    thrust,
+    thruster_efficiency,
+)
 from formulations.core.spiral import per_orbit, spiral, spiral_dv
 
 pytestmark = pytest.mark.unit

@@ -11,6 +11,7 @@ from formulations.core.maneuvers import lifetime_budget
 from formulations.core.walker import Walker, slant_range, surface_grid, visibility
 from tests.conftest import solved
 
+
 @pytest.mark.unit
 def test_walker_pattern_geometry():
     w = Walker(60, 24, 4, 1, 4000e3)

@@ -7,8 +7,18 @@ import numpy as np
 import pytest
 
 from formulations.core import constants as K
-from formulations.core.radiation import (DEPTH_GRID_MIL, ENERGY_E_MEV, ENERGY_P_MEV, OrbitSpan, dose_depth,
-                                         mission_dose, sample_positions, spans_from_schedule, trapped_flux)
+from formulations.core.radiation import (
+    DEPTH_GRID_MIL,
+    ENERGY_E_MEV,
+    ENERGY_P_MEV,
+    OrbitSpan,
+    dose_depth,
+    mission_dose,
+    sample_positions,
+    spans_from_schedule,
+    trapped_flux,
+)
+
 
 @pytest.mark.unit
 def test_vector_flux_call_matches_single_point_api():

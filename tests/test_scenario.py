@@ -168,3 +168,23 @@ def test_catalog_check_resolves_references_as_a_solve_would(cli, data_copy):
         edit(name, old, new)
     code, _, err = cli("catalog", "check", data_copy)
     assert code == 2 and "scenarios start from each other" in err
+
+
+@pytest.mark.unit
+def test_a_scenario_made_in_python_is_checked_before_any_solve(catalog):
+    """NaN, inf and out-of-range values are refused by studies.run itself (exit 2 through
+    the command), not only when a file is read: a sweep point or a Python caller's
+    ``dataclasses.replace`` cannot slip one past the checks."""
+    import dataclasses
+
+    from sizing import studies
+    from sizing.errors import InputError
+    from sizing.scenario import load_scenarios
+
+    (scn,) = load_scenarios(DATA, catalog, ["escape-spiral-10w"])
+    for section, key, value in (("orbit", "beta_deg", float("nan")), ("vehicle", "m0_kg", float("inf")),
+                                ("radiation", "shield_mil", -1.0), ("vehicle", "thruster", "nope")):
+        bad = dataclasses.replace(scn, **{section: dataclasses.replace(getattr(scn, section), **{key: value})})
+        with pytest.raises(InputError) as err:
+            studies.run(bad, catalog)
+        assert f"{section}.{key}" in str(err.value) and "escape-spiral-10w.toml" in str(err.value)

@@ -122,3 +122,22 @@ def test_missing_ipopt_is_a_clear_error(monkeypatch, tmp_path):
             solvers.ipopt_path()
     finally:
         solvers.ipopt_path.cache_clear()
+
+
+@pytest.mark.solver
+def test_a_wall_clock_guard_reports_the_iterations_done(tmp_path):
+    """Iterations decide convergence; the clock only guards. A solve stopped by the guard is
+    an error that says how far it got, from IPOPT's own log written as it goes."""
+    import pyomo.environ as pyo
+
+    from sizing.solvers import iterations_in_log, solve_nlp
+
+    n = 30000   # an extended Rosenbrock of this size takes IPOPT well over a second here
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(range(n), initialize=-1.2)
+    m.o = pyo.Objective(expr=sum(100 * (m.x[i + 1] - m.x[i] ** 2) ** 2 + (1 - m.x[i]) ** 2 for i in range(n - 1)))
+    res = solve_nlp(m, name="guard", time_limit_s=1, log_dir=tmp_path)
+    assert res.status == "error" and res.termination == "maxTimeLimit"
+    assert res.message.startswith(f"time limit (1 s) after {res.iterations} iterations")
+    assert res.iterations == iterations_in_log(Path(res.log_path).read_text()) >= 0
+    assert not list(tmp_path.glob("*.ipopt.log"))   # the live log became the study's log

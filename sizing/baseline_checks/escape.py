@@ -412,7 +412,8 @@ def _dose_variant(ctx, name, **changes) -> float:
         scn = dataclasses.replace(scn, radiation=dataclasses.replace(scn.radiation, **changes))
         return dose(scn, ctx.study(name).schedule)["dose_krad"]
 
-    return ctx.cached(f"dose:{name}:{sorted(changes.items())}", make)
+    ctx.study(name)
+    return ctx.cached(f"dose:{name}:{sorted(changes.items())}", make, study=name)
 
 
 def _dose_check(name, paper):

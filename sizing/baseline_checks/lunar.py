@@ -10,8 +10,8 @@ from formulations.core import constants as K
 from formulations.core.link import max_distance
 from formulations.core.maneuvers import edelbaum_plane_change, stage_payload, stage_payload_exact
 from formulations.core.orbits import circular_velocity
-from formulations.core.propulsion import efficiency_decomposition, ecr_resonance_field, thruster_efficiency
-from sizing.baselines import Context, Outcome, check, pending
+from formulations.core.propulsion import ecr_resonance_field, efficiency_decomposition, thruster_efficiency
+from sizing.baselines import Context, Outcome, check
 
 _T2 = {"ecra": "ECRA ONERA", "bit1": "BIT-1 BUSEK", "ifm": "IFM 350 Nano", "rft": "Phase 4 RFT",
        "tile": "Tile 5000 AS"}

@@ -28,7 +28,7 @@ import numpy as np
 
 from formulations.core import constants as K
 from formulations.core.propulsion import thruster_efficiency
-from sizing.baselines import Context, Record, counts, reconcile
+from sizing.baselines import Context, Record, counts, counts_text, reconcile
 from sizing.catalog import SCHEMAS, Catalog, assumptions, load_catalog
 from sizing.report import figures
 from sizing.report.document import Document
@@ -99,7 +99,7 @@ def _summary_rows(results: list[StudyResult]) -> list[dict]:
             "scenario": r.scenario, "kind": r.kind, "status": r.status,
             "escape_days": s.get("escape_days"), "orbits": s.get("orbits"),
             "propellant_kg": s.get("propellant_kg"), "m0_kg": s.get("m0_kg"),
-            "mf_kg": s.get("mf_kg"), "wall_s": round(r.wall_s, 3), "reason": r.message,
+            "mf_kg": s.get("mf_kg"), "wall_s": round(r.wall_s, 3), "origin": r.origin, "reason": r.message,
         })
     return rows
 
@@ -295,8 +295,8 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
     c = counts(records)
     failed = [r for r in results if r.status == "error"]
     doc.text(f"Generated {manifest['generated']} from catalog `{manifest['catalog']}` "
-             f"({len(scenarios)} scenarios). Baselines: **{c['reproduced']} reproduced, "
-             f"{c['explained']} explained, {c['open']} open**."
+             f"({len(scenarios)} scenario{'s' if len(scenarios) != 1 else ''}: {sum(r.origin == 'solved' for r in results)} solved in this run, "
+             f"{sum(r.origin == 'cached' for r in results)} from the study cache). Baselines: **{counts_text(c)}**."
              + (f" **{len(failed)} studies failed.**" if failed else ""))
 
     doc.heading("Studies")
@@ -462,9 +462,10 @@ def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult]
             doc.figure(f"sweep-{sw['name']}", f"Sweep {sw['name']}", figures.sweep(sw))
 
     doc.heading("Baseline reconciliation")
-    doc.text(f"**{c['reproduced']} reproduced, {c['explained']} explained, {c['open']} open** of {len(records)}. "
+    doc.text(f"**{counts_text(c)}** of {len(records)}. "
              "Reproduced: within 2 % (closed form) or 10 % (simulated/optimized); explained: the note gives "
-             "the computed reason; open: not modelled yet or unexplained.")
+             "the computed reason; open: not modelled yet or unexplained"
+             + ("; not evaluated: the check needs a study this run did not solve." if c["not evaluated"] else "."))
     doc.table("baselines", "Paper baselines against the model",
               [r.to_json() for r in records], columns=["id", "paper", "model", "unit", "rel_dev", "status", "note"])
 
@@ -485,33 +486,56 @@ TRADE_SCENARIO = "escape-perigee-28cells"
 """The scenario whose cell count the battery-size trade (seed 000 Fig. 13) varies."""
 
 
-def _trade_case(scn: Scenario, catalog_root: str, case: tuple, progress=None) -> list[dict]:
-    """One Sun geometry of the battery-size trade (a pool task)."""
+def _trade_case(scn: Scenario, catalog_root: str, case: tuple, progress=None, cache=None,
+                solvers: dict | None = None, fresh: bool = False) -> dict:
+    """One Sun geometry of the battery-size trade (a pool task): ``{"rows", "key", "origin"}``."""
+    from sizing.cache import cached_call
     from sizing.studies.escape import battery_trade
-    from sizing.studies.schedule import catalog_at, portable, worker_progress
+    from sizing.studies.schedule import catalog_at, portable, study_inputs, worker_progress
 
-    rows = battery_trade(scn, catalog_at(catalog_root), cases=(case,), progress=progress or worker_progress())
-    if progress is None:
-        for r in rows:
-            r["result"] = portable(r["result"])
-    return rows
+    cat = catalog_at(catalog_root)
+    say = progress or worker_progress()
+
+    def rows_of(c):
+        rows = battery_trade(scn, c, cases=(case,), progress=say)
+        if progress is None:
+            for r in rows:
+                r["result"] = portable(r["result"])
+        return rows
+
+    inputs = study_inputs(scn, cat, {}, solvers, task=f"battery-size trade {case!r}") if cache is not None else None
+    rows, key, origin = cached_call(cache, inputs, cat, scn.name, rows_of, fresh=fresh,
+                                    keep=lambda rows: all(r["result"].status != "error" for r in rows),
+                                    stored=lambda rows: [dict(r, result=portable(r["result"])) for r in rows])
+    return {"rows": rows, "key": key, "origin": origin}
 
 
 def solve_studies(scenarios: list[Scenario], catalog_dir: Path, *, workers: int,
-                  progress: Callable[[str], None], solved: Mapping[str, StudyResult] | None = None
-                  ) -> tuple[list[StudyResult], list[dict] | None]:
+                  progress: Callable[[str], None], solved: Mapping[str, StudyResult] | None = None,
+                  cache=None, fresh: bool = False, scheduler: str | None = None,
+                  trade_runs: list | None = None) -> tuple[list[StudyResult], list[dict] | None]:
     """Every scenario's result (in the scenarios' order) and the battery-size trade's rows
-    (when its scenario is among them), solved as pool tasks in dependency order."""
+    (when its scenario is among them), solved as tasks in dependency order on ``workers``
+    local processes or the Dask cluster at ``scheduler``; with ``cache``
+    (:class:`sizing.cache.StudyCache`) a study whose key it holds is not solved.
+    ``trade_runs`` receives how each trade case was obtained (origin and key)."""
+    trade_runs = trade_runs if trade_runs is not None else []
     from sizing.studies import escape, schedule
 
-    local = progress if workers <= 1 else None
-    tasks = schedule.study_tasks(scenarios, catalog_dir, progress=local, solved=solved)
+    solvers = None
+    if cache is not None:
+        from sizing.cache import solver_fingerprint
+
+        solvers = solver_fingerprint()
+    local = progress if workers <= 1 and not scheduler else None
+    tasks = schedule.study_tasks(scenarios, catalog_dir, progress=local, solved=solved, cache=cache,
+                                 solvers=solvers, fresh=fresh)
     per = next((s for s in scenarios if s.name == TRADE_SCENARIO), None)
     cases = escape.TRADE_CASES if per is not None else ()
     root = str(Path(catalog_dir).resolve())
     # five perigee solves per case: the longest tasks after the lunar transfers
-    tasks += [schedule.Task(f"battery-size trade, {c[0]}", _trade_case, (per, root, c, local), cost=8.0,
-                            label="Fig. 13") for c in cases]
+    tasks += [schedule.Task(f"battery-size trade, {c[0]}", _trade_case, (per, root, c, local, cache, solvers, fresh),
+                            cost=8.0, label="Fig. 13") for c in cases]
     n = len(tasks)
     count = {"started": 0, "done": 0}
 
@@ -524,27 +548,94 @@ def solve_studies(scenarios: list[Scenario], catalog_dir: Path, *, workers: int,
         res = t.result
         if isinstance(res, StudyResult):
             extra = f": {res.message}" if res.message else ""
-            progress(f"[{count['done']}/{n} done] {t.name}: {res.status} in {res.wall_s:.2f} s{extra}")
+            how = (f"cached (key {res.key[:12]}, solved in {res.wall_s:.2f} s)" if res.origin == "cached"
+                   else f"solved in {res.wall_s:.2f} s")
+            progress(f"[{count['done']}/{n} done] {t.name}: {res.status}, {how}{extra}")
         else:
-            progress(f"[{count['done']}/{n} done] {t.name}: {len(res)} solves in {t.wall_s:.1f} s")
+            how = f"cached (key {res['key'][:12]})" if res["origin"] == "cached" else f"solved in {t.wall_s:.1f} s"
+            progress(f"[{count['done']}/{n} done] {t.name}: {len(res['rows'])} solves, {how}")
 
-    out = schedule.run_tasks(tasks, workers=workers, on_start=start, on_done=done)
+    out = schedule.run_tasks(tasks, workers=workers, on_start=start, on_done=done, scheduler=scheduler)
     results = [out[s.name].result for s in scenarios]
-    trade = [row for c in cases for row in out[f"battery-size trade, {c[0]}"].result] if cases else None
+    trade = None
+    if cases:
+        parts = [out[f"battery-size trade, {c[0]}"].result for c in cases]
+        trade = [row for p in parts for row in p["rows"]]
+        trade_runs.extend({"task": f"battery-size trade, {c[0]}", "origin": p["origin"], "key": p["key"]}
+                          for c, p in zip(cases, parts))
     return results, trade
+
+
+def select_scenarios(catalog_dir: Path, cat: Catalog, names: list[str] | None, everything: bool
+                     ) -> tuple[list[Scenario], list[Scenario]]:
+    """The scenarios a report solves, in dependency order, and the shipped ones it leaves
+    out: those named with the scenarios they start from; else those marked
+    ``in_default_report`` (all with ``everything``)."""
+    from sizing.studies.schedule import in_dependency_order, with_dependencies
+
+    every = load_scenarios(catalog_dir, cat, None)
+    if names:
+        chosen = with_dependencies(load_scenarios(catalog_dir, cat, names), cat)
+    elif everything:
+        chosen = every
+    else:
+        chosen = [s for s in every if s.in_default_report]
+    picked = {s.name for s in chosen}
+    return in_dependency_order(chosen), [s for s in every if s.name not in picked]
+
+
+def explain_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "data",
+                   names: list[str] | None = None, everything: bool = False,
+                   cache_dir: str | Path | None = None) -> list[dict]:
+    """For every study a report would run: the studies it starts from, the catalog rows its
+    last solve read, and whether the cache holds it or why it would be solved again.
+    Nothing is solved."""
+    from sizing import cache as C
+    from sizing.studies.schedule import dependencies, study_inputs
+
+    catalog_dir = Path(catalog_dir)
+    cat = load_catalog(catalog_dir)
+    scenarios, _ = select_scenarios(catalog_dir, cat, names, everything)
+    folder = Path(cache_dir) if cache_dir else Path(out_dir) / ".cache"
+    store = C.StudyCache(folder) if folder.is_dir() else None
+    solvers = C.solver_fingerprint()
+    keys: dict[str, StudyResult] = {}
+    rows = []
+    for scn in scenarios:
+        deps = dependencies(scn)
+        inputs = study_inputs(scn, cat, keys, solvers)
+        if inputs is None:   # a study it starts from will be solved again, so will it
+            last = store.last(scn.name, "study") if store else None
+            addresses = [a for a, _ in last["reads"]] if last else []
+            why = {"status": "solve", "reads": C.describe(addresses), "addresses": addresses,
+                   "reasons": [f"{d} (which it starts from) is solved again" for d in deps if not keys[d].key]}
+        else:
+            why = C.explain(store, scn.name, inputs, cat)
+        hit = store.lookup(inputs, cat) if (store and inputs and why["status"] == "cached") else None
+        keys[scn.name] = StudyResult(scn.name, scn.kind, "optimal", key=hit.key if hit else "")
+        rows.append({"scenario": scn.name, "kind": scn.kind, "starts_from": list(deps), **why})
+    return rows
 
 
 def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "data",
                  names: list[str] | None = None,
                  progress: Callable[[str], None] = lambda s: print(s, file=sys.stderr, flush=True),
                  solved: Mapping[str, StudyResult] | None = None, workers: int = 2,
-                 everything: bool = False) -> ReportOutcome:
-    """Solve every scenario (or those named) and write the report.
+                 everything: bool = False, cache_dir: str | Path | None = None, fresh: bool = False,
+                 use_cache: bool = True, scheduler: str | None = None) -> ReportOutcome:
+    """Solve every scenario (or those named, with the scenarios they start from) and write
+    the report.
 
     ``solved`` supplies results already computed by name (the tests pass the session's, so
     that each study is solved once); every other scenario is solved here, on ``workers``
-    processes (:mod:`sizing.studies.schedule`; 1 = in this process). Without ``names`` the
-    report has the scenarios marked ``in_default_report``, or, with ``everything``, all.
+    processes (:mod:`sizing.studies.schedule`; 1 = in this process) or on the Dask cluster
+    at ``scheduler``. Without ``names`` the report has the scenarios marked
+    ``in_default_report``, or, with ``everything``, all. A report of named scenarios
+    solves nothing else: a baseline that needs another study is ``not evaluated``.
+
+    Studies go through the study cache (:mod:`sizing.cache`) in ``cache_dir`` (default
+    ``<out_dir>/.cache``) unless ``use_cache`` is False; ``fresh`` solves everything again
+    and refreshes the cache.
 
     Raises:
         InputError: bad catalog or scenarios, or an output folder that cannot be written
@@ -555,25 +646,34 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
     catalog_dir = Path(catalog_dir)
     out_dir = Path(out_dir)
     cat = load_catalog(catalog_dir)
-    scenarios = load_scenarios(catalog_dir, cat, names)
+    scenarios, left_out = select_scenarios(catalog_dir, cat, names, everything)
     ensure_writable(out_dir, "--out")
     for p in clean_leftovers(out_dir):
         progress(f"removed {p.name}, left by a run that was stopped")
-    left_out: list[Scenario] = []
-    if not names and not everything:
-        left_out = [s for s in scenarios if not s.in_default_report]
-        scenarios = [s for s in scenarios if s.in_default_report]
-        if left_out:
-            progress("not in the default report (run with --all, or --scenario NAME): "
-                     + ", ".join(s.name for s in left_out))
+    if left_out:
+        progress("not in this report (run with --all, or --scenario NAME): " + ", ".join(s.name for s in left_out))
     t_start = time.perf_counter()
-    results, trade = solve_studies(scenarios, catalog_dir, workers=workers, progress=progress, solved=solved)
+    cache = None
+    if use_cache:
+        from sizing.cache import StudyCache
+
+        cache = StudyCache(Path(cache_dir) if cache_dir else out_dir / ".cache")
+    trade_runs: list[dict] = []
+    results, trade = solve_studies(scenarios, catalog_dir, workers=workers, progress=progress, solved=solved,
+                                   cache=cache, fresh=fresh, scheduler=scheduler, trade_runs=trade_runs)
+    reused = sum(r.origin == "cached" for r in results)
+    progress(f"studies: {len(results) - reused} solved, {reused} from the cache"
+             + (f" ({cache.folder})" if cache is not None else ""))
     progress("reconciling baselines ...")
-    records = reconcile(cat, Context(cat, results={r.scenario: r for r in results}))
+    records = reconcile(cat, Context(cat, results={r.scenario: r for r in results}, solve_missing=not names,
+                                     progress=progress, store=cache))
     stamp = time.strftime("%Y%m%d-%H%M%S")
     manifest = {"generated": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "catalog": str(catalog_dir),
                 "scenarios": [s.name for s in scenarios], "versions": _versions(),
-                "solvers": _solver_versions()}
+                "solvers": _solver_versions(),
+                "cache": str(cache.folder) if cache is not None else None,
+                "studies": [{"scenario": r.scenario, "origin": r.origin, "key": r.key, "wall_s": r.wall_s}
+                            for r in results] + trade_runs}
     out_dir.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-report-{os.getpid()}-", dir=out_dir))
     try:

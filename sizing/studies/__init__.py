@@ -15,7 +15,7 @@ from typing import Callable
 from sizing.catalog import Catalog
 from sizing.errors import SolverError
 from sizing.results import StudyResult
-from sizing.scenario import Scenario
+from sizing.scenario import Scenario, check_scenario
 from sizing.studies import escape, lps, lunar, sizing
 
 SOLVERS: dict[str, Callable[..., StudyResult]] = {
@@ -27,7 +27,9 @@ SOLVERS: dict[str, Callable[..., StudyResult]] = {
 
 
 def run(scn: Scenario, cat: Catalog, **options) -> StudyResult:
-    """Solve one scenario; never raises for solver trouble (InputError still propagates)."""
+    """Solve one scenario; never raises for solver trouble (InputError still propagates,
+    also for a scenario made in Python with a value its file could not hold)."""
+    check_scenario(scn, cat)
     t0 = time.perf_counter()
     solver = SOLVERS.get(scn.kind)
     if solver is None:

@@ -27,7 +27,6 @@ from sizing.studies import perigee as perigee_solver
 from sizing.validate import validate_perigee, validate_spiral
 from sizing.vehicle import Vehicle, assemble
 
-
 # --------------------------------------------------------------------------- shared pieces
 
 

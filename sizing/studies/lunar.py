@@ -15,7 +15,6 @@ A transfer that fails the verification is an ``error``, with its figures and the
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 
@@ -32,8 +31,8 @@ from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
-from sizing.studies.upstream import other_result, other_scenario
 from sizing.solvers import Multipliers, solve_nlp
+from sizing.studies.upstream import other_result, other_scenario
 
 
 def thruster_numbers(scn: Scenario, cat: Catalog) -> tuple[float, float]:
@@ -113,19 +112,32 @@ monotone rule). With :data:`~sizing.solvers.WARM_START` every warm run that conv
 so in under 1000; the cold runs of the same steps took 414 to 2227."""
 
 
+SECONDS_PER_SEGMENT_ITERATION = 2.5e-4
+"""IPOPT's time per iteration and segment on this 2-core machine, idle: 539 s for 1385
+iterations on 1670 segments (2.3e-4), 1051 s for 799 on 5250 (2.5e-4)."""
+
+
+def guard_s(time_limit_s: float, segments: int, max_iter: int) -> float:
+    """The wall-clock guard of a transfer solve: the scenario's ``time_limit_s`` or, when
+    larger, three times what ``max_iter`` iterations take on this mesh at the measured rate,
+    so that the iteration limit, not the clock or the machine's load, ends a solve."""
+    return max(time_limit_s, 3.0 * SECONDS_PER_SEGMENT_ITERATION * segments * max_iter)
+
+
 def solve_collocation(cfg: lt.TransferConfig, start: dict, *, max_iter: int, tol: float,
                       time_limit_s: float, log_dir=None, name: str = "lunar",
                       multipliers: Multipliers | None = None):
     """Build the block on ``start``'s mesh, load it (and, from a neighbouring optimum, its
-    multipliers) and solve with IPOPT; returns (model, SolveResult with the solution's
-    multipliers, build_s)."""
+    multipliers) and solve with IPOPT under the guard of :func:`guard_s`; returns (model,
+    SolveResult with the solution's multipliers, build_s)."""
     t0 = time.perf_counter()
     m = pyo.ConcreteModel()
     m.transfer = pyo.Block()
     lt.build(m.transfer, cfg, lt.mesh_of(start))
     lt.initialize(m.transfer, start)
     build_s = time.perf_counter() - t0
-    res = solve_nlp(m, name=name, max_iter=max_iter, tol=tol, time_limit_s=time_limit_s, log_dir=log_dir,
+    guard = guard_s(time_limit_s, len(start["phase"]), max_iter)
+    res = solve_nlp(m, name=name, max_iter=max_iter, tol=tol, time_limit_s=guard, log_dir=log_dir,
                     options=IPOPT_OPTIONS, multipliers=multipliers, keep_multipliers=True)
     return m, res, build_s
 

@@ -15,13 +15,14 @@ the results do not depend on the worker count. ``workers=1`` solves in this proc
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import multiprocessing
 import pickle
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -105,31 +106,77 @@ def catalog_at(root: str):
     return load_catalog(root)
 
 
+def study_inputs(scn: Scenario, cat, upstream: Mapping[str, StudyResult], solvers: dict | None,
+                 task: str = "study"):
+    """The static part of ``scn``'s cache key (:class:`sizing.cache.Inputs`), or None when a
+    result it starts from has no key (it did not come through the cache)."""
+    from sizing import cache
+    from sizing.scenario import load_scenarios
+
+    if solvers is None:
+        return None
+    ups = {}
+    for name in dependencies(scn):
+        if name in upstream:
+            if not upstream[name].key:
+                return None
+            ups[name] = upstream[name].key
+        else:   # solved inside the study: its scenario is an input, its catalog reads are traced
+            (other,) = load_scenarios(cat.root, cat, [name])
+            ups[name] = "unsolved " + cache.digest(cache.scenario_document(other))
+    return cache.Inputs(cache.scenario_document(scn), task, ups, cache.source_fingerprint(), solvers)
+
+
 def solve_study(scn: Scenario, catalog_root: str, progress: Callable[[str], None] | None = None,
-                upstream: dict[str, StudyResult] | None = None) -> StudyResult:
-    """Solve one scenario from the given upstream results. Without ``progress`` (in a pool
-    worker) its progress lines go to standard error, named by the scenario, and the result
-    is made :func:`portable`."""
+                upstream: dict[str, StudyResult] | None = None, cache=None, solvers: dict | None = None,
+                fresh: bool = False) -> StudyResult:
+    """Solve one scenario from the given upstream results, or take it from ``cache`` (a
+    :class:`sizing.cache.StudyCache`; ``solvers`` is :func:`sizing.cache.solver_fingerprint`,
+    computed once by the caller). Without ``progress`` (in a pool worker) its progress lines
+    go to standard error, named by the scenario, and the result is made :func:`portable`."""
     from sizing import studies
+    from sizing.cache import cached_call
 
     in_worker = progress is None
     if in_worker:
         progress = worker_progress(f"  [{scn.name}] ")
-    res = studies.run(scn, catalog_at(catalog_root), upstream=upstream or {}, progress=progress)
+    cat = catalog_at(catalog_root)
+    upstream = upstream or {}
+    inputs = study_inputs(scn, cat, upstream, solvers) if cache is not None else None
+    res, key, origin = cached_call(
+        cache, inputs, cat, scn.name, lambda c: studies.run(scn, c, upstream=upstream, progress=progress),
+        fresh=fresh, keep=lambda r: r.status != "error", stored=portable)
+    res = dataclasses.replace(res, key=key, origin=origin)
     return portable(res) if in_worker else res
 
 
 _SOLVED_HERE: dict[str, StudyResult] = {}
 
 
-def solve_after_earlier(scn: Scenario, catalog_root: str) -> StudyResult:
+def solve_after_earlier(scn: Scenario, catalog_root: str, cache=None, solvers: dict | None = None) -> StudyResult:
     """:func:`solve_study` for a one-process pool given scenarios in dependency order:
     each starts from the results this process solved before it (with everything they
     keep, such as a transfer's multipliers), and an upstream not solved yet is solved
     first, here. Returns the result made :func:`portable`."""
-    res = solve_study(scn, catalog_root, worker_progress(f"  [{scn.name}] "), upstream=_SOLVED_HERE)
+    res = solve_study(scn, catalog_root, worker_progress(f"  [{scn.name}] "), upstream=_SOLVED_HERE,
+                      cache=cache, solvers=solvers)
     _SOLVED_HERE[scn.name] = res
     return portable(res)
+
+
+def with_dependencies(scenarios: list[Scenario], cat) -> list[Scenario]:
+    """``scenarios`` and, before them, every scenario they start from (transitively)."""
+    from sizing.scenario import load_scenarios
+
+    out = {s.name: s for s in scenarios}
+    todo = [d for s in scenarios for d in dependencies(s)]
+    while todo:
+        name = todo.pop()
+        if name not in out:
+            (other,) = load_scenarios(cat.root, cat, [name])
+            out[name] = other
+            todo.extend(dependencies(other))
+    return in_dependency_order(list(out.values()))
 
 
 def in_dependency_order(scenarios: list[Scenario]) -> list[Scenario]:
@@ -170,11 +217,35 @@ def _depth(tasks: dict[str, Task]) -> dict[str, int]:
     return {n: depth(n) for n in tasks}
 
 
+@contextlib.contextmanager
+def executor(workers: int, scheduler: str | None = None):
+    """``(submit, wait_first, slots)``: a local pool of ``workers`` processes, or the Dask
+    distributed cluster at ``scheduler`` (its worker threads are the slots). The catalog
+    folder (and a study cache) must be readable at the same path on the cluster's workers."""
+    if scheduler:
+        try:
+            from dask.distributed import Client
+            from dask.distributed import wait as dask_wait
+        except ImportError:
+            from sizing.errors import InputError, InputIssue
+
+            raise InputError([InputIssue("command line", None, "--scheduler", "running on a Dask cluster "
+                                         "needs the dask extra: pip install -e '.[dask]'")]) from None
+        with Client(scheduler, timeout=30) as client:
+            slots = max(1, sum(client.nthreads().values()))
+            yield ((lambda fn, *a, **kw: client.submit(fn, *a, pure=False, **kw)),
+                   (lambda fs: dask_wait(list(fs), return_when="FIRST_COMPLETED").done), slots)
+    else:
+        with process_pool(workers) as pool:
+            yield pool.submit, (lambda fs: wait(fs, return_when=FIRST_COMPLETED)[0]), workers
+
+
 def run_tasks(tasks: list[Task], *, workers: int = 2, on_start: Callable[[Task], None] = lambda t: None,
-              on_done: Callable[[Task], None] = lambda t: None) -> dict[str, Task]:
+              on_done: Callable[[Task], None] = lambda t: None, scheduler: str | None = None) -> dict[str, Task]:
     """Run every task once its ``after`` tasks (those in the list) are done; a task's
     function gets ``upstream=`` (the results of its ``after`` tasks by name) when it has
-    any. Returns the tasks by name with their results."""
+    any. Tasks run on ``workers`` local processes (1: in this process) or on the Dask
+    cluster at ``scheduler``, in the same order. Returns the tasks by name with their results."""
     by_name = {t.name: t for t in tasks}
     order = {t.name: i for i, t in enumerate(tasks)}
     depth = _depth(by_name)
@@ -207,22 +278,24 @@ def run_tasks(tasks: list[Task], *, workers: int = 2, on_start: Callable[[Task],
             raise ValueError(f"tasks wait on each other: {sorted(pending)}")
         return r
 
-    running: dict[Future, tuple[Task, float]] = {}
-    if workers <= 1:
+    running: dict[Any, tuple[Task, float]] = {}
+    if workers <= 1 and not scheduler:
         while pending:
             run_here(next_ready()[0])
         return done
 
-    with process_pool(workers) as pool:
+    with executor(workers, scheduler) as (submit, wait_first, slots):
         while pending or running:
             while any(t.local for t in ready()):
                 run_here(next(t for t in ready() if t.local))
-            for t in [t for t in next_ready() if not t.local][: workers - len(running)]:
+            for t in [t for t in next_ready() if not t.local][: slots - len(running)]:
                 del pending[t.name]
                 on_start(t)
                 args, kw = call_args(t, remote=True)
-                running[pool.submit(t.fn, *args, **kw)] = (t, time.perf_counter())
-            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                running[submit(t.fn, *args, **kw)] = (t, time.perf_counter())
+            if not running:
+                continue
+            finished = wait_first(running)
             for fut in finished:
                 t, t0 = running.pop(fut)
                 t.result = fut.result()
@@ -253,16 +326,19 @@ def expected_cost(scn: Scenario) -> float:
 
 def study_tasks(scenarios: list[Scenario], catalog_root: str | Path, *,
                 progress: Callable[[str], None] | None = None,
-                solved: Mapping[str, StudyResult] | None = None) -> list[Task]:
+                solved: Mapping[str, StudyResult] | None = None, cache=None, solvers: dict | None = None,
+                fresh: bool = False) -> list[Task]:
     """A task per scenario (those already in ``solved`` return their result). ``progress``
-    is for studies solved in this process; pool workers write to standard error."""
+    is for studies solved in this process; pool workers write to standard error. ``cache``,
+    ``solvers`` and ``fresh`` go to :func:`solve_study`."""
     root = str(Path(catalog_root).resolve())
     tasks = []
     for scn in scenarios:
         if solved is not None and scn.name in solved:
             tasks.append(Task(scn.name, _given, (solved[scn.name],), local=True, label=scn.kind))
         else:
-            tasks.append(Task(scn.name, solve_study, (scn, root, progress), after=dependencies(scn),
+            fn = functools.partial(solve_study, cache=cache, solvers=solvers, fresh=fresh)
+            tasks.append(Task(scn.name, fn, (scn, root, progress), after=dependencies(scn),
                               cost=expected_cost(scn), label=scn.kind))
     return tasks
 
