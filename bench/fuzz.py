@@ -41,8 +41,10 @@ def main(cases: int = 5000, seed: int = 1) -> int:
             shutil.rmtree(folder)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    print(f"{cases} cases in {time.perf_counter() - t0:.0f} s: {codes[2]} refused (exit 2), {codes[0]} accepted, "
-          f"{broken} break the contract")
+    print(
+        f"{cases} cases in {time.perf_counter() - t0:.0f} s: {codes[2]} refused (exit 2), {codes[0]} accepted, "
+        f"{broken} break the contract"
+    )
     return 1 if broken else 0
 
 

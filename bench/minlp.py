@@ -35,7 +35,7 @@ def main(repeats: int = 3) -> dict:
     minlp, enum = [], []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        res, d, _ = S.solve_sizing_minlp(cfg, "bench-sizing")       # model build included
+        res, d, _ = S.solve_sizing_minlp(cfg, "bench-sizing")  # model build included
         minlp.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         rows = S.enumerate_designs(cfg)
@@ -43,17 +43,29 @@ def main(repeats: int = 3) -> dict:
     best = S.best_enumerated(rows)
     ours, peer = statistics.median(minlp), statistics.median(enum)
     same = abs(d["objective"] - best["objective"]) <= 1e-4 * abs(best["objective"])
-    out = {"name": "sizing MINLP vs enumeration", "ours_s": ours, "peer": f"enumeration ({len(rows)} NLPs)",
-           "peer_s": peer, "ratio": peer / ours, "target": f"<= {TARGET_S:g} s and >= {TARGET_RATIO:g}x",
-           "met": ours <= TARGET_S and peer / ours >= TARGET_RATIO and same,
-           "note": (f"OA iterations {res.iterations}; optimum {d['n_storage_units']} x {d['storage']}, "
-                    f"{d['propellant']}, {d['form_factor']}, {d['escape_days']:.3f} d; enumeration best "
-                    f"{best['escape_days']:.3f} d (same: {same})")}
-    print(f"sizing MINLP (MindtPy OA, build included): median {ours:.2f} s of {repeats} "
-          f"({', '.join(f'{t:.2f}' for t in minlp)})")
+    out = {
+        "name": "sizing MINLP vs enumeration",
+        "ours_s": ours,
+        "peer": f"enumeration ({len(rows)} NLPs)",
+        "peer_s": peer,
+        "ratio": peer / ours,
+        "target": f"<= {TARGET_S:g} s and >= {TARGET_RATIO:g}x",
+        "met": ours <= TARGET_S and peer / ours >= TARGET_RATIO and same,
+        "note": (
+            f"OA iterations {res.iterations}; optimum {d['n_storage_units']} x {d['storage']}, "
+            f"{d['propellant']}, {d['form_factor']}, {d['escape_days']:.3f} d; enumeration best "
+            f"{best['escape_days']:.3f} d (same: {same})"
+        ),
+    }
+    print(
+        f"sizing MINLP (MindtPy OA, build included): median {ours:.2f} s of {repeats} "
+        f"({', '.join(f'{t:.2f}' for t in minlp)})"
+    )
     print(f"enumeration of {len(rows)} plain NLPs:        median {peer:.2f} s ({', '.join(f'{t:.2f}' for t in enum)})")
-    print(f"ratio enumeration / MINLP: {peer / ours:.1f}x (target >= {TARGET_RATIO:g}x); MINLP "
-          f"{'meets' if ours <= TARGET_S else 'misses'} the {TARGET_S:g} s target; {out['note']}")
+    print(
+        f"ratio enumeration / MINLP: {peer / ours:.1f}x (target >= {TARGET_RATIO:g}x); MINLP "
+        f"{'meets' if ours <= TARGET_S else 'misses'} the {TARGET_S:g} s target; {out['note']}"
+    )
     (ROOT / "bench" / "minlp.json").write_text(json.dumps(out, indent=1))
     return out
 

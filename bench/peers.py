@@ -28,7 +28,7 @@ class PeerRun:
     name: str
     wall_s: float
     iterations: int
-    objective: float          # T_escape + 1e-3 burn time, s
+    objective: float  # T_escape + 1e-3 burn time, s
     status: str
     build_s: float = 0.0
     note: str = ""
@@ -41,16 +41,41 @@ def problem_data(prob, t_e, greedy, n):
     k = np.arange(1, n + 1)
     e_b = prob.storage.bus_capacity(k) + prob.storage.n_units * prob.storage.unit_capacity(k)
     j = np.minimum(k, len(greedy["tau"])) - 1
-    x0 = {"p": np.clip(greedy["p"][j], prob.p_min, prob.p_max),
-          "tau": np.where(k <= len(greedy["tau"]), greedy["tau"][j], 1.0),
-          "m": greedy["m"][j], "v": greedy["v_p"][j], "r_a": greedy["r_a"][j], "P": greedy["P"][j]}
+    x0 = {
+        "p": np.clip(greedy["p"][j], prob.p_min, prob.p_max),
+        "tau": np.where(k <= len(greedy["tau"]), greedy["tau"][j], 1.0),
+        "m": greedy["m"][j],
+        "v": greedy["v_p"][j],
+        "r_a": greedy["r_a"][j],
+        "P": greedy["P"][j],
+    }
     v0 = float(circular_velocity(prob.r_p, prob.mu))
     lb = {"p": prob.p_min, "tau": 0.0, "m": 1e-3, "v": v0 * (1 - 1e-9), "r_a": prob.r_p * (1 - 1e-9), "P": 0.0}
-    ub = {"p": prob.p_max, "tau": prob.tau_max, "m": prob.m0, "v": float(np.sqrt(2 * prob.mu / prob.r_p)),
-          "r_a": np.inf, "P": np.inf}
-    return {"n": n, "t_e": np.asarray(t_e, float), "e_b": e_b, "x0": x0, "lb": lb, "ub": ub, "v0": v0,
-            "m0": prob.m0, "r_p": prob.r_p, "mu": prob.mu, "delta": prob.delta, "c": prob.c,
-            "p_s": prob.p_solar, "p_n": prob.p_bus, "r_target": prob.r_target}
+    ub = {
+        "p": prob.p_max,
+        "tau": prob.tau_max,
+        "m": prob.m0,
+        "v": float(np.sqrt(2 * prob.mu / prob.r_p)),
+        "r_a": np.inf,
+        "P": np.inf,
+    }
+    return {
+        "n": n,
+        "t_e": np.asarray(t_e, float),
+        "e_b": e_b,
+        "x0": x0,
+        "lb": lb,
+        "ub": ub,
+        "v0": v0,
+        "m0": prob.m0,
+        "r_p": prob.r_p,
+        "mu": prob.mu,
+        "delta": prob.delta,
+        "c": prob.c,
+        "p_s": prob.p_solar,
+        "p_n": prob.p_bus,
+        "r_target": prob.r_target,
+    }
 
 
 def _casadi_nlp(d):
@@ -71,10 +96,11 @@ def _casadi_nlp(d):
         lbg.append(np.zeros(expr.shape[0]))
         ubg.append(np.zeros(expr.shape[0]))
 
-    def geq(expr, key):   # expr >= 0
+    def geq(expr, key):  # expr >= 0
         g.append(expr / CNOM[key])
         lbg.append(np.zeros(expr.shape[0]))
         ubg.append(np.full(expr.shape[0], np.inf))
+
     eq(X["m"] - (m_prev - d["delta"] * X["p"] * X["tau"]), "mass")
     eq(X["v"] - (v_prev + d["c"] * ca.log(m_prev / X["m"])), "rocket")
     eq(X["r_a"] * (2 - nu) - d["r_p"] * nu, "apogee")
@@ -86,10 +112,16 @@ def _casadi_nlp(d):
     f = (T + TIE * ca.sum1(X["tau"])) * OBJ_SCALE
     x = ca.vertcat(*(xs[k] for k in names))
     cat = np.concatenate
-    return (x, f, ca.vertcat(*g), cat(lbg), cat(ubg),
-            cat([np.asarray(d["x0"][k], float) / NOM[k] for k in names]),
-            cat([np.full(n, d["lb"][k] / NOM[k]) for k in names]),
-            cat([np.full(n, d["ub"][k] / NOM[k]) for k in names]))
+    return (
+        x,
+        f,
+        ca.vertcat(*g),
+        cat(lbg),
+        cat(ubg),
+        cat([np.asarray(d["x0"][k], float) / NOM[k] for k in names]),
+        cat([np.full(n, d["lb"][k] / NOM[k]) for k in names]),
+        cat([np.full(n, d["ub"][k] / NOM[k]) for k in names]),
+    )
 
 
 def solve_casadi(d) -> PeerRun:
@@ -98,15 +130,25 @@ def solve_casadi(d) -> PeerRun:
 
     t0 = time.perf_counter()
     x, f, g, lbg, ubg, x0, lbx, ubx = _casadi_nlp(d)
-    solver = ca.nlpsol("perigee", "ipopt", {"x": x, "f": f, "g": g},
-                       {"ipopt": {**IPOPT_OPTIONS, "print_level": 0}, "print_time": False})
+    solver = ca.nlpsol(
+        "perigee",
+        "ipopt",
+        {"x": x, "f": f, "g": g},
+        {"ipopt": {**IPOPT_OPTIONS, "print_level": 0}, "print_time": False},
+    )
     build = time.perf_counter() - t0
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     wall = time.perf_counter() - t0
     st = solver.stats()
-    return PeerRun("CasADi + IPOPT", wall, int(st["iter_count"]), float(sol["f"]) / OBJ_SCALE,
-                   "optimal" if st["success"] else st["return_status"], build,
-                   f"CasADi {ca.__version__}, IPOPT bundled with CasADi")
+    return PeerRun(
+        "CasADi + IPOPT",
+        wall,
+        int(st["iter_count"]),
+        float(sol["f"]) / OBJ_SCALE,
+        "optimal" if st["success"] else st["return_status"],
+        build,
+        f"CasADi {ca.__version__}, IPOPT bundled with CasADi",
+    )
 
 
 def _slsqp_child(d, queue):
@@ -122,19 +164,37 @@ def _slsqp_child(d, queue):
     def viol(z):
         gz = np.asarray(G(z)[0]).ravel()
         return float(max(np.max(np.abs(gz[eq])), np.max(np.maximum(lbg[~eq] - gz[~eq], 0.0)), 0.0))
-    cons = [{"type": "eq", "fun": lambda z: np.asarray(G(z)[0]).ravel()[eq],
-             "jac": lambda z: np.asarray(ca.densify(G(z)[1]))[eq]},
-            {"type": "ineq", "fun": lambda z: np.asarray(G(z)[0]).ravel()[~eq],
-             "jac": lambda z: np.asarray(ca.densify(G(z)[1]))[~eq]}]
+
+    cons = [
+        {
+            "type": "eq",
+            "fun": lambda z: np.asarray(G(z)[0]).ravel()[eq],
+            "jac": lambda z: np.asarray(ca.densify(G(z)[1]))[eq],
+        },
+        {
+            "type": "ineq",
+            "fun": lambda z: np.asarray(G(z)[0]).ravel()[~eq],
+            "jac": lambda z: np.asarray(ca.densify(G(z)[1]))[~eq],
+        },
+    ]
     state = {"it": 0}
     queue.put(("start", 0, float(F(x0)[0]) / OBJ_SCALE, viol(x0)))
 
     def callback(z):
         state["it"] += 1
         queue.put(("iter", state["it"], float(F(z)[0]) / OBJ_SCALE, viol(z)))
+
     bounds = list(zip(lbx, np.where(np.isinf(ubx), None, ubx)))
-    res = minimize(lambda z: float(F(z)[0]), x0, jac=lambda z: np.asarray(F(z)[1]).ravel(), method="SLSQP",
-                   bounds=bounds, constraints=cons, callback=callback, options={"maxiter": 1000, "ftol": 1e-10})
+    res = minimize(
+        lambda z: float(F(z)[0]),
+        x0,
+        jac=lambda z: np.asarray(F(z)[1]).ravel(),
+        method="SLSQP",
+        bounds=bounds,
+        constraints=cons,
+        callback=callback,
+        options={"maxiter": 1000, "ftol": 1e-10},
+    )
     queue.put(("done" if res.success else str(res.message), state["it"], float(res.fun) / OBJ_SCALE, viol(res.x)))
 
 
@@ -169,5 +229,12 @@ def solve_slsqp(d, time_limit_s: float = 300.0) -> PeerRun:
         return PeerRun("SciPy SLSQP", wall, 0, float("nan"), f"no iterate within {time_limit_s:.0f} s")
     kind, its, obj, viol = last
     status = ("optimal" if kind == "done" else kind) if finished else f"stopped at the {time_limit_s:.0f} s limit"
-    return PeerRun("SciPy SLSQP", wall, its, obj, status, 0.0,
-                   f"{its} iterations completed; max scaled constraint violation of the last iterate {viol:.2e}")
+    return PeerRun(
+        "SciPy SLSQP",
+        wall,
+        its,
+        obj,
+        status,
+        0.0,
+        f"{its} iterations completed; max scaled constraint violation of the last iterate {viol:.2e}",
+    )

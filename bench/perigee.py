@@ -37,15 +37,25 @@ def main() -> dict:
     wall = time.perf_counter() - t1
     sim_s = wall - sol.build_s - sol.solver_s
     out = {
-        "name": "perigee NLP, 28 cells", "orbits": sol.n_orbits, "escape_days": sol.solution["T"] / 86400,
-        "wall_s": wall, "target_s": TARGET_S, "met": wall <= TARGET_S, "build_s": sol.build_s,
-        "ipopt_s": sol.solver_s, "other_s": sim_s, "ipopt_iterations": sol.iterations, "solves": len(sol.runs),
+        "name": "perigee NLP, 28 cells",
+        "orbits": sol.n_orbits,
+        "escape_days": sol.solution["T"] / 86400,
+        "wall_s": wall,
+        "target_s": TARGET_S,
+        "met": wall <= TARGET_S,
+        "build_s": sol.build_s,
+        "ipopt_s": sol.solver_s,
+        "other_s": sim_s,
+        "ipopt_iterations": sol.iterations,
+        "solves": len(sol.runs),
         "import_s": t_import,
     }
-    print(f"perigee NLP ({sol.n_orbits} orbits): {wall:.2f} s wall (target {TARGET_S:g} s, "
-          f"{'met' if out['met'] else 'MISSED'}); build {sol.build_s:.2f} s, IPOPT {sol.solver_s:.2f} s in "
-          f"{len(sol.runs)} solves / {sol.iterations} iterations, forward simulation and eclipses {sim_s:.2f} s; "
-          f"escape {out['escape_days']:.2f} days")
+    print(
+        f"perigee NLP ({sol.n_orbits} orbits): {wall:.2f} s wall (target {TARGET_S:g} s, "
+        f"{'met' if out['met'] else 'MISSED'}); build {sol.build_s:.2f} s, IPOPT {sol.solver_s:.2f} s in "
+        f"{len(sol.runs)} solves / {sol.iterations} iterations, forward simulation and eclipses {sim_s:.2f} s; "
+        f"escape {out['escape_days']:.2f} days"
+    )
     return out
 
 
@@ -91,31 +101,57 @@ def peers(slsqp_limit_s: float = 300.0) -> list[dict]:
     greedy = simulate_greedy(prob, ecl)
     d = P.problem_data(prob, t_e, greedy, n)
     ours, cas_runs = [], []
-    for _ in range(5):   # alternated, so that machine noise hits both alike; medians reported
+    for _ in range(5):  # alternated, so that machine noise hits both alike; medians reported
         ours.append(fixed_nlp_suite(prob, t_e, greedy, n))
         cas_runs.append(P.solve_casadi(d))
     wall, build, its, obj, status = sorted(ours)[2]
     cas = sorted(cas_runs, key=lambda r: r.wall_s)[2]
-    print(f"fixed perigee NLP ({n} burns): suite (Pyomo + IPOPT {status}) {wall:.2f} s "
-          f"(build {build:.2f} s), {its} iterations, objective {obj / 86400:.6f} d")
-    print(f"  CasADi Opti/nlpsol + IPOPT ({cas.status}): {cas.wall_s:.2f} s (build {cas.build_s:.2f} s), "
-          f"{cas.iterations} iterations, objective {cas.objective / 86400:.6f} d; ratio suite/CasADi "
-          f"{wall / cas.wall_s:.2f} (target <= 1.5)")
-    rows = [{"name": "perigee NLP vs CasADi", "ours_s": wall, "peer": "CasADi + IPOPT", "peer_s": cas.wall_s,
-             "ratio": wall / cas.wall_s, "target": "ours <= 1.5x CasADi, same objective 1e-4",
-             "met": wall <= 1.5 * cas.wall_s and abs(obj - cas.objective) <= 1e-4 * obj,
-             "note": (f"{n} burns; iterations ours {its}, CasADi {cas.iterations}; objective ours "
-                      f"{obj:.6e} s, CasADi {cas.objective:.6e} s; {cas.note}")}]
+    print(
+        f"fixed perigee NLP ({n} burns): suite (Pyomo + IPOPT {status}) {wall:.2f} s "
+        f"(build {build:.2f} s), {its} iterations, objective {obj / 86400:.6f} d"
+    )
+    print(
+        f"  CasADi Opti/nlpsol + IPOPT ({cas.status}): {cas.wall_s:.2f} s (build {cas.build_s:.2f} s), "
+        f"{cas.iterations} iterations, objective {cas.objective / 86400:.6f} d; ratio suite/CasADi "
+        f"{wall / cas.wall_s:.2f} (target <= 1.5)"
+    )
+    rows = [
+        {
+            "name": "perigee NLP vs CasADi",
+            "ours_s": wall,
+            "peer": "CasADi + IPOPT",
+            "peer_s": cas.wall_s,
+            "ratio": wall / cas.wall_s,
+            "target": "ours <= 1.5x CasADi, same objective 1e-4",
+            "met": wall <= 1.5 * cas.wall_s and abs(obj - cas.objective) <= 1e-4 * obj,
+            "note": (
+                f"{n} burns; iterations ours {its}, CasADi {cas.iterations}; objective ours "
+                f"{obj:.6e} s, CasADi {cas.objective:.6e} s; {cas.note}"
+            ),
+        }
+    ]
     sl = P.solve_slsqp(d, slsqp_limit_s)
-    print(f"  SciPy SLSQP ({sl.status}): {sl.wall_s:.1f} s, {sl.iterations} iterations, objective "
-          f"{sl.objective / 86400:.6f} d; {sl.note}; ratio SLSQP/suite {sl.wall_s / wall:.1f} (target >= 10)")
+    print(
+        f"  SciPy SLSQP ({sl.status}): {sl.wall_s:.1f} s, {sl.iterations} iterations, objective "
+        f"{sl.objective / 86400:.6f} d; {sl.note}; ratio SLSQP/suite {sl.wall_s / wall:.1f} (target >= 10)"
+    )
     converged = sl.status == "optimal"
-    rows.append({"name": "perigee NLP vs SLSQP", "ours_s": wall, "peer": "SciPy SLSQP", "peer_s": sl.wall_s,
-                 "ratio": sl.wall_s / wall, "target": "SLSQP >= 10x slower, same objective 1e-4",
-                 "met": sl.wall_s >= 10 * wall and (not converged or abs(obj - sl.objective) <= 1e-4 * obj),
-                 "note": (f"SLSQP {sl.status} after {sl.iterations} iterations, objective {sl.objective:.6e} s "
-                          f"({'converged' if converged else 'not converged: the ratio is a lower bound'}); "
-                          f"{sl.note}")})
+    rows.append(
+        {
+            "name": "perigee NLP vs SLSQP",
+            "ours_s": wall,
+            "peer": "SciPy SLSQP",
+            "peer_s": sl.wall_s,
+            "ratio": sl.wall_s / wall,
+            "target": "SLSQP >= 10x slower, same objective 1e-4",
+            "met": sl.wall_s >= 10 * wall and (not converged or abs(obj - sl.objective) <= 1e-4 * obj),
+            "note": (
+                f"SLSQP {sl.status} after {sl.iterations} iterations, objective {sl.objective:.6e} s "
+                f"({'converged' if converged else 'not converged: the ratio is a lower bound'}); "
+                f"{sl.note}"
+            ),
+        }
+    )
     return rows
 
 

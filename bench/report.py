@@ -30,7 +30,7 @@ def _run_sampled(cmd: list[str]) -> tuple[int, str, dict[str, float]]:
 
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT)
     lines: list[str] = []
-    running: list[str] = []      # the studies in flight (the report solves two at once)
+    running: list[str] = []  # the studies in flight (the report solves two at once)
     phase = ["(start-up)"]
 
     def read():
@@ -44,6 +44,7 @@ def _run_sampled(cmd: list[str]) -> tuple[int, str, dict[str, float]]:
                 running.remove(ended.group(1))
             elif line.startswith("reconciling baselines"):
                 phase[0] = "(baselines, tables, figures, writing)"
+
     reader = threading.Thread(target=read, daemon=True)
     reader.start()
     peaks: dict[str, float] = {}
@@ -63,8 +64,9 @@ def _run_sampled(cmd: list[str]) -> tuple[int, str, dict[str, float]]:
 def main() -> list[dict]:
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        code, stderr, peaks = _run_sampled([str(ROOT / ".venv" / "bin" / "sizing"), "report", "--out", out,
-                                            "--catalog", str(ROOT / "data")])
+        code, stderr, peaks = _run_sampled(
+            [str(ROOT / ".venv" / "bin" / "sizing"), "report", "--out", out, "--catalog", str(ROOT / "data")]
+        )
         wall = time.perf_counter() - t0
     proc = subprocess.CompletedProcess([], code, "", stderr)
     # The sampled sum of the report process and its live solver subprocesses. Not
@@ -85,13 +87,32 @@ def main() -> list[dict]:
         print(f"    {name:60s} {mb:7.0f} MB")
     slowest = sorted(studies, key=lambda s: -float(s[2]))[:3]
     note = "slowest: " + ", ".join(f"{n} {float(s):.0f} s" for n, _, s in slowest)
-    return [{"name": "default report wall time", "ours_s": wall, "peer": None, "peer_s": None, "ratio": None,
-             "target": f"<= {TARGET_S:.0f} s", "met": proc.returncode == 0 and wall <= TARGET_S, "note": note},
-            {"name": "default report peak RSS (MB)", "ours_s": None, "peer": None, "peer_s": None,
-             "ratio": None, "target": "reported", "met": proc.returncode == 0,
-             "note": (f"{peak_mb:.0f} MB, the report process, its two workers and their solver subprocesses "
-                      "together, sampled every 0.2 s; peak while these studies ran: "
-                      + ", ".join(f"{n} {mb:.0f} MB" for n, mb in heaviest))}]
+    return [
+        {
+            "name": "default report wall time",
+            "ours_s": wall,
+            "peer": None,
+            "peer_s": None,
+            "ratio": None,
+            "target": f"<= {TARGET_S:.0f} s",
+            "met": proc.returncode == 0 and wall <= TARGET_S,
+            "note": note,
+        },
+        {
+            "name": "default report peak RSS (MB)",
+            "ours_s": None,
+            "peer": None,
+            "peer_s": None,
+            "ratio": None,
+            "target": "reported",
+            "met": proc.returncode == 0,
+            "note": (
+                f"{peak_mb:.0f} MB, the report process, its two workers and their solver subprocesses "
+                "together, sampled every 0.2 s; peak while these studies ran: "
+                + ", ".join(f"{n} {mb:.0f} MB" for n, mb in heaviest)
+            ),
+        },
+    ]
 
 
 if __name__ == "__main__":

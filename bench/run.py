@@ -33,10 +33,14 @@ def main() -> list[dict]:
     print()
     print(f"{'comparison':44s} {'ours s':>8s} {'peer s':>8s} {'ratio':>7s}  met  target")
     for r in rows:
+
         def f(v, w):
             return f"{v:{w}.2f}" if isinstance(v, (int, float)) else " " * (w - 1) + "-"
-        print(f"{r['name'][:44]:44s} {f(r['ours_s'], 8)} {f(r['peer_s'], 8)} {f(r['ratio'], 7)}  "
-              f"{'yes' if r['met'] else 'NO ':3s}  {r['target']}")
+
+        print(
+            f"{r['name'][:44]:44s} {f(r['ours_s'], 8)} {f(r['peer_s'], 8)} {f(r['ratio'], 7)}  "
+            f"{'yes' if r['met'] else 'NO ':3s}  {r['target']}"
+        )
     return rows
 
 

@@ -34,20 +34,34 @@ def main() -> list[dict]:
 
     def strip(r):
         return [{k: v for k, v in row.items() if k != "wall_s"} for row in r.rows]
+
     same = strip(runs["serial"]) == strip(runs["pool"]) == strip(runs["dask"])
     busy = sum(r["wall_s"] for r in runs["serial"].rows)
     out = []
     for key, label in (("pool", "process pool (2)"), ("dask", "Dask LocalCluster (2 workers)")):
         ratio = runs["serial"].wall_s / runs[key].wall_s
-        note = (f"{len(spec.points())} points, serial {runs['serial'].wall_s:.1f} s (sum of point times "
-                f"{busy:.1f} s); rows identical across executors: {same}")
+        note = (
+            f"{len(spec.points())} points, serial {runs['serial'].wall_s:.1f} s (sum of point times "
+            f"{busy:.1f} s); rows identical across executors: {same}"
+        )
         if key == "dask":
             note += f"; cluster start {start:.1f} s, not counted"
-        out.append({"name": f"16-point sweep: serial vs {label}", "ours_s": runs[key].wall_s, "peer": "serial",
-                    "peer_s": runs["serial"].wall_s, "ratio": ratio, "target": f">= {TARGET}x on 2 workers",
-                    "met": ratio >= TARGET and same, "note": note})
-        print(f"{label}: {runs[key].wall_s:.1f} s vs serial {runs['serial'].wall_s:.1f} s: {ratio:.2f}x "
-              f"(target {TARGET}x); identical rows: {same}")
+        out.append(
+            {
+                "name": f"16-point sweep: serial vs {label}",
+                "ours_s": runs[key].wall_s,
+                "peer": "serial",
+                "peer_s": runs["serial"].wall_s,
+                "ratio": ratio,
+                "target": f">= {TARGET}x on 2 workers",
+                "met": ratio >= TARGET and same,
+                "note": note,
+            }
+        )
+        print(
+            f"{label}: {runs[key].wall_s:.1f} s vs serial {runs['serial'].wall_s:.1f} s: {ratio:.2f}x "
+            f"(target {TARGET}x); identical rows: {same}"
+        )
     return out
 
 

@@ -67,17 +67,29 @@ def build(b: pyo.Block, cfg: BudgetConfig) -> None:
     if cfg.objective not in OBJECTIVES:
         raise ValueError(f"objective {cfg.objective!r} is not one of {OBJECTIVES}")
     b.cfg = cfg
-    b.m0 = pyo.Var(bounds=(cfg.m_dry_kg, cfg.m_wet_max_kg), initialize=cfg.m_wet_max_kg,
-                   doc="wet mass of one satellite at GEO departure, kg")
-    b.n_launch = pyo.Var(domain=pyo.PositiveIntegers, bounds=(1, cfg.launches_max), initialize=cfg.launches_max,
-                         doc="launches, -")
-    b.life = pyo.Var(bounds=(cfg.life_min_years, None), initialize=max(cfg.life_min_years, 1.0),
-                     doc="lifetime after the plane change, years")
+    b.m0 = pyo.Var(
+        bounds=(cfg.m_dry_kg, cfg.m_wet_max_kg),
+        initialize=cfg.m_wet_max_kg,
+        doc="wet mass of one satellite at GEO departure, kg",
+    )
+    b.n_launch = pyo.Var(
+        domain=pyo.PositiveIntegers, bounds=(1, cfg.launches_max), initialize=cfg.launches_max, doc="launches, -"
+    )
+    b.life = pyo.Var(
+        bounds=(cfg.life_min_years, None),
+        initialize=max(cfg.life_min_years, 1.0),
+        doc="lifetime after the plane change, years",
+    )
     b.capacity = pyo.Constraint(expr=cfg.satellites * b.m0 <= cfg.mass_per_launch_kg * b.n_launch)
-    b.lifetime = pyo.Constraint(expr=b.life <= lifetime_from_wet_mass(
-        b.m0, cfg.m_dry_kg, cfg.dv_transfer_ms, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, cfg.c_ms, log=pyo.log))
-    b.cost_kusd = pyo.Expression(expr=cfg.launch_price_kusd * b.n_launch + cfg.satellites * cfg.sat_cost_kusd,
-                                 doc="launches and satellites, k$")
+    b.lifetime = pyo.Constraint(
+        expr=b.life
+        <= lifetime_from_wet_mass(
+            b.m0, cfg.m_dry_kg, cfg.dv_transfer_ms, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, cfg.c_ms, log=pyo.log
+        )
+    )
+    b.cost_kusd = pyo.Expression(
+        expr=cfg.launch_price_kusd * b.n_launch + cfg.satellites * cfg.sat_cost_kusd, doc="launches and satellites, k$"
+    )
     if cfg.objective == "min_cost":
         b.obj = pyo.Objective(expr=b.cost_kusd - LIFE_TIE_BREAK_KUSD_PER_YEAR * b.life)
     else:
@@ -90,17 +102,24 @@ def initialize(b: pyo.Block) -> None:
     m0 = min(cfg.m_wet_max_kg, cfg.mass_per_launch_kg * cfg.launches_max / cfg.satellites)
     b.n_launch.set_value(cfg.launches_max)
     b.m0.set_value(m0)
-    life = lifetime_from_wet_mass(m0, cfg.m_dry_kg, cfg.dv_transfer_ms, cfg.dv_plane_ms,
-                                  cfg.dv_sk_ms_per_year, cfg.c_ms)
+    life = lifetime_from_wet_mass(
+        m0, cfg.m_dry_kg, cfg.dv_transfer_ms, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, cfg.c_ms
+    )
     b.life.set_value(max(cfg.life_min_years, float(life)))
 
 
 def solution(b: pyo.Block) -> dict:
     """The design: wet mass, propellant, launches, lifetime and cost."""
     m0 = float(pyo.value(b.m0))
-    return {"m0_kg": m0, "propellant_kg": m0 - b.cfg.m_dry_kg, "launches": int(round(pyo.value(b.n_launch))),
-            "lifetime_years": float(lifetime_from_wet_mass(m0, b.cfg.m_dry_kg, b.cfg.dv_transfer_ms,
-                                                           b.cfg.dv_plane_ms, b.cfg.dv_sk_ms_per_year,
-                                                           b.cfg.c_ms)),
-            "cost_kusd": float(pyo.value(b.cost_kusd)),
-            "constellation_mass_kg": b.cfg.satellites * m0}
+    return {
+        "m0_kg": m0,
+        "propellant_kg": m0 - b.cfg.m_dry_kg,
+        "launches": int(round(pyo.value(b.n_launch))),
+        "lifetime_years": float(
+            lifetime_from_wet_mass(
+                m0, b.cfg.m_dry_kg, b.cfg.dv_transfer_ms, b.cfg.dv_plane_ms, b.cfg.dv_sk_ms_per_year, b.cfg.c_ms
+            )
+        ),
+        "cost_kusd": float(pyo.value(b.cost_kusd)),
+        "constellation_mass_kg": b.cfg.satellites * m0,
+    }

@@ -40,16 +40,17 @@ def _rhs_s(z, c0):
 class Arc:
     """One ballistic arc of the scan: departure and its closest lunar pass."""
 
-    gamma0: float      # departure angle about the Earth from the synodic x axis, rad
-    dv0_ms: float      # departure impulse, m/s
-    phi0: float        # Sun phase at departure, rad
-    r_min_m: float     # closest distance to the Moon in the window, m
+    gamma0: float  # departure angle about the Earth from the synodic x axis, rad
+    dv0_ms: float  # departure impulse, m/s
+    phi0: float  # Sun phase at departure, rad
+    r_min_m: float  # closest distance to the Moon in the window, m
     t_min_days: float  # time of that pass, days
-    energy: float      # Moon-centred two-body energy there, DU^2/TU^2
+    energy: float  # Moon-centred two-body energy there, DU^2/TU^2
 
 
-def scan(gamma0, dv0_ms, phi0, window_days=(130.0, 175.0), c0: float = 3.0, ds: float = 0.05,
-         r_crash_m: float = 6578e3) -> list[Arc]:
+def scan(
+    gamma0, dv0_ms, phi0, window_days=(130.0, 175.0), c0: float = 3.0, ds: float = 0.05, r_crash_m: float = 6578e3
+) -> list[Arc]:
     """Propagate every combination of the given grids ballistically; one :class:`Arc` each.
 
     Arcs that come within ``r_crash_m`` of the Earth centre are dropped.
@@ -80,9 +81,18 @@ def scan(gamma0, dv0_ms, phi0, window_days=(130.0, 175.0), c0: float = 3.0, ds: 
         best_r[idx[upd]] = r2[upd]
         best_t[idx[upd]] = zi[0][upd]
         best_e[idx[upd]] = e[upd]
-    return [Arc(float(g[i]), float(d[i]), float(p[i]), float(best_r[i] * P.DU),
-                float(best_t[i] * P.TU / 86400), float(best_e[i]))
-            for i in range(g.size) if alive[i] and np.isfinite(best_r[i])]
+    return [
+        Arc(
+            float(g[i]),
+            float(d[i]),
+            float(p[i]),
+            float(best_r[i] * P.DU),
+            float(best_t[i] * P.TU / 86400),
+            float(best_e[i]),
+        )
+        for i in range(g.size)
+        if alive[i] and np.isfinite(best_r[i])
+    ]
 
 
 @dataclass(frozen=True)
@@ -117,8 +127,7 @@ class CaptureLaw:
         a_t = self.r_target_m / P.DU
         ka = 2 * (a - a_t) / a_t**2 * 2 * a * a / h
         e2 = e_sin**2 + e_cos**2
-        return (ka * e_sin + 2 / h * p * e_sin,
-                ka * p / r + 2 / h * ((p + r) * e_cos + r * e2))
+        return (ka * e_sin + 2 / h * p * e_sin, ka * p / r + 2 / h * ((p + r) * e_cos + r * e2))
 
     def control(self, t, state) -> tuple[float, float]:
         """Throttle (-) and thrust angle (rad) at time t (TU) and state ``(x, y, vx, vy, ...)``."""
@@ -154,8 +163,16 @@ class CaptureLaw:
         return abs(a * P.DU - self.r_target_m) < self.tol_m and a * e * P.DU < self.tol_m
 
 
-def simulate(arc: Arc, m0_kg: float, tmax_N: float, isp_s: float, law: CaptureLaw = CaptureLaw(),
-             c0: float = 3.0, t_max_days: float = 220.0, rtol: float = 1e-10):
+def simulate(
+    arc: Arc,
+    m0_kg: float,
+    tmax_N: float,
+    isp_s: float,
+    law: CaptureLaw = CaptureLaw(),
+    c0: float = 3.0,
+    t_max_days: float = 220.0,
+    rtol: float = 1e-10,
+):
     """Forward simulation from GEO along ``arc`` with the capture law; DOP853 in s.
 
     Returns ``(sol, reached)``: the dense solution over s of ``(t, x, y, vx, vy, m)`` and
@@ -172,10 +189,12 @@ def simulate(arc: Arc, m0_kg: float, tmax_N: float, isp_s: float, law: CaptureLa
 
     def reached(_s, z):
         return -1.0 if law.done(z[1:]) else 1.0
+
     reached.terminal = True
 
     def late(_s, z):
         return t_max_days * 86400 / P.TU - z[0]
+
     late.terminal = True
 
     def crash(_s, z):
@@ -183,8 +202,17 @@ def simulate(arc: Arc, m0_kg: float, tmax_N: float, isp_s: float, law: CaptureLa
         r1 = np.hypot(z[1] + P.MU, z[2]) * P.DU
         r2 = np.hypot(z[1] - 1 + P.MU, z[2]) * P.DU
         return min(r1 - 6478e3, r2 - 1800e3)
+
     crash.terminal = True
 
-    sol = solve_ivp(f, (0.0, 1e5), z0, method="DOP853", rtol=rtol, atol=rtol * 1e-2,
-                    events=(reached, late, crash), dense_output=True)
+    sol = solve_ivp(
+        f,
+        (0.0, 1e5),
+        z0,
+        method="DOP853",
+        rtol=rtol,
+        atol=rtol * 1e-2,
+        events=(reached, late, crash),
+        dense_output=True,
+    )
     return sol, bool(sol.t_events[0].size)

@@ -47,11 +47,13 @@ def phase_breaks(s: np.ndarray, z: np.ndarray, cfg: lt.TransferConfig) -> tuple[
 
     def cross(r, i, level):
         return float(s[i] + (level - r[i]) / (r[i + 1] - r[i]) * (s[i + 1] - s[i]))
+
     return cross(r1, out[0], cfg.r_departure_m), cross(r2, inn[-1], cfg.r_capture_m)
 
 
-def lay_trajectory(dense, s_end: float, sim_c0: float, controls, cfg: lt.TransferConfig, phi0: float,
-                   counts, fine: int = 400_000) -> dict:
+def lay_trajectory(
+    dense, s_end: float, sim_c0: float, controls, cfg: lt.TransferConfig, phi0: float, counts, fine: int = 400_000
+) -> dict:
     """Sample a simulated trajectory on a mesh of ``counts[p]`` segments per phase.
 
     ``dense(s)`` gives ``(t, x, y, vx, vy, m)`` (m in kg) of a simulation whose clock is
@@ -78,8 +80,20 @@ def lay_trajectory(dense, s_end: float, sim_c0: float, controls, cfg: lt.Transfe
     s_pts = np.concatenate(points)
     zp = dense(s_pts)
     pi, th = np.array([controls(zp[0, k], zp[1:5, k]) for k in range(s_pts.size)]).T
-    return {"S": np.array(S), "phi0": phi0, "t": zp[0], "x": zp[1], "y": zp[2], "vx": zp[3], "vy": zp[4],
-            "mr": zp[5] / zp[5, 0], "pi": pi, "th": np.unwrap(th), "phase": mesh.phase, "ell": mesh.ell}
+    return {
+        "S": np.array(S),
+        "phi0": phi0,
+        "t": zp[0],
+        "x": zp[1],
+        "y": zp[2],
+        "vx": zp[3],
+        "vy": zp[4],
+        "mr": zp[5] / zp[5, 0],
+        "pi": pi,
+        "th": np.unwrap(th),
+        "phase": mesh.phase,
+        "ell": mesh.ell,
+    }
 
 
 def refine_pieces(error_ratio: np.ndarray, order: float = 4.0, max_pieces: int = 4) -> np.ndarray:
@@ -95,9 +109,9 @@ def resample(sol: dict, cfg: lt.TransferConfig, pieces) -> dict:
     old = lt.mesh_of(sol)
     new = old.split(pieces)
     k = np.asarray(pieces, int)
-    seg = np.repeat(np.arange(old.n_segments), k)                 # old segment of each new one
+    seg = np.repeat(np.arange(old.n_segments), k)  # old segment of each new one
     first = np.concatenate([[0], np.cumsum(k)[:-1]])
-    within = np.arange(new.n_segments) - np.repeat(first, k)     # index inside its old segment
+    within = np.arange(new.n_segments) - np.repeat(first, k)  # index inside its old segment
     # fraction of the old segment at each new point (node, midpoint, ...), and its segment
     frac = np.empty(2 * new.n_segments + 1)
     frac[0:-1:2] = within / k[seg]
@@ -108,7 +122,7 @@ def resample(sol: dict, cfg: lt.TransferConfig, pieces) -> dict:
     # derivative in the segment's fraction tau: ds/dtau * dt/ds * dz/dt
     dzdt = lt.time_derivative(sol, cfg)
     ds = lt.segment_ds(sol)
-    rate0, _, rate1 = lt.segment_clocks(sol, cfg)   # dt/ds at each segment's start and end node
+    rate0, _, rate1 = lt.segment_clocks(sol, cfg)  # dt/ds at each segment's start and end node
     tau = frac
     h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
     h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
@@ -162,7 +176,7 @@ def remap_multipliers(values: dict[str, float], prefix: str, old: lt.Mesh, piece
     """
     k = np.asarray(pieces, int)
     new = old.split(k)
-    first = np.concatenate([[0], np.cumsum(k)])                     # new index of old node i
+    first = np.concatenate([[0], np.cumsum(k)])  # new index of old node i
     w_node_old, w_mid_old = _point_weights(old)
     w_node_new, w_mid_new = _point_weights(new)
     ratio = new.counts / old.counts
@@ -173,7 +187,7 @@ def remap_multipliers(values: dict[str, float], prefix: str, old: lt.Mesh, piece
         if not name.startswith(head) or "[" not in name:
             out[name] = v
             continue
-        comp, idx = name[len(head):-1].split("[", 1)
+        comp, idx = name[len(head) : -1].split("[", 1)
         parts = idx.split(",")
         i, rest = int(parts[0]), ("," + ",".join(parts[1:])) if len(parts) > 1 else ""
         if comp in _SEGMENT_ROWS:
@@ -196,7 +210,7 @@ def remap_multipliers(values: dict[str, float], prefix: str, old: lt.Mesh, piece
     for name, v in values.items():
         if not name.startswith(head) or "[" not in name:
             continue
-        comp, idx = name[len(head):-1].split("[", 1)
+        comp, idx = name[len(head) : -1].split("[", 1)
         node_comp = comp[:-2] if comp.endswith("_c") else None
         if node_comp not in _NODE:
             continue

@@ -143,8 +143,7 @@ class Mesh:
     @classmethod
     def uniform(cls, counts) -> Mesh:
         """``counts[p]`` equal segments in phase p."""
-        return cls(np.repeat(np.arange(len(counts)), counts),
-                   np.concatenate([np.full(c, 1.0 / c) for c in counts]))
+        return cls(np.repeat(np.arange(len(counts)), counts), np.concatenate([np.full(c, 1.0 / c) for c in counts]))
 
     @property
     def n_segments(self) -> int:
@@ -209,8 +208,11 @@ def segment_clocks(sol: dict, cfg: TransferConfig) -> tuple[np.ndarray, np.ndarr
     segment's own phase clock (a boundary node ends one phase and starts the next)."""
     ph = np.asarray(sol["phase"])
     x, y = np.asarray(sol["x"]), np.asarray(sol["y"])
-    return (clock_of(cfg, ph, x[0:-1:2], y[0:-1:2]), clock_of(cfg, ph, x[1::2], y[1::2]),
-            clock_of(cfg, ph, x[2::2], y[2::2]))
+    return (
+        clock_of(cfg, ph, x[0:-1:2], y[0:-1:2]),
+        clock_of(cfg, ph, x[1::2], y[1::2]),
+        clock_of(cfg, ph, x[2::2], y[2::2]),
+    )
 
 
 def _g(ax, ay, vx, vy, mr, th, pi, cfg: TransferConfig, cos=np.cos, sin=np.sin):
@@ -230,13 +232,19 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     """Add variables, collocation constraints, boundary conditions and the objective to ``b``."""
     n = mesh.n_segments
     b.cfg, b.mesh = cfg, mesh
-    b.K = pyo.RangeSet(0, n)          # nodes
-    b.J = pyo.RangeSet(0, n - 1)      # segments (midpoints)
+    b.K = pyo.RangeSet(0, n)  # nodes
+    b.J = pyo.RangeSet(0, n - 1)  # segments (midpoints)
     b.PH = pyo.RangeSet(0, len(PHASES) - 1)
     big = 10.0
     # states at nodes (suffix n) and midpoints (suffix c); DU, DU/TU, -, TU
-    bounds = {"x": (-big, big), "y": (-big, big), "vx": (-big, big), "vy": (-big, big),
-              "mr": (0.3, 1.0), "t": (0.0, cfg.tf_days[1] * DAY / P.TU)}
+    bounds = {
+        "x": (-big, big),
+        "y": (-big, big),
+        "vx": (-big, big),
+        "vy": (-big, big),
+        "mr": (0.3, 1.0),
+        "t": (0.0, cfg.tf_days[1] * DAY / P.TU),
+    }
     for s in STATES:
         setattr(b, s, pyo.Var(b.K, bounds=bounds[s], initialize=0.5))
         setattr(b, s + "_c", pyo.Var(b.J, bounds=bounds[s], initialize=0.5))
@@ -250,7 +258,7 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     counts = mesh.counts
     own = mesh.node_phase()
     bnd = mesh.boundaries
-    b.B = pyo.Set(initialize=bnd, ordered=True)           # phase boundary nodes
+    b.B = pyo.Set(initialize=bnd, ordered=True)  # phase boundary nodes
     # The gravity gradient and the clock rate at every point are variables defined by
     # equalities, so each is written (and differentiated) once, not in every constraint
     # that uses it: this cuts IPOPT's function-evaluation time several-fold.
@@ -263,6 +271,7 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
         def grav(_, i, k, x=x, y=y, t=t, ax=ax, ay=ay):
             g = P.accel_gravity(x[i], y[i], t[i], b.phi0, sqrt=pyo.sqrt, cos=pyo.cos, sin=pyo.sin)
             return (ax, ay)[k][i] == g[k]
+
         b.add_component("grav" + suffix, pyo.Constraint(idx, range(2), rule=grav))
 
     def clock(p, x, y):
@@ -280,8 +289,13 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
         return _g(b.ax[i], b.ay[i], b.vx[i], b.vy[i], b.mr[i], b.th[i], b.pi[i], cfg, pyo.cos, pyo.sin)
 
     b.g = pyo.Expression(b.K, range(6), initialize=lambda _, i, k: g_node(i)[k], doc="d/dt at the nodes")
-    b.g_c = pyo.Expression(b.J, range(6), initialize=lambda _, j, k: _g(
-        b.ax_c[j], b.ay_c[j], b.vx_c[j], b.vy_c[j], b.mr_c[j], b.th_c[j], b.pi_c[j], cfg, pyo.cos, pyo.sin)[k])
+    b.g_c = pyo.Expression(
+        b.J,
+        range(6),
+        initialize=lambda _, j, k: _g(
+            b.ax_c[j], b.ay_c[j], b.vx_c[j], b.vy_c[j], b.mr_c[j], b.th_c[j], b.pi_c[j], cfg, pyo.cos, pyo.sin
+        )[k],
+    )
 
     def node(i):
         return (b.x[i], b.y[i], b.vx[i], b.vy[i], b.mr[i], b.t[i])
@@ -296,17 +310,29 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
 
     width = mesh.sigma_width()
     # Hermite-Simpson on segment j, of width width[j] in its phase's sigma
-    b.interp = pyo.Constraint(b.J, range(6), rule=lambda _, j, k: mid(j)[k] == 0.5 * (node(j)[k] + node(j + 1)[k])
-                              + width[j] / 8 * (b.w[j] * b.g[j, k] - f_end(j, k)))
-    b.simpson = pyo.Constraint(b.J, range(6), rule=lambda _, j, k: node(j + 1)[k] - node(j)[k]
-                               == width[j] / 6 * (b.w[j] * b.g[j, k] + 4 * b.w_c[j] * b.g_c[j, k] + f_end(j, k)))
+    b.interp = pyo.Constraint(
+        b.J,
+        range(6),
+        rule=lambda _, j, k: (
+            mid(j)[k] == 0.5 * (node(j)[k] + node(j + 1)[k]) + width[j] / 8 * (b.w[j] * b.g[j, k] - f_end(j, k))
+        ),
+    )
+    b.simpson = pyo.Constraint(
+        b.J,
+        range(6),
+        rule=lambda _, j, k: (
+            node(j + 1)[k] - node(j)[k]
+            == width[j] / 6 * (b.w[j] * b.g[j, k] + 4 * b.w_c[j] * b.g_c[j, k] + f_end(j, k))
+        ),
+    )
 
     # phase boundaries: departure ends on the r_departure sphere about the Earth, capture
     # starts on the r_capture sphere about the Moon
     i_dep, i_cap = bnd
     b.departure_end = pyo.Constraint(expr=(b.x[i_dep] + P.MU) ** 2 + b.y[i_dep] ** 2 == (cfg.r_departure_m / P.DU) ** 2)
-    b.capture_start = pyo.Constraint(expr=(b.x[i_cap] - 1 + P.MU) ** 2 + b.y[i_cap] ** 2
-                                     == (cfg.r_capture_m / P.DU) ** 2)
+    b.capture_start = pyo.Constraint(
+        expr=(b.x[i_cap] - 1 + P.MU) ** 2 + b.y[i_cap] ** 2 == (cfg.r_capture_m / P.DU) ** 2
+    )
 
     # departure: Eqs. (5)-(7) of seed 002
     r_geo = cfg.r_geo_m / P.DU
@@ -354,8 +380,10 @@ def initialize(b: pyo.Block, guess: dict) -> None:
     """Load a guess laid on the block's mesh (the layout of the module docstring)."""
     mesh: Mesh = b.mesh
     n = mesh.n_segments
-    if not (np.array_equal(np.asarray(guess["phase"]), mesh.phase)
-            and np.allclose(np.asarray(guess["ell"]), mesh.ell, rtol=1e-12, atol=0)):
+    if not (
+        np.array_equal(np.asarray(guess["phase"]), mesh.phase)
+        and np.allclose(np.asarray(guess["ell"]), mesh.ell, rtol=1e-12, atol=0)
+    ):
         raise ValueError("the guess is laid on another mesh")
     S = np.asarray(guess["S"], float)
     for p in b.PH:
@@ -382,6 +410,7 @@ def initialize(b: pyo.Block, guess: dict) -> None:
 
     def w(p, x, y):
         return float(S[p] / counts[p] * b.cfg.clock(p, x.value, y.value))
+
     for i in b.K:
         b.w[i].set_value(w(own[i], b.x[i], b.y[i]))
     for j in b.J:

@@ -15,7 +15,8 @@
   (the Coriolis term does no work), so over a window ``|Delta C + 2 int v . a_sun dt|
   = 2 |int v . a_T dt| <= 2 v_max int |a_T| dt``: the thrust delta-V of the window is at least
   ``|Delta C - W_sun| / (2 v_max)`` with ``W_sun = -2 int v . a_sun dt``. Summed over
-  windows of the phases (a finer partition, a tighter bound). A transfer whose thrust delta-V is below it is not a trajectory of the dynamics.
+  windows of the phases (a finer partition, a tighter bound). A transfer whose thrust
+  delta-V is below it is not a trajectory of the dynamics.
 """
 
 from __future__ import annotations
@@ -54,16 +55,19 @@ class Tolerance:
         correction budget is spread evenly: ``share`` of it over the segments there are."""
         n = jumps["velocity_ms"].size
         v_tol = min(self.velocity_ms, share * self.correction_dv_ms / n)
-        return np.maximum.reduce([jumps["position_km"] / self.position_km, jumps["velocity_ms"] / v_tol,
-                                  jumps["mass_rel"] / self.mass_rel])
+        return np.maximum.reduce(
+            [jumps["position_km"] / self.position_km, jumps["velocity_ms"] / v_tol, jumps["mass_rel"] / self.mass_rel]
+        )
 
     def failures(self, v: dict) -> list[str]:
         """What a verification (:func:`verify`) breaks of the rule, as sentences; empty if none."""
         out = []
-        for key, lim, what in (("max_position_jump_km", self.position_km, "km position jump"),
-                               ("max_velocity_jump_ms", self.velocity_ms, "m/s velocity jump"),
-                               ("max_mass_jump_rel", self.mass_rel, "m0 mass jump"),
-                               ("correction_dv_ms", self.correction_dv_ms, "m/s correction delta-V")):
+        for key, lim, what in (
+            ("max_position_jump_km", self.position_km, "km position jump"),
+            ("max_velocity_jump_ms", self.velocity_ms, "m/s velocity jump"),
+            ("max_mass_jump_rel", self.mass_rel, "m0 mass jump"),
+            ("correction_dv_ms", self.correction_dv_ms, "m/s correction delta-V"),
+        ):
             if not v[key] <= lim:
                 out.append(f"{what} {v[key]:.3g} exceeds {lim:g}")
         change = v.get("mf_m0_change_last_refinement")
@@ -72,8 +76,10 @@ class Tolerance:
         elif not abs(change) <= self.mf_change:
             out.append(f"m_f/m_0 changed by {change:.2g} in the last refinement (at most {self.mf_change:g})")
         if v["thrust_dv_ms"] < v["thrust_dv_bound_ms"]:
-            out.append(f"thrust delta-V {v['thrust_dv_ms']:.1f} m/s is below the Jacobi bound "
-                       f"{v['thrust_dv_bound_ms']:.1f} m/s")
+            out.append(
+                f"thrust delta-V {v['thrust_dv_ms']:.1f} m/s is below the Jacobi bound "
+                f"{v['thrust_dv_bound_ms']:.1f} m/s"
+            )
         return out
 
 
@@ -99,8 +105,11 @@ def _clip_breaks(pi_seg: np.ndarray) -> list[float]:
     c2, c1, c0 = 2 * a0 - 4 * a1 + 2 * a2, -3 * a0 + 4 * a1 - a2, a0
     out = []
     for level in (0.0, 1.0):
-        roots = np.roots([c2, c1, c0 - level]) if abs(c2) > 1e-14 else (
-            np.array([(level - c0) / c1]) if abs(c1) > 1e-14 else np.array([]))
+        roots = (
+            np.roots([c2, c1, c0 - level])
+            if abs(c2) > 1e-14
+            else (np.array([(level - c0) / c1]) if abs(c1) > 1e-14 else np.array([]))
+        )
         out += [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-12 and 1e-9 < r.real < 1 - 1e-9]
     return sorted(out)
 
@@ -111,7 +120,7 @@ def propagate_segment(sol: dict, cfg: lt.TransferConfig, j: int, z0=None, rtol: 
     ds = float(lt.segment_ds(sol)[j])
     p = int(sol["phase"][j])
     phi0 = float(sol["phi0"])
-    pi_pts = np.asarray(sol["pi"])[2 * j:2 * j + 3]
+    pi_pts = np.asarray(sol["pi"])[2 * j : 2 * j + 3]
 
     def f(s, z):
         pi, th = lt.segment_controls(sol["pi"], sol["th"], j, s / ds)
@@ -126,12 +135,14 @@ def propagate_segment(sol: dict, cfg: lt.TransferConfig, j: int, z0=None, rtol: 
 
 def _jumps(ends: np.ndarray, sol: dict, cfg: lt.TransferConfig) -> dict:
     d = ends - _ends(sol, cfg)
-    return {"position_km": np.hypot(d[1], d[2]) * P.DU / 1e3,
-            # a synodic velocity difference at (nearly) one point: the inertial one to
-            # within omega x (position jump), under 0.3 mm/s per 100 m
-            "velocity_ms": np.hypot(d[3], d[4]) * P.VU,
-            "mass_rel": np.abs(d[5]) / cfg.m0_kg,
-            "time_s": np.abs(d[0]) * P.TU}
+    return {
+        "position_km": np.hypot(d[1], d[2]) * P.DU / 1e3,
+        # a synodic velocity difference at (nearly) one point: the inertial one to
+        # within omega x (position jump), under 0.3 mm/s per 100 m
+        "velocity_ms": np.hypot(d[3], d[4]) * P.VU,
+        "mass_rel": np.abs(d[5]) / cfg.m0_kg,
+        "time_s": np.abs(d[0]) * P.TU,
+    }
 
 
 def segment_jumps(sol: dict, cfg: lt.TransferConfig, rtol: float = 1e-12) -> dict:
@@ -178,7 +189,7 @@ def thrust_dv_bound(sol: dict, cfg: lt.TransferConfig, windows: int = 16) -> dic
     bound is the sum over all windows, given per phase."""
     x, y, vx, vy, t = (np.asarray(sol[k]) for k in ("x", "y", "vx", "vy", "t"))
     sx, sy = P.accel_sun(x, y, t, float(sol["phi0"]))
-    power = vx * sx + vy * sy                                   # v . a_sun, DU^2/TU^3
+    power = vx * sx + vy * sy  # v . a_sun, DU^2/TU^3
     C = P.jacobi(x, y, vx, vy)
     speed = np.hypot(vx, vy)
     ph = np.asarray(sol["phase"])
@@ -195,13 +206,19 @@ def thrust_dv_bound(sol: dict, cfg: lt.TransferConfig, windows: int = 16) -> dic
             a, b = 2 * idx[0], 2 * idx[-1] + 2
             dC = float(C[b] - C[a])
             w_sun = float(-2 * seg_int[idx].sum())
-            vmax = float(speed[a:b + 1].max())
+            vmax = float(speed[a : b + 1].max())
             parts.append((dC, w_sun, vmax, abs(dC - w_sun) / (2 * vmax) * P.VU))
         dv = sum(q[3] for q in parts)
         total += dv
-        phases.append({"phase": lt.PHASES[p], "delta_C": sum(q[0] for q in parts),
-                       "sun_work": sum(q[1] for q in parts), "v_max_ms": max(q[2] for q in parts) * P.VU,
-                       "bound_ms": dv})
+        phases.append(
+            {
+                "phase": lt.PHASES[p],
+                "delta_C": sum(q[0] for q in parts),
+                "sun_work": sum(q[1] for q in parts),
+                "v_max_ms": max(q[2] for q in parts) * P.VU,
+                "bound_ms": dv,
+            }
+        )
     return {"bound_ms": total, "phases": phases, "windows_per_phase": windows}
 
 
@@ -209,9 +226,13 @@ def verify(sol: dict, cfg: lt.TransferConfig, rtol: float = 1e-12) -> dict:
     """The figures of the issue's verification rule, with the per-segment jumps."""
     j = segment_jumps(sol, cfg, rtol)
     bound = thrust_dv_bound(sol, cfg)
-    return {"max_position_jump_km": float(j["position_km"].max()),
-            "max_velocity_jump_ms": float(j["velocity_ms"].max()),
-            "max_mass_jump_rel": float(j["mass_rel"].max()),
-            "correction_dv_ms": float(j["velocity_ms"].sum()),
-            "thrust_dv_ms": thrust_dv(sol, cfg), "thrust_dv_bound_ms": bound["bound_ms"],
-            "bound_phases": bound["phases"], "jumps": j}
+    return {
+        "max_position_jump_km": float(j["position_km"].max()),
+        "max_velocity_jump_ms": float(j["velocity_ms"].max()),
+        "max_mass_jump_rel": float(j["mass_rel"].max()),
+        "correction_dv_ms": float(j["velocity_ms"].sum()),
+        "thrust_dv_ms": thrust_dv(sol, cfg),
+        "thrust_dv_bound_ms": bound["bound_ms"],
+        "bound_phases": bound["phases"],
+        "jumps": j,
+    }

@@ -23,7 +23,8 @@ Expressions for objectives: ``T_escape`` (s; last burn time plus the coast to ap
 ``m_prop`` (kg), ``burn_time`` (s). Where only Eq. 8 binds, power and duration enter
 through their product alone, so the split is not unique; objectives add
 ``BURN_TIE_BREAK * burn_time`` to prefer the shortest burns, which the idealization of
-short burns centred at perigee assumes (it changes the time by under 0.01 %). :func:`initialize` loads a forward simulation
+short burns centred at perigee assumes (it changes the time by under 0.01 %).
+:func:`initialize` loads a forward simulation
 (:func:`formulations.core.perigee.simulate_greedy`).
 """
 
@@ -64,9 +65,23 @@ BURN_TIE_BREAK = 1e-3
 """Weight of the total burn time added to objectives to pick the shortest burns, -."""
 
 # Nominal magnitudes: the scaling factor of each quantity is 1 / nominal.
-_NOMINAL = {"p": 100.0, "tau": 1e3, "m": 1.0, "v": 1e4, "r_a": 1e7, "P": 1e4, "n_units": 10.0,
-            "mass": 1.0, "rocket": 1e4, "apogee": 1e7, "period": 1e4, "balance": 1e5, "pulse": 1e5,
-            "target": 1e7, "T_escape": 1e7}
+_NOMINAL = {
+    "p": 100.0,
+    "tau": 1e3,
+    "m": 1.0,
+    "v": 1e4,
+    "r_a": 1e7,
+    "P": 1e4,
+    "n_units": 10.0,
+    "mass": 1.0,
+    "rocket": 1e4,
+    "apogee": 1e7,
+    "period": 1e4,
+    "balance": 1e5,
+    "pulse": 1e5,
+    "target": 1e7,
+    "T_escape": 1e7,
+}
 
 
 def build(b: pyo.Block, cfg: PerigeeBlockConfig) -> None:
@@ -86,30 +101,48 @@ def build(b: pyo.Block, cfg: PerigeeBlockConfig) -> None:
     b.p_s = pyo.Param(initialize=pr.p_solar, units=u.W, doc="solar power in sun, W")
     b.p_n = pyo.Param(initialize=pr.p_bus, units=u.W, doc="bus power, W")
     b.r_target = pyo.Param(initialize=pr.r_target, units=u.m, doc="apogee to reach, m")
-    b.t_e = pyo.Param(b.K, initialize=dict(zip(range(1, N + 1), cfg.t_e)), mutable=True, units=u.s,
-                      doc="eclipse time of the coast after burn k, s")
-    b.bus_cap = pyo.Param(b.K, initialize=dict(zip(range(1, N + 1), pr.storage.bus_capacity(cycles))),
-                          mutable=True, units=u.J, doc="bus battery energy after k cycles, J (Eq. 11)")
-    b.unit_cap = pyo.Param(b.K, initialize=dict(zip(range(1, N + 1), pr.storage.unit_capacity(cycles))),
-                           mutable=True, units=u.J, doc="energy of one extra unit after k cycles, J (Eq. 11)")
+    b.t_e = pyo.Param(
+        b.K,
+        initialize=dict(zip(range(1, N + 1), cfg.t_e)),
+        mutable=True,
+        units=u.s,
+        doc="eclipse time of the coast after burn k, s",
+    )
+    b.bus_cap = pyo.Param(
+        b.K,
+        initialize=dict(zip(range(1, N + 1), pr.storage.bus_capacity(cycles))),
+        mutable=True,
+        units=u.J,
+        doc="bus battery energy after k cycles, J (Eq. 11)",
+    )
+    b.unit_cap = pyo.Param(
+        b.K,
+        initialize=dict(zip(range(1, N + 1), pr.storage.unit_capacity(cycles))),
+        mutable=True,
+        units=u.J,
+        doc="energy of one extra unit after k cycles, J (Eq. 11)",
+    )
 
     # ---------------------------------------------------------------- decisions
     v0 = float(circular_velocity(pr.r_p, mu))
     v_esc = float(np.sqrt(2 * mu / pr.r_p))
-    b.p = pyo.Var(b.K, bounds=(pr.p_min, pr.p_max), initialize=pr.p_max, units=u.W,
-                  doc="thrust power of burn k, W")
-    b.tau = pyo.Var(b.K, bounds=(0.0, pr.tau_max), initialize=60.0, units=u.s,
-                    doc="duration of burn k, s")
-    b.n_units = pyo.Var(bounds=(0.0, cfg.n_units_max), initialize=pr.storage.n_units,
-                        doc="extra storage units (fixed unless a sizing study frees it)")
+    b.p = pyo.Var(b.K, bounds=(pr.p_min, pr.p_max), initialize=pr.p_max, units=u.W, doc="thrust power of burn k, W")
+    b.tau = pyo.Var(b.K, bounds=(0.0, pr.tau_max), initialize=60.0, units=u.s, doc="duration of burn k, s")
+    b.n_units = pyo.Var(
+        bounds=(0.0, cfg.n_units_max),
+        initialize=pr.storage.n_units,
+        doc="extra storage units (fixed unless a sizing study frees it)",
+    )
     b.n_units.fix(pr.storage.n_units)
 
     # ---------------------------------------------------------------- states
     b.m = pyo.Var(b.K0, bounds=(1e-3, pr.m0), initialize=pr.m0, units=u.kg, doc="mass after burn k, kg")
-    b.v = pyo.Var(b.K0, bounds=(v0 * (1 - 1e-9), v_esc), initialize=v0, units=u.m / u.s,
-                  doc="perigee speed after burn k, m/s")
-    b.r_a = pyo.Var(b.K, bounds=(pr.r_p * (1 - 1e-9), None), initialize=pr.r_p, units=u.m,
-                    doc="apogee radius after burn k, m")
+    b.v = pyo.Var(
+        b.K0, bounds=(v0 * (1 - 1e-9), v_esc), initialize=v0, units=u.m / u.s, doc="perigee speed after burn k, m/s"
+    )
+    b.r_a = pyo.Var(
+        b.K, bounds=(pr.r_p * (1 - 1e-9), None), initialize=pr.r_p, units=u.m, doc="apogee radius after burn k, m"
+    )
     b.P = pyo.Var(b.K, bounds=(0.0, None), initialize=5.7e3, units=u.s, doc="period after burn k, s")
     b.m[0].fix(pr.m0)
     b.v[0].fix(v0)
@@ -192,11 +225,17 @@ def solution(b: pyo.Block) -> dict[str, np.ndarray]:
     t = np.concatenate([[0.0], np.cumsum(P[:-1])])
     t_e = np.array([pyo.value(b.t_e[k]) for k in K])
     return {
-        "t": t, "p": np.array([pyo.value(b.p[k]) for k in K]),
+        "t": t,
+        "p": np.array([pyo.value(b.p[k]) for k in K]),
         "tau": np.array([pyo.value(b.tau[k]) for k in K]),
-        "m": np.array([pyo.value(b.m[k]) for k in K]), "v_p": np.array([pyo.value(b.v[k]) for k in K]),
-        "r_a": np.array([pyo.value(b.r_a[k]) for k in K]), "P": P, "t_e": t_e, "t_s": P - t_e,
-        "e_b": np.array([pyo.value(b.e_b[k]) for k in K]), "T": float(pyo.value(b.T_escape)),
+        "m": np.array([pyo.value(b.m[k]) for k in K]),
+        "v_p": np.array([pyo.value(b.v[k]) for k in K]),
+        "r_a": np.array([pyo.value(b.r_a[k]) for k in K]),
+        "P": P,
+        "t_e": t_e,
+        "t_s": P - t_e,
+        "e_b": np.array([pyo.value(b.e_b[k]) for k in K]),
+        "T": float(pyo.value(b.T_escape)),
     }
 
 
@@ -225,8 +264,9 @@ def set_horizon(b: pyo.Block, n: int) -> None:
             b.del_component(name)
     b.target = pyo.Constraint(expr=b.r_a[n] >= b.r_target, doc="apogee reaches the target")
     b.scaling_factor[b.target] = 1.0 / _NOMINAL["target"]
-    b.T_escape = pyo.Expression(expr=sum(b.P[k] for k in range(1, n)) + b.P[n] / 2,
-                                doc="time from burn 1 to apogee after burn n, s (Eq. 13)")
+    b.T_escape = pyo.Expression(
+        expr=sum(b.P[k] for k in range(1, n)) + b.P[n] / 2, doc="time from burn 1 to apogee after burn n, s (Eq. 13)"
+    )
     b.horizon = n
 
 
@@ -241,7 +281,11 @@ def dose_expression(b: pyo.Block, surrogate, n: int | None = None):
 
     def orbit(k):
         x = pyo.log(b.r_a[k] / b.r_p)
-        return pyo.exp(sum(c * pyo.exp(-0.5 * ((x - xj) / surrogate.width) ** 2)
-                           for c, xj in zip(surrogate.coef, surrogate.centers)))
+        return pyo.exp(
+            sum(
+                c * pyo.exp(-0.5 * ((x - xj) / surrogate.width) ** 2)
+                for c, xj in zip(surrogate.coef, surrogate.centers)
+            )
+        )
 
     return sum(orbit(k) for k in range(1, n + 1))

@@ -55,11 +55,12 @@ from formulations.core.energy import degradation_factor
 
 YEAR = 365.25 * 86400.0
 
+
 @dataclass(frozen=True)
 class FormFactorOption:
     name: str
-    volume_U: float      # usable volume, U
-    mass_kg: float       # mass limit, kg
+    volume_U: float  # usable volume, U
+    mass_kg: float  # mass limit, kg
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,7 @@ class StorageOption:
     unit_volume_U: float
     unit_energy_J: float
     max_dod: float
-    fade: tuple[float, float, float] | None   # Eq. 11 (A, B, C) or None
+    fade: tuple[float, float, float] | None  # Eq. 11 (A, B, C) or None
 
 
 @dataclass(frozen=True)
@@ -148,8 +149,10 @@ class SizingConfig:
         """Eq. 11's B shared by every fading store, per cycle (None: nothing fades)."""
         rates = {abc[1] for abc in [self.bus_fade] + [s.fade for s in self.storages] if abc is not None}
         if len(rates) > 1:
-            raise ValueError(f"fading stores with different Eq. 11 rates B {sorted(rates)}: the sizing "
-                             "block needs one fade state (see the module docstring)")
+            raise ValueError(
+                f"fading stores with different Eq. 11 rates B {sorted(rates)}: the sizing "
+                "block needs one fade state (see the module docstring)"
+            )
         return rates.pop() if rates else None
 
 
@@ -218,18 +221,34 @@ def combinations(cfg: SizingConfig) -> list[Combination]:
             e0 = sum(e * abc[2] / (abc[0] + abc[2]) if abc is not None else e for e, abc in stores)
             b = e0 - cfg.p_bus * cfg.t_e0_s
             t_convex = math.inf
-            if a > 0 and b > 0 and cfg.t_e0_s > 0:     # no eclipse, no Eq. 10 constraint
+            if a > 0 and b > 0 and cfg.t_e0_s > 0:  # no eclipse, no Eq. 10 constraint
                 t_convex = cfg.period0_s / B * math.log(a / b) if b < a else 0.0
             for k in cfg.propellants:
                 m_dry = k.base_mass_kg + j * s.unit_mass_kg
                 m_p = k.per_dry_kg(cfg.dv) * m_dry
-                energy = m_p / k.delta_kg_per_J        # p T, J
+                energy = m_p / k.delta_kg_per_J  # p T, J
                 vol_p = j * s.unit_volume_U + m_p * k.volume_U_per_kg
-                out.append(Combination(
-                    s.name, j, k.name, k.thruster, m_dry, m_p, k.base_volume_U + vol_p, vol_p, j * s.unit_volume_U,
-                    a, e0, b, energy * cfg.t_e0_s, k.delta_kg_per_J, t_lo=energy / cfg.p_cap(k),
-                    t_hi=min(cfg.t_max_s, energy / k.p_min if k.p_min > 0 else math.inf, t_convex),
-                    t_convex=t_convex))
+                out.append(
+                    Combination(
+                        s.name,
+                        j,
+                        k.name,
+                        k.thruster,
+                        m_dry,
+                        m_p,
+                        k.base_volume_U + vol_p,
+                        vol_p,
+                        j * s.unit_volume_U,
+                        a,
+                        e0,
+                        b,
+                        energy * cfg.t_e0_s,
+                        k.delta_kg_per_J,
+                        t_lo=energy / cfg.p_cap(k),
+                        t_hi=min(cfg.t_max_s, energy / k.p_min if k.p_min > 0 else math.inf, t_convex),
+                        t_convex=t_convex,
+                    )
+                )
     return out
 
 
@@ -271,27 +290,32 @@ def build(b: pyo.Block, cfg: SizingConfig, elastic: bool = False) -> None:
     b.n = pyo.Var(b.S, domain=pyo.NonNegativeIntegers, bounds=(0, cfg.n_max), doc="storage units, -")
     for i, c in enumerate(combos):
         if not c.possible:
-            b.z[i].fix(0)   # no escape time meets the power bounds in the domain
+            b.z[i].fix(0)  # no escape time meets the power bounds in the domain
     b.one = pyo.Constraint(expr=sum(b.z[i] for i in b.C) == 1)
     b.one_F = pyo.Constraint(expr=sum(b.yF[f] for f in F) == 1)
-    b.n_def = pyo.Constraint(b.S, rule=lambda _, s: b.n[s] == sum(c.n * b.z[i] for i, c in enumerate(combos)
-                                                                   if c.storage == s))
-    b.yS_def = pyo.Constraint(b.S, rule=lambda _, s: b.yS[s] == sum(b.z[i] for i, c in enumerate(combos)
-                                                                     if c.storage == s))
-    b.yK_def = pyo.Constraint(b.K, rule=lambda _, k: b.yK[k] == sum(b.z[i] for i, c in enumerate(combos)
-                                                                     if c.option == k))
-    b.yT_def = pyo.Constraint(b.TH, rule=lambda _, t: b.yT[t] == sum(b.z[i] for i, c in enumerate(combos)
-                                                                      if c.thruster == t))
+    b.n_def = pyo.Constraint(
+        b.S, rule=lambda _, s: b.n[s] == sum(c.n * b.z[i] for i, c in enumerate(combos) if c.storage == s)
+    )
+    b.yS_def = pyo.Constraint(
+        b.S, rule=lambda _, s: b.yS[s] == sum(b.z[i] for i, c in enumerate(combos) if c.storage == s)
+    )
+    b.yK_def = pyo.Constraint(
+        b.K, rule=lambda _, k: b.yK[k] == sum(b.z[i] for i, c in enumerate(combos) if c.option == k)
+    )
+    b.yT_def = pyo.Constraint(
+        b.TH, rule=lambda _, t: b.yT[t] == sum(b.z[i] for i, c in enumerate(combos) if c.thruster == t)
+    )
 
     def w_bounds(_, i):
         c = combos[i]
         return (math.exp(-B * c.t_hi / cfg.period0_s), 1.0) if c.possible else (None, 1.0)
+
     b.w = pyo.Var(b.CF, bounds=w_bounds, initialize=1.0, doc="fade state exp(-B T / P0), -")
     b.T = pyo.Var(b.C, bounds=(0, cfg.t_max_s / YEAR), initialize=0.0, doc="escape time, yr (0 unless chosen)")
     for i in b.CF:
         if not combos[i].possible:
             b.w[i].fix(1.0)
-    tau = cfg.period0_s / B / YEAR if B else None     # years per unit of -ln w
+    tau = cfg.period0_s / B / YEAR if B else None  # years per unit of -ln w
     if elastic:
         b.s_mass = pyo.Var(bounds=(0, None), initialize=0.0, doc="mass relaxation, kg")
         b.s_volume = pyo.Var(bounds=(0, None), initialize=0.0, doc="volume relaxation, U")
@@ -302,14 +326,16 @@ def build(b: pyo.Block, cfg: SizingConfig, elastic: bool = False) -> None:
 
     # fading: w = 1 when not chosen; the power cap is w <= exp(-B t_lo / P0) when chosen
     b.w_off = pyo.Constraint(b.CF, rule=lambda _, i: b.w[i] >= 1 - b.z[i])
-    b.w_cap = pyo.Constraint(b.CF, rule=lambda _, i: b.w[i] <= 1 - b.z[i] * (
-        1 - math.exp(-B * combos[i].t_lo / cfg.period0_s)))
+    b.w_cap = pyo.Constraint(
+        b.CF, rule=lambda _, i: b.w[i] <= 1 - b.z[i] * (1 - math.exp(-B * combos[i].t_lo / cfg.period0_s))
+    )
     b.T_of_w = pyo.Constraint(b.CF, rule=lambda _, i: b.T[i] >= -tau * pyo.log(b.w[i]))
 
     def eclipse_fading(_, i):
         # Eq. 10 times T, divided by m_p t_e0 / delta: z <= (P0/B) psi(w) / k (O(1))
         c = combos[i]
         return b.z[i] - s_e <= -tau * YEAR / c.k_eclipse * pyo.log(b.w[i]) * (c.a * b.w[i] + c.b)
+
     # without an eclipse on the first orbit Eq. 10 asks nothing (k_eclipse = 0)
     b.CE = pyo.Set(initialize=[i for i in fading if combos[i].k_eclipse > 0], within=b.CF)
     b.eclipse = pyo.Constraint(b.CE, rule=eclipse_fading)
@@ -321,6 +347,7 @@ def build(b: pyo.Block, cfg: SizingConfig, elastic: bool = False) -> None:
     def tangents(i):
         c = combos[i]
         return [math.exp(-B * t / cfg.period0_s) for t in np.linspace(c.t_lo, c.t_hi, cfg.tangents)]
+
     cut_points = [(i, w0) for i in b.CF if combos[i].possible for w0 in tangents(i)] if cfg.tangents else []
     b.CUTS_E = pyo.Set(initialize=[q for q, (i, _) in enumerate(cut_points) if combos[i].k_eclipse > 0])
     b.CUTS = pyo.Set(initialize=range(len(cut_points)))
@@ -331,19 +358,27 @@ def build(b: pyo.Block, cfg: SizingConfig, elastic: bool = False) -> None:
         g0 = -math.log(w0) * (c.a * w0 + c.b)
         dg = -(c.a * w0 + c.b) / w0 - c.a * math.log(w0)
         return b.z[i] - s_e <= tau * YEAR / c.k_eclipse * (g0 + dg * (b.w[i] - w0))
+
     b.eclipse_cuts = pyo.Constraint(b.CUTS_E, rule=eclipse_cut)
-    b.time_cuts = pyo.Constraint(b.CUTS, rule=lambda _, q: b.T[cut_points[q][0]] >= -tau * (
-        math.log(cut_points[q][1]) + (b.w[cut_points[q][0]] - cut_points[q][1]) / cut_points[q][1]))
+    b.time_cuts = pyo.Constraint(
+        b.CUTS,
+        rule=lambda _, q: (
+            b.T[cut_points[q][0]]
+            >= -tau * (math.log(cut_points[q][1]) + (b.w[cut_points[q][0]] - cut_points[q][1]) / cut_points[q][1])
+        ),
+    )
 
     # no fade: everything is linear in T
     b.T_lo = pyo.Constraint(b.CL, rule=lambda _, i: b.T[i] >= combos[i].t_lo / YEAR * b.z[i])
     b.T_hi = pyo.Constraint(b.CL, rule=lambda _, i: b.T[i] <= combos[i].t_hi / YEAR * b.z[i])
     b.CLE = pyo.Set(initialize=[i for i in b.CL if combos[i].k_eclipse > 0], within=b.CL)
-    b.eclipse_linear = pyo.Constraint(b.CLE, rule=lambda _, i: combos[i].k_eclipse / YEAR * (b.z[i] - s_e)
-                                      <= combos[i].b * b.T[i])
+    b.eclipse_linear = pyo.Constraint(
+        b.CLE, rule=lambda _, i: combos[i].k_eclipse / YEAR * (b.z[i] - s_e) <= combos[i].b * b.T[i]
+    )
 
     def pick(attr):
         return sum(getattr(c, attr) * b.z[i] for i, c in enumerate(combos))
+
     b.time = pyo.Expression(expr=sum(b.T[i] for i in b.C), doc="escape time, yr")
     b.m_p = pyo.Expression(expr=pick("m_p"), doc="propellant, kg")
     b.mass = pyo.Expression(expr=pick("mass"), doc="wet mass, kg")
@@ -365,9 +400,13 @@ def objective_expression(b, kind: str, pick):
     """The scenario's objective on the block (units: yr, kg, units, U)."""
     if kind not in OBJECTIVES + ("min_storage_volume",):
         raise ValueError(f"objective {kind!r} is not one of the sizing objectives {OBJECTIVES}")
-    return {"min_time": lambda: b.time, "min_propellant": lambda: b.m_p, "min_cells": lambda: pick("n"),
-            "min_volume": lambda: pick("propulsion_volume"),
-            "min_storage_volume": lambda: pick("storage_volume")}[kind]()
+    return {
+        "min_time": lambda: b.time,
+        "min_propellant": lambda: b.m_p,
+        "min_cells": lambda: pick("n"),
+        "min_volume": lambda: pick("propulsion_volume"),
+        "min_storage_volume": lambda: pick("storage_volume"),
+    }[kind]()
 
 
 def initialize(b: pyo.Block, cfg: SizingConfig) -> None:
@@ -418,13 +457,26 @@ def design_of(c: Combination, f: FormFactorOption, t: float, cfg: SizingConfig) 
     st = next(s for s in cfg.storages if s.name == c.storage)
     cycles = t / cfg.period0_s
     e_eol = cfg.bus_battery_J * fade(cycles, cfg.bus_fade) + c.n * st.unit_energy_J * st.max_dod * fade(cycles, st.fade)
-    d = {"form_factor": f.name, "storage": c.storage, "n_storage_units": c.n, "propellant": c.propellant,
-         "thruster": c.thruster,
-         "power_W": p, "propellant_kg": c.m_p, "escape_days": t / 86400, "cycles": cycles,
-         "mass_kg": c.mass, "mass_limit_kg": f.mass_kg, "volume_U": c.volume, "volume_limit_U": f.volume_U,
-         "propulsion_volume_U": c.propulsion_volume, "dry_mass_kg": c.m_dry,
-         "storage_eol_J": e_eol, "eclipse_load_J": (p + cfg.p_bus) * cfg.t_e0_s,
-         "storage_volume_U": c.storage_volume}
+    d = {
+        "form_factor": f.name,
+        "storage": c.storage,
+        "n_storage_units": c.n,
+        "propellant": c.propellant,
+        "thruster": c.thruster,
+        "power_W": p,
+        "propellant_kg": c.m_p,
+        "escape_days": t / 86400,
+        "cycles": cycles,
+        "mass_kg": c.mass,
+        "mass_limit_kg": f.mass_kg,
+        "volume_U": c.volume,
+        "volume_limit_U": f.volume_U,
+        "propulsion_volume_U": c.propulsion_volume,
+        "dry_mass_kg": c.m_dry,
+        "storage_eol_J": e_eol,
+        "eclipse_load_J": (p + cfg.p_bus) * cfg.t_e0_s,
+        "storage_volume_U": c.storage_volume,
+    }
     d["objective"] = objective_value(cfg.objective, d)
     return d
 
@@ -433,21 +485,31 @@ def objective_value(objective: str, d: dict, dose_krad: float | None = None) -> 
     """The value ``objective`` ranks designs by, from a design document (:func:`design_of`'s
     keys): years, kg, units, U, or krad for ``min_dose`` (given separately: only a flown
     trajectory has a dose)."""
-    return {"min_time": lambda: d["escape_days"] * 86400 / YEAR, "min_propellant": lambda: d["propellant_kg"],
-            "min_cells": lambda: d["n_storage_units"], "min_volume": lambda: d["propulsion_volume_U"],
-            "min_storage_volume": lambda: d["storage_volume_U"], "min_dose": lambda: dose_krad}[objective]()
+    return {
+        "min_time": lambda: d["escape_days"] * 86400 / YEAR,
+        "min_propellant": lambda: d["propellant_kg"],
+        "min_cells": lambda: d["n_storage_units"],
+        "min_volume": lambda: d["propulsion_volume_U"],
+        "min_storage_volume": lambda: d["storage_volume_U"],
+        "min_dose": lambda: dose_krad,
+    }[objective]()
 
 
 def build_direct(b: pyo.Block, cfg: SizingConfig, fixed: dict, convex_domain: bool = True) -> None:
     """The plain NLP of one fixed combination ``{"form_factor", "storage", "propellant",
-    "n", "thruster"}`` (``thruster`` may be left out when the configuration has one): power ``p`` (W) and time ``T`` (s) with ``T p delta = m_p`` and the Eq. 11 fade
+    "n", "thruster"}`` (``thruster`` may be left out when the configuration has one): power
+    ``p`` (W) and time ``T`` (s) with ``T p delta = m_p`` and the Eq. 11 fade
     in ``T / P_0`` cycles. ``convex_domain`` bounds ``T`` by the combination's domain of
     :func:`build`; without it only by ``t_max_s``.
 
     An independent formulation of the same design problem, for enumeration and checks.
     """
-    c = next(c for c in combinations(cfg) if (c.storage, c.n, c.propellant) == (fixed["storage"], fixed["n"],
-             fixed["propellant"]) and c.thruster == fixed.get("thruster", c.thruster))
+    c = next(
+        c
+        for c in combinations(cfg)
+        if (c.storage, c.n, c.propellant) == (fixed["storage"], fixed["n"], fixed["propellant"])
+        and c.thruster == fixed.get("thruster", c.thruster)
+    )
     k = next(k for k in cfg.propellants if k.label == c.option)
     f = next(f for f in cfg.form_factors if f.name == fixed["form_factor"])
     st = next(s for s in cfg.storages if s.name == c.storage)
@@ -455,12 +517,13 @@ def build_direct(b: pyo.Block, cfg: SizingConfig, fixed: dict, convex_domain: bo
     b.combo, b.form_factor = c, f
     b.p = pyo.Var(bounds=(k.p_min, k.p_max), initialize=cfg.p_cap(k), doc="thrust power, W")
     b.T = pyo.Var(bounds=(0, t_hi / YEAR), initialize=min(c.t_lo, t_hi) / YEAR, doc="escape time, yr")
-    b.burn = pyo.Constraint(expr=b.T * YEAR * b.p * c.delta / c.m_p == 1)      # Eq. 4, normalized
+    b.burn = pyo.Constraint(expr=b.T * YEAR * b.p * c.delta / c.m_p == 1)  # Eq. 4, normalized
     b.eq8 = pyo.Constraint(expr=cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) >= (b.p + cfg.p_bus) * cfg.period0_s)
     cycles = b.T * YEAR / cfg.period0_s
-    e_eol = (cfg.bus_battery_J * fade(cycles, cfg.bus_fade, exp=pyo.exp)
-             + c.n * st.unit_energy_J * st.max_dod * fade(cycles, st.fade, exp=pyo.exp))
-    b.eclipse = pyo.Constraint(expr=e_eol / 1e3 >= (b.p + cfg.p_bus) * cfg.t_e0_s / 1e3)   # kJ
+    e_eol = cfg.bus_battery_J * fade(cycles, cfg.bus_fade, exp=pyo.exp) + c.n * st.unit_energy_J * st.max_dod * fade(
+        cycles, st.fade, exp=pyo.exp
+    )
+    b.eclipse = pyo.Constraint(expr=e_eol / 1e3 >= (b.p + cfg.p_bus) * cfg.t_e0_s / 1e3)  # kJ
     # min_time is the only objective that depends on the flight; for the others the
     # combination fixes the value and the NLP is a feasibility problem (solved fastest first)
     b.obj = pyo.Objective(expr=b.T)

@@ -66,8 +66,15 @@ class Record:
     kind: str = ""
 
     def to_json(self) -> dict:
-        return {"id": self.id, "paper": self.paper, "model": self.model, "unit": self.unit,
-                "rel_dev": self.rel_dev, "status": self.status, "note": self.note}
+        return {
+            "id": self.id,
+            "paper": self.paper,
+            "model": self.model,
+            "unit": self.unit,
+            "rel_dev": self.rel_dev,
+            "status": self.status,
+            "note": self.note,
+        }
 
 
 @dataclass(frozen=True)
@@ -207,12 +214,18 @@ def reconcile_one(b: Baseline, ctx: Context) -> Record:
     try:
         out = chk.fn(ctx)
     except NotEvaluated as exc:
-        return Record(b.id, b.value, None, b.unit, None, "not evaluated",
-                      f"not evaluated in this run: needs {exc.name} (run the full report, or add --scenario {exc.name})",
-                      chk.kind)
+        return Record(
+            b.id,
+            b.value,
+            None,
+            b.unit,
+            None,
+            "not evaluated",
+            f"not evaluated in this run: needs {exc.name} (run the full report, or add --scenario {exc.name})",
+            chk.kind,
+        )
     except Exception as exc:  # a failing check is reported, not fatal to the table
-        return Record(b.id, b.value, None, b.unit, None, "open",
-                      f"check failed: {type(exc).__name__}: {exc}", chk.kind)
+        return Record(b.id, b.value, None, b.unit, None, "open", f"check failed: {type(exc).__name__}: {exc}", chk.kind)
     paper = parse_paper(b.value)
     model = out.model
     if isinstance(model, float) and not math.isfinite(model):
@@ -230,8 +243,7 @@ def reconcile_one(b: Baseline, ctx: Context) -> Record:
         status = "open"
     if isinstance(model, float):
         model = float(f"{model:.6g}")
-    return Record(b.id, b.value, model, b.unit, None if dev is None else round(dev, 6), status,
-                  out.note, chk.kind)
+    return Record(b.id, b.value, model, b.unit, None if dev is None else round(dev, 6), status, out.note, chk.kind)
 
 
 def reconcile(catalog: Catalog, ctx: Context | None = None) -> list[Record]:

@@ -42,8 +42,15 @@ SOURCE_DIRS = ("formulations", "sizing")
 SOURCE_EXCLUDE = ("sizing/report/", "sizing/cli.py", "sizing/doctor.py", "sizing/cache.py")
 """Code that only presents results or runs the command (an edit there keeps the cache)."""
 
-TABLES = ("thrusters", "propellants", "thruster_propellants", "energy_storage", "form_factors",
-          "launch_vehicles", "baselines")
+TABLES = (
+    "thrusters",
+    "propellants",
+    "thruster_propellants",
+    "energy_storage",
+    "form_factors",
+    "launch_vehicles",
+    "baselines",
+)
 """Catalog tables keyed by name; ``components`` is a sequence keyed by (vehicle, name)."""
 
 ALL = "*"
@@ -104,7 +111,7 @@ class _Row:
     def __repr__(self):
         return f"traced {self._row!r}"
 
-    def __reduce__(self):   # a result that keeps a row keeps the row itself
+    def __reduce__(self):  # a result that keeps a row keeps the row itself
         return _itself, (self._row,)
 
 
@@ -199,12 +206,16 @@ def describe(addresses: list) -> list[str]:
     was used, ``exists`` for a membership test, ``its list of rows`` for a listing)."""
     rows: dict[tuple, list[str]] = {}
     for table, row, column in addresses:
-        name = "(its list of rows)" if column == KEYS else (
-            " / ".join(map(str, row)) if isinstance(row, list) else str(row))
+        name = (
+            "(its list of rows)"
+            if column == KEYS
+            else (" / ".join(map(str, row)) if isinstance(row, list) else str(row))
+        )
         what = {ALL: "whole row", EXISTS: "exists", KEYS: ""}.get(column, column)
         rows.setdefault((table, name), []).append(what)
-    return [f"{t}.csv {n}" + (f": {', '.join(c for c in cols if c)}" if any(cols) else "")
-            for (t, n), cols in rows.items()]
+    return [
+        f"{t}.csv {n}" + (f": {', '.join(c for c in cols if c)}" if any(cols) else "") for (t, n), cols in rows.items()
+    ]
 
 
 def _one(address) -> str:
@@ -275,8 +286,13 @@ class Inputs:
     solvers: dict[str, str]
 
     def parts(self) -> dict[str, str]:
-        return {"scenario": digest(self.scenario), "task": self.task, "upstream": digest(self.upstream),
-                "source": self.source, "solvers": digest(self.solvers)}
+        return {
+            "scenario": digest(self.scenario),
+            "task": self.task,
+            "upstream": digest(self.upstream),
+            "source": self.source,
+            "solvers": digest(self.solvers),
+        }
 
     @property
     def key(self) -> str:
@@ -308,7 +324,7 @@ class StudyCache:
     def close(self) -> None:
         self._db.close()
 
-    def __getstate__(self):   # a pool task reopens the folder
+    def __getstate__(self):  # a pool task reopens the folder
         return {"folder": self.folder}
 
     def __setstate__(self, state):
@@ -317,7 +333,7 @@ class StudyCache:
     def _get(self, key):
         try:
             return self._db.get(key)
-        except Exception:   # a truncated or unreadable entry is a miss; drop it
+        except Exception:  # a truncated or unreadable entry is a miss; drop it
             try:
                 self._db.delete(key)
             except Exception:
@@ -338,9 +354,15 @@ class StudyCache:
         key = full_key(static, cat, addresses)
         self._db.set(("result", key), value)
         self._db.set(("trace", static), addresses)
-        self._db.set(("last", name, inputs.task), {"parts": inputs.parts(), "scenario": inputs.scenario,
-                                                  "upstream": inputs.upstream,
-                                                  "reads": [[a, value_at(cat, a)] for a in addresses]})
+        self._db.set(
+            ("last", name, inputs.task),
+            {
+                "parts": inputs.parts(),
+                "scenario": inputs.scenario,
+                "upstream": inputs.upstream,
+                "reads": [[a, value_at(cat, a)] for a in addresses],
+            },
+        )
         return key
 
     def last(self, name: str, task: str) -> dict | None:
@@ -356,8 +378,17 @@ class StudyCache:
         return value
 
 
-def cached_call(cache: StudyCache | None, inputs: Inputs | None, cat: Catalog, name: str, compute,
-                *, fresh: bool = False, keep=lambda value: True, stored=lambda value: value) -> tuple[Any, str, str]:
+def cached_call(
+    cache: StudyCache | None,
+    inputs: Inputs | None,
+    cat: Catalog,
+    name: str,
+    compute,
+    *,
+    fresh: bool = False,
+    keep=lambda value: True,
+    stored=lambda value: value,
+) -> tuple[Any, str, str]:
     """``compute(catalog)``, or its cached value: returns ``(value, key, origin)`` with origin
     ``cached`` or ``solved``. Without a cache or ``inputs`` (a study that cannot be keyed)
     it computes. ``fresh`` ignores the cache but refreshes it; ``keep`` says whether a
@@ -384,8 +415,12 @@ def explain(cache: StudyCache | None, name: str, inputs: Inputs, cat: Catalog) -
         return {"status": "solve", "reasons": ["never solved with this cache"], "reads": [], "addresses": []}
     reasons = []
     now = inputs.parts()
-    for part, label in (("scenario", "the scenario's values changed"), ("source", "the suite's source changed"),
-                        ("solvers", "the solver versions changed"), ("task", "the task changed")):
+    for part, label in (
+        ("scenario", "the scenario's values changed"),
+        ("source", "the suite's source changed"),
+        ("solvers", "the solver versions changed"),
+        ("task", "the task changed"),
+    ):
         if last["parts"][part] != now[part]:
             reasons.append(label + _changed_keys(last["scenario"], inputs.scenario) if part == "scenario" else label)
     if last["parts"]["upstream"] != now["upstream"]:

@@ -25,17 +25,17 @@ SOURCE = Column("source", "str", doc="where every number of the row comes from, 
 
 # Physical ceilings of catalog numbers (issue 20): generous for any small spacecraft, so a
 # typing slip (1e300, a unit off by 1e6) is an input error, not a crash or hang in a solve.
-MASS_MAX_KG = 500.0        # a part, or a whole small spacecraft: above ESPA Grande's 320 kg
-VOLUME_MAX_U = 1000.0      # 1 m^3
-POWER_MAX_W = 10000.0      # above any small-spacecraft bus or electric thruster
-ISP_MAX_S = 20000.0        # above any electric thruster flown or tested
-THRUST_MAX_MN = 10000.0    # 10 N
-MDOT_MAX_MG_S = 1000.0     # 1 g/s
-DELTA_MAX_MG_WS = 10.0     # mass flow per power: a thousand times the CAT's 0.01
-ENERGY_MAX_WH = 1e5        # one storage unit
-ENERGY_MAX_KJ = 3.6e5      # the same 100 kWh, in kJ (Eq. 11 coefficients)
-COST_MAX_KUSD = 1e6        # a billion dollars
-DOD_MIN = 0.01             # a unit allowed under 1 % depth of discharge stores nothing usable
+MASS_MAX_KG = 500.0  # a part, or a whole small spacecraft: above ESPA Grande's 320 kg
+VOLUME_MAX_U = 1000.0  # 1 m^3
+POWER_MAX_W = 10000.0  # above any small-spacecraft bus or electric thruster
+ISP_MAX_S = 20000.0  # above any electric thruster flown or tested
+THRUST_MAX_MN = 10000.0  # 10 N
+MDOT_MAX_MG_S = 1000.0  # 1 g/s
+DELTA_MAX_MG_WS = 10.0  # mass flow per power: a thousand times the CAT's 0.01
+ENERGY_MAX_WH = 1e5  # one storage unit
+ENERGY_MAX_KJ = 3.6e5  # the same 100 kWh, in kJ (Eq. 11 coefficients)
+COST_MAX_KUSD = 1e6  # a billion dollars
+DOD_MIN = 0.01  # a unit allowed under 1 % depth of discharge stores nothing usable
 
 
 def _num(name, unit, doc, **kw) -> Column:
@@ -49,11 +49,22 @@ COMPONENTS = TableSchema(
         Column("vehicle", "str", doc="vehicle the row belongs to (cat-3u, lps-3u)"),
         Column("name", "str", doc="component name"),
         Column("subsystem", "str", doc="subsystem"),
-        Column("role", "enum", choices=("fixed", "thruster", "tank", "storage"),
-               doc="fixed: always carried; thruster/tank: replaced by the chosen thruster and "
-                   "the propellant tank model; storage: extra energy storage"),
+        Column(
+            "role",
+            "enum",
+            choices=("fixed", "thruster", "tank", "storage"),
+            doc="fixed: always carried; thruster/tank: replaced by the chosen thruster and "
+            "the propellant tank model; storage: extra energy storage",
+        ),
         _num("mass_kg", "kg", "mass", minimum=0, maximum=MASS_MAX_KG),
-        _num("volume_U", "U", "volume in CubeSat units (1 U = 1000 cm^3)", minimum=0, required=False, maximum=VOLUME_MAX_U),
+        _num(
+            "volume_U",
+            "U",
+            "volume in CubeSat units (1 U = 1000 cm^3)",
+            minimum=0,
+            required=False,
+            maximum=VOLUME_MAX_U,
+        ),
         _num("power_min_W", "W", "lowest operating power", minimum=0, required=False, maximum=POWER_MAX_W),
         _num("power_max_W", "W", "highest operating power", minimum=0, required=False, maximum=POWER_MAX_W),
         _num("cost_kusd", "kusd", "hardware cost", minimum=0, required=False, maximum=COST_MAX_KUSD),
@@ -75,8 +86,7 @@ THRUSTERS = TableSchema(
         _num("thrust_nom_mN", "mN", "thrust at nominal power", positive=True, required=False, maximum=THRUST_MAX_MN),
         _num("mdot_nom_mg_s", "mg/s", "propellant mass flow at nominal power", positive=True, maximum=MDOT_MAX_MG_S),
         _num("ttpr_mN_kW", "mN/kW", "thrust-to-power ratio as printed", positive=True, required=False),
-        _num("efficiency_pct", "%", "thruster efficiency as printed", minimum=0, maximum=100,
-             required=False),
+        _num("efficiency_pct", "%", "thruster efficiency as printed", minimum=0, maximum=100, required=False),
         _num("mass_kg", "kg", "thruster mass", positive=True, required=False, maximum=MASS_MAX_KG),
         _num("volume_U", "U", "thruster volume", positive=True, required=False, maximum=VOLUME_MAX_U),
         Column("propellant", "str", doc="propellant the datasheet quotes"),
@@ -94,8 +104,7 @@ PROPELLANTS = TableSchema(
         Column("element", "str", doc="element"),
         _num("atomic_mass_u", "u", "atomic mass", positive=True),
         _num("ionization_energy_eV", "eV", "first ionization energy", positive=True),
-        Column("phase", "enum", choices=("solid", "liquid", "gas", "supercritical"),
-               doc="storage phase"),
+        Column("phase", "enum", choices=("solid", "liquid", "gas", "supercritical"), doc="storage phase"),
         _num("density_kg_m3", "kg/m3", "storage density in the tank", positive=True),
         _num("storage_pressure_MPa", "MPa", "storage pressure", minimum=0),
         SOURCE,
@@ -110,10 +119,19 @@ THRUSTER_PROPELLANTS = TableSchema(
         Column("thruster", "str", doc="a name in thrusters.csv"),
         Column("propellant", "str", doc="a name in propellants.csv"),
         _num("isp_s", "s", "specific impulse with this propellant", positive=True, maximum=ISP_MAX_S),
-        _num("delta_mg_per_Ws", "mg/(W s)", "mass flow per input power (delta of Eq. 4, seed 000)",
-             positive=True, maximum=DELTA_MAX_MG_WS),
-        Column("basis", "enum", choices=("paper", "datasheet", "assumption"),
-               doc="paper or datasheet value, or an assumption explained in source"),
+        _num(
+            "delta_mg_per_Ws",
+            "mg/(W s)",
+            "mass flow per input power (delta of Eq. 4, seed 000)",
+            positive=True,
+            maximum=DELTA_MAX_MG_WS,
+        ),
+        Column(
+            "basis",
+            "enum",
+            choices=("paper", "datasheet", "assumption"),
+            doc="paper or datasheet value, or an assumption explained in source",
+        ),
         SOURCE,
     ),
     key=("thruster", "propellant"),
@@ -131,7 +149,14 @@ ENERGY_STORAGE = TableSchema(
         _num("volume_U", "U", "volume of one unit", positive=True, maximum=VOLUME_MAX_U),
         _num("max_dod", "-", "largest depth of discharge allowed", minimum=DOD_MIN, maximum=1),
         _num("cycle_life", "cycle", "rated cycle life", positive=True, required=False),
-        _num("deg_A_kJ", "kJ", "A of Eq. 11, seed 000: e_b = A exp(-B c) + C", minimum=0, required=False, maximum=ENERGY_MAX_KJ),
+        _num(
+            "deg_A_kJ",
+            "kJ",
+            "A of Eq. 11, seed 000: e_b = A exp(-B c) + C",
+            minimum=0,
+            required=False,
+            maximum=ENERGY_MAX_KJ,
+        ),
         _num("deg_B_per_cycle", "1/cycle", "B of Eq. 11", minimum=0, required=False),
         _num("deg_C_kJ", "kJ", "C of Eq. 11", minimum=0, required=False, maximum=ENERGY_MAX_KJ),
         SOURCE,
@@ -182,8 +207,14 @@ BASELINES = TableSchema(
 )
 
 SCHEMAS: tuple[TableSchema, ...] = (
-    COMPONENTS, THRUSTERS, PROPELLANTS, THRUSTER_PROPELLANTS, ENERGY_STORAGE,
-    FORM_FACTORS, LAUNCH_VEHICLES, BASELINES,
+    COMPONENTS,
+    THRUSTERS,
+    PROPELLANTS,
+    THRUSTER_PROPELLANTS,
+    ENERGY_STORAGE,
+    FORM_FACTORS,
+    LAUNCH_VEHICLES,
+    BASELINES,
 )
 
 
@@ -361,8 +392,7 @@ def _thruster(r: Row) -> Thruster:
     v = dict(r.values)
     thrust = v.pop("thrust_nom_mN")
     mdot = v.pop("mdot_nom_mg_s")
-    return Thruster(thrust_nom_N=None if thrust is None else thrust * 1e-3,
-                    mdot_nom_kg_s=mdot * MG, **v)
+    return Thruster(thrust_nom_N=None if thrust is None else thrust * 1e-3, mdot_nom_kg_s=mdot * MG, **v)
 
 
 def _thruster_propellant(r: Row) -> ThrusterPropellant:
@@ -382,15 +412,17 @@ def _storage(r: Row) -> EnergyStorage:
     )
 
 
-def _check_references(schema: TableSchema, path: Path, rows: list[Row],
-                      tables: dict[str, list[Row]]) -> list[InputIssue]:
+def _check_references(
+    schema: TableSchema, path: Path, rows: list[Row], tables: dict[str, list[Row]]
+) -> list[InputIssue]:
     issues = []
     for column, other, other_key in schema.references:
         names = {r[other_key] for r in tables.get(other, [])}
         for r in rows:
             if r.ok and r[column] not in names:
-                issues.append(InputIssue(str(path), r.line, column,
-                                         f"expected a {other_key} in {other}, got {r[column]!r}"))
+                issues.append(
+                    InputIssue(str(path), r.line, column, f"expected a {other_key} in {other}, got {r[column]!r}")
+                )
     return issues
 
 
@@ -400,8 +432,9 @@ def _check_storage(path: Path, rows: list[Row]) -> list[InputIssue]:
         if r.ok and r["technology"] == "li-ion":
             for col in ("deg_A_kJ", "deg_B_per_cycle", "deg_C_kJ"):
                 if r[col] is None:
-                    issues.append(InputIssue(str(path), r.line, col,
-                                             "expected a number for a li-ion unit (Eq. 11 degradation)"))
+                    issues.append(
+                        InputIssue(str(path), r.line, col, "expected a number for a li-ion unit (Eq. 11 degradation)")
+                    )
     return issues
 
 
@@ -421,8 +454,7 @@ def load_catalog(root: str | Path) -> Catalog:
         tables[schema.filename] = rows
         issues.extend(found)
     for schema in SCHEMAS:
-        issues.extend(_check_references(schema, root / schema.filename,
-                                        tables[schema.filename], tables))
+        issues.extend(_check_references(schema, root / schema.filename, tables[schema.filename], tables))
     issues.extend(_check_storage(root / ENERGY_STORAGE.filename, tables[ENERGY_STORAGE.filename]))
     if issues:
         raise InputError(issues)
@@ -435,15 +467,13 @@ def load_catalog(root: str | Path) -> Catalog:
         root=root,
         components=tuple(_component(r) for r in tables[COMPONENTS.filename]),
         thrusters=by(lambda r: r["name"], tables[THRUSTERS.filename], _thruster),
-        propellants=by(lambda r: r["name"], tables[PROPELLANTS.filename],
-                       lambda r: Propellant(**r.values)),
-        thruster_propellants=by(lambda r: (r["thruster"], r["propellant"]),
-                                tables[THRUSTER_PROPELLANTS.filename], _thruster_propellant),
+        propellants=by(lambda r: r["name"], tables[PROPELLANTS.filename], lambda r: Propellant(**r.values)),
+        thruster_propellants=by(
+            lambda r: (r["thruster"], r["propellant"]), tables[THRUSTER_PROPELLANTS.filename], _thruster_propellant
+        ),
         energy_storage=by(lambda r: r["name"], tables[ENERGY_STORAGE.filename], _storage),
-        form_factors=by(lambda r: r["name"], tables[FORM_FACTORS.filename],
-                        lambda r: FormFactor(**r.values)),
-        launch_vehicles=by(lambda r: r["name"], tables[LAUNCH_VEHICLES.filename],
-                           lambda r: LaunchVehicle(**r.values)),
+        form_factors=by(lambda r: r["name"], tables[FORM_FACTORS.filename], lambda r: FormFactor(**r.values)),
+        launch_vehicles=by(lambda r: r["name"], tables[LAUNCH_VEHICLES.filename], lambda r: LaunchVehicle(**r.values)),
         baselines=by(lambda r: r["id"], tables[BASELINES.filename], lambda r: Baseline(**r.values)),
     )
 

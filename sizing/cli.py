@@ -48,10 +48,12 @@ def cmd_catalog_check(args) -> int:
     scns = load_scenarios(args.dir, cat)
     if issues := check_references(scns, cat):
         raise InputError(issues)
-    print(f"{args.dir}: catalog valid ({len(cat.components)} components, {len(cat.thrusters)} thrusters, "
-          f"{len(cat.propellants)} propellants, {len(cat.energy_storage)} storage units, "
-          f"{len(cat.form_factors)} form factors, {len(cat.launch_vehicles)} launch vehicles, "
-          f"{len(cat.baselines)} baselines); {len(scns)} scenarios valid")
+    print(
+        f"{args.dir}: catalog valid ({len(cat.components)} components, {len(cat.thrusters)} thrusters, "
+        f"{len(cat.propellants)} propellants, {len(cat.energy_storage)} storage units, "
+        f"{len(cat.form_factors)} form factors, {len(cat.launch_vehicles)} launch vehicles, "
+        f"{len(cat.baselines)} baselines); {len(scns)} scenarios valid"
+    )
     return EXIT_OK
 
 
@@ -136,13 +138,16 @@ def cmd_doctor(args) -> int:
         _print_json(rep)
     else:
         print(f"python   {rep['python']}  pyomo {rep['pyomo']}  ({rep['platform']})")
-        print(f"ipopt    {rep['ipopt']['version']}  linear solver {rep['ipopt']['linear_solver']}  "
-              f"{rep['ipopt']['path']}")
+        print(
+            f"ipopt    {rep['ipopt']['version']}  linear solver {rep['ipopt']['linear_solver']}  {rep['ipopt']['path']}"
+        )
         print(f"highs    {rep['highs']['version']}  {rep['highs']['path']}")
         for c in rep["checks"]:
             mark = "ok  " if c["ok"] else "FAIL"
-            print(f"{mark}     {c['problem']}: {c['status']}, objective {c['objective']}, "
-                  f"expected {c['expected']:.6g}, {c['iterations']} iterations, {c['wall_s']} s")
+            print(
+                f"{mark}     {c['problem']}: {c['status']}, objective {c['objective']}, "
+                f"expected {c['expected']:.6g}, {c['iterations']} iterations, {c['wall_s']} s"
+            )
     return EXIT_OK if rep["ok"] else EXIT_FAIL
 
 
@@ -162,14 +167,24 @@ def cmd_report(args) -> int:
             return EXIT_OK
         for r in rows:
             after = f", starts from {', '.join(r['starts_from'])}" if r["starts_from"] else ""
-            print(f"{r['scenario']} ({r['kind']}{after}): "
-                  + ("cached" if r["status"] == "cached" else "would be solved: " + "; ".join(r["reasons"])))
+            print(
+                f"{r['scenario']} ({r['kind']}{after}): "
+                + ("cached" if r["status"] == "cached" else "would be solved: " + "; ".join(r["reasons"]))
+            )
             for line in r["reads"]:
                 print(f"    reads {line}")
         return EXIT_OK
-    out = build_report(args.out, args.catalog, args.scenario or None, workers=args.workers,
-                       everything=args.everything, cache_dir=args.cache, fresh=args.fresh,
-                       use_cache=not args.no_cache, scheduler=args.scheduler)
+    out = build_report(
+        args.out,
+        args.catalog,
+        args.scenario or None,
+        workers=args.workers,
+        everything=args.everything,
+        cache_dir=args.cache,
+        fresh=args.fresh,
+        use_cache=not args.no_cache,
+        scheduler=args.scheduler,
+    )
     for r in out.failed:
         print(f"failed: {r.scenario}: {r.message}", file=sys.stderr)
     return EXIT_OK if out.ok else EXIT_FAIL
@@ -185,22 +200,37 @@ def cmd_sweep(args) -> int:
         try:
             import distributed  # noqa: F401
         except ImportError:
-            raise InputError([InputIssue(args.spec, None, "--scheduler",
-                                         "running on a Dask cluster needs the dask extra: "
-                                         "pip install -e '.[dask]'")]) from None
+            raise InputError(
+                [
+                    InputIssue(
+                        args.spec,
+                        None,
+                        "--scheduler",
+                        "running on a Dask cluster needs the dask extra: pip install -e '.[dask]'",
+                    )
+                ]
+            ) from None
     from sizing.files import ensure_writable
 
-    ensure_writable(args.out, "--out")      # before the points are solved, not after
+    ensure_writable(args.out, "--out")  # before the points are solved, not after
     n = len(spec.points())
     where = f"Dask cluster {args.scheduler}" if args.scheduler else f"{args.workers} local processes"
     print(f"sweep {spec.name}: {n} points of {spec.base} on {where}", file=sys.stderr)
     with _stdout_to_stderr():
-        result = SW.run_sweep(spec, args.catalog, scheduler=args.scheduler, workers=args.workers,
-                              progress=lambda s: print(s, file=sys.stderr, flush=True))
+        result = SW.run_sweep(
+            spec,
+            args.catalog,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            progress=lambda s: print(s, file=sys.stderr, flush=True),
+        )
         folder = SW.write_sweep(result, args.out)
     failed = [r for r in result.rows if r["status"] == "error"]
-    print(f"sweep {spec.name}: {n} points in {result.wall_s:.1f} s ({result.executor}); {len(failed)} failed; "
-          f"written to {folder} (the next `sizing report --out {args.out}` includes it)", file=sys.stderr)
+    print(
+        f"sweep {spec.name}: {n} points in {result.wall_s:.1f} s ({result.executor}); {len(failed)} failed; "
+        f"written to {folder} (the next `sizing report --out {args.out}` includes it)",
+        file=sys.stderr,
+    )
     if args.format == "json":
         _print_json(result.to_json())
     else:
@@ -213,14 +243,22 @@ def cmd_sweep(args) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sizing", description=(
-        "Mission and vehicle sizing for small spacecraft with electric propulsion. "
-        "Exit codes: 0 ok, 1 solver or study failure, 2 bad input."))
+    p = argparse.ArgumentParser(
+        prog="sizing",
+        description=(
+            "Mission and vehicle sizing for small spacecraft with electric propulsion. "
+            "Exit codes: 0 ok, 1 solver or study failure, 2 bad input."
+        ),
+    )
     sub = p.add_subparsers(dest="command", required=True)
 
     def catalog_opt(sp):
-        sp.add_argument("--catalog", default="data", metavar="DIR",
-                        help="catalog folder with the CSVs and scenarios/ (default: data)")
+        sp.add_argument(
+            "--catalog",
+            default="data",
+            metavar="DIR",
+            help="catalog folder with the CSVs and scenarios/ (default: data)",
+        )
 
     def format_opt(sp):
         sp.add_argument("--format", choices=("text", "json"), default="text", help="output format")
@@ -229,16 +267,28 @@ def parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", default="reports", metavar="DIR", help="output folder (default: reports)")
     catalog_opt(sp)
     sp.add_argument("--scenario", action="append", metavar="NAME", help="only this scenario (repeatable)")
-    sp.add_argument("--all", action="store_true", dest="everything",
-                    help="every scenario, also those marked in_default_report = false (the lunar "
-                         "transfers and the LPS chain)")
-    sp.add_argument("--workers", type=int, default=2,
-                    help="studies solved at once, in local processes (default 2; 1 = in this process)")
-    sp.add_argument("--cache", metavar="DIR", help="study cache folder (default: OUT/.cache); share one between reports")
+    sp.add_argument(
+        "--all",
+        action="store_true",
+        dest="everything",
+        help="every scenario, also those marked in_default_report = false (the lunar transfers and the LPS chain)",
+    )
+    sp.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="studies solved at once, in local processes (default 2; 1 = in this process)",
+    )
+    sp.add_argument(
+        "--cache", metavar="DIR", help="study cache folder (default: OUT/.cache); share one between reports"
+    )
     sp.add_argument("--fresh", action="store_true", help="solve every study again (and refresh the cache)")
     sp.add_argument("--no-cache", action="store_true", help="neither read nor write the study cache")
-    sp.add_argument("--explain", action="store_true",
-                    help="solve nothing: list each study's dependencies and why it would be solved again")
+    sp.add_argument(
+        "--explain",
+        action="store_true",
+        help="solve nothing: list each study's dependencies and why it would be solved again",
+    )
     sp.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="solve the studies on this Dask distributed cluster")
     format_opt(sp)
     sp.set_defaults(fn=cmd_report)
@@ -308,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     _pyomo_logs_to_stderr()
     try:
         code = args.fn(args)
-        sys.stdout.flush()   # a full disk or closed pipe shows here, not at exit
+        sys.stdout.flush()  # a full disk or closed pipe shows here, not at exit
         return code
     except InputError as exc:
         for issue in exc.issues:
@@ -327,7 +377,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # disk full, permission: a message, never a traceback
         where = exc.filename or "standard output"
         print(f"cannot write {where}: {exc.strerror or exc}", file=sys.stderr)
-        sys.stdout = open(os.devnull, "w")   # nothing left to flush at exit
+        sys.stdout = open(os.devnull, "w")  # nothing left to flush at exit
         return EXIT_FAIL
 
 

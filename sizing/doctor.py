@@ -42,8 +42,7 @@ def tiny_minlp() -> tuple[pyo.ConcreteModel, float]:
 
 def run() -> dict:
     """Solve both reference problems; return a report dict with ``ok`` set."""
-    out: dict = {"python": sys.version.split()[0], "platform": platform.platform(),
-                 "pyomo": pyomo.version.version}
+    out: dict = {"python": sys.version.split()[0], "platform": platform.platform(), "pyomo": pyomo.version.version}
     ip = solvers.ipopt_info()
     hi = solvers.highs_info()
     out["ipopt"] = {"version": ip.version, "path": ip.path, "linear_solver": ip.linear_solver}
@@ -56,9 +55,17 @@ def run() -> dict:
         m, best = build()
         r = solve(m, name="doctor")
         val = pyo.value(m.obj) if r.ok else None
-        checks.append({"problem": problem, "status": r.status, "iterations": r.iterations,
-                       "objective": val, "expected": best, "ok": r.ok and abs(val - best) < tol,
-                       "wall_s": round(r.wall_s, 3)})
+        checks.append(
+            {
+                "problem": problem,
+                "status": r.status,
+                "iterations": r.iterations,
+                "objective": val,
+                "expected": best,
+                "ok": r.ok and abs(val - best) < tol,
+                "wall_s": round(r.wall_s, 3),
+            }
+        )
     out["checks"] = checks
     out["ok"] = all(c["ok"] for c in checks)
     return out

@@ -31,9 +31,17 @@ def read_text(path: str | Path) -> str:
     except UnicodeDecodeError as exc:
         line = data.count(b"\n", 0, exc.start) + 1
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise InputError([InputIssue(str(path), line, None,
-                                     f"byte 0x{data[exc.start]:02x} at position {col} is not UTF-8: "
-                                     "expected UTF-8 text (save or export the file as UTF-8)")]) from None
+        raise InputError(
+            [
+                InputIssue(
+                    str(path),
+                    line,
+                    None,
+                    f"byte 0x{data[exc.start]:02x} at position {col} is not UTF-8: "
+                    "expected UTF-8 text (save or export the file as UTF-8)",
+                )
+            ]
+        ) from None
     if "\x00" in text:
         line = text.count("\n", 0, text.index("\x00")) + 1
         raise InputError([InputIssue(str(path), line, None, "NUL byte: expected a text file")])
@@ -54,8 +62,9 @@ def read_toml(path: str | Path, what: str) -> tuple[str, dict]:
         return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"line (\d+)", str(exc))
-        raise InputError([InputIssue(str(path), int(m.group(1)) if m else None, None,
-                                     f"invalid TOML: {exc}")]) from None
+        raise InputError(
+            [InputIssue(str(path), int(m.group(1)) if m else None, None, f"invalid TOML: {exc}")]
+        ) from None
 
 
 def ensure_writable(folder: str | Path, key: str) -> Path:
@@ -74,8 +83,9 @@ def ensure_writable(folder: str | Path, key: str) -> Path:
             pass
     except OSError as exc:
         why = "it is a file" if folder.is_file() else (exc.strerror or str(exc)).lower()
-        raise InputError([InputIssue(str(folder), None, key,
-                                     f"expected a folder this run can write to: {why}")]) from None
+        raise InputError(
+            [InputIssue(str(folder), None, key, f"expected a folder this run can write to: {why}")]
+        ) from None
     return folder
 
 

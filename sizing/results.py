@@ -44,8 +44,14 @@ class Binding:
         return text
 
     def to_json(self) -> dict:
-        return {"constraint": self.constraint, "used": self.used, "limit": self.limit,
-                "unit": self.unit, "excess": self.excess, "where": self.where}
+        return {
+            "constraint": self.constraint,
+            "used": self.used,
+            "limit": self.limit,
+            "unit": self.unit,
+            "excess": self.excess,
+            "where": self.where,
+        }
 
 
 @dataclass

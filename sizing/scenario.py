@@ -29,8 +29,18 @@ OBJECTIVES = ("min_time", "min_propellant", "min_cells", "min_volume", "min_dose
 ECLIPSE_MODELS = ("worst-case", "beta", "ephemeris")
 
 
-def spec(default=dataclasses.MISSING, *, kind: str, doc: str, unit: str = "", lo=None, hi=None,
-         choices: tuple = (), ref: str | None = None, positive: bool = False):
+def spec(
+    default=dataclasses.MISSING,
+    *,
+    kind: str,
+    doc: str,
+    unit: str = "",
+    lo=None,
+    hi=None,
+    choices: tuple = (),
+    ref: str | None = None,
+    positive: bool = False,
+):
     """A scenario field with its schema in the metadata.
 
     Args:
@@ -39,8 +49,7 @@ def spec(default=dataclasses.MISSING, *, kind: str, doc: str, unit: str = "", lo
             ``thrusters``, ``propellants``, ``energy_storage``, ``form_factors``,
             ``vehicles``.
     """
-    meta = dict(kind=kind, doc=doc, unit=unit, lo=lo, hi=hi, choices=choices, ref=ref,
-                positive=positive)
+    meta = dict(kind=kind, doc=doc, unit=unit, lo=lo, hi=hi, choices=choices, ref=ref, positive=positive)
     if isinstance(default, (list, tuple)):
         return field(default_factory=lambda d=tuple(default): d, metadata=meta)
     return field(default=default, metadata=meta)
@@ -50,46 +59,76 @@ def spec(default=dataclasses.MISSING, *, kind: str, doc: str, unit: str = "", lo
 class Orbit:
     """Initial orbit and eclipse model."""
 
-    altitude_km: float = spec(500.0, kind="float", unit="km", lo=100.0, hi=1e6,
-                              doc="initial circular altitude above the Earth's equatorial radius")
-    inclination_deg: float = spec(90.0, kind="float", unit="deg", lo=0.0, hi=180.0,
-                                  doc="inclination")
-    beta_deg: float = spec(0.0, kind="float", unit="deg", lo=-90.0, hi=90.0,
-                           doc="Sun beta angle (angle between the orbit plane and the Sun line)")
-    sun_synchronous: bool = spec(False, kind="bool",
-                                 doc="sun-synchronous: beta follows the year (seed 000 Fig. 12)")
-    eclipse: str = spec("beta", kind="enum", choices=ECLIPSE_MODELS,
-                        doc="worst-case (beta 0, apogee in shadow), beta (fixed beta_deg, apogee on the "
-                            "night side), ephemeris (Sun through the year)")
+    altitude_km: float = spec(
+        500.0,
+        kind="float",
+        unit="km",
+        lo=100.0,
+        hi=1e6,
+        doc="initial circular altitude above the Earth's equatorial radius",
+    )
+    inclination_deg: float = spec(90.0, kind="float", unit="deg", lo=0.0, hi=180.0, doc="inclination")
+    beta_deg: float = spec(
+        0.0,
+        kind="float",
+        unit="deg",
+        lo=-90.0,
+        hi=90.0,
+        doc="Sun beta angle (angle between the orbit plane and the Sun line)",
+    )
+    sun_synchronous: bool = spec(False, kind="bool", doc="sun-synchronous: beta follows the year (seed 000 Fig. 12)")
+    eclipse: str = spec(
+        "beta",
+        kind="enum",
+        choices=ECLIPSE_MODELS,
+        doc="worst-case (beta 0, apogee in shadow), beta (fixed beta_deg, apogee on the "
+        "night side), ephemeris (Sun through the year)",
+    )
     start_date: str = spec("2015-03-20", kind="date", doc="mission start date (ISO), for the ephemeris")
-    ltan_h: float = spec(6.0, kind="float", unit="h", lo=0.0, hi=24.0,
-                         doc="local time of the ascending node at the start (6 = dawn-dusk terminator), ephemeris model")
-    target_radius_km: float = spec(925000.0, kind="float", unit="km", positive=True,
-                                   doc="escape target: apogee (or radius) to reach; Earth SOI of seed 000")
+    ltan_h: float = spec(
+        6.0,
+        kind="float",
+        unit="h",
+        lo=0.0,
+        hi=24.0,
+        doc="local time of the ascending node at the start (6 = dawn-dusk terminator), ephemeris model",
+    )
+    target_radius_km: float = spec(
+        925000.0,
+        kind="float",
+        unit="km",
+        positive=True,
+        doc="escape target: apogee (or radius) to reach; Earth SOI of seed 000",
+    )
 
 
 @dataclass(frozen=True)
 class Vehicle:
     """A fixed vehicle (escape and lunar studies) or the defaults of a sizing study."""
 
-    components: str = spec("cat-3u", kind="str", ref="vehicles",
-                           doc="vehicle in components.csv whose fixed rows make the dry mass")
+    components: str = spec(
+        "cat-3u", kind="str", ref="vehicles", doc="vehicle in components.csv whose fixed rows make the dry mass"
+    )
     form_factor: str = spec("3U", kind="str", ref="form_factors", doc="bus form factor")
-    mass_limit: str = spec("waiver", kind="enum", choices=("standard", "waiver"),
-                           doc="which mass limit of the form factor applies")
+    mass_limit: str = spec(
+        "waiver", kind="enum", choices=("standard", "waiver"), doc="which mass limit of the form factor applies"
+    )
     thruster: str = spec("CAT", kind="str", ref="thrusters", doc="thruster")
     propellant: str = spec("I2", kind="str", ref="propellants", doc="propellant")
-    storage: str = spec("18650 Li-ion", kind="str", ref="energy_storage",
-                        doc="extra energy-storage unit type")
+    storage: str = spec("18650 Li-ion", kind="str", ref="energy_storage", doc="extra energy-storage unit type")
     n_storage_units: int = spec(0, kind="int", lo=0, hi=400, doc="extra storage units carried")
-    bus_battery_Wh: float = spec(25.0, kind="float", unit="W h", lo=0.0,
-                                 doc="bus battery energy (XB1: 25 W h, seed 000 Sec II.B)")
-    battery_fade: bool = spec(True, kind="bool",
-                              doc="Li-ion capacity fades with cycles (Eq. 11); seed 000 Sec IV.C treats it as constant")
-    m0_kg: float = spec(0.0, kind="float", unit="kg", lo=0.0,
-                        doc="initial mass; 0 = dry mass from components + storage + propellant")
-    propellant_kg: float = spec(0.0, kind="float", unit="kg", lo=0.0,
-                                doc="propellant loaded; 0 = as much as the mission needs")
+    bus_battery_Wh: float = spec(
+        25.0, kind="float", unit="W h", lo=0.0, doc="bus battery energy (XB1: 25 W h, seed 000 Sec II.B)"
+    )
+    battery_fade: bool = spec(
+        True, kind="bool", doc="Li-ion capacity fades with cycles (Eq. 11); seed 000 Sec IV.C treats it as constant"
+    )
+    m0_kg: float = spec(
+        0.0, kind="float", unit="kg", lo=0.0, doc="initial mass; 0 = dry mass from components + storage + propellant"
+    )
+    propellant_kg: float = spec(
+        0.0, kind="float", unit="kg", lo=0.0, doc="propellant loaded; 0 = as much as the mission needs"
+    )
 
 
 @dataclass(frozen=True)
@@ -97,17 +136,29 @@ class Strategy:
     """How to fly: constant thrust (spiral) or one burn per orbit at perigee."""
 
     kind: str = spec("constant", kind="enum", choices=STRATEGIES, doc="thrust strategy")
-    power_W: float = spec(10.0, kind="float", unit="W", positive=True,
-                          doc="constant-thrust power (an upper bound when the battery limits it)")
-    battery_limited: bool = spec(False, kind="bool",
-                                 doc="constant thrust at the largest power the energy constraints allow each orbit")
-    pointing_error_deg: float = spec(0.0, kind="float", unit="deg", lo=0.0, hi=89.0,
-                                     doc="thrust pointing error (cos loss)")
-    max_burn_min: float = spec(180.0, kind="float", unit="min", positive=True,
-                               doc="longest perigee burn")
-    horizon_days: float = spec(3650.0, kind="float", unit="day", positive=True, hi=36525.0,
-                               doc="longest escape a study flies orbit by orbit; a slower design is infeasible "
-                                   "(10 years: beyond a CubeSat's design life)")
+    power_W: float = spec(
+        10.0,
+        kind="float",
+        unit="W",
+        positive=True,
+        doc="constant-thrust power (an upper bound when the battery limits it)",
+    )
+    battery_limited: bool = spec(
+        False, kind="bool", doc="constant thrust at the largest power the energy constraints allow each orbit"
+    )
+    pointing_error_deg: float = spec(
+        0.0, kind="float", unit="deg", lo=0.0, hi=89.0, doc="thrust pointing error (cos loss)"
+    )
+    max_burn_min: float = spec(180.0, kind="float", unit="min", positive=True, doc="longest perigee burn")
+    horizon_days: float = spec(
+        3650.0,
+        kind="float",
+        unit="day",
+        positive=True,
+        hi=36525.0,
+        doc="longest escape a study flies orbit by orbit; a slower design is infeasible "
+        "(10 years: beyond a CubeSat's design life)",
+    )
 
 
 @dataclass(frozen=True)
@@ -123,10 +174,15 @@ class Objective:
     """What to optimize."""
 
     kind: str = spec("min_time", kind="enum", choices=OBJECTIVES, doc="objective")
-    max_escape_days: float = spec(0.0, kind="float", unit="day", lo=0.0,
-                                  doc="escape-time bound for min_cells / min_volume (0 = none)")
-    pareto: tuple = spec((), kind="list", choices=("min_propellant", "min_storage_volume"),
-                         doc="sizing: epsilon-constraint fronts of escape time against these")
+    max_escape_days: float = spec(
+        0.0, kind="float", unit="day", lo=0.0, doc="escape-time bound for min_cells / min_volume (0 = none)"
+    )
+    pareto: tuple = spec(
+        (),
+        kind="list",
+        choices=("min_propellant", "min_storage_volume"),
+        doc="sizing: epsilon-constraint fronts of escape time against these",
+    )
 
 
 @dataclass(frozen=True)
@@ -146,8 +202,14 @@ class SolverOptions:
     """Limits for the solvers of this study."""
 
     max_iter: int = spec(3000, kind="int", lo=1, doc="IPOPT iteration limit")
-    time_limit_s: float = spec(600.0, kind="float", unit="s", positive=True,
-                                doc="wall-clock guard of each solve (iterations decide convergence; a lunar transfer guards at least 3x its iterations at the measured rate)")
+    time_limit_s: float = spec(
+        600.0,
+        kind="float",
+        unit="s",
+        positive=True,
+        doc="wall-clock guard of each solve (iterations decide convergence; a lunar transfer "
+        "guards at least 3x its iterations at the measured rate)",
+    )
     tol: float = spec(1e-8, kind="float", positive=True, doc="IPOPT convergence tolerance")
 
 
@@ -156,17 +218,37 @@ class Radiation:
     """Total ionizing dose after a year (AE8/AP8 + SHIELDOSE-2, plus solar protons)."""
 
     enabled: bool = spec(True, kind="bool", doc="compute the dose")
-    shield_mil: float = spec(232.5, kind="float", unit="mil", positive=True,
-                             doc="aluminium shield for the headline dose (seed 000 Table 4: 232.5 mil)")
-    depths_mil: tuple = spec((4.3, 83.0, 230.0, 460.0), kind="list_float", unit="mil",
-                             doc="shield thicknesses of the dose-depth table (seed 000 Sec III.E)")
+    shield_mil: float = spec(
+        232.5,
+        kind="float",
+        unit="mil",
+        positive=True,
+        doc="aluminium shield for the headline dose (seed 000 Table 4: 232.5 mil)",
+    )
+    depths_mil: tuple = spec(
+        (4.3, 83.0, 230.0, 460.0),
+        kind="list_float",
+        unit="mil",
+        doc="shield thicknesses of the dose-depth table (seed 000 Sec III.E)",
+    )
     electron_solar: str = spec("max", kind="enum", choices=("min", "max"), doc="AE8 solar-cycle version")
     proton_solar: str = spec("min", kind="enum", choices=("min", "max"), doc="AP8 solar-cycle version")
-    solar_proton_krad: float = spec(1.1, kind="float", unit="krad", lo=0.0,
-                                    doc="solar-proton dose at 1 AU added to the trapped dose (seed 000 Sec VI, JPL model)")
+    solar_proton_krad: float = spec(
+        1.1,
+        kind="float",
+        unit="krad",
+        lo=0.0,
+        doc="solar-proton dose at 1 AU added to the trapped dose (seed 000 Sec VI, JPL model)",
+    )
     horizon_days: float = spec(365.25, kind="float", unit="day", positive=True, doc="exposure period")
-    arg_perigee_deg: float = spec(0.0, kind="float", unit="deg", lo=-360.0, hi=360.0,
-                                  doc="argument of perigee of elliptic orbits (0: perigee at the equator)")
+    arg_perigee_deg: float = spec(
+        0.0,
+        kind="float",
+        unit="deg",
+        lo=-360.0,
+        hi=360.0,
+        doc="argument of perigee of elliptic orbits (0: perigee at the equator)",
+    )
 
 
 @dataclass(frozen=True)
@@ -189,38 +271,64 @@ class Constellation:
     frequency_MHz: float = spec(1575.42, kind="float", unit="MHz", positive=True, doc="carrier (GPS L1)")
     m0_kg: float = spec(6.5, kind="float", unit="kg", positive=True, doc="wet mass at GEO departure")
     dry_mass_kg: float = spec(4.5, kind="float", unit="kg", positive=True, doc="dry mass (seed 002 Table 4)")
-    transfer_scenario: str = spec("", kind="str",
-                                  doc="lunar-transfer scenario whose optimized arrival mass the fuel budget starts from "
-                                      "(empty: use transfer_mf_m0)")
-    transfer_mf_m0: float = spec(0.8668, kind="float", lo=0.0, hi=1.0,
-                                 doc="mass ratio of the lunar transfer when no transfer_scenario is named "
-                                     "(seed 002 Table 3, 6.5 kg)")
-    size_satellite: bool = spec(False, kind="bool",
-                                doc="size the satellite first (propellant load and launches, a MINLP), then solve "
-                                    "transfer_scenario's transfer again at the sized wet mass; m0_kg is then the "
-                                    "wet-mass limit")
-    sizing_objective: str = spec("min_cost", kind="enum", choices=("min_cost", "max_life"),
-                                 doc="what the satellite sizing minimizes: launch and satellite cost (then the "
-                                     "longest life), or the lifetime within launches_max")
+    transfer_scenario: str = spec(
+        "",
+        kind="str",
+        doc="lunar-transfer scenario whose optimized arrival mass the fuel budget starts from "
+        "(empty: use transfer_mf_m0)",
+    )
+    transfer_mf_m0: float = spec(
+        0.8668,
+        kind="float",
+        lo=0.0,
+        hi=1.0,
+        doc="mass ratio of the lunar transfer when no transfer_scenario is named (seed 002 Table 3, 6.5 kg)",
+    )
+    size_satellite: bool = spec(
+        False,
+        kind="bool",
+        doc="size the satellite first (propellant load and launches, a MINLP), then solve "
+        "transfer_scenario's transfer again at the sized wet mass; m0_kg is then the "
+        "wet-mass limit",
+    )
+    sizing_objective: str = spec(
+        "min_cost",
+        kind="enum",
+        choices=("min_cost", "max_life"),
+        doc="what the satellite sizing minimizes: launch and satellite cost (then the "
+        "longest life), or the lifetime within launches_max",
+    )
     life_min_years: float = spec(0.0, kind="float", unit="yr", lo=0.0, doc="lifetime the sizing must give")
     launches_max: int = spec(10, kind="int", lo=1, hi=100, doc="most launches the sizing may use")
-    chain_passes: int = spec(3, kind="int", lo=1, hi=10,
-                             doc="sizing -> transfer passes at most (each re-sizes on the last transfer's delta-V)")
+    chain_passes: int = spec(
+        3,
+        kind="int",
+        lo=1,
+        hi=10,
+        doc="sizing -> transfer passes at most (each re-sizes on the last transfer's delta-V)",
+    )
     plane_change_deg: float = spec(60.0, kind="float", unit="deg", lo=0.0, hi=180.0, doc="plane change after arrival")
     drift_deg_per_year: float = spec(2.0, kind="float", unit="deg/yr", lo=0.0, doc="inclination drift corrected yearly")
-    sat_cost_kusd: float = spec(400.0, kind="float", unit="kusd", positive=True,
-                                doc="cost per satellite (seed 002 Sec 4.3.2 estimate)")
+    sat_cost_kusd: float = spec(
+        400.0, kind="float", unit="kusd", positive=True, doc="cost per satellite (seed 002 Sec 4.3.2 estimate)"
+    )
     launch_leo_kg: float = spec(400.0, kind="float", unit="kg", positive=True, doc="launcher capacity to LEO")
     geo_leo_ratio: float = spec(0.4, kind="float", lo=0.0, hi=1.0, doc="GEO/LEO payload ratio")
     kick_isp_s: float = spec(300.0, kind="float", unit="s", positive=True, doc="third-stage Isp")
     kick_structure: float = spec(0.2, kind="float", lo=0.0, hi=0.9, doc="third-stage structure fraction")
     dv0_kms: float = spec(1.2, kind="float", unit="km/s", lo=0.0, doc="GEO departure impulse given by the third stage")
-    search: bool = spec(False, kind="bool", doc="search Walker patterns for the fewest satellites with 4 usable everywhere")
-    search_radii_km: tuple = spec((3000.0, 3500.0, 4000.0, 5000.0, 6000.0), kind="list_float", unit="km",
-                                  doc="radii the search tries")
-    search_powers_W: tuple = spec((10.0, 20.0, 40.0), kind="list_float", unit="W", doc="transmit powers the search tries")
-    search_inclinations_deg: tuple = spec((50.0, 60.0, 70.0, 80.0), kind="list_float", unit="deg",
-                                          doc="inclinations the search tries")
+    search: bool = spec(
+        False, kind="bool", doc="search Walker patterns for the fewest satellites with 4 usable everywhere"
+    )
+    search_radii_km: tuple = spec(
+        (3000.0, 3500.0, 4000.0, 5000.0, 6000.0), kind="list_float", unit="km", doc="radii the search tries"
+    )
+    search_powers_W: tuple = spec(
+        (10.0, 20.0, 40.0), kind="list_float", unit="W", doc="transmit powers the search tries"
+    )
+    search_inclinations_deg: tuple = spec(
+        (50.0, 60.0, 70.0, 80.0), kind="list_float", unit="deg", doc="inclinations the search tries"
+    )
     search_max_satellites: int = spec(48, kind="int", lo=4, hi=200, doc="largest constellation the search tries")
     search_max_planes: int = spec(6, kind="int", lo=1, hi=20, doc="most planes the search tries")
 
@@ -230,40 +338,79 @@ class Transfer:
     """Minimum-fuel GEO-to-lunar-orbit low-thrust transfer (seed 002 Sec 3)."""
 
     m0_kg: float = spec(3.0, kind="float", unit="kg", positive=True, doc="mass after the GEO departure impulse")
-    departure_segments: int = spec(20, kind="int", lo=2, hi=2000,
-                                   doc="Hermite-Simpson segments of the departure phase (GEO out to r_departure_km) "
-                                       "before refinement, uniform in its clock")
-    cruise_segments: int = spec(150, kind="int", lo=2, hi=5000,
-                                doc="segments of the cruise phase before refinement")
-    capture_segments: int = spec(1500, kind="int", lo=2, hi=20000,
-                                 doc="segments of the capture phase (r_capture_km of the Moon down to the target "
-                                     "orbit) before refinement")
-    r_departure_km: float = spec(100000.0, kind="float", unit="km", lo=50000.0, hi=300000.0,
-                                 doc="distance from the Earth where the departure phase ends")
-    r_capture_km: float = spec(66000.0, kind="float", unit="km", lo=10000.0, hi=150000.0,
-                               doc="distance from the Moon where the capture phase starts")
-    refine_passes: int = spec(6, kind="int", lo=1, hi=20,
-                              doc="solves on refined meshes at most before the final every-segment split")
-    refine_max_pieces: int = spec(4, kind="int", lo=2, hi=16,
-                                  doc="most pieces one segment is cut into in one refinement pass")
-    clock_c0: float = spec(3.0, kind="float", unit="1/TU", positive=True,
-                           doc="weight of physical time in the regularized clock dt/ds = 1/(c0 + n_E + n_M)")
-    r_target_km: float = spec(4000.0, kind="float", unit="km", lo=1800.0, hi=60000.0, doc="final circular lunar orbit radius")
-    band_km: float = spec(50.0, kind="float", unit="km", positive=True, doc="half-width of the final-radius band (Eq. 8)")
+    departure_segments: int = spec(
+        20,
+        kind="int",
+        lo=2,
+        hi=2000,
+        doc="Hermite-Simpson segments of the departure phase (GEO out to r_departure_km) "
+        "before refinement, uniform in its clock",
+    )
+    cruise_segments: int = spec(150, kind="int", lo=2, hi=5000, doc="segments of the cruise phase before refinement")
+    capture_segments: int = spec(
+        1500,
+        kind="int",
+        lo=2,
+        hi=20000,
+        doc="segments of the capture phase (r_capture_km of the Moon down to the target orbit) before refinement",
+    )
+    r_departure_km: float = spec(
+        100000.0,
+        kind="float",
+        unit="km",
+        lo=50000.0,
+        hi=300000.0,
+        doc="distance from the Earth where the departure phase ends",
+    )
+    r_capture_km: float = spec(
+        66000.0,
+        kind="float",
+        unit="km",
+        lo=10000.0,
+        hi=150000.0,
+        doc="distance from the Moon where the capture phase starts",
+    )
+    refine_passes: int = spec(
+        6, kind="int", lo=1, hi=20, doc="solves on refined meshes at most before the final every-segment split"
+    )
+    refine_max_pieces: int = spec(
+        4, kind="int", lo=2, hi=16, doc="most pieces one segment is cut into in one refinement pass"
+    )
+    clock_c0: float = spec(
+        3.0,
+        kind="float",
+        unit="1/TU",
+        positive=True,
+        doc="weight of physical time in the regularized clock dt/ds = 1/(c0 + n_E + n_M)",
+    )
+    r_target_km: float = spec(
+        4000.0, kind="float", unit="km", lo=1800.0, hi=60000.0, doc="final circular lunar orbit radius"
+    )
+    band_km: float = spec(
+        50.0, kind="float", unit="km", positive=True, doc="half-width of the final-radius band (Eq. 8)"
+    )
     tf_min_days: float = spec(100.0, kind="float", unit="day", positive=True, doc="shortest transfer allowed")
     tf_max_days: float = spec(240.0, kind="float", unit="day", positive=True, doc="longest transfer allowed")
-    dv0_max_kms: float = spec(0.0, kind="float", unit="km/s", lo=0.0,
-                              doc="largest departure impulse; 0 = V_GEO / 2 as in Eq. 7")
-    scan_angles: int = spec(48, kind="int", lo=4, hi=720, doc="departure angles and Sun phases of the ballistic scan (each)")
-    scan_dv_ms: tuple = spec((1150.0, 1170.0, 1190.0), kind="list_float", unit="m/s",
-                             doc="departure impulses of the ballistic scan")
-    scan_window_days: tuple = spec((130.0, 175.0), kind="list_float", unit="day",
-                                   doc="window in which the scan looks for the lunar pass")
+    dv0_max_kms: float = spec(
+        0.0, kind="float", unit="km/s", lo=0.0, doc="largest departure impulse; 0 = V_GEO / 2 as in Eq. 7"
+    )
+    scan_angles: int = spec(
+        48, kind="int", lo=4, hi=720, doc="departure angles and Sun phases of the ballistic scan (each)"
+    )
+    scan_dv_ms: tuple = spec(
+        (1150.0, 1170.0, 1190.0), kind="list_float", unit="m/s", doc="departure impulses of the ballistic scan"
+    )
+    scan_window_days: tuple = spec(
+        (130.0, 175.0), kind="list_float", unit="day", doc="window in which the scan looks for the lunar pass"
+    )
     candidates: int = spec(6, kind="int", lo=1, hi=100, doc="best scan arcs tried for the capture guess")
-    continue_from: str = spec("", kind="str",
-                              doc="lunar-transfer scenario, or LPS chain (the transfer it solved at the sized mass), "
-                                  "whose optimum and multipliers start this one (continuation in mass; empty = "
-                                  "scan and capture guess at m0_kg)")
+    continue_from: str = spec(
+        "",
+        kind="str",
+        doc="lunar-transfer scenario, or LPS chain (the transfer it solved at the sized mass), "
+        "whose optimum and multipliers start this one (continuation in mass; empty = "
+        "scan and capture guess at m0_kg)",
+    )
 
 
 SECTIONS: dict[str, type] = {
@@ -338,21 +485,24 @@ def _check_value(meta: dict, value: Any, catalog: Catalog | None) -> str | None:
         if isinstance(value, bool) or not ok_type:
             noun = "a whole number" if kind == "int" else "a number"
             return f"expected {noun}{unit}, got {value!r}"
-        if not math.isfinite(value):   # TOML allows nan and inf; no model takes them
+        if not math.isfinite(value):  # TOML allows nan and inf; no model takes them
             return f"expected a finite number{unit}, got {value!r}"
         lo, hi = meta["lo"], meta["hi"]
         if meta["positive"] and value <= 0:
             return f"expected a positive number{unit}, got {value!r}"
         if (lo is not None and value < lo) or (hi is not None and value > hi):
-            return f"expected a number in [{lo:g}, {hi:g}]{unit}, got {value!r}" if hi is not None \
+            return (
+                f"expected a number in [{lo:g}, {hi:g}]{unit}, got {value!r}"
+                if hi is not None
                 else f"expected a number >= {lo:g}{unit}, got {value!r}"
+            )
         return None
     if kind == "date":
         if isinstance(value, str) and re.match(r"^\d{4}-\d{2}-\d{2}$", value):
             try:
                 datetime.date.fromisoformat(value)
                 return None
-            except ValueError as exc:   # 2027-02-30: the right shape, no such day
+            except ValueError as exc:  # 2027-02-30: the right shape, no such day
                 return f"expected a date YYYY-MM-DD that exists, got {value!r} ({exc})"
         return f"expected a date YYYY-MM-DD, got {value!r}"
     if kind == "enum":
@@ -364,9 +514,13 @@ def _check_value(meta: dict, value: Any, catalog: Catalog | None) -> str | None:
             return f"expected a text, got {value!r}"
         return _check_ref(meta, value, catalog)
     if kind == "list_float":
-        if not isinstance(value, list) or not value or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
-                for v in value):
+        if (
+            not isinstance(value, list)
+            or not value
+            or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0 for v in value
+            )
+        ):
             return f"expected a list of positive numbers{unit}, got {value!r}"
         return None
     if kind == "list":
@@ -398,7 +552,7 @@ def check_scenario(scn: "Scenario", catalog: Catalog | None = None) -> None:
                 continue
             value = getattr(obj, f.name)
             default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
-            if value == default:   # a default stands (an empty name means "none")
+            if value == default:  # a default stands (an empty name means "none")
                 continue
             err = _check_value(f.metadata, list(value) if isinstance(value, tuple) else value, catalog)
             if err:
@@ -426,15 +580,17 @@ def _check_ref(meta: dict, value: str, catalog: Catalog | None) -> str | None:
     return f"expected a row of {_REF_FILES[ref]}, got {value!r} (known: {', '.join(names)})"
 
 
-def _build_section(cls: type, raw: dict, path: str, text: str, section: str,
-                   catalog: Catalog | None, issues: list[InputIssue]):
+def _build_section(
+    cls: type, raw: dict, path: str, text: str, section: str, catalog: Catalog | None, issues: list[InputIssue]
+):
     fields = {f.name: f for f in dataclasses.fields(cls)}
     values = {}
     for key, value in raw.items():
         line = _locate(text, section, key)
         if key not in fields:
-            issues.append(InputIssue(path, line, f"{section}.{key}",
-                                     "unknown key; expected one of " + ", ".join(fields)))
+            issues.append(
+                InputIssue(path, line, f"{section}.{key}", "unknown key; expected one of " + ", ".join(fields))
+            )
             continue
         err = _check_value(fields[key].metadata, value, catalog)
         if err:
@@ -464,39 +620,66 @@ def load_scenario(path: str | Path, catalog: Catalog | None = None) -> Scenario:
     top = {k: v for k, v in data.items() if not isinstance(v, dict)}
     for key in top:
         if key not in ("name", "description", "kind", "in_default_report"):
-            issues.append(InputIssue(spath, _locate(text, None, key), key,
-                                     "unknown key; expected name, description, kind, in_default_report or a section "
-                                     + ", ".join(f"[{s}]" for s in SECTIONS)))
+            issues.append(
+                InputIssue(
+                    spath,
+                    _locate(text, None, key),
+                    key,
+                    "unknown key; expected name, description, kind, in_default_report or a section "
+                    + ", ".join(f"[{s}]" for s in SECTIONS),
+                )
+            )
     if "name" in top and top["name"] != name:
-        issues.append(InputIssue(spath, _locate(text, None, "name"), "name",
-                                 f"expected the file name {name!r}, got {top['name']!r}"))
+        issues.append(
+            InputIssue(
+                spath, _locate(text, None, "name"), "name", f"expected the file name {name!r}, got {top['name']!r}"
+            )
+        )
     description = top.get("description")
     if not isinstance(description, str) or not description.strip():
-        issues.append(InputIssue(spath, _locate(text, None, "description"), "description",
-                                 "expected a one-line description"))
+        issues.append(
+            InputIssue(spath, _locate(text, None, "description"), "description", "expected a one-line description")
+        )
     kind = top.get("kind")
     if kind not in KINDS:
-        issues.append(InputIssue(spath, _locate(text, None, "kind"), "kind",
-                                 "expected one of " + ", ".join(repr(k) for k in KINDS)
-                                 + f", got {kind!r}"))
+        issues.append(
+            InputIssue(
+                spath,
+                _locate(text, None, "kind"),
+                "kind",
+                "expected one of " + ", ".join(repr(k) for k in KINDS) + f", got {kind!r}",
+            )
+        )
     sections = {}
     for sec, raw in data.items():
         if not isinstance(raw, dict):
             continue
         if sec not in SECTIONS:
-            issues.append(InputIssue(spath, _locate(text, sec, None), f"[{sec}]",
-                                     "unknown section; expected one of "
-                                     + ", ".join(f"[{s}]" for s in SECTIONS)))
+            issues.append(
+                InputIssue(
+                    spath,
+                    _locate(text, sec, None),
+                    f"[{sec}]",
+                    "unknown section; expected one of " + ", ".join(f"[{s}]" for s in SECTIONS),
+                )
+            )
             continue
         sections[sec] = _build_section(SECTIONS[sec], raw, spath, text, sec, catalog, issues)
     in_default = top.get("in_default_report", True)
     if not isinstance(in_default, bool):
-        issues.append(InputIssue(spath, _locate(text, None, "in_default_report"), "in_default_report",
-                                 f"expected true or false, got {in_default!r}"))
+        issues.append(
+            InputIssue(
+                spath,
+                _locate(text, None, "in_default_report"),
+                "in_default_report",
+                f"expected true or false, got {in_default!r}",
+            )
+        )
     if issues:
         raise InputError(issues)
-    return Scenario(name=name, description=description.strip(), kind=kind, path=path,
-                    in_default_report=in_default, **sections)
+    return Scenario(
+        name=name, description=description.strip(), kind=kind, path=path, in_default_report=in_default, **sections
+    )
 
 
 def scenario_paths(root: str | Path) -> list[Path]:
@@ -504,8 +687,7 @@ def scenario_paths(root: str | Path) -> list[Path]:
     return sorted(Path(root, "scenarios").glob("*.toml"))
 
 
-def load_scenarios(root: str | Path, catalog: Catalog | None = None,
-                   names: list[str] | None = None) -> list[Scenario]:
+def load_scenarios(root: str | Path, catalog: Catalog | None = None, names: list[str] | None = None) -> list[Scenario]:
     """Load the scenarios of a folder (all, or those named), reporting every issue at once."""
     paths = scenario_paths(root)
     by_name = {p.stem: p for p in paths}
@@ -517,8 +699,9 @@ def load_scenarios(root: str | Path, catalog: Catalog | None = None,
             if n in by_name:
                 chosen.append(by_name[n])
             else:
-                issues.append(InputIssue(str(Path(root, "scenarios")), None, n,
-                                         "no such scenario; known: " + ", ".join(by_name)))
+                issues.append(
+                    InputIssue(str(Path(root, "scenarios")), None, n, "no such scenario; known: " + ", ".join(by_name))
+                )
     out = []
     for p in chosen:
         try:
@@ -542,8 +725,9 @@ def key_reference() -> list[dict[str, str]]:
                 dom += " " + "|".join(m["choices"])
             if m["ref"]:
                 dom += f" ({_REF_FILES[m['ref']]})"
-            rows.append({"key": f"{sec}.{f.name}", "type": dom, "unit": m["unit"],
-                         "default": repr(default), "doc": m["doc"]})
+            rows.append(
+                {"key": f"{sec}.{f.name}", "type": dom, "unit": m["unit"], "default": repr(default), "doc": m["doc"]}
+            )
     return rows
 
 

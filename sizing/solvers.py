@@ -91,9 +91,14 @@ class SolveResult:
         return self.status in ("optimal", "feasible")
 
     def to_json(self) -> dict:
-        return {"status": self.status, "termination": self.termination,
-                "iterations": self.iterations, "wall_s": round(self.wall_s, 4),
-                "log_path": self.log_path, **self.extra}
+        return {
+            "status": self.status,
+            "termination": self.termination,
+            "iterations": self.iterations,
+            "wall_s": round(self.wall_s, 4),
+            "log_path": self.log_path,
+            **self.extra,
+        }
 
 
 # --------------------------------------------------------------------------- discovery
@@ -129,8 +134,9 @@ def ipopt_path() -> str:
         if c and Path(c).is_file() and _runs(c):
             Executable("ipopt").set_path(c)
             return c
-    raise SolverError("no IPOPT executable found: run `make setup` (tools/install-ipopt.sh) "
-                      "or set SIZING_IPOPT", status="missing")
+    raise SolverError(
+        "no IPOPT executable found: run `make setup` (tools/install-ipopt.sh) or set SIZING_IPOPT", status="missing"
+    )
 
 
 @lru_cache(maxsize=1)
@@ -186,8 +192,10 @@ _TERMINATION = {
 def _status_of(results) -> tuple[str, str]:
     tc = results.solver.termination_condition
     status = _TERMINATION.get(tc, "error")
-    if status == "error" and results.solver.status == SolverStatus.warning and tc in (
-        TerminationCondition.maxIterations, TerminationCondition.maxTimeLimit
+    if (
+        status == "error"
+        and results.solver.status == SolverStatus.warning
+        and tc in (TerminationCondition.maxIterations, TerminationCondition.maxTimeLimit)
     ):
         status = "error"
     return status, str(tc)
@@ -204,9 +212,15 @@ class Multipliers:
     upper: Mapping[str, float]
 
 
-WARM_START = {"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound_push": 1e-6,
-              "warm_start_mult_bound_push": 1e-6, "OF_warm_start_slack_bound_push": 1e-6,
-              "OF_warm_start_bound_frac": 1e-6, "OF_warm_start_slack_bound_frac": 1e-6}
+WARM_START = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-4,
+    "warm_start_bound_push": 1e-6,
+    "warm_start_mult_bound_push": 1e-6,
+    "OF_warm_start_slack_bound_push": 1e-6,
+    "OF_warm_start_bound_frac": 1e-6,
+    "OF_warm_start_slack_bound_frac": 1e-6,
+}
 """IPOPT options of a solve started from :class:`Multipliers`: the barrier starts small and
 the start is pushed only 1e-6 off its bounds, so that the iterates begin at the previous
 optimum's active set instead of being pushed back into the interior. Measured on the lunar
@@ -217,9 +231,13 @@ takes the last three from an options file only (``OF_``)."""
 
 def _multiplier_suffixes(model, start: Multipliers | None) -> None:
     """Declare the suffixes through which the multipliers go to and come back from IPOPT."""
-    for name, direction in (("dual", pyo.Suffix.IMPORT_EXPORT), ("ipopt_zL_out", pyo.Suffix.IMPORT),
-                            ("ipopt_zU_out", pyo.Suffix.IMPORT), ("ipopt_zL_in", pyo.Suffix.EXPORT),
-                            ("ipopt_zU_in", pyo.Suffix.EXPORT)):
+    for name, direction in (
+        ("dual", pyo.Suffix.IMPORT_EXPORT),
+        ("ipopt_zL_out", pyo.Suffix.IMPORT),
+        ("ipopt_zU_out", pyo.Suffix.IMPORT),
+        ("ipopt_zL_in", pyo.Suffix.EXPORT),
+        ("ipopt_zU_in", pyo.Suffix.EXPORT),
+    ):
         if model.component(name) is None:
             model.add_component(name, pyo.Suffix(direction=direction))
         getattr(model, name).clear()
@@ -238,6 +256,7 @@ def _multiplier_suffixes(model, start: Multipliers | None) -> None:
 def _multipliers_of(model) -> Multipliers:
     def named(suffix):
         return {c.name: float(v) for c, v in suffix.items()}  # a plain dict: results are pickled
+
     return Multipliers(named(model.dual), named(model.ipopt_zL_out), named(model.ipopt_zU_out))
 
 
@@ -250,9 +269,18 @@ def iterations_in_log(text: str) -> int:
     return int(found[-1]) if found else -1
 
 
-def solve_nlp(model, *, name: str = "nlp", options: dict | None = None, max_iter: int = 3000,
-              time_limit_s: float = 600.0, tol: float = 1e-8, log_dir: Path | None = None,
-              multipliers: Multipliers | None = None, keep_multipliers: bool = False) -> SolveResult:
+def solve_nlp(
+    model,
+    *,
+    name: str = "nlp",
+    options: dict | None = None,
+    max_iter: int = 3000,
+    time_limit_s: float = 600.0,
+    tol: float = 1e-8,
+    log_dir: Path | None = None,
+    multipliers: Multipliers | None = None,
+    keep_multipliers: bool = False,
+) -> SolveResult:
     """Solve an NLP with IPOPT, loading the solution into the model when one is found.
 
     Convergence is decided by iterations (``max_iter``), never by the clock, so the answer
@@ -269,8 +297,14 @@ def solve_nlp(model, *, name: str = "nlp", options: dict | None = None, max_iter
     ipopt = pyo.SolverFactory("ipopt", executable=ipopt_path())
     log = _log_file(log_dir, name)
     live = log.with_suffix(".ipopt.log")
-    opts = {"max_iter": max_iter, "tol": tol, "print_level": 5, "output_file": str(live),
-            "file_print_level": 5, **REPRODUCIBLE}
+    opts = {
+        "max_iter": max_iter,
+        "tol": tol,
+        "print_level": 5,
+        "output_file": str(live),
+        "file_print_level": 5,
+        **REPRODUCIBLE,
+    }
     if multipliers is not None or keep_multipliers:
         _multiplier_suffixes(model, multipliers)
     if multipliers is not None:
@@ -280,18 +314,26 @@ def solve_nlp(model, *, name: str = "nlp", options: dict | None = None, max_iter
         ipopt.options[k] = v
     t0 = time.perf_counter()
     try:
-        results = ipopt.solve(model, tee=False, logfile=str(log), load_solutions=False,
-                              timelimit=max(1, int(math.ceil(time_limit_s))))
+        results = ipopt.solve(
+            model, tee=False, logfile=str(log), load_solutions=False, timelimit=max(1, int(math.ceil(time_limit_s)))
+        )
     except subprocess.TimeoutExpired:
         wall = time.perf_counter() - t0
         text = live.read_text(errors="replace") if live.exists() else ""
         log.write_text(text)
         k = iterations_in_log(text)
-        return SolveResult("error", "maxTimeLimit", k, wall, str(log),
-                           f"time limit ({time_limit_s:.0f} s) after {k} iterations (log: {log})")
+        return SolveResult(
+            "error",
+            "maxTimeLimit",
+            k,
+            wall,
+            str(log),
+            f"time limit ({time_limit_s:.0f} s) after {k} iterations (log: {log})",
+        )
     except Exception as exc:  # the solver crashed or could not be started
-        return SolveResult("error", type(exc).__name__, wall_s=time.perf_counter() - t0,
-                           log_path=str(log), message=str(exc))
+        return SolveResult(
+            "error", type(exc).__name__, wall_s=time.perf_counter() - t0, log_path=str(log), message=str(exc)
+        )
     finally:
         if live.exists() and log.exists() and live != log:
             live.unlink()
@@ -304,12 +346,20 @@ def solve_nlp(model, *, name: str = "nlp", options: dict | None = None, max_iter
             kept = _multipliers_of(model)
     text = log.read_text(errors="replace") if log.exists() else ""
     it = re.search(r"Number of Iterations\.+:\s*(\d+)", text)
-    return SolveResult(status, term, int(it.group(1)) if it else -1, wall, str(log),
-                       str(results.solver.message or ""), multipliers=kept)
+    return SolveResult(
+        status,
+        term,
+        int(it.group(1)) if it else -1,
+        wall,
+        str(log),
+        str(results.solver.message or ""),
+        multipliers=kept,
+    )
 
 
-def solve_lp(model, *, name: str = "milp", time_limit_s: float = 600.0,
-             log_dir: Path | None = None, mip_rel_gap: float = 1e-6) -> SolveResult:
+def solve_lp(
+    model, *, name: str = "milp", time_limit_s: float = 600.0, log_dir: Path | None = None, mip_rel_gap: float = 1e-6
+) -> SolveResult:
     """Solve an LP or MILP with HiGHS (in-process through highspy)."""
     highs = pyo.SolverFactory("appsi_highs")
     highs.config.time_limit = time_limit_s
@@ -323,8 +373,9 @@ def solve_lp(model, *, name: str = "milp", time_limit_s: float = 600.0,
             results = highs.solve(model, tee=True)
     except Exception as exc:
         log.write_text(buf.getvalue())
-        return SolveResult("error", type(exc).__name__, wall_s=time.perf_counter() - t0,
-                           log_path=str(log), message=str(exc))
+        return SolveResult(
+            "error", type(exc).__name__, wall_s=time.perf_counter() - t0, log_path=str(log), message=str(exc)
+        )
     log.write_text(buf.getvalue())
     status, term = _status_of(results)
     if status in ("optimal", "feasible"):
@@ -332,9 +383,17 @@ def solve_lp(model, *, name: str = "milp", time_limit_s: float = 600.0,
     return SolveResult(status, term, -1, time.perf_counter() - t0, str(log))
 
 
-def solve_minlp(model, *, name: str = "minlp", strategy: str = "OA", time_limit_s: float = 600.0,
-                iteration_limit: int = 200, log_dir: Path | None = None,
-                nlp_options: dict | None = None, **config) -> SolveResult:
+def solve_minlp(
+    model,
+    *,
+    name: str = "minlp",
+    strategy: str = "OA",
+    time_limit_s: float = 600.0,
+    iteration_limit: int = 200,
+    log_dir: Path | None = None,
+    nlp_options: dict | None = None,
+    **config,
+) -> SolveResult:
     """Solve a MINLP with MindtPy: HiGHS for the MILP masters, IPOPT for the NLPs.
 
     Args:
@@ -350,26 +409,31 @@ def solve_minlp(model, *, name: str = "minlp", strategy: str = "OA", time_limit_
     try:
         nlp_args = {"options": {"max_iter": 3000, "tol": 1e-8, **REPRODUCIBLE, **(nlp_options or {})}}
         results = pyo.SolverFactory("mindtpy").solve(
-            model, strategy=strategy, mip_solver="appsi_highs", nlp_solver="ipopt",
-            nlp_solver_args=nlp_args, time_limit=time_limit_s, iteration_limit=iteration_limit,
-            logger=mlog, **config,
+            model,
+            strategy=strategy,
+            mip_solver="appsi_highs",
+            nlp_solver="ipopt",
+            nlp_solver_args=nlp_args,
+            time_limit=time_limit_s,
+            iteration_limit=iteration_limit,
+            logger=mlog,
+            **config,
         )
     except Exception as exc:
-        return SolveResult("error", type(exc).__name__, wall_s=time.perf_counter() - t0,
-                           log_path=str(log), message=str(exc))
+        return SolveResult(
+            "error", type(exc).__name__, wall_s=time.perf_counter() - t0, log_path=str(log), message=str(exc)
+        )
     finally:
         mlog.removeHandler(handler)
         handler.close()
     status, term = _status_of(results)
     iters = getattr(results.solver, "iterations", None)
-    return SolveResult(status, term, int(iters) if iters is not None else -1,
-                       time.perf_counter() - t0, str(log))
+    return SolveResult(status, term, int(iters) if iters is not None else -1, time.perf_counter() - t0, str(log))
 
 
 def require_solution(result: SolveResult, what: str) -> SolveResult:
     """Raise a clear :class:`SolverError` unless the run found a solution."""
     if not result.ok:
         detail = f": {result.message}" if result.message else ""
-        raise SolverError(f"{what} did not solve{detail}", status=result.termination,
-                          log_path=result.log_path)
+        raise SolverError(f"{what} did not solve{detail}", status=result.termination, log_path=result.log_path)
     return result

@@ -47,7 +47,7 @@ DEFAULT_METRICS = ("escape_days", "propellant_kg", "orbits")
 
 @dataclass(frozen=True)
 class Axis:
-    key: str            # "section.key" of the scenario
+    key: str  # "section.key" of the scenario
     values: tuple
 
 
@@ -88,17 +88,32 @@ def load_sweep(path: str | Path, catalog, catalog_dir: str | Path) -> SweepSpec:
     issues = []
     for key in data:
         if key not in ("name", "description", "base", "metrics", "axis"):
-            issues.append(InputIssue(sp, _line(text, rf"^\s*{re.escape(key)}\s*="), key,
-                                     "unknown key; expected name, description, base, metrics or [[axis]]"))
+            issues.append(
+                InputIssue(
+                    sp,
+                    _line(text, rf"^\s*{re.escape(key)}\s*="),
+                    key,
+                    "unknown key; expected name, description, base, metrics or [[axis]]",
+                )
+            )
     base = data.get("base")
     known = {p.stem for p in scenario_paths(catalog_dir)}
     if base not in known:
-        issues.append(InputIssue(sp, _line(text, r"^\s*base\s*="), "base",
-                                 f"expected a scenario of {catalog_dir}/scenarios, got {base!r}"))
+        issues.append(
+            InputIssue(
+                sp,
+                _line(text, r"^\s*base\s*="),
+                "base",
+                f"expected a scenario of {catalog_dir}/scenarios, got {base!r}",
+            )
+        )
     metrics = data.get("metrics", list(DEFAULT_METRICS))
     if not isinstance(metrics, list) or not metrics or not all(isinstance(m, str) for m in metrics):
-        issues.append(InputIssue(sp, _line(text, r"^\s*metrics\s*="), "metrics",
-                                 f"expected a list of summary keys, got {metrics!r}"))
+        issues.append(
+            InputIssue(
+                sp, _line(text, r"^\s*metrics\s*="), "metrics", f"expected a list of summary keys, got {metrics!r}"
+            )
+        )
         metrics = list(DEFAULT_METRICS)
     raw_axes = data.get("axis")
     axes = []
@@ -115,8 +130,14 @@ def load_sweep(path: str | Path, catalog, catalog_dir: str | Path) -> SweepSpec:
         cls = SECTIONS.get(sec)
         fields = {f.name: f for f in dataclasses.fields(cls)} if cls else {}
         if not key or cls is None or field not in fields:
-            issues.append(InputIssue(sp, line, f"{where}.key",
-                                     f"expected a scenario key section.key (see `sizing scenarios --keys`), got {key!r}"))
+            issues.append(
+                InputIssue(
+                    sp,
+                    line,
+                    f"{where}.key",
+                    f"expected a scenario key section.key (see `sizing scenarios --keys`), got {key!r}",
+                )
+            )
             continue
         if not isinstance(values, list) or not values:
             issues.append(InputIssue(sp, v_line, f"{where}.values", f"expected a non-empty list, got {values!r}"))
@@ -128,9 +149,15 @@ def load_sweep(path: str | Path, catalog, catalog_dir: str | Path) -> SweepSpec:
         axes.append(Axis(key, tuple(tuple(v) if isinstance(v, list) else v for v in values)))
     if issues:
         raise InputError(issues)
-    load_scenarios(catalog_dir, catalog, [base])   # the base itself must be valid
-    return SweepSpec(str(data.get("name") or path.stem), str(data.get("description") or path.stem), base,
-                     tuple(axes), tuple(metrics), path)
+    load_scenarios(catalog_dir, catalog, [base])  # the base itself must be valid
+    return SweepSpec(
+        str(data.get("name") or path.stem),
+        str(data.get("description") or path.stem),
+        base,
+        tuple(axes),
+        tuple(metrics),
+        path,
+    )
 
 
 def apply(scn, overrides: dict[str, Any]):
@@ -168,7 +195,7 @@ def run_point(catalog_dir: str, base: str, overrides: dict[str, Any], metrics: t
             v = res.summary.get(m)
             row[m] = float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
         row["message"] = res.message
-    except Exception as exc:   # a failed point is recorded, not fatal
+    except Exception as exc:  # a failed point is recorded, not fatal
         row.update({"status": "error", **{m: None for m in metrics}, "message": f"{type(exc).__name__}: {exc}"})
     row["wall_s"] = time.perf_counter() - t0
     return row
@@ -184,14 +211,28 @@ class SweepResult:
     def to_json(self) -> dict:
         from sizing.results import jsonable
 
-        return jsonable({"name": self.spec.name, "description": self.spec.description, "base": self.spec.base,
-                         "axes": [{"key": a.key, "values": list(a.values)} for a in self.spec.axes],
-                         "metrics": list(self.spec.metrics), "executor": self.executor, "wall_s": self.wall_s,
-                         "rows": self.rows})
+        return jsonable(
+            {
+                "name": self.spec.name,
+                "description": self.spec.description,
+                "base": self.spec.base,
+                "axes": [{"key": a.key, "values": list(a.values)} for a in self.spec.axes],
+                "metrics": list(self.spec.metrics),
+                "executor": self.executor,
+                "wall_s": self.wall_s,
+                "rows": self.rows,
+            }
+        )
 
 
-def run_sweep(spec: SweepSpec, catalog_dir: str | Path, *, scheduler: str | None = None, workers: int = 2,
-              progress: Callable[[str], None] = lambda s: None) -> SweepResult:
+def run_sweep(
+    spec: SweepSpec,
+    catalog_dir: str | Path,
+    *,
+    scheduler: str | None = None,
+    workers: int = 2,
+    progress: Callable[[str], None] = lambda s: None,
+) -> SweepResult:
     """Solve every point on a process pool (``workers``; 1 = in this process) or, with
     ``scheduler``, on the Dask cluster at that address."""
     pts = spec.points()
@@ -203,8 +244,10 @@ def run_sweep(spec: SweepSpec, catalog_dir: str | Path, *, scheduler: str | None
         rows[i] = row
         n = sum(r is not None for r in rows)
         point = ", ".join(f"{k}={v}" for k, v in pts[i].items())
-        progress(f"  [{n}/{len(pts)}] {point}: {row['status']} ({row['wall_s']:.1f} s, "
-                 f"{time.perf_counter() - t0:.0f} s elapsed)")
+        progress(
+            f"  [{n}/{len(pts)}] {point}: {row['status']} ({row['wall_s']:.1f} s, "
+            f"{time.perf_counter() - t0:.0f} s elapsed)"
+        )
 
     if workers <= 1 and not scheduler:
         executor = "serial"
@@ -235,7 +278,7 @@ def write_sweep(result: SweepResult, out_dir: str | Path) -> Path:
     final = root / result.spec.name
     clean_leftovers(root)
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{result.spec.name}-{os.getpid()}-", dir=root))
-    os.chmod(tmp, 0o755)   # mkdtemp makes it private; it becomes the sweep's folder
+    os.chmod(tmp, 0o755)  # mkdtemp makes it private; it becomes the sweep's folder
     try:
         (tmp / "sweep.json").write_text(json.dumps(result.to_json(), indent=1))
         write_csv(tmp / "table.csv", result.rows)

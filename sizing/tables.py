@@ -180,8 +180,12 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
         start = reader.line_num + 1
     if not numbered:
         issues.append(
-            InputIssue(spath, None, None, "empty file: expected a header row with columns "
-                       + ", ".join(c.name for c in schema.columns))
+            InputIssue(
+                spath,
+                None,
+                None,
+                "empty file: expected a header row with columns " + ", ".join(c.name for c in schema.columns),
+            )
         )
         return [], issues
     header_line, header = numbered[0]
@@ -194,11 +198,11 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
         stem = name.rpartition("_")[0]
         if stem in by_stem:
             want = by_stem[stem]
-            issues.append(InputIssue(spath, header_line, name,
-                                     f"wrong unit in header: expected '{want.name}' ({want.unit})"))
+            issues.append(
+                InputIssue(spath, header_line, name, f"wrong unit in header: expected '{want.name}' ({want.unit})")
+            )
         else:
-            issues.append(InputIssue(spath, header_line, name,
-                                     "unknown column; expected one of " + ", ".join(known)))
+            issues.append(InputIssue(spath, header_line, name, "unknown column; expected one of " + ", ".join(known)))
     seen_names = set()
     for name in header:
         if name in seen_names:
@@ -208,8 +212,7 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
         if c.name not in header:
             stem_match = [h for h in header if h.rpartition("_")[0] == c.stem and c.stem != c.name]
             if not stem_match:
-                issues.append(InputIssue(spath, header_line, c.name,
-                                         f"missing column: expected {c.expectation()}"))
+                issues.append(InputIssue(spath, header_line, c.name, f"missing column: expected {c.expectation()}"))
     if len(numbered) == 1:
         issues.append(InputIssue(spath, None, None, "empty file: a header but no rows"))
     if any(c.name not in header for c in schema.columns):
@@ -220,8 +223,7 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
     keys: dict[tuple, int] = {}
     for line, rec in numbered[1:]:
         if len(rec) != len(header):
-            issues.append(InputIssue(spath, line, None,
-                                     f"expected {len(header)} cells, got {len(rec)}"))
+            issues.append(InputIssue(spath, line, None, f"expected {len(header)} cells, got {len(rec)}"))
             continue
         values: dict[str, Any] = {}
         ok = True
@@ -240,8 +242,11 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
         if all(k is not None for k in key):
             if key in keys:
                 shown = ", ".join(str(k) for k in key)
-                issues.append(InputIssue(spath, line, ",".join(schema.key),
-                                         f"duplicate key '{shown}' (first at line {keys[key]})"))
+                issues.append(
+                    InputIssue(
+                        spath, line, ",".join(schema.key), f"duplicate key '{shown}' (first at line {keys[key]})"
+                    )
+                )
                 ok = False
             else:
                 keys[key] = line

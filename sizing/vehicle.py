@@ -80,9 +80,16 @@ class Vehicle:
         return c.volume_U or 0.0
 
 
-def assemble(scn: Scenario, cat: Catalog, *, form_factor: str | None = None,
-             storage: str | None = None, n_storage: int | None = None,
-             propellant: str | None = None, thruster: str | None = None) -> Vehicle:
+def assemble(
+    scn: Scenario,
+    cat: Catalog,
+    *,
+    form_factor: str | None = None,
+    storage: str | None = None,
+    n_storage: int | None = None,
+    propellant: str | None = None,
+    thruster: str | None = None,
+) -> Vehicle:
     """The scenario's vehicle, with any discrete choice overridden by keyword.
 
     Raises:

@@ -52,8 +52,9 @@ def _start_background() -> None:
     from sizing.studies import schedule
 
     cat = load_catalog(DATA)
-    long = schedule.in_dependency_order([s for s in load_scenarios(DATA, cat)
-                                         if s.in_default_report and schedule.solves_transfer(s)])
+    long = schedule.in_dependency_order(
+        [s for s in load_scenarios(DATA, cat) if s.in_default_report and schedule.solves_transfer(s)]
+    )
     if not long:
         return
     # spawned, as the report's pool is (schedule.process_pool); a multiprocessing pool so
@@ -61,8 +62,10 @@ def _start_background() -> None:
     # tasks in dependency order: each transfer continues from the one solved before it.
     _POOL = multiprocessing.get_context("spawn").Pool(1)
     for scn in long:
-        _FUTURES[scn.name] = (scn, _POOL.apply_async(schedule.solve_after_earlier,
-                                                     (scn, str(DATA), study_cache(), cache_solvers())))
+        _FUTURES[scn.name] = (
+            scn,
+            _POOL.apply_async(schedule.solve_after_earlier, (scn, str(DATA), study_cache(), cache_solvers())),
+        )
 
 
 def pytest_sessionfinish(session, exitstatus):
@@ -70,7 +73,7 @@ def pytest_sessionfinish(session, exitstatus):
         if all(pending.ready() for _, pending in _FUTURES.values()):
             _POOL.close()
         else:
-            _POOL.terminate()   # a session ended early: do not wait minutes for the solve
+            _POOL.terminate()  # a session ended early: do not wait minutes for the solve
         _POOL.join()
 
 
@@ -95,8 +98,17 @@ def solved(catalog, name: str):
 
         (scn,) = load_scenarios(DATA, catalog, [name])
         # through the session's study cache, so that every result has its key and catalog reads
-        _SOLVED[name] = (scn, schedule.solve_study(scn, str(DATA), lambda s: None, upstream=_Upstream(catalog),
-                                                   cache=study_cache(), solvers=cache_solvers()))
+        _SOLVED[name] = (
+            scn,
+            schedule.solve_study(
+                scn,
+                str(DATA),
+                lambda s: None,
+                upstream=_Upstream(catalog),
+                cache=study_cache(),
+                solvers=cache_solvers(),
+            ),
+        )
     return _SOLVED[name]
 
 
@@ -139,6 +151,7 @@ class _Upstream:
 @pytest.fixture(scope="session")
 def solved_results(catalog):
     """Mapping scenario name -> result, filled lazily and shared by the session."""
+
     class _Lazy(dict):
         def __missing__(self, name):
             return solved(catalog, name)[1]

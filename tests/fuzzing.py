@@ -19,10 +19,53 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-HOSTILE = ["", "nan", "NaN", "inf", "-inf", "1e308", "-1e308", "1e-300", "0", "-1", "-0.0", "abc", "1,5",
-           "10 W", "0x10", "1e", "true", "None", "  ", "é", "\u00a0", "9" * 400, "2027-02-30", '"', "1/0"]
-TOML_VALUES = ["nan", "inf", "-inf", "1e308", "1e-300", "-1", "0", '"abc"', "true", "[]", "{}", '"2027-02-30"',
-               "2027-02-30", "1979-05-27T07:32:00Z", '"CAT"', '"nope"', "99999999999999999999", "-0.0"]
+HOSTILE = [
+    "",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e308",
+    "-1e308",
+    "1e-300",
+    "0",
+    "-1",
+    "-0.0",
+    "abc",
+    "1,5",
+    "10 W",
+    "0x10",
+    "1e",
+    "true",
+    "None",
+    "  ",
+    "é",
+    "\u00a0",
+    "9" * 400,
+    "2027-02-30",
+    '"',
+    "1/0",
+]
+TOML_VALUES = [
+    "nan",
+    "inf",
+    "-inf",
+    "1e308",
+    "1e-300",
+    "-1",
+    "0",
+    '"abc"',
+    "true",
+    "[]",
+    "{}",
+    '"2027-02-30"',
+    "2027-02-30",
+    "1979-05-27T07:32:00Z",
+    '"CAT"',
+    '"nope"',
+    "99999999999999999999",
+    "-0.0",
+]
 
 
 @dataclass(frozen=True)
@@ -45,9 +88,26 @@ def _csv_text(rows: list[list[str]]) -> str:
 def _mutate_csv(rng: random.Random, path: Path) -> str:
     raw = path.read_bytes()
     rows = _csv_rows(raw.decode("utf-8"))
-    kind = rng.choice(["cell", "cell", "cell", "drop_cell", "extra_cell", "drop_column", "dup_row",
-                       "rename_header", "latin1", "random_bytes", "nul", "truncate", "empty", "header_only",
-                       "missing", "blank_lines"])
+    kind = rng.choice(
+        [
+            "cell",
+            "cell",
+            "cell",
+            "drop_cell",
+            "extra_cell",
+            "drop_column",
+            "dup_row",
+            "rename_header",
+            "latin1",
+            "random_bytes",
+            "nul",
+            "truncate",
+            "empty",
+            "header_only",
+            "missing",
+            "blank_lines",
+        ]
+    )
     r = rng.randrange(1, len(rows)) if len(rows) > 1 else 0
     c = rng.randrange(len(rows[0]))
     if kind == "cell" and len(rows) > 1:
@@ -108,8 +168,7 @@ def _mutate_csv(rng: random.Random, path: Path) -> str:
 def _mutate_toml(rng: random.Random, path: Path) -> str:
     lines = path.read_text().splitlines()
     assigns = [i for i, line in enumerate(lines) if "=" in line and not line.lstrip().startswith("#")]
-    kind = rng.choice(["value", "value", "value", "value", "drop_key", "misspell", "dup_section", "broken",
-                       "latin1"])
+    kind = rng.choice(["value", "value", "value", "value", "drop_key", "misspell", "dup_section", "broken", "latin1"])
     i = rng.choice(assigns)
     key = lines[i].split("=", 1)[0].strip()
     if kind == "value":

@@ -34,12 +34,29 @@ def test_status_rules():
     assert deviation(100.0, 102.0) == pytest.approx(0.02)
 
 
-@pytest.mark.parametrize("bid", [
-    "esc.dv_spiral_500km", "esc.t3_prop", "esc.beta_eclipse_threshold_500km", "lun.t2_ecra_eff",
-    "lun.t2_rft_eff", "lun.t2_tile_eff", "lun.ecr_field", "lun.tu_days", "lun.pbrfbp_ws", "lun.pbrfbp_mu",
-    "con.link_max_distance", "con.link_max_radius", "con.v0", "con.plane_change_factor", "con.plane_change_dv",
-    "con.sk_dv_per_year", "con.t4_dry_mass", "con.t4_known_cost",
-])
+@pytest.mark.parametrize(
+    "bid",
+    [
+        "esc.dv_spiral_500km",
+        "esc.t3_prop",
+        "esc.beta_eclipse_threshold_500km",
+        "lun.t2_ecra_eff",
+        "lun.t2_rft_eff",
+        "lun.t2_tile_eff",
+        "lun.ecr_field",
+        "lun.tu_days",
+        "lun.pbrfbp_ws",
+        "lun.pbrfbp_mu",
+        "con.link_max_distance",
+        "con.link_max_radius",
+        "con.v0",
+        "con.plane_change_factor",
+        "con.plane_change_dv",
+        "con.sk_dv_per_year",
+        "con.t4_dry_mass",
+        "con.t4_known_cost",
+    ],
+)
 @pytest.mark.solver
 def test_closed_forms_reproduce(records, bid):
     r = records[bid]
@@ -133,8 +150,11 @@ def test_cli_baselines_json(cli, records, baseline_context, monkeypatch):
     from sizing import baselines
 
     real = baselines.Context
-    monkeypatch.setattr(baselines, "Context", lambda catalog, **kw: real(
-        catalog, memo=baseline_context.memo, results=baseline_context.results, **kw))
+    monkeypatch.setattr(
+        baselines,
+        "Context",
+        lambda catalog, **kw: real(catalog, memo=baseline_context.memo, results=baseline_context.results, **kw),
+    )
     code, out, _ = cli("baselines", "--format", "json")
     docs = json.loads(out)
     assert code == 0 and len(docs) == len(records)

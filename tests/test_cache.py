@@ -48,12 +48,14 @@ def test_a_trace_records_the_columns_and_rows_a_study_reads(catalog):
     import dataclasses
 
     base = C.full_key("s", catalog, got)
-    cat2 = dataclasses.replace(catalog, thrusters={**catalog.thrusters, "CAT": dataclasses.replace(
-        catalog.thrusters["CAT"], mass_kg=9.0)})
-    assert C.full_key("s", cat2, got) == base             # a column not read
-    cat3 = dataclasses.replace(catalog, thrusters={**catalog.thrusters, "CAT": dataclasses.replace(
-        catalog.thrusters["CAT"], isp_s=999.0)})
-    assert C.full_key("s", cat3, got) != base             # a column read
+    cat2 = dataclasses.replace(
+        catalog, thrusters={**catalog.thrusters, "CAT": dataclasses.replace(catalog.thrusters["CAT"], mass_kg=9.0)}
+    )
+    assert C.full_key("s", cat2, got) == base  # a column not read
+    cat3 = dataclasses.replace(
+        catalog, thrusters={**catalog.thrusters, "CAT": dataclasses.replace(catalog.thrusters["CAT"], isp_s=999.0)}
+    )
+    assert C.full_key("s", cat3, got) != base  # a column read
 
 
 def _inputs(upstream=None, scenario=None):
@@ -68,7 +70,7 @@ def test_a_truncated_entry_is_a_miss_and_is_dropped(tmp_path, catalog):
     from sizing.results import StudyResult
 
     cache = StudyCache(tmp_path / "c")
-    big = StudyResult("s", "escape", "optimal", summary={"x": list(range(50000))})   # stored as a file
+    big = StudyResult("s", "escape", "optimal", summary={"x": list(range(50000))})  # stored as a file
     cache.store(_inputs(), catalog, [["thrusters", "CAT", "isp_s"]], big, "s")
     assert cache.lookup(_inputs(), catalog).value.summary == big.summary
     files = [p for p in (tmp_path / "c").rglob("*.val")]
@@ -76,7 +78,7 @@ def test_a_truncated_entry_is_a_miss_and_is_dropped(tmp_path, catalog):
     data = files[0].read_bytes()
     files[0].write_bytes(data[: len(data) // 2])
     assert cache.lookup(_inputs(), catalog) is None
-    assert cache.lookup(_inputs(), catalog) is None   # and it stays a miss, not an error
+    assert cache.lookup(_inputs(), catalog) is None  # and it stays a miss, not an error
 
 
 @pytest.mark.unit
@@ -104,7 +106,7 @@ def _writer(folder: str, worker: int, n: int) -> int:
     cache = StudyCache(folder)
     wrong = 0
     for i in range(n):
-        inp = _inputs(scenario={"i": i})   # both processes write the same keys
+        inp = _inputs(scenario={"i": i})  # both processes write the same keys
         res = StudyResult(f"s{i}", "escape", "optimal", summary={"i": i, "pad": list(range(20000 * (i % 2)))})
         cache.store(inp, cat, [["thrusters", "CAT", "isp_s"]], res, f"s{i}")
         hit = cache.lookup(inp, cat)
@@ -133,10 +135,13 @@ def _explain(catalog_dir, names=None):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("file, row, key, kinds", [
-    ("thruster_propellants.csv", ("ECRA ONERA", "Xe"), ["ECRA ONERA", "Xe"], {"lps", "sizing"}),
-    ("thrusters.csv", ("ECRA ONERA",), "ECRA ONERA", {"sizing"}),
-])
+@pytest.mark.parametrize(
+    "file, row, key, kinds",
+    [
+        ("thruster_propellants.csv", ("ECRA ONERA", "Xe"), ["ECRA ONERA", "Xe"], {"lps", "sizing"}),
+        ("thrusters.csv", ("ECRA ONERA",), "ECRA ONERA", {"sizing"}),
+    ],
+)
 def test_an_isp_edit_resolves_exactly_the_studies_that_read_it(tmp_path, solved_results, file, row, key, kinds):
     """Every default study solved through the session's cache: after an ECRA isp_s changes
     (the performance row the physics uses, or the thruster's nominal row), the studies whose
@@ -146,8 +151,11 @@ def test_an_isp_edit_resolves_exactly_the_studies_that_read_it(tmp_path, solved_
     before = _explain(DATA)
     assert {r["status"] for r in before.values()} == {"cached"}
     table = file.removesuffix(".csv")
-    readers = {n for n, r in before.items()
-               if any(a[0] == table and a[1] == key and a[2] in ("isp_s", "*") for a in r["addresses"])}
+    readers = {
+        n
+        for n, r in before.items()
+        if any(a[0] == table and a[1] == key and a[2] in ("isp_s", "*") for a in r["addresses"])
+    }
     data = tmp_path / "data"
     shutil.copytree(DATA, data)
     path = data / file
@@ -187,25 +195,26 @@ def _without_wall_times(doc):
 
 @pytest.mark.slow
 def test_a_cached_report_equals_the_fresh_one(tmp_path, solved_results):
-    """A report of two studies from the session's fresh solves, and the same report again
+    """A report of two studies from the session's fresh solves (an LPS study and an
+    Earth-escape one whose dose needs no variants), and the same report again
     from the cache alone: the same tables and results, each study marked cached."""
     from sizing.report.build import build_report
     from tests.conftest import study_cache
 
-    names = ["escape-spiral-10w", "lps-constellation"]
+    names = ["lps-constellation", "escape-battery-85wh"]
     given = {n: solved_results[n] for n in names}
     lines: list[str] = []
-    fresh = build_report(tmp_path / "a", DATA, names, solved=given, progress=lambda s: None,
-                         cache_dir=study_cache().folder)
-    cached = build_report(tmp_path / "b", DATA, names, progress=lines.append, cache_dir=study_cache().folder,
-                          workers=1)
-    assert [r.origin for r in cached.results] == ["cached", "cached"]
-    assert any("escape-spiral-10w: infeasible, cached (key" in s for s in lines), lines
+    fresh = build_report(
+        tmp_path / "a", DATA, names, solved=given, progress=lambda s: None, cache_dir=study_cache().folder
+    )
+    cached = build_report(tmp_path / "b", DATA, names, progress=lines.append, cache_dir=study_cache().folder, workers=1)
+    assert [r.origin for r in cached.results] == ["cached"] * len(names)
+    assert any("lps-constellation: infeasible, cached (key" in s for s in lines), lines
     a, b = (json.loads((o.folder / "results.json").read_text()) for o in (fresh, cached))
     assert _without_wall_times(a) == _without_wall_times(b)
-    assert b["counts"]["not evaluated"] > 0   # what other studies inform is not solved behind the user's back
+    assert b["counts"]["not evaluated"] > 0  # what other studies inform is not solved behind the user's back
     for csv_file in (fresh.folder / "tables").glob("*.csv"):
-        if csv_file.name != "studies.csv":   # it holds the wall times
+        if csv_file.name != "studies.csv":  # it holds the wall times
             assert (cached.folder / "tables" / csv_file.name).read_text() == csv_file.read_text(), csv_file.name
     manifest = json.loads((cached.folder / "inputs" / "manifest.json").read_text())
     assert {s["scenario"]: s["origin"] for s in manifest["studies"]} == dict.fromkeys(names, "cached")
@@ -221,8 +230,9 @@ def test_a_report_on_a_dask_cluster_equals_the_local_one(tmp_path):
     names = ["lps-constellation"]
     local = build_report(tmp_path / "a", DATA, names, progress=lambda s: None, workers=1, use_cache=False)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        dask = build_report(tmp_path / "b", DATA, names, progress=lambda s: None, use_cache=False,
-                            scheduler=cluster.scheduler_address)
+        dask = build_report(
+            tmp_path / "b", DATA, names, progress=lambda s: None, use_cache=False, scheduler=cluster.scheduler_address
+        )
     a, b = (json.loads((o.folder / "results.json").read_text()) for o in (local, dask))
     assert _without_wall_times(a) == _without_wall_times(b)
     assert a["results"][0]["status"] in ("optimal", "infeasible") and a["results"][0]["summary"]

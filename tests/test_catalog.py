@@ -48,7 +48,9 @@ def test_every_file_has_a_declared_schema():
 
 def test_non_numeric_value_message_format(data_copy):
     edit_csv(data_copy / "thrusters.csv", 4, "isp_s", "abc")
-    assert f"{data_copy}/thrusters.csv:4: isp_s: expected a positive number <= 20000 (s), got 'abc'" in issues_of(data_copy)
+    assert f"{data_copy}/thrusters.csv:4: isp_s: expected a positive number <= 20000 (s), got 'abc'" in issues_of(
+        data_copy
+    )
 
 
 def test_negative_value(data_copy):
@@ -66,8 +68,10 @@ def test_out_of_range_value(data_copy):
 def test_missing_file(data_copy):
     (data_copy / "propellants.csv").unlink()
     msgs = issues_of(data_copy)
-    assert any(m.endswith("propellants.csv: missing file: expected the propellant catalog "
-                          "(Table 1 of seed 002 plus storage)") for m in msgs)
+    assert any(
+        m.endswith("propellants.csv: missing file: expected the propellant catalog (Table 1 of seed 002 plus storage)")
+        for m in msgs
+    )
 
 
 def test_missing_column(data_copy):
@@ -77,7 +81,9 @@ def test_missing_column(data_copy):
     with path.open("w", newline="") as fh:
         csv.writer(fh).writerows([[r[i] for i in keep] for r in rows])
     msgs = issues_of(data_copy)
-    assert any("form_factors.csv:1: mass_max_kg: missing column: expected a positive number <= 500 (kg)" in m for m in msgs)
+    assert any(
+        "form_factors.csv:1: mass_max_kg: missing column: expected a positive number <= 500 (kg)" in m for m in msgs
+    )
 
 
 def test_unknown_column(data_copy):
@@ -104,8 +110,9 @@ def test_wrong_unit_header(data_copy):
 def test_empty_file(data_copy, content):
     (data_copy / "thrusters.csv").write_text(content)
     msgs = issues_of(data_copy)
-    assert any("thrusters.csv: empty file: expected a header row with columns name, technology, isp_s" in m
-               for m in msgs)
+    assert any(
+        "thrusters.csv: empty file: expected a header row with columns name, technology, isp_s" in m for m in msgs
+    )
 
 
 def test_header_only_file(data_copy):
@@ -125,21 +132,25 @@ def test_duplicate_key(data_copy):
 def test_bad_enum(data_copy):
     edit_csv(data_copy / "energy_storage.csv", 3, "technology", "flywheel")
     msgs = issues_of(data_copy)
-    assert any("energy_storage.csv:3: technology: expected one of 'li-ion', 'ultracapacitor', got 'flywheel'" in m
-               for m in msgs)
+    assert any(
+        "energy_storage.csv:3: technology: expected one of 'li-ion', 'ultracapacitor', got 'flywheel'" in m
+        for m in msgs
+    )
 
 
 def test_cross_reference(data_copy):
     edit_csv(data_copy / "thruster_propellants.csv", 2, "propellant", "Kr")
     msgs = issues_of(data_copy)
-    assert any("thruster_propellants.csv:2: propellant: expected a name in propellants.csv, got 'Kr'" in m
-               for m in msgs)
+    assert any(
+        "thruster_propellants.csv:2: propellant: expected a name in propellants.csv, got 'Kr'" in m for m in msgs
+    )
 
 
 def test_liion_needs_degradation(data_copy):
     edit_csv(data_copy / "energy_storage.csv", 2, "deg_B_per_cycle", "")
-    assert any("energy_storage.csv:2: deg_B_per_cycle: expected a number for a li-ion unit" in m
-               for m in issues_of(data_copy))
+    assert any(
+        "energy_storage.csv:2: deg_B_per_cycle: expected a number for a li-ion unit" in m for m in issues_of(data_copy)
+    )
 
 
 def test_every_violation_is_reported_not_just_the_first(data_copy):
@@ -204,7 +215,7 @@ def test_a_missing_key_column_or_a_short_row_is_a_schema_error(cli, data_copy):
     good = [list(r) for r in rows]
     i = rows[0].index("name")
     with path.open("w", newline="") as fh:
-        csv.writer(fh).writerows([r[:i] + r[i + 1:] for r in rows])
+        csv.writer(fh).writerows([r[:i] + r[i + 1 :] for r in rows])
     code, _, err = cli("catalog", "check", data_copy)
     assert code == 2 and "thrusters.csv:1: name: missing column" in err and "Traceback" not in err
     good[3] = good[3][:-1]
@@ -221,8 +232,9 @@ def test_cross_column_rules(data_copy):
     edit_csv(data_copy / "form_factors.csv", 2, "mass_max_waiver_kg", "4")
     msgs = issues_of(data_copy)
     assert any(m.endswith("thrusters.csv:2: power_nom_W: expected at least power_min_W (400), got 10") for m in msgs)
-    assert any(m.endswith("form_factors.csv:2: mass_max_waiver_kg: expected at least mass_max_kg (5), got 4")
-               for m in msgs)
+    assert any(
+        m.endswith("form_factors.csv:2: mass_max_waiver_kg: expected at least mass_max_kg (5), got 4") for m in msgs
+    )
 
 
 def test_numbers_no_real_part_has_are_refused(data_copy):
@@ -233,6 +245,10 @@ def test_numbers_no_real_part_has_are_refused(data_copy):
     edit_csv(data_copy / "energy_storage.csv", 2, "max_dod", "1e-9")
     msgs = issues_of(data_copy)
     assert any(m.endswith("components.csv:3: mass_kg: expected a number in [0, 500] (kg), got '1e300'") for m in msgs)
-    assert any(m.endswith("thruster_propellants.csv:2: delta_mg_per_Ws: expected a positive number <= 10 (mg/(W s)), "
-                          "got '1.8e308'") for m in msgs)
+    assert any(
+        m.endswith(
+            "thruster_propellants.csv:2: delta_mg_per_Ws: expected a positive number <= 10 (mg/(W s)), got '1.8e308'"
+        )
+        for m in msgs
+    )
     assert any(m.endswith("energy_storage.csv:2: max_dod: expected a number in [0.01, 1], got '1e-9'") for m in msgs)

@@ -52,8 +52,13 @@ def test_unknown_scenario_exit_2(cli):
 
 
 @pytest.mark.unit
-@pytest.mark.parametrize("args, expected", [(("--workers", "0"), "--workers: expected at least 1, got 0"),
-                                            (("--all", "--scenario", "lps-chain"), "--all: --all and --scenario")])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (("--workers", "0"), "--workers: expected at least 1, got 0"),
+        (("--all", "--scenario", "lps-chain"), "--all: --all and --scenario"),
+    ],
+)
 def test_bad_report_options_exit_2_before_solving(cli, tmp_path, args, expected):
     code, _, err = cli("report", "--out", tmp_path / "r", *args)
     assert code == 2 and expected in err and "nothing was solved" in err
@@ -86,9 +91,36 @@ def _png_ok(path: Path) -> bool:
     return head[:8] == PNG and w > 100 and h > 100
 
 
+def _assert_workbook(latest: Path, results: dict) -> None:
+    """report.xlsx holds every table of the report as a sheet, with the CSV's header and
+    row count; the reconciliation's statuses are those of results.json, coloured by status."""
+    from openpyxl import load_workbook
+
+    from sizing.report.workbook import FILLS
+
+    wb = load_workbook(latest / "report.xlsx")
+    sheet_of = {row[1]: row[0] for row in wb["Contents"].iter_rows(min_row=2, values_only=True)}
+    csvs = sorted((latest / "tables").glob("*.csv"))
+    assert sorted(sheet_of) == [f"tables/{p.name}" for p in csvs]
+    for path in csvs:
+        rows = list(csv.reader(path.open()))
+        sheet = wb[sheet_of[f"tables/{path.name}"]]
+        assert [c.value for c in sheet[1]] == rows[0] and sheet.max_row == len(rows), path.name
+    ws = wb["baselines"]
+    head = [c.value for c in ws[1]]
+    got = {r[head.index("id")].value: r for r in ws.iter_rows(min_row=2)}
+    for b in results["baselines"]:
+        row = got[b["id"]]
+        assert row[head.index("status")].value == b["status"]
+        assert row[0].fill.start_color.rgb.endswith(FILLS[b["status"]]), b["id"]
+        if isinstance(b["model"], float):
+            assert row[head.index("model")].value == pytest.approx(b["model"])
+
+
 @pytest.mark.slow
-def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, baseline_context, solved_results,
-                                        monkeypatch):
+def test_report_writes_a_complete_report(
+    tmp_path, catalog, baseline_records, baseline_context, solved_results, monkeypatch
+):
     """The whole default report, from the studies the session has solved and, for the others,
     the report's own pool of two workers (the `sizing report` command itself is exercised by
     the failed-study test). On the session's study cache, its reconciliation reuses what the
@@ -101,12 +133,15 @@ def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, ba
     from sizing.sweep import load_sweep, run_sweep, write_sweep
 
     spec = tmp_path / "two-powers.toml"
-    spec.write_text('description = "two powers"\nbase = "escape-spiral-25w-sso"\n'
-                    '[[axis]]\nkey = "strategy.power_W"\nvalues = [20.0, 25.0]\n'
-                    '[[axis]]\nkey = "radiation.enabled"\nvalues = [false]\n')
+    spec.write_text(
+        'description = "two powers"\nbase = "escape-spiral-25w-sso"\n'
+        '[[axis]]\nkey = "strategy.power_W"\nvalues = [20.0, 25.0]\n'
+        '[[axis]]\nkey = "radiation.enabled"\nvalues = [false]\n'
+    )
     write_sweep(run_sweep(load_sweep(spec, catalog, DATA), DATA, workers=1), out)
-    outcome = build_report(out, DATA, solved=solved_results.so_far(), progress=lambda s: None,
-                           cache_dir=study_cache().folder)
+    outcome = build_report(
+        out, DATA, solved=solved_results.so_far(), progress=lambda s: None, cache_dir=study_cache().folder
+    )
     assert outcome.ok, [r.message for r in outcome.results if r.status == "error"]
     latest = out / "latest"
     parser = _Refs()
@@ -126,8 +161,9 @@ def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, ba
     results = json.loads((latest / "results.json").read_text())
     statuses = [r.status for r in baseline_records.values()]
     assert results["counts"] == {s: statuses.count(s) for s in STATUSES}
-    assert results["counts"]["not evaluated"] == 0   # the full report solves what the checks need
+    assert results["counts"]["not evaluated"] == 0  # the full report solves what the checks need
     assert {b["id"]: b["status"] for b in results["baselines"]} == {k: r.status for k, r in baseline_records.items()}
+    _assert_workbook(latest, results)
     # The LPS design search found a pattern meeting the usable-satellite requirement.
     docs = {d["scenario"]: d for d in results["results"]}
     search = docs["lps-design-search"]["summary"]
@@ -146,7 +182,7 @@ def test_report_writes_a_complete_report(tmp_path, catalog, baseline_records, ba
     # names them instead of showing a Table 3 of unverified numbers.
     md = (latest / "index.md").read_text()
     assert not (latest / "tables" / "seed002-table3.csv").exists()
-    left = md[md.index("Not in this run"):].split("\n", 1)[0]
+    left = md[md.index("Not in this run") :].split("\n", 1)[0]
     for name in ("lunar-transfer-3kg", "lunar-transfer-4p5kg", "lps-chain", "lunar-transfer-6p5kg"):
         assert f"`{name}`" in left, name
     dated = [p for p in out.iterdir() if p.name[0].isdigit()]
@@ -179,8 +215,15 @@ def _assert_search_design_verifies(search):
 
     i, rest = search["search_walker"].split(":")
     T, P, F = (int(v) for v in rest.split("/"))
-    design = dataclasses.replace(Constellation(), inclination_deg=float(i), satellites=T, planes=P, phasing=F,
-                                 radius_km=search["search_radius_km"], tx_power_W=search["search_tx_power_W"])
+    design = dataclasses.replace(
+        Constellation(),
+        inclination_deg=float(i),
+        satellites=T,
+        planes=P,
+        phasing=F,
+        radius_km=search["search_radius_km"],
+        tx_power_W=search["search_tx_power_W"],
+    )
     lat, lon = surface_grid(design.grid_deg)
     assert coverage(design, lat, lon)["usable"].min() >= 4
     assert T < 24  # fewer satellites than the paper's pattern, which misses the requirement
@@ -203,7 +246,7 @@ def test_failed_study_keeps_the_last_good_report(cli, tmp_path, data_copy):
     # removes them; one of a live process (a concurrent run) stays.
     import os
 
-    dead = 2 ** 22 + 12345   # above the largest pid Linux can give: no such process
+    dead = 2**22 + 12345  # above the largest pid Linux can give: no such process
     (out / f".tmp-report-{dead}-abcd1234").mkdir()
     os.symlink(first.name, out / f".tmp-latest-{dead}")
     (out / f".tmp-report-{os.getpid()}-live0000").mkdir()
@@ -211,12 +254,23 @@ def test_failed_study_keeps_the_last_good_report(cli, tmp_path, data_copy):
     base = (data_copy / "scenarios" / "escape-perigee-28cells.toml").read_text()
     (data_copy / "scenarios" / "escape-perigee-28cells.toml").unlink()
     (data_copy / "scenarios" / "one-iteration.toml").write_text(base + "\n[solver]\nmax_iter = 1\n")
-    code, _, err = cli("report", "--out", out, "--catalog", data_copy,
-                       "--scenario", "escape-spiral-25w-sso", "--scenario", "one-iteration")
+    code, _, err = cli(
+        "report",
+        "--out",
+        out,
+        "--catalog",
+        data_copy,
+        "--scenario",
+        "escape-spiral-25w-sso",
+        "--scenario",
+        "one-iteration",
+    )
     assert code == 1 and "one-iteration" in err and "maxIterations" in err
     assert (out / "latest" / "index.html").read_text() == good and (out / "latest").resolve() == first
     assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == [
-        ".cache", f".tmp-report-{os.getpid()}-live0000"]
+        ".cache",
+        f".tmp-report-{os.getpid()}-live0000",
+    ]
     # the study that did not change came from the report folder's study cache
     assert any("escape-spiral-25w-sso: " in line and ", cached (key " in line for line in err.splitlines()), err
     failed_run = sorted(p for p in out.iterdir() if p.name[0].isdigit())[-1]
@@ -250,7 +304,7 @@ def test_unwritable_output_is_an_input_error_before_solving(cli, tmp_path):
     locked.mkdir()
     os.chmod(locked, 0o500)
     try:
-        if not os.access(locked, os.W_OK):   # root writes through a mode of 0o500
+        if not os.access(locked, os.W_OK):  # root writes through a mode of 0o500
             code, _, err = cli("report", "--out", locked / "reports", "--scenario", "escape-spiral-10w")
             assert code == 2 and "expected a folder this run can write to: permission denied" in err
     finally:
@@ -267,7 +321,13 @@ def test_a_full_disk_is_a_message_not_a_traceback():
     if not Path("/dev/full").exists():
         pytest.skip("no /dev/full on this system")
     with open("/dev/full", "w") as full:
-        proc = subprocess.run([sys.executable, "-m", "sizing.cli", "scenarios", "--format", "json"], stdout=full,
-                              stderr=subprocess.PIPE, text=True, cwd=DATA.parent, timeout=120)
+        proc = subprocess.run(
+            [sys.executable, "-m", "sizing.cli", "scenarios", "--format", "json"],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=DATA.parent,
+            timeout=120,
+        )
     assert proc.returncode == 1 and "Traceback" not in proc.stderr
     assert "cannot write standard output: No space left on device" in proc.stderr

@@ -141,7 +141,9 @@ class TestBatteryLimited:
     def test_85wh_is_limited_by_energy_balance_throughout(self, catalog):
         _, res = run(catalog, "escape-battery-85wh")
         lim = res.summary["orbits_limited_by"]
-        assert lim["battery depth of discharge (Eq. 10)"] == 0 and lim["energy balance (Eq. 8)"] == res.summary["orbits"]
+        assert (
+            lim["battery depth of discharge (Eq. 10)"] == 0 and lim["energy balance (Eq. 8)"] == res.summary["orbits"]
+        )
         assert res.summary["escape_years"] == pytest.approx(0.45, rel=0.03)
 
     def test_25wh_becomes_battery_limited_late(self, catalog):
@@ -197,8 +199,9 @@ class TestObjectives:
         n = res.summary["n_storage_units"]
         assert res.summary["objective_value"] == n and res.summary["escape_days"] <= 250
         assert n - 1 in res.sections["solver"]["storage_counts_tried"]
-        _, fewer = run(catalog, "escape-perigee-min-cells",
-                       vehicle={"n_storage_units": n - 1}, objective={"kind": "min_time"})
+        _, fewer = run(
+            catalog, "escape-perigee-min-cells", vehicle={"n_storage_units": n - 1}, objective={"kind": "min_time"}
+        )
         assert fewer.summary["escape_days"] > 250
 
 

@@ -39,8 +39,9 @@ CHILD = textwrap.dedent("""
 
 
 def _run(root: Path, step: int, sig: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", CHILD, str(root), str(step), sig], cwd=ROOT,
-                          capture_output=True, text=True, timeout=60)
+    return subprocess.run(
+        [sys.executable, "-c", CHILD, str(root), str(step), sig], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
 
 
 @pytest.mark.unit
@@ -65,7 +66,7 @@ def test_a_kill_at_any_step_of_the_swap_leaves_the_old_or_the_new_folder(tmp_pat
         (first / "sweep.json").write_text("old")
         swap_into_place(first, root / "s")
         killed = _run(root, step, sig)
-        assert killed.returncode < 0, (step, killed.stderr)   # it did die at that step
+        assert killed.returncode < 0, (step, killed.stderr)  # it did die at that step
         assert (root / "s" / "sweep.json").read_text() in ("old", "new"), step
         clean_leftovers(root)
         kept = sorted(p.name for p in root.iterdir())

@@ -24,7 +24,7 @@ def test_no_mutated_input_gives_a_traceback_or_a_nameless_error(tmp_path):
         case = make_case(rng, i, DATA, folder)
         try:
             code, out, err = run_case(folder)
-        except BaseException as exc:   # an exception escaping the command is a traceback
+        except BaseException as exc:  # an exception escaping the command is a traceback
             broken.append((case, f"{type(exc).__name__}: {exc}"))
             continue
         why = contract_breaks(case, code, out, err)
@@ -32,4 +32,4 @@ def test_no_mutated_input_gives_a_traceback_or_a_nameless_error(tmp_path):
             broken.append((case, why))
         refused += code == 2
     assert not broken, "\n".join(f"{c.file} ({c.fault}): {why}" for c, why in broken[:20])
-    assert refused > CASES // 3   # the generator does break things
+    assert refused > CASES // 3  # the generator does break things

@@ -67,8 +67,17 @@ def lps(catalog):
 def test_lps_document(lps):
     doc = lps.to_json()
     s = doc["summary"]
-    for key in ("min_visible", "min_visible_pole", "min_usable", "plane_change_dv_kms", "plane_change_prop_kg",
-                "sk_prop_kg_per_year", "lifetime_years", "mass_per_launch_kg", "launches"):
+    for key in (
+        "min_visible",
+        "min_visible_pole",
+        "min_usable",
+        "plane_change_dv_kms",
+        "plane_change_prop_kg",
+        "sk_prop_kg_per_year",
+        "lifetime_years",
+        "mass_per_launch_kg",
+        "launches",
+    ):
         assert key in s
     assert s["min_usable"] <= s["min_visible"] and s["mean_usable"] < s["mean_visible"]
     assert s["min_visible_pole"] >= 5  # the paper's Fig. 4b claim holds
@@ -102,7 +111,9 @@ def test_fuel_budget_starts_from_the_named_transfer(catalog, lps):
     assert out["transfer_mf_m0"] == 0.9 and out["m_arrival_kg"] == pytest.approx(5.85)
     assert out["prop_after_transfer_kg"] == pytest.approx(2.0 - 0.65)
     # Edelbaum plus the rocket equation: the plane-change propellant scales with the arrival mass
-    assert out["plane_change_prop_kg"] == pytest.approx(lps.summary["plane_change_prop_kg"] * 5.85 / lps.summary["m_arrival_kg"])
+    assert out["plane_change_prop_kg"] == pytest.approx(
+        lps.summary["plane_change_prop_kg"] * 5.85 / lps.summary["m_arrival_kg"]
+    )
     failed = StudyResult("lunar-transfer-6p5kg", "lunar", "error", message="IPOPT gave up")
     res = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": failed})
     assert res.status == "error" and "IPOPT gave up" in res.message
@@ -130,7 +141,7 @@ def test_satellite_sizing_minlp_takes_the_fewest_launches_that_give_the_lifetime
 
     scn, _ = solved(catalog, "lps-constellation")
     c_ms = 1000 * K.G0
-    dv_t = c_ms * math.log(1 / 0.8668)   # seed 002 Table 3, 6.5 kg
+    dv_t = c_ms * math.log(1 / 0.8668)  # seed 002 Table 3, 6.5 kg
     cfg = _budget_cfg(catalog, scn, dv_t, life_min_years=life_min)
     out = lps_chain.size(cfg, name="test-lps-sizing")
     assert out["status"] == "optimal"
@@ -145,8 +156,9 @@ def test_satellite_sizing_minlp_takes_the_fewest_launches_that_give_the_lifetime
     mf, m0 = math.exp(-dv_t / c_ms), d["m0_kg"]
     ref = lifetime_budget(m0 * mf, m0 * mf - cfg.m_dry_kg, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, c_ms)
     assert d["lifetime_years"] == pytest.approx(ref["lifetime_years"], rel=1e-9)
-    assert lifetime_from_wet_mass(m0, cfg.m_dry_kg, dv_t, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, c_ms) == \
-        pytest.approx(ref["lifetime_years"], rel=1e-12)
+    assert lifetime_from_wet_mass(
+        m0, cfg.m_dry_kg, dv_t, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, c_ms
+    ) == pytest.approx(ref["lifetime_years"], rel=1e-12)
 
 
 @pytest.mark.solver
@@ -178,11 +190,18 @@ def test_chain_sizes_the_satellite_and_budgets_from_the_transfer_at_that_mass(ca
     from sizing.studies import lps as lps_study
 
     scn, _ = solved(catalog, "lps-constellation")
-    c = dataclasses.replace(scn.constellation, transfer_scenario="lunar-transfer-6p5kg", size_satellite=True,
-                            life_min_years=5.0, grid_deg=30.0, time_steps=8)
+    c = dataclasses.replace(
+        scn.constellation,
+        transfer_scenario="lunar-transfer-6p5kg",
+        size_satellite=True,
+        life_min_years=5.0,
+        grid_deg=30.0,
+        time_steps=8,
+    )
     scn2 = dataclasses.replace(scn, constellation=c)
-    transfer = StudyResult("lunar-transfer-6p5kg", "lunar", "optimal",
-                           {"mf_m0": 0.8668, "m0_kg": 6.5, "transfer_days": 156.0})
+    transfer = StudyResult(
+        "lunar-transfer-6p5kg", "lunar", "optimal", {"mf_m0": 0.8668, "m0_kg": 6.5, "transfer_days": 156.0}
+    )
     res = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": transfer})
     s = res.summary
     # 5 years need 6.32 kg; 24 of them need 3 launches, whose capacity the 6.5 kg limit caps
@@ -194,5 +213,4 @@ def test_chain_sizes_the_satellite_and_budgets_from_the_transfer_at_that_mass(ca
     res = lps_study.solve(infeasible, catalog, upstream={"lunar-transfer-6p5kg": transfer})
     assert res.status == "infeasible" and "lifetime" in res.message
     with pytest.raises(InputError, match="transfer_scenario"):
-        lps_study.solve(dataclasses.replace(scn2, constellation=dataclasses.replace(c, transfer_scenario="")),
-                        catalog)
+        lps_study.solve(dataclasses.replace(scn2, constellation=dataclasses.replace(c, transfer_scenario="")), catalog)

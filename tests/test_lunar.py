@@ -27,8 +27,8 @@ def test_gravity_is_the_gradient_of_omega4():
 def test_geo_departure_meets_eqs_5_to_7():
     for gamma0, dv in ((0.3, 1177.2), (2.5, 1143.6), (5.0, 0.0)):
         x, y, vx, vy = P.geo_departure(gamma0, dv)
-        assert math.hypot(x + P.MU, y) * P.DU == pytest.approx(P.R_GEO_M, rel=1e-12)      # Eq. 5
-        assert abs((x + P.MU) * (vx - y) + y * (vy + x + P.MU)) < 1e-12                   # Eq. 6
+        assert math.hypot(x + P.MU, y) * P.DU == pytest.approx(P.R_GEO_M, rel=1e-12)  # Eq. 5
+        assert abs((x + P.MU) * (vx - y) + y * (vy + x + P.MU)) < 1e-12  # Eq. 6
         assert P.departure_impulse(np.array([x, y, vx, vy])) == pytest.approx(dv, abs=1e-6)  # Eq. 7
 
 
@@ -122,6 +122,7 @@ def _defects(guess, cfg):
 
     def worst(comp):
         return max(abs(pyo.value(c.body) - pyo.value(c.upper)) for c in comp.values())
+
     names = ("interp", "simpson", "grav", "grav_c", "clock", "clock_c", "clock_e", "departure_end", "capture_start")
     return {name: worst(getattr(m.b, name)) for name in names}, m.b
 
@@ -173,6 +174,7 @@ def test_resample_keeps_the_nodes_and_interpolates_at_fourth_order():
         exact, _ = _laid(tuple(2 * c for c in counts))
         assert np.array_equal(fine["x"][0::4], guess["x"][0::2]) and fine["x"].size == 4 * sum(counts) + 1
         return max(np.abs(fine[k] - exact[k]).max() for k in ("x", "y", "vx", "vy"))
+
     coarse, fine = error((10, 20, 10)), error((20, 40, 20))
     assert coarse / fine > 12 and fine < 1e-4
 
@@ -187,8 +189,16 @@ def test_refinement_rule_and_multiplier_remap():
 
     assert list(LM.refine_pieces(np.array([0.5, 1.0, 15.0, 17.0, 1e6]))) == [1, 1, 2, 3, 4]
     mesh = LT.Mesh.uniform((1, 2, 1))
-    vals = {"b.simpson[1,2]": 3.0, "b.interp[1,2]": 4.0, "b.grav[2,0]": 6.0, "b.grav_c[1,0]": 8.0,
-            "b.clock_e[1]": 1.0, "b.phi0": 5.0, "b.pi[2]": 2.0, "b.pi_c[1]": 1.0}
+    vals = {
+        "b.simpson[1,2]": 3.0,
+        "b.interp[1,2]": 4.0,
+        "b.grav[2,0]": 6.0,
+        "b.grav_c[1,0]": 8.0,
+        "b.clock_e[1]": 1.0,
+        "b.phi0": 5.0,
+        "b.pi[2]": 2.0,
+        "b.pi_c[1]": 1.0,
+    }
     assert LM.remap_multipliers(vals, "b", mesh, np.ones(4, int)) == vals
     out = LM.remap_multipliers(vals, "b", mesh, np.array([1, 2, 1, 1]))
     assert out["b.simpson[1,2]"] == out["b.simpson[2,2]"] == 3.0
@@ -253,16 +263,32 @@ def test_table3_check_counts_only_verified_transfers(catalog):
     from sizing.baselines import Context, reconcile_one
     from sizing.results import StudyResult
 
-    summary = {"dv0_kms": 1.18, "transfer_days": 160.0, "mf_m0": 0.955, "m0_kg": 3.0, "isp_s": 1000.0,
-               "mesh_segments": 6000, "mesh_passes": 4, "max_position_jump_km": 0.02, "max_velocity_jump_ms": 0.004,
-               "correction_dv_ms": 0.6, "mf_m0_change_last_refinement": 2e-5, "thrust_dv_ms": 451.0,
-               "thrust_dv_bound_ms": 300.0}
+    summary = {
+        "dv0_kms": 1.18,
+        "transfer_days": 160.0,
+        "mf_m0": 0.955,
+        "m0_kg": 3.0,
+        "isp_s": 1000.0,
+        "mesh_segments": 6000,
+        "mesh_passes": 4,
+        "max_position_jump_km": 0.02,
+        "max_velocity_jump_ms": 0.004,
+        "correction_dv_ms": 0.6,
+        "mf_m0_change_last_refinement": 2e-5,
+        "thrust_dv_ms": 451.0,
+        "thrust_dv_bound_ms": 300.0,
+    }
     good = StudyResult("lunar-transfer-3kg", "lunar", "optimal", summary)
     rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": good}))
     assert rec.status == "reproduced" and rec.model == pytest.approx(0.955)
     assert "correction delta-V 0.6 m/s" in rec.note and "Jacobi bound 300" in rec.note
-    bad = StudyResult("lunar-transfer-3kg", "lunar", "error", summary,
-                      message="verification failed: m/s correction delta-V 42.3 exceeds 1")
+    bad = StudyResult(
+        "lunar-transfer-3kg",
+        "lunar",
+        "error",
+        summary,
+        message="verification failed: m/s correction delta-V 42.3 exceeds 1",
+    )
     rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": bad}))
     assert rec.status == "open" and rec.model is None and "verification failed" in rec.note
 
@@ -279,15 +305,36 @@ def test_report_shows_a_transfers_verification(tmp_path):
     sol, cfg = _laid((10, 20, 10))
     check = LV.verify(sol, cfg)
     jumps = check.pop("jumps")
-    summary = {**lunar.summarize(sol, cfg), **{k: v for k, v in check.items() if k != "bound_phases"},
-               "mf_m0_change_last_refinement": 0.0, "mesh_passes": 1, "nlp_iterations": 0}
-    passes = [{"pass": 1, "kind": "split", "segments": 40, "iterations": 0, "wall_s": 0.0, "warm": False,
-               "mf_m0": 1.0, "max_position_jump_km": 0.0, "max_velocity_jump_ms": 0.0, "correction_dv_ms": 0.0,
-               "segments_over_tolerance": 0}]
+    summary = {
+        **lunar.summarize(sol, cfg),
+        **{k: v for k, v in check.items() if k != "bound_phases"},
+        "mf_m0_change_last_refinement": 0.0,
+        "mesh_passes": 1,
+        "nlp_iterations": 0,
+    }
+    passes = [
+        {
+            "pass": 1,
+            "kind": "split",
+            "segments": 40,
+            "iterations": 0,
+            "wall_s": 0.0,
+            "warm": False,
+            "mf_m0": 1.0,
+            "max_position_jump_km": 0.0,
+            "max_velocity_jump_ms": 0.0,
+            "correction_dv_ms": 0.0,
+            "segments_over_tolerance": 0,
+        }
+    ]
     nodes = lunar.nodes(sol, cfg)
-    res = StudyResult("coast", "lunar", "optimal", summary,
-                      sections={"nodes": nodes, "segments": lunar.segment_table(sol, jumps),
-                                "solver": {"passes": passes}})
+    res = StudyResult(
+        "coast",
+        "lunar",
+        "optimal",
+        summary,
+        sections={"nodes": nodes, "segments": lunar.segment_table(sol, jumps), "solver": {"passes": passes}},
+    )
     (row,) = build._table3_lunar([res])
     assert row["segments"] == 40 and row["correction_dv_ms"] == pytest.approx(jumps["velocity_ms"].sum())
     assert build._mesh_passes(res)[0]["segments"] == 40

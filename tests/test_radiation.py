@@ -34,8 +34,12 @@ def test_vector_flux_call_matches_single_point_api():
 
     th = _gmst("2015-03-20", 0.0)
     for k in range(3):
-        g = np.array([np.cos(th) * x[k, 0] + np.sin(th) * x[k, 1], -np.sin(th) * x[k, 0] + np.cos(th) * x[k, 1],
-                      x[k, 2]]) / re
+        g = (
+            np.array(
+                [np.cos(th) * x[k, 0] + np.sin(th) * x[k, 1], -np.sin(th) * x[k, 0] + np.cos(th) * x[k, 1], x[k, 2]]
+            )
+            / re
+        )
         c = spc.Coords([g], "GEO", "car", use_irbem=True)
         c.ticks = spt.Ticktock(["2015-03-20T00:00:00"], "ISO")
         for j in (5, 12):
@@ -92,6 +96,8 @@ def test_geostationary_year_is_in_the_known_range():
 def test_perigee_approach_has_the_lowest_dose(catalog):
     from tests.test_escape import run
 
-    doses = {n: run(catalog, n)[1].summary["dose_krad"]
-             for n in ("escape-spiral-10w", "escape-spiral-25w-sso", "escape-perigee-28cells")}
+    doses = {
+        n: run(catalog, n)[1].summary["dose_krad"]
+        for n in ("escape-spiral-10w", "escape-spiral-25w-sso", "escape-perigee-28cells")
+    }
     assert doses["escape-perigee-28cells"] < doses["escape-spiral-25w-sso"] < doses["escape-spiral-10w"]

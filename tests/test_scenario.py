@@ -52,22 +52,36 @@ def test_good_scenario(data_copy, catalog):
     assert scn.kind == "escape" and scn.vehicle.thruster == "CAT"
 
 
-@pytest.mark.parametrize("old,new,expected", [
-    ("power_W = 10", "power_W = -3", ":14: strategy.power_W: expected a positive number (W), got -3"),
-    ("power_W = 10", 'power_W = "ten"', ":14: strategy.power_W: expected a number (W), got 'ten'"),
-    ("beta_deg = 0", "beta_deg = 120", ":6: orbit.beta_deg: expected a number in [-90, 90] (deg), got 120"),
-    ('kind = "constant"', 'kind = "spiral"', ":13: strategy.kind: expected one of 'constant', 'perigee', got 'spiral'"),
-    ('thruster = "CAT"', 'thruster = "Warp"', ":9: vehicle.thruster: expected a row of thrusters.csv, got 'Warp'"),
-    ("beta_deg = 0", "beta_deg = 0\ncolour = 1", ":7: orbit.colour: unknown key; expected one of altitude_km"),
-    ('kind = "escape"', 'kind = "mars"', ":2: kind: expected one of 'escape', 'sizing', 'lunar', 'lps', got 'mars'"),
-    ("[strategy]", "[warp]", ":12: [warp]: unknown section; expected one of [orbit]"),
-    # TOML allows nan and inf; a model would drop the eclipses or size nothing (issue 20)
-    ("beta_deg = 0", "beta_deg = nan", ":6: orbit.beta_deg: expected a finite number (deg), got nan"),
-    ("power_W = 10", "power_W = inf", ":14: strategy.power_W: expected a finite number (W), got inf"),
-    ("beta_deg = 0", 'beta_deg = 0\nstart_date = "2027-02-30"',
-     ":7: orbit.start_date: expected a date YYYY-MM-DD that exists, got '2027-02-30'"),
-    ("altitude_km = 500", "altitude_km = -inf", ":5: orbit.altitude_km: expected a finite number (km), got -inf"),
-])
+@pytest.mark.parametrize(
+    "old,new,expected",
+    [
+        ("power_W = 10", "power_W = -3", ":14: strategy.power_W: expected a positive number (W), got -3"),
+        ("power_W = 10", 'power_W = "ten"', ":14: strategy.power_W: expected a number (W), got 'ten'"),
+        ("beta_deg = 0", "beta_deg = 120", ":6: orbit.beta_deg: expected a number in [-90, 90] (deg), got 120"),
+        (
+            'kind = "constant"',
+            'kind = "spiral"',
+            ":13: strategy.kind: expected one of 'constant', 'perigee', got 'spiral'",
+        ),
+        ('thruster = "CAT"', 'thruster = "Warp"', ":9: vehicle.thruster: expected a row of thrusters.csv, got 'Warp'"),
+        ("beta_deg = 0", "beta_deg = 0\ncolour = 1", ":7: orbit.colour: unknown key; expected one of altitude_km"),
+        (
+            'kind = "escape"',
+            'kind = "mars"',
+            ":2: kind: expected one of 'escape', 'sizing', 'lunar', 'lps', got 'mars'",
+        ),
+        ("[strategy]", "[warp]", ":12: [warp]: unknown section; expected one of [orbit]"),
+        # TOML allows nan and inf; a model would drop the eclipses or size nothing (issue 20)
+        ("beta_deg = 0", "beta_deg = nan", ":6: orbit.beta_deg: expected a finite number (deg), got nan"),
+        ("power_W = 10", "power_W = inf", ":14: strategy.power_W: expected a finite number (W), got inf"),
+        (
+            "beta_deg = 0",
+            'beta_deg = 0\nstart_date = "2027-02-30"',
+            ":7: orbit.start_date: expected a date YYYY-MM-DD that exists, got '2027-02-30'",
+        ),
+        ("altitude_km = 500", "altitude_km = -inf", ":5: orbit.altitude_km: expected a finite number (km), got -inf"),
+    ],
+)
 def test_bad_values(data_copy, catalog, old, new, expected):
     path = write(data_copy, "bad", GOOD.replace(old, new))
     msgs = issues(path, catalog)
@@ -156,15 +170,19 @@ def test_catalog_check_resolves_references_as_a_solve_would(cli, data_copy):
     edit("lps-chain", 'transfer_scenario = "lunar-transfer-4p5kg"', 'transfer_scenario = "escape-spiral-10w"')
     code, _, err = cli("catalog", "check", data_copy)
     assert code == 2 and "Traceback" not in err
-    assert "lunar-transfer-3kg.toml:8: vehicle.propellant: thruster_propellants.csv has no row for ECRA ONERA with I2" in err
+    assert (
+        "lunar-transfer-3kg.toml:8: vehicle.propellant: thruster_propellants.csv has no row for ECRA ONERA with I2"
+        in err
+    )
     assert "transfer.continue_from: expected a scenario of this folder, got 'lunar-transfer-9kg'" in err
     assert "transfer.continue_from: expected another scenario, got the scenario itself" in err
     assert "constellation.transfer_scenario: expected a lunar scenario, got 'escape-spiral-10w'" in err
-    for name, old, new in (("lunar-transfer-3kg", '"I2"', '"Xe"'),
-                           ("lunar-transfer-4p5kg", '"lunar-transfer-9kg"', '"lunar-transfer-6p5kg"'),
-                           ("lunar-transfer-6p5kg", 'continue_from = "lunar-transfer-6p5kg"',
-                            'continue_from = "lunar-transfer-4p5kg"'),
-                           ("lps-chain", '"escape-spiral-10w"', '"lunar-transfer-4p5kg"')):
+    for name, old, new in (
+        ("lunar-transfer-3kg", '"I2"', '"Xe"'),
+        ("lunar-transfer-4p5kg", '"lunar-transfer-9kg"', '"lunar-transfer-6p5kg"'),
+        ("lunar-transfer-6p5kg", 'continue_from = "lunar-transfer-6p5kg"', 'continue_from = "lunar-transfer-4p5kg"'),
+        ("lps-chain", '"escape-spiral-10w"', '"lunar-transfer-4p5kg"'),
+    ):
         edit(name, old, new)
     code, _, err = cli("catalog", "check", data_copy)
     assert code == 2 and "scenarios start from each other" in err
@@ -182,8 +200,12 @@ def test_a_scenario_made_in_python_is_checked_before_any_solve(catalog):
     from sizing.scenario import load_scenarios
 
     (scn,) = load_scenarios(DATA, catalog, ["escape-spiral-10w"])
-    for section, key, value in (("orbit", "beta_deg", float("nan")), ("vehicle", "m0_kg", float("inf")),
-                                ("radiation", "shield_mil", -1.0), ("vehicle", "thruster", "nope")):
+    for section, key, value in (
+        ("orbit", "beta_deg", float("nan")),
+        ("vehicle", "m0_kg", float("inf")),
+        ("radiation", "shield_mil", -1.0),
+        ("vehicle", "thruster", "nope"),
+    ):
         bad = dataclasses.replace(scn, **{section: dataclasses.replace(getattr(scn, section), **{key: value})})
         with pytest.raises(InputError) as err:
             studies.run(bad, catalog)

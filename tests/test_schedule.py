@@ -17,16 +17,22 @@ def _echo(name, upstream=None):
 
 
 def _tasks():
-    return [S.Task("d", _echo, ("d",)), S.Task("a", _echo, ("a",)), S.Task("b", _echo, ("b",), after=("a",)),
-            S.Task("c", _echo, ("c",), after=("b", "elsewhere")), S.Task("e", _echo, ("e",))]
+    return [
+        S.Task("d", _echo, ("d",)),
+        S.Task("a", _echo, ("a",)),
+        S.Task("b", _echo, ("b",), after=("a",)),
+        S.Task("c", _echo, ("c",), after=("b", "elsewhere")),
+        S.Task("e", _echo, ("e",)),
+    ]
 
 
 @pytest.mark.unit
 @pytest.mark.parametrize("workers", [1, 2])
 def test_tasks_run_after_their_upstream_and_the_longest_chain_starts_first(workers):
     started, finished = [], []
-    out = S.run_tasks(_tasks(), workers=workers, on_start=lambda t: started.append(t.name),
-                      on_done=lambda t: finished.append(t.name))
+    out = S.run_tasks(
+        _tasks(), workers=workers, on_start=lambda t: started.append(t.name), on_done=lambda t: finished.append(t.name)
+    )
     assert sorted(out) == ["a", "b", "c", "d", "e"]
     # a heads the chain a -> b -> c, so it goes first although d is listed before it
     assert started[0] == "a"
@@ -70,10 +76,25 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
     assert S.dependencies(scn["lunar-transfer-3kg"]) == ()
     assert S.dependencies(scn["escape-spiral-10w"]) == ()
     # the mass continuation in the order the tests' background worker solves it
-    chain = S.in_dependency_order([scn[n] for n in ("lunar-transfer-6p5kg", "lps-chain", "lunar-transfer-4p5kg",
-                                                    "escape-spiral-10w", "lunar-transfer-3kg")])
-    assert [s.name for s in chain] == ["escape-spiral-10w", "lunar-transfer-3kg", "lunar-transfer-4p5kg",
-                                       "lps-chain", "lunar-transfer-6p5kg"]
+    chain = S.in_dependency_order(
+        [
+            scn[n]
+            for n in (
+                "lunar-transfer-6p5kg",
+                "lps-chain",
+                "lunar-transfer-4p5kg",
+                "escape-spiral-10w",
+                "lunar-transfer-3kg",
+            )
+        ]
+    )
+    assert [s.name for s in chain] == [
+        "escape-spiral-10w",
+        "lunar-transfer-3kg",
+        "lunar-transfer-4p5kg",
+        "lps-chain",
+        "lunar-transfer-6p5kg",
+    ]
 
 
 @pytest.mark.unit
@@ -101,8 +122,12 @@ class _Solve:
 def test_portable_drops_only_what_cannot_be_pickled():
     from sizing.results import StudyResult
 
-    r = StudyResult("x", "escape", "optimal", artifacts={"model": _Unpicklable(), "arr": [1.0, 2.0],
-                                                         "solve": _Solve([3.0], _Unpicklable())})
+    r = StudyResult(
+        "x",
+        "escape",
+        "optimal",
+        artifacts={"model": _Unpicklable(), "arr": [1.0, 2.0], "solve": _Solve([3.0], _Unpicklable())},
+    )
     out = S.portable(r).artifacts
     assert out == {"arr": [1.0, 2.0], "solve": _Solve([3.0], None)}
     pickle.dumps(out)
@@ -139,8 +164,9 @@ def test_pool_workers_solve_mips_after_the_parent_has():
 
     from sizing.doctor import tiny_minlp
 
-    proc = subprocess.run([sys.executable, "-c", _AFTER_A_MINLP], capture_output=True, text=True, timeout=240,
-                          cwd=DATA.parent)
+    proc = subprocess.run(
+        [sys.executable, "-c", _AFTER_A_MINLP], capture_output=True, text=True, timeout=240, cwd=DATA.parent
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     values = [float(v) for v in proc.stdout.split()[-3:]]
     assert values == pytest.approx([tiny_minlp()[1]] * 3, rel=1e-6)

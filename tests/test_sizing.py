@@ -51,15 +51,16 @@ def test_fixed_design_nlp_obeys_the_physics(open_cfg):
     from sizing.studies import sizing as S
 
     cfg = open_cfg
-    d = S.solve_direct(cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2", "n": 6,
-                             "thruster": "CAT"})
+    d = S.solve_direct(
+        cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2", "n": 6, "thruster": "CAT"}
+    )
     assert d["status"] == "optimal"
     i2 = next(k for k in cfg.propellants if (k.thruster, k.name) == ("CAT", "I2"))
     li = next(s for s in cfg.storages if s.name == "18650 Li-ion")
     m_dry = i2.base_mass_kg + 6 * li.unit_mass_kg
     assert d["propellant_kg"] == pytest.approx(m_dry * (math.exp(cfg.dv / (G0 * i2.isp_s)) - 1), rel=1e-7)
     p_eq8 = cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) / cfg.period0_s - cfg.p_bus
-    assert d["power_W"] == pytest.approx(p_eq8, rel=1e-6)     # min time: as much power as Eq. 8 allows
+    assert d["power_W"] == pytest.approx(p_eq8, rel=1e-6)  # min time: as much power as Eq. 8 allows
     t = d["escape_days"] * DAY
     assert d["propellant_kg"] == pytest.approx(i2.delta_kg_per_J * d["power_W"] * t, rel=1e-6)
     cycles = t / cfg.period0_s
@@ -73,8 +74,12 @@ def test_too_few_cells_cannot_cover_the_faded_eclipse_load(open_cfg):
     any power the thruster allows: the NLP is infeasible, six are enough."""
     from sizing.studies import sizing as S
 
-    status = {n: S.solve_direct(open_cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2",
-                                           "n": n, "thruster": "CAT"})["status"] for n in (4, 6)}
+    status = {
+        n: S.solve_direct(
+            open_cfg, {"form_factor": "6U", "storage": "18650 Li-ion", "propellant": "I2", "n": n, "thruster": "CAT"}
+        )["status"]
+        for n in (4, 6)
+    }
     assert status == {4: "infeasible", 6: "optimal"}
 
 
@@ -99,22 +104,26 @@ def test_reformulated_eclipse_function_is_concave_on_every_domain(open_cfg):
 
 
 @pytest.mark.solver
-@pytest.mark.parametrize("objective,max_days", [("min_time", 0), ("min_propellant", 0),
-                                                ("min_cells", 300), ("min_volume", 300)])
+@pytest.mark.parametrize(
+    "objective,max_days", [("min_time", 0), ("min_propellant", 0), ("min_cells", 300), ("min_volume", 300)]
+)
 def test_minlp_optimum_equals_best_enumerated_design(open_cfg, enumerated, objective, max_days):
     """Certification: MindtPy OA on the one-hot MINLP returns the best design that solving
     the plain NLP of every combination of the default catalog (496) finds, to 1e-4."""
     from sizing.studies import sizing as S
 
-    cfg = dataclasses.replace(open_cfg, objective=objective,
-                              t_max_s=(max_days or S.DEFAULT_MAX_DAYS) * DAY)
+    cfg = dataclasses.replace(open_cfg, objective=objective, t_max_s=(max_days or S.DEFAULT_MAX_DAYS) * DAY)
     res, d, _ = S.solve_sizing_minlp(cfg, f"t-{objective}")
     assert res.status == "optimal"
     best = _best(enumerated["domain"], objective, max_days or math.inf)
     assert d["objective"] == pytest.approx(_value(best, objective), rel=1e-4)
     if objective == "min_time":
         assert (d["storage"], d["n_storage_units"], d["thruster"], d["propellant"]) == (
-            best["storage"], best["n"], best["thruster"], best["propellant"])
+            best["storage"],
+            best["n"],
+            best["thruster"],
+            best["propellant"],
+        )
 
 
 @pytest.mark.solver
@@ -124,15 +133,18 @@ def test_convexity_domain_loses_no_optimum_of_the_default_catalog(enumerated):
     designs, whose floor energy carries the eclipse only at a trickle of power, and ECRA
     designs, which need over 3 years at their 30 W), far from the 277-day optimum, and no
     objective's optimum is among them."""
+
     def key(r):
         return r["form_factor"], r["storage"], r["n"], r["thruster"], r["propellant"]
+
     dom = {key(r): r for r in enumerated["domain"]}
     lost = [r for r in enumerated["free"] if r["status"] == "optimal" and dom[key(r)]["status"] != "optimal"]
     assert lost and all(r["escape_days"] > 400 for r in lost)
     assert {r["storage"] for r in lost if r["thruster"] == "CAT"} == {"Ultracapacitor"}
     for objective in ("min_time", "min_propellant", "min_cells", "min_volume"):
         assert _value(_best(enumerated["free"], objective), objective) == pytest.approx(
-            _value(_best(enumerated["domain"], objective), objective), rel=1e-9)
+            _value(_best(enumerated["domain"], objective), objective), rel=1e-9
+        )
 
 
 @pytest.mark.solver
@@ -163,8 +175,16 @@ def test_3u_constant_thrust_is_infeasible_and_says_what_binds(catalog):
     assert binding[0].used == pytest.approx(relaxed["mass_kg"]) and binding[0].limit == 7.0
     assert binding[0].excess > 0 and "exceeds 7 kg" in text
     looser = dataclasses.replace(cfg, form_factors=(vs.FormFactorOption("3U", 3.28, binding[0].used + 1e-9),))
-    row = S.solve_direct(looser, {"form_factor": "3U", "storage": relaxed["storage"], "thruster": relaxed["thruster"],
-                                  "propellant": relaxed["propellant"], "n": relaxed["n_storage_units"]})
+    row = S.solve_direct(
+        looser,
+        {
+            "form_factor": "3U",
+            "storage": relaxed["storage"],
+            "thruster": relaxed["thruster"],
+            "propellant": relaxed["propellant"],
+            "n": relaxed["n_storage_units"],
+        },
+    )
     assert row["status"] == "optimal"
 
 
@@ -227,9 +247,22 @@ def test_solve_json_stdout_is_only_the_document():
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-c", "from sizing.cli import main; raise SystemExit(main())",
-                           "solve", "sizing-3u-sso", "--format", "json", "--catalog", str(DATA)],
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from sizing.cli import main; raise SystemExit(main())",
+            "solve",
+            "sizing-3u-sso",
+            "--format",
+            "json",
+            "--catalog",
+            str(DATA),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert doc["status"] == "optimal"

@@ -132,7 +132,7 @@ def test_a_wall_clock_guard_reports_the_iterations_done(tmp_path):
 
     from sizing.solvers import iterations_in_log, solve_nlp
 
-    n = 30000   # an extended Rosenbrock of this size takes IPOPT well over a second here
+    n = 30000  # an extended Rosenbrock of this size takes IPOPT well over a second here
     m = pyo.ConcreteModel()
     m.x = pyo.Var(range(n), initialize=-1.2)
     m.o = pyo.Objective(expr=sum(100 * (m.x[i + 1] - m.x[i] ** 2) ** 2 + (1 - m.x[i]) ** 2 for i in range(n - 1)))
@@ -140,4 +140,4 @@ def test_a_wall_clock_guard_reports_the_iterations_done(tmp_path):
     assert res.status == "error" and res.termination == "maxTimeLimit"
     assert res.message.startswith(f"time limit (1 s) after {res.iterations} iterations")
     assert res.iterations == iterations_in_log(Path(res.log_path).read_text()) >= 0
-    assert not list(tmp_path.glob("*.ipopt.log"))   # the live log became the study's log
+    assert not list(tmp_path.glob("*.ipopt.log"))  # the live log became the study's log

@@ -39,8 +39,9 @@ def _spec(tmp_path, catalog, text=SMALL, name="small"):
 def test_bad_sweep_names_file_line_and_key(tmp_path, catalog):
     from sizing.errors import InputError
 
-    bad = SMALL.replace('values = [10.0, 20.0]', 'values = [10.0, "twenty"]').replace(
-        'key = "orbit.beta_deg"', 'key = "orbit.betta"')
+    bad = SMALL.replace("values = [10.0, 20.0]", 'values = [10.0, "twenty"]').replace(
+        'key = "orbit.beta_deg"', 'key = "orbit.betta"'
+    )
     with pytest.raises(InputError) as exc:
         _spec(tmp_path, catalog, bad, "bad")
     text = [str(i) for i in exc.value.issues]
@@ -69,6 +70,7 @@ def test_serial_process_pool_and_dask_give_identical_rows(tmp_path, catalog):
 
     def strip(res):
         return [{k: v for k, v in r.items() if k != "wall_s"} for r in res.rows]
+
     serial = run_sweep(spec, DATA, workers=1)
     pool = run_sweep(spec, DATA, workers=2)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
@@ -88,9 +90,9 @@ def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, catalog):
     row with status error and the reason; the CAT point still solves."""
     from sizing.sweep import run_sweep
 
-    text = SMALL.replace('key = "strategy.power_W"\nvalues = [10.0, 20.0]',
-                         'key = "vehicle.thruster"\nvalues = ["CAT", "ECRA ONERA"]').replace(
-        "values = [0.0, 90.0]", "values = [90.0]")
+    text = SMALL.replace(
+        'key = "strategy.power_W"\nvalues = [10.0, 20.0]', 'key = "vehicle.thruster"\nvalues = ["CAT", "ECRA ONERA"]'
+    ).replace("values = [0.0, 90.0]", "values = [90.0]")
     res = run_sweep(_spec(tmp_path, catalog, text, "fails"), DATA, workers=1)
     by = {r["vehicle.thruster"]: r for r in res.rows}
     assert by["CAT"]["status"] == "optimal" and by["CAT"]["escape_days"] > 0

@@ -55,8 +55,12 @@ def lifetime_budget(m_arrival, prop_arrival, dv_plane, dv_sk_per_year, c):
     # Mass after t years of station keeping: m1 exp(-dv_sk t / c); the propellant runs out at
     # m1 - left, so t = c ln(m1 / (m1 - left)) / dv_sk.
     life = c * np.log(m1 / (m1 - left)) / dv_sk_per_year if left > 0 else 0.0
-    return {"plane_change_prop_kg": float(m_pc), "prop_after_plane_change_kg": float(left),
-            "sk_prop_kg_per_year": float(sk_year), "lifetime_years": float(life)}
+    return {
+        "plane_change_prop_kg": float(m_pc),
+        "prop_after_plane_change_kg": float(left),
+        "sk_prop_kg_per_year": float(sk_year),
+        "lifetime_years": float(life),
+    }
 
 
 def lifetime_from_wet_mass(m0, m_dry, dv_transfer, dv_plane, dv_sk_per_year, c, log=np.log):

@@ -56,10 +56,8 @@ def accel_gravity(x, y, t, phi0, sqrt=np.sqrt, cos=np.cos, sin=np.sin):
     r2 = sqrt((x - 1 + MU) ** 2 + y**2)
     r3 = sqrt((x - xs) ** 2 + (y - ys) ** 2)
     r13, r23, r33 = r1**3, r2**3, r3**3
-    ax = (x - (1 - MU) * (x + MU) / r13 - MU * (x - 1 + MU) / r23
-          - MS * (x - xs) / r33 - MS / RHO**2 * xs / RHO)
-    ay = (y - (1 - MU) * y / r13 - MU * y / r23
-          - MS * (y - ys) / r33 - MS / RHO**2 * ys / RHO)
+    ax = x - (1 - MU) * (x + MU) / r13 - MU * (x - 1 + MU) / r23 - MS * (x - xs) / r33 - MS / RHO**2 * xs / RHO
+    ay = y - (1 - MU) * y / r13 - MU * y / r23 - MS * (y - ys) / r33 - MS / RHO**2 * ys / RHO
     return ax, ay
 
 
@@ -72,10 +70,15 @@ def rhs(t, state, phi0, throttle=0.0, theta=0.0, tmax_N=0.0, isp_s=1.0):
     x, y, vx, vy, m = state
     ax, ay = accel_gravity(x, y, t, phi0)
     a_t = throttle * tmax_N / m / AU_ACC
-    return np.array([vx, vy,
-                     ax + 2 * vy + a_t * np.cos(theta),
-                     ay - 2 * vx + a_t * np.sin(theta),
-                     -throttle * tmax_N / (isp_s * G0) * TU])
+    return np.array(
+        [
+            vx,
+            vy,
+            ax + 2 * vy + a_t * np.cos(theta),
+            ay - 2 * vx + a_t * np.sin(theta),
+            -throttle * tmax_N / (isp_s * G0) * TU,
+        ]
+    )
 
 
 def geo_departure(gamma0, dv0_ms, r_geo_m: float = R_GEO_M):
@@ -171,5 +174,4 @@ def accel_sun(x, y, t, phi0):
     """The Sun's part of the gravity gradient, ``grad(Omega_4 - Omega_3)``, DU/TU^2."""
     xs, ys = RHO * np.cos(WS * t + phi0), RHO * np.sin(WS * t + phi0)
     r33 = ((x - xs) ** 2 + (y - ys) ** 2) ** 1.5
-    return (-MS * (x - xs) / r33 - MS / RHO**2 * xs / RHO,
-            -MS * (y - ys) / r33 - MS / RHO**2 * ys / RHO)
+    return (-MS * (x - xs) / r33 - MS / RHO**2 * xs / RHO, -MS * (y - ys) / r33 - MS / RHO**2 * ys / RHO)

@@ -112,8 +112,9 @@ def burn(prob: PerigeeProblem, m, v_p, p, tau):
     return m_new, v_new, apogee_after_burn(prob.r_p, v_new, prob.mu)
 
 
-def simulate_greedy(prob: PerigeeProblem, eclipse: EclipseFn, power: float | None = None,
-                    max_orbits: int = 50_000) -> dict[str, np.ndarray]:
+def simulate_greedy(
+    prob: PerigeeProblem, eclipse: EclipseFn, power: float | None = None, max_orbits: int = 50_000
+) -> dict[str, np.ndarray]:
     """Fly the largest feasible burn at ``power`` (default p_max) every orbit to the target.
 
     Returns per-burn arrays (index k-1 for burn k): ``t`` (s, time of the burn), ``p`` (W),

@@ -44,6 +44,7 @@ def _thrust_rhs(mu, mdot, c):
         v = math.sqrt(vx * vx + vy * vy + vz * vz)
         a = mdot * c / (m * v)
         return [vx, vy, vz, -mu * x / r3 + a * vx, -mu * yy / r3 + a * vy, -mu * z / r3 + a * vz, -mdot]
+
     return rhs
 
 
@@ -54,8 +55,15 @@ def spiral_cartesian(r0, r_target, m0, delta, p, isp_s, cos_loss=1.0, mu=MU_EART
     v0 = math.sqrt(mu / r0)
     hit = lambda t, y: math.sqrt(y[0] ** 2 + y[1] ** 2 + y[2] ** 2) - r_target  # noqa: E731
     hit.terminal, hit.direction = True, 1
-    sol = solve_ivp(_thrust_rhs(mu, mdot, c), (0.0, 10 * m0 / mdot), [r0, 0, 0, 0, v0, 0, m0],
-                    method="DOP853", rtol=rtol, atol=[1e-3] * 3 + [1e-9] * 3 + [1e-12], events=hit)
+    sol = solve_ivp(
+        _thrust_rhs(mu, mdot, c),
+        (0.0, 10 * m0 / mdot),
+        [r0, 0, 0, 0, v0, 0, m0],
+        method="DOP853",
+        rtol=rtol,
+        atol=[1e-3] * 3 + [1e-9] * 3 + [1e-12],
+        events=hit,
+    )
     if not sol.t_events[0].size:
         raise RuntimeError("the spiral did not reach the target")
     return Propagation(float(sol.t_events[0][0]), float(m0 - sol.y_events[0][0][6]))
@@ -128,8 +136,9 @@ def apogee_of(r, v, mu=MU_EARTH) -> float:
     return a * (1 + e)
 
 
-def perigee_cartesian(r0, r_target, m0, delta, isp_s, powers, taus, extra_tau=None, cos_loss=1.0,
-                      mu=MU_EARTH, rtol=1e-10, max_extra=2000):
+def perigee_cartesian(
+    r0, r_target, m0, delta, isp_s, powers, taus, extra_tau=None, cos_loss=1.0, mu=MU_EARTH, rtol=1e-10, max_extra=2000
+):
     """Fly a perigee burn sequence with finite burns; see the module docstring.
 
     Args:
@@ -159,8 +168,14 @@ def perigee_cartesian(r0, r_target, m0, delta, isp_s, powers, taus, extra_tau=No
                 r, v, dt = coast_to_time_before_perigee(r, v, tau / 2, mu)
                 t += dt
             if tau > 0:
-                sol = solve_ivp(_thrust_rhs(mu, delta * p, c), (0.0, tau), [*r, *v, m], method="DOP853",
-                                rtol=rtol, atol=[1e-4] * 3 + [1e-10] * 3 + [1e-14])
+                sol = solve_ivp(
+                    _thrust_rhs(mu, delta * p, c),
+                    (0.0, tau),
+                    [*r, *v, m],
+                    method="DOP853",
+                    rtol=rtol,
+                    atol=[1e-4] * 3 + [1e-10] * 3 + [1e-14],
+                )
                 y = sol.y[:, -1]
                 r, v, m = y[:3], y[3:6], float(y[6])
                 t += tau

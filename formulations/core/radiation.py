@@ -61,8 +61,9 @@ def _gmst(epoch: str, t_s):
     return np.radians((280.46061837 + 360.98564736629 * d) % 360.0)
 
 
-def sample_positions(spans: list[OrbitSpan], incl: float, raan: float, argp: float = 0.0,
-                     per_orbit: int = 64, mu=MU_EARTH):
+def sample_positions(
+    spans: list[OrbitSpan], incl: float, raan: float, argp: float = 0.0, per_orbit: int = 64, mu=MU_EARTH
+):
     """Inertial positions (m), times (s) and time weights (s) of each span's samples.
 
     Samples are uniform in eccentric anomaly, so the short perigee passage of a long
@@ -109,24 +110,54 @@ def trapped_flux(x_eci_m, t_s, epoch: str, species: str, solar: str = "max") -> 
     stamp = f"{epoch}T00:00:00"
     chunk = 50_000
     for lo in range(0, len(geo), chunk):
-        g = geo[lo:lo + chunk]
+        g = geo[lo : lo + chunk]
         n = len(g)
         coords = spc.Coords(g, "GEO", "car", use_irbem=True)
         coords.ticks = spt.Ticktock([stamp] * n, "ISO")  # field epoch: the mission start
-        omni = {k: [0] * n for k in ("Kp", "Dst", "dens", "velo", "Pdyn", "ByIMF", "BzIMF",
-                                      "G1", "G2", "G3", "W1", "W2", "W3", "W4", "W5", "W6")}
+        omni = {
+            k: [0] * n
+            for k in (
+                "Kp",
+                "Dst",
+                "dens",
+                "velo",
+                "Pdyn",
+                "ByIMF",
+                "BzIMF",
+                "G1",
+                "G2",
+                "G3",
+                "W1",
+                "W2",
+                "W3",
+                "W4",
+                "W5",
+                "W6",
+            )
+        }
         d = prep_irbem(ticks=coords.ticks, loci=coords, omnivals=omni)
         dc = prep_ctypes(d)
         ne_max, nt_max = d["nalp_max"], d["ntime_max"]
         E = np.zeros((2, ne_max), order="F")
-        E[0, :len(energies)] = energies
+        E[0, : len(energies)] = energies
         flux = np.zeros(nt_max * ne_max)
         irbemlib.fly_in_nasa_aeap1(
-            int4(n), dc["sysaxes"], int4(which), int4(1), int4(len(energies)),
-            E.ctypes.data_as(ctypes.POINTER((real8 * 2) * ne_max)), dc["iyearsat"], dc["idoysat"], dc["utsat"],
-            dc["xin1"], dc["xin2"], dc["xin3"], flux.ctypes.data_as(ctypes.POINTER((real8 * nt_max) * ne_max)))
+            int4(n),
+            dc["sysaxes"],
+            int4(which),
+            int4(1),
+            int4(len(energies)),
+            E.ctypes.data_as(ctypes.POINTER((real8 * 2) * ne_max)),
+            dc["iyearsat"],
+            dc["idoysat"],
+            dc["utsat"],
+            dc["xin1"],
+            dc["xin2"],
+            dc["xin3"],
+            flux.ctypes.data_as(ctypes.POINTER((real8 * nt_max) * ne_max)),
+        )
         f = flux.reshape(ne_max, nt_max)[: len(energies), :n].T  # Fortran order: [energy, point]
-        out[lo:lo + n] = np.where((f > 0) & np.isfinite(f) & (f < 1e30), f, 0.0)
+        out[lo : lo + n] = np.where((f > 0) & np.isfinite(f) & (f < 1e30), f, 0.0)
     return out
 
 
@@ -163,8 +194,13 @@ def dose_depth(fluence_e, fluence_p, depths_mil, solar_p_fluence=None, detector:
         y = np.maximum(np.asarray(r[key])[:, sphere], 1e-300)
         return np.exp(np.interp(np.log(depths), np.log(grid), np.log(y)))
 
-    return {"depth_mil": depths, "total": at("dose_total"), "electron": at("dose_electron"),
-            "bremsstrahlung": at("dose_bremsstrahlung"), "proton": at("dose_proton_trapped")}
+    return {
+        "depth_mil": depths,
+        "total": at("dose_total"),
+        "electron": at("dose_electron"),
+        "bremsstrahlung": at("dose_bremsstrahlung"),
+        "proton": at("dose_proton_trapped"),
+    }
 
 
 def spans_from_schedule(t, r_p, r_a, P, horizon_s: float, max_spans: int = 240) -> list[OrbitSpan]:
@@ -178,13 +214,22 @@ def spans_from_schedule(t, r_p, r_a, P, horizon_s: float, max_spans: int = 240) 
     pick = np.unique(np.linspace(idx[0], idx[-1], min(max_spans, idx.size)).round().astype(int))
     end = np.minimum(t + np.asarray(P, dtype=float), horizon_s)
     edges = np.concatenate([[t[pick[0]]], 0.5 * (t[pick[1:]] + t[pick[:-1]]), [end[idx[-1]]]])
-    return [OrbitSpan(float(t[k]), float(r_p[k]), float(r_a[k]), float(edges[j + 1] - edges[j]))
-            for j, k in enumerate(pick)]
+    return [
+        OrbitSpan(float(t[k]), float(r_p[k]), float(r_a[k]), float(edges[j + 1] - edges[j])) for j, k in enumerate(pick)
+    ]
 
 
-def mission_dose(spans: list[OrbitSpan], incl: float, raan: float, epoch: str, depths_mil,
-                 electron_solar: str = "max", proton_solar: str = "min", per_orbit: int = 128,
-                 argp: float = 0.0) -> dict:
+def mission_dose(
+    spans: list[OrbitSpan],
+    incl: float,
+    raan: float,
+    epoch: str,
+    depths_mil,
+    electron_solar: str = "max",
+    proton_solar: str = "min",
+    per_orbit: int = 128,
+    argp: float = 0.0,
+) -> dict:
     """Trapped-particle dose behind each aluminium depth for a trajectory, rad.
 
     Returns ``dose_depth`` results plus the fluence spectra.
@@ -199,12 +244,23 @@ def mission_dose(spans: list[OrbitSpan], incl: float, raan: float, epoch: str, d
     return out
 
 
-def orbit_doses(r_p, r_a, incl, epoch: str, shield_mil: float, electron_solar="max", proton_solar="min",
-                argp=0.0, per_orbit: int = 96) -> np.ndarray:
+def orbit_doses(
+    r_p,
+    r_a,
+    incl,
+    epoch: str,
+    shield_mil: float,
+    electron_solar="max",
+    proton_solar="min",
+    argp=0.0,
+    per_orbit: int = 96,
+) -> np.ndarray:
     """Trapped dose of one revolution for each apogee of ``r_a`` at perigee ``r_p``, rad."""
     r_a = np.asarray(r_a, dtype=float)
-    spans = [OrbitSpan(0.0, float(r_p), float(ra), float(2 * np.pi * np.sqrt((0.5 * (r_p + ra)) ** 3 / MU_EARTH)))
-             for ra in r_a]
+    spans = [
+        OrbitSpan(0.0, float(r_p), float(ra), float(2 * np.pi * np.sqrt((0.5 * (r_p + ra)) ** 3 / MU_EARTH)))
+        for ra in r_a
+    ]
     x, t, w = sample_positions(spans, incl, 0.0, argp, per_orbit=per_orbit)
     fe = trapped_flux(x, t, epoch, "e", electron_solar)
     fp = trapped_flux(x, t, epoch, "p", proton_solar)

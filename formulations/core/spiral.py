@@ -75,8 +75,7 @@ def spiral(r0, rf, m0, delta, p, isp_s, pointing_error_rad=0.0, mu=MU_EARTH, sam
     r = mu / v**2
     rate = v**3 / (2.0 * np.pi * mu)  # revolutions per second, 1/P
     orbits = float(np.trapezoid(rate, t))
-    return Spiral(dv=dv, t_f=float(t_f), m_f=float(m_f), propellant=float(m0 - m_f),
-                  orbits=orbits, t=t, r=r, m=m)
+    return Spiral(dv=dv, t_f=float(t_f), m_f=float(m_f), propellant=float(m0 - m_f), orbits=orbits, t=t, r=r, m=m)
 
 
 def per_orbit(sp: Spiral, mu=MU_EARTH) -> dict[str, np.ndarray]:
@@ -98,8 +97,22 @@ def per_orbit(sp: Spiral, mu=MU_EARTH) -> dict[str, np.ndarray]:
 LIMITS = ("thruster maximum", "energy balance (Eq. 8)", "battery depth of discharge (Eq. 10)")
 
 
-def battery_limited_spiral(r0, rf, m0, delta, isp_s, p_min, p_max, p_solar, p_bus, capacity,
-                           eclipse, cos_loss=1.0, mu=MU_EARTH, max_orbits=100_000):
+def battery_limited_spiral(
+    r0,
+    rf,
+    m0,
+    delta,
+    isp_s,
+    p_min,
+    p_max,
+    p_solar,
+    p_bus,
+    capacity,
+    eclipse,
+    cos_loss=1.0,
+    mu=MU_EARTH,
+    max_orbits=100_000,
+):
     """Constant thrust at the largest power each orbit allows (seed 000 Sec IV.C).
 
     Orbit by orbit, the thrust power is the largest that the energy balance with thrust
@@ -131,13 +144,14 @@ def battery_limited_spiral(r0, rf, m0, delta, isp_s, p_min, p_max, p_solar, p_bu
         P = float(period(r, mu))
         t_e = float(eclipse(r, t))
         e_b = float(capacity(k))
-        caps = (p_max, p_solar * (P - t_e) / P - p_bus,
-                e_b / t_e - p_bus if t_e > 0 else np.inf)
+        caps = (p_max, p_solar * (P - t_e) / P - p_bus, e_b / t_e - p_bus if t_e > 0 else np.inf)
         p = float(max_constant_power(e_b, p_solar, p_bus, P - t_e, t_e, p_max))
         if p < p_min:
-            raise ValueError(f"orbit {k}: the largest constant thrust the energy constraints allow "
-                             f"({p:.3g} W) is below the thruster minimum {p_min:g} W "
-                             f"({LIMITS[int(np.argmin(caps))]} binds)")
+            raise ValueError(
+                f"orbit {k}: the largest constant thrust the energy constraints allow "
+                f"({p:.3g} W) is below the thruster minimum {p_min:g} W "
+                f"({LIMITS[int(np.argmin(caps))]} binds)"
+            )
         v = float(circular_velocity(r, mu))
         mdot = delta * p
         # Mid-orbit period: one fixed-point step on the radius reached halfway.
@@ -158,4 +172,3 @@ def battery_limited_spiral(r0, rf, m0, delta, isp_s, p_min, p_max, p_solar, p_bu
             return out
         r, m = mu / v_end**2, m_end
     raise ValueError(f"target not reached in {max_orbits} orbits")
-

@@ -125,9 +125,9 @@ class EphemerisEclipse:
         from formulations.core.eclipse import ellipse_eclipse_time
 
         s = sun_unit(self.epoch, t)
-        O, i = self.raan0, self.i
-        P = np.array([np.cos(O), np.sin(O), 0.0])
-        Q = np.array([-np.cos(i) * np.sin(O), np.cos(i) * np.cos(O), np.sin(i)])
-        W = orbit_normal(i, O)
+        raan, i = self.raan0, self.i
+        P = np.array([np.cos(raan), np.sin(raan), 0.0])
+        Q = np.array([-np.cos(i) * np.sin(raan), np.cos(i) * np.cos(raan), np.sin(i)])
+        W = orbit_normal(i, raan)
         sun_pf = np.stack([s @ P, s @ Q, s @ W], axis=1)
         return ellipse_eclipse_time(r_p, r_a, sun_pf, samples=721)

@@ -71,8 +71,7 @@ def surface_grid(step_deg: float = 5.0):
     return lat, lon
 
 
-def visibility(w: Walker, lat_deg, lon_deg, t, min_elev_deg: float = 10.0, max_range_m: float | None = None,
-               R=R_MOON):
+def visibility(w: Walker, lat_deg, lon_deg, t, min_elev_deg: float = 10.0, max_range_m: float | None = None, R=R_MOON):
     """Satellites above the elevation mask (and, with ``max_range_m``, within link reach)
     from each surface point at each time: counts of shape (len(t), n_points)."""
     lat = np.radians(np.asarray(lat_deg, dtype=float))

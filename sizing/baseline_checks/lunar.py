@@ -13,26 +13,30 @@ from formulations.core.orbits import circular_velocity
 from formulations.core.propulsion import ecr_resonance_field, efficiency_decomposition, thruster_efficiency
 from sizing.baselines import Context, Outcome, check
 
-_T2 = {"ecra": "ECRA ONERA", "bit1": "BIT-1 BUSEK", "ifm": "IFM 350 Nano", "rft": "Phase 4 RFT",
-       "tile": "Tile 5000 AS"}
+_T2 = {"ecra": "ECRA ONERA", "bit1": "BIT-1 BUSEK", "ifm": "IFM 350 Nano", "rft": "Phase 4 RFT", "tile": "Tile 5000 AS"}
 
 
 def _t2(key):
     def fn(ctx: Context):
         t = ctx.catalog.thrusters[_T2[key]]
         eta = float(thruster_efficiency(t.thrust_nom_N, t.mdot_nom_kg_s, t.power_nom_W)) * 100
-        note = (f"Eq. 1 with Table 2's T {t.thrust_nom_N * 1e3:g} mN, mdot {t.mdot_nom_kg_s * 1e6:g} mg/s, "
-                f"P {t.power_nom_W:g} W")
+        note = (
+            f"Eq. 1 with Table 2's T {t.thrust_nom_N * 1e3:g} mN, mdot {t.mdot_nom_kg_s * 1e6:g} mg/s, "
+            f"P {t.power_nom_W:g} W"
+        )
         explained = False
         if key == "ifm":
             # The row is not self-consistent: T / mdot is not g0 Isp.
             v_from_isp = K.G0 * t.isp_s
             eta_isp = t.thrust_nom_N * v_from_isp / (2 * t.power_nom_W) * 100
-            note += (f" gives {eta:.1f} %. The row is inconsistent: T/mdot = "
-                     f"{t.thrust_nom_N / t.mdot_nom_kg_s:.0f} m/s but g0 Isp = {v_from_isp:.0f} m/s; "
-                     f"with T g0 Isp / (2 P) instead, {eta_isp:.1f} %. The printed 16.4 % lies between")
+            note += (
+                f" gives {eta:.1f} %. The row is inconsistent: T/mdot = "
+                f"{t.thrust_nom_N / t.mdot_nom_kg_s:.0f} m/s but g0 Isp = {v_from_isp:.0f} m/s; "
+                f"with T g0 Isp / (2 P) instead, {eta_isp:.1f} %. The printed 16.4 % lies between"
+            )
             explained = min(eta, eta_isp) < 16.4 < max(eta, eta_isp)
         return Outcome(eta, note, explained)
+
     return fn
 
 
@@ -43,16 +47,23 @@ for _k in _T2:
 @check("lun.eff_now", "closed")
 def _eff_now(ctx):
     eta = efficiency_decomposition(0.62, 0.38, 0.83) * 100
-    return Outcome(eta, (f"Eq. 2: 0.62 x 0.38 x 0.83^2 = {eta:.1f} %; the paper's 'around 17 %' is the "
-                         f"measured total of ref [17], and Table 2's ECRA row gives "
-                         f"{float(thruster_efficiency(1e-3, 1e-7, 30)) * 100:.1f} %"), explained=True)
+    return Outcome(
+        eta,
+        (
+            f"Eq. 2: 0.62 x 0.38 x 0.83^2 = {eta:.1f} %; the paper's 'around 17 %' is the "
+            f"measured total of ref [17], and Table 2's ECRA row gives "
+            f"{float(thruster_efficiency(1e-3, 1e-7, 30)) * 100:.1f} %"
+        ),
+        explained=True,
+    )
 
 
 @check("lun.eff_future", "closed")
 def _eff_future(ctx):
     eta = efficiency_decomposition(0.90, 0.50, 0.83) * 100
-    return Outcome(eta, f"Eq. 2: 0.90 x 0.50 x 0.83^2 = {eta:.1f} %; the paper writes '~30 %'",
-                   explained=abs(eta - 30) < 1.5)
+    return Outcome(
+        eta, f"Eq. 2: 0.90 x 0.50 x 0.83^2 = {eta:.1f} %; the paper writes '~30 %'", explained=abs(eta - 30) < 1.5
+    )
 
 
 @check("lun.ecr_field", "closed")
@@ -103,8 +114,7 @@ def _link(ctx):
 
 @check("con.link_max_radius", "closed")
 def _link_r(ctx):
-    return Outcome((_link_d() + K.R_MOON) / 1e3,
-                   "lunar radius + the link distance (satellite at the user's zenith)")
+    return Outcome((_link_d() + K.R_MOON) / 1e3, "lunar radius + the link distance (satellite at the user's zenith)")
 
 
 @check("con.v0", "closed")
@@ -138,11 +148,17 @@ def _con_mass(ctx):
 def _per_launch(ctx):
     as_printed = float(stage_payload(0.4 * 400, 1200, 300, 0.2, 9.8))
     exact = float(stage_payload_exact(0.4 * 400, 1200, 300, 0.2, 9.8))
-    return Outcome(as_printed, (f"Eq. 12 as printed, 0.8 x 0.4 x 400 kg / exp(1200 / (300 x 9.8)) = "
-                                f"{as_printed:.1f} kg; the paper's 76 kg does not follow from it. Counting "
-                                f"the 20 % as stage structure of the initial mass, m0 exp(-dV / c) - 0.2 m0 = "
-                                f"{exact:.1f} kg, 2 % under 76 kg: the paper's number is the latter "
-                                "model, rounded up"), explained=exact < 76 < as_printed)
+    return Outcome(
+        as_printed,
+        (
+            f"Eq. 12 as printed, 0.8 x 0.4 x 400 kg / exp(1200 / (300 x 9.8)) = "
+            f"{as_printed:.1f} kg; the paper's 76 kg does not follow from it. Counting "
+            f"the 20 % as stage structure of the initial mass, m0 exp(-dV / c) - 0.2 m0 = "
+            f"{exact:.1f} kg, 2 % under 76 kg: the paper's number is the latter "
+            "model, rounded up"
+        ),
+        explained=exact < 76 < as_printed,
+    )
 
 
 @check("con.walker", "input")
@@ -150,8 +166,10 @@ def _walker(ctx):
     return Outcome("60:24/4/1", "scenario lps-constellation (issue 6) flies this pattern")
 
 
-_NOT_RUN = ("not in this run: scenario {name} (in the default report; `sizing solve {name}` runs it alone, with "
-            "the transfers it continues from)")
+_NOT_RUN = (
+    "not in this run: scenario {name} (in the default report; `sizing solve {name}` runs it alone, with "
+    "the transfers it continues from)"
+)
 _T3 = {"3kg": ("lunar-transfer-3kg", 0.9590), "65kg": ("lunar-transfer-6p5kg", 0.8668)}
 
 
@@ -168,21 +186,26 @@ def _t3(case: str, key: str):
             return Outcome(None, f"scenario {name}: {r.status}: {r.message}")
         model = {"dv0": s["dv0_kms"], "days": s["transfer_days"], "mf_m0": s["mf_m0"]}[key]
         dv_paper = K.G0 * s["isp_s"] * math.log(1.0 / paper_mf)
-        note = (f"scenario {name}: multi-phase Hermite-Simpson NLP refined to {s['mesh_segments']} segments in "
-                f"{s['mesh_passes']} passes from the program's ballistic-scan + capture-law guess; m_f/m_0 "
-                f"{s['mf_m0']:.4f} (paper {paper_mf}), {s['transfer_days']:.1f} d, dV0 {s['dv0_kms']:.4f} km/s; "
-                f"verified segment by segment (DOP853): largest jumps {s['max_position_jump_km']:.2g} km and "
-                f"{s['max_velocity_jump_ms']:.2g} m/s, correction delta-V {s['correction_dv_ms']:.2g} m/s, "
-                f"m_f/m_0 moved {s['mf_m0_change_last_refinement']:.1g} on the last every-segment split; thrust "
-                f"delta-V {s['thrust_dv_ms']:.0f} m/s against the Jacobi bound {s['thrust_dv_bound_ms']:.0f} m/s")
+        note = (
+            f"scenario {name}: multi-phase Hermite-Simpson NLP refined to {s['mesh_segments']} segments in "
+            f"{s['mesh_passes']} passes from the program's ballistic-scan + capture-law guess; m_f/m_0 "
+            f"{s['mf_m0']:.4f} (paper {paper_mf}), {s['transfer_days']:.1f} d, dV0 {s['dv0_kms']:.4f} km/s; "
+            f"verified segment by segment (DOP853): largest jumps {s['max_position_jump_km']:.2g} km and "
+            f"{s['max_velocity_jump_ms']:.2g} m/s, correction delta-V {s['correction_dv_ms']:.2g} m/s, "
+            f"m_f/m_0 moved {s['mf_m0_change_last_refinement']:.1g} on the last every-segment split; thrust "
+            f"delta-V {s['thrust_dv_ms']:.0f} m/s against the Jacobi bound {s['thrust_dv_bound_ms']:.0f} m/s"
+        )
         explained = False
         if s["mf_m0"] > paper_mf:
             note += "; it keeps more mass than the paper's solution: a better verified optimum, it beats Table 3"
             explained = True
         elif key == "mf_m0":
-            note += (f"; it keeps {paper_mf - s['mf_m0']:.4f} less of m0 than the paper (thrust delta-V "
-                     f"{s['thrust_dv_ms']:.0f} m/s against the paper's {dv_paper:.0f} m/s)")
+            note += (
+                f"; it keeps {paper_mf - s['mf_m0']:.4f} less of m0 than the paper (thrust delta-V "
+                f"{s['thrust_dv_ms']:.0f} m/s against the paper's {dv_paper:.0f} m/s)"
+            )
         return Outcome(model, note, explained)
+
     return fn
 
 
@@ -196,9 +219,16 @@ def _guess_days(ctx):
     if not ctx.computed("lunar-transfer-3kg") and not ctx.in_default_run("lunar-transfer-3kg"):
         return Outcome(None, _NOT_RUN.format(name="lunar-transfer-3kg"))
     s = ctx.study("lunar-transfer-3kg").summary
-    return Outcome(s.get("guess_days"), ("transfer time of the program's initial guess (ballistic scan arc + "
-                                         "capture law), not the paper's manifold patching; the scan keeps "
-                                         f"the lowest-energy lunar pass, at {s.get('guess_arc_days', float('nan')):.1f} d"))
+    return Outcome(
+        s.get("guess_days"),
+        (
+            "transfer time of the program's initial guess (ballistic scan arc + "
+            "capture law), not the paper's manifold patching; the scan keeps "
+            f"the lowest-energy lunar pass, at {s.get('guess_arc_days', float('nan')):.1f} d"
+        ),
+    )
+
+
 LPS = "lps-constellation"
 
 
@@ -212,6 +242,7 @@ def _lps_input(key, note):
 
         (scn,) = load_scenarios(ctx.catalog.root, ctx.catalog, [LPS])
         return Outcome(getattr(scn.constellation, key), note)
+
     return fn
 
 
@@ -224,31 +255,47 @@ check("con.gto_dv0", "input")(_lps_input("dv0_kms", "scenario input constellatio
 @check("con.min_visible_pole", "simulated")
 def _pole(ctx):
     s = _lps(ctx)
-    return Outcome(s["min_visible_pole"], (
-        f"fewest satellites above 10 deg at either pole over one period: {s['min_visible_pole']}; the paper's Fig. 4b "
-        f"claims 'at least 5', which the computed minimum satisfies. With the link budget closed at the user, "
-        f"only {s['min_usable_pole']} are usable there"), explained=s["min_visible_pole"] >= 5)
+    return Outcome(
+        s["min_visible_pole"],
+        (
+            f"fewest satellites above 10 deg at either pole over one period: {s['min_visible_pole']}; "
+            "the paper's Fig. 4b "
+            f"claims 'at least 5', which the computed minimum satisfies. With the link budget closed at the user, "
+            f"only {s['min_usable_pole']} are usable there"
+        ),
+        explained=s["min_visible_pole"] >= 5,
+    )
 
 
 @check("con.min_visible_anywhere", "simulated")
 def _anywhere(ctx):
     s = _lps(ctx)
-    return Outcome(s["min_visible"], (
-        f"the requirement is 4 from any point at any time; the 60:24/4/1 pattern at 4000 km gives a minimum of "
-        f"{s['min_visible']} (at lat {s['worst_point_lat_deg']:g}, lon {s['worst_point_lon_deg']:g}; mean "
-        f"{s['mean_visible']:.1f}). The paper shows only the poles. Usable (link closes): minimum "
-        f"{s['min_usable']}, mean {s['mean_usable']:.1f}: a satellite at 10 deg elevation is 3314 km away, beyond the "
-        f"{s['link_max_distance_km']:.0f} km link reach"), explained=s["min_visible"] < 4)
+    return Outcome(
+        s["min_visible"],
+        (
+            f"the requirement is 4 from any point at any time; the 60:24/4/1 pattern at 4000 km gives a minimum of "
+            f"{s['min_visible']} (at lat {s['worst_point_lat_deg']:g}, lon {s['worst_point_lon_deg']:g}; mean "
+            f"{s['mean_visible']:.1f}). The paper shows only the poles. Usable (link closes): minimum "
+            f"{s['min_usable']}, mean {s['mean_usable']:.1f}: a satellite at 10 deg elevation is 3314 km away, "
+            "beyond the "
+            f"{s['link_max_distance_km']:.0f} km link reach"
+        ),
+        explained=s["min_visible"] < 4,
+    )
 
 
 @check("con.prop_after_transfer", "closed")
 def _prop_transfer(ctx):
     s = _lps(ctx)
     with_table3 = (6.5 - 4.5) - 6.5 * (1 - 0.8668)
-    return Outcome(s["prop_after_transfer_kg"], (
-        f"(6.5 - 4.5) kg - 6.5 kg x (1 - m_f/m_0) with m_f/m_0 = {s['transfer_mf_m0']:.4f} from "
-        f"{s['transfer_source']}; with Table 3's 0.8668 it is {with_table3:.3f} kg, the paper's figure"),
-        explained=abs(with_table3 / 1.134 - 1) < 0.01)
+    return Outcome(
+        s["prop_after_transfer_kg"],
+        (
+            f"(6.5 - 4.5) kg - 6.5 kg x (1 - m_f/m_0) with m_f/m_0 = {s['transfer_mf_m0']:.4f} from "
+            f"{s['transfer_source']}; with Table 3's 0.8668 it is {with_table3:.3f} kg, the paper's figure"
+        ),
+        explained=abs(with_table3 / 1.134 - 1) < 0.01,
+    )
 
 
 @check("con.plane_change_prop", "closed")
@@ -256,18 +303,27 @@ def _pc_prop(ctx):
     s = _lps(ctx)
     c = 1000 * K.G0
     on_launch_mass = 6.5 * (1 - np.exp(-s["plane_change_dv_kms"] * 1e3 / c))
-    return Outcome(s["plane_change_prop_kg"], (
-        f"rocket equation on the {s['m_arrival_kg']:.3f} kg on arrival: {s['plane_change_prop_kg']:.3f} kg. The "
-        f"paper's 1.01 kg matches the 6.5 kg launch mass instead ({on_launch_mass:.3f} kg)"),
-        explained=abs(on_launch_mass / 1.01 - 1) < 0.03)
+    return Outcome(
+        s["plane_change_prop_kg"],
+        (
+            f"rocket equation on the {s['m_arrival_kg']:.3f} kg on arrival: {s['plane_change_prop_kg']:.3f} kg. The "
+            f"paper's 1.01 kg matches the 6.5 kg launch mass instead ({on_launch_mass:.3f} kg)"
+        ),
+        explained=abs(on_launch_mass / 1.01 - 1) < 0.03,
+    )
 
 
 @check("con.prop_after_plane_change", "closed")
 def _pc_left(ctx):
     s = _lps(ctx)
-    return Outcome(s["prop_after_plane_change_kg"] * 1e3, (
-        f"{s['prop_after_transfer_kg']:.3f} - {s['plane_change_prop_kg']:.3f} kg; the paper's 124 g is "
-        f"1.134 - 1.01 kg, its plane change on the launch mass (con.plane_change_prop)"), explained=True)
+    return Outcome(
+        s["prop_after_plane_change_kg"] * 1e3,
+        (
+            f"{s['prop_after_transfer_kg']:.3f} - {s['plane_change_prop_kg']:.3f} kg; the paper's 124 g is "
+            f"1.134 - 1.01 kg, its plane change on the launch mass (con.plane_change_prop)"
+        ),
+        explained=True,
+    )
 
 
 @check("con.sk_prop_per_year", "closed")
@@ -276,40 +332,62 @@ def _sk_prop(ctx):
     c = 1000 * K.G0
     paper_mass = 4.5 + 0.124
     on_paper_mass = paper_mass * (1 - np.exp(-s["sk_dv_ms_per_year"] / c)) * 1e3
-    return Outcome(s["sk_prop_kg_per_year"] * 1e3, (
-        f"first year on the mass after the plane change ({s['m_arrival_kg'] - s['plane_change_prop_kg']:.3f} kg). "
-        f"On the paper's mass after its plane change (4.5 kg + 124 g) it is {on_paper_mass:.1f} g/yr"),
-        explained=abs(on_paper_mass / 28 - 1) < 0.03)
+    return Outcome(
+        s["sk_prop_kg_per_year"] * 1e3,
+        (
+            f"first year on the mass after the plane change ({s['m_arrival_kg'] - s['plane_change_prop_kg']:.3f} kg). "
+            f"On the paper's mass after its plane change (4.5 kg + 124 g) it is {on_paper_mass:.1f} g/yr"
+        ),
+        explained=abs(on_paper_mass / 28 - 1) < 0.03,
+    )
 
 
 @check("con.lifetime", "closed")
 def _life(ctx):
     s = _lps(ctx)
-    return Outcome(s["lifetime_years"], (
-        f"{s['prop_after_plane_change_kg'] * 1e3:.0f} g left for station keeping at {s['sk_prop_kg_per_year'] * 1e3:.1f} "
-        f"g/yr on the actual masses: {s['lifetime_years']:.1f} yr. With the paper's 124 g and 28 g/yr: "
-        f"{0.124 / 0.028:.1f} yr, its '4-5 years'"), explained=4 <= 0.124 / 0.028 <= 5)
+    return Outcome(
+        s["lifetime_years"],
+        (
+            f"{s['prop_after_plane_change_kg'] * 1e3:.0f} g left for station keeping at "
+            f"{s['sk_prop_kg_per_year'] * 1e3:.1f} "
+            f"g/yr on the actual masses: {s['lifetime_years']:.1f} yr. With the paper's 124 g and 28 g/yr: "
+            f"{0.124 / 0.028:.1f} yr, its '4-5 years'"
+        ),
+        explained=4 <= 0.124 / 0.028 <= 5,
+    )
 
 
 @check("con.constellation_cost", "closed")
 def _con_cost(ctx):
     s = _lps(ctx)
-    return Outcome(s["constellation_cost_musd"], "24 satellites x 400 k$; the paper writes 'in the order of $10m'",
-                   explained=abs(s["constellation_cost_musd"] - 10) <= 0.5)
+    return Outcome(
+        s["constellation_cost_musd"],
+        "24 satellites x 400 k$; the paper writes 'in the order of $10m'",
+        explained=abs(s["constellation_cost_musd"] - 10) <= 0.5,
+    )
 
 
 @check("con.launches", "closed")
 def _launches(ctx):
     s = _lps(ctx)
-    return Outcome(s["launches"], (
-        f"{s['constellation_mass_kg']:.0f} kg / {s['mass_per_launch_kg']:.1f} kg per launch (third-stage structure "
-        f"counted on its initial mass), rounded up; with Eq. 12 as printed ({s['mass_per_launch_eq12_as_printed_kg']:.1f} "
-        f"kg) {s['launches_eq12_as_printed']}"))
+    return Outcome(
+        s["launches"],
+        (
+            f"{s['constellation_mass_kg']:.0f} kg / {s['mass_per_launch_kg']:.1f} kg per launch (third-stage structure "
+            "counted on its initial mass), rounded up; with Eq. 12 as printed "
+            f"({s['mass_per_launch_eq12_as_printed_kg']:.1f} "
+            f"kg) {s['launches_eq12_as_printed']}"
+        ),
+    )
 
 
 @check("con.launch_cost", "closed")
 def _launch_cost(ctx):
     s = _lps(ctx)
-    return Outcome(s["launch_cost_musd"], (
-        f"{s['launches']} launches of the cheapest 400 kg-class vehicle ({s['launch_vehicle']}, Table 5); "
-        f"{s['launch_cost_musd_eq12_as_printed']:.0f} M$ with Eq. 12 as printed"))
+    return Outcome(
+        s["launch_cost_musd"],
+        (
+            f"{s['launches']} launches of the cheapest 400 kg-class vehicle ({s['launch_vehicle']}, Table 5); "
+            f"{s['launch_cost_musd_eq12_as_printed']:.0f} M$ with Eq. 12 as printed"
+        ),
+    )

@@ -95,12 +95,21 @@ def _summary_rows(results: list[StudyResult]) -> list[dict]:
     rows = []
     for r in results:
         s = r.summary
-        rows.append({
-            "scenario": r.scenario, "kind": r.kind, "status": r.status,
-            "escape_days": s.get("escape_days"), "orbits": s.get("orbits"),
-            "propellant_kg": s.get("propellant_kg"), "m0_kg": s.get("m0_kg"),
-            "mf_kg": s.get("mf_kg"), "wall_s": round(r.wall_s, 3), "origin": r.origin, "reason": r.message,
-        })
+        rows.append(
+            {
+                "scenario": r.scenario,
+                "kind": r.kind,
+                "status": r.status,
+                "escape_days": s.get("escape_days"),
+                "orbits": s.get("orbits"),
+                "propellant_kg": s.get("propellant_kg"),
+                "m0_kg": s.get("m0_kg"),
+                "mf_kg": s.get("mf_kg"),
+                "wall_s": round(r.wall_s, 3),
+                "origin": r.origin,
+                "reason": r.message,
+            }
+        )
     return rows
 
 
@@ -110,23 +119,54 @@ def _sizing_rows(results: list[StudyResult]) -> list[dict]:
         chosen = r.sections.get("design", {}).get("strategy")
         for strategy, b in r.summary.get("strategies", {}).items():
             d = b.get("design") or {}
-            rows.append({"scenario": r.scenario, "strategy": strategy, "chosen": strategy == chosen,
-                         "status": b["status"], "escape_days": b.get("escape_days"),
-                         "propellant_kg": b.get("propellant_kg"), "form_factor": d.get("form_factor"),
-                         "storage": d.get("storage"), "n_storage_units": d.get("n_storage_units"),
-                         "propellant": d.get("propellant"), "reason": b.get("message")})
+            rows.append(
+                {
+                    "scenario": r.scenario,
+                    "strategy": strategy,
+                    "chosen": strategy == chosen,
+                    "status": b["status"],
+                    "escape_days": b.get("escape_days"),
+                    "propellant_kg": b.get("propellant_kg"),
+                    "form_factor": d.get("form_factor"),
+                    "storage": d.get("storage"),
+                    "n_storage_units": d.get("n_storage_units"),
+                    "propellant": d.get("propellant"),
+                    "reason": b.get("message"),
+                }
+            )
     return rows
 
 
 def _table1(cat: Catalog) -> list[dict]:
-    rows = [{"component": c.name, "mass_kg": c.mass_kg, "volume_U": c.volume_U,
-             "power_max_W": c.power_max_W, "source": c.source} for c in cat.vehicle("cat-3u")]
-    rows.append({"component": "Total (sum of rows, model)", "mass_kg": sum(r["mass_kg"] for r in rows),
-                 "volume_U": sum(r["volume_U"] or 0 for r in rows), "power_max_W": None,
-                 "source": "computed; the paper prints 3.03 kg, 1.49 U (see reconciliation)"})
+    rows = [
+        {
+            "component": c.name,
+            "mass_kg": c.mass_kg,
+            "volume_U": c.volume_U,
+            "power_max_W": c.power_max_W,
+            "source": c.source,
+        }
+        for c in cat.vehicle("cat-3u")
+    ]
+    rows.append(
+        {
+            "component": "Total (sum of rows, model)",
+            "mass_kg": sum(r["mass_kg"] for r in rows),
+            "volume_U": sum(r["volume_U"] or 0 for r in rows),
+            "power_max_W": None,
+            "source": "computed; the paper prints 3.03 kg, 1.49 U (see reconciliation)",
+        }
+    )
     ff = cat.form_factors["3U"]
-    rows.append({"component": "Maximum allowable (3U, waiver)", "mass_kg": ff.mass_max_waiver_kg,
-                 "volume_U": ff.volume_usable_U, "power_max_W": None, "source": ff.source})
+    rows.append(
+        {
+            "component": "Maximum allowable (3U, waiver)",
+            "mass_kg": ff.mass_max_waiver_kg,
+            "volume_U": ff.volume_usable_U,
+            "power_max_W": None,
+            "source": ff.source,
+        }
+    )
     return rows
 
 
@@ -135,8 +175,16 @@ def _table3(results: list[StudyResult]) -> list[dict]:
     for r in results:
         if r.kind == "escape" and r.summary.get("strategy") == "constant":
             s = r.summary
-            rows.append({"scenario": r.scenario, "power_W": s["power_W"], "propellant_kg": s["propellant_kg"],
-                         "orbits": s["orbits"], "days": s["escape_days"], "status": r.status})
+            rows.append(
+                {
+                    "scenario": r.scenario,
+                    "power_W": s["power_W"],
+                    "propellant_kg": s["propellant_kg"],
+                    "orbits": s["orbits"],
+                    "days": s["escape_days"],
+                    "status": r.status,
+                }
+            )
     return rows
 
 
@@ -151,27 +199,57 @@ def _seed000_table4(cat: Catalog, by_name: dict[str, StudyResult]) -> list[dict]
     pb_mass = ps["propellant_kg"] + ps["n_storage_units"] * cell.mass_kg
     pb_vol = ps["propellant_volume_U"] + ps["storage_volume_U"]
     return [
-        {"metric": "thrust power level", "constant_model": "10 W / 25 W (sun-synchronous)",
-         "perigee_model": f"variable ({ps['power_W_min']:.0f}-{ps['power_W_max']:.0f} W)",
-         "paper_constant": "10 W / 25 W", "paper_perigee": "variable (50-300 W)"},
-        {"metric": "thrust duration", "constant_model": "continuous",
-         "perigee_model": f"{ps['burn_min_min']:.1f}-{ps['burn_min_max']:.1f} min",
-         "paper_constant": "continuous", "paper_perigee": "1-60 min"},
-        {"metric": "propellant for escape (kg)", "constant_model": f"{c10.summary['propellant_kg']:.2f}",
-         "perigee_model": f"{ps['propellant_kg']:.2f}", "paper_constant": "2.5", "paper_perigee": "1.35"},
-        {"metric": "propellant and battery mass, volume",
-         "constant_model": f"{c10.summary['propellant_kg']:.2f} kg, {c10.summary['propellant_kg'] / rho / 1e-3:.2f} U",
-         "perigee_model": f"{pb_mass:.2f} kg, {pb_vol:.2f} U", "paper_constant": "2.5 kg, 0.5U",
-         "paper_perigee": "2.84 kg, 1.4U"},
-        {"metric": "time for escape (days)",
-         "constant_model": f"{c10.summary['escape_days']:.0f} / {c25.summary['escape_days']:.0f}",
-         "perigee_model": f"{ps['escape_days']:.0f}", "paper_constant": "269/108", "paper_perigee": "181"},
-        {"metric": "number of orbits",
-         "constant_model": f"{c10.summary['orbits']:.0f} / {c25.summary['orbits']:.0f}",
-         "perigee_model": f"{ps['orbits']}", "paper_constant": "1322/545", "paper_perigee": "701"},
-        {"metric": "dose after one year, 232.5 mil Al (krad)",
-         "constant_model": f"{_dose(c10)} / {_dose(c25)}", "perigee_model": _dose(per),
-         "paper_constant": "5.0/3.1", "paper_perigee": "2.1"},
+        {
+            "metric": "thrust power level",
+            "constant_model": "10 W / 25 W (sun-synchronous)",
+            "perigee_model": f"variable ({ps['power_W_min']:.0f}-{ps['power_W_max']:.0f} W)",
+            "paper_constant": "10 W / 25 W",
+            "paper_perigee": "variable (50-300 W)",
+        },
+        {
+            "metric": "thrust duration",
+            "constant_model": "continuous",
+            "perigee_model": f"{ps['burn_min_min']:.1f}-{ps['burn_min_max']:.1f} min",
+            "paper_constant": "continuous",
+            "paper_perigee": "1-60 min",
+        },
+        {
+            "metric": "propellant for escape (kg)",
+            "constant_model": f"{c10.summary['propellant_kg']:.2f}",
+            "perigee_model": f"{ps['propellant_kg']:.2f}",
+            "paper_constant": "2.5",
+            "paper_perigee": "1.35",
+        },
+        {
+            "metric": "propellant and battery mass, volume",
+            "constant_model": (
+                f"{c10.summary['propellant_kg']:.2f} kg, {c10.summary['propellant_kg'] / rho / 1e-3:.2f} U"
+            ),
+            "perigee_model": f"{pb_mass:.2f} kg, {pb_vol:.2f} U",
+            "paper_constant": "2.5 kg, 0.5U",
+            "paper_perigee": "2.84 kg, 1.4U",
+        },
+        {
+            "metric": "time for escape (days)",
+            "constant_model": f"{c10.summary['escape_days']:.0f} / {c25.summary['escape_days']:.0f}",
+            "perigee_model": f"{ps['escape_days']:.0f}",
+            "paper_constant": "269/108",
+            "paper_perigee": "181",
+        },
+        {
+            "metric": "number of orbits",
+            "constant_model": f"{c10.summary['orbits']:.0f} / {c25.summary['orbits']:.0f}",
+            "perigee_model": f"{ps['orbits']}",
+            "paper_constant": "1322/545",
+            "paper_perigee": "701",
+        },
+        {
+            "metric": "dose after one year, 232.5 mil Al (krad)",
+            "constant_model": f"{_dose(c10)} / {_dose(c25)}",
+            "perigee_model": _dose(per),
+            "paper_constant": "5.0/3.1",
+            "paper_perigee": "2.1",
+        },
     ]
 
 
@@ -197,8 +275,16 @@ def _budget_rows(results: list[StudyResult]) -> list[dict]:
     rows = []
     for r in results:
         for name, b in r.sections.get("budgets", {}).items():
-            rows.append({"scenario": r.scenario, "budget": name, "used": b["used"], "limit": b["limit"],
-                         "margin": b["margin"], "status": "ok" if b["margin"] >= -1e-9 else "exceeded"})
+            rows.append(
+                {
+                    "scenario": r.scenario,
+                    "budget": name,
+                    "used": b["used"],
+                    "limit": b["limit"],
+                    "margin": b["margin"],
+                    "status": "ok" if b["margin"] >= -1e-9 else "exceeded",
+                }
+            )
     return rows
 
 
@@ -207,10 +293,19 @@ def _validation_rows(results: list[StudyResult]) -> list[dict]:
     for r in results:
         v = r.sections.get("validation")
         if v:
-            rows.append({"scenario": r.scenario, "model_days": v["model_escape_days"], "cartesian_days": v["escape_days"],
-                         "time_diff_pct": 100 * v["time_rel_diff"], "model_prop_kg": v["model_propellant_kg"],
-                         "cartesian_prop_kg": v["propellant_kg"], "prop_diff_pct": 100 * v["propellant_rel_diff"],
-                         "extra_burns": v.get("extra_burns"), "method": v["method"]})
+            rows.append(
+                {
+                    "scenario": r.scenario,
+                    "model_days": v["model_escape_days"],
+                    "cartesian_days": v["escape_days"],
+                    "time_diff_pct": 100 * v["time_rel_diff"],
+                    "model_prop_kg": v["model_propellant_kg"],
+                    "cartesian_prop_kg": v["propellant_kg"],
+                    "prop_diff_pct": 100 * v["propellant_rel_diff"],
+                    "extra_burns": v.get("extra_burns"),
+                    "method": v["method"],
+                }
+            )
     return rows
 
 
@@ -219,8 +314,11 @@ _PAPER_T3 = {3.0: (1.1772, 155.7, 0.9590), 6.5: (1.1436, 156.0, 0.8668)}
 
 def _chain_transfers(results: list[StudyResult]) -> list[StudyResult]:
     """The transfers LPS chains solved at their sized wet mass, named ``<chain>-transfer``."""
-    return [dataclasses.replace(r.artifacts["transfer"], scenario=f"{r.scenario}-transfer") for r in results
-            if r.kind == "lps" and "nodes" in getattr(r.artifacts.get("transfer"), "sections", {})]
+    return [
+        dataclasses.replace(r.artifacts["transfer"], scenario=f"{r.scenario}-transfer")
+        for r in results
+        if r.kind == "lps" and "nodes" in getattr(r.artifacts.get("transfer"), "sections", {})
+    ]
 
 
 def _table3_lunar(results: list[StudyResult]) -> list[dict]:
@@ -228,23 +326,47 @@ def _table3_lunar(results: list[StudyResult]) -> list[dict]:
     for r in results:
         s = r.summary
         paper = _PAPER_T3.get(round(s["m0_kg"], 3), (None, None, None))
-        rows.append({"scenario": r.scenario, "m0_kg": s["m0_kg"], "fixed_time": s["fixed_time"],
-                     "dv0_kms": s["dv0_kms"], "paper_dv0_kms": paper[0],
-                     "transfer_days": s["transfer_days"], "paper_days": paper[1], "mf_m0": s["mf_m0"],
-                     "paper_mf_m0": paper[2], "propellant_kg": s["propellant_kg"],
-                     "thrust_dv_ms": s["thrust_dv_ms"], "thrust_dv_bound_ms": s["thrust_dv_bound_ms"],
-                     "segments": s["mesh_segments"], "mesh_passes": s["mesh_passes"],
-                     "max_position_jump_km": s["max_position_jump_km"],
-                     "max_velocity_jump_ms": s["max_velocity_jump_ms"], "correction_dv_ms": s["correction_dv_ms"],
-                     "mf_m0_change_last_refinement": s["mf_m0_change_last_refinement"],
-                     "ipopt_iterations": s["nlp_iterations"]})
+        rows.append(
+            {
+                "scenario": r.scenario,
+                "m0_kg": s["m0_kg"],
+                "fixed_time": s["fixed_time"],
+                "dv0_kms": s["dv0_kms"],
+                "paper_dv0_kms": paper[0],
+                "transfer_days": s["transfer_days"],
+                "paper_days": paper[1],
+                "mf_m0": s["mf_m0"],
+                "paper_mf_m0": paper[2],
+                "propellant_kg": s["propellant_kg"],
+                "thrust_dv_ms": s["thrust_dv_ms"],
+                "thrust_dv_bound_ms": s["thrust_dv_bound_ms"],
+                "segments": s["mesh_segments"],
+                "mesh_passes": s["mesh_passes"],
+                "max_position_jump_km": s["max_position_jump_km"],
+                "max_velocity_jump_ms": s["max_velocity_jump_ms"],
+                "correction_dv_ms": s["correction_dv_ms"],
+                "mf_m0_change_last_refinement": s["mf_m0_change_last_refinement"],
+                "ipopt_iterations": s["nlp_iterations"],
+            }
+        )
     return rows
 
 
 def _mesh_passes(r: StudyResult) -> list[dict]:
     """One row per solve of a transfer's mesh refinement."""
-    keys = ("pass", "kind", "segments", "iterations", "wall_s", "warm", "mf_m0", "max_position_jump_km",
-            "max_velocity_jump_ms", "correction_dv_ms", "segments_over_tolerance")
+    keys = (
+        "pass",
+        "kind",
+        "segments",
+        "iterations",
+        "wall_s",
+        "warm",
+        "mf_m0",
+        "max_position_jump_km",
+        "max_velocity_jump_ms",
+        "correction_dv_ms",
+        "segments_over_tolerance",
+    )
     return [{k: p[k] for k in keys} for p in r.sections["solver"]["passes"]]
 
 
@@ -254,10 +376,18 @@ def _table2(cat: Catalog) -> list[dict]:
         eta = None
         if t.thrust_nom_N is not None:
             eta = float(thruster_efficiency(t.thrust_nom_N, t.mdot_nom_kg_s, t.power_nom_W)) * 100
-        rows.append({"thruster": t.name, "isp_s": t.isp_s, "ttpr_mN_kW": t.ttpr_mN_kW, "power_W": t.power_nom_W,
-                     "thrust_mN": None if t.thrust_nom_N is None else t.thrust_nom_N * 1e3,
-                     "mdot_mg_s": t.mdot_nom_kg_s * 1e6, "eta_printed_pct": t.efficiency_pct,
-                     "eta_eq1_pct": eta})
+        rows.append(
+            {
+                "thruster": t.name,
+                "isp_s": t.isp_s,
+                "ttpr_mN_kW": t.ttpr_mN_kW,
+                "power_W": t.power_nom_W,
+                "thrust_mN": None if t.thrust_nom_N is None else t.thrust_nom_N * 1e3,
+                "mdot_mg_s": t.mdot_nom_kg_s * 1e6,
+                "eta_printed_pct": t.efficiency_pct,
+                "eta_eq1_pct": eta,
+            }
+        )
     return rows
 
 
@@ -267,215 +397,354 @@ def _efficiency_rows() -> list[dict]:
 
     rows = []
     for case, m, e, d in (("now (ONERA ECRA)", 0.62, 0.38, 0.83), ("projected", 0.90, 0.50, 0.83)):
-        rows.append({"case": case, "eta_M": m, "eta_E": e, "eta_D": d,
-                     "eta_T_pct": 100 * efficiency_decomposition(m, e, d), "note": "Eq. 2 of seed 002"})
-    rows.append({"case": "ECR field at 2.45 GHz", "eta_M": None, "eta_E": None, "eta_D": None,
-                 "eta_T_pct": None, "note": f"B = 2 pi f m_e / e = {float(ecr_resonance_field(2.45e9)) * 1e4:.1f} G"})
+        rows.append(
+            {
+                "case": case,
+                "eta_M": m,
+                "eta_E": e,
+                "eta_D": d,
+                "eta_T_pct": 100 * efficiency_decomposition(m, e, d),
+                "note": "Eq. 2 of seed 002",
+            }
+        )
+    rows.append(
+        {
+            "case": "ECR field at 2.45 GHz",
+            "eta_M": None,
+            "eta_E": None,
+            "eta_D": None,
+            "eta_T_pct": None,
+            "note": f"B = 2 pi f m_e / e = {float(ecr_resonance_field(2.45e9)) * 1e4:.1f} G",
+        }
+    )
     return rows
 
 
 def _seed002_table4(cat: Catalog) -> list[dict]:
     rows = [{"item": c.name, "mass_g": c.mass_kg * 1e3, "cost_kusd": c.cost_kusd} for c in cat.vehicle("lps-3u")]
-    rows.append({"item": "Total", "mass_g": sum(r["mass_g"] for r in rows),
-                 "cost_kusd": sum(r["cost_kusd"] or 0 for r in rows)})
+    rows.append(
+        {"item": "Total", "mass_g": sum(r["mass_g"] for r in rows), "cost_kusd": sum(r["cost_kusd"] or 0 for r in rows)}
+    )
     return rows
 
 
 def _table5(cat: Catalog) -> list[dict]:
-    return [{"platform": v.name, "provider": v.provider, "leo_capacity_kg": v.leo_capacity_kg,
-             "price_kusd_per_kg": v.price_kusd_per_kg} for v in cat.launch_vehicles.values()]
+    return [
+        {
+            "platform": v.name,
+            "provider": v.provider,
+            "leo_capacity_kg": v.leo_capacity_kg,
+            "price_kusd_per_kg": v.price_kusd_per_kg,
+        }
+        for v in cat.launch_vehicles.values()
+    ]
 
 
-def assemble(cat: Catalog, scenarios: list[Scenario], results: list[StudyResult],
-             records: list[Record], manifest: dict, trade: list[dict] | None = None,
-             sweeps: list[dict] = (), left_out: list[Scenario] = ()) -> Document:
+def assemble(
+    cat: Catalog,
+    scenarios: list[Scenario],
+    results: list[StudyResult],
+    records: list[Record],
+    manifest: dict,
+    trade: list[dict] | None = None,
+    sweeps: list[dict] = (),
+    left_out: list[Scenario] = (),
+) -> Document:
     """The report document. ``left_out``: shipped scenarios not in this run (the report
     names those whose tables or figures it lacks)."""
     doc = Document("Design-sizing report: small spacecraft with electric propulsion")
     c = counts(records)
     failed = [r for r in results if r.status == "error"]
-    doc.text(f"Generated {manifest['generated']} from catalog `{manifest['catalog']}` "
-             f"({len(scenarios)} scenario{'s' if len(scenarios) != 1 else ''}: {sum(r.origin == 'solved' for r in results)} solved in this run, "
-             f"{sum(r.origin == 'cached' for r in results)} from the study cache). Baselines: **{counts_text(c)}**."
-             + (f" **{len(failed)} studies failed.**" if failed else ""))
+    doc.text(
+        f"Generated {manifest['generated']} from catalog `{manifest['catalog']}` "
+        f"({len(scenarios)} scenario{'s' if len(scenarios) != 1 else ''}: "
+        f"{sum(r.origin == 'solved' for r in results)} solved in this run, "
+        f"{sum(r.origin == 'cached' for r in results)} from the study cache). Baselines: **{counts_text(c)}**."
+        + (f" **{len(failed)} studies failed.**" if failed else "")
+    )
 
     doc.heading("Studies")
-    doc.table("studies", "Scenario results", _summary_rows(results),
-              note="status: optimal = solved; infeasible = the design breaks a constraint (reason names "
-                   "it and by how much); error = the study could not be solved.")
+    doc.table(
+        "studies",
+        "Scenario results",
+        _summary_rows(results),
+        note="status: optimal = solved; infeasible = the design breaks a constraint (reason names "
+        "it and by how much); error = the study could not be solved.",
+    )
     for r in results:
         if r.schedule:
-            doc.table(f"schedule-{r.scenario}", f"Per-orbit schedule: {r.scenario}",
-                      [dict(zip(r.schedule, vals)) for vals in zip(*r.schedule.values())][:: max(
-                          1, len(r.schedule["orbit"]) // 40)],
-                      note="Every orbit is in the CSV; the table shows a sample.")
+            doc.table(
+                f"schedule-{r.scenario}",
+                f"Per-orbit schedule: {r.scenario}",
+                [dict(zip(r.schedule, vals)) for vals in zip(*r.schedule.values())][
+                    :: max(1, len(r.schedule["orbit"]) // 40)
+                ],
+                note="Every orbit is in the CSV; the table shows a sample.",
+            )
 
     doc.heading("Seed 000: Earth escape")
-    doc.table("seed000-table1", "Table 1: mass and volume of the 3U CAT vehicle (from components.csv)",
-              _table1(cat))
+    doc.table("seed000-table1", "Table 1: mass and volume of the 3U CAT vehicle (from components.csv)", _table1(cat))
     t3 = _table3(results)
     if t3:
-        doc.table("seed000-table3", "Table 3: constant thrusting (model)", t3,
-                  note="Paper: 10 W 1322 orbits 269 d; 20 W 681 orbits 134 d; 25 W 545 orbits 108 d; 2.5 kg.")
+        doc.table(
+            "seed000-table3",
+            "Table 3: constant thrusting (model)",
+            t3,
+            note="Paper: 10 W 1322 orbits 269 d; 20 W 681 orbits 134 d; 25 W 545 orbits 108 d; 2.5 kg.",
+        )
     perf = cat.performance("CAT", "I2")
     r0 = K.R_EARTH + 500e3
-    doc.figure("fig7a-dv-vs-propellant", "Fig. 7a analogue: delta-V vs propellant mass",
-               figures.delta_v_vs_propellant(perf.isp_s, dv_escape=np.sqrt(K.MU_EARTH / r0) - np.sqrt(K.MU_EARTH / K.R_SOI)))
+    doc.figure(
+        "fig7a-dv-vs-propellant",
+        "Fig. 7a analogue: delta-V vs propellant mass",
+        figures.delta_v_vs_propellant(perf.isp_s, dv_escape=np.sqrt(K.MU_EARTH / r0) - np.sqrt(K.MU_EARTH / K.R_SOI)),
+    )
     pts = [(r["scenario"], r["power_W"], r["days"]) for r in t3]
-    doc.figure("fig7b-escape-time-vs-power", "Fig. 7b analogue: escape time vs power",
-               figures.escape_time_vs_power(r0, 5.0, perf.delta_kg_per_J, perf.isp_s, pts))
-    doc.figure("fig8-eclipse-vs-altitude", "Fig. 8 analogue: worst-case (beta 0) eclipses vs altitude",
-               figures.eclipse_vs_altitude(0.0))
-    doc.figure("eq11-battery-fade", "Eq. 11: battery capacity against cycles, as the suite reads it",
-               figures.storage_fade(cat.energy_storage["18650 Li-ion"], cat.energy_storage["Ultracapacitor"]),
-               caption="Eq. 11 gives kJ without a cell count; A + C = 2800 kJ is about 52 cells of 15 W h. The suite "
-                       "takes its shape, normalized to 1 when new, and scales it by the installed energy.")
-    doc.figure("fig10-no-eclipse-vs-beta", "Fig. 10 analogue: altitude and time to leave eclipses vs beta",
-               figures.no_eclipse_vs_beta(5.0, perf.delta_kg_per_J, perf.isp_s))
-    doc.figure("fig12-sso-year", "Fig. 12 analogue: a dawn-dusk sun-synchronous orbit through the year",
-               figures.sso_year())
+    doc.figure(
+        "fig7b-escape-time-vs-power",
+        "Fig. 7b analogue: escape time vs power",
+        figures.escape_time_vs_power(r0, 5.0, perf.delta_kg_per_J, perf.isp_s, pts),
+    )
+    doc.figure(
+        "fig8-eclipse-vs-altitude",
+        "Fig. 8 analogue: worst-case (beta 0) eclipses vs altitude",
+        figures.eclipse_vs_altitude(0.0),
+    )
+    doc.figure(
+        "eq11-battery-fade",
+        "Eq. 11: battery capacity against cycles, as the suite reads it",
+        figures.storage_fade(cat.energy_storage["18650 Li-ion"], cat.energy_storage["Ultracapacitor"]),
+        caption="Eq. 11 gives kJ without a cell count; A + C = 2800 kJ is about 52 cells of 15 W h. The suite "
+        "takes its shape, normalized to 1 when new, and scales it by the installed energy.",
+    )
+    doc.figure(
+        "fig10-no-eclipse-vs-beta",
+        "Fig. 10 analogue: altitude and time to leave eclipses vs beta",
+        figures.no_eclipse_vs_beta(5.0, perf.delta_kg_per_J, perf.isp_s),
+    )
+    doc.figure(
+        "fig12-sso-year", "Fig. 12 analogue: a dawn-dusk sun-synchronous orbit through the year", figures.sso_year()
+    )
     esc = [r for r in results if r.kind == "escape" and r.schedule]
     if esc:
-        doc.figure("escape-histories", "Escape trajectories: apogee altitude and mass vs time",
-                   figures.schedule_history(esc))
+        doc.figure(
+            "escape-histories", "Escape trajectories: apogee altitude and mass vs time", figures.schedule_history(esc)
+        )
     by_name = {r.scenario: r for r in results}
     batt = [r for r in results if "run" in r.artifacts]
     if batt:
-        doc.figure("fig11-battery-limited", "Fig. 11 analogue: battery-limited constant thrust",
-                   figures.battery_limited_power(batt),
-                   caption="Largest constant power each orbit allows (Eqs. 8 and 10), beta 0.")
+        doc.figure(
+            "fig11-battery-limited",
+            "Fig. 11 analogue: battery-limited constant thrust",
+            figures.battery_limited_power(batt),
+            caption="Largest constant power each orbit allows (Eqs. 8 and 10), beta 0.",
+        )
     per = by_name.get("escape-perigee-28cells")
     if per is not None and "perigee" in per.artifacts:
-        doc.figure("fig16-fig9-perigee-28cells", "Figs. 16 and 9 analogues: 28 cells, optimal perigee thrusting",
-                   figures.perigee_history(per))
+        doc.figure(
+            "fig16-fig9-perigee-28cells",
+            "Figs. 16 and 9 analogues: 28 cells, optimal perigee thrusting",
+            figures.perigee_history(per),
+        )
     if trade:
-        doc.table("fig13-battery-trade", "Fig. 13 data: minimum escape time vs battery size",
-                  [{k: v for k, v in r.items() if k != "result"} for r in trade])
+        doc.table(
+            "fig13-battery-trade",
+            "Fig. 13 data: minimum escape time vs battery size",
+            [{k: v for k, v in r.items() if k != "result"} for r in trade],
+        )
         cells_left = cat.form_factors["3U"].volume_usable_U - 1.99 - 0.32
-        doc.figure("fig13-battery-trade", "Fig. 13 analogue: escape time vs battery volume",
-                   figures.battery_trade(trade, cells_left))
+        doc.figure(
+            "fig13-battery-trade",
+            "Fig. 13 analogue: escape time vs battery volume",
+            figures.battery_trade(trade, cells_left),
+        )
         base = [r for r in trade if r["case"] == trade[0]["case"]]
-        doc.figure("fig14-burns-vs-maneuver", "Fig. 14 analogue: burn duration and energy vs maneuver",
-                   figures.burn_profiles(base, "maneuver"))
-        doc.figure("fig15-burns-vs-time", "Fig. 15 analogue: burn duration and energy vs time",
-                   figures.burn_profiles(base, "time"))
+        doc.figure(
+            "fig14-burns-vs-maneuver",
+            "Fig. 14 analogue: burn duration and energy vs maneuver",
+            figures.burn_profiles(base, "maneuver"),
+        )
+        doc.figure(
+            "fig15-burns-vs-time",
+            "Fig. 15 analogue: burn duration and energy vs time",
+            figures.burn_profiles(base, "time"),
+        )
     t4 = _seed000_table4(cat, by_name)
     if t4:
         doc.table("seed000-table4", "Table 4: comparison of maneuver approaches (model vs paper)", t4)
     doses = _dose_rows(results)
     if doses:
-        doc.table("dose", "Total ionizing dose after one year (trapped by shield thickness, plus solar protons)",
-                  doses, columns=sorted({k for r in doses for k in r}, key=lambda k: list(doses[0]).index(k)
-                                        if k in doses[0] else 99))
-        doc.figure("dose-vs-shielding", "Trapped-particle dose vs aluminium shielding",
-                   figures.dose_vs_shielding([r for r in results if "radiation" in r.sections]))
+        doc.table(
+            "dose",
+            "Total ionizing dose after one year (trapped by shield thickness, plus solar protons)",
+            doses,
+            columns=sorted(
+                {k for r in doses for k in r}, key=lambda k: list(doses[0]).index(k) if k in doses[0] else 99
+            ),
+        )
+        doc.figure(
+            "dose-vs-shielding",
+            "Trapped-particle dose vs aluminium shielding",
+            figures.dose_vs_shielding([r for r in results if "radiation" in r.sections]),
+        )
     bud = _budget_rows(results)
     if bud:
         doc.table("budgets", "Vehicle budgets (catalog rows + storage + propellant used)", bud)
     val = _validation_rows(results)
     if val:
-        doc.table("validation", "Re-propagation in two-body Cartesian dynamics with finite burns", val,
-                  note="The orbit-averaged spiral (Eq. 1) holds to 0.1 % while the thrust acceleration is small "
-                       "against gravity; near the SOI it is not, and the gap grows with power. Finite perigee "
-                       "burns lose part of the Oberth gain, so extra burns are needed.")
+        doc.table(
+            "validation",
+            "Re-propagation in two-body Cartesian dynamics with finite burns",
+            val,
+            note="The orbit-averaged spiral (Eq. 1) holds to 0.1 % while the thrust acceleration is small "
+            "against gravity; near the SOI it is not, and the gap grows with power. Finite perigee "
+            "burns lose part of the Oberth gain, so extra burns are needed.",
+        )
 
     sizing = [r for r in results if r.kind == "sizing"]
     if sizing:
         doc.heading("Vehicle sizing: the vehicle and how to fly it, chosen together")
-        doc.text("Constant thrust: a MINLP over form factor, storage technology, unit count and propellant "
-                 "(MindtPy outer approximation, HiGHS + IPOPT), exact for its convex reformulation and certified "
-                 "by enumeration in the tests; perigee thrusting: the most units that fit per storage and "
-                 "propellant (the shape of Fig. 13), each flown by the perigee NLP. The better branch is the "
-                 "design; every design is flown orbit by orbit by its Earth-escape study.")
+        doc.text(
+            "Constant thrust: a MINLP over form factor, storage technology, unit count and propellant "
+            "(MindtPy outer approximation, HiGHS + IPOPT), exact for its convex reformulation and certified "
+            "by enumeration in the tests; perigee thrusting: the most units that fit per storage and "
+            "propellant (the shape of Fig. 13), each flown by the perigee NLP. The better branch is the "
+            "design; every design is flown orbit by orbit by its Earth-escape study."
+        )
         doc.table("sizing-designs", "Chosen designs and both strategy branches", _sizing_rows(sizing))
         for r in sizing:
             if "bill_of_materials" in r.sections:
                 d = r.sections["design"]
-                doc.table(f"bom-{r.scenario}", f"Bill of materials: {r.scenario} ({d['n_storage_units']} x "
-                          f"{d['storage']}, {d['propellant']}, {d['form_factor']}, {d['strategy']} thrust)",
-                          r.sections["bill_of_materials"])
+                doc.table(
+                    f"bom-{r.scenario}",
+                    f"Bill of materials: {r.scenario} ({d['n_storage_units']} x "
+                    f"{d['storage']}, {d['propellant']}, {d['form_factor']}, {d['strategy']} thrust)",
+                    r.sections["bill_of_materials"],
+                )
             if r.sections.get("pareto"):
-                doc.figure(f"pareto-{r.scenario}", f"Pareto fronts (epsilon constraint): {r.scenario}",
-                           figures.pareto_fronts(r.sections["pareto"]),
-                           caption="Each point minimizes the vertical quantity with the escape time bounded by "
-                                   "epsilon; one MINLP per point.")
+                doc.figure(
+                    f"pareto-{r.scenario}",
+                    f"Pareto fronts (epsilon constraint): {r.scenario}",
+                    figures.pareto_fronts(r.sections["pareto"]),
+                    caption="Each point minimizes the vertical quantity with the escape time bounded by "
+                    "epsilon; one MINLP per point.",
+                )
                 for against, rows in r.sections["pareto"].items():
-                    doc.table(f"pareto-{r.scenario}-{against}", f"Pareto front data: escape time vs {against}",
-                              [{k: v for k, v in row.items() if not isinstance(v, dict)} for row in rows])
+                    doc.table(
+                        f"pareto-{r.scenario}-{against}",
+                        f"Pareto front data: escape time vs {against}",
+                        [{k: v for k, v in row.items() if not isinstance(v, dict)} for row in rows],
+                    )
 
     doc.heading("Seed 002: lunar transfer (Sec 3)")
-    lunar = sorted([r for r in results if r.kind == "lunar" and r.status in ("optimal", "feasible")
-                    and "nodes" in r.sections] + _chain_transfers(results), key=lambda r: r.summary["m0_kg"])
+    lunar = sorted(
+        [r for r in results if r.kind == "lunar" and r.status in ("optimal", "feasible") and "nodes" in r.sections]
+        + _chain_transfers(results),
+        key=lambda r: r.summary["m0_kg"],
+    )
     if lunar:
-        doc.table("seed002-table3", "Table 3 analogue: optimized transfers (paper values beside)",
-                  _table3_lunar(lunar))
+        doc.table("seed002-table3", "Table 3 analogue: optimized transfers (paper values beside)", _table3_lunar(lunar))
         for r in lunar:
-            doc.figure(f"fig2-trajectory-{r.scenario}", f"Fig. 2 analogue: {r.scenario}",
-                       figures.lunar_trajectory(r),
-                       caption="Hermite-Simpson nodes of the optimized transfer; thrust arcs coloured by throttle.")
-            doc.figure(f"lunar-verification-{r.scenario}", f"Verification of {r.scenario}: segment jumps",
-                       figures.lunar_jumps(r),
-                       caption=f"Every segment re-propagated by DOP853 from its own first node with the collocated "
-                               f"controls, against its end node. Correction delta-V (sum of the velocity jumps) "
-                               f"{r.summary['correction_dv_ms']:.3g} m/s; the rule: 0.1 km and 1 cm/s per segment, "
-                               f"1 m/s in all.")
+            doc.figure(
+                f"fig2-trajectory-{r.scenario}",
+                f"Fig. 2 analogue: {r.scenario}",
+                figures.lunar_trajectory(r),
+                caption="Hermite-Simpson nodes of the optimized transfer; thrust arcs coloured by throttle.",
+            )
+            doc.figure(
+                f"lunar-verification-{r.scenario}",
+                f"Verification of {r.scenario}: segment jumps",
+                figures.lunar_jumps(r),
+                caption=f"Every segment re-propagated by DOP853 from its own first node with the collocated "
+                f"controls, against its end node. Correction delta-V (sum of the velocity jumps) "
+                f"{r.summary['correction_dv_ms']:.3g} m/s; the rule: 0.1 km and 1 cm/s per segment, "
+                f"1 m/s in all.",
+            )
             doc.table(f"lunar-mesh-passes-{r.scenario}", f"Mesh refinement of {r.scenario}", _mesh_passes(r))
-        doc.figure("fig3-lunar-controls", "Fig. 3 analogue: mass, throttle and thrust angle psi",
-                   figures.lunar_controls(lunar))
+        doc.figure(
+            "fig3-lunar-controls", "Fig. 3 analogue: mass, throttle and thrust angle psi", figures.lunar_controls(lunar)
+        )
     elif not any(s.kind == "lunar" for s in scenarios):
-        doc.text("No lunar transfer in this run: the scenarios chosen solve none (seed 002 Table 3, the Fig. 2 "
-                 "and Fig. 3 analogues and the LPS chain come from the `lunar-transfer-*` and `lps-chain` scenarios).")
+        doc.text(
+            "No lunar transfer in this run: the scenarios chosen solve none (seed 002 Table 3, the Fig. 2 "
+            "and Fig. 3 analogues and the LPS chain come from the `lunar-transfer-*` and `lps-chain` scenarios)."
+        )
     from sizing.studies.schedule import solves_transfer
 
     later = [s.name for s in left_out if solves_transfer(s)]
     if later:
-        doc.text("Not in this run: " + ", ".join(f"`{n}`" for n in later) + " (`in_default_report = false`). "
-                 "Each solves lunar transfers verified segment by segment, tens of minutes of IPOPT apiece "
-                 "on this machine; `sizing report --all` adds them.")
+        doc.text(
+            "Not in this run: " + ", ".join(f"`{n}`" for n in later) + " (`in_default_report = false`). "
+            "Each solves lunar transfers verified segment by segment, tens of minutes of IPOPT apiece "
+            "on this machine; `sizing report --all` adds them."
+        )
     doc.heading("Seed 002: Lunar Positioning System")
     for r in results:
         if r.kind == "lps" and "coverage" in r.artifacts:
-            doc.figure(f"fig4-coverage-{r.scenario}", f"Fig. 4 analogue: coverage of {r.summary['walker']}",
-                       figures.lps_coverage(r),
-                       caption="Usable: in view above the mask and within the link's reach "
-                               f"({r.summary['link_max_distance_km']:.0f} km for the scenario's transmitter).")
-            doc.table(f"lps-budgets-{r.scenario}", "LPS coverage, fuel, lifetime, launch and cost budgets",
-                      [{"quantity": k, "value": v} for k, v in r.summary.items()])
+            doc.figure(
+                f"fig4-coverage-{r.scenario}",
+                f"Fig. 4 analogue: coverage of {r.summary['walker']}",
+                figures.lps_coverage(r),
+                caption="Usable: in view above the mask and within the link's reach "
+                f"({r.summary['link_max_distance_km']:.0f} km for the scenario's transmitter).",
+            )
+            doc.table(
+                f"lps-budgets-{r.scenario}",
+                "LPS coverage, fuel, lifetime, launch and cost budgets",
+                [{"quantity": k, "value": v} for k, v in r.summary.items()],
+            )
         if r.kind == "lps" and r.sections.get("chain"):
-            doc.text(f"`{r.scenario}` is solved as a chain: the satellite sizing (wet mass and launches) on the "
-                     "delta-V of the last transfer, then the transfer again at the sized wet mass, until the wet "
-                     "mass settles; the budgets above fly the last transfer.")
-            doc.table(f"lps-chain-{r.scenario}", "LPS chain: sizing and transfer passes",
-                      [{k: v for k, v in p.items() if k != "sizing_solver"} for p in r.sections["chain"]])
+            doc.text(
+                f"`{r.scenario}` is solved as a chain: the satellite sizing (wet mass and launches) on the "
+                "delta-V of the last transfer, then the transfer again at the sized wet mass, until the wet "
+                "mass settles; the budgets above fly the last transfer."
+            )
+            doc.table(
+                f"lps-chain-{r.scenario}",
+                "LPS chain: sizing and transfer passes",
+                [{k: v for k, v in p.items() if k != "sizing_solver"} for p in r.sections["chain"]],
+            )
     doc.table("seed002-table2", "Table 2: thruster performance, efficiency by Eq. 1", _table2(cat))
-    doc.table("seed002-efficiency", "ECRA efficiency decomposition (Eq. 2) and the ECR resonance field",
-              _efficiency_rows())
+    doc.table(
+        "seed002-efficiency", "ECRA efficiency decomposition (Eq. 2) and the ECR resonance field", _efficiency_rows()
+    )
     doc.table("seed002-table4", "Table 4: LPS CubeSat mass and hardware cost", _seed002_table4(cat))
     doc.table("seed002-table5", "Table 5: very small launch vehicles", _table5(cat))
 
     if sweeps:
         doc.heading("Sensitivity sweeps")
         for sw in sweeps:
-            doc.text(f"`{sw['name']}`: {sw['description']} (base scenario `{sw['base']}`, {len(sw['rows'])} points, "
-                     f"{sw['executor']}, {sw['wall_s']:.0f} s).")
+            doc.text(
+                f"`{sw['name']}`: {sw['description']} (base scenario `{sw['base']}`, {len(sw['rows'])} points, "
+                f"{sw['executor']}, {sw['wall_s']:.0f} s)."
+            )
             doc.table(f"sweep-{sw['name']}", f"Sweep {sw['name']}", sw["rows"])
             doc.figure(f"sweep-{sw['name']}", f"Sweep {sw['name']}", figures.sweep(sw))
 
     doc.heading("Baseline reconciliation")
-    doc.text(f"**{counts_text(c)}** of {len(records)}. "
-             "Reproduced: within 2 % (closed form) or 10 % (simulated/optimized); explained: the note gives "
-             "the computed reason; open: not modelled yet or unexplained"
-             + ("; not evaluated: the check needs a study this run did not solve." if c["not evaluated"] else "."))
-    doc.table("baselines", "Paper baselines against the model",
-              [r.to_json() for r in records], columns=["id", "paper", "model", "unit", "rel_dev", "status", "note"])
+    doc.text(
+        f"**{counts_text(c)}** of {len(records)}. "
+        "Reproduced: within 2 % (closed form) or 10 % (simulated/optimized); explained: the note gives "
+        "the computed reason; open: not modelled yet or unexplained"
+        + ("; not evaluated: the check needs a study this run did not solve." if c["not evaluated"] else ".")
+    )
+    doc.table(
+        "baselines",
+        "Paper baselines against the model",
+        [r.to_json() for r in records],
+        columns=["id", "paper", "model", "unit", "rel_dev", "status", "note"],
+    )
 
     doc.heading("Assumptions")
     doc.table("assumptions", "Catalog rows that rest on an assumption", assumptions(cat))
 
     doc.heading("Inputs")
     doc.table("inputs", "Input files and their SHA-256", manifest["inputs"])
-    doc.table("versions", "Package and solver versions",
-              [{"component": k, "version": v} for k, v in {**manifest["versions"], **manifest["solvers"]}.items()])
+    doc.table(
+        "versions",
+        "Package and solver versions",
+        [{"component": k, "version": v} for k, v in {**manifest["versions"], **manifest["solvers"]}.items()],
+    )
     return doc
 
 
@@ -486,8 +755,15 @@ TRADE_SCENARIO = "escape-perigee-28cells"
 """The scenario whose cell count the battery-size trade (seed 000 Fig. 13) varies."""
 
 
-def _trade_case(scn: Scenario, catalog_root: str, case: tuple, progress=None, cache=None,
-                solvers: dict | None = None, fresh: bool = False) -> dict:
+def _trade_case(
+    scn: Scenario,
+    catalog_root: str,
+    case: tuple,
+    progress=None,
+    cache=None,
+    solvers: dict | None = None,
+    fresh: bool = False,
+) -> dict:
     """One Sun geometry of the battery-size trade (a pool task): ``{"rows", "key", "origin"}``."""
     from sizing.cache import cached_call
     from sizing.studies.escape import battery_trade
@@ -504,16 +780,31 @@ def _trade_case(scn: Scenario, catalog_root: str, case: tuple, progress=None, ca
         return rows
 
     inputs = study_inputs(scn, cat, {}, solvers, task=f"battery-size trade {case!r}") if cache is not None else None
-    rows, key, origin = cached_call(cache, inputs, cat, scn.name, rows_of, fresh=fresh,
-                                    keep=lambda rows: all(r["result"].status != "error" for r in rows),
-                                    stored=lambda rows: [dict(r, result=portable(r["result"])) for r in rows])
+    rows, key, origin = cached_call(
+        cache,
+        inputs,
+        cat,
+        scn.name,
+        rows_of,
+        fresh=fresh,
+        keep=lambda rows: all(r["result"].status != "error" for r in rows),
+        stored=lambda rows: [dict(r, result=portable(r["result"])) for r in rows],
+    )
     return {"rows": rows, "key": key, "origin": origin}
 
 
-def solve_studies(scenarios: list[Scenario], catalog_dir: Path, *, workers: int,
-                  progress: Callable[[str], None], solved: Mapping[str, StudyResult] | None = None,
-                  cache=None, fresh: bool = False, scheduler: str | None = None,
-                  trade_runs: list | None = None) -> tuple[list[StudyResult], list[dict] | None]:
+def solve_studies(
+    scenarios: list[Scenario],
+    catalog_dir: Path,
+    *,
+    workers: int,
+    progress: Callable[[str], None],
+    solved: Mapping[str, StudyResult] | None = None,
+    cache=None,
+    fresh: bool = False,
+    scheduler: str | None = None,
+    trade_runs: list | None = None,
+) -> tuple[list[StudyResult], list[dict] | None]:
     """Every scenario's result (in the scenarios' order) and the battery-size trade's rows
     (when its scenario is among them), solved as tasks in dependency order on ``workers``
     local processes or the Dask cluster at ``scheduler``; with ``cache``
@@ -528,14 +819,23 @@ def solve_studies(scenarios: list[Scenario], catalog_dir: Path, *, workers: int,
 
         solvers = solver_fingerprint()
     local = progress if workers <= 1 and not scheduler else None
-    tasks = schedule.study_tasks(scenarios, catalog_dir, progress=local, solved=solved, cache=cache,
-                                 solvers=solvers, fresh=fresh)
+    tasks = schedule.study_tasks(
+        scenarios, catalog_dir, progress=local, solved=solved, cache=cache, solvers=solvers, fresh=fresh
+    )
     per = next((s for s in scenarios if s.name == TRADE_SCENARIO), None)
     cases = escape.TRADE_CASES if per is not None else ()
     root = str(Path(catalog_dir).resolve())
     # five perigee solves per case: the longest tasks after the lunar transfers
-    tasks += [schedule.Task(f"battery-size trade, {c[0]}", _trade_case, (per, root, c, local, cache, solvers, fresh),
-                            cost=8.0, label="Fig. 13") for c in cases]
+    tasks += [
+        schedule.Task(
+            f"battery-size trade, {c[0]}",
+            _trade_case,
+            (per, root, c, local, cache, solvers, fresh),
+            cost=8.0,
+            label="Fig. 13",
+        )
+        for c in cases
+    ]
     n = len(tasks)
     count = {"started": 0, "done": 0}
 
@@ -548,8 +848,11 @@ def solve_studies(scenarios: list[Scenario], catalog_dir: Path, *, workers: int,
         res = t.result
         if isinstance(res, StudyResult):
             extra = f": {res.message}" if res.message else ""
-            how = (f"cached (key {res.key[:12]}, solved in {res.wall_s:.2f} s)" if res.origin == "cached"
-                   else f"solved in {res.wall_s:.2f} s")
+            how = (
+                f"cached (key {res.key[:12]}, solved in {res.wall_s:.2f} s)"
+                if res.origin == "cached"
+                else f"solved in {res.wall_s:.2f} s"
+            )
             progress(f"[{count['done']}/{n} done] {t.name}: {res.status}, {how}{extra}")
         else:
             how = f"cached (key {res['key'][:12]})" if res["origin"] == "cached" else f"solved in {t.wall_s:.1f} s"
@@ -561,13 +864,16 @@ def solve_studies(scenarios: list[Scenario], catalog_dir: Path, *, workers: int,
     if cases:
         parts = [out[f"battery-size trade, {c[0]}"].result for c in cases]
         trade = [row for p in parts for row in p["rows"]]
-        trade_runs.extend({"task": f"battery-size trade, {c[0]}", "origin": p["origin"], "key": p["key"]}
-                          for c, p in zip(cases, parts))
+        trade_runs.extend(
+            {"task": f"battery-size trade, {c[0]}", "origin": p["origin"], "key": p["key"]}
+            for c, p in zip(cases, parts)
+        )
     return results, trade
 
 
-def select_scenarios(catalog_dir: Path, cat: Catalog, names: list[str] | None, everything: bool
-                     ) -> tuple[list[Scenario], list[Scenario]]:
+def select_scenarios(
+    catalog_dir: Path, cat: Catalog, names: list[str] | None, everything: bool
+) -> tuple[list[Scenario], list[Scenario]]:
     """The scenarios a report solves, in dependency order, and the shipped ones it leaves
     out: those named with the scenarios they start from; else those marked
     ``in_default_report`` (all with ``everything``)."""
@@ -584,9 +890,13 @@ def select_scenarios(catalog_dir: Path, cat: Catalog, names: list[str] | None, e
     return in_dependency_order(chosen), [s for s in every if s.name not in picked]
 
 
-def explain_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "data",
-                   names: list[str] | None = None, everything: bool = False,
-                   cache_dir: str | Path | None = None) -> list[dict]:
+def explain_report(
+    out_dir: str | Path = "reports",
+    catalog_dir: str | Path = "data",
+    names: list[str] | None = None,
+    everything: bool = False,
+    cache_dir: str | Path | None = None,
+) -> list[dict]:
     """For every study a report would run: the studies it starts from, the catalog rows its
     last solve read, and whether the cache holds it or why it would be solved again.
     Nothing is solved."""
@@ -604,11 +914,15 @@ def explain_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "d
     for scn in scenarios:
         deps = dependencies(scn)
         inputs = study_inputs(scn, cat, keys, solvers)
-        if inputs is None:   # a study it starts from will be solved again, so will it
+        if inputs is None:  # a study it starts from will be solved again, so will it
             last = store.last(scn.name, "study") if store else None
             addresses = [a for a, _ in last["reads"]] if last else []
-            why = {"status": "solve", "reads": C.describe(addresses), "addresses": addresses,
-                   "reasons": [f"{d} (which it starts from) is solved again" for d in deps if not keys[d].key]}
+            why = {
+                "status": "solve",
+                "reads": C.describe(addresses),
+                "addresses": addresses,
+                "reasons": [f"{d} (which it starts from) is solved again" for d in deps if not keys[d].key],
+            }
         else:
             why = C.explain(store, scn.name, inputs, cat)
         hit = store.lookup(inputs, cat) if (store and inputs and why["status"] == "cached") else None
@@ -617,12 +931,19 @@ def explain_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "d
     return rows
 
 
-def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "data",
-                 names: list[str] | None = None,
-                 progress: Callable[[str], None] = lambda s: print(s, file=sys.stderr, flush=True),
-                 solved: Mapping[str, StudyResult] | None = None, workers: int = 2,
-                 everything: bool = False, cache_dir: str | Path | None = None, fresh: bool = False,
-                 use_cache: bool = True, scheduler: str | None = None) -> ReportOutcome:
+def build_report(
+    out_dir: str | Path = "reports",
+    catalog_dir: str | Path = "data",
+    names: list[str] | None = None,
+    progress: Callable[[str], None] = lambda s: print(s, file=sys.stderr, flush=True),
+    solved: Mapping[str, StudyResult] | None = None,
+    workers: int = 2,
+    everything: bool = False,
+    cache_dir: str | Path | None = None,
+    fresh: bool = False,
+    use_cache: bool = True,
+    scheduler: str | None = None,
+) -> ReportOutcome:
     """Solve every scenario (or those named, with the scenarios they start from) and write
     the report.
 
@@ -659,21 +980,38 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
 
         cache = StudyCache(Path(cache_dir) if cache_dir else out_dir / ".cache")
     trade_runs: list[dict] = []
-    results, trade = solve_studies(scenarios, catalog_dir, workers=workers, progress=progress, solved=solved,
-                                   cache=cache, fresh=fresh, scheduler=scheduler, trade_runs=trade_runs)
+    results, trade = solve_studies(
+        scenarios,
+        catalog_dir,
+        workers=workers,
+        progress=progress,
+        solved=solved,
+        cache=cache,
+        fresh=fresh,
+        scheduler=scheduler,
+        trade_runs=trade_runs,
+    )
     reused = sum(r.origin == "cached" for r in results)
-    progress(f"studies: {len(results) - reused} solved, {reused} from the cache"
-             + (f" ({cache.folder})" if cache is not None else ""))
+    progress(
+        f"studies: {len(results) - reused} solved, {reused} from the cache"
+        + (f" ({cache.folder})" if cache is not None else "")
+    )
     progress("reconciling baselines ...")
-    records = reconcile(cat, Context(cat, results={r.scenario: r for r in results}, solve_missing=not names,
-                                     progress=progress, store=cache))
+    records = reconcile(
+        cat,
+        Context(cat, results={r.scenario: r for r in results}, solve_missing=not names, progress=progress, store=cache),
+    )
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    manifest = {"generated": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "catalog": str(catalog_dir),
-                "scenarios": [s.name for s in scenarios], "versions": _versions(),
-                "solvers": _solver_versions(),
-                "cache": str(cache.folder) if cache is not None else None,
-                "studies": [{"scenario": r.scenario, "origin": r.origin, "key": r.key, "wall_s": r.wall_s}
-                            for r in results] + trade_runs}
+    manifest = {
+        "generated": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+        "catalog": str(catalog_dir),
+        "scenarios": [s.name for s in scenarios],
+        "versions": _versions(),
+        "solvers": _solver_versions(),
+        "cache": str(cache.folder) if cache is not None else None,
+        "studies": [{"scenario": r.scenario, "origin": r.origin, "key": r.key, "wall_s": r.wall_s} for r in results]
+        + trade_runs,
+    }
     out_dir.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-report-{os.getpid()}-", dir=out_dir))
     try:
@@ -683,16 +1021,23 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
         doc = assemble(cat, scenarios, results, records, manifest, trade, load_written(out_dir), left_out)
         doc.write(tmp)
         (tmp / "inputs" / "manifest.json").write_text(json.dumps(manifest, indent=2))
-        (tmp / "results.json").write_text(json.dumps(
-            {"results": [r.to_json() for r in results], "baselines": [r.to_json() for r in records],
-             "counts": counts(records)}, indent=1))
+        (tmp / "results.json").write_text(
+            json.dumps(
+                {
+                    "results": [r.to_json() for r in results],
+                    "baselines": [r.to_json() for r in records],
+                    "counts": counts(records),
+                },
+                indent=1,
+            )
+        )
         dated = out_dir / stamp
         n = 1
         while dated.exists():
             n += 1
             dated = out_dir / f"{stamp}-{n}"
         os.rename(tmp, dated)
-        os.chmod(dated, 0o755)   # mkdtemp made it private; latest now points at it
+        os.chmod(dated, 0o755)  # mkdtemp made it private; latest now points at it
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -700,8 +1045,11 @@ def build_report(out_dir: str | Path = "reports", catalog_dir: str | Path = "dat
     latest = None
     if not failed:
         latest = _replace_latest(out_dir, dated)
-    progress(f"report: {dated}" + (f" and {latest}" if latest else " (latest/ kept: a study failed)")
-             + f" in {time.perf_counter() - t_start:.1f} s")
+    progress(
+        f"report: {dated}"
+        + (f" and {latest}" if latest else " (latest/ kept: a study failed)")
+        + f" in {time.perf_counter() - t_start:.1f} s"
+    )
     return ReportOutcome(dated, latest, results, records, failed)
 
 

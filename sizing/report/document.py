@@ -50,7 +50,7 @@ class Document:
 
     title: str
     items: list = field(default_factory=list)
-    _figures: dict[str, bytes] = field(default_factory=dict)   # PNG bytes by name
+    _figures: dict[str, bytes] = field(default_factory=dict)  # PNG bytes by name
 
     def heading(self, title: str, level: int = 2) -> None:
         self.items.append(Heading(title, level))
@@ -58,8 +58,9 @@ class Document:
     def text(self, markdown: str) -> None:
         self.items.append(Text(markdown))
 
-    def table(self, name: str, title: str, rows: list[dict[str, Any]], columns: list[str] | None = None,
-              note: str = "") -> None:
+    def table(
+        self, name: str, title: str, rows: list[dict[str, Any]], columns: list[str] | None = None, note: str = ""
+    ) -> None:
         if not rows:
             raise ValueError(f"table {name} has no rows")
         cols = columns or list(rows[0].keys())
@@ -83,11 +84,14 @@ class Document:
                 write_csv(folder / "tables" / f"{item.name}.csv", item.rows, item.columns)
         for name, png in self._figures.items():
             (folder / "figures" / f"{name}.png").write_bytes(png)
+        from sizing.report.workbook import write_workbook
+
+        write_workbook(folder / "report.xlsx", [i for i in self.items if isinstance(i, Table)])
         (folder / "index.md").write_text(self.markdown(), encoding="utf-8")
         (folder / "index.html").write_text(self.html(), encoding="utf-8")
 
     def markdown(self) -> str:
-        out = [f"# {self.title}", ""]
+        out = [f"# {self.title}", "", "Every table is also a CSV and a sheet of [report.xlsx](report.xlsx).", ""]
         for item in self.items:
             if isinstance(item, Heading):
                 out += ["#" * item.level + " " + item.title, ""]
@@ -110,7 +114,10 @@ class Document:
 
     def html(self) -> str:
         e = html.escape
-        body = [f"<h1>{e(self.title)}</h1>"]
+        body = [
+            f"<h1>{e(self.title)}</h1>",
+            '<p class="note">Every table is also a CSV and a sheet of <a href="report.xlsx">report.xlsx</a>.</p>',
+        ]
         for item in self.items:
             if isinstance(item, Heading):
                 body.append(f"<h{item.level}>{e(item.title)}</h{item.level}>")
@@ -119,22 +126,25 @@ class Document:
                     body.append(f"<p>{_inline(para)}</p>")
             elif isinstance(item, Table):
                 body.append(f'<h4>{e(item.title)} <a href="tables/{item.name}.csv">csv</a></h4>')
-                body.append("<table><thead><tr>" + "".join(f"<th>{e(c)}</th>" for c in item.columns)
-                            + "</tr></thead><tbody>")
+                body.append(
+                    "<table><thead><tr>" + "".join(f"<th>{e(c)}</th>" for c in item.columns) + "</tr></thead><tbody>"
+                )
                 for r in item.rows:
                     cls = f' class="{e(str(r.get("status")))}"' if "status" in r else ""
-                    body.append(f"<tr{cls}>" + "".join(f"<td>{e(_cell(r.get(c)))}</td>" for c in item.columns)
-                                + "</tr>")
+                    body.append(
+                        f"<tr{cls}>" + "".join(f"<td>{e(_cell(r.get(c)))}</td>" for c in item.columns) + "</tr>"
+                    )
                 body.append("</tbody></table>")
                 if item.note:
                     body.append(f'<p class="note">{_inline(item.note)}</p>')
             elif isinstance(item, Figure):
-                body.append(f'<figure><img src="figures/{item.name}.png" alt="{e(item.title)}">'
-                            f"<figcaption><b>{e(item.title)}</b> {e(item.caption)}</figcaption></figure>")
+                body.append(
+                    f'<figure><img src="figures/{item.name}.png" alt="{e(item.title)}">'
+                    f"<figcaption><b>{e(item.title)}</b> {e(item.caption)}</figcaption></figure>"
+                )
         return (
             "<!doctype html><html><head><meta charset='utf-8'>"
-            f"<title>{e(self.title)}</title><style>{_CSS}</style></head><body>"
-            + "\n".join(body) + "</body></html>\n"
+            f"<title>{e(self.title)}</title><style>{_CSS}</style></head><body>" + "\n".join(body) + "</body></html>\n"
         )
 
 

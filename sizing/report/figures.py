@@ -129,8 +129,13 @@ def battery_trade(rows, volume_limit_U=None):
         color = f"C{i}"
         ax.plot(x, y, "-", color=color, label=case)
         for r in pts:
-            ax.plot(r["storage_volume_U"], r["escape_days"], "o", color=color,
-                    mfc=color if r["status"] == "optimal" else "white")
+            ax.plot(
+                r["storage_volume_U"],
+                r["escape_days"],
+                "o",
+                color=color,
+                mfc=color if r["status"] == "optimal" else "white",
+            )
     if volume_limit_U:
         ax.axvline(volume_limit_U, color="k", ls=":", lw=0.8, label="volume left in a 3U for cells")
     ax.set_xlabel("extra battery volume (U)")
@@ -180,8 +185,12 @@ def perigee_history(res):
     ax.plot(t, sol["m"], label="mass (kg)")
     ax.set_ylabel("mass (kg)")
     ax2 = ax.twinx()
-    ax2.plot(t, (sol["v_p"] - sol["v_p"][0] + (sol["v_p"][0] - np.sqrt(K.MU_EARTH / prob.r_p))) / 1e3,
-             color="C1", label="cumulative delta-V")
+    ax2.plot(
+        t,
+        (sol["v_p"] - sol["v_p"][0] + (sol["v_p"][0] - np.sqrt(K.MU_EARTH / prob.r_p))) / 1e3,
+        color="C1",
+        label="cumulative delta-V",
+    )
     ax2.set_ylabel("cumulative delta-V (km/s)")
     for a in axes.flat:
         a.set_xlabel("time (days)")
@@ -234,7 +243,9 @@ def sso_year(epoch="2015-01-01", altitude_m=500e3, ltan_h=6.0):
     for ax in axes:
         ax.set_xlabel(f"days from {epoch}")
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Sun-synchronous {altitude_m / 1e3:.0f} km, i {np.degrees(i):.2f} deg, node at {ltan_h:g} h local time")
+    fig.suptitle(
+        f"Sun-synchronous {altitude_m / 1e3:.0f} km, i {np.degrees(i):.2f} deg, node at {ltan_h:g} h local time"
+    )
     fig.tight_layout()
     return fig
 
@@ -267,8 +278,13 @@ def storage_fade(cell, ultracap, counts=(4, 28, 52)):
         e = storage_capacity(c, n, cell.energy_J, cell.deg_A_J, cell.deg_B_per_cycle, cell.deg_C_J)
         ax.plot(c, e / 3600, label=f"{n} x 18650 ({n * cell.mass_kg:.2f} kg)")
         m = n * cell.mass_kg
-        ax.axhline(m / ultracap.mass_kg * ultracap.energy_J / 3600, ls=":", lw=0.9,
-                   color=ax.lines[-1].get_color(), label=f"ultracapacitors of {m:.2f} kg (no fade)")
+        ax.axhline(
+            m / ultracap.mass_kg * ultracap.energy_J / 3600,
+            ls=":",
+            lw=0.9,
+            color=ax.lines[-1].get_color(),
+            label=f"ultracapacitors of {m:.2f} kg (no fade)",
+        )
     eq11 = (cell.deg_A_J * np.exp(-cell.deg_B_per_cycle * c) + cell.deg_C_J) / 3600
     ax.plot(c, eq11, "k--", lw=0.8, label="Eq. 11 as printed (kJ -> W h), = 52 cells")
     ax.set_xlabel("cycles (100 % depth of discharge)")
@@ -285,8 +301,10 @@ def lps_coverage(res):
     across the lunar surface, and the count over time at the poles and the worst point."""
     cov, lat, lon = res.artifacts["coverage"], res.artifacts["lat"], res.artifacts["lon"]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-    for ax, key, title in ((axes[0], "visible", "fewest in view (>= mask)"),
-                           (axes[1], "usable", "fewest usable (link closes)")):
+    for ax, key, title in (
+        (axes[0], "visible", "fewest in view (>= mask)"),
+        (axes[1], "usable", "fewest usable (link closes)"),
+    ):
         sc = ax.scatter(lon, lat, c=cov[key].min(axis=0), cmap="viridis", s=9, vmin=0)
         fig.colorbar(sc, ax=ax, label="satellites")
         ax.set_title(f"{cov['walker'].label} at {res.summary['radius_km']:g} km: {title}")
@@ -333,11 +351,11 @@ def lunar_trajectory(res):
     ax.plot([1 - P.MU], [0], "o", color="0.5", label="Moon")
     _plane(ax, "Earth-Moon synodic frame", "x (DU)", "y (DU)")
     # Sun-Earth rotating frame centred on the Earth, x away from the Sun, in km
-    ang = P.WS * t + phi0                     # Sun direction in the Earth-Moon frame
-    ex, ey = x + P.MU, y                       # Earth-centred
+    ang = P.WS * t + phi0  # Sun direction in the Earth-Moon frame
+    ex, ey = x + P.MU, y  # Earth-centred
     c, s = np.cos(ang), np.sin(ang)
-    xs, ys = -(ex * c + ey * s), -(-ex * s + ey * c)   # rotate so the Sun lies on -x
-    mx, my = -c, s                             # the Moon, (1, 0) from the Earth, in that frame
+    xs, ys = -(ex * c + ey * s), -(-ex * s + ey * c)  # rotate so the Sun lies on -x
+    mx, my = -c, s  # the Moon, (1, 0) from the Earth, in that frame
     ax = axes[1]
     ax.plot(xs * P.DU / 1e6, ys * P.DU / 1e6, lw=0.8, label="spacecraft")
     ax.plot(mx * P.DU / 1e6, my * P.DU / 1e6, lw=0.4, color="0.6", ls="--", label="Moon")
@@ -345,8 +363,10 @@ def lunar_trajectory(res):
     l2 = 1.5e9 / 1e6
     ax.plot([l2, -l2], [0, 0], "k+", label="Sun-Earth L2 / L1 (~1.5e6 km)")
     _plane(ax, "Sun-Earth synodic frame (Sun towards -x)", "x (1000 km)", "y (1000 km)")
-    fig.suptitle(f"{res.scenario}: m0 {res.summary['m0_kg']:g} kg, {res.summary['transfer_days']:.1f} d, "
-                 f"m_f/m_0 {res.summary['mf_m0']:.4f}")
+    fig.suptitle(
+        f"{res.scenario}: m0 {res.summary['m0_kg']:g} kg, {res.summary['transfer_days']:.1f} d, "
+        f"m_f/m_0 {res.summary['mf_m0']:.4f}"
+    )
     fig.tight_layout()
     return fig
 
@@ -356,8 +376,10 @@ def lunar_jumps(res):
     seg = res.sections["segments"]
     t = np.asarray(seg["t_days"])
     fig, axes = plt.subplots(1, 2, figsize=(12, 3.8), sharex=True)
-    for ax, key, limit, label in ((axes[0], "position_jump_km", 0.1, "position jump (km)"),
-                                  (axes[1], "velocity_jump_ms", 0.01, "velocity jump (m/s)")):
+    for ax, key, limit, label in (
+        (axes[0], "position_jump_km", 0.1, "position jump (km)"),
+        (axes[1], "velocity_jump_ms", 0.01, "velocity jump (m/s)"),
+    ):
         v = np.maximum(np.asarray(seg[key]), 1e-12)
         for phase in dict.fromkeys(seg["phase"]):
             on = np.asarray(seg["phase"]) == phase
@@ -400,16 +422,23 @@ def lunar_controls(results):
 def pareto_fronts(fronts: dict[str, list[dict]]):
     """Epsilon-constraint fronts of the sizing MINLP: escape time against propellant and
     against storage volume; each point labelled with its design."""
-    label = {"min_propellant": ("propellant_kg", "propellant (kg)"),
-             "min_storage_volume": ("storage_volume_U", "storage-unit volume (U)")}
+    label = {
+        "min_propellant": ("propellant_kg", "propellant (kg)"),
+        "min_storage_volume": ("storage_volume_U", "storage-unit volume (U)"),
+    }
     fig, axes = plt.subplots(1, len(fronts), figsize=(5.2 * len(fronts), 4.2), squeeze=False)
     for ax, (against, rows) in zip(axes[0], fronts.items()):
         key, ylabel = label[against]
         pts = [r for r in rows if r.get("status") == "optimal"]
         ax.plot([r["escape_days"] for r in pts], [r[key] for r in pts], "o-", ms=4)
         for r in pts:
-            ax.annotate(f"{r['n_storage_units']} {r['storage'].split()[-1]}, {r['propellant']}, {r['form_factor']}",
-                        (r["escape_days"], r[key]), fontsize=6, xytext=(3, 3), textcoords="offset points")
+            ax.annotate(
+                f"{r['n_storage_units']} {r['storage'].split()[-1]}, {r['propellant']}, {r['form_factor']}",
+                (r["escape_days"], r[key]),
+                fontsize=6,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
         ax.set_xlabel("escape time (days)")
         ax.set_ylabel(ylabel)
         ax.set_title(f"Constant thrust: {ylabel.split(' (')[0]} vs escape time")
@@ -418,8 +447,13 @@ def pareto_fronts(fronts: dict[str, list[dict]]):
     return fig
 
 
-SWEEP_LABELS = {"escape_days": "escape time (days)", "propellant_kg": "propellant (kg)", "orbits": "orbits",
-                "dose_krad": "dose (krad)", "mf_kg": "final mass (kg)"}
+SWEEP_LABELS = {
+    "escape_days": "escape time (days)",
+    "propellant_kg": "propellant (kg)",
+    "orbits": "orbits",
+    "dose_krad": "dose (krad)",
+    "mf_kg": "final mass (kg)",
+}
 
 
 def sweep(doc: dict):
@@ -443,8 +477,13 @@ def sweep(doc: dict):
                 continue
             x = [r[x_key] if numeric else xs.index(r[x_key]) for r in pts]
             color = f"C{i}"
-            ax.plot(x, [r[m] for r in pts], "-", color=color,
-                    label=", ".join(f"{k.split('.')[-1]} = {v}" for k, v in label) or None)
+            ax.plot(
+                x,
+                [r[m] for r in pts],
+                "-",
+                color=color,
+                label=", ".join(f"{k.split('.')[-1]} = {v}" for k, v in label) or None,
+            )
             for xi, r in zip(x, pts):
                 ax.plot(xi, r[m], "o", ms=5, color=color, mfc=color if r["status"] == "optimal" else "white")
         if not numeric:

@@ -33,8 +33,7 @@ def run(scn: Scenario, cat: Catalog, **options) -> StudyResult:
     t0 = time.perf_counter()
     solver = SOLVERS.get(scn.kind)
     if solver is None:
-        return StudyResult(scn.name, scn.kind, "error",
-                           message=f"study kind {scn.kind!r} is not implemented yet")
+        return StudyResult(scn.name, scn.kind, "error", message=f"study kind {scn.kind!r} is not implemented yet")
     try:
         res = solver(scn, cat, **options)
     except SolverError as exc:

@@ -39,8 +39,13 @@ def _fade(unit: EnergyStorage | None, enabled: bool):
 def storage_of(scn: Scenario, veh: Vehicle) -> Storage:
     """The battery: bus pack (fading like the catalog's Li-ion cell) plus extra units."""
     on = scn.vehicle.battery_fade
-    return Storage(bus_J=veh.bus_battery_J, unit_J=veh.storage.energy_J, n_units=veh.n_storage,
-                   bus_fade=_fade(veh.bus_cell, on), units_fade=_fade(veh.storage, on))
+    return Storage(
+        bus_J=veh.bus_battery_J,
+        unit_J=veh.storage.energy_J,
+        n_units=veh.n_storage,
+        bus_fade=_fade(veh.bus_cell, on),
+        units_fade=_fade(veh.storage, on),
+    )
 
 
 def beta_of(scn: Scenario) -> float:
@@ -108,8 +113,9 @@ def budget_bindings(scn: Scenario, veh: Vehicle, b: dict) -> list[Binding]:
     ff = f"{veh.form_factor.name}"
     out = []
     if b["mass_kg"]["margin"] < -1e-9:
-        out.append(Binding(f"mass ({ff}, {scn.vehicle.mass_limit} limit)", b["mass_kg"]["used"],
-                           b["mass_kg"]["limit"], "kg"))
+        out.append(
+            Binding(f"mass ({ff}, {scn.vehicle.mass_limit} limit)", b["mass_kg"]["used"], b["mass_kg"]["limit"], "kg")
+        )
     if b["volume_U"]["margin"] < -1e-9:
         out.append(Binding(f"volume ({ff})", b["volume_U"]["used"], b["volume_U"]["limit"], "U"))
     if b["power_W"]["margin"] < -1e-9:
@@ -140,17 +146,29 @@ def dose(scn: Scenario, schedule: dict) -> dict | None:
     else:
         i = np.radians(scn.orbit.inclination_deg)
     depths = sorted(set(rad.depths_mil) | {rad.shield_mil})
-    d = mission_dose(spans, i, 0.0, scn.orbit.start_date, depths, rad.electron_solar, rad.proton_solar,
-                     argp=np.radians(rad.arg_perigee_deg))
+    d = mission_dose(
+        spans,
+        i,
+        0.0,
+        scn.orbit.start_date,
+        depths,
+        rad.electron_solar,
+        rad.proton_solar,
+        argp=np.radians(rad.arg_perigee_deg),
+    )
     trapped = {f"{m:g}": float(v) / 1e3 for m, v in zip(depths, d["total"])}
     head = trapped[f"{rad.shield_mil:g}"]
-    return {"dose_krad": head + rad.solar_proton_krad, "trapped_krad": head,
-            "solar_proton_krad": rad.solar_proton_krad, "shield_mil": rad.shield_mil,
-            "trapped_krad_by_mil": trapped,
-            "electron_krad_by_mil": {f"{m:g}": float(v) / 1e3 for m, v in zip(depths, d["electron"] + d["bremsstrahlung"])},
-            "proton_krad_by_mil": {f"{m:g}": float(v) / 1e3 for m, v in zip(depths, d["proton"])},
-            "models": f"AE8{rad.electron_solar.upper()}/AP8{rad.proton_solar.upper()}, SHIELDOSE-2 solid sphere, Si",
-            "horizon_days": rad.horizon_days}
+    return {
+        "dose_krad": head + rad.solar_proton_krad,
+        "trapped_krad": head,
+        "solar_proton_krad": rad.solar_proton_krad,
+        "shield_mil": rad.shield_mil,
+        "trapped_krad_by_mil": trapped,
+        "electron_krad_by_mil": {f"{m:g}": float(v) / 1e3 for m, v in zip(depths, d["electron"] + d["bremsstrahlung"])},
+        "proton_krad_by_mil": {f"{m:g}": float(v) / 1e3 for m, v in zip(depths, d["proton"])},
+        "models": f"AE8{rad.electron_solar.upper()}/AP8{rad.proton_solar.upper()}, SHIELDOSE-2 solid sphere, Si",
+        "horizon_days": rad.horizon_days,
+    }
 
 
 def _result(scn, status, summary, schedule, binding, extra=None, artifacts=None, t0=0.0):
@@ -165,14 +183,29 @@ def _result(scn, status, summary, schedule, binding, extra=None, artifacts=None,
         key, unit = OBJECTIVE_UNITS[summary["objective"]]
         summary["objective_value"] = summary.get(key)
         summary["objective_unit"] = unit
-    return StudyResult(scn.name, "escape", status, summary, schedule, sections=sections, binding=binding,
-                       message="; ".join(b.describe() for b in binding), wall_s=time.perf_counter() - t0,
-                       artifacts=artifacts or {})
+    return StudyResult(
+        scn.name,
+        "escape",
+        status,
+        summary,
+        schedule,
+        sections=sections,
+        binding=binding,
+        message="; ".join(b.describe() for b in binding),
+        wall_s=time.perf_counter() - t0,
+        artifacts=artifacts or {},
+    )
 
 
 def _infeasible(scn, reason: str, t0: float) -> StudyResult:
-    return StudyResult(scn.name, "escape", "infeasible", {"strategy": scn.strategy.kind}, message=reason,
-                       wall_s=time.perf_counter() - t0)
+    return StudyResult(
+        scn.name,
+        "escape",
+        "infeasible",
+        {"strategy": scn.strategy.kind},
+        message=reason,
+        wall_s=time.perf_counter() - t0,
+    )
 
 
 def _geometry(scn):
@@ -196,9 +229,13 @@ def solve_spiral(scn: Scenario, cat: Catalog) -> StudyResult:
     sp = spiral(r0, rf, m0, veh.performance.delta_kg_per_J, p, veh.performance.isp_s, err)
     if sp.t_f > scn.strategy.horizon_days * K.DAY:
         # an answer, reached at once: flying millions of orbits one by one would take hours
-        return _infeasible(scn, f"escape takes {sp.t_f / K.DAY:.4g} days ({sp.orbits:.3g} orbits) at {p:g} W, "
-                                f"beyond the horizon of {scn.strategy.horizon_days:g} days "
-                                "(strategy.horizon_days)", t0)
+        return _infeasible(
+            scn,
+            f"escape takes {sp.t_f / K.DAY:.4g} days ({sp.orbits:.3g} orbits) at {p:g} W, "
+            f"beyond the horizon of {scn.strategy.horizon_days:g} days "
+            "(strategy.horizon_days)",
+            t0,
+        )
     rows = per_orbit(sp)
     ecl = circular_eclipse(scn)
     t_e = np.array([ecl(r, t) for r, t in zip(rows["r"], rows["t"])])
@@ -214,8 +251,15 @@ def solve_spiral(scn: Scenario, cat: Catalog) -> StudyResult:
         bad = np.flatnonzero(used > limit * (1 + 1e-12))
         if bad.size:
             k = bad[np.argmax((used - limit)[bad])]
-            binding.append(Binding(name, float(used[k]), float(limit[k]), "J",
-                                   f"from orbit {int(orbit[bad[0]])}, worst at orbit {int(orbit[k])}"))
+            binding.append(
+                Binding(
+                    name,
+                    float(used[k]),
+                    float(limit[k]),
+                    "J",
+                    f"from orbit {int(orbit[bad[0]])}, worst at orbit {int(orbit[k])}",
+                )
+            )
     lo, hi = veh.thruster.power_range_W
     if p < lo:
         binding.append(Binding("thrust power range (minimum)", lo, p, "W"))
@@ -224,19 +268,42 @@ def solve_spiral(scn: Scenario, cat: Catalog) -> StudyResult:
     bud = budgets(veh, sp.propellant, p)
     binding += budget_bindings(scn, veh, bud)
     schedule = {
-        "orbit": orbit, "t_s": rows["t"], "power_W": np.where(orbit > 0, p, 0.0),
-        "duration_s": np.where(orbit > 0, rows["period"], 0.0), "r_p_m": rows["r"], "r_a_m": rows["r"],
-        "mass_kg": rows["m"], "battery_J": e_b, "eclipse_s": t_e, "sun_s": t_s,
+        "orbit": orbit,
+        "t_s": rows["t"],
+        "power_W": np.where(orbit > 0, p, 0.0),
+        "duration_s": np.where(orbit > 0, rows["period"], 0.0),
+        "r_p_m": rows["r"],
+        "r_a_m": rows["r"],
+        "mass_kg": rows["m"],
+        "battery_J": e_b,
+        "eclipse_s": t_e,
+        "sun_s": t_s,
     }
     summary = {
-        "strategy": "constant", "power_W": p, "dv_kms": sp.dv / 1e3, "escape_days": sp.t_f / K.DAY,
-        "orbits": sp.orbits, "propellant_kg": sp.propellant, "m0_kg": m0, "mf_kg": sp.m_f, "dose_krad": None,
+        "strategy": "constant",
+        "power_W": p,
+        "dv_kms": sp.dv / 1e3,
+        "escape_days": sp.t_f / K.DAY,
+        "orbits": sp.orbits,
+        "propellant_kg": sp.propellant,
+        "m0_kg": m0,
+        "mf_kg": sp.m_f,
+        "dose_krad": None,
         "beta_deg": float(np.degrees(beta_of(scn))),
     }
-    check = validate_spiral(r0, rf, m0, veh.performance.delta_kg_per_J, p, veh.performance.isp_s,
-                            float(np.cos(err)), sp.t_f, sp.propellant)
-    return _result(scn, "infeasible" if binding else "optimal", summary, schedule, binding,
-                   {"budgets": bud, "validation": check}, {"spiral": sp}, t0)
+    check = validate_spiral(
+        r0, rf, m0, veh.performance.delta_kg_per_J, p, veh.performance.isp_s, float(np.cos(err)), sp.t_f, sp.propellant
+    )
+    return _result(
+        scn,
+        "infeasible" if binding else "optimal",
+        summary,
+        schedule,
+        binding,
+        {"budgets": bud, "validation": check},
+        {"spiral": sp},
+        t0,
+    )
 
 
 def solve_battery_limited(scn: Scenario, cat: Catalog) -> StudyResult:
@@ -249,10 +316,20 @@ def solve_battery_limited(scn: Scenario, cat: Catalog) -> StudyResult:
     store = storage_of(scn, veh)
     lo, hi = veh.thruster.power_range_W
     try:
-        run = battery_limited_spiral(r0, rf, m0, veh.performance.delta_kg_per_J, veh.performance.isp_s, lo,
-                                     min(hi, scn.strategy.power_W if scn.strategy.power_W > 0 else hi),
-                                     scn.power.solar_W, scn.power.bus_W, store.capacity, circular_eclipse(scn),
-                                     np.cos(np.radians(scn.strategy.pointing_error_deg)))
+        run = battery_limited_spiral(
+            r0,
+            rf,
+            m0,
+            veh.performance.delta_kg_per_J,
+            veh.performance.isp_s,
+            lo,
+            min(hi, scn.strategy.power_W if scn.strategy.power_W > 0 else hi),
+            scn.power.solar_W,
+            scn.power.bus_W,
+            store.capacity,
+            circular_eclipse(scn),
+            np.cos(np.radians(scn.strategy.pointing_error_deg)),
+        )
     except ValueError as exc:
         return _infeasible(scn, str(exc), t0)
     n = len(run["t"])
@@ -266,25 +343,38 @@ def solve_battery_limited(scn: Scenario, cat: Catalog) -> StudyResult:
     m_after = np.concatenate([run["m"][1:], [run["m_f"]]])
     r_after = np.concatenate([run["r"][1:], [rf]])
     schedule = {
-        "orbit": np.arange(n + 1), "t_s": np.concatenate([[0.0], run["t"]]),
-        "power_W": np.concatenate([[0.0], run["p"]]), "duration_s": np.concatenate([[0.0], run["P"]]),
-        "r_p_m": np.concatenate([[r0], r_after]), "r_a_m": np.concatenate([[r0], r_after]),
+        "orbit": np.arange(n + 1),
+        "t_s": np.concatenate([[0.0], run["t"]]),
+        "power_W": np.concatenate([[0.0], run["p"]]),
+        "duration_s": np.concatenate([[0.0], run["P"]]),
+        "r_p_m": np.concatenate([[r0], r_after]),
+        "r_a_m": np.concatenate([[r0], r_after]),
         "mass_kg": np.concatenate([[m0], m_after]),
         "battery_J": np.concatenate([[store.capacity(0)], run["e_b"]]),
-        "eclipse_s": np.concatenate([[t_e[0]], t_e]), "sun_s": np.concatenate([[run["P"][0] - t_e[0]], run["P"] - t_e]),
+        "eclipse_s": np.concatenate([[t_e[0]], t_e]),
+        "sun_s": np.concatenate([[run["P"][0] - t_e[0]], run["P"] - t_e]),
     }
     limits = np.bincount(run["limit"], minlength=len(LIMITS))
     first_battery = np.flatnonzero(run["limit"] == 2)
     summary = {
-        "strategy": "constant (battery-limited)", "escape_days": run["T"] / K.DAY, "escape_years": run["T"] / K.YEAR,
-        "orbits": n, "propellant_kg": m_used, "m0_kg": m0, "mf_kg": run["m_f"], "dose_krad": None,
-        "power_min_W": float(run["p"].min()), "power_max_W": float(run["p"].max()),
+        "strategy": "constant (battery-limited)",
+        "escape_days": run["T"] / K.DAY,
+        "escape_years": run["T"] / K.YEAR,
+        "orbits": n,
+        "propellant_kg": m_used,
+        "m0_kg": m0,
+        "mf_kg": run["m_f"],
+        "dose_krad": None,
+        "power_min_W": float(run["p"].min()),
+        "power_max_W": float(run["p"].max()),
         "orbits_limited_by": {LIMITS[i]: int(limits[i]) for i in range(len(LIMITS))},
         "battery_limited_from_years": float(run["t"][first_battery[0]] / K.YEAR) if first_battery.size else None,
-        "storage_Wh": (store.bus_J + store.n_units * store.unit_J) / K.WH, "battery_fade": scn.vehicle.battery_fade,
+        "storage_Wh": (store.bus_J + store.n_units * store.unit_J) / K.WH,
+        "battery_fade": scn.vehicle.battery_fade,
     }
-    return _result(scn, "infeasible" if binding else "optimal", summary, schedule, binding,
-                   {"budgets": bud}, {"run": run}, t0)
+    return _result(
+        scn, "infeasible" if binding else "optimal", summary, schedule, binding, {"budgets": bud}, {"run": run}, t0
+    )
 
 
 # --------------------------------------------------------------------------- perigee thrusting
@@ -296,23 +386,49 @@ def dose_surrogate(scn: Scenario, r_p: float, r_target: float):
 
     rad = scn.radiation
     i = float(sso_inclination(r_p)) if scn.orbit.sun_synchronous else np.radians(scn.orbit.inclination_deg)
-    return fit_dose_surrogate(r_p, r_target, lambda r_a: orbit_doses(
-        r_p, r_a, i, scn.orbit.start_date, rad.shield_mil, rad.electron_solar, rad.proton_solar,
-        np.radians(rad.arg_perigee_deg), per_orbit=192))
+    return fit_dose_surrogate(
+        r_p,
+        r_target,
+        lambda r_a: orbit_doses(
+            r_p,
+            r_a,
+            i,
+            scn.orbit.start_date,
+            rad.shield_mil,
+            rad.electron_solar,
+            rad.proton_solar,
+            np.radians(rad.arg_perigee_deg),
+            per_orbit=192,
+        ),
+    )
 
 
 def perigee_problem(scn: Scenario, veh: Vehicle, m0: float) -> PerigeeProblem:
     r0, rf = _geometry(scn)
     lo, hi = veh.thruster.power_range_W
     return PerigeeProblem(
-        r_p=r0, r_target=rf, m0=m0, delta=veh.performance.delta_kg_per_J, isp_s=veh.performance.isp_s,
-        p_min=lo, p_max=hi, p_solar=scn.power.solar_W, p_bus=scn.power.bus_W, storage=storage_of(scn, veh),
-        tau_max=scn.strategy.max_burn_min * 60.0, cos_loss=np.cos(np.radians(scn.strategy.pointing_error_deg)))
+        r_p=r0,
+        r_target=rf,
+        m0=m0,
+        delta=veh.performance.delta_kg_per_J,
+        isp_s=veh.performance.isp_s,
+        p_min=lo,
+        p_max=hi,
+        p_solar=scn.power.solar_W,
+        p_bus=scn.power.bus_W,
+        storage=storage_of(scn, veh),
+        tau_max=scn.strategy.max_burn_min * 60.0,
+        cos_loss=np.cos(np.radians(scn.strategy.pointing_error_deg)),
+    )
 
 
-OBJECTIVE_UNITS = {"min_time": ("escape_days", "day"), "min_propellant": ("propellant_kg", "kg"),
-                   "min_cells": ("n_storage_units", "unit"), "min_volume": ("propulsion_volume_U", "U"),
-                   "min_dose": ("dose_krad", "krad")}
+OBJECTIVE_UNITS = {
+    "min_time": ("escape_days", "day"),
+    "min_propellant": ("propellant_kg", "kg"),
+    "min_cells": ("n_storage_units", "unit"),
+    "min_volume": ("propulsion_volume_U", "U"),
+    "min_dose": ("dose_krad", "krad"),
+}
 
 
 def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> StudyResult:
@@ -329,14 +445,25 @@ def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> St
     if bound <= 0:
         from sizing.errors import InputError, InputIssue
 
-        raise InputError([InputIssue(str(scn.path), None, "objective.max_escape_days",
-                                     f"expected a positive bound for objective {scn.objective.kind!r}")])
+        raise InputError(
+            [
+                InputIssue(
+                    str(scn.path),
+                    None,
+                    "objective.max_escape_days",
+                    f"expected a positive bound for objective {scn.objective.kind!r}",
+                )
+            ]
+        )
     cache: dict[int, StudyResult] = {}
 
     def at(n: int) -> StudyResult:
         if n not in cache:
-            s = dataclasses.replace(scn, vehicle=dataclasses.replace(scn.vehicle, n_storage_units=n),
-                                    objective=dataclasses.replace(scn.objective, kind="min_time"))
+            s = dataclasses.replace(
+                scn,
+                vehicle=dataclasses.replace(scn.vehicle, n_storage_units=n),
+                objective=dataclasses.replace(scn.objective, kind="min_time"),
+            )
             cache[n] = solve_perigee(s, cat)
             progress(f"  {n} units: {cache[n].status}, {cache[n].summary.get('escape_days', float('nan')):.1f} d")
         return cache[n]
@@ -348,16 +475,21 @@ def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> St
     lo, hi = -1, max(scn.vehicle.n_storage_units, 1)
     while not meets(hi):
         if hi >= scn.choices.n_storage_max:
-            return _infeasible(scn, f"no storage count up to {hi} escapes within {bound:g} days "
-                                    f"(with {hi}: {at(hi).summary.get('escape_days', float('nan')):.1f} d)", t0)
+            return _infeasible(
+                scn,
+                f"no storage count up to {hi} escapes within {bound:g} days "
+                f"(with {hi}: {at(hi).summary.get('escape_days', float('nan')):.1f} d)",
+                t0,
+            )
         lo, hi = hi, min(2 * hi, scn.choices.n_storage_max)
     while hi - lo > 1:
         mid = (lo + hi) // 2
         lo, hi = (lo, mid) if meets(mid) else (mid, hi)
     best = at(hi)
     key, unit = OBJECTIVE_UNITS[scn.objective.kind]
-    best.summary.update(objective=scn.objective.kind, objective_value=best.summary[key], objective_unit=unit,
-                        max_escape_days=bound)
+    best.summary.update(
+        objective=scn.objective.kind, objective_value=best.summary[key], objective_unit=unit, max_escape_days=bound
+    )
     best.scenario = scn.name
     best.sections["solver"] = {**best.sections.get("solver", {}), "storage_counts_tried": sorted(cache)}
     return best
@@ -379,8 +511,16 @@ def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda 
     objective = scn.objective.kind if scn.objective.kind in ("min_propellant", "min_dose") else "min_time"
     surrogate = dose_surrogate(scn, r0, rf) if objective == "min_dose" else None
     try:
-        sol = perigee_solver.optimize(prob, eclipse, objective=objective, log_dir=log_dir, dose=surrogate,
-                                      max_iter=scn.solver.max_iter, tol=scn.solver.tol, progress=progress)
+        sol = perigee_solver.optimize(
+            prob,
+            eclipse,
+            objective=objective,
+            log_dir=log_dir,
+            dose=surrogate,
+            max_iter=scn.solver.max_iter,
+            tol=scn.solver.tol,
+            progress=progress,
+        )
     except ValueError as exc:
         return _infeasible(scn, f"perigee thrusting: {exc}", t0)
     if sol.status != "optimal":
@@ -395,47 +535,85 @@ def solve_perigee(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda 
     short = np.flatnonzero(s["e_b"] < scn.power.bus_W * s["t_e"])
     if short.size:
         k = short[np.argmax(scn.power.bus_W * s["t_e"][short] - s["e_b"][short])]
-        binding.append(Binding("battery through eclipse (bus)", float(scn.power.bus_W * s["t_e"][k]),
-                               float(s["e_b"][k]), "J", f"from orbit {short[0] + 1}, worst at orbit {k + 1}"))
+        binding.append(
+            Binding(
+                "battery through eclipse (bus)",
+                float(scn.power.bus_W * s["t_e"][k]),
+                float(s["e_b"][k]),
+                "J",
+                f"from orbit {short[0] + 1}, worst at orbit {k + 1}",
+            )
+        )
     bud = budgets(veh, used, float(s["p"].max()))
     binding += budget_bindings(scn, veh, bud)
     ecl0 = float(eclipse(np.array([r0]), np.array([r0]), np.array([0.0]))[0])
     P0 = float(2 * np.pi * np.sqrt(r0**3 / K.MU_EARTH))
     schedule = {
-        "orbit": np.arange(n + 1), "t_s": np.concatenate([[0.0], s["t"]]),
-        "power_W": np.concatenate([[0.0], s["p"]]), "duration_s": np.concatenate([[0.0], s["tau"]]),
-        "r_p_m": np.full(n + 1, r0), "r_a_m": np.concatenate([[r0], s["r_a"]]),
-        "mass_kg": np.concatenate([[m0], s["m"]]), "battery_J": np.concatenate([[prob.storage.capacity(0)], s["e_b"]]),
-        "eclipse_s": np.concatenate([[ecl0], s["t_e"]]), "sun_s": np.concatenate([[P0 - ecl0], s["t_s"]]),
+        "orbit": np.arange(n + 1),
+        "t_s": np.concatenate([[0.0], s["t"]]),
+        "power_W": np.concatenate([[0.0], s["p"]]),
+        "duration_s": np.concatenate([[0.0], s["tau"]]),
+        "r_p_m": np.full(n + 1, r0),
+        "r_a_m": np.concatenate([[r0], s["r_a"]]),
+        "mass_kg": np.concatenate([[m0], s["m"]]),
+        "battery_J": np.concatenate([[prob.storage.capacity(0)], s["e_b"]]),
+        "eclipse_s": np.concatenate([[ecl0], s["t_e"]]),
+        "sun_s": np.concatenate([[P0 - ecl0], s["t_s"]]),
     }
     greedy = sol.greedy
     summary = {
-        "strategy": "perigee", "objective": scn.objective.kind, "escape_days": s["T"] / K.DAY, "orbits": n,
-        "propellant_kg": used, "m0_kg": m0, "mf_kg": float(s["m"][-1]), "dose_krad": None,
-        "dv_kms": dv / 1e3, "n_storage_units": veh.n_storage,
-        "storage_volume_U": veh.storage_volume_U, "propellant_volume_U": veh.propellant_volume_U(used),
-        "burn_min_max": float(s["tau"].max() / 60), "burn_min_min": float(s["tau"].min() / 60),
-        "power_W_min": float(s["p"].min()), "power_W_max": float(s["p"].max()),
+        "strategy": "perigee",
+        "objective": scn.objective.kind,
+        "escape_days": s["T"] / K.DAY,
+        "orbits": n,
+        "propellant_kg": used,
+        "m0_kg": m0,
+        "mf_kg": float(s["m"][-1]),
+        "dose_krad": None,
+        "dv_kms": dv / 1e3,
+        "n_storage_units": veh.n_storage,
+        "storage_volume_U": veh.storage_volume_U,
+        "propellant_volume_U": veh.propellant_volume_U(used),
+        "burn_min_max": float(s["tau"].max() / 60),
+        "burn_min_min": float(s["tau"].min() / 60),
+        "power_W_min": float(s["p"].min()),
+        "power_W_max": float(s["p"].max()),
         "escape_days_full_last_orbit": (s["t"][-1] + s["P"][-1]) / K.DAY,
         "propulsion_volume_U": veh.storage_volume_U + veh.propellant_volume_U(used),
-        "greedy_escape_days": greedy["T"] / K.DAY, "greedy_orbits": len(greedy["tau"]),
+        "greedy_escape_days": greedy["T"] / K.DAY,
+        "greedy_orbits": len(greedy["tau"]),
     }
     if surrogate is not None:
         summary["surrogate_trapped_krad"] = float(np.sum(surrogate(s["r_a"]))) / 1e3
         summary["surrogate_max_log_error"] = surrogate.max_log_error
-    solver = {"ipopt_iterations": sol.iterations, "ipopt_wall_s": sol.solver_s, "build_s": sol.build_s,
-              "solves": len(sol.runs), "total_s": sol.total_s, "probes": sol.probes}
+    solver = {
+        "ipopt_iterations": sol.iterations,
+        "ipopt_wall_s": sol.solver_s,
+        "build_s": sol.build_s,
+        "solves": len(sol.runs),
+        "total_s": sol.total_s,
+        "probes": sol.probes,
+    }
     check = validate_perigee(prob, s)
-    return _result(scn, "infeasible" if binding else "optimal", summary, schedule, binding,
-                   {"budgets": bud, "solver": solver, "validation": check}, {"perigee": sol, "problem": prob}, t0)
+    return _result(
+        scn,
+        "infeasible" if binding else "optimal",
+        summary,
+        schedule,
+        binding,
+        {"budgets": bud, "solver": solver, "validation": check},
+        {"perigee": sol, "problem": prob},
+        t0,
+    )
 
 
 TRADE_CASES = (("beta 0 (worst case)", "worst-case", 0.0), ("beta 90 (terminator)", "beta", 90.0))
 """Sun geometries of the battery-size trade: (label, eclipse model, beta in degrees)."""
 
 
-def battery_trade(scn: Scenario, cat: Catalog, cells=(5, 10, 20, 28, 40), cases=TRADE_CASES,
-                  progress=lambda s: None) -> list[dict]:
+def battery_trade(
+    scn: Scenario, cat: Catalog, cells=(5, 10, 20, 28, 40), cases=TRADE_CASES, progress=lambda s: None
+) -> list[dict]:
     """Seed 000 Fig. 13: minimum escape time against battery size, for several Sun geometries.
 
     Every point is a full perigee optimization of ``scn`` with the cell count and eclipse
@@ -446,15 +624,27 @@ def battery_trade(scn: Scenario, cat: Catalog, cells=(5, 10, 20, 28, 40), cases=
     rows = []
     for label, eclipse, beta in cases:
         for n in cells:
-            s = dataclasses.replace(scn, vehicle=dataclasses.replace(scn.vehicle, n_storage_units=n),
-                                    orbit=dataclasses.replace(scn.orbit, eclipse=eclipse, beta_deg=beta))
+            s = dataclasses.replace(
+                scn,
+                vehicle=dataclasses.replace(scn.vehicle, n_storage_units=n),
+                orbit=dataclasses.replace(scn.orbit, eclipse=eclipse, beta_deg=beta),
+            )
             r = solve_perigee(s, cat)
             progress(f"  battery trade {label}, {n} cells: {r.status}")
             veh_cell = cat.energy_storage[scn.vehicle.storage]
-            rows.append({"case": label, "cells": n, "storage_volume_U": n * veh_cell.volume_U,
-                         "status": r.status, "escape_days": r.summary.get("escape_days"),
-                         "orbits": r.summary.get("orbits"), "propellant_kg": r.summary.get("propellant_kg"),
-                         "reason": r.message, "result": r})
+            rows.append(
+                {
+                    "case": label,
+                    "cells": n,
+                    "storage_volume_U": n * veh_cell.volume_U,
+                    "status": r.status,
+                    "escape_days": r.summary.get("escape_days"),
+                    "orbits": r.summary.get("orbits"),
+                    "propellant_kg": r.summary.get("propellant_kg"),
+                    "reason": r.message,
+                    "result": r,
+                }
+            )
     return rows
 
 

@@ -33,8 +33,16 @@ def coverage(c, lat, lon) -> dict:
     """Visible and usable satellite counts for the scenario's constellation."""
     w = Walker(c.inclination_deg, c.satellites, c.planes, c.phasing, c.radius_km * 1e3)
     t = np.linspace(0.0, w.period, c.time_steps, endpoint=False)
-    d_max = float(max_distance(float(dbw(c.tx_power_W)), c.tx_gain_dB, c.rx_gain_dB, c.rx_threshold_dBW,
-                               c.link_margin_dB, c.frequency_MHz * 1e6))
+    d_max = float(
+        max_distance(
+            float(dbw(c.tx_power_W)),
+            c.tx_gain_dB,
+            c.rx_gain_dB,
+            c.rx_threshold_dBW,
+            c.link_margin_dB,
+            c.frequency_MHz * 1e6,
+        )
+    )
     vis = visibility(w, lat, lon, t, c.min_elev_deg)
     use = visibility(w, lat, lon, t, c.min_elev_deg, d_max)
     return {"walker": w, "t": t, "visible": vis, "usable": use, "link_max_distance_m": d_max}
@@ -61,9 +69,16 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
                 for power in sorted(c.search_powers_W):
                     for radius in sorted(c.search_radii_km):
                         for inc in c.search_inclinations_deg:
-                            cand = dataclasses.replace(c, inclination_deg=inc, satellites=T, planes=P, phasing=F,
-                                                       radius_km=radius, tx_power_W=power,
-                                                       time_steps=coarse_steps)
+                            cand = dataclasses.replace(
+                                c,
+                                inclination_deg=inc,
+                                satellites=T,
+                                planes=P,
+                                phasing=F,
+                                radius_km=radius,
+                                tx_power_W=power,
+                                time_steps=coarse_steps,
+                            )
                             tried += 1
                             if coverage(cand, lat_c, lon_c)["usable"].min() >= 4:
                                 found.append(cand)
@@ -71,13 +86,16 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
             fine = dataclasses.replace(cand, time_steps=c.time_steps)
             cov = coverage(fine, lat_f, lon_f)
             if cov["usable"].min() >= 4:
-                return {"design": fine, "tried": tried, "min_usable": int(cov["usable"].min()),
-                        "mean_usable": float(cov["usable"].mean())}
+                return {
+                    "design": fine,
+                    "tried": tried,
+                    "min_usable": int(cov["usable"].min()),
+                    "mean_usable": float(cov["usable"].mean()),
+                }
     return {"design": None, "tried": tried}
 
 
-def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, log_dir=None,
-          **_) -> StudyResult:
+def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, log_dir=None, **_) -> StudyResult:
     t0 = time.perf_counter()
     c = scn.constellation
     chained = None
@@ -85,29 +103,58 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         # the chain: satellite sizing -> transfer at the sized mass -> (repeat) -> this budget
         chained = lps_chain.run(scn, cat, upstream=upstream, progress=progress, log_dir=log_dir)
         if chained["status"] == "error":
-            return StudyResult(scn.name, "lps", "error", message=f"chain: {chained['message']}",
-                               sections={"chain": chained["passes"]})
+            return StudyResult(
+                scn.name, "lps", "error", message=f"chain: {chained['message']}", sections={"chain": chained["passes"]}
+            )
         if chained["status"] == "infeasible":
             b = chained["binding"]
-            return StudyResult(scn.name, "lps", "infeasible", {"chain_passes": len(chained["passes"])},
-                               binding=[b], message=f"satellite sizing: {b.describe()}",
-                               sections={"chain": chained["passes"]}, wall_s=time.perf_counter() - t0)
+            return StudyResult(
+                scn.name,
+                "lps",
+                "infeasible",
+                {"chain_passes": len(chained["passes"])},
+                binding=[b],
+                message=f"satellite sizing: {b.describe()}",
+                sections={"chain": chained["passes"]},
+                wall_s=time.perf_counter() - t0,
+            )
         transfer = chained["transfer"]
         # the transfer was solved at the sized wet mass (or within M0_TOL_KG of it, when
         # the chain converged): its m0 is the one the budget flies
         c = dataclasses.replace(c, m0_kg=transfer.summary["m0_kg"])
     else:
-        transfer = (other_result(scn, cat, c.transfer_scenario, key="constellation.transfer_scenario",
-                                 kind="lunar", upstream=upstream, progress=progress)
-                    if c.transfer_scenario else None)
+        transfer = (
+            other_result(
+                scn,
+                cat,
+                c.transfer_scenario,
+                key="constellation.transfer_scenario",
+                kind="lunar",
+                upstream=upstream,
+                progress=progress,
+            )
+            if c.transfer_scenario
+            else None
+        )
     if transfer is not None and transfer.status not in ("optimal", "feasible"):
-        return StudyResult(scn.name, "lps", "error",
-                           message=f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}")
+        return StudyResult(
+            scn.name,
+            "lps",
+            "error",
+            message=f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}",
+        )
     mf_m0 = transfer.summary["mf_m0"] if transfer is not None else c.transfer_mf_m0
     if transfer is not None and abs(transfer.summary["m0_kg"] - c.m0_kg) > 1e-9:
-        raise InputError([InputIssue(str(scn.path), None, "constellation.m0_kg",
-                                     f"expected the transfer scenario's m0 {transfer.summary['m0_kg']:g} kg, "
-                                     f"got {c.m0_kg:g} kg")])
+        raise InputError(
+            [
+                InputIssue(
+                    str(scn.path),
+                    None,
+                    "constellation.m0_kg",
+                    f"expected the transfer scenario's m0 {transfer.summary['m0_kg']:g} kg, got {c.m0_kg:g} kg",
+                )
+            ]
+        )
     lat, lon = surface_grid(c.grid_deg)
     cov = coverage(c, lat, lon)
     vis, use = cov["visible"], cov["usable"]
@@ -127,8 +174,9 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     unpriced = [r.name for r in rows if r.cost_kusd is None]
     # ------------------------------------------------------------------ launch
     offer = lps_chain.launch_offer(c, cat)
-    m_geo, per_launch, cheapest, launch_price = (offer[k] for k in ("m_geo_kg", "per_launch_kg", "vehicle",
-                                                                     "price_kusd"))
+    m_geo, per_launch, cheapest, launch_price = (
+        offer[k] for k in ("m_geo_kg", "per_launch_kg", "vehicle", "price_kusd")
+    )
     per_launch_eq12 = float(stage_payload(m_geo, c.dv0_kms * 1e3, c.kick_isp_s, c.kick_structure, 9.8))
     con_mass = c.satellites * c.m0_kg
     # the launch count is ceil(mass / capacity); a sized design sits exactly on a capacity
@@ -136,23 +184,39 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     launches = math.ceil(con_mass / per_launch - 1e-9)
     launches_eq12 = math.ceil(con_mass / per_launch_eq12)
     summary = {
-        "walker": cov["walker"].label, "radius_km": c.radius_km, "min_elev_deg": c.min_elev_deg,
-        "min_visible": int(vis.min()), "mean_visible": float(vis.mean()),
+        "walker": cov["walker"].label,
+        "radius_km": c.radius_km,
+        "min_elev_deg": c.min_elev_deg,
+        "min_visible": int(vis.min()),
+        "mean_visible": float(vis.mean()),
         "min_visible_pole": int(vis[:, poles].min()),
-        "worst_point_lat_deg": float(lat[k_worst]), "worst_point_lon_deg": float(lon[k_worst]),
-        "min_usable": int(use.min()), "mean_usable": float(use.mean()), "min_usable_pole": int(use[:, poles].min()),
+        "worst_point_lat_deg": float(lat[k_worst]),
+        "worst_point_lon_deg": float(lon[k_worst]),
+        "min_usable": int(use.min()),
+        "mean_usable": float(use.mean()),
+        "min_usable_pole": int(use[:, poles].min()),
         "fraction_time_4_usable": float(np.mean(use >= 4)),
         "link_max_distance_km": cov["link_max_distance_m"] / 1e3,
         "link_max_radius_km": (cov["link_max_distance_m"] + K.R_MOON) / 1e3,
-        "v0_kms": v0 / 1e3, "plane_change_dv_kms": dv_pc / 1e3, "sk_dv_ms_per_year": dv_sk,
+        "v0_kms": v0 / 1e3,
+        "plane_change_dv_kms": dv_pc / 1e3,
+        "sk_dv_ms_per_year": dv_sk,
         "transfer_source": (transfer.scenario if transfer is not None else "constellation.transfer_mf_m0"),
-        "transfer_mf_m0": mf_m0, "m_arrival_kg": m_arrival, "prop_after_transfer_kg": prop_arrival,
+        "transfer_mf_m0": mf_m0,
+        "m_arrival_kg": m_arrival,
+        "prop_after_transfer_kg": prop_arrival,
         "plane_change_prop_kg": life["plane_change_prop_kg"],
         "prop_after_plane_change_kg": life["prop_after_plane_change_kg"],
-        "sk_prop_kg_per_year": life["sk_prop_kg_per_year"], "lifetime_years": life["lifetime_years"],
-        "sat_dry_mass_kg": sat_mass, "sat_known_cost_kusd": known_cost, "sat_unpriced_items": len(unpriced),
-        "mass_per_launch_kg": per_launch, "mass_per_launch_eq12_as_printed_kg": per_launch_eq12,
-        "constellation_mass_kg": con_mass, "launches": launches, "launches_eq12_as_printed": launches_eq12,
+        "sk_prop_kg_per_year": life["sk_prop_kg_per_year"],
+        "lifetime_years": life["lifetime_years"],
+        "sat_dry_mass_kg": sat_mass,
+        "sat_known_cost_kusd": known_cost,
+        "sat_unpriced_items": len(unpriced),
+        "mass_per_launch_kg": per_launch,
+        "mass_per_launch_eq12_as_printed_kg": per_launch_eq12,
+        "constellation_mass_kg": con_mass,
+        "launches": launches,
+        "launches_eq12_as_printed": launches_eq12,
         "launch_vehicle": cheapest.name if cheapest else None,
         "launch_cost_musd": launches * launch_price / 1e3,
         "launch_cost_musd_eq12_as_printed": launches_eq12 * launch_price / 1e3,
@@ -161,21 +225,35 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     sections = {}
     if chained is not None:
         d = chained["design"]
-        summary.update({"sized_m0_kg": d["m0_kg"], "sized_propellant_kg": d["propellant_kg"],
-                        "sized_launches": d["launches"], "sized_lifetime_years": d["lifetime_years"],
-                        "sizing_objective": scn.constellation.sizing_objective,
-                        "life_min_years": scn.constellation.life_min_years,
-                        "wet_mass_limit_kg": scn.constellation.m0_kg,
-                        "chain_passes": len(chained["passes"]), "chain_converged": chained["converged"],
-                        "transfer_dv_ms": lps_chain.dv_of(transfer, v_exh)})
+        summary.update(
+            {
+                "sized_m0_kg": d["m0_kg"],
+                "sized_propellant_kg": d["propellant_kg"],
+                "sized_launches": d["launches"],
+                "sized_lifetime_years": d["lifetime_years"],
+                "sizing_objective": scn.constellation.sizing_objective,
+                "life_min_years": scn.constellation.life_min_years,
+                "wet_mass_limit_kg": scn.constellation.m0_kg,
+                "chain_passes": len(chained["passes"]),
+                "chain_converged": chained["converged"],
+                "transfer_dv_ms": lps_chain.dv_of(transfer, v_exh),
+            }
+        )
         sections["chain"] = chained["passes"]
     binding, words = [], []
     if chained is not None and not chained["converged"]:
         words.append(f"chain: {chained['message']}")
     if vis.min() < 4:  # the requirement: 4 satellites from any point at any time (Sec 4.1)
         where = f"lat {lat[k_worst]:g} deg, lon {lon[k_worst]:g} deg"
-        binding.append(Binding("coverage: satellites needed in view everywhere", 4.0, float(vis.min()),
-                               "satellites", f"only {int(vis.min())} at {where}"))
+        binding.append(
+            Binding(
+                "coverage: satellites needed in view everywhere",
+                4.0,
+                float(vis.min()),
+                "satellites",
+                f"only {int(vis.min())} at {where}",
+            )
+        )
         words.append(f"coverage: {int(vis.min())} satellites in view at worst ({where}) against the 4 required")
     if life["prop_after_plane_change_kg"] < 0:
         binding.append(Binding("propellant for the plane change", life["plane_change_prop_kg"], prop_arrival, "kg"))
@@ -187,19 +265,34 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         summary["search_patterns_tried"] = found["tried"]
         summary["search_s"] = time.perf_counter() - t_s
         if d is not None:
-            summary.update({"search_walker": f"{d.inclination_deg:g}:{d.satellites}/{d.planes}/{d.phasing}",
-                            "search_radius_km": d.radius_km, "search_tx_power_W": d.tx_power_W,
-                            "search_min_usable": found["min_usable"], "search_mean_usable": found["mean_usable"],
-                            "search_constellation_mass_kg": d.satellites * d.m0_kg,
-                            "search_constellation_cost_musd": d.satellites * d.sat_cost_kusd / 1e3})
+            summary.update(
+                {
+                    "search_walker": f"{d.inclination_deg:g}:{d.satellites}/{d.planes}/{d.phasing}",
+                    "search_radius_km": d.radius_km,
+                    "search_tx_power_W": d.tx_power_W,
+                    "search_min_usable": found["min_usable"],
+                    "search_mean_usable": found["mean_usable"],
+                    "search_constellation_mass_kg": d.satellites * d.m0_kg,
+                    "search_constellation_cost_musd": d.satellites * d.sat_cost_kusd / 1e3,
+                }
+            )
             # The study's answer is the searched design; the starting pattern's shortfall stays noted.
-            words = [f"search: {summary['search_walker']} at {d.radius_km:g} km with {d.tx_power_W:g} W gives "
-                     f"{found['min_usable']} usable satellites everywhere"] + [f"starting pattern: {w}" for w in words]
+            words = [
+                f"search: {summary['search_walker']} at {d.radius_km:g} km with {d.tx_power_W:g} W gives "
+                f"{found['min_usable']} usable satellites everywhere"
+            ] + [f"starting pattern: {w}" for w in words]
             binding = []
         else:
             summary["search_walker"] = None
             words.append(f"search: no pattern up to {c.search_max_satellites} satellites gives 4 usable everywhere")
-    return StudyResult(scn.name, "lps", "infeasible" if binding else "optimal", summary, binding=binding,
-                       message="; ".join(words), wall_s=time.perf_counter() - t0, sections=sections,
-                       artifacts={"coverage": cov, "lat": lat, "lon": lon,
-                                  **({"transfer": transfer} if chained is not None else {})})
+    return StudyResult(
+        scn.name,
+        "lps",
+        "infeasible" if binding else "optimal",
+        summary,
+        binding=binding,
+        message="; ".join(words),
+        wall_s=time.perf_counter() - t0,
+        sections=sections,
+        artifacts={"coverage": cov, "lat": lat, "lon": lon, **({"transfer": transfer} if chained is not None else {})},
+    )

@@ -49,8 +49,11 @@ def maneuver_dv(c) -> tuple[float, float, float]:
     """Circular speed of the orbit, plane change (Eq. 11, Edelbaum) and yearly
     station-keeping delta-V there, m/s."""
     v0 = float(circular_velocity(c.radius_km * 1e3, K.MU_MOON))
-    return (v0, float(edelbaum_plane_change(v0, np.radians(c.plane_change_deg))),
-            float(edelbaum_plane_change(v0, np.radians(c.drift_deg_per_year))))
+    return (
+        v0,
+        float(edelbaum_plane_change(v0, np.radians(c.plane_change_deg))),
+        float(edelbaum_plane_change(v0, np.radians(c.drift_deg_per_year))),
+    )
 
 
 def budget_config(scn: Scenario, cat: Catalog, dv_transfer_ms: float) -> cb.BudgetConfig:
@@ -60,24 +63,43 @@ def budget_config(scn: Scenario, cat: Catalog, dv_transfer_ms: float) -> cb.Budg
     offer = launch_offer(c, cat)
     _, dv_pc, dv_sk = maneuver_dv(c)
     return cb.BudgetConfig(
-        satellites=c.satellites, m_dry_kg=c.dry_mass_kg, m_wet_max_kg=c.m0_kg,
-        mass_per_launch_kg=offer["per_launch_kg"], launch_price_kusd=offer["price_kusd"],
-        sat_cost_kusd=c.sat_cost_kusd, c_ms=K.G0 * perf.isp_s, dv_transfer_ms=dv_transfer_ms,
-        dv_plane_ms=dv_pc, dv_sk_ms_per_year=dv_sk, life_min_years=c.life_min_years,
-        launches_max=c.launches_max, objective=c.sizing_objective)
+        satellites=c.satellites,
+        m_dry_kg=c.dry_mass_kg,
+        m_wet_max_kg=c.m0_kg,
+        mass_per_launch_kg=offer["per_launch_kg"],
+        launch_price_kusd=offer["price_kusd"],
+        sat_cost_kusd=c.sat_cost_kusd,
+        c_ms=K.G0 * perf.isp_s,
+        dv_transfer_ms=dv_transfer_ms,
+        dv_plane_ms=dv_pc,
+        dv_sk_ms_per_year=dv_sk,
+        life_min_years=c.life_min_years,
+        launches_max=c.launches_max,
+        objective=c.sizing_objective,
+    )
 
 
 def size(cfg: cb.BudgetConfig, *, name: str, log_dir=None, time_limit_s: float = 120.0) -> dict:
     """Solve the sizing MINLP. An infeasible catalog is an answer: the longest life the
     heaviest satellite the launches allow can reach, against the one required."""
     m0_cap = min(cfg.m_wet_max_kg, cfg.launches_max * cfg.mass_per_launch_kg / cfg.satellites)
-    life_cap = float(lifetime_from_wet_mass(m0_cap, cfg.m_dry_kg, cfg.dv_transfer_ms, cfg.dv_plane_ms,
-                                            cfg.dv_sk_ms_per_year, cfg.c_ms))
+    life_cap = float(
+        lifetime_from_wet_mass(
+            m0_cap, cfg.m_dry_kg, cfg.dv_transfer_ms, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, cfg.c_ms
+        )
+    )
     if life_cap < cfg.life_min_years:
         limit = "wet-mass limit" if m0_cap == cfg.m_wet_max_kg else f"{cfg.launches_max} launches"
-        return {"status": "infeasible", "binding": Binding(
-            f"lifetime (m0 <= {m0_cap:.3f} kg by the {limit})", cfg.life_min_years, life_cap, "yr",
-            f"{life_cap:.2f} yr at most against {cfg.life_min_years:g} yr required")}
+        return {
+            "status": "infeasible",
+            "binding": Binding(
+                f"lifetime (m0 <= {m0_cap:.3f} kg by the {limit})",
+                cfg.life_min_years,
+                life_cap,
+                "yr",
+                f"{life_cap:.2f} yr at most against {cfg.life_min_years:g} yr required",
+            ),
+        }
     m = pyo.ConcreteModel()
     m.size = pyo.Block()
     cb.build(m.size, cfg)
@@ -85,9 +107,11 @@ def size(cfg: cb.BudgetConfig, *, name: str, log_dir=None, time_limit_s: float =
     res = solve_minlp(m, name=name, log_dir=log_dir, time_limit_s=time_limit_s)
     if not res.ok:
         return {"status": "error", "message": f"sizing MINLP {res.status} ({res.termination}); log {res.log_path}"}
-    return {"status": res.status, "design": cb.solution(m.size), "solver": {"status": res.status,
-                                                                            "iterations": res.iterations,
-                                                                            "wall_s": res.wall_s}}
+    return {
+        "status": res.status,
+        "design": cb.solution(m.size),
+        "solver": {"status": res.status, "iterations": res.iterations, "wall_s": res.wall_s},
+    }
 
 
 def _transfer_at(ref_scn: Scenario, m0_kg: float, prev: StudyResult, cat: Catalog, progress) -> StudyResult:
@@ -95,8 +119,10 @@ def _transfer_at(ref_scn: Scenario, m0_kg: float, prev: StudyResult, cat: Catalo
     from sizing.studies import lunar
 
     derived = dataclasses.replace(
-        ref_scn, name=f"{ref_scn.name}@{m0_kg:.4f}kg",
-        transfer=dataclasses.replace(ref_scn.transfer, m0_kg=m0_kg, continue_from=prev.scenario))
+        ref_scn,
+        name=f"{ref_scn.name}@{m0_kg:.4f}kg",
+        transfer=dataclasses.replace(ref_scn.transfer, m0_kg=m0_kg, continue_from=prev.scenario),
+    )
     progress(f"  transfer at {m0_kg:.4f} kg, continued from {prev.scenario} ...")
     return lunar.solve(derived, cat, upstream={prev.scenario: prev}, progress=progress)
 
@@ -113,15 +139,25 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
     c = scn.constellation
     key = "constellation.transfer_scenario"
     if not c.transfer_scenario:
-        raise InputError([InputIssue(str(scn.path), None, key,
-                                     "expected a lunar-transfer scenario: size_satellite needs a transfer to start from")])
+        raise InputError(
+            [
+                InputIssue(
+                    str(scn.path),
+                    None,
+                    key,
+                    "expected a lunar-transfer scenario: size_satellite needs a transfer to start from",
+                )
+            ]
+        )
     ref_scn = other_scenario(scn, cat, c.transfer_scenario, key=key, kind="lunar")
-    transfer = other_result(scn, cat, c.transfer_scenario, key=key, kind="lunar", upstream=upstream,
-                            progress=progress)
+    transfer = other_result(scn, cat, c.transfer_scenario, key=key, kind="lunar", upstream=upstream, progress=progress)
     passes: list[dict] = []
     if transfer.status not in ("optimal", "feasible"):
-        return {"status": "error", "passes": passes,
-                "message": f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}"}
+        return {
+            "status": "error",
+            "passes": passes,
+            "message": f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}",
+        }
     cfg = budget_config(scn, cat, 0.0)
     dv = dv_of(transfer, cfg.c_ms)
     design = None
@@ -132,23 +168,52 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
             return {**sized, "passes": passes, "transfer": transfer, "config": cfg}
         design = sized["design"]
         row = {"pass": k, "dv_assumed_ms": dv, **design, "sizing_solver": sized["solver"]}
-        progress(f"  chain pass {k}: transfer delta-V {dv:.1f} m/s -> m0 {design['m0_kg']:.4f} kg, "
-                 f"{design['launches']} launches, {design['lifetime_years']:.2f} yr")
+        progress(
+            f"  chain pass {k}: transfer delta-V {dv:.1f} m/s -> m0 {design['m0_kg']:.4f} kg, "
+            f"{design['launches']} launches, {design['lifetime_years']:.2f} yr"
+        )
         if abs(design["m0_kg"] - transfer.summary["m0_kg"]) <= M0_TOL_KG:
             row["transfer"] = transfer.scenario
             passes.append(row)
-            return {"status": sized["status"], "design": design, "transfer": transfer, "passes": passes,
-                    "converged": True, "config": cfg}
+            return {
+                "status": sized["status"],
+                "design": design,
+                "transfer": transfer,
+                "passes": passes,
+                "converged": True,
+                "config": cfg,
+            }
         transfer = _transfer_at(ref_scn, design["m0_kg"], transfer, cat, progress)
         if transfer.status not in ("optimal", "feasible"):
             passes.append(row)
-            return {"status": "error", "passes": passes, "transfer": transfer, "config": cfg,
-                    "message": f"transfer at {design['m0_kg']:.4f} kg: {transfer.status}: {transfer.message}"}
+            return {
+                "status": "error",
+                "passes": passes,
+                "transfer": transfer,
+                "config": cfg,
+                "message": f"transfer at {design['m0_kg']:.4f} kg: {transfer.status}: {transfer.message}",
+            }
         dv = dv_of(transfer, cfg.c_ms)
-        row.update({"transfer": transfer.scenario, "dv_transfer_ms": dv, "transfer_mf_m0": transfer.summary["mf_m0"],
-                    "transfer_days": transfer.summary["transfer_days"],
-                    "lifetime_with_transfer_years": float(lifetime_from_wet_mass(
-                        design["m0_kg"], cfg.m_dry_kg, dv, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, cfg.c_ms))})
+        row.update(
+            {
+                "transfer": transfer.scenario,
+                "dv_transfer_ms": dv,
+                "transfer_mf_m0": transfer.summary["mf_m0"],
+                "transfer_days": transfer.summary["transfer_days"],
+                "lifetime_with_transfer_years": float(
+                    lifetime_from_wet_mass(
+                        design["m0_kg"], cfg.m_dry_kg, dv, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, cfg.c_ms
+                    )
+                ),
+            }
+        )
         passes.append(row)
-    return {"status": "feasible", "design": design, "transfer": transfer, "passes": passes, "converged": False,
-            "config": cfg, "message": f"the wet mass had not settled after {c.chain_passes} passes"}
+    return {
+        "status": "feasible",
+        "design": design,
+        "transfer": transfer,
+        "passes": passes,
+        "converged": False,
+        "config": cfg,
+        "message": f"the wet mass had not settled after {c.chain_passes} passes",
+    }

@@ -39,20 +39,34 @@ def thruster_numbers(scn: Scenario, cat: Catalog) -> tuple[float, float]:
     """Maximum thrust (N) and Isp (s) of the scenario's thruster and propellant."""
     thr = cat.thrusters[scn.vehicle.thruster]
     if thr.thrust_nom_N is None:
-        raise InputError([InputIssue(str(scn.path), None, "vehicle.thruster",
-                                     f"thruster {thr.name!r} has no thrust in thrusters.csv; "
-                                     "the lunar transfer needs T_max")])
+        raise InputError(
+            [
+                InputIssue(
+                    str(scn.path),
+                    None,
+                    "vehicle.thruster",
+                    f"thruster {thr.name!r} has no thrust in thrusters.csv; the lunar transfer needs T_max",
+                )
+            ]
+        )
     return thr.thrust_nom_N, cat.performance(thr.name, scn.vehicle.propellant).isp_s
 
 
 def config(scn: Scenario, cat: Catalog) -> lt.TransferConfig:
     tr = scn.transfer
     tmax, isp = thruster_numbers(scn, cat)
-    return lt.TransferConfig(m0_kg=tr.m0_kg, tmax_N=tmax, isp_s=isp, c0=tr.clock_c0,
-                             r_target_m=tr.r_target_km * 1e3, band_m=tr.band_km * 1e3,
-                             dv0_max_ms=tr.dv0_max_kms * 1e3 if tr.dv0_max_kms > 0 else None,
-                             tf_days=(tr.tf_min_days, tr.tf_max_days),
-                             r_departure_m=tr.r_departure_km * 1e3, r_capture_m=tr.r_capture_km * 1e3)
+    return lt.TransferConfig(
+        m0_kg=tr.m0_kg,
+        tmax_N=tmax,
+        isp_s=isp,
+        c0=tr.clock_c0,
+        r_target_m=tr.r_target_km * 1e3,
+        band_m=tr.band_km * 1e3,
+        dv0_max_ms=tr.dv0_max_kms * 1e3 if tr.dv0_max_kms > 0 else None,
+        tf_days=(tr.tf_min_days, tr.tf_max_days),
+        r_departure_m=tr.r_departure_km * 1e3,
+        r_capture_m=tr.r_capture_km * 1e3,
+    )
 
 
 TOLERANCE = lv.Tolerance()
@@ -64,12 +78,19 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
     tr = scn.transfer
     w = tuple(tr.scan_window_days)
     if len(w) != 2 or not 0 < w[0] < w[1]:
-        raise InputError([InputIssue(str(scn.path), None, "transfer.scan_window_days",
-                                     f"expected two increasing positive days [start, end], got {list(w)}")])
+        raise InputError(
+            [
+                InputIssue(
+                    str(scn.path),
+                    None,
+                    "transfer.scan_window_days",
+                    f"expected two increasing positive days [start, end], got {list(w)}",
+                )
+            ]
+        )
     angles = np.linspace(0.0, 2 * np.pi, tr.scan_angles, endpoint=False)
     t0 = time.perf_counter()
-    arcs = guess.scan(angles, np.asarray(tr.scan_dv_ms), angles, window_days=w,
-                      c0=cfg.c0)
+    arcs = guess.scan(angles, np.asarray(tr.scan_dv_ms), angles, window_days=w, c0=cfg.c0)
     scan_s = time.perf_counter() - t0
     near = sorted((a for a in arcs if a.r_min_m < 40000e3), key=lambda a: a.energy)
     progress(f"  scan: {len(arcs)} arcs in {scan_s:.1f} s, {len(near)} pass within 40000 km of the Moon")
@@ -78,8 +99,9 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
     for arc in near[: tr.candidates]:
         # stop within the arrival band (at least 20 km): a wider orbit is perturbed more
         law = guess.CaptureLaw(r_target_m=cfg.r_target_m, tol_m=max(20e3, cfg.band_m), t_on_days=arc.t_min_days - 3.0)
-        sol, reached = guess.simulate(arc, cfg.m0_kg, cfg.tmax_N, cfg.isp_s, law=law, c0=cfg.c0,
-                                      t_max_days=cfg.tf_days[1])
+        sol, reached = guess.simulate(
+            arc, cfg.m0_kg, cfg.tmax_N, cfg.isp_s, law=law, c0=cfg.c0, t_max_days=cfg.tf_days[1]
+        )
         tried += 1
         if reached and (best is None or sol.y[5, -1] > best[1].y[5, -1]):
             best = (arc, sol, law)
@@ -87,11 +109,21 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
         return {"arc": None, "scan_arcs": len(arcs), "scan_s": scan_s, "tried": tried}
     arc, sol, law = best
     t_f = sol.y[0, -1] * P.TU / 86400
-    progress(f"  capture guess ({tried} arcs simulated): arc r_min {arc.r_min_m / 1e3:.0f} km at "
-             f"{arc.t_min_days:.1f} d reaches the target at {t_f:.1f} d, m_f/m_0 {sol.y[5, -1] / cfg.m0_kg:.4f}, "
-             f"s {sol.t[-1]:.0f}")
-    return {"arc": arc, "sol": sol, "law": law, "scan_arcs": len(arcs), "scan_s": scan_s,
-            "tried": tried, "tf_days": t_f, "mf_m0": sol.y[5, -1] / cfg.m0_kg}
+    progress(
+        f"  capture guess ({tried} arcs simulated): arc r_min {arc.r_min_m / 1e3:.0f} km at "
+        f"{arc.t_min_days:.1f} d reaches the target at {t_f:.1f} d, m_f/m_0 {sol.y[5, -1] / cfg.m0_kg:.4f}, "
+        f"s {sol.t[-1]:.0f}"
+    )
+    return {
+        "arc": arc,
+        "sol": sol,
+        "law": law,
+        "scan_arcs": len(arcs),
+        "scan_s": scan_s,
+        "tried": tried,
+        "tf_days": t_f,
+        "mf_m0": sol.y[5, -1] / cfg.m0_kg,
+    }
 
 
 IPOPT_OPTIONS = {"mu_strategy": "adaptive", "mu_max": 1e-2, "constr_viol_tol": 1e-9}
@@ -124,9 +156,17 @@ def guard_s(time_limit_s: float, segments: int, max_iter: int) -> float:
     return max(time_limit_s, 3.0 * SECONDS_PER_SEGMENT_ITERATION * segments * max_iter)
 
 
-def solve_collocation(cfg: lt.TransferConfig, start: dict, *, max_iter: int, tol: float,
-                      time_limit_s: float, log_dir=None, name: str = "lunar",
-                      multipliers: Multipliers | None = None):
+def solve_collocation(
+    cfg: lt.TransferConfig,
+    start: dict,
+    *,
+    max_iter: int,
+    tol: float,
+    time_limit_s: float,
+    log_dir=None,
+    name: str = "lunar",
+    multipliers: Multipliers | None = None,
+):
     """Build the block on ``start``'s mesh, load it (and, from a neighbouring optimum, its
     multipliers) and solve with IPOPT under the guard of :func:`guard_s`; returns (model,
     SolveResult with the solution's multipliers, build_s)."""
@@ -137,8 +177,17 @@ def solve_collocation(cfg: lt.TransferConfig, start: dict, *, max_iter: int, tol
     lt.initialize(m.transfer, start)
     build_s = time.perf_counter() - t0
     guard = guard_s(time_limit_s, len(start["phase"]), max_iter)
-    res = solve_nlp(m, name=name, max_iter=max_iter, tol=tol, time_limit_s=guard, log_dir=log_dir,
-                    options=IPOPT_OPTIONS, multipliers=multipliers, keep_multipliers=True)
+    res = solve_nlp(
+        m,
+        name=name,
+        max_iter=max_iter,
+        tol=tol,
+        time_limit_s=guard,
+        log_dir=log_dir,
+        options=IPOPT_OPTIONS,
+        multipliers=multipliers,
+        keep_multipliers=True,
+    )
     return m, res, build_s
 
 
@@ -147,23 +196,39 @@ def remap(mult: Multipliers | None, old: lt.Mesh, pieces) -> Multipliers | None:
     (:func:`formulations.lunar_mesh.remap_multipliers`)."""
     if mult is None:
         return None
-    return Multipliers(*(lm.remap_multipliers(getattr(mult, f), "transfer", old, pieces)
-                         for f in ("constraints", "lower", "upper")))
+    return Multipliers(
+        *(lm.remap_multipliers(getattr(mult, f), "transfer", old, pieces) for f in ("constraints", "lower", "upper"))
+    )
 
 
-def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, warm: bool, est: dict,
-                 ratio: np.ndarray) -> dict:
-    return {"pass": k, "kind": kind, "segments": int(len(sol["phase"])),
-            "segments_per_phase": [int(c) for c in lt.mesh_of(sol).counts],
-            "iterations": res.iterations, "wall_s": res.wall_s, "build_s": build_s, "status": res.status,
-            "warm": warm,
-            "mf_m0": float(sol["mr"][-1]), "max_position_jump_km": float(est["position_km"].max()),
-            "max_velocity_jump_ms": float(est["velocity_ms"].max()),
-            "correction_dv_ms": float(est["velocity_ms"].sum()), "segments_over_tolerance": int((ratio > 1).sum())}
+def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, warm: bool, est: dict, ratio: np.ndarray) -> dict:
+    return {
+        "pass": k,
+        "kind": kind,
+        "segments": int(len(sol["phase"])),
+        "segments_per_phase": [int(c) for c in lt.mesh_of(sol).counts],
+        "iterations": res.iterations,
+        "wall_s": res.wall_s,
+        "build_s": build_s,
+        "status": res.status,
+        "warm": warm,
+        "mf_m0": float(sol["mr"][-1]),
+        "max_position_jump_km": float(est["position_km"].max()),
+        "max_velocity_jump_ms": float(est["velocity_ms"].max()),
+        "correction_dv_ms": float(est["velocity_ms"].sum()),
+        "segments_over_tolerance": int((ratio > 1).sum()),
+    }
 
 
-def refine(cfg: lt.TransferConfig, start: dict, multipliers: Multipliers | None, scn: Scenario, *,
-           log_dir=None, progress=lambda s: None) -> dict:
+def refine(
+    cfg: lt.TransferConfig,
+    start: dict,
+    multipliers: Multipliers | None,
+    scn: Scenario,
+    *,
+    log_dir=None,
+    progress=lambda s: None,
+) -> dict:
     """Solve, refine where the segments' error is above :data:`TOLERANCE`, solve again from the
     last solution and multipliers, until no segment is above it (or ``refine_passes``); then
     once more with every segment split in two, to measure how much m_f/m_0 still moves.
@@ -179,35 +244,59 @@ def refine(cfg: lt.TransferConfig, start: dict, multipliers: Multipliers | None,
     def run(sol_in, mult_in, k):
         # from the multipliers first; if that path gets lost, from the primal point alone
         if mult_in is not None:
-            m, res, build_s = solve_collocation(cfg, sol_in, max_iter=min(scn.solver.max_iter, WARM_MAX_ITER),
-                                                tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s,
-                                                log_dir=log_dir, name=f"{scn.name}-pass{k}", multipliers=mult_in)
+            m, res, build_s = solve_collocation(
+                cfg,
+                sol_in,
+                max_iter=min(scn.solver.max_iter, WARM_MAX_ITER),
+                tol=scn.solver.tol,
+                time_limit_s=scn.solver.time_limit_s,
+                log_dir=log_dir,
+                name=f"{scn.name}-pass{k}",
+                multipliers=mult_in,
+            )
             if res.status in ("optimal", "feasible"):
                 return m, res, build_s, True
-            progress(f"  pass {k}: warm start {res.status} after {res.iterations} iterations; again from the "
-                     "primal point alone")
-        m, res, build_s = solve_collocation(cfg, sol_in, max_iter=scn.solver.max_iter, tol=scn.solver.tol,
-                                            time_limit_s=scn.solver.time_limit_s, log_dir=log_dir,
-                                            name=f"{scn.name}-pass{k}")
+            progress(
+                f"  pass {k}: warm start {res.status} after {res.iterations} iterations; again from the "
+                "primal point alone"
+            )
+        m, res, build_s = solve_collocation(
+            cfg,
+            sol_in,
+            max_iter=scn.solver.max_iter,
+            tol=scn.solver.tol,
+            time_limit_s=scn.solver.time_limit_s,
+            log_dir=log_dir,
+            name=f"{scn.name}-pass{k}",
+        )
         return m, res, build_s, False
 
     def solve_pass(sol_in, mult_in, kind):
         k = len(passes) + 1
         m, res, build_s, warm = run(sol_in, mult_in, k)
         if res.status not in ("optimal", "feasible"):
-            return None, None, None, (f"IPOPT {res.status} ({res.termination}) on pass {k} "
-                                      f"({len(sol_in['phase'])} segments) after {res.iterations} iterations; "
-                                      f"log {res.log_path}")
+            return (
+                None,
+                None,
+                None,
+                (
+                    f"IPOPT {res.status} ({res.termination}) on pass {k} "
+                    f"({len(sol_in['phase'])} segments) after {res.iterations} iterations; "
+                    f"log {res.log_path}"
+                ),
+            )
         sol = lt.solution(m.transfer)
         est = lv.fast_segment_errors(sol, cfg)
         ratio = TOLERANCE.error_ratio(est)
         rec = _pass_record(k, kind, sol, res, build_s, warm, est, ratio)
         passes.append(rec)
-        progress(f"  pass {k} ({kind}): {rec['segments']} segments {rec['segments_per_phase']}, {res.status} "
-                 f"after {res.iterations} IPOPT iterations in {res.wall_s:.1f} s{' (warm start)' if warm else ''}; "
-                 f"m_f/m_0 {rec['mf_m0']:.6f}; estimated largest jumps {rec['max_position_jump_km']:.3g} km, "
-                 f"{rec['max_velocity_jump_ms']:.3g} m/s, correction {rec['correction_dv_ms']:.3g} m/s; "
-                 f"{rec['segments_over_tolerance']} segments over tolerance")
+        progress(
+            f"  pass {k} ({kind}): {rec['segments']} segments {rec['segments_per_phase']}, {res.status} "
+            f"after {res.iterations} IPOPT iterations in {res.wall_s:.1f} s{' (warm start)' if warm else ''}; "
+            f"m_f/m_0 {rec['mf_m0']:.6f}; estimated largest jumps {rec['max_position_jump_km']:.3g} km, "
+            f"{rec['max_velocity_jump_ms']:.3g} m/s, correction {rec['correction_dv_ms']:.3g} m/s; "
+            f"{rec['segments_over_tolerance']} segments over tolerance"
+        )
         return sol, res.multipliers, ratio, None
 
     def moved(sol, mult, pieces):
@@ -215,8 +304,9 @@ def refine(cfg: lt.TransferConfig, start: dict, multipliers: Multipliers | None,
 
     sol, mult, ratio, err = solve_pass(start, multipliers, "refine")
     while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
-        sol, mult, ratio, err = solve_pass(*moved(sol, mult, lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)),
-                                           "refine")
+        sol, mult, ratio, err = solve_pass(
+            *moved(sol, mult, lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)), "refine"
+        )
     if err is not None:
         return {"status": "error", "passes": passes, "message": err}
     if (ratio > 1).any():
@@ -225,22 +315,33 @@ def refine(cfg: lt.TransferConfig, start: dict, multipliers: Multipliers | None,
     fine, fine_mult, _, err = solve_pass(*moved(sol, mult, np.full(len(sol["phase"]), 2)), "split")
     if err is not None:
         return {"status": "error", "passes": passes, "message": err}
-    return {"status": "ok", "passes": passes, "sol": fine, "multipliers": fine_mult,
-            "mf_change": float(fine["mr"][-1] - sol["mr"][-1])}
+    return {
+        "status": "ok",
+        "passes": passes,
+        "sol": fine,
+        "multipliers": fine_mult,
+        "mf_change": float(fine["mr"][-1] - sol["mr"][-1]),
+    }
 
 
 def summarize(sol: dict, cfg: lt.TransferConfig) -> dict:
     """The issue's summary keys from a collocation solution."""
     state0 = np.array([sol[k][0] for k in ("x", "y", "vx", "vy")])
-    return {"dv0_kms": P.departure_impulse(state0) / 1e3,
-            "transfer_days": float(sol["t"][-1] * P.TU / DAY),
-            "mf_m0": float(sol["mr"][-1]), "m0_kg": cfg.m0_kg, "tmax_N": cfg.tmax_N, "isp_s": cfg.isp_s,
-            "sun_phase0_rad": float(sol["phi0"] % (2 * math.pi)),
-            "propellant_kg": cfg.m0_kg * (1 - float(sol["mr"][-1])),
-            "mesh_segments": int(len(sol["phase"])),
-            "segments_per_phase": {p: int(c) for p, c in zip(lt.PHASES, lt.mesh_of(sol).counts)},
-            "r_final_target_km": cfg.r_target_m / 1e3, "band_km": cfg.band_m / 1e3,
-            "fixed_time": cfg.tf_days[0] == cfg.tf_days[1]}
+    return {
+        "dv0_kms": P.departure_impulse(state0) / 1e3,
+        "transfer_days": float(sol["t"][-1] * P.TU / DAY),
+        "mf_m0": float(sol["mr"][-1]),
+        "m0_kg": cfg.m0_kg,
+        "tmax_N": cfg.tmax_N,
+        "isp_s": cfg.isp_s,
+        "sun_phase0_rad": float(sol["phi0"] % (2 * math.pi)),
+        "propellant_kg": cfg.m0_kg * (1 - float(sol["mr"][-1])),
+        "mesh_segments": int(len(sol["phase"])),
+        "segments_per_phase": {p: int(c) for p, c in zip(lt.PHASES, lt.mesh_of(sol).counts)},
+        "r_final_target_km": cfg.r_target_m / 1e3,
+        "band_km": cfg.band_m / 1e3,
+        "fixed_time": cfg.tf_days[0] == cfg.tf_days[1],
+    }
 
 
 def nodes(sol: dict, cfg: lt.TransferConfig) -> dict:
@@ -256,17 +357,30 @@ def nodes(sol: dict, cfg: lt.TransferConfig) -> dict:
     s = np.empty(2 * n + 1)
     s[0:-1:2], s[1::2], s[-1] = local, local + ds / 2, local[-1] + ds[-1]
     ph = lt.point_phase(mesh)
-    return {"s": s, "t": sol["t"], "x": sol["x"], "y": sol["y"],
-            "vx": sol["vx"], "vy": sol["vy"], "m": sol["mr"] * cfg.m0_kg, "throttle": sol["pi"],
-            "theta": sol["th"], "is_midpoint": (np.arange(2 * n + 1) % 2 == 1),
-            "phase": [lt.PHASES[p] for p in ph]}
+    return {
+        "s": s,
+        "t": sol["t"],
+        "x": sol["x"],
+        "y": sol["y"],
+        "vx": sol["vx"],
+        "vy": sol["vy"],
+        "m": sol["mr"] * cfg.m0_kg,
+        "throttle": sol["pi"],
+        "theta": sol["th"],
+        "is_midpoint": (np.arange(2 * n + 1) % 2 == 1),
+        "phase": [lt.PHASES[p] for p in ph],
+    }
 
 
 def segment_table(sol: dict, jumps: dict) -> dict:
     """Every segment's start time, phase and verification jumps (the report plots them)."""
-    return {"t_days": (sol["t"][0:-1:2] * P.TU / DAY).tolist(), "phase": [lt.PHASES[p] for p in sol["phase"]],
-            "position_jump_km": jumps["position_km"].tolist(), "velocity_jump_ms": jumps["velocity_ms"].tolist(),
-            "mass_jump_rel": jumps["mass_rel"].tolist()}
+    return {
+        "t_days": (sol["t"][0:-1:2] * P.TU / DAY).tolist(),
+        "phase": [lt.PHASES[p] for p in sol["phase"]],
+        "position_jump_km": jumps["position_km"].tolist(),
+        "velocity_jump_ms": jumps["velocity_ms"].tolist(),
+        "mass_jump_rel": jumps["mass_rel"].tolist(),
+    }
 
 
 def initial_counts(scn: Scenario) -> tuple[int, int, int]:
@@ -288,9 +402,17 @@ def continuation_source(scn: Scenario, cat: Catalog, upstream, progress) -> Stud
     if base is None or base.kind != "lunar":
         src = other_scenario(scn, cat, name, key=key, kind=("lunar", "lps"))
         if src.kind == "lps" and not src.constellation.size_satellite:
-            raise InputError([InputIssue(str(scn.path), None, key,
-                                         f"expected a lunar scenario or an LPS chain (size_satellite = true), "
-                                         f"{name!r} solves no transfer")])
+            raise InputError(
+                [
+                    InputIssue(
+                        str(scn.path),
+                        None,
+                        key,
+                        f"expected a lunar scenario or an LPS chain (size_satellite = true), "
+                        f"{name!r} solves no transfer",
+                    )
+                ]
+            )
         if base is None:
             base = other_result(scn, cat, name, key=key, kind=src.kind, progress=progress)
     # a chain whose design misses a requirement (coverage, say) still solved its transfer
@@ -307,40 +429,68 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         # its guess is the optimum of a lighter one (same trajectory family, less thrust per kg)
         base = continuation_source(scn, cat, upstream, progress)
         if base.status not in ("optimal", "feasible"):
-            return StudyResult(scn.name, "lunar", "error",
-                               message=f"continuation source {tr.continue_from}: {base.status}: {base.message}")
+            return StudyResult(
+                scn.name,
+                "lunar",
+                "error",
+                message=f"continuation source {tr.continue_from}: {base.status}: {base.message}",
+            )
         start = base.artifacts["solution"]
         # the source's multipliers too: from its primal point alone IPOPT's barrier pushes
         # the iterates off the optimum's active set and the step took 2.7 times as long
         multipliers = base.artifacts.get("multipliers")
-        g = {k: base.summary[k] for k in ("guess_days", "guess_mf_m0", "guess_m0_kg", "guess_arc_r_min_km",
-                                           "guess_arc_days", "scan_arcs")}
+        g = {
+            k: base.summary[k]
+            for k in ("guess_days", "guess_mf_m0", "guess_m0_kg", "guess_arc_r_min_km", "guess_arc_days", "scan_arcs")
+        }
         solver["continued_from"] = tr.continue_from
     else:
         found = find_guess(scn, cfg, progress)
         if found["arc"] is None:
-            return StudyResult(scn.name, "lunar", "error",
-                               message=f"no initial guess: none of the {found['tried']} best scan arcs was captured "
-                                       f"into the {cfg.r_target_m / 1e3:g} km orbit by the feedback law at "
-                                       f"{cfg.m0_kg:g} kg; widen [transfer] scan_*, raise candidates or set "
-                                       "continue_from", summary={"scan_arcs": found["scan_arcs"]})
+            return StudyResult(
+                scn.name,
+                "lunar",
+                "error",
+                message=f"no initial guess: none of the {found['tried']} best scan arcs was captured "
+                f"into the {cfg.r_target_m / 1e3:g} km orbit by the feedback law at "
+                f"{cfg.m0_kg:g} kg; widen [transfer] scan_*, raise candidates or set "
+                "continue_from",
+                summary={"scan_arcs": found["scan_arcs"]},
+            )
         sim = found["sol"]
-        start = lm.lay_trajectory(sim.sol, float(sim.t[-1]), cfg.c0, found["law"].control, cfg,
-                                  found["arc"].phi0, initial_counts(scn))
+        start = lm.lay_trajectory(
+            sim.sol, float(sim.t[-1]), cfg.c0, found["law"].control, cfg, found["arc"].phi0, initial_counts(scn)
+        )
         multipliers = None
         solver["scan_s"] = found["scan_s"]
-        g = {"guess_days": found["tf_days"], "guess_mf_m0": found["mf_m0"], "guess_m0_kg": cfg.m0_kg,
-             "guess_arc_r_min_km": found["arc"].r_min_m / 1e3, "guess_arc_days": found["arc"].t_min_days,
-             "scan_arcs": found["scan_arcs"]}
+        g = {
+            "guess_days": found["tf_days"],
+            "guess_mf_m0": found["mf_m0"],
+            "guess_m0_kg": cfg.m0_kg,
+            "guess_arc_r_min_km": found["arc"].r_min_m / 1e3,
+            "guess_arc_days": found["arc"].t_min_days,
+            "scan_arcs": found["scan_arcs"],
+        }
 
     out = refine(cfg, start, multipliers, scn, log_dir=log_dir, progress=progress)
     passes = out["passes"]
-    solver.update({"passes": passes, "nlp_iterations": sum(p["iterations"] for p in passes),
-                   "nlp_wall_s": sum(p["wall_s"] for p in passes)})
+    solver.update(
+        {
+            "passes": passes,
+            "nlp_iterations": sum(p["iterations"] for p in passes),
+            "nlp_wall_s": sum(p["wall_s"] for p in passes),
+        }
+    )
     sol = out["sol"]
     if out["status"] != "ok":
-        return StudyResult(scn.name, "lunar", "error", sections={"solver": solver}, message=out["message"],
-                           wall_s=time.perf_counter() - t_start)
+        return StudyResult(
+            scn.name,
+            "lunar",
+            "error",
+            sections={"solver": solver},
+            message=out["message"],
+            wall_s=time.perf_counter() - t_start,
+        )
     summary = summarize(sol, cfg)
     t0 = time.perf_counter()
     check = lv.verify(sol, cfg)
@@ -349,16 +499,29 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
     check["mf_m0_change_last_refinement"] = out["mf_change"]
     failures = TOLERANCE.failures(check)
     summary.update({k: v for k, v in check.items() if k != "bound_phases"})
-    summary.update({"mesh_passes": len(passes), "verified": not failures, **g,
-                    "nlp_iterations": solver["nlp_iterations"]})
-    progress(f"  verification (DOP853 per segment, {solver['verify_s']:.0f} s): largest jumps "
-             f"{check['max_position_jump_km']:.3g} km, {check['max_velocity_jump_ms']:.3g} m/s; correction "
-             f"{check['correction_dv_ms']:.3g} m/s; thrust {check['thrust_dv_ms']:.1f} m/s against the bound "
-             f"{check['thrust_dv_bound_ms']:.1f}; " + ("passed" if not failures else "FAILED: " + "; ".join(failures)))
-    sections = {"nodes": nodes(sol, cfg), "solver": solver, "segments": segment_table(sol, jumps),
-                "bound": check["bound_phases"]}
+    summary.update(
+        {"mesh_passes": len(passes), "verified": not failures, **g, "nlp_iterations": solver["nlp_iterations"]}
+    )
+    progress(
+        f"  verification (DOP853 per segment, {solver['verify_s']:.0f} s): largest jumps "
+        f"{check['max_position_jump_km']:.3g} km, {check['max_velocity_jump_ms']:.3g} m/s; correction "
+        f"{check['correction_dv_ms']:.3g} m/s; thrust {check['thrust_dv_ms']:.1f} m/s against the bound "
+        f"{check['thrust_dv_bound_ms']:.1f}; " + ("passed" if not failures else "FAILED: " + "; ".join(failures))
+    )
+    sections = {
+        "nodes": nodes(sol, cfg),
+        "solver": solver,
+        "segments": segment_table(sol, jumps),
+        "bound": check["bound_phases"],
+    }
     status, message = ("error", "verification failed: " + "; ".join(failures)) if failures else ("optimal", "")
-    return StudyResult(scn.name, "lunar", status, summary, sections=sections,
-                       wall_s=time.perf_counter() - t_start, message=message,
-                       artifacts={"solution": sol, "guess": start, "config": cfg,
-                                  "multipliers": out["multipliers"]})
+    return StudyResult(
+        scn.name,
+        "lunar",
+        status,
+        summary,
+        sections=sections,
+        wall_s=time.perf_counter() - t_start,
+        message=message,
+        artifacts={"solution": sol, "guess": start, "config": cfg, "multipliers": out["multipliers"]},
+    )

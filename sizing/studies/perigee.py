@@ -56,8 +56,7 @@ class PerigeeSolve:
 
 
 def _solve(m, b, name, log_dir, max_iter, tol) -> solvers.SolveResult:
-    return solvers.solve_nlp(m, name=name, options=NLP_OPTIONS, max_iter=max_iter, tol=tol,
-                             log_dir=log_dir)
+    return solvers.solve_nlp(m, name=name, options=NLP_OPTIONS, max_iter=max_iter, tol=tol, log_dir=log_dir)
 
 
 def _set_objective(m, b, kind: str, dose=None):
@@ -65,8 +64,9 @@ def _set_objective(m, b, kind: str, dose=None):
         m.del_component("obj")
     if kind == "min_dose":
         # rad, plus a small time term (days / 100) so that ties go to the faster schedule
-        m.obj = pyo.Objective(expr=OR.dose_expression(b, dose) + b.T_escape / 8.64e6
-                              + OR.BURN_TIE_BREAK * b.burn_time * 1e-6)
+        m.obj = pyo.Objective(
+            expr=OR.dose_expression(b, dose) + b.T_escape / 8.64e6 + OR.BURN_TIE_BREAK * b.burn_time * 1e-6
+        )
     elif kind == "max_reach":
         m.obj = pyo.Objective(expr=b.v[b.horizon] * 1e-4, sense=pyo.maximize)
     elif kind == "min_propellant":
@@ -100,9 +100,18 @@ def _eclipses_all(b, prob, eclipse):
     return eclipse(np.full(N, prob.r_p), r_a, t)
 
 
-def optimize(prob: PerigeeProblem, eclipse: EclipseFn, *, objective: str = "min_time",
-             log_dir=None, max_iter: int = 3000, tol: float = 1e-8, probe_iter: int = 200,
-             dose=None, progress: Callable[[str], None] = lambda s: None) -> PerigeeSolve:
+def optimize(
+    prob: PerigeeProblem,
+    eclipse: EclipseFn,
+    *,
+    objective: str = "min_time",
+    log_dir=None,
+    max_iter: int = 3000,
+    tol: float = 1e-8,
+    probe_iter: int = 200,
+    dose=None,
+    progress: Callable[[str], None] = lambda s: None,
+) -> PerigeeSolve:
     """Minimum-time, minimum-propellant or minimum-dose (with ``dose``, a per-orbit dose
     surrogate) perigee thrusting to the target apogee.
 
@@ -144,8 +153,9 @@ def optimize(prob: PerigeeProblem, eclipse: EclipseFn, *, objective: str = "min_
         excess = float(pyo.value(b.v[n])) - prob.v_target if r.ok else 0.0
         dv = np.diff([pyo.value(b.v[k]) for k in range(max(0, n - 20), n + 1)])
         per_burn = float(np.median(dv)) if len(dv) else 1.0
-        out.probes.append({"n": n, "kind": "max_reach", "dv_excess_ms": excess,
-                           "burns_spare": excess / max(per_burn, 1e-9)})
+        out.probes.append(
+            {"n": n, "kind": "max_reach", "dv_excess_ms": excess, "burns_spare": excess / max(per_burn, 1e-9)}
+        )
         _restore(b, best[2])
         if excess < 1.5 * per_burn:
             break
@@ -166,8 +176,9 @@ def optimize(prob: PerigeeProblem, eclipse: EclipseFn, *, objective: str = "min_
     out.solution, out.n_orbits = OR.solution(b), best[0]
     out.model = m
     out.total_s = time.perf_counter() - t_start
-    progress(f"optimum: {best[0]} burns, {best[1] / 86400:.2f} days, {out.iterations} IPOPT iterations, "
-             f"{out.total_s:.1f} s")
+    progress(
+        f"optimum: {best[0]} burns, {best[1] / 86400:.2f} days, {out.iterations} IPOPT iterations, {out.total_s:.1f} s"
+    )
     return out
 
 

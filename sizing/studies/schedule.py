@@ -82,8 +82,9 @@ def portable(res: StudyResult) -> StudyResult:
     keep = {}
     for k, v in res.artifacts.items():
         if not _picklable(v) and dataclasses.is_dataclass(v) and not isinstance(v, type):
-            v = dataclasses.replace(v, **{f.name: None for f in dataclasses.fields(v)
-                                          if f.init and not _picklable(getattr(v, f.name))})
+            v = dataclasses.replace(
+                v, **{f.name: None for f in dataclasses.fields(v) if f.init and not _picklable(getattr(v, f.name))}
+            )
         if _picklable(v):
             keep[k] = v
     return dataclasses.replace(res, artifacts=keep)
@@ -106,8 +107,7 @@ def catalog_at(root: str):
     return load_catalog(root)
 
 
-def study_inputs(scn: Scenario, cat, upstream: Mapping[str, StudyResult], solvers: dict | None,
-                 task: str = "study"):
+def study_inputs(scn: Scenario, cat, upstream: Mapping[str, StudyResult], solvers: dict | None, task: str = "study"):
     """The static part of ``scn``'s cache key (:class:`sizing.cache.Inputs`), or None when a
     result it starts from has no key (it did not come through the cache)."""
     from sizing import cache
@@ -121,15 +121,21 @@ def study_inputs(scn: Scenario, cat, upstream: Mapping[str, StudyResult], solver
             if not upstream[name].key:
                 return None
             ups[name] = upstream[name].key
-        else:   # solved inside the study: its scenario is an input, its catalog reads are traced
+        else:  # solved inside the study: its scenario is an input, its catalog reads are traced
             (other,) = load_scenarios(cat.root, cat, [name])
             ups[name] = "unsolved " + cache.digest(cache.scenario_document(other))
     return cache.Inputs(cache.scenario_document(scn), task, ups, cache.source_fingerprint(), solvers)
 
 
-def solve_study(scn: Scenario, catalog_root: str, progress: Callable[[str], None] | None = None,
-                upstream: dict[str, StudyResult] | None = None, cache=None, solvers: dict | None = None,
-                fresh: bool = False) -> StudyResult:
+def solve_study(
+    scn: Scenario,
+    catalog_root: str,
+    progress: Callable[[str], None] | None = None,
+    upstream: dict[str, StudyResult] | None = None,
+    cache=None,
+    solvers: dict | None = None,
+    fresh: bool = False,
+) -> StudyResult:
     """Solve one scenario from the given upstream results, or take it from ``cache`` (a
     :class:`sizing.cache.StudyCache`; ``solvers`` is :func:`sizing.cache.solver_fingerprint`,
     computed once by the caller). Without ``progress`` (in a pool worker) its progress lines
@@ -144,8 +150,15 @@ def solve_study(scn: Scenario, catalog_root: str, progress: Callable[[str], None
     upstream = upstream or {}
     inputs = study_inputs(scn, cat, upstream, solvers) if cache is not None else None
     res, key, origin = cached_call(
-        cache, inputs, cat, scn.name, lambda c: studies.run(scn, c, upstream=upstream, progress=progress),
-        fresh=fresh, keep=lambda r: r.status != "error", stored=portable)
+        cache,
+        inputs,
+        cat,
+        scn.name,
+        lambda c: studies.run(scn, c, upstream=upstream, progress=progress),
+        fresh=fresh,
+        keep=lambda r: r.status != "error",
+        stored=portable,
+    )
     res = dataclasses.replace(res, key=key, origin=origin)
     return portable(res) if in_worker else res
 
@@ -158,8 +171,9 @@ def solve_after_earlier(scn: Scenario, catalog_root: str, cache=None, solvers: d
     each starts from the results this process solved before it (with everything they
     keep, such as a transfer's multipliers), and an upstream not solved yet is solved
     first, here. Returns the result made :func:`portable`."""
-    res = solve_study(scn, catalog_root, worker_progress(f"  [{scn.name}] "), upstream=_SOLVED_HERE,
-                      cache=cache, solvers=solvers)
+    res = solve_study(
+        scn, catalog_root, worker_progress(f"  [{scn.name}] "), upstream=_SOLVED_HERE, cache=cache, solvers=solvers
+    )
     _SOLVED_HERE[scn.name] = res
     return portable(res)
 
@@ -214,6 +228,7 @@ def _depth(tasks: dict[str, Task]) -> dict[str, int]:
             # a task on a cycle counts its chain until the cycle closes; run_tasks reports the cycle
             memo[n] = 1 + max((depth(d, seen | {n}) for d in dependants[n] if d not in seen | {n}), default=0)
         return memo[n]
+
     return {n: depth(n) for n in tasks}
 
 
@@ -229,19 +244,36 @@ def executor(workers: int, scheduler: str | None = None):
         except ImportError:
             from sizing.errors import InputError, InputIssue
 
-            raise InputError([InputIssue("command line", None, "--scheduler", "running on a Dask cluster "
-                                         "needs the dask extra: pip install -e '.[dask]'")]) from None
+            raise InputError(
+                [
+                    InputIssue(
+                        "command line",
+                        None,
+                        "--scheduler",
+                        "running on a Dask cluster needs the dask extra: pip install -e '.[dask]'",
+                    )
+                ]
+            ) from None
         with Client(scheduler, timeout=30) as client:
             slots = max(1, sum(client.nthreads().values()))
-            yield ((lambda fn, *a, **kw: client.submit(fn, *a, pure=False, **kw)),
-                   (lambda fs: dask_wait(list(fs), return_when="FIRST_COMPLETED").done), slots)
+            yield (
+                (lambda fn, *a, **kw: client.submit(fn, *a, pure=False, **kw)),
+                (lambda fs: dask_wait(list(fs), return_when="FIRST_COMPLETED").done),
+                slots,
+            )
     else:
         with process_pool(workers) as pool:
             yield pool.submit, (lambda fs: wait(fs, return_when=FIRST_COMPLETED)[0]), workers
 
 
-def run_tasks(tasks: list[Task], *, workers: int = 2, on_start: Callable[[Task], None] = lambda t: None,
-              on_done: Callable[[Task], None] = lambda t: None, scheduler: str | None = None) -> dict[str, Task]:
+def run_tasks(
+    tasks: list[Task],
+    *,
+    workers: int = 2,
+    on_start: Callable[[Task], None] = lambda t: None,
+    on_done: Callable[[Task], None] = lambda t: None,
+    scheduler: str | None = None,
+) -> dict[str, Task]:
     """Run every task once its ``after`` tasks (those in the list) are done; a task's
     function gets ``upstream=`` (the results of its ``after`` tasks by name) when it has
     any. Tasks run on ``workers`` local processes (1: in this process) or on the Dask
@@ -324,10 +356,16 @@ def expected_cost(scn: Scenario) -> float:
     return COST.get(scn.kind, 1.0)
 
 
-def study_tasks(scenarios: list[Scenario], catalog_root: str | Path, *,
-                progress: Callable[[str], None] | None = None,
-                solved: Mapping[str, StudyResult] | None = None, cache=None, solvers: dict | None = None,
-                fresh: bool = False) -> list[Task]:
+def study_tasks(
+    scenarios: list[Scenario],
+    catalog_root: str | Path,
+    *,
+    progress: Callable[[str], None] | None = None,
+    solved: Mapping[str, StudyResult] | None = None,
+    cache=None,
+    solvers: dict | None = None,
+    fresh: bool = False,
+) -> list[Task]:
     """A task per scenario (those already in ``solved`` return their result). ``progress``
     is for studies solved in this process; pool workers write to standard error. ``cache``,
     ``solvers`` and ``fresh`` go to :func:`solve_study`."""
@@ -338,8 +376,16 @@ def study_tasks(scenarios: list[Scenario], catalog_root: str | Path, *,
             tasks.append(Task(scn.name, _given, (solved[scn.name],), local=True, label=scn.kind))
         else:
             fn = functools.partial(solve_study, cache=cache, solvers=solvers, fresh=fresh)
-            tasks.append(Task(scn.name, fn, (scn, root, progress), after=dependencies(scn),
-                              cost=expected_cost(scn), label=scn.kind))
+            tasks.append(
+                Task(
+                    scn.name,
+                    fn,
+                    (scn, root, progress),
+                    after=dependencies(scn),
+                    cost=expected_cost(scn),
+                    label=scn.kind,
+                )
+            )
     return tasks
 
 

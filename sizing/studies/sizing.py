@@ -37,8 +37,14 @@ from sizing.solvers import solve_minlp, solve_nlp
 from sizing.vehicle import assemble
 
 DEFAULT_MAX_DAYS = 5 * 365.25
-UNITS = {"min_time": "yr", "min_propellant": "kg", "min_cells": "unit", "min_volume": "U",
-         "min_storage_volume": "U", "min_dose": "krad"}
+UNITS = {
+    "min_time": "yr",
+    "min_propellant": "kg",
+    "min_cells": "unit",
+    "min_volume": "U",
+    "min_storage_volume": "U",
+    "min_dose": "krad",
+}
 PERIGEE_OBJECTIVES = ("min_time", "min_dose")
 """Objectives the perigee branch answers (the most-units rule serves both: more stored
 energy, longer burns, fewer days in the belts); ``min_dose`` has no constant-thrust MINLP
@@ -49,25 +55,55 @@ def config(scn: Scenario, cat: Catalog) -> vs.SizingConfig:
     """The MINLP's numbers from the scenario and catalog."""
     ch = scn.choices
     if scn.objective.kind not in vs.OBJECTIVES + ("min_dose",):
-        raise InputError([InputIssue(str(scn.path), None, "objective.kind",
-                                     f"expected one of {', '.join(vs.OBJECTIVES + ('min_dose',))} for a sizing study")])
+        raise InputError(
+            [
+                InputIssue(
+                    str(scn.path),
+                    None,
+                    "objective.kind",
+                    f"expected one of {', '.join(vs.OBJECTIVES + ('min_dose',))} for a sizing study",
+                )
+            ]
+        )
     if scn.objective.kind == "min_dose" and not scn.radiation.enabled:
-        raise InputError([InputIssue(str(scn.path), None, "radiation.enabled",
-                                     "expected true: objective min_dose needs the radiation model")])
+        raise InputError(
+            [
+                InputIssue(
+                    str(scn.path),
+                    None,
+                    "radiation.enabled",
+                    "expected true: objective min_dose needs the radiation model",
+                )
+            ]
+        )
     base = assemble(scn, cat)
     ffs = ch.form_factors or (scn.vehicle.form_factor,)
     sts = ch.storages or (scn.vehicle.storage,)
     prs = ch.propellants or (scn.vehicle.propellant,)
     waiver = scn.vehicle.mass_limit == "waiver"
-    form = tuple(vs.FormFactorOption(f, cat.form_factors[f].volume_usable_U,
-                                     cat.form_factors[f].mass_max_waiver_kg if waiver else cat.form_factors[f].mass_max_kg)
-                 for f in ffs)
+    form = tuple(
+        vs.FormFactorOption(
+            f,
+            cat.form_factors[f].volume_usable_U,
+            cat.form_factors[f].mass_max_waiver_kg if waiver else cat.form_factors[f].mass_max_kg,
+        )
+        for f in ffs
+    )
 
     def fade(e):
         return (e.deg_A_J, e.deg_B_per_cycle, e.deg_C_J or 0.0) if e.degrades and scn.vehicle.battery_fade else None
-    storages = tuple(vs.StorageOption(s, cat.energy_storage[s].mass_kg, cat.energy_storage[s].volume_U,
-                                      cat.energy_storage[s].energy_J, cat.energy_storage[s].max_dod,
-                                      fade(cat.energy_storage[s])) for s in sts)
+
+    storages = tuple(
+        vs.StorageOption(
+            s,
+            cat.energy_storage[s].mass_kg,
+            cat.energy_storage[s].volume_U,
+            cat.energy_storage[s].energy_J,
+            cat.energy_storage[s].max_dod,
+            fade(cat.energy_storage[s]),
+        )
+        for s in sts
+    )
     ths = ch.thrusters or (scn.vehicle.thruster,)
     props = []
     # every thruster with every allowed propellant it has performance data for
@@ -77,25 +113,51 @@ def config(scn: Scenario, cat: Catalog) -> vs.SizingConfig:
                 continue
             veh = assemble(scn, cat, propellant=p, thruster=t)
             lo, hi = veh.thruster.power_range_W
-            props.append(vs.PropellantOption(p, veh.performance.isp_s, veh.performance.delta_kg_per_J,
-                                             veh.propellant.volume_U_per_kg, t, veh.base_mass_kg,
-                                             veh.base_volume_U, lo, hi))
+            props.append(
+                vs.PropellantOption(
+                    p,
+                    veh.performance.isp_s,
+                    veh.performance.delta_kg_per_J,
+                    veh.propellant.volume_U_per_kg,
+                    t,
+                    veh.base_mass_kg,
+                    veh.base_volume_U,
+                    lo,
+                    hi,
+                )
+            )
     if not props:
-        raise InputError([InputIssue(str(scn.path), None, "choices.propellants",
-                                     f"no allowed thruster ({', '.join(ths)}) has performance data for an allowed "
-                                     f"propellant ({', '.join(prs)}) in thruster_propellants.csv")])
+        raise InputError(
+            [
+                InputIssue(
+                    str(scn.path),
+                    None,
+                    "choices.propellants",
+                    f"no allowed thruster ({', '.join(ths)}) has performance data for an allowed "
+                    f"propellant ({', '.join(prs)}) in thruster_propellants.csv",
+                )
+            ]
+        )
     r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
     rf = scn.orbit.target_radius_km * 1e3
     beta = 0.0 if scn.orbit.eclipse == "worst-case" else np.radians(scn.orbit.beta_deg)
     bus = base.bus_cell
     days = scn.objective.max_escape_days or DEFAULT_MAX_DAYS
     cfg = vs.SizingConfig(
-        form_factors=form, storages=storages, propellants=tuple(props),
-        bus_battery_J=base.bus_battery_J, bus_fade=fade(bus) if bus is not None else None,
+        form_factors=form,
+        storages=storages,
+        propellants=tuple(props),
+        bus_battery_J=base.bus_battery_J,
+        bus_fade=fade(bus) if bus is not None else None,
         dv=float(circular_velocity(r0) - circular_velocity(rf)),
-        period0_s=float(period(r0)), t_e0_s=float(eclipse_duration(r0, beta)),
-        p_solar=scn.power.solar_W, p_bus=scn.power.bus_W,
-        n_max=ch.n_storage_max, t_max_s=days * K.DAY, objective=scn.objective.kind)
+        period0_s=float(period(r0)),
+        t_e0_s=float(eclipse_duration(r0, beta)),
+        p_solar=scn.power.solar_W,
+        p_bus=scn.power.bus_W,
+        n_max=ch.n_storage_max,
+        t_max_s=days * K.DAY,
+        objective=scn.objective.kind,
+    )
     try:
         cfg.fade_rate
     except ValueError as exc:
@@ -133,10 +195,15 @@ def solve_direct(cfg: vs.SizingConfig, fixed: dict, convex_domain: bool = True) 
 def enumerate_designs(cfg: vs.SizingConfig, convex_domain: bool = True) -> list[dict]:
     """Solve the plain NLP of every form factor x storage x count x propellant (the
     certificate of the MINLP and the benchmark reference): one row each."""
-    return [solve_direct(cfg, {"form_factor": f.name, "storage": s.name, "propellant": k.name, "n": n,
-                               "thruster": k.thruster}, convex_domain)
-            for f, s, k in itertools.product(cfg.form_factors, cfg.storages, cfg.propellants)
-            for n in range(cfg.n_max + 1)]
+    return [
+        solve_direct(
+            cfg,
+            {"form_factor": f.name, "storage": s.name, "propellant": k.name, "n": n, "thruster": k.thruster},
+            convex_domain,
+        )
+        for f, s, k in itertools.product(cfg.form_factors, cfg.storages, cfg.propellants)
+        for n in range(cfg.n_max + 1)
+    ]
 
 
 def best_enumerated(rows: list[dict]) -> dict | None:
@@ -160,10 +227,12 @@ def diagnose(cfg: vs.SizingConfig, name: str = "sizing-elastic") -> tuple[list[B
     combos = vs.combinations(cfg)
     if not any(c.possible for c in combos):
         fastest = min(c.t_lo for c in combos) / K.DAY
-        return ([Binding("escape-time bound", fastest, cfg.t_max_s / K.DAY, "day",
-                         "fastest combination at the power cap")], None,
-                f"no combination escapes within {cfg.t_max_s / K.DAY:.0f} d at the power cap "
-                f"(Eq. 8: {cfg.p_eq8:.2f} W; fastest {fastest:.1f} d)")
+        return (
+            [Binding("escape-time bound", fastest, cfg.t_max_s / K.DAY, "day", "fastest combination at the power cap")],
+            None,
+            f"no combination escapes within {cfg.t_max_s / K.DAY:.0f} d at the power cap "
+            f"(Eq. 8: {cfg.p_eq8:.2f} W; fastest {fastest:.1f} d)",
+        )
     m = _model(cfg, elastic=True)
     res = solve_minlp(m, name=name)
     if res.status not in ("optimal", "feasible"):
@@ -172,33 +241,53 @@ def diagnose(cfg: vs.SizingConfig, name: str = "sizing-elastic") -> tuple[list[B
     d = vs.chosen(b, cfg)
     ff = d["form_factor"]
     # the relaxed design's own numbers decide what it breaks (slacks below solver tolerance do not count)
-    out = [x for x in (Binding(f"mass ({ff})", d["mass_kg"], d["mass_limit_kg"], "kg"),
-                       Binding(f"volume ({ff})", d["volume_U"], d["volume_limit_U"], "U"),
-                       Binding("battery depth of discharge through eclipse at end of life (Eq. 10)",
-                               d["eclipse_load_J"], d["storage_eol_J"], "J"))
-           if x.used > x.limit * (1 + 1e-6)]
+    out = [
+        x
+        for x in (
+            Binding(f"mass ({ff})", d["mass_kg"], d["mass_limit_kg"], "kg"),
+            Binding(f"volume ({ff})", d["volume_U"], d["volume_limit_U"], "U"),
+            Binding(
+                "battery depth of discharge through eclipse at end of life (Eq. 10)",
+                d["eclipse_load_J"],
+                d["storage_eol_J"],
+                "J",
+            ),
+        )
+        if x.used > x.limit * (1 + 1e-6)
+    ]
     relax = "; ".join(f"{x.constraint} {x.used:.4g} {x.unit} exceeds {x.limit:.4g} {x.unit}" for x in out)
-    text = (f"no design is feasible; the smallest relaxation ({relax}) admits {d['n_storage_units']} x "
-            f"{d['storage']} with {d['propellant']} in {ff}, escaping in {d['escape_days']:.1f} d")
+    text = (
+        f"no design is feasible; the smallest relaxation ({relax}) admits {d['n_storage_units']} x "
+        f"{d['storage']} with {d['propellant']} in {ff}, escaping in {d['escape_days']:.1f} d"
+    )
     return out, d, text
 
 
 def budgets_of(d: dict, cfg: vs.SizingConfig) -> dict:
     p_avail = cfg.p_solar * (cfg.period0_s - cfg.t_e0_s) / cfg.period0_s
-    return {"mass_kg": budget_entry(d["mass_kg"], d["mass_limit_kg"]),
-            "volume_U": budget_entry(d["volume_U"], d["volume_limit_U"]),
-            "power_W": budget_entry(d["power_W"] + cfg.p_bus, p_avail),
-            "eclipse_energy_J": budget_entry(d["eclipse_load_J"], d["storage_eol_J"])}
+    return {
+        "mass_kg": budget_entry(d["mass_kg"], d["mass_limit_kg"]),
+        "volume_U": budget_entry(d["volume_U"], d["volume_limit_U"]),
+        "power_W": budget_entry(d["power_W"] + cfg.p_bus, p_avail),
+        "eclipse_energy_J": budget_entry(d["eclipse_load_J"], d["storage_eol_J"]),
+    }
 
 
 def design_scenario(scn: Scenario, d: dict) -> Scenario:
     """The scenario of the chosen design, flown at the chosen constant power."""
     return dataclasses.replace(
-        scn, kind="escape",
-        vehicle=dataclasses.replace(scn.vehicle, form_factor=d["form_factor"], storage=d["storage"],
-                                    n_storage_units=d["n_storage_units"], propellant=d["propellant"],
-                                    thruster=d.get("thruster", scn.vehicle.thruster)),
-        strategy=dataclasses.replace(scn.strategy, kind="constant", power_W=d["power_W"], battery_limited=False))
+        scn,
+        kind="escape",
+        vehicle=dataclasses.replace(
+            scn.vehicle,
+            form_factor=d["form_factor"],
+            storage=d["storage"],
+            n_storage_units=d["n_storage_units"],
+            propellant=d["propellant"],
+            thruster=d.get("thruster", scn.vehicle.thruster),
+        ),
+        strategy=dataclasses.replace(scn.strategy, kind="constant", power_W=d["power_W"], battery_limited=False),
+    )
 
 
 def bill_of_materials(scn: Scenario, cat: Catalog, d: dict) -> list[dict]:
@@ -206,12 +295,30 @@ def bill_of_materials(scn: Scenario, cat: Catalog, d: dict) -> list[dict]:
     veh = assemble(design_scenario(scn, d), cat)
     rows = [{"item": c.name, "qty": 1, "mass_kg": veh._mass(c), "volume_U": veh._volume(c)} for c in veh.components]
     if d["n_storage_units"]:
-        rows.append({"item": f"{d['storage']} unit", "qty": d["n_storage_units"], "mass_kg": veh.storage_mass_kg,
-                     "volume_U": veh.storage_volume_U})
-    rows.append({"item": f"{d['propellant']} propellant (tank fill)", "qty": 1, "mass_kg": d["propellant_kg"],
-                 "volume_U": veh.propellant_volume_U(d["propellant_kg"])})
-    rows.append({"item": "total", "qty": None, "mass_kg": sum(r["mass_kg"] for r in rows),
-                 "volume_U": sum(r["volume_U"] for r in rows)})
+        rows.append(
+            {
+                "item": f"{d['storage']} unit",
+                "qty": d["n_storage_units"],
+                "mass_kg": veh.storage_mass_kg,
+                "volume_U": veh.storage_volume_U,
+            }
+        )
+    rows.append(
+        {
+            "item": f"{d['propellant']} propellant (tank fill)",
+            "qty": 1,
+            "mass_kg": d["propellant_kg"],
+            "volume_U": veh.propellant_volume_U(d["propellant_kg"]),
+        }
+    )
+    rows.append(
+        {
+            "item": "total",
+            "qty": None,
+            "mass_kg": sum(r["mass_kg"] for r in rows),
+            "volume_U": sum(r["volume_U"] for r in rows),
+        }
+    )
     return rows
 
 
@@ -219,7 +326,7 @@ def pareto(cfg: vs.SizingConfig, against: str, points: int = 6, fast: dict | Non
     """Epsilon-constraint front: minimize ``against`` (``min_propellant`` or
     ``min_storage_volume``) with the escape time bounded by each epsilon between the
     fastest design and the time of the ``against`` optimum. One MINLP per point."""
-    if fast is None:   # the min-time design, unless the caller has it already
+    if fast is None:  # the min-time design, unless the caller has it already
         fast = solve_sizing_minlp(dataclasses.replace(cfg, objective="min_time"), "pareto-time")[1]
     slow = solve_sizing_minlp(dataclasses.replace(cfg, objective=against), f"pareto-{against}")[1]
     if fast is None or slow is None:
@@ -231,9 +338,16 @@ def pareto(cfg: vs.SizingConfig, against: str, points: int = 6, fast: dict | Non
         res, d, _ = solve_sizing_minlp(c, f"pareto-{against}")
         if d is not None:
             # the objective does not see the flight: report the design flown as fast as it can
-            fast_d = solve_direct(dataclasses.replace(c, objective="min_time"), {
-                "form_factor": d["form_factor"], "storage": d["storage"], "propellant": d["propellant"],
-                "n": d["n_storage_units"], "thruster": d["thruster"]})
+            fast_d = solve_direct(
+                dataclasses.replace(c, objective="min_time"),
+                {
+                    "form_factor": d["form_factor"],
+                    "storage": d["storage"],
+                    "propellant": d["propellant"],
+                    "n": d["n_storage_units"],
+                    "thruster": d["thruster"],
+                },
+            )
             if fast_d["status"] == "optimal":
                 d = {**d, **{k: fast_d[k] for k in ("escape_days", "power_W", "cycles")}}
         rows.append({"epsilon_days": float(eps), "status": res.status, **(d or {})})
@@ -269,15 +383,24 @@ def solve(scn: Scenario, cat: Catalog, progress=lambda s: None, **_) -> StudyRes
     if not ok:
         first = next(iter(branches.values()))
         status = "infeasible" if all(r.status == "infeasible" for r in branches.values()) else "error"
-        res = StudyResult(scn.name, "sizing", status, {**first.summary, "strategies": side},
-                          sections={**first.sections}, binding=first.binding,
-                          message=" | ".join(f"{s}: {r.message}" for s, r in branches.items()),
-                          wall_s=time.perf_counter() - t0, artifacts=first.artifacts)
+        res = StudyResult(
+            scn.name,
+            "sizing",
+            status,
+            {**first.summary, "strategies": side},
+            sections={**first.sections},
+            binding=first.binding,
+            message=" | ".join(f"{s}: {r.message}" for s, r in branches.items()),
+            wall_s=time.perf_counter() - t0,
+            artifacts=first.artifacts,
+        )
         return res
     best = min(ok.values(), key=lambda r: (r.summary["objective"]["value"], r.summary["escape_days"]))
     best.summary["strategies"] = side
-    best.sections["solver"] = {"chosen_branch": best.sections["design"]["strategy"],
-                               **{s: r.sections.get("solver", {}) for s, r in branches.items()}}
+    best.sections["solver"] = {
+        "chosen_branch": best.sections["design"]["strategy"],
+        **{s: r.sections.get("solver", {}) for s, r in branches.items()},
+    }
     if fronts:
         best.sections["pareto"] = fronts
     best.wall_s = time.perf_counter() - t0
@@ -286,10 +409,14 @@ def solve(scn: Scenario, cat: Catalog, progress=lambda s: None, **_) -> StudyRes
 
 def _brief(r: StudyResult) -> dict:
     s = r.summary
-    return {"status": r.status, "objective": s.get("objective", {}).get("value"),
-            "escape_days": s.get("escape_days"), "propellant_kg": s.get("propellant_kg"),
-            "design": r.sections.get("design") or r.sections.get("relaxation", {}).get("design"),
-            "message": r.message}
+    return {
+        "status": r.status,
+        "objective": s.get("objective", {}).get("value"),
+        "escape_days": s.get("escape_days"),
+        "propellant_kg": s.get("propellant_kg"),
+        "design": r.sections.get("design") or r.sections.get("relaxation", {}).get("design"),
+        "message": r.message,
+    }
 
 
 def _objective(cfg: vs.SizingConfig, d: dict, escape_days: float, dose_krad: float | None = None) -> dict:
@@ -297,22 +424,54 @@ def _objective(cfg: vs.SizingConfig, d: dict, escape_days: float, dose_krad: flo
     return {"name": cfg.objective, "value": value, "unit": UNITS[cfg.objective]}
 
 
-def _sizing_result(scn, cat, cfg, d, flown: StudyResult, solver: dict, strategy: str, t0: float,
-                   budgets: dict, extra: dict | None = None) -> StudyResult:
+def _sizing_result(
+    scn,
+    cat,
+    cfg,
+    d,
+    flown: StudyResult,
+    solver: dict,
+    strategy: str,
+    t0: float,
+    budgets: dict,
+    extra: dict | None = None,
+) -> StudyResult:
     """The sizing document of a design flown by its Earth-escape study."""
-    summary = {"objective": _objective(cfg, d, flown.summary["escape_days"], flown.summary.get("dose_krad")),
-               **{k: v for k, v in flown.summary.items() if not k.startswith("objective")},
-               "n_storage_units": d["n_storage_units"], "propulsion_volume_U": d["propulsion_volume_U"]}
-    design = {"form_factor": d["form_factor"], "storage": d["storage"], "n_storage_units": d["n_storage_units"],
-              "propellant": d["propellant"], "strategy": strategy, "thruster": d["thruster"]}
+    summary = {
+        "objective": _objective(cfg, d, flown.summary["escape_days"], flown.summary.get("dose_krad")),
+        **{k: v for k, v in flown.summary.items() if not k.startswith("objective")},
+        "n_storage_units": d["n_storage_units"],
+        "propulsion_volume_U": d["propulsion_volume_U"],
+    }
+    design = {
+        "form_factor": d["form_factor"],
+        "storage": d["storage"],
+        "n_storage_units": d["n_storage_units"],
+        "propellant": d["propellant"],
+        "strategy": strategy,
+        "thruster": d["thruster"],
+    }
     if strategy == "constant":
         design["power_W"] = d["power_W"]
-    return StudyResult(scn.name, "sizing", flown.status, summary, flown.schedule,
-                       sections={"design": design, "budgets": budgets, "solver": solver,
-                                 "bill_of_materials": bill_of_materials(scn, cat, d),
-                                 "validation": flown.sections.get("validation"), **(extra or {})},
-                       binding=flown.binding, message=flown.message, wall_s=time.perf_counter() - t0,
-                       artifacts={"config": cfg, "design": d, **flown.artifacts})
+    return StudyResult(
+        scn.name,
+        "sizing",
+        flown.status,
+        summary,
+        flown.schedule,
+        sections={
+            "design": design,
+            "budgets": budgets,
+            "solver": solver,
+            "bill_of_materials": bill_of_materials(scn, cat, d),
+            "validation": flown.sections.get("validation"),
+            **(extra or {}),
+        },
+        binding=flown.binding,
+        message=flown.message,
+        wall_s=time.perf_counter() - t0,
+        artifacts={"config": cfg, "design": d, **flown.artifacts},
+    )
 
 
 def constant_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=lambda s: None) -> StudyResult:
@@ -322,31 +481,63 @@ def constant_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=
 
     t0 = time.perf_counter()
     if cfg.objective not in vs.OBJECTIVES:
-        return StudyResult(scn.name, "sizing", "error", {"strategy": "constant"},
-                           message=f"{cfg.objective} has no constant-thrust MINLP (the perigee branch answers it)")
+        return StudyResult(
+            scn.name,
+            "sizing",
+            "error",
+            {"strategy": "constant"},
+            message=f"{cfg.objective} has no constant-thrust MINLP (the perigee branch answers it)",
+        )
     res, d, m = solve_sizing_minlp(cfg, scn.name, scn.solver.time_limit_s)
     # every OA iteration solves one MILP master (HiGHS) and one NLP subproblem (IPOPT)
-    solver = {"strategy": "MindtPy OA (HiGHS masters + IPOPT subproblems)", "oa_iterations": res.iterations,
-              "milp_solves": res.iterations, "nlp_solves": res.iterations, "wall_s": res.wall_s, "log": res.log_path, "binaries": sum(1 for v in m.component_data_objects(pyo.Var)
-                                                                     if v.is_binary() and not v.fixed),
-              "combinations": len(m.sizing.combos),
-              "convex_domain_days_min": min((c.t_convex for c in m.sizing.combos), default=np.inf) / K.DAY}
+    solver = {
+        "strategy": "MindtPy OA (HiGHS masters + IPOPT subproblems)",
+        "oa_iterations": res.iterations,
+        "milp_solves": res.iterations,
+        "nlp_solves": res.iterations,
+        "wall_s": res.wall_s,
+        "log": res.log_path,
+        "binaries": sum(1 for v in m.component_data_objects(pyo.Var) if v.is_binary() and not v.fixed),
+        "combinations": len(m.sizing.combos),
+        "convex_domain_days_min": min((c.t_convex for c in m.sizing.combos), default=np.inf) / K.DAY,
+    }
     unit = UNITS[cfg.objective]
     if res.status == "infeasible":
         binding, relaxed, text = diagnose(cfg, f"{scn.name}-elastic")
         sections = {"solver": solver}
         if relaxed is not None:
             sections["relaxation"] = {"design": relaxed, "budgets": budgets_of(relaxed, cfg)}
-        return StudyResult(scn.name, "sizing", "infeasible",
-                           {"strategy": "constant", "objective": {"name": cfg.objective, "value": None, "unit": unit}},
-                           sections=sections, binding=binding, message=text, wall_s=time.perf_counter() - t0)
+        return StudyResult(
+            scn.name,
+            "sizing",
+            "infeasible",
+            {"strategy": "constant", "objective": {"name": cfg.objective, "value": None, "unit": unit}},
+            sections=sections,
+            binding=binding,
+            message=text,
+            wall_s=time.perf_counter() - t0,
+        )
     if d is None:
-        return StudyResult(scn.name, "sizing", "error", {"strategy": "constant"}, sections={"solver": solver},
-                           message=f"MindtPy: {res.status} ({res.termination})", wall_s=time.perf_counter() - t0)
-    progress(f"  constant-thrust MINLP: {d['n_storage_units']} x {d['storage']}, {d['propellant']}, "
-             f"{d['form_factor']}, {d['escape_days']:.1f} d ({res.wall_s:.1f} s)")
-    fixed = {"form_factor": d["form_factor"], "storage": d["storage"], "propellant": d["propellant"],
-             "n": d["n_storage_units"], "thruster": d["thruster"]}
+        return StudyResult(
+            scn.name,
+            "sizing",
+            "error",
+            {"strategy": "constant"},
+            sections={"solver": solver},
+            message=f"MindtPy: {res.status} ({res.termination})",
+            wall_s=time.perf_counter() - t0,
+        )
+    progress(
+        f"  constant-thrust MINLP: {d['n_storage_units']} x {d['storage']}, {d['propellant']}, "
+        f"{d['form_factor']}, {d['escape_days']:.1f} d ({res.wall_s:.1f} s)"
+    )
+    fixed = {
+        "form_factor": d["form_factor"],
+        "storage": d["storage"],
+        "propellant": d["propellant"],
+        "n": d["n_storage_units"],
+        "thruster": d["thruster"],
+    }
     check = solve_direct(cfg, fixed)
     solver["check_nlp"] = {"status": check["status"], "escape_days": check.get("escape_days")}
     # the design flown orbit by orbit: every orbit's eclipse and fade, and the schedule
@@ -354,8 +545,10 @@ def constant_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=
     out = _sizing_result(scn, cat, cfg, d, flown, solver, "constant", t0, budgets_of(d, cfg))
     if check["status"] != "optimal" or flown.status != "optimal":
         out.status = "error"
-        out.message = (f"the MINLP design does not verify: plain NLP {check['status']}, orbit-by-orbit spiral "
-                       f"{flown.status} ({flown.message})")
+        out.message = (
+            f"the MINLP design does not verify: plain NLP {check['status']}, orbit-by-orbit spiral "
+            f"{flown.status} ({flown.message})"
+        )
     return out
 
 
@@ -383,11 +576,23 @@ def perigee_candidates(cfg_p: vs.SizingConfig, e_need_J: float) -> list[dict]:
             best[key] = (c, f)
     for c, f in best.values():
         k = next(k for k in cfg_p.propellants if k.label == c.option)
-        out.append({"form_factor": f.name, "storage": c.storage, "n_storage_units": c.n, "propellant": c.propellant,
-                    "thruster": c.thruster,
-                    "propellant_kg": c.m_p, "mass_kg": c.mass, "mass_limit_kg": f.mass_kg, "volume_U": c.volume,
-                    "volume_limit_U": f.volume_U, "propulsion_volume_U": c.propulsion_volume,
-                    "storage_volume_U": c.storage_volume, "power_W": k.p_max})
+        out.append(
+            {
+                "form_factor": f.name,
+                "storage": c.storage,
+                "n_storage_units": c.n,
+                "propellant": c.propellant,
+                "thruster": c.thruster,
+                "propellant_kg": c.m_p,
+                "mass_kg": c.mass,
+                "mass_limit_kg": f.mass_kg,
+                "volume_U": c.volume,
+                "volume_limit_U": f.volume_U,
+                "propulsion_volume_U": c.propulsion_volume,
+                "storage_volume_U": c.storage_volume,
+                "power_W": k.p_max,
+            }
+        )
     return out
 
 
@@ -402,8 +607,13 @@ def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=l
 
     t0 = time.perf_counter()
     if cfg.objective not in PERIGEE_OBJECTIVES:
-        return StudyResult(scn.name, "sizing", "error", {"strategy": "perigee"},
-                           message=f"the perigee branch answers {' and '.join(PERIGEE_OBJECTIVES)}, not {cfg.objective}")
+        return StudyResult(
+            scn.name,
+            "sizing",
+            "error",
+            {"strategy": "perigee"},
+            message=f"the perigee branch answers {' and '.join(PERIGEE_OBJECTIVES)}, not {cfg.objective}",
+        )
     r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
     rf = scn.orbit.target_radius_km * 1e3
     cfg_p = dataclasses.replace(cfg, dv=float(perigee_velocity(r0, rf) - circular_velocity(r0)))
@@ -413,31 +623,59 @@ def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=l
         e_need = scn.power.bus_W * t_e
     cands = perigee_candidates(cfg_p, e_need)
     if not cands:
-        return StudyResult(scn.name, "sizing", "infeasible", {"strategy": "perigee"},
-                           message=(f"perigee thrusting: no combination fits a form factor with a store that "
-                                    f"carries the bus through the final orbit's eclipse ({e_need / 1e3:.0f} kJ)"),
-                           wall_s=time.perf_counter() - t0)
+        return StudyResult(
+            scn.name,
+            "sizing",
+            "infeasible",
+            {"strategy": "perigee"},
+            message=(
+                f"perigee thrusting: no combination fits a form factor with a store that "
+                f"carries the bus through the final orbit's eclipse ({e_need / 1e3:.0f} kJ)"
+            ),
+            wall_s=time.perf_counter() - t0,
+        )
     runs = []
     for d in cands:
         s = design_scenario(scn, d)
-        s = dataclasses.replace(s, strategy=dataclasses.replace(s.strategy, kind="perigee"),
-                                objective=dataclasses.replace(s.objective, kind=cfg.objective))
+        s = dataclasses.replace(
+            s,
+            strategy=dataclasses.replace(s.strategy, kind="perigee"),
+            objective=dataclasses.replace(s.objective, kind=cfg.objective),
+        )
         r = solve_perigee(s, cat)
-        progress(f"  perigee {d['n_storage_units']} x {d['storage']}, {d['propellant']}, {d['form_factor']}: "
-                 f"{r.status}, {r.summary.get('escape_days', float('nan')):.1f} d")
+        progress(
+            f"  perigee {d['n_storage_units']} x {d['storage']}, {d['propellant']}, {d['form_factor']}: "
+            f"{r.status}, {r.summary.get('escape_days', float('nan')):.1f} d"
+        )
         runs.append((d, r))
-    table = [{**{k: d[k] for k in ("form_factor", "storage", "n_storage_units", "propellant")},
-              "status": r.status, "escape_days": r.summary.get("escape_days"),
-              "propellant_kg": r.summary.get("propellant_kg"), "dose_krad": r.summary.get("dose_krad"),
-              "message": r.message} for d, r in runs]
-    solver = {"strategy": "perigee candidates (most units per storage and propellant) x perigee NLP",
-              "candidates": table, "final_orbit_eclipse_energy_J": e_need}
+    table = [
+        {
+            **{k: d[k] for k in ("form_factor", "storage", "n_storage_units", "propellant")},
+            "status": r.status,
+            "escape_days": r.summary.get("escape_days"),
+            "propellant_kg": r.summary.get("propellant_kg"),
+            "dose_krad": r.summary.get("dose_krad"),
+            "message": r.message,
+        }
+        for d, r in runs
+    ]
+    solver = {
+        "strategy": "perigee candidates (most units per storage and propellant) x perigee NLP",
+        "candidates": table,
+        "final_orbit_eclipse_energy_J": e_need,
+    }
     ok = [(d, r) for d, r in runs if r.status == "optimal"]
     if not ok:
-        return StudyResult(scn.name, "sizing", "infeasible", {"strategy": "perigee"}, sections={"solver": solver},
-                           message="perigee thrusting: " + "; ".join(
-                               f"{t['n_storage_units']} x {t['storage']} {t['propellant']}: {t['message']}" for t in table),
-                           wall_s=time.perf_counter() - t0)
+        return StudyResult(
+            scn.name,
+            "sizing",
+            "infeasible",
+            {"strategy": "perigee"},
+            sections={"solver": solver},
+            message="perigee thrusting: "
+            + "; ".join(f"{t['n_storage_units']} x {t['storage']} {t['propellant']}: {t['message']}" for t in table),
+            wall_s=time.perf_counter() - t0,
+        )
     key = "dose_krad" if cfg.objective == "min_dose" else "escape_days"
     d, r = min(ok, key=lambda dr: dr[1].summary[key])
     return _sizing_result(scn, cat, cfg_p, d, r, solver, "perigee", t0, r.sections["budgets"])

@@ -9,8 +9,16 @@ from sizing.results import StudyResult
 from sizing.scenario import Scenario
 
 
-def other_result(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: str | tuple[str, ...], upstream=None,
-                 progress=lambda s: None) -> StudyResult:
+def other_result(
+    scn: Scenario,
+    cat: Catalog,
+    name: str,
+    *,
+    key: str,
+    kind: str | tuple[str, ...],
+    upstream=None,
+    progress=lambda s: None,
+) -> StudyResult:
     """The result of scenario ``name`` (named by ``scn``'s ``key``): taken from ``upstream``
     when it holds it (the report solves in dependency order), else solved here.
 
@@ -38,6 +46,7 @@ def other_scenario(scn: Scenario, cat: Catalog, name: str, *, key: str, kind: st
     kinds = (kind,) if isinstance(kind, str) else kind
     if other.kind not in kinds:
         want = " or ".join(repr(k) for k in kinds)
-        raise InputError([InputIssue(str(scn.path), None, key,
-                                     f"expected a {want} scenario, {name!r} is kind {other.kind!r}")])
+        raise InputError(
+            [InputIssue(str(scn.path), None, key, f"expected a {want} scenario, {name!r} is kind {other.kind!r}")]
+        )
     return other

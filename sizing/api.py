@@ -1,0 +1,97 @@
+"""The suite from Python: the functions the ``sizing`` command calls, with tables as pandas
+DataFrames.
+
+    >>> from sizing import api
+    >>> cat = api.catalog("data")
+    >>> scn = api.scenario("escape-spiral-20w", cat, **{"strategy.power_W": 25.0})
+    >>> res = api.solve(scn, cat)
+    >>> res.status, res.summary["escape_days"]
+    >>> res.schedule.head()          # one row per orbit, SI, units in the column names
+
+A scenario made here is checked by the same rules as a scenario file before it is solved
+(bad values raise :class:`~sizing.errors.InputError`, naming ``section.key``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from sizing.catalog import Catalog, load_catalog
+from sizing.results import StudyResult
+from sizing.scenario import Scenario, check_scenario, load_scenarios
+
+
+def catalog(folder: str | Path = "data") -> Catalog:
+    """The validated catalog of ``folder`` (its CSV files and ``scenarios/``)."""
+    return load_catalog(folder)
+
+
+def scenario(name: str, cat: Catalog, **changes: Any) -> Scenario:
+    """Shipped scenario ``name`` of ``cat``'s folder, with ``{"section.key": value}`` changes
+    (the keys of ``sizing scenarios --keys``), checked."""
+    from sizing.sweep import apply
+
+    (scn,) = load_scenarios(cat.root, cat, [name])
+    scn = apply(scn, changes)
+    check_scenario(scn, cat)
+    return scn
+
+
+@dataclass
+class Result:
+    """A solved study: ``status``, ``summary`` (a dict, units in the keys) and its tables."""
+
+    study: StudyResult
+
+    @property
+    def status(self) -> str:
+        return self.study.status
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        return self.study.summary
+
+    @property
+    def message(self) -> str:
+        return self.study.message
+
+    @property
+    def schedule(self) -> pd.DataFrame | None:
+        """Per-orbit (or per-point) arrays of an Earth-escape study, one row each."""
+        s = self.study.schedule
+        return None if s is None else pd.DataFrame(s)
+
+    @property
+    def nodes(self) -> pd.DataFrame | None:
+        """Every collocation point of a lunar transfer (synodic frame, DU and DU/TU)."""
+        n = self.study.sections.get("nodes")
+        return None if n is None else pd.DataFrame(n)
+
+    @property
+    def budgets(self) -> pd.DataFrame | None:
+        """Mass, volume and power budgets: used, limit and margin per row."""
+        b = self.study.sections.get("budgets")
+        return None if not b else pd.DataFrame.from_dict(b, orient="index").rename_axis("budget")
+
+    @property
+    def binding(self) -> pd.DataFrame:
+        """The constraints that bind (or break) the design, with their excess."""
+        cols = ["constraint", "used", "limit", "unit", "excess", "where"]
+        return pd.DataFrame([b.to_json() for b in self.study.binding], columns=cols)
+
+    def to_json(self) -> dict[str, Any]:
+        """The document ``sizing solve --format json`` prints."""
+        return self.study.to_json()
+
+
+def solve(scn: Scenario | str, cat: Catalog, progress=lambda s: None) -> Result:
+    """Solve a scenario (or the shipped one of that name) with the studies the command uses."""
+    from sizing import studies
+
+    if isinstance(scn, str):
+        scn = scenario(scn, cat)
+    return Result(studies.run(scn, cat, progress=progress))

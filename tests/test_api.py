@@ -1,0 +1,39 @@
+"""The Python API (sizing/api.py): the command's studies, tables as DataFrames."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.conftest import DATA
+
+
+@pytest.mark.solver
+def test_the_api_solves_a_changed_scenario_and_gives_dataframes():
+    from sizing import api
+    from sizing.errors import InputError
+
+    cat = api.catalog(DATA)
+    scn = api.scenario("lps-constellation", cat, **{"constellation.satellites": 28})
+    assert scn.constellation.satellites == 28
+    res = api.solve(scn, cat)
+    assert res.status in ("optimal", "infeasible") and res.summary
+    if res.status == "infeasible":
+        assert len(res.binding) >= 1 and set(res.binding.columns) >= {"constraint", "excess"}
+    assert res.to_json()["scenario"] == "lps-constellation"
+    with pytest.raises(InputError, match="vehicle.m0_kg"):
+        api.scenario("escape-spiral-10w", cat, **{"vehicle.m0_kg": float("nan")})
+
+
+@pytest.mark.slow
+def test_an_escape_result_has_its_schedule_as_a_dataframe(solved_results):
+    from sizing import api
+
+    study = solved_results["escape-spiral-20w"]
+    res = api.Result(study)
+    df = res.schedule
+    n = len(next(iter(study.schedule.values())))
+    assert len(df) == n and list(df.columns) == list(study.schedule)
+    import numpy as np
+
+    for k, v in study.schedule.items():  # the arrays themselves, orbit by orbit
+        np.testing.assert_array_equal(df[k].to_numpy(), np.asarray(v))
