@@ -75,14 +75,16 @@ def test_doctor_command(cli):
 class _Refs(HTMLParser):
     def __init__(self):
         super().__init__()
-        self.imgs, self.links = [], []
+        self.imgs, self.links, self.anchors, self.ids = [], [], [], set()
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
+        if "id" in a:
+            self.ids.add(a["id"])
         if tag == "img":
             self.imgs.append(a["src"])
         if tag == "a":
-            self.links.append(a["href"])
+            (self.anchors if a["href"].startswith("#") else self.links).append(a["href"])
 
 
 def _png_ok(path: Path) -> bool:
@@ -151,6 +153,8 @@ def test_report_writes_a_complete_report(
         assert _png_ok(latest / src), src
     for href in parser.links:
         assert (latest / href).is_file() and (latest / href).stat().st_size > 0
+    # the table of contents leads to every section
+    assert len(parser.anchors) >= 5 and {a[1:] for a in parser.anchors} <= parser.ids
     for csv_file in (latest / "tables").glob("*.csv"):
         assert len(csv_file.read_text().strip().splitlines()) >= 2, csv_file
     assert (latest / "index.md").read_text().count("![") == len(parser.imgs)

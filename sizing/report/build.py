@@ -91,26 +91,64 @@ def _write_inputs(folder: Path, catalog_dir: Path, scenarios: list[Scenario]) ->
 # --------------------------------------------------------------------------- sections
 
 
+def _num(v, fmt: str) -> str | None:
+    return None if not isinstance(v, (int, float)) or isinstance(v, bool) else format(v, fmt)
+
+
+def headline(r: StudyResult) -> str:
+    """A study's headline numbers for its kind, in the units a reviewer reads."""
+    s, parts = r.summary, []
+    if r.kind in ("escape", "sizing"):
+        d = r.sections.get("design") or {}
+        if d:
+            parts.append(
+                f"{d.get('form_factor')}, {d.get('n_storage_units')} x {d.get('storage')}, "
+                f"{d.get('propellant')}, {d.get('strategy')}"
+            )
+        for key, fmt, unit in (
+            ("escape_days", ".0f", " d to escape"),
+            ("orbits", ".0f", " orbits"),
+            ("propellant_kg", ".2f", " kg propellant"),
+            ("dose_krad", ".1f", " krad"),
+        ):
+            if (text := _num(s.get(key), fmt)) is not None:
+                parts.append(text + unit)
+    elif r.kind == "lunar":
+        for key, fmt, label in (
+            ("tf_days", ".0f", "{} d"),
+            ("mf_m0", ".4f", "m_f/m_0 {}"),
+            ("correction_dv_ms", ".2f", "{} m/s of corrections"),
+        ):
+            if (text := _num(s.get(key), fmt)) is not None:
+                parts.append(label.format(text))
+    elif r.kind == "lps":
+        if s.get("walker"):
+            parts.append(f"Walker {s['walker']} at {_num(s.get('radius_km'), '.0f')} km")
+        for key, fmt, label in (
+            ("min_usable", ".0f", "{} usable at worst"),
+            ("launches", ".0f", "{} launches"),
+            ("lifetime_years", ".1f", "{} yr lifetime"),
+            ("constellation_cost_musd", ".0f", "{} M$ satellites"),
+        ):
+            if (text := _num(s.get(key), fmt)) is not None:
+                parts.append(label.format(text))
+    return "; ".join(parts)
+
+
 def _summary_rows(results: list[StudyResult]) -> list[dict]:
-    rows = []
-    for r in results:
-        s = r.summary
-        rows.append(
-            {
-                "scenario": r.scenario,
-                "kind": r.kind,
-                "status": r.status,
-                "escape_days": s.get("escape_days"),
-                "orbits": s.get("orbits"),
-                "propellant_kg": s.get("propellant_kg"),
-                "m0_kg": s.get("m0_kg"),
-                "mf_kg": s.get("mf_kg"),
-                "wall_s": round(r.wall_s, 3),
-                "origin": r.origin,
-                "reason": r.message,
-            }
-        )
-    return rows
+    """One row per study: status, headline, and the binding constraint or the failure."""
+    return [
+        {
+            "scenario": r.scenario,
+            "kind": r.kind,
+            "status": r.status,
+            "headline": headline(r),
+            "binding_or_reason": r.message,
+            "origin": r.origin,
+            "wall_s": round(r.wall_s, 1),
+        }
+        for r in results
+    ]
 
 
 def _sizing_rows(results: list[StudyResult]) -> list[dict]:
@@ -468,8 +506,10 @@ def assemble(
         "studies",
         "Scenario results",
         _summary_rows(results),
-        note="status: optimal = solved; infeasible = the design breaks a constraint (reason names "
-        "it and by how much); error = the study could not be solved.",
+        note="status: optimal = solved; infeasible = the design breaks a constraint (the last column names "
+        "it and by how much); error = the study could not be solved. origin: solved in this run or taken "
+        "from the study cache. This page shows times in days and minutes, radii in km and energies in W h; "
+        "the CSV files and report.xlsx keep SI, with the unit in each column name.",
     )
     for r in results:
         if r.schedule:

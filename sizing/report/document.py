@@ -92,6 +92,9 @@ class Document:
 
     def markdown(self) -> str:
         out = [f"# {self.title}", "", "Every table is also a CSV and a sheet of [report.xlsx](report.xlsx).", ""]
+        sections = [h for h in self.items if isinstance(h, Heading) and h.level == 2]
+        if len(sections) > 1:
+            out += ["Contents: " + " · ".join(f"[{h.title}](#{_slug(h.title)})" for h in sections), ""]
         for item in self.items:
             if isinstance(item, Heading):
                 out += ["#" * item.level + " " + item.title, ""]
@@ -99,10 +102,12 @@ class Document:
                 out += [item.markdown, ""]
             elif isinstance(item, Table):
                 out += [f"**{item.title}** ([csv](tables/{item.name}.csv))", ""]
-                out.append("| " + " | ".join(item.columns) + " |")
+                out.append("| " + " | ".join(_shown(c) for c in item.columns) + " |")
                 out.append("|" + "---|" * len(item.columns))
                 for r in item.rows:
-                    out.append("| " + " | ".join(_cell(r.get(c)).replace("|", "\\|") for c in item.columns) + " |")
+                    out.append(
+                        "| " + " | ".join(_shown_value(c, r.get(c)).replace("|", "\\|") for c in item.columns) + " |"
+                    )
                 out.append("")
                 if item.note:
                     out += [item.note, ""]
@@ -118,21 +123,32 @@ class Document:
             f"<h1>{e(self.title)}</h1>",
             '<p class="note">Every table is also a CSV and a sheet of <a href="report.xlsx">report.xlsx</a>.</p>',
         ]
+        sections = [h for h in self.items if isinstance(h, Heading) and h.level == 2]
+        if len(sections) > 1:
+            body.append(
+                '<nav class="toc"><b>Contents</b><ul>'
+                + "".join(f'<li><a href="#{_slug(h.title)}">{e(h.title)}</a></li>' for h in sections)
+                + "</ul></nav>"
+            )
         for item in self.items:
             if isinstance(item, Heading):
-                body.append(f"<h{item.level}>{e(item.title)}</h{item.level}>")
+                body.append(f'<h{item.level} id="{_slug(item.title)}">{e(item.title)}</h{item.level}>')
             elif isinstance(item, Text):
                 for para in item.markdown.split("\n\n"):
                     body.append(f"<p>{_inline(para)}</p>")
             elif isinstance(item, Table):
                 body.append(f'<h4>{e(item.title)} <a href="tables/{item.name}.csv">csv</a></h4>')
                 body.append(
-                    "<table><thead><tr>" + "".join(f"<th>{e(c)}</th>" for c in item.columns) + "</tr></thead><tbody>"
+                    "<table><thead><tr>"
+                    + "".join(f"<th>{e(_shown(c))}</th>" for c in item.columns)
+                    + "</tr></thead><tbody>"
                 )
                 for r in item.rows:
                     cls = f' class="{e(str(r.get("status")))}"' if "status" in r else ""
                     body.append(
-                        f"<tr{cls}>" + "".join(f"<td>{e(_cell(r.get(c)))}</td>" for c in item.columns) + "</tr>"
+                        f"<tr{cls}>"
+                        + "".join(f"<td>{e(_shown_value(c, r.get(c)))}</td>" for c in item.columns)
+                        + "</tr>"
                     )
                 body.append("</tbody></table>")
                 if item.note:
@@ -154,8 +170,43 @@ table{border-collapse:collapse;margin:.5em 0 1.5em;font-size:.85em}
 th,td{border:1px solid #ccc;padding:.25em .5em;text-align:left;vertical-align:top}
 th{background:#f0f0f0} tr.explained td{background:#fff8e0} tr.open td{background:#fde8e8}
 tr.error td{background:#fde8e8} tr.infeasible td{background:#fff0e0}
+nav.toc{background:#f7f7f7;padding:.5em 1em;margin:1em 0} nav.toc ul{columns:2;margin:.3em 0}
 figure{margin:1em 0} img{max-width:100%} .note{font-size:.85em;color:#555}
 """
+
+
+DISPLAY = {
+    "t_s": ("t_days", 1 / 86400.0),
+    "duration_s": ("duration_min", 1 / 60.0),
+    "eclipse_s": ("eclipse_min", 1 / 60.0),
+    "sun_s": ("sun_min", 1 / 60.0),
+    "burn_s": ("burn_min", 1 / 60.0),
+    "r_p_m": ("r_p_km", 1e-3),
+    "r_a_m": ("r_a_km", 1e-3),
+    "r_m": ("r_km", 1e-3),
+    "battery_J": ("battery_Wh", 1 / 3600.0),
+    "energy_J": ("energy_Wh", 1 / 3600.0),
+}
+"""Columns the HTML and Markdown show in the units a reviewer reads (the CSV and the
+workbook keep SI): SI name -> (shown name, factor)."""
+
+
+def _shown(col: str) -> str:
+    return DISPLAY[col][0] if col in DISPLAY else col
+
+
+def _shown_value(col: str, v: Any) -> str:
+    if col in DISPLAY and isinstance(v, (int, float)) and not isinstance(v, bool):
+        v = float(v) * DISPLAY[col][1]
+        return f"{v:.4g}" if abs(v) < 1e6 else f"{v:.4e}"
+    return _cell(v)
+
+
+def _slug(title: str) -> str:
+    """The anchor of a heading, as GitHub makes it (lower case, spaces to dashes, no punctuation)."""
+    import re
+
+    return re.sub(r"[^a-z0-9 _-]", "", title.lower()).strip().replace(" ", "-")
 
 
 def write_csv(path: Path, rows: list[dict[str, Any]], columns: list[str] | None = None) -> None:
