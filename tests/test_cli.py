@@ -168,6 +168,15 @@ def test_report_writes_a_complete_report(
     assert results["counts"]["not evaluated"] == 0  # the full report solves what the checks need
     assert {b["id"]: b["status"] for b in results["baselines"]} == {k: r.status for k, r in baseline_records.items()}
     _assert_workbook(latest, results)
+    # the summary gives each kind's headline; the page shows reviewer units, the CSV keeps SI
+    studies = {r["scenario"]: r for r in csv.DictReader((latest / "tables" / "studies.csv").open())}
+    days = next(d for d in results["results"] if d["scenario"] == "escape-spiral-20w")["summary"]["escape_days"]
+    assert studies["escape-spiral-20w"]["headline"].startswith(f"{days:.0f} d to escape")
+    search = next(d for d in results["results"] if d["scenario"] == "lps-design-search")["summary"]
+    assert studies["lps-design-search"]["headline"].startswith(f"found Walker {search['search_walker']} at ")
+    page = (latest / "index.html").read_text()
+    assert "<th>t_days</th>" in page and "<th>t_s</th>" not in page
+    assert "t_s" in (latest / "tables" / "schedule-escape-spiral-20w.csv").read_text().splitlines()[0]
     # The LPS design search found a pattern meeting the usable-satellite requirement.
     docs = {d["scenario"]: d for d in results["results"]}
     search = docs["lps-design-search"]["summary"]

@@ -121,6 +121,13 @@ def headline(r: StudyResult) -> str:
         ):
             if (text := _num(s.get(key), fmt)) is not None:
                 parts.append(label.format(text))
+    elif r.kind == "lps" and s.get("search_walker"):  # the design the search found
+        parts.append(
+            f"found Walker {s['search_walker']} at {_num(s.get('search_radius_km'), '.0f')} km, "
+            f"{_num(s.get('search_tx_power_W'), '.0f')} W: {s.get('search_min_usable')} usable at worst, "
+            f"{_num(s.get('search_constellation_mass_kg'), '.1f')} kg, "
+            f"{_num(s.get('search_constellation_cost_musd'), '.1f')} M$"
+        )
     elif r.kind == "lps":
         if s.get("walker"):
             parts.append(f"Walker {s['walker']} at {_num(s.get('radius_km'), '.0f')} km")
