@@ -76,6 +76,12 @@ def _plain(key):
     return list(key) if isinstance(key, tuple) else key
 
 
+@functools.lru_cache(maxsize=None)
+def _columns(row_type: type) -> frozenset[str]:
+    """A row type's columns, once per type (a traced study reads rows in its inner loops)."""
+    return frozenset(f.name for f in dataclasses.fields(row_type))
+
+
 def _itself(row):
     return row
 
@@ -93,9 +99,8 @@ class _Row:
 
     def __getattr__(self, name: str):
         row = object.__getattribute__(self, "_row")
-        fields = {f.name for f in dataclasses.fields(row)}
         # a method or property may read any column: count the whole row
-        self._reads.add(self._table, self._key, name if name in fields else ALL)
+        self._reads.add(self._table, self._key, name if name in _columns(type(row)) else ALL)
         return getattr(row, name)
 
     def __setattr__(self, name, value):
