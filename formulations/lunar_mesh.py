@@ -13,8 +13,8 @@
 - :func:`resample` moves a solution onto the refined mesh: states by the cubic Hermite
   interpolant of the segment (node values and node derivatives: the interpolant that
   Hermite-Simpson collocation itself assumes, so its midpoint condition holds on the old
-  segment), controls by the segment's quadratic, so the refined NLP starts where the
-  coarse one ended.
+  segment), the angle by the segment's quadratic and the throttle as the segment's own
+  (constant over it), so the refined NLP starts where the coarse one ended.
 """
 
 from __future__ import annotations
@@ -89,7 +89,8 @@ def lay_trajectory(
         "vx": zp[3],
         "vy": zp[4],
         "mr": zp[5] / zp[5, 0],
-        "pi": pi,
+        # one throttle a segment: the law's at its midpoint
+        "pi": lt.throttle_at_points(pi[1::2]),
         "th": np.unwrap(th),
         "phase": mesh.phase,
         "ell": mesh.ell,
@@ -120,7 +121,7 @@ def resample(sol: dict, cfg: lt.TransferConfig, pieces) -> dict:
     jp = np.empty(2 * new.n_segments + 1, int)
     jp[0:-1:2], jp[1::2], jp[-1] = seg, seg, seg[-1]
     # derivative in the segment's fraction tau: ds/dtau * dt/ds * dz/dt
-    dzdt = lt.time_derivative(sol, cfg)
+    d_start, _, d_end = lt.segment_derivatives(sol, cfg)
     ds = lt.segment_ds(sol)
     rate0, _, rate1 = lt.segment_clocks(sol, cfg)  # dt/ds at each segment's start and end node
     tau = frac
@@ -129,14 +130,14 @@ def resample(sol: dict, cfg: lt.TransferConfig, pieces) -> dict:
     out = {"S": np.asarray(sol["S"], float).copy(), "phi0": sol["phi0"], "phase": new.phase, "ell": new.ell}
     for r, name in enumerate(lt.STATES):
         z0, z1 = sol[name][2 * jp], sol[name][2 * jp + 2]
-        d0 = ds[jp] * rate0[jp] * dzdt[r, 2 * jp]
-        d1 = ds[jp] * rate1[jp] * dzdt[r, 2 * jp + 2]
+        d0 = ds[jp] * rate0[jp] * d_start[r, jp]
+        d1 = ds[jp] * rate1[jp] * d_end[r, jp]
         out[name] = h00 * z0 + h10 * d0 + h01 * z1 + h11 * d1
-    for name in ("pi", "th"):
-        l0, l1, l2 = 2 * (tau - 0.5) * (tau - 1), -4 * tau * (tau - 1), 2 * tau * (tau - 0.5)
-        a = np.asarray(sol[name])
-        out[name] = l0 * a[2 * jp] + l1 * a[2 * jp + 1] + l2 * a[2 * jp + 2]
-    out["pi"] = np.clip(out["pi"], 0.0, 1.0)
+    l0, l1, l2 = 2 * (tau - 0.5) * (tau - 1), -4 * tau * (tau - 1), 2 * tau * (tau - 0.5)
+    a = np.asarray(sol["th"])
+    out["th"] = l0 * a[2 * jp] + l1 * a[2 * jp + 1] + l2 * a[2 * jp + 2]
+    # every piece keeps its segment's throttle
+    out["pi"] = lt.throttle_at_points(np.repeat(lt.segment_throttle(sol), k))
     return out
 
 
@@ -148,8 +149,8 @@ def pieces_for_counts(mesh: lt.Mesh, counts) -> np.ndarray:
 
 
 _SEGMENT_ROWS = ("simpson", "interp")
-_MIDPOINT = ("grav_c", "clock_c") + tuple(s + "_c" for s in lt.STATES + ("pi", "w"))
-_NODE = ("grav", "clock") + lt.STATES + ("pi", "th", "w")
+_MIDPOINT = ("grav_c", "clock_c", "pi") + tuple(s + "_c" for s in lt.STATES + ("w",))
+_NODE = ("grav", "clock") + lt.STATES + ("th", "w")
 _BOUNDARY = ("clock_e", "w_e")
 _CLOCKS = ("clock", "clock_c", "clock_e")
 
@@ -165,11 +166,12 @@ def _point_weights(mesh: lt.Mesh) -> tuple[np.ndarray, np.ndarray]:
 def remap_multipliers(values: dict[str, float], prefix: str, old: lt.Mesh, pieces) -> dict[str, float]:
     """Multipliers of a solve on ``old`` as a start for the mesh ``old.split(pieces)``.
 
-    ``values`` maps component names (``prefix.simpson[12,3]``, ``prefix.pi[40]``, ...) to
+    ``values`` maps component names (``prefix.simpson[12,3]``, ``prefix.mr[40]``, ...) to
     multipliers (constraint duals or bound multipliers alike). A defect's Simpson multiplier
     is the discrete costate, which does not depend on the step, so each piece takes its
     segment's; the midpoint-interpolation multiplier and those of point-wise constraints
-    and bounds scale with the point's quadrature weight, so they are carried as densities
+    and bounds scale with the point's quadrature weight (a segment throttle's bound with its
+    segment's, as a midpoint's), so they are carried as densities
     (value / weight) to the new points: an old node keeps its own, a new node inside a
     segment takes the segment midpoint's. Clock multipliers also scale with the phase's
     segment count (``w`` is per segment). Scalars and the boundary conditions carry over.

@@ -41,7 +41,9 @@ Moon, Eq. (9) circular velocity at the final radius (two equalities). The Sun's 
 The solution (:func:`solution`) and a guess (:func:`initialize`) share one layout: arrays
 over the collocation points in time order (node, midpoint, node, ...; length ``2 N + 1``)
 for every name in :data:`STATES` plus ``pi`` and ``th``, ``S`` (per phase), ``phi0``, and
-the mesh as ``phase`` and ``ell`` per segment.
+the mesh as ``phase`` and ``ell`` per segment. ``pi`` at a midpoint is its segment's
+throttle, at a node the throttle of the segment that starts there (the last node: the
+last segment's); a guess's midpoint values are the ones loaded.
 """
 
 from __future__ import annotations
@@ -221,11 +223,29 @@ def _g(ax, ay, vx, vy, mr, th, pi, cfg: TransferConfig, cos=np.cos, sin=np.sin):
     return (vx, vy, ax + 2 * vy + at * cos(th), ay - 2 * vx + at * sin(th), -pi * cfg.mdot, 1.0)
 
 
-def time_derivative(sol: dict, cfg: TransferConfig) -> np.ndarray:
-    """d/dt of every state at every collocation point, shape (6, 2 N + 1)."""
+def segment_throttle(sol: dict) -> np.ndarray:
+    """Every segment's throttle (constant over it), -."""
+    return np.asarray(sol["pi"], float)[1::2]
+
+
+def throttle_at_points(pi_segment) -> np.ndarray:
+    """The layout's ``pi`` over the points from one throttle per segment (module docstring)."""
+    pi = np.asarray(pi_segment, float)
+    out = np.empty(2 * pi.size + 1)
+    out[0:-1:2], out[1::2], out[-1] = pi, pi, pi[-1]
+    return out
+
+
+def segment_derivatives(sol: dict, cfg: TransferConfig) -> np.ndarray:
+    """d/dt of every state at every segment's first node, midpoint and end node under the
+    segment's throttle, shape (3, 6, N)."""
     ax, ay = P.accel_gravity(sol["x"], sol["y"], sol["t"], float(sol["phi0"]))
-    g = _g(ax, ay, sol["vx"], sol["vy"], sol["mr"], sol["th"], sol["pi"], cfg)
-    return np.array([np.broadcast_to(v, sol["x"].shape) for v in g], float)
+    pi = segment_throttle(sol)
+    out = []
+    for sl in (slice(0, -1, 2), slice(1, None, 2), slice(2, None, 2)):
+        g = _g(ax[sl], ay[sl], sol["vx"][sl], sol["vy"][sl], sol["mr"][sl], sol["th"][sl], pi, cfg)
+        out.append([np.broadcast_to(v, pi.shape) for v in g])
+    return np.array(out, float)
 
 
 def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
@@ -248,8 +268,7 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     for s in STATES:
         setattr(b, s, pyo.Var(b.K, bounds=bounds[s], initialize=0.5))
         setattr(b, s + "_c", pyo.Var(b.J, bounds=bounds[s], initialize=0.5))
-    b.pi = pyo.Var(b.K, bounds=(0.0, 1.0), initialize=0.0, doc="throttle, -")
-    b.pi_c = pyo.Var(b.J, bounds=(0.0, 1.0), initialize=0.0)
+    b.pi = pyo.Var(b.J, bounds=(0.0, 1.0), initialize=0.0, doc="throttle of segment j, constant over it, -")
     b.th = pyo.Var(b.K, initialize=0.0, doc="thrust angle from the synodic x axis, rad")
     b.th_c = pyo.Var(b.J, initialize=0.0)
     b.phi0 = pyo.Var(initialize=0.0, doc="Sun phase at departure, rad")
@@ -285,16 +304,29 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     b.clock_c = pyo.Constraint(b.J, rule=lambda _, j: b.w_c[j] == clock(int(mesh.phase[j]), b.x_c[j], b.y_c[j]))
     b.clock_e = pyo.Constraint(b.B, rule=lambda _, i: b.w_e[i] == clock(int(own[i]) - 1, b.x[i], b.y[i]))
 
-    def g_node(i):
-        return _g(b.ax[i], b.ay[i], b.vx[i], b.vy[i], b.mr[i], b.th[i], b.pi[i], cfg, pyo.cos, pyo.sin)
+    def g_at(ax, ay, vx, vy, mr, th, j):
+        return _g(ax, ay, vx, vy, mr, th, b.pi[j], cfg, pyo.cos, pyo.sin)
 
-    b.g = pyo.Expression(b.K, range(6), initialize=lambda _, i, k: g_node(i)[k], doc="d/dt at the nodes")
+    # d/dt at every segment's first node, midpoint and end node, all under its own throttle
+    # (a node between two segments has one derivative for each)
+    b.g = pyo.Expression(
+        b.J,
+        range(6),
+        initialize=lambda _, j, k: g_at(b.ax[j], b.ay[j], b.vx[j], b.vy[j], b.mr[j], b.th[j], j)[k],
+        doc="d/dt at segment j's first node",
+    )
     b.g_c = pyo.Expression(
         b.J,
         range(6),
-        initialize=lambda _, j, k: _g(
-            b.ax_c[j], b.ay_c[j], b.vx_c[j], b.vy_c[j], b.mr_c[j], b.th_c[j], b.pi_c[j], cfg, pyo.cos, pyo.sin
+        initialize=lambda _, j, k: g_at(b.ax_c[j], b.ay_c[j], b.vx_c[j], b.vy_c[j], b.mr_c[j], b.th_c[j], j)[k],
+    )
+    b.g_e = pyo.Expression(
+        b.J,
+        range(6),
+        initialize=lambda _, j, k: g_at(
+            b.ax[j + 1], b.ay[j + 1], b.vx[j + 1], b.vy[j + 1], b.mr[j + 1], b.th[j + 1], j
         )[k],
+        doc="d/dt at segment j's end node",
     )
 
     def node(i):
@@ -306,7 +338,7 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     def f_end(j, k):
         """d/dsigma at the end node of segment j, with segment j's phase clock."""
         w = b.w_e[j + 1] if (j + 1) in bnd else b.w[j + 1]
-        return w * b.g[j + 1, k]
+        return w * b.g_e[j, k]
 
     width = mesh.sigma_width()
     # Hermite-Simpson on segment j, of width width[j] in its phase's sigma
@@ -393,6 +425,10 @@ def initialize(b: pyo.Block, guess: dict) -> None:
         arr = np.asarray(guess[name], float)
         if arr.size != 2 * n + 1:
             raise ValueError(f"guess {name!r} has {arr.size} samples for {2 * n + 1}")
+        if name == "pi":
+            for j in range(n):
+                _set_within_bounds(b.pi[j], arr[2 * j + 1])
+            continue
         node, mid = getattr(b, name), getattr(b, name + "_c")
         for i in range(n + 1):
             _set_within_bounds(node[i], arr[2 * i])
@@ -422,8 +458,8 @@ def initialize(b: pyo.Block, guess: dict) -> None:
 def solution(b: pyo.Block) -> dict:
     """Every state and control at the collocation points in time order, the scalars and the mesh."""
     n = b.mesh.n_segments
-    out: dict = {}
-    for name in STATES + ("pi", "th"):
+    out: dict = {"pi": throttle_at_points([pyo.value(b.pi[j]) for j in range(n)])}
+    for name in STATES + ("th",):
         node, mid = getattr(b, name), getattr(b, name + "_c")
         arr = np.empty(2 * n + 1)
         arr[0::2] = [pyo.value(node[i]) for i in range(n + 1)]
@@ -437,9 +473,10 @@ def solution(b: pyo.Block) -> dict:
 
 
 def segment_controls(pi, angle, j, tau):
-    """Throttle (clipped to [0, 1]) and angle at fraction ``tau`` (0 .. 1) of segment(s) ``j``:
-    the quadratic through its node, midpoint and next node (the control representation
-    Hermite-Simpson assumes, in the segment's regularized time). ``j`` and ``tau`` may be arrays."""
+    """Throttle and angle at fraction ``tau`` (0 .. 1) of segment(s) ``j``: the segment's
+    throttle (its midpoint value, constant over it) and the angle's quadratic through its
+    node, midpoint and next node (the representation Hermite-Simpson assumes, in the
+    segment's regularized time). ``j`` and ``tau`` may be arrays."""
     l0, l1, l2 = 2 * (tau - 0.5) * (tau - 1), -4 * tau * (tau - 1), 2 * tau * (tau - 0.5)
-    out = [l0 * a[2 * j] + l1 * a[2 * j + 1] + l2 * a[2 * j + 2] for a in (pi, angle)]
-    return np.clip(out[0], 0.0, 1.0), out[1]
+    pi = np.asarray(pi)
+    return pi[2 * j + 1] + 0.0 * tau, l0 * angle[2 * j] + l1 * angle[2 * j + 1] + l2 * angle[2 * j + 2]

@@ -1,9 +1,8 @@
 """Independent checks of a collocated lunar transfer (:mod:`formulations.lunar_transfer`).
 
 - :func:`segment_jumps`: every segment re-propagated by DOP853 from its own first node with
-  the collocated controls (the quadratic through node, midpoint and node in the segment's
-  regularized time, the throttle clipped to [0, 1]; the integration is cut where the clip
-  starts or ends so that no step lands on the kink), compared with its end node. The jumps
+  the collocated controls (the segment's constant throttle, the angle's quadratic through
+  node, midpoint and node in the segment's regularized time), compared with its end node. The jumps
   are what a spacecraft flying the published nodes would have to correct: the sum of the
   velocity jumps is the correction delta-V. Whole-arc propagation cannot check a 240-day
   weak-stability-boundary transfer (an error at departure grows about 1e20-fold by the
@@ -51,12 +50,23 @@ class Tolerance:
     mf_change: float = 1e-4
 
     def error_ratio(self, jumps: dict, share: float = 0.5) -> np.ndarray:
-        """Every segment's jumps against the rule, as one ratio (above 1: refine it). The
-        correction budget is spread evenly: ``share`` of it over the segments there are."""
-        n = jumps["velocity_ms"].size
-        v_tol = min(self.velocity_ms, share * self.correction_dv_ms / n)
+        """Every segment's jumps against the rule, as one ratio (above 1: refine it).
+
+        ``share`` of the correction budget goes to the segments that are kept: the velocity
+        tolerance of a segment is the largest jump such that all jumps up to it sum to at
+        most that share (but never below an even spread of it, ``share x budget / n``, nor
+        above the per-segment rule). Accurate segments are then left alone and the
+        refinement goes where the error is, instead of cutting every segment once the
+        budget per segment falls below the bulk's error."""
+        v = np.asarray(jumps["velocity_ms"], float)
+        budget = share * self.correction_dv_ms
+        ordered = np.sort(v)
+        # all jumps up to ordered[i], ties included
+        upto = np.cumsum(ordered)[np.searchsorted(ordered, ordered, side="right") - 1]
+        kept = ordered[upto <= budget]
+        v_tol = min(self.velocity_ms, max(budget / v.size, float(kept[-1]) if kept.size else 0.0))
         return np.maximum.reduce(
-            [jumps["position_km"] / self.position_km, jumps["velocity_ms"] / v_tol, jumps["mass_rel"] / self.mass_rel]
+            [jumps["position_km"] / self.position_km, v / v_tol, jumps["mass_rel"] / self.mass_rel]
         )
 
     def failures(self, v: dict) -> list[str]:
@@ -98,39 +108,19 @@ def _rhs_s(z, rate, pi, th, phi0, cfg: lt.TransferConfig):
     return rate * np.concatenate([np.ones((1,) + np.shape(z[0])), d])
 
 
-def _clip_breaks(pi_seg: np.ndarray) -> list[float]:
-    """Fractions in (0, 1) where the segment's throttle quadratic crosses 0 or 1."""
-    a0, a1, a2 = pi_seg
-    # p(tau) = l0 a0 + l1 a1 + l2 a2 = c2 tau^2 + c1 tau + c0
-    c2, c1, c0 = 2 * a0 - 4 * a1 + 2 * a2, -3 * a0 + 4 * a1 - a2, a0
-    out = []
-    for level in (0.0, 1.0):
-        roots = (
-            np.roots([c2, c1, c0 - level])
-            if abs(c2) > 1e-14
-            else (np.array([(level - c0) / c1]) if abs(c1) > 1e-14 else np.array([]))
-        )
-        out += [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-12 and 1e-9 < r.real < 1 - 1e-9]
-    return sorted(out)
-
-
 def propagate_segment(sol: dict, cfg: lt.TransferConfig, j: int, z0=None, rtol: float = 1e-12) -> np.ndarray:
     """(t, x, y, vx, vy, m) at the end of segment j, by DOP853 from ``z0`` (default: its
     first node) under the segment's collocated controls."""
     ds = float(lt.segment_ds(sol)[j])
     p = int(sol["phase"][j])
     phi0 = float(sol["phi0"])
-    pi_pts = np.asarray(sol["pi"])[2 * j : 2 * j + 3]
 
     def f(s, z):
         pi, th = lt.segment_controls(sol["pi"], sol["th"], j, s / ds)
         return _rhs_s(z, cfg.clock(p, z[1], z[2]), pi, th, phi0, cfg)
 
     z = _starts(sol, cfg)[:, j] if z0 is None else np.asarray(z0, float)
-    cuts = [0.0] + [ds * b for b in _clip_breaks(pi_pts)] + [ds]
-    for a, b in zip(cuts[:-1], cuts[1:]):
-        z = solve_ivp(f, (a, b), z, method="DOP853", rtol=rtol, atol=rtol * 1e-3).y[:, -1]
-    return z
+    return solve_ivp(f, (0.0, ds), z, method="DOP853", rtol=rtol, atol=rtol * 1e-3).y[:, -1]
 
 
 def _jumps(ends: np.ndarray, sol: dict, cfg: lt.TransferConfig) -> dict:

@@ -269,6 +269,13 @@ def iterations_in_log(text: str) -> int:
     return int(found[-1]) if found else -1
 
 
+def last_infeasibility(text: str) -> float:
+    """The primal infeasibility (``inf_pr``) of the last IPOPT iteration printed in ``text``
+    (inf when none was)."""
+    rows = [ln.split() for ln in text.splitlines() if _ITERATION_LINE.match(ln)]
+    return float(rows[-1][2]) if rows else math.inf
+
+
 def solve_nlp(
     model,
     *,
@@ -280,6 +287,7 @@ def solve_nlp(
     log_dir: Path | None = None,
     multipliers: Multipliers | None = None,
     keep_multipliers: bool = False,
+    load_last_iterate: bool = False,
 ) -> SolveResult:
     """Solve an NLP with IPOPT, loading the solution into the model when one is found.
 
@@ -293,6 +301,10 @@ def solve_nlp(
         options: extra IPOPT options (they override the defaults here).
         multipliers: start IPOPT from these multipliers too (with :data:`WARM_START`).
         keep_multipliers: return the solution's multipliers in ``result.multipliers``.
+        load_last_iterate: when IPOPT stops at ``max_iter``, load its last iterate (and its
+            multipliers) all the same; the status stays ``error`` and ``extra`` holds
+            ``last_iterate`` True and the iterate's ``inf_pr`` (a caller that only needs a
+            start for another solve, as a mesh-refinement pass does, may use it).
     """
     ipopt = pyo.SolverFactory("ipopt", executable=ipopt_path())
     log = _log_file(log_dir, name)
@@ -340,11 +352,15 @@ def solve_nlp(
     wall = time.perf_counter() - t0
     status, term = _status_of(results)
     kept = None
-    if status in ("optimal", "feasible"):
+    extra: dict = {}
+    text = log.read_text(errors="replace") if log.exists() else ""
+    stopped = load_last_iterate and results.solver.termination_condition == TerminationCondition.maxIterations
+    if status in ("optimal", "feasible") or stopped:
         model.solutions.load_from(results)
         if keep_multipliers:
             kept = _multipliers_of(model)
-    text = log.read_text(errors="replace") if log.exists() else ""
+        if stopped:
+            extra = {"last_iterate": True, "inf_pr": last_infeasibility(text)}
     it = re.search(r"Number of Iterations\.+:\s*(\d+)", text)
     return SolveResult(
         status,
@@ -353,6 +369,7 @@ def solve_nlp(
         wall,
         str(log),
         str(results.solver.message or ""),
+        extra=extra,
         multipliers=kept,
     )
 

@@ -182,8 +182,8 @@ def test_resample_keeps_the_nodes_and_interpolates_at_fourth_order():
 @pytest.mark.unit
 def test_refinement_rule_and_multiplier_remap():
     """Pieces grow as the fourth root of the error ratio, capped; an unsplit mesh keeps every
-    multiplier; a split one keeps the costates (Simpson), halves the midpoint multipliers and
-    keeps the point multipliers' densities."""
+    multiplier; a split one keeps the costates (Simpson), halves the midpoint and segment
+    multipliers and keeps the point multipliers' densities."""
     from formulations import lunar_mesh as LM
     from formulations import lunar_transfer as LT
 
@@ -196,18 +196,57 @@ def test_refinement_rule_and_multiplier_remap():
         "b.grav_c[1,0]": 8.0,
         "b.clock_e[1]": 1.0,
         "b.phi0": 5.0,
-        "b.pi[2]": 2.0,
-        "b.pi_c[1]": 1.0,
+        "b.pi[1]": 2.0,
+        "b.mr_c[1]": 1.0,
     }
     assert LM.remap_multipliers(vals, "b", mesh, np.ones(4, int)) == vals
     out = LM.remap_multipliers(vals, "b", mesh, np.array([1, 2, 1, 1]))
     assert out["b.simpson[1,2]"] == out["b.simpson[2,2]"] == 3.0
     assert out["b.interp[1,2]"] == out["b.interp[2,2]"] == 2.0
     assert out["b.phi0"] == 5.0 and out["b.clock_e[1]"] == 1.0
+    # a segment throttle's bound multiplier is shared by its pieces, as a midpoint's
+    assert out["b.pi[1]"] == out["b.pi[2]"] == 1.0 and out["b.mr_c[1]"] == out["b.mr_c[2]"] == 0.5
     # a new node inside the split segment takes the midpoint's density: 8 / (4/6 * 1/2) * (1/4 / 3)
     assert out["b.grav[2,0]"] == pytest.approx(8.0 / (4 / 6 * 0.5) * (2 * 0.25 / 6))
     # the old node 2 (now 3) keeps its density, in a phase of twice the segments (clock-free here)
     assert out["b.grav[3,0]"] == pytest.approx(6.0 / (2 * 0.5 / 6) * ((0.25 + 0.5) / 6))
+
+
+@pytest.mark.unit
+def test_the_throttle_is_one_per_segment_through_layout_resample_and_controls():
+    """A segment's throttle holds over the whole segment (its midpoint value); a node carries
+    the next segment's; refining a segment gives every piece its throttle."""
+    from formulations import lunar_mesh as LM
+    from formulations import lunar_transfer as LT
+
+    guess, cfg = _laid((4, 6, 4))
+    pi_seg = np.linspace(0.0, 1.0, 14)
+    guess["pi"] = LT.throttle_at_points(pi_seg)
+    assert np.array_equal(LT.segment_throttle(guess), pi_seg) and guess["pi"][-1] == pi_seg[-1]
+    assert np.array_equal(guess["pi"][0:-1:2], pi_seg)
+    pi, _ = LT.segment_controls(guess["pi"], guess["th"], np.full(5, 3), np.linspace(0, 1, 5))
+    assert np.all(pi == pi_seg[3])
+    fine = LM.resample(guess, cfg, np.r_[np.full(7, 1), np.full(7, 3)])
+    assert np.array_equal(LT.segment_throttle(fine), np.r_[pi_seg[:7], np.repeat(pi_seg[7:], 3)])
+
+
+@pytest.mark.unit
+def test_refinement_spends_the_correction_budget_where_the_error_is():
+    """10,000 segments jumping 1e-5 m/s and 100 jumping 1e-3 (0.2 m/s in all, within half the
+    1 m/s budget) are left alone and only the one over the 1 cm/s rule is cut, where an even
+    spread of the budget (5e-5 m/s a segment) would have cut the 100 too; jumps whose sum,
+    ties and all, would spend the budget are cut."""
+    from formulations import lunar_verify as LV
+
+    v = np.r_[np.full(10_000, 1e-5), np.full(100, 1e-3), [0.02]]
+    jumps = {"velocity_ms": v, "position_km": np.zeros_like(v), "mass_rel": np.zeros_like(v)}
+    ratio = LV.Tolerance().error_ratio(jumps)
+    assert list(np.flatnonzero(ratio > 1)) == [10_100]
+    assert ratio[-1] == pytest.approx(2.0) and ratio[10_000] == pytest.approx(1e-3 / 1e-2)
+    v[10_000:10_100] = 6e-3  # 0.6 m/s more: now these are cut too, the bulk still not
+    ratio = LV.Tolerance().error_ratio(jumps)
+    assert list(np.flatnonzero(ratio > 1)) == list(range(10_000, 10_101))
+    assert ratio[0] == pytest.approx(1e-5 / (0.5 / v.size))
 
 
 @pytest.mark.solver

@@ -91,6 +91,18 @@ def test_iteration_limit_is_reported(tmp_path):
     m.o = pyo.Objective(expr=(1 - m.x) ** 2 + 100 * (m.y - m.x**2) ** 2)
     res = solvers.solve_nlp(m, name="limit", max_iter=3, log_dir=tmp_path)
     assert res.status == "error" and res.termination == "maxIterations"
+    assert pyo.value(m.x) == -1.2 and not res.extra
+
+
+def test_a_stopped_solve_can_hand_on_its_last_iterate(tmp_path):
+    """With load_last_iterate the iterate IPOPT stopped at is loaded (with its multipliers and
+    its primal infeasibility) and the status still says it is no optimum."""
+    m = _bounded_nlp(3.0)
+    res = solvers.solve_nlp(m, name="last", max_iter=2, log_dir=tmp_path, load_last_iterate=True, keep_multipliers=True)
+    assert res.status == "error" and res.extra["last_iterate"] and res.extra["inf_pr"] == 0.0
+    assert (pyo.value(m.x), pyo.value(m.y)) != (0.5, 0.5) and res.multipliers is not None
+    done = solvers.solve_nlp(_bounded_nlp(3.0), name="done", log_dir=tmp_path, load_last_iterate=True)
+    assert done.status == "optimal" and not done.extra
 
 
 def test_milp_with_highs(tmp_path):

@@ -144,6 +144,18 @@ monotone rule). With :data:`~sizing.solvers.WARM_START` every warm run that conv
 so in under 1000; the cold runs of the same steps took 414 to 2227."""
 
 
+INTERMEDIATE_MAX_ITER = 500
+"""Iterations an intermediate refinement pass gets from the last pass's multipliers. Its
+solution is only the start of the next, finer pass, so a pass that stops at this limit
+with a feasible iterate (:data:`ITERATE_INF_PR`) hands that iterate on; the mesh that
+meets the rule is then solved to optimality before the every-segment split. Measured on
+the 3 kg transfer: the first refined mesh (5100 segments) had reached m_f/m_0 0.94986 of
+its 0.94990 after 600 of 1400 iterations, the rest spent creeping at mu 1e-11."""
+
+ITERATE_INF_PR = 1e-6
+"""Largest primal infeasibility of a stopped iterate that a refinement pass hands on."""
+
+
 SECONDS_PER_SEGMENT_ITERATION = 2.5e-4
 """IPOPT's time per iteration and segment on this 2-core machine, idle: 539 s for 1385
 iterations on 1670 segments (2.3e-4), 1051 s for 799 on 5250 (2.5e-4)."""
@@ -166,6 +178,7 @@ def solve_collocation(
     log_dir=None,
     name: str = "lunar",
     multipliers: Multipliers | None = None,
+    load_last_iterate: bool = False,
 ):
     """Build the block on ``start``'s mesh, load it (and, from a neighbouring optimum, its
     multipliers) and solve with IPOPT under the guard of :func:`guard_s`; returns (model,
@@ -187,6 +200,7 @@ def solve_collocation(
         options=IPOPT_OPTIONS,
         multipliers=multipliers,
         keep_multipliers=True,
+        load_last_iterate=load_last_iterate,
     )
     return m, res, build_s
 
@@ -210,7 +224,8 @@ def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, warm: bool, 
         "iterations": res.iterations,
         "wall_s": res.wall_s,
         "build_s": build_s,
-        "status": res.status,
+        "status": res.status if res.ok else f"iteration limit (inf_pr {res.extra['inf_pr']:.1e})",
+        "converged": res.ok,
         "warm": warm,
         "mf_m0": float(sol["mr"][-1]),
         "max_position_jump_km": float(est["position_km"].max()),
@@ -228,6 +243,7 @@ def refine(
     *,
     log_dir=None,
     progress=lambda s: None,
+    on_pass=None,
 ) -> dict:
     """Solve, refine where the segments' error is above :data:`TOLERANCE`, solve again from the
     last solution and multipliers, until no segment is above it (or ``refine_passes``); then
@@ -236,25 +252,28 @@ def refine(
     Returns ``{status, passes}`` and either ``message`` (a solve failed) or ``sol``,
     ``multipliers`` and ``mf_change`` (the split's change of m_f/m_0, None when the passes
     ran out before every segment met the rule, so no split was solved). ``sol`` is the last
-    solution: the split's when it was solved.
+    solution: the split's when it was solved. ``on_pass(record, sol, multipliers)``, when
+    given, sees every pass as it ends (to keep or plot it).
     """
     tr = scn.transfer
     passes: list[dict] = []
 
-    def run(sol_in, mult_in, k):
-        # from the multipliers first; if that path gets lost, from the primal point alone
+    def run(sol_in, mult_in, k, final):
+        # from the multipliers first; if that path gets lost, from the primal point alone.
+        # An intermediate pass may stop early on a feasible iterate (INTERMEDIATE_MAX_ITER).
         if mult_in is not None:
             m, res, build_s = solve_collocation(
                 cfg,
                 sol_in,
-                max_iter=min(scn.solver.max_iter, WARM_MAX_ITER),
+                max_iter=min(scn.solver.max_iter, WARM_MAX_ITER if final else INTERMEDIATE_MAX_ITER),
                 tol=scn.solver.tol,
                 time_limit_s=scn.solver.time_limit_s,
                 log_dir=log_dir,
                 name=f"{scn.name}-pass{k}",
                 multipliers=mult_in,
+                load_last_iterate=not final,
             )
-            if res.status in ("optimal", "feasible"):
+            if res.ok or (res.extra.get("last_iterate") and res.extra["inf_pr"] <= ITERATE_INF_PR):
                 return m, res, build_s, True
             progress(
                 f"  pass {k}: warm start {res.status} after {res.iterations} iterations; again from the "
@@ -273,8 +292,8 @@ def refine(
 
     def solve_pass(sol_in, mult_in, kind):
         k = len(passes) + 1
-        m, res, build_s, warm = run(sol_in, mult_in, k)
-        if res.status not in ("optimal", "feasible"):
+        m, res, build_s, warm = run(sol_in, mult_in, k, final=kind != "refine")
+        if not (res.ok or res.extra.get("last_iterate")):
             return (
                 None,
                 None,
@@ -291,12 +310,14 @@ def refine(
         rec = _pass_record(k, kind, sol, res, build_s, warm, est, ratio)
         passes.append(rec)
         progress(
-            f"  pass {k} ({kind}): {rec['segments']} segments {rec['segments_per_phase']}, {res.status} "
+            f"  pass {k} ({kind}): {rec['segments']} segments {rec['segments_per_phase']}, {rec['status']} "
             f"after {res.iterations} IPOPT iterations in {res.wall_s:.1f} s{' (warm start)' if warm else ''}; "
             f"m_f/m_0 {rec['mf_m0']:.6f}; estimated largest jumps {rec['max_position_jump_km']:.3g} km, "
             f"{rec['max_velocity_jump_ms']:.3g} m/s, correction {rec['correction_dv_ms']:.3g} m/s; "
             f"{rec['segments_over_tolerance']} segments over tolerance"
         )
+        if on_pass is not None:
+            on_pass(rec, sol, res.multipliers)
         return sol, res.multipliers, ratio, None
 
     def moved(sol, mult, pieces):
@@ -312,6 +333,11 @@ def refine(
     if (ratio > 1).any():
         # out of passes: no convergence check to make on a mesh that is not yet within the rule
         return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult, "mf_change": None}
+    if not passes[-1]["converged"]:
+        # the mesh within the rule came from a stopped pass: its optimum first, on the same mesh
+        sol, mult, ratio, err = solve_pass(sol, mult, "converge")
+        if err is not None:
+            return {"status": "error", "passes": passes, "message": err}
     fine, fine_mult, _, err = solve_pass(*moved(sol, mult, np.full(len(sol["phase"]), 2)), "split")
     if err is not None:
         return {"status": "error", "passes": passes, "message": err}
