@@ -15,6 +15,11 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from markdown_it import MarkdownIt  # noqa: E402
+
+_MD = MarkdownIt("commonmark", {"html": False, "typographer": False})
+"""The report's Markdown renderer (CommonMark: paragraphs, lists, links, code, emphasis); raw
+HTML in a text is escaped, never passed through."""
 
 
 @dataclass
@@ -151,8 +156,7 @@ class Document:
             if isinstance(item, Heading):
                 body.append(f'<h{item.level} id="{_slug(item.title)}">{e(item.title)}</h{item.level}>')
             elif isinstance(item, Text):
-                for para in item.markdown.split("\n\n"):
-                    body.append(f"<p>{_inline(para)}</p>")
+                body.append(_MD.render(item.markdown))
             elif isinstance(item, Table):
                 body.append(f'<h4>{e(item.title)} <a href="tables/{item.name}.csv">csv</a></h4>')
                 body.append(
@@ -255,10 +259,5 @@ def _cell(v: Any) -> str:
 
 
 def _inline(text: str) -> str:
-    """Escape, then turn `code` and **bold** into HTML."""
-    import re
-
-    t = html.escape(text)
-    t = re.sub(r"`([^`]+)`", r"<code>\1</code>", t)
-    t = re.sub(r"\*\*([^*]+)\*\*", r"<b>\1</b>", t)
-    return t.replace("\n", "<br>")
+    """One paragraph's Markdown as inline HTML (no enclosing block)."""
+    return _MD.renderInline(text)
