@@ -265,14 +265,24 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
         "mr": (0.3, 1.0),
         "t": (0.0, cfg.tf_days[1] * DAY / P.TU),
     }
+    # Units: Eq. (3) is written in the Earth-Moon canonical units (DU = Earth-Moon distance,
+    # TU = 1/mean motion), in which every state is a pure number; the Pyomo unit of those
+    # variables is therefore dimensionless, and each doc names the canonical unit.
+    one, rad = pyo.units.dimensionless, pyo.units.rad
+    docs = {"x": "DU", "y": "DU", "vx": "DU/TU", "vy": "DU/TU", "mr": "m / m0, -", "t": "TU"}
     for s in STATES:
-        setattr(b, s, pyo.Var(b.K, bounds=bounds[s], initialize=0.5))
-        setattr(b, s + "_c", pyo.Var(b.J, bounds=bounds[s], initialize=0.5))
-    b.pi = pyo.Var(b.J, bounds=(0.0, 1.0), initialize=0.0, doc="throttle of segment j, constant over it, -")
-    b.th = pyo.Var(b.K, initialize=0.0, doc="thrust angle from the synodic x axis, rad")
-    b.th_c = pyo.Var(b.J, initialize=0.0)
-    b.phi0 = pyo.Var(initialize=0.0, doc="Sun phase at departure, rad")
-    b.S = pyo.Var(b.PH, bounds=(1e-3, 1e5), initialize=10.0, doc="each phase's total regularized time s, -")
+        doc = f"{s} at the nodes, {docs[s]}"
+        setattr(b, s, pyo.Var(b.K, bounds=bounds[s], initialize=0.5, units=one, doc=doc))
+        setattr(
+            b,
+            s + "_c",
+            pyo.Var(b.J, bounds=bounds[s], initialize=0.5, units=one, doc=doc.replace("nodes", "midpoints")),
+        )
+    b.pi = pyo.Var(b.J, bounds=(0.0, 1.0), initialize=0.0, units=one, doc="throttle of segment j, constant over it, -")
+    b.th = pyo.Var(b.K, initialize=0.0, units=rad, doc="thrust angle from the synodic x axis, rad")
+    b.th_c = pyo.Var(b.J, initialize=0.0, units=rad)
+    b.phi0 = pyo.Var(initialize=0.0, units=rad, doc="Sun phase at departure, rad")
+    b.S = pyo.Var(b.PH, bounds=(1e-3, 1e5), initialize=10.0, units=one, doc="each phase's total regularized time s, -")
 
     counts = mesh.counts
     own = mesh.node_phase()
@@ -282,8 +292,8 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     # equalities, so each is written (and differentiated) once, not in every constraint
     # that uses it: this cuts IPOPT's function-evaluation time several-fold.
     for suffix, idx in (("", b.K), ("_c", b.J)):
-        b.add_component("ax" + suffix, pyo.Var(idx, initialize=0.0, doc="dOmega4/dx, DU/TU^2"))
-        b.add_component("ay" + suffix, pyo.Var(idx, initialize=0.0, doc="dOmega4/dy, DU/TU^2"))
+        b.add_component("ax" + suffix, pyo.Var(idx, initialize=0.0, units=one, doc="dOmega4/dx, DU/TU^2"))
+        b.add_component("ay" + suffix, pyo.Var(idx, initialize=0.0, units=one, doc="dOmega4/dy, DU/TU^2"))
         x, y, t = (getattr(b, v + suffix) for v in ("x", "y", "t"))
         ax, ay = getattr(b, "ax" + suffix), getattr(b, "ay" + suffix)
 
@@ -297,9 +307,11 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
         """w = (S_p / n_p) dt/ds of phase p: the only place S_p enters the dynamics."""
         return b.S[p] / int(counts[p]) * cfg.clock(p, x, y, sqrt=pyo.sqrt)
 
-    b.w = pyo.Var(b.K, bounds=(0.0, None), initialize=0.1, doc="clock dt/dsigma of the node's phase, TU")
-    b.w_c = pyo.Var(b.J, bounds=(0.0, None), initialize=0.1)
-    b.w_e = pyo.Var(b.B, bounds=(0.0, None), initialize=0.1, doc="clock of the phase a boundary node ends, TU")
+    b.w = pyo.Var(b.K, bounds=(0.0, None), initialize=0.1, units=one, doc="clock dt/dsigma of the node's phase, TU")
+    b.w_c = pyo.Var(b.J, bounds=(0.0, None), initialize=0.1, units=one)
+    b.w_e = pyo.Var(
+        b.B, bounds=(0.0, None), initialize=0.1, units=one, doc="clock of the phase a boundary node ends, TU"
+    )
     b.clock = pyo.Constraint(b.K, rule=lambda _, i: b.w[i] == clock(int(own[i]), b.x[i], b.y[i]))
     b.clock_c = pyo.Constraint(b.J, rule=lambda _, j: b.w_c[j] == clock(int(mesh.phase[j]), b.x_c[j], b.y_c[j]))
     b.clock_e = pyo.Constraint(b.B, rule=lambda _, i: b.w_e[i] == clock(int(own[i]) - 1, b.x[i], b.y[i]))

@@ -100,3 +100,16 @@ def test_the_sizing_blocks_have_consistent_units(catalog):
     fixed = {"form_factor": "6U", "storage": c.storage, "propellant": c.propellant, "n": c.n, "thruster": c.thruster}
     vs.build_direct(m.b, cfg, fixed)
     assert_units_consistent(m)
+
+
+@pytest.mark.unit
+def test_the_lunar_transfer_block_has_consistent_units():
+    """Eq. (3) in the Earth-Moon canonical units: states are pure numbers, angles radians."""
+    from formulations import lunar_transfer as LT
+
+    m = pyo.ConcreteModel()
+    m.b = pyo.Block()
+    LT.build(m.b, LT.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0), LT.Mesh.uniform((2, 3, 2)))
+    assert_units_consistent(m)
+    assert str(pyo.units.get_units(m.b.th[0])) == "rad" and str(pyo.units.get_units(m.b.phi0)) == "rad"
+    assert str(pyo.units.get_units(m.b.x[0])) == "dimensionless" and "DU" in m.b.x.doc
