@@ -413,6 +413,14 @@ class Transfer:
         (130.0, 175.0), kind="list_float", unit="day", doc="window in which the scan looks for the lunar pass"
     )
     candidates: int = spec(6, kind="int", lo=1, hi=100, doc="best scan arcs tried for the capture guess")
+    starts: int = spec(
+        1,
+        kind="int",
+        lo=1,
+        hi=10,
+        doc="captured guesses (the best, by their final mass) solved on the initial mesh; the best "
+        "optimum among them is refined and verified",
+    )
     continue_from: str = spec(
         "",
         kind="str",

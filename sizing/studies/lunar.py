@@ -94,7 +94,7 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
     scan_s = time.perf_counter() - t0
     near = sorted((a for a in arcs if a.r_min_m < 40000e3), key=lambda a: a.energy)
     progress(f"  scan: {len(arcs)} arcs in {scan_s:.1f} s, {len(near)} pass within 40000 km of the Moon")
-    best = None
+    captured = []
     tried = 0
     for arc in near[: tr.candidates]:
         # stop within the arrival band (at least 20 km): a wider orbit is perturbed more
@@ -103,11 +103,12 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
             arc, cfg.m0_kg, cfg.tmax_N, cfg.isp_s, law=law, c0=cfg.c0, t_max_days=cfg.tf_days[1]
         )
         tried += 1
-        if reached and (best is None or sol.y[5, -1] > best[1].y[5, -1]):
-            best = (arc, sol, law)
-    if best is None:
-        return {"arc": None, "scan_arcs": len(arcs), "scan_s": scan_s, "tried": tried}
-    arc, sol, law = best
+        if reached:
+            captured.append((arc, sol, law))
+    if not captured:
+        return {"arc": None, "scan_arcs": len(arcs), "scan_s": scan_s, "tried": tried, "captured": []}
+    captured.sort(key=lambda c: -c[1].y[5, -1])
+    arc, sol, law = captured[0]
     t_f = sol.y[0, -1] * P.TU / 86400
     progress(
         f"  capture guess ({tried} arcs simulated): arc r_min {arc.r_min_m / 1e3:.0f} km at "
@@ -123,7 +124,58 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
         "tried": tried,
         "tf_days": t_f,
         "mf_m0": sol.y[5, -1] / cfg.m0_kg,
+        "captured": captured,
     }
+
+
+def laid_guess(scn: Scenario, cfg: lt.TransferConfig, captured) -> dict:
+    """A captured guess (arc, simulation, law) laid on the initial meshes of the phases."""
+    arc, sim, law = captured
+    return lm.lay_trajectory(sim.sol, float(sim.t[-1]), cfg.c0, law.control, cfg, arc.phi0, initial_counts(scn))
+
+
+def best_start(scn: Scenario, cfg: lt.TransferConfig, captured: list, *, log_dir=None, progress=lambda s: None):
+    """Solve each of the first ``transfer.starts`` captured guesses on the initial mesh and
+    return (laid guess, its optimum, the optimum's multipliers, one record per start) of the
+    one that keeps the most mass. The optimum and multipliers are None when no start
+    converged (refinement then starts from the best guess as usual)."""
+    tr = scn.transfer
+    records, best = [], None
+    for k, c in enumerate(captured[: tr.starts]):
+        start = laid_guess(scn, cfg, c)
+        m, res, build_s = solve_collocation(
+            cfg,
+            start,
+            max_iter=scn.solver.max_iter,
+            tol=scn.solver.tol,
+            time_limit_s=scn.solver.time_limit_s,
+            log_dir=log_dir,
+            name=f"{scn.name}-start{k + 1}",
+        )
+        arc = c[0]
+        rec = {
+            "start": k + 1,
+            "arc_days": arc.t_min_days,
+            "arc_r_min_km": arc.r_min_m / 1e3,
+            "sun_phase0_rad": arc.phi0,
+            "guess_mf_m0": float(c[1].y[5, -1] / cfg.m0_kg),
+            "status": res.status,
+            "iterations": res.iterations,
+            "wall_s": res.wall_s,
+            "mf_m0": float(pyo.value(m.transfer.mf)) if res.ok else None,
+        }
+        records.append(rec)
+        progress(
+            f"  start {k + 1} of {min(tr.starts, len(captured))} (arc at {arc.t_min_days:.1f} d, Sun phase "
+            f"{arc.phi0:.2f} rad): {res.status} after {res.iterations} iterations in {res.wall_s:.0f} s"
+            + (f", m_f/m_0 {rec['mf_m0']:.6f}" if res.ok else "")
+        )
+        if res.ok and (best is None or rec["mf_m0"] > best[3]):
+            best = (start, lt.solution(m.transfer), res.multipliers, rec["mf_m0"], k)
+    if best is None:
+        return laid_guess(scn, cfg, captured[0]), None, None, records
+    records[best[4]]["chosen"] = True
+    return best[0], best[1], best[2], records
 
 
 IPOPT_OPTIONS = {"mu_strategy": "adaptive", "mu_max": 1e-2, "constr_viol_tol": 1e-9}
@@ -461,7 +513,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
                 "error",
                 message=f"continuation source {tr.continue_from}: {base.status}: {base.message}",
             )
-        start = base.artifacts["solution"]
+        start = laid = base.artifacts["solution"]
         # the source's multipliers too: from its primal point alone IPOPT's barrier pushes
         # the iterates off the optimum's active set and the step took 2.7 times as long
         multipliers = base.artifacts.get("multipliers")
@@ -483,11 +535,13 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
                 "continue_from",
                 summary={"scan_arcs": found["scan_arcs"]},
             )
-        sim = found["sol"]
-        start = lm.lay_trajectory(
-            sim.sol, float(sim.t[-1]), cfg.c0, found["law"].control, cfg, found["arc"].phi0, initial_counts(scn)
-        )
-        multipliers = None
+        laid, multipliers = laid_guess(scn, cfg, found["captured"][0]), None
+        start = laid
+        if tr.starts > 1:
+            laid, optimum, mult, records = best_start(scn, cfg, found["captured"], log_dir=log_dir, progress=progress)
+            solver["starts"] = records
+            # the refinement's first pass starts from the best start's optimum and multipliers
+            start, multipliers = (optimum, mult) if optimum is not None else (laid, None)
         solver["scan_s"] = found["scan_s"]
         g = {
             "guess_days": found["tf_days"],
@@ -549,5 +603,5 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         sections=sections,
         wall_s=time.perf_counter() - t_start,
         message=message,
-        artifacts={"solution": sol, "guess": start, "config": cfg, "multipliers": out["multipliers"]},
+        artifacts={"solution": sol, "guess": laid, "config": cfg, "multipliers": out["multipliers"]},
     )
