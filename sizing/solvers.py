@@ -356,7 +356,14 @@ def solve_nlp(
     text = log.read_text(errors="replace") if log.exists() else ""
     stopped = load_last_iterate and results.solver.termination_condition == TerminationCondition.maxIterations
     if status in ("optimal", "feasible") or stopped:
-        model.solutions.load_from(results)
+        # a stopped iterate is loaded on purpose: Pyomo's warning about its status is not news
+        quiet = logging.getLogger("pyomo.core")
+        level = quiet.level
+        quiet.setLevel(logging.ERROR if stopped else level)
+        try:
+            model.solutions.load_from(results)
+        finally:
+            quiet.setLevel(level)
         if keep_multipliers:
             kept = _multipliers_of(model)
         if stopped:
