@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from sizing.baselines import STATUSES
+from tests import browser
 from tests.conftest import DATA
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -162,6 +163,12 @@ def test_report_writes_a_complete_report(
         assert (latest / href).is_file() and (latest / href).stat().st_size > 0
     # the table of contents leads to every section
     assert len(parser.anchors) >= 5 and {a[1:] for a in parser.anchors} <= parser.ids
+    # and in a browser (Debian's chromium, where it is installed): every figure shows, every
+    # contents link has its target, and nothing makes the page scroll sideways
+    if browser.chromium():
+        seen = browser.check_in_browser(latest)
+        assert seen["images"] == len(parser.imgs) and not seen["broken"] and not seen["bad_anchors"], seen
+        assert seen["overflow_px"] <= 0, seen
     for csv_file in (latest / "tables").glob("*.csv"):
         assert len(csv_file.read_text().strip().splitlines()) >= 2, csv_file
     assert (latest / "index.md").read_text().count("![") == len(parser.imgs)

@@ -160,7 +160,7 @@ class Document:
             elif isinstance(item, Table):
                 body.append(f'<h4>{e(item.title)} <a href="tables/{item.name}.csv">csv</a></h4>')
                 body.append(
-                    "<table><thead><tr>"
+                    '<div class="scroll"><table><thead><tr>'
                     + "".join(f"<th>{e(_shown(c))}</th>" for c in item.columns)
                     + "</tr></thead><tbody>"
                 )
@@ -171,7 +171,7 @@ class Document:
                         + "".join(f"<td>{e(_shown_value(c, r.get(c)))}</td>" for c in item.columns)
                         + "</tr>"
                     )
-                body.append("</tbody></table>")
+                body.append("</tbody></table></div>")
                 if item.note or item.more:
                     body.append(f'<p class="note">{_inline(" ".join(t for t in (item.more, item.note) if t))}</p>')
             elif isinstance(item, Figure):
@@ -193,6 +193,7 @@ th{background:#f0f0f0} tr.explained td{background:#fff8e0} tr.open td{background
 tr.error td{background:#fde8e8} tr.infeasible td{background:#fff0e0}
 nav.toc{background:#f7f7f7;padding:.5em 1em;margin:1em 0} nav.toc ul{columns:2;margin:.3em 0}
 figure{margin:1em 0} img{max-width:100%} .note{font-size:.85em;color:#555}
+div.scroll{overflow-x:auto;max-width:100%}
 """
 
 
