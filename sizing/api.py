@@ -7,6 +7,7 @@ DataFrames.
     >>> res = api.solve(scn, cat)
     >>> res.status, res.summary["escape_days"]
     >>> res.schedule.head()          # one row per orbit, SI, units in the column names
+    >>> api.catalog_table(cat, "thrusters")   # a catalog table as the models read it
 
 A scenario made here is checked by the same rules as a scenario file before it is solved
 (bad values raise :class:`~sizing.errors.InputError`, naming ``section.key``).
@@ -14,6 +15,7 @@ A scenario made here is checked by the same rules as a scenario file before it i
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +30,31 @@ from sizing.scenario import Scenario, check_scenario, load_scenarios
 def catalog(folder: str | Path = "data") -> Catalog:
     """The validated catalog of ``folder`` (its CSV files and ``scenarios/``)."""
     return load_catalog(folder)
+
+
+CATALOG_TABLES = (
+    "components",
+    "thrusters",
+    "propellants",
+    "thruster_propellants",
+    "energy_storage",
+    "growth_allowances",
+    "form_factors",
+    "launch_vehicles",
+    "baselines",
+)
+"""The catalog's tables, by their :class:`~sizing.catalog.Catalog` names."""
+
+
+def catalog_table(cat: Catalog, name: str) -> pd.DataFrame:
+    """Catalog table ``name`` (one of :data:`CATALOG_TABLES`) as a DataFrame of the validated
+    records the models read: SI, units in the column names (``thrust_nom_N``, ``energy_J``;
+    the CSV's mN, mg/s, W h and kJ converted), one row per record in file order."""
+    if name not in CATALOG_TABLES:
+        raise KeyError(f"no catalog table {name!r}; expected one of {', '.join(CATALOG_TABLES)}")
+    records = getattr(cat, name)
+    rows = records if name == "components" else tuple(records.values())
+    return pd.DataFrame([dataclasses.asdict(r) for r in rows])
 
 
 def scenario(name: str, cat: Catalog, **changes: Any) -> Scenario:

@@ -37,3 +37,24 @@ def test_an_escape_result_has_its_schedule_as_a_dataframe(solved_results):
 
     for k, v in study.schedule.items():  # the arrays themselves, orbit by orbit
         np.testing.assert_array_equal(df[k].to_numpy(), np.asarray(v))
+
+
+@pytest.mark.unit
+def test_catalog_tables_come_as_dataframes_in_si_with_units_in_the_names():
+    """Every catalog table as a DataFrame of its validated records; the CSV's mN and W h come
+    converted (ECRA ONERA: 1 mN in thrusters.csv, thrust_nom_N 1e-3)."""
+    import csv
+
+    from sizing import api
+
+    cat = api.catalog(DATA)
+    for name in api.CATALOG_TABLES:
+        assert len(api.catalog_table(cat, name)) >= 1, name
+    thr = api.catalog_table(cat, "thrusters").set_index("name")
+    with (DATA / "thrusters.csv").open() as fh:
+        raw = {r["name"]: r for r in csv.DictReader(fh)}
+    assert thr.loc["ECRA ONERA", "thrust_nom_N"] == pytest.approx(float(raw["ECRA ONERA"]["thrust_nom_mN"]) * 1e-3)
+    comps = api.catalog_table(cat, "components")
+    assert len(comps) == len(cat.components) and "mass_kg" in comps.columns
+    with pytest.raises(KeyError, match="expected one of"):
+        api.catalog_table(cat, "nope")
