@@ -204,11 +204,14 @@ meets the rule is then solved to optimality before the every-segment split. Meas
 the 3 kg transfer: the first refined mesh (5100 segments) had reached m_f/m_0 0.94986 of
 its 0.94990 after 600 of 1400 iterations, the rest spent creeping at mu 1e-11."""
 
-ITERATE_INF_PR = 1e-4
+ITERATE_INF_PR = 1e-2
 """Largest primal infeasibility (DU, DU/TU) of a stopped iterate that a refinement pass hands
-on: 38 km, 0.1 m/s, well inside what the next pass starts from on a freshly split mesh
-(resampled from an optimum: 1.6e-3). Measured: the first refined 3 kg mesh stopped at 500
-iterations with 5.4e-6 and m_f/m_0 0.94978 (its optimum 0.94990)."""
+on: about what the next pass starts from anyway on a freshly split mesh (resampled from an
+optimum: 1.6e-3), so starting again from the last pass's point alone would only lose the
+iterations. Measured on the 3 kg transfer: near their limit the iterates of the refined
+meshes swing between 1e-7 and 4e-4 (3337 segments stopped at 500 iterations with 8.9e-5,
+6300 segments with 3.8e-4), while a start from the primal point alone fell back to
+m_f/m_0 0.917 and had to climb again."""
 
 
 SECONDS_PER_SEGMENT_ITERATION = 2.5e-4
