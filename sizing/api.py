@@ -22,7 +22,7 @@ from typing import Any
 
 import pandas as pd
 
-from sizing.catalog import Catalog, load_catalog
+from sizing.catalog import KEYED_TABLES, Catalog, load_catalog
 from sizing.results import StudyResult
 from sizing.scenario import Scenario, check_scenario, load_scenarios
 
@@ -32,17 +32,7 @@ def catalog(folder: str | Path = "data") -> Catalog:
     return load_catalog(folder)
 
 
-CATALOG_TABLES = (
-    "components",
-    "thrusters",
-    "propellants",
-    "thruster_propellants",
-    "energy_storage",
-    "growth_allowances",
-    "form_factors",
-    "launch_vehicles",
-    "baselines",
-)
+CATALOG_TABLES = ("components",) + KEYED_TABLES
 """The catalog's tables, by their :class:`~sizing.catalog.Catalog` names."""
 
 

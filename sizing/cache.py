@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sizing.catalog import Catalog
+from sizing.catalog import KEYED_TABLES, Catalog
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 SOURCE_DIRS = ("formulations", "sizing")
@@ -42,16 +42,7 @@ SOURCE_DIRS = ("formulations", "sizing")
 SOURCE_EXCLUDE = ("sizing/report/", "sizing/cli.py", "sizing/doctor.py", "sizing/cache.py")
 """Code that only presents results or runs the command (an edit there keeps the cache)."""
 
-TABLES = (
-    "thrusters",
-    "propellants",
-    "thruster_propellants",
-    "energy_storage",
-    "growth_allowances",
-    "form_factors",
-    "launch_vehicles",
-    "baselines",
-)
+TABLES = KEYED_TABLES
 """Catalog tables keyed by name; ``components`` is a sequence keyed by (vehicle, name)."""
 
 ALL = "*"

@@ -9,6 +9,7 @@ W h -> J, U stays U because volumes are budgeted in CubeSat units).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
@@ -423,6 +424,11 @@ class Catalog:
             return None
         known = ", ".join(self.propellants_for(thruster)) or "none"
         return f"thruster_propellants.csv has no row for {thruster} with {propellant} (it has: {known})"
+
+
+KEYED_TABLES = tuple(f.name for f in dataclasses.fields(Catalog) if f.name not in ("root", "components"))
+"""The catalog tables keyed by name (mappings of :class:`Catalog`); ``components`` is a
+sequence keyed by (vehicle, name)."""
 
 
 def _component(r: Row) -> Component:

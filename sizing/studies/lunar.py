@@ -143,15 +143,7 @@ def best_start(scn: Scenario, cfg: lt.TransferConfig, captured: list, *, log_dir
     records, best = [], None
     for k, c in enumerate(captured[: tr.starts]):
         start = laid_guess(scn, cfg, c)
-        m, res, build_s = solve_collocation(
-            cfg,
-            start,
-            max_iter=scn.solver.max_iter,
-            tol=scn.solver.tol,
-            time_limit_s=scn.solver.time_limit_s,
-            log_dir=log_dir,
-            name=f"{scn.name}-start{k + 1}",
-        )
+        m, res, build_s = solve_from_primal(scn, cfg, start, log_dir=log_dir, name=f"{scn.name}-start{k + 1}")
         arc = c[0]
         rec = {
             "start": k + 1,
@@ -263,6 +255,19 @@ def solve_collocation(
     return m, res, build_s
 
 
+def solve_from_primal(scn: Scenario, cfg: lt.TransferConfig, start: dict, *, log_dir, name: str):
+    """:func:`solve_collocation` from a primal point alone, with the scenario's solver limits."""
+    return solve_collocation(
+        cfg,
+        start,
+        max_iter=scn.solver.max_iter,
+        tol=scn.solver.tol,
+        time_limit_s=scn.solver.time_limit_s,
+        log_dir=log_dir,
+        name=name,
+    )
+
+
 def remap(mult: Multipliers | None, old: lt.Mesh, pieces) -> Multipliers | None:
     """A solve's multipliers moved onto its mesh split by ``pieces``
     (:func:`formulations.lunar_mesh.remap_multipliers`)."""
@@ -337,15 +342,7 @@ def refine(
                 f"  pass {k}: warm start {res.status} after {res.iterations} iterations; again from the "
                 "primal point alone"
             )
-        m, res, build_s = solve_collocation(
-            cfg,
-            sol_in,
-            max_iter=scn.solver.max_iter,
-            tol=scn.solver.tol,
-            time_limit_s=scn.solver.time_limit_s,
-            log_dir=log_dir,
-            name=f"{scn.name}-pass{k}",
-        )
+        m, res, build_s = solve_from_primal(scn, cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}")
         return m, res, build_s, False
 
     def solve_pass(sol_in, mult_in, kind):
