@@ -477,6 +477,11 @@ def solution(b: pyo.Block) -> dict:
         arr[0::2] = [pyo.value(node[i]) for i in range(n + 1)]
         arr[1::2] = [pyo.value(mid[j]) for j in range(n)]
         out[name] = arr
+    # The NLP fixes the thrust direction at its points only, so it may put a whole turn
+    # (2 pi) between two of them for free; the published angle turns the short way between
+    # points, which is the direction history the quadratic interpolant must follow
+    # (measured: 222 such wraps on the 3 kg spiral, each a 0.01-0.1 m/s jump with thrust on).
+    out["th"] = np.unwrap(out["th"])
     out["S"] = np.array([pyo.value(b.S[p]) for p in b.PH])
     out["phi0"] = np.array(pyo.value(b.phi0))
     out["phase"] = b.mesh.phase.copy()

@@ -231,6 +231,24 @@ def test_the_throttle_is_one_per_segment_through_layout_resample_and_controls():
 
 
 @pytest.mark.unit
+def test_a_solution_publishes_the_thrust_angle_turning_the_short_way():
+    """A whole turn the NLP put between two points (free for it: it sees cos and sin at the
+    points only) is taken out, so the interpolant between the points does not sweep round."""
+    import pyomo.environ as pyo
+
+    from formulations import lunar_transfer as LT
+
+    guess, cfg = _laid((2, 3, 2))
+    m = pyo.ConcreteModel()
+    m.b = pyo.Block()
+    LT.build(m.b, cfg, LT.mesh_of(guess))
+    LT.initialize(m.b, guess)
+    m.b.th[4].set_value(pyo.value(m.b.th[4]) + 2 * math.pi)
+    th = LT.solution(m.b)["th"]
+    assert np.abs(np.diff(th)).max() < 1.0 and np.allclose(np.cos(th), np.cos(guess["th"]))
+
+
+@pytest.mark.unit
 def test_refinement_spends_the_correction_budget_where_the_error_is():
     """10,000 segments jumping 1e-5 m/s and 100 jumping 1e-3 (0.2 m/s in all, within half the
     1 m/s budget) are left alone and only the one over the 1 cm/s rule is cut, where an even
