@@ -19,8 +19,9 @@ from sizing.studies import escape
 from tests.conftest import DATA, solved
 
 
-def run(catalog, name, **overrides):
-    """A shipped scenario solved (once per session), or re-solved with section overrides."""
+def run(catalog, name, validate: bool = True, **overrides):
+    """A shipped scenario solved (once per session), or re-solved with section overrides
+    (``validate=False``: without the re-propagation check, for a test that asserts none of it)."""
     if not overrides:
         return solved(catalog, name)
     import dataclasses
@@ -28,7 +29,7 @@ def run(catalog, name, **overrides):
     (scn,) = load_scenarios(DATA, catalog, [name])
     for sec, vals in overrides.items():
         scn = dataclasses.replace(scn, **{sec: dataclasses.replace(getattr(scn, sec), **vals)})
-    return scn, studies.run(scn, catalog)
+    return scn, studies.run(scn, catalog, **({} if validate else {"validate": False}))
 
 
 @pytest.fixture(scope="module")
@@ -200,7 +201,11 @@ class TestObjectives:
         assert res.summary["objective_value"] == n and res.summary["escape_days"] <= 250
         assert n - 1 in res.sections["solver"]["storage_counts_tried"]
         _, fewer = run(
-            catalog, "escape-perigee-min-cells", vehicle={"n_storage_units": n - 1}, objective={"kind": "min_time"}
+            catalog,
+            "escape-perigee-min-cells",
+            validate=False,
+            vehicle={"n_storage_units": n - 1},
+            objective={"kind": "min_time"},
         )
         assert fewer.summary["escape_days"] > 250
 
