@@ -538,13 +538,14 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
                 "continue_from",
                 summary={"scan_arcs": found["scan_arcs"]},
             )
-        laid, multipliers = laid_guess(scn, cfg, found["captured"][0]), None
-        start = laid
         if tr.starts > 1:
             laid, optimum, mult, records = best_start(scn, cfg, found["captured"], log_dir=log_dir, progress=progress)
             solver["starts"] = records
             # the refinement's first pass starts from the best start's optimum and multipliers
             start, multipliers = (optimum, mult) if optimum is not None else (laid, None)
+        else:
+            laid = start = laid_guess(scn, cfg, found["captured"][0])
+            multipliers = None
         solver["scan_s"] = found["scan_s"]
         g = {
             "guess_days": found["tf_days"],
