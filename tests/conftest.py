@@ -12,9 +12,10 @@ DATA = ROOT / "data"
 MARKERS = {"unit", "solver", "slow"}
 
 
-# The default scenarios that solve a lunar transfer (minutes) are solved on the second core
-# while the tests run on the first: the session starts them at once, and the tests that may
-# need them run last.
+# Every default scenario is solved on the second core while the tests run on the first: the
+# session starts a background process at once, and the tests that need every result run
+# last. A test that asks for a scenario the background has not started solves it itself
+# (and the background leaves it); one it has started is waited for.
 NEEDS_ALL = {"solved_results", "baseline_context", "baseline_records", "records"}
 """Fixtures through which a test may ask for every default scenario's result."""
 
@@ -39,42 +40,91 @@ def pytest_collection_finish(session):
         _start_background()
 
 
-_POOL = None
-_FUTURES: dict = {}
+class _Background:
+    """One spawned process (as the report's pool, :func:`sizing.studies.schedule.process_pool`)
+    solving scenarios one at a time, in the order given, fed by a thread so that a scenario
+    not started yet can still be taken back (:meth:`claim`). A multiprocessing pool, so that a
+    session ending early can terminate a solve still running."""
+
+    def __init__(self, scenarios):
+        import multiprocessing
+        import threading
+
+        self.pool = multiprocessing.get_context("spawn").Pool(1, initializer=_quiet)
+        self.lock = threading.Lock()
+        self.todo = list(scenarios)
+        self.started: dict = {}
+        self.stopped = False
+        self.feeder = threading.Thread(target=self._feed, daemon=True)
+        self.feeder.start()
+
+    def _feed(self) -> None:
+        from sizing.studies import schedule
+
+        while True:
+            with self.lock:
+                if self.stopped or not self.todo:
+                    return
+                scn = self.todo.pop(0)
+                pending = self.pool.apply_async(
+                    schedule.solve_after_earlier, (scn, str(DATA), study_cache(), cache_solvers())
+                )
+                self.started[scn.name] = (scn, pending)
+            pending.wait()
+
+    def claim(self, name: str):
+        """``(scenario, result)`` of ``name`` if the background has started it (waited for);
+        None if not, and then it never will: the caller solves it."""
+        with self.lock:
+            if name not in self.started:
+                self.todo = [s for s in self.todo if s.name != name]
+                return None
+            scn, pending = self.started[name]
+        return scn, pending.get()
+
+    def names(self) -> list[str]:
+        with self.lock:
+            return list(self.started)
+
+    def close(self) -> None:
+        with self.lock:
+            self.stopped = True
+            done = all(p.ready() for _, p in self.started.values())
+        if done:
+            self.pool.close()
+        else:
+            self.pool.terminate()  # a session ended early: do not wait minutes for a solve
+        self.pool.join()
+
+
+_BACKGROUND: list = []
+
+
+def _quiet() -> None:
+    """The background's progress lines would interleave with pytest's: they go nowhere (a
+    failure still comes back with its result)."""
+    import os
+
+    fd = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(fd, 2)
 
 
 def _start_background() -> None:
-    global _POOL
-    import multiprocessing
-
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
     from sizing.studies import schedule
 
     cat = load_catalog(DATA)
-    long = schedule.in_dependency_order(
-        [s for s in load_scenarios(DATA, cat) if s.in_default_report and schedule.solves_transfer(s)]
-    )
-    if not long:
-        return
-    # spawned, as the report's pool is (schedule.process_pool); a multiprocessing pool so
-    # that a session ending early can terminate a solve still running. One process, the
-    # tasks in dependency order: each transfer continues from the one solved before it.
-    _POOL = multiprocessing.get_context("spawn").Pool(1)
-    for scn in long:
-        _FUTURES[scn.name] = (
-            scn,
-            _POOL.apply_async(schedule.solve_after_earlier, (scn, str(DATA), study_cache(), cache_solvers())),
-        )
+    default = [s for s in load_scenarios(DATA, cat) if s.in_default_report]
+    # the costliest first: the tests that ask for them by name come late in the run
+    todo = schedule.in_dependency_order(sorted(default, key=schedule.expected_cost, reverse=True))
+    if todo:
+        _BACKGROUND.append(_Background(todo))
 
 
 def pytest_sessionfinish(session, exitstatus):
-    if _POOL is not None:
-        if all(pending.ready() for _, pending in _FUTURES.values()):
-            _POOL.close()
-        else:
-            _POOL.terminate()  # a session ended early: do not wait minutes for the solve
-        _POOL.join()
+    for bg in _BACKGROUND:
+        bg.close()
 
 
 @pytest.fixture(scope="session")
@@ -88,10 +138,11 @@ _SOLVED: dict = {}
 
 
 def solved(catalog, name: str):
-    """A shipped scenario's result, solved once per test session."""
-    if name not in _SOLVED and name in _FUTURES:
-        scn, pending = _FUTURES[name]
-        _SOLVED[name] = (scn, pending.get())
+    """A shipped scenario's result, solved once per test session (here, or by the background)."""
+    if name not in _SOLVED and _BACKGROUND:
+        got = _BACKGROUND[0].claim(name)
+        if got is not None:
+            _SOLVED[name] = got
     if name not in _SOLVED:
         from sizing.scenario import load_scenarios
         from sizing.studies import schedule
@@ -162,18 +213,19 @@ def solved_results(catalog):
             return name in {p.stem for p in scenario_paths(DATA)}
 
         def every_default(self) -> None:
-            """Solve every default-report scenario: those of this process first, while the
-            background's transfers may still be running, then wait for the background."""
+            """Solve every default-report scenario: those the background has not started here,
+            while it goes on with its own, then wait for the background's."""
             from sizing.scenario import load_scenarios
 
+            started = set(_BACKGROUND[0].names()) if _BACKGROUND else set()
             names = [s.name for s in load_scenarios(DATA, catalog) if s.in_default_report]
-            for name in sorted(names, key=lambda n: n in _FUTURES):
+            for name in sorted(names, key=lambda n: n in started):
                 solved(catalog, name)
 
         def so_far(self) -> dict:
             """The results the session has solved until now, and those of the background
             solves (waited for: they are under way); nothing else is solved to give them."""
-            for name in _FUTURES:
+            for name in _BACKGROUND[0].names() if _BACKGROUND else ():
                 solved(catalog, name)
             return {name: res for name, (_, res) in _SOLVED.items()}
 

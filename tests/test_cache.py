@@ -149,7 +149,9 @@ def test_an_isp_edit_resolves_exactly_the_studies_that_read_it(tmp_path, solved_
     for the first), and every Earth-escape study is reused."""
     solved_results.every_default()
     before = _explain(DATA)
-    assert {r["status"] for r in before.values()} == {"cached"}
+    assert {r["status"] for r in before.values()} == {"cached"}, {
+        n: r["reasons"] for n, r in before.items() if r["status"] != "cached"
+    }
     table = file.removesuffix(".csv")
     readers = {
         n

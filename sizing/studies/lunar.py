@@ -206,6 +206,33 @@ meshes swing between 1e-7 and 4e-4 (3337 segments stopped at 500 iterations with
 m_f/m_0 0.917 and had to climb again."""
 
 
+SPLIT_START = {
+    "mu_strategy": "monotone",
+    "mu_init": 1e-9,
+    "bound_push": 1e-10,
+    "bound_frac": 1e-10,
+    "slack_bound_push": 1e-10,
+    "slack_bound_frac": 1e-10,
+    "OF_bound_mult_init_method": "mu-based",
+    "OF_constr_mult_init_max": 1e20,
+}
+"""IPOPT options of the every-segment split, which starts from the converged mesh's primal
+point alone: the constraint multipliers are IPOPT's least-squares estimate, the bound
+multipliers mu/slack (which gives back the last optimum's where its points are kept), the
+point is pushed only 1e-10 off its bounds, and the barrier is fixed at tol/10 from the start
+(monotone), so IPOPT works on the final barrier problem at once.
+
+Why not the remapped multipliers (:func:`remap`), which serve the refinement passes: a
+Simpson multiplier is the discrete costate, and in the capture spiral it turns by about
+h df/dx, of order one, over a segment, so giving both halves their segment's is a poor
+start. Measured on the converged 5359-segment 3 kg transfer split to 10,718 segments: from
+the remapped multipliers the dual infeasibility started at 2.16 (1.2e-3 on the same mesh)
+and the run diverged (primal infeasibility 1.7-4.2 at iteration 200); from the least-squares
+multipliers it started at 4.3e-2 and, with the adaptive barrier, still wandered (1e-3 after
+150 iterations); with the monotone barrier it was back within 1e-9 of feasibility by
+iteration 145, m_f/m_0 within 3e-6 of the coarse optimum."""
+
+
 SECONDS_PER_SEGMENT_ITERATION = 2.5e-4
 """IPOPT's time per iteration and segment on this 2-core machine, idle: 539 s for 1385
 iterations on 1670 segments (2.3e-4), 1051 s for 799 on 5250 (2.5e-4)."""
@@ -229,10 +256,12 @@ def solve_collocation(
     name: str = "lunar",
     multipliers: Multipliers | None = None,
     load_last_iterate: bool = False,
+    options: dict | None = None,
 ):
     """Build the block on ``start``'s mesh, load it (and, from a neighbouring optimum, its
-    multipliers) and solve with IPOPT under the guard of :func:`guard_s`; returns (model,
-    SolveResult with the solution's multipliers, build_s)."""
+    multipliers) and solve with IPOPT under the guard of :func:`guard_s`; ``options`` are
+    added to :data:`IPOPT_OPTIONS`. Returns (model, SolveResult with the solution's
+    multipliers, build_s)."""
     t0 = time.perf_counter()
     m = pyo.ConcreteModel()
     m.transfer = pyo.Block()
@@ -247,7 +276,7 @@ def solve_collocation(
         tol=tol,
         time_limit_s=guard,
         log_dir=log_dir,
-        options=IPOPT_OPTIONS,
+        options={**IPOPT_OPTIONS, **(options or {})},
         multipliers=multipliers,
         keep_multipliers=True,
         load_last_iterate=load_last_iterate,
@@ -314,14 +343,29 @@ def refine(
 
     Returns ``{status, passes}`` and either ``message`` (a solve failed) or ``sol``,
     ``multipliers`` and ``mf_change`` (the split's change of m_f/m_0, None when the passes
-    ran out before every segment met the rule, so no split was solved). ``sol`` is the last
-    solution: the split's when it was solved. ``on_pass(record, sol, multipliers)``, when
+    ran out before every segment met the rule, so no split was solved, or when the split's
+    solve failed: then ``split`` says how). ``sol`` is the last solution: the split's when
+    it was solved. ``on_pass(record, sol, multipliers)``, when
     given, sees every pass as it ends (to keep or plot it).
     """
     tr = scn.transfer
     passes: list[dict] = []
 
-    def run(sol_in, mult_in, k, final):
+    def run(sol_in, mult_in, k, kind):
+        final = kind != "refine"
+        if kind == "split":
+            # from the primal point with least-squares multipliers (SPLIT_START)
+            m, res, build_s = solve_collocation(
+                cfg,
+                sol_in,
+                max_iter=min(scn.solver.max_iter, WARM_MAX_ITER),
+                tol=scn.solver.tol,
+                time_limit_s=scn.solver.time_limit_s,
+                log_dir=log_dir,
+                name=f"{scn.name}-pass{k}",
+                options=SPLIT_START,
+            )
+            return m, res, build_s, False
         # from the multipliers first; if that path gets lost, from the primal point alone.
         # An intermediate pass may stop early on a feasible iterate (INTERMEDIATE_MAX_ITER).
         if mult_in is not None:
@@ -347,7 +391,7 @@ def refine(
 
     def solve_pass(sol_in, mult_in, kind):
         k = len(passes) + 1
-        m, res, build_s, warm = run(sol_in, mult_in, k, final=kind != "refine")
+        m, res, build_s, warm = run(sol_in, mult_in, k, kind)
         if not (res.ok or res.extra.get("last_iterate")):
             return (
                 None,
@@ -393,9 +437,11 @@ def refine(
         sol, mult, ratio, err = solve_pass(sol, mult, "converge")
         if err is not None:
             return {"status": "error", "passes": passes, "message": err}
-    fine, fine_mult, _, err = solve_pass(*moved(sol, mult, np.full(len(sol["phase"]), 2)), "split")
+    halves = np.full(len(sol["phase"]), 2)
+    fine, fine_mult, _, err = solve_pass(lm.resample(sol, cfg, halves), None, "split")
     if err is not None:
-        return {"status": "error", "passes": passes, "message": err}
+        # the mesh within the rule stands; its convergence is what stays unmeasured
+        return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult, "mf_change": None, "split": err}
     return {
         "status": "ok",
         "passes": passes,
@@ -582,6 +628,8 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
     jumps = check.pop("jumps")
     check["mf_m0_change_last_refinement"] = out["mf_change"]
     failures = TOLERANCE.failures(check)
+    if out.get("split"):
+        failures.append(f"the every-segment split did not converge: {out['split']}")
     summary.update({k: v for k, v in check.items() if k != "bound_phases"})
     summary.update(
         {"mesh_passes": len(passes), "verified": not failures, **g, "nlp_iterations": solver["nlp_iterations"]}
