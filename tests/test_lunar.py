@@ -180,36 +180,12 @@ def test_resample_keeps_the_nodes_and_interpolates_at_fourth_order():
 
 
 @pytest.mark.unit
-def test_refinement_rule_and_multiplier_remap():
-    """Pieces grow as the fourth root of the error ratio, capped; an unsplit mesh keeps every
-    multiplier; a split one keeps the costates (Simpson), halves the midpoint and segment
-    multipliers and keeps the point multipliers' densities."""
+def test_refinement_pieces_grow_as_the_fourth_root_of_the_error_ratio():
+    """Pieces grow as the fourth root of the error ratio (Hermite-Simpson's local error is
+    fourth order in the step), capped at four a pass."""
     from formulations import lunar_mesh as LM
-    from formulations import lunar_transfer as LT
 
     assert list(LM.refine_pieces(np.array([0.5, 1.0, 15.0, 17.0, 1e6]))) == [1, 1, 2, 3, 4]
-    mesh = LT.Mesh.uniform((1, 2, 1))
-    vals = {
-        "b.simpson[1,2]": 3.0,
-        "b.interp[1,2]": 4.0,
-        "b.grav[2,0]": 6.0,
-        "b.grav_c[1,0]": 8.0,
-        "b.clock_e[1]": 1.0,
-        "b.phi0": 5.0,
-        "b.pi[1]": 2.0,
-        "b.mr_c[1]": 1.0,
-    }
-    assert LM.remap_multipliers(vals, "b", mesh, np.ones(4, int)) == vals
-    out = LM.remap_multipliers(vals, "b", mesh, np.array([1, 2, 1, 1]))
-    assert out["b.simpson[1,2]"] == out["b.simpson[2,2]"] == 3.0
-    assert out["b.interp[1,2]"] == out["b.interp[2,2]"] == 2.0
-    assert out["b.phi0"] == 5.0 and out["b.clock_e[1]"] == 1.0
-    # a segment throttle's bound multiplier is shared by its pieces, as a midpoint's
-    assert out["b.pi[1]"] == out["b.pi[2]"] == 1.0 and out["b.mr_c[1]"] == out["b.mr_c[2]"] == 0.5
-    # a new node inside the split segment takes the midpoint's density: 8 / (4/6 * 1/2) * (1/4 / 3)
-    assert out["b.grav[2,0]"] == pytest.approx(8.0 / (4 / 6 * 0.5) * (2 * 0.25 / 6))
-    # the old node 2 (now 3) keeps its density, in a phase of twice the segments (clock-free here)
-    assert out["b.grav[3,0]"] == pytest.approx(6.0 / (2 * 0.5 / 6) * ((0.25 + 0.5) / 6))
 
 
 @pytest.mark.unit
@@ -376,7 +352,7 @@ def test_report_shows_a_transfers_verification(tmp_path):
             "segments": 40,
             "iterations": 0,
             "wall_s": 0.0,
-            "warm": False,
+            "start": "cold",
             "mf_m0": 1.0,
             "max_position_jump_km": 0.0,
             "max_velocity_jump_ms": 0.0,

@@ -155,9 +155,9 @@ def test_a_wall_clock_guard_reports_the_iterations_done(tmp_path):
     assert not list(tmp_path.glob("*.ipopt.log"))  # the live log became the study's log
 
 
-def test_the_split_start_takes_a_primal_point_alone_to_a_neighbours_optimum(tmp_path):
-    """The every-segment split's IPOPT options (least-squares constraint multipliers, bound
-    multipliers mu/slack, the final barrier at once: ``lunar.SPLIT_START``) are all accepted
+def test_the_resampled_start_takes_a_primal_point_alone_to_a_neighbours_optimum(tmp_path):
+    """The IPOPT options of a pass on a finer mesh (least-squares constraint multipliers, bound
+    multipliers mu/slack, the final barrier at once: ``lunar.RESAMPLED_START``) are all accepted
     by this IPOPT, and from a neighbouring optimum's primal point alone they reach the
     optimum in fewer iterations than the default start."""
     from sizing.studies import lunar
@@ -169,11 +169,11 @@ def test_the_split_start_takes_a_primal_point_alone_to_a_neighbours_optimum(tmp_
     near.x.set_value(first.x.value)
     near.y.set_value(first.y.value)
     # IPOPT lists the options it was given and whether it used them
-    shown = {**lunar.IPOPT_OPTIONS, **lunar.SPLIT_START, "print_user_options": "yes"}
+    shown = {**lunar.IPOPT_OPTIONS, **lunar.RESAMPLED_START, "print_user_options": "yes"}
     split = solvers.solve_nlp(near, name="split", log_dir=tmp_path, options=shown)
     assert split.status == cold.status == "optimal" and split.iterations < cold.iterations
     assert (pyo.value(near.x), pyo.value(near.y)) == pytest.approx((2.0, 1.0), abs=1e-7)
     log = Path(split.log_path).read_text()
     used = {ln.split()[0]: ln.split()[-1] for ln in log.splitlines() if ln.strip().endswith((" yes", " no"))}
-    for name in lunar.SPLIT_START:
+    for name in lunar.RESAMPLED_START:
         assert used.get(name.removeprefix("OF_")) == "yes", (name, used)

@@ -407,7 +407,7 @@ def _mesh_passes(r: StudyResult) -> list[dict]:
         "segments",
         "iterations",
         "wall_s",
-        "warm",
+        "start",
         "mf_m0",
         "max_position_jump_km",
         "max_velocity_jump_ms",

@@ -206,7 +206,7 @@ meshes swing between 1e-7 and 4e-4 (3337 segments stopped at 500 iterations with
 m_f/m_0 0.917 and had to climb again."""
 
 
-SPLIT_START = {
+RESAMPLED_START = {
     "mu_strategy": "monotone",
     "mu_init": 1e-9,
     "bound_push": 1e-10,
@@ -216,21 +216,29 @@ SPLIT_START = {
     "OF_bound_mult_init_method": "mu-based",
     "OF_constr_mult_init_max": 1e20,
 }
-"""IPOPT options of the every-segment split, which starts from the converged mesh's primal
-point alone: the constraint multipliers are IPOPT's least-squares estimate, the bound
+"""IPOPT options of a pass that starts from the last pass's optimum moved onto a finer mesh
+(every refinement pass after the first, and the every-segment split): from the primal
+point alone, the constraint multipliers are IPOPT's least-squares estimate, the bound
 multipliers mu/slack (which gives back the last optimum's where its points are kept), the
 point is pushed only 1e-10 off its bounds, and the barrier is fixed at tol/10 from the start
 (monotone), so IPOPT works on the final barrier problem at once.
 
-Why not the remapped multipliers (:func:`remap`), which serve the refinement passes: a
-Simpson multiplier is the discrete costate, and in the capture spiral it turns by about
-h df/dx, of order one, over a segment, so giving both halves their segment's is a poor
-start. Measured on the converged 5359-segment 3 kg transfer split to 10,718 segments: from
-the remapped multipliers the dual infeasibility started at 2.16 (1.2e-3 on the same mesh)
-and the run diverged (primal infeasibility 1.7-4.2 at iteration 200); from the least-squares
-multipliers it started at 4.3e-2 and, with the adaptive barrier, still wandered (1e-3 after
-150 iterations); with the monotone barrier it was back within 1e-9 of feasibility by
-iteration 145, m_f/m_0 within 3e-6 of the coarse optimum."""
+Why not the last pass's multipliers carried onto the new mesh (as densities; the code did
+so until this was measured): a Simpson multiplier is the discrete costate, and in the
+capture spiral it turns by about h df/dx, of order one, over a segment, so giving both
+pieces their segment's is a poor start. Measured on the 3 kg transfer:
+
+- the converged 5359-segment mesh split to 10,718 segments: from the carried multipliers
+  the dual infeasibility started at 2.16 (1.2e-3 on the same mesh) and the run diverged
+  (primal infeasibility 1.7-4.2 at iteration 200); from the least-squares multipliers it
+  started at 4.3e-2 and, with the adaptive barrier, still wandered (1e-3 after 150
+  iterations); with these options it was back within 1e-9 of feasibility by iteration 145
+  and `optimal` 3 iterations later, from that iterate, at m_f/m_0 0.949911 (4.2e-6 below
+  the coarse optimum);
+- the first refinement (1670 -> 3317 segments): from the carried multipliers (dual
+  infeasibility 7.0 at the start) IPOPT fell into its restoration phase at m_f/m_0 0.9417
+  by iteration 153; with these options m_f/m_0 rose steadily from the first pass's 0.949638
+  to 0.94977 by iteration 300."""
 
 
 SECONDS_PER_SEGMENT_ITERATION = 2.5e-4
@@ -297,17 +305,7 @@ def solve_from_primal(scn: Scenario, cfg: lt.TransferConfig, start: dict, *, log
     )
 
 
-def remap(mult: Multipliers | None, old: lt.Mesh, pieces) -> Multipliers | None:
-    """A solve's multipliers moved onto its mesh split by ``pieces``
-    (:func:`formulations.lunar_mesh.remap_multipliers`)."""
-    if mult is None:
-        return None
-    return Multipliers(
-        *(lm.remap_multipliers(getattr(mult, f), "transfer", old, pieces) for f in ("constraints", "lower", "upper"))
-    )
-
-
-def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, warm: bool, est: dict, ratio: np.ndarray) -> dict:
+def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, start: str, est: dict, ratio: np.ndarray) -> dict:
     return {
         "pass": k,
         "kind": kind,
@@ -318,7 +316,7 @@ def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, warm: bool, 
         "build_s": build_s,
         "status": res.status if res.ok else f"iteration limit (inf_pr {res.extra['inf_pr']:.1e})",
         "converged": res.ok,
-        "warm": warm,
+        "start": start,
         "mf_m0": float(sol["mr"][-1]),
         "max_position_jump_km": float(est["position_km"].max()),
         "max_velocity_jump_ms": float(est["velocity_ms"].max()),
@@ -351,47 +349,41 @@ def refine(
     tr = scn.transfer
     passes: list[dict] = []
 
-    def run(sol_in, mult_in, k, kind):
+    def run(sol_in, mult_in, k, kind, resampled):
         final = kind != "refine"
-        if kind == "split":
-            # from the primal point with least-squares multipliers (SPLIT_START)
-            m, res, build_s = solve_collocation(
-                cfg,
-                sol_in,
-                max_iter=min(scn.solver.max_iter, WARM_MAX_ITER),
-                tol=scn.solver.tol,
-                time_limit_s=scn.solver.time_limit_s,
-                log_dir=log_dir,
-                name=f"{scn.name}-pass{k}",
-                options=SPLIT_START,
-            )
-            return m, res, build_s, False
-        # from the multipliers first; if that path gets lost, from the primal point alone.
-        # An intermediate pass may stop early on a feasible iterate (INTERMEDIATE_MAX_ITER).
-        if mult_in is not None:
-            m, res, build_s = solve_collocation(
-                cfg,
-                sol_in,
-                max_iter=min(scn.solver.max_iter, WARM_MAX_ITER if final else INTERMEDIATE_MAX_ITER),
-                tol=scn.solver.tol,
-                time_limit_s=scn.solver.time_limit_s,
-                log_dir=log_dir,
-                name=f"{scn.name}-pass{k}",
-                multipliers=mult_in,
-                load_last_iterate=not final,
-            )
-            if res.ok or (res.extra.get("last_iterate") and res.extra["inf_pr"] <= ITERATE_INF_PR):
-                return m, res, build_s, True
-            progress(
-                f"  pass {k}: warm start {res.status} after {res.iterations} iterations; again from the "
-                "primal point alone"
-            )
-        m, res, build_s = solve_from_primal(scn, cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}")
-        return m, res, build_s, False
+        limit = min(scn.solver.max_iter, WARM_MAX_ITER if final else INTERMEDIATE_MAX_ITER)
 
-    def solve_pass(sol_in, mult_in, kind):
+        def stop_ok(res):
+            # an intermediate pass may stop early on a feasible iterate (INTERMEDIATE_MAX_ITER)
+            return res.ok or (res.extra.get("last_iterate") and res.extra["inf_pr"] <= ITERATE_INF_PR)
+
+        common = dict(
+            max_iter=limit,
+            tol=scn.solver.tol,
+            time_limit_s=scn.solver.time_limit_s,
+            log_dir=log_dir,
+            name=f"{scn.name}-pass{k}",
+            load_last_iterate=not final,
+        )
+        if mult_in is not None:
+            # on the mesh these multipliers belong to: from them
+            m, res, build_s = solve_collocation(cfg, sol_in, multipliers=mult_in, **common)
+            if stop_ok(res):
+                return m, res, build_s, "warm"
+            progress(f"  pass {k}: warm start {res.status} after {res.iterations} iterations")
+        elif resampled:
+            # an optimum moved onto a finer mesh: from its primal point (RESAMPLED_START)
+            m, res, build_s = solve_collocation(cfg, sol_in, options=RESAMPLED_START, **common)
+            if stop_ok(res) or kind == "split":
+                return m, res, build_s, "resampled"
+            progress(f"  pass {k}: start from the resampled optimum {res.status} after {res.iterations} iterations")
+        # again from the primal point alone, with IPOPT's default start
+        m, res, build_s = solve_from_primal(scn, cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}")
+        return m, res, build_s, "cold"
+
+    def solve_pass(sol_in, mult_in, kind, resampled=True):
         k = len(passes) + 1
-        m, res, build_s, warm = run(sol_in, mult_in, k, kind)
+        m, res, build_s, begun = run(sol_in, mult_in, k, kind, resampled)
         if not (res.ok or res.extra.get("last_iterate")):
             return (
                 None,
@@ -406,11 +398,11 @@ def refine(
         sol = lt.solution(m.transfer)
         est = lv.fast_segment_errors(sol, cfg)
         ratio = TOLERANCE.error_ratio(est)
-        rec = _pass_record(k, kind, sol, res, build_s, warm, est, ratio)
+        rec = _pass_record(k, kind, sol, res, build_s, begun, est, ratio)
         passes.append(rec)
         progress(
             f"  pass {k} ({kind}): {rec['segments']} segments {rec['segments_per_phase']}, {rec['status']} "
-            f"after {res.iterations} IPOPT iterations in {res.wall_s:.1f} s{' (warm start)' if warm else ''}; "
+            f"after {res.iterations} IPOPT iterations in {res.wall_s:.1f} s ({begun} start); "
             f"m_f/m_0 {rec['mf_m0']:.6f}; estimated largest jumps {rec['max_position_jump_km']:.3g} km, "
             f"{rec['max_velocity_jump_ms']:.3g} m/s, correction {rec['correction_dv_ms']:.3g} m/s; "
             f"{rec['segments_over_tolerance']} segments over tolerance"
@@ -419,14 +411,10 @@ def refine(
             on_pass(rec, sol, res.multipliers)
         return sol, res.multipliers, ratio, None
 
-    def moved(sol, mult, pieces):
-        return lm.resample(sol, cfg, pieces), remap(mult, lt.mesh_of(sol), pieces)
-
-    sol, mult, ratio, err = solve_pass(start, multipliers, "refine")
+    sol, mult, ratio, err = solve_pass(start, multipliers, "refine", resampled=False)
     while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
-        sol, mult, ratio, err = solve_pass(
-            *moved(sol, mult, lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)), "refine"
-        )
+        pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
+        sol, mult, ratio, err = solve_pass(lm.resample(sol, cfg, pieces), None, "refine")
     if err is not None:
         return {"status": "error", "passes": passes, "message": err}
     if (ratio > 1).any():
