@@ -238,7 +238,9 @@ pieces their segment's is a poor start. Measured on the 3 kg transfer:
 - the first refinement (1670 -> 3317 segments): from the carried multipliers (dual
   infeasibility 7.0 at the start) IPOPT fell into its restoration phase at m_f/m_0 0.9417
   by iteration 153; with these options m_f/m_0 rose steadily from the first pass's 0.949638
-  to 0.94977 by iteration 300."""
+  to 0.949806 at the 500-iteration limit (iterate within 8.9e-4 of feasibility; largest
+  jumps 0.175 km and 0.0072 m/s, correction 2.16 m/s), where the carried multipliers had
+  given 0.949782 and 4.97 m/s in the last stop's run."""
 
 
 SECONDS_PER_SEGMENT_ITERATION = 2.5e-4
