@@ -3,7 +3,6 @@ Markdown and HTML, with tables as CSV and figures as PNG beside them."""
 
 from __future__ import annotations
 
-import csv
 import html
 import io
 import math
@@ -15,6 +14,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
 from markdown_it import MarkdownIt  # noqa: E402
 
 _MD = MarkdownIt("commonmark", {"html": False, "typographer": False})
@@ -35,6 +35,21 @@ class Table:
     @property
     def shown_rows(self) -> list[dict[str, Any]]:
         return self.rows if self.shown is None else self.rows[: self.shown]
+
+    @property
+    def frame(self) -> pd.DataFrame:
+        """The table as the CSV and the workbook hold it: every row, SI units in the headers."""
+        return table_frame(self.rows, self.columns)
+
+    @property
+    def shown_frame(self) -> pd.DataFrame:
+        """The rows the page shows, as text in the units a reviewer reads (:data:`DISPLAY`),
+        under the shown column names."""
+        return pd.DataFrame(
+            [[_shown_value(c, r.get(c)) for c in self.columns] for r in self.shown_rows],
+            columns=[_shown(c) for c in self.columns],
+            dtype=object,
+        )
 
     @property
     def more(self) -> str:
@@ -124,12 +139,11 @@ class Document:
                 out += [item.markdown, ""]
             elif isinstance(item, Table):
                 out += [f"**{item.title}** ([csv](tables/{item.name}.csv))", ""]
-                out.append("| " + " | ".join(_shown(c) for c in item.columns) + " |")
-                out.append("|" + "---|" * len(item.columns))
-                for r in item.shown_rows:
-                    out.append(
-                        "| " + " | ".join(_shown_value(c, r.get(c)).replace("|", "\\|") for c in item.columns) + " |"
-                    )
+                shown = item.shown_frame
+                out.append("| " + " | ".join(shown.columns) + " |")
+                out.append("|" + "---|" * len(shown.columns))
+                for cells in shown.itertuples(index=False):
+                    out.append("| " + " | ".join(v.replace("|", "\\|") for v in cells) + " |")
                 out.append("")
                 if item.note or item.more:
                     out += [" ".join(t for t in (item.more, item.note) if t), ""]
@@ -159,18 +173,15 @@ class Document:
                 body.append(_MD.render(item.markdown))
             elif isinstance(item, Table):
                 body.append(f'<h4>{e(item.title)} <a href="tables/{item.name}.csv">csv</a></h4>')
+                shown = item.shown_frame
                 body.append(
                     '<div class="scroll"><table><thead><tr>'
-                    + "".join(f"<th>{e(_shown(c))}</th>" for c in item.columns)
+                    + "".join(f"<th>{e(c)}</th>" for c in shown.columns)
                     + "</tr></thead><tbody>"
                 )
-                for r in item.shown_rows:
+                for r, cells in zip(item.shown_rows, shown.itertuples(index=False)):
                     cls = f' class="{e(str(r.get("status")))}"' if "status" in r else ""
-                    body.append(
-                        f"<tr{cls}>"
-                        + "".join(f"<td>{e(_shown_value(c, r.get(c)))}</td>" for c in item.columns)
-                        + "</tr>"
-                    )
+                    body.append(f"<tr{cls}>" + "".join(f"<td>{e(v)}</td>" for v in cells) + "</tr>")
                 body.append("</tbody></table></div>")
                 if item.note or item.more:
                     body.append(f'<p class="note">{_inline(" ".join(t for t in (item.more, item.note) if t))}</p>')
@@ -231,14 +242,17 @@ def _slug(title: str) -> str:
     return re.sub(r"[^a-z0-9 _-]", "", title.lower()).strip().replace(" ", "-")
 
 
-def write_csv(path: Path, rows: list[dict[str, Any]], columns: list[str] | None = None) -> None:
-    """Rows as a CSV with a header (the columns of the first row unless given)."""
+def table_frame(rows: list[dict[str, Any]], columns: list[str] | None = None) -> pd.DataFrame:
+    """Rows as a DataFrame (the columns of the rows, in order, unless given) whose cells keep
+    their Python values (object columns: a whole number stays whole beside an empty cell);
+    an empty or non-finite cell is the empty text, as in the CSV."""
     cols = columns or list(dict.fromkeys(k for r in rows for k in r))
-    with Path(path).open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for r in rows:
-            w.writerow([_plain(r.get(c)) for c in cols])
+    return pd.DataFrame([[_plain(r.get(c)) for c in cols] for r in rows], columns=cols, dtype=object)
+
+
+def write_csv(path: Path, rows: list[dict[str, Any]], columns: list[str] | None = None) -> None:
+    """Rows as a CSV with a header (:func:`table_frame`; the line ends of Python's csv module)."""
+    table_frame(rows, columns).to_csv(path, index=False, lineterminator="\r\n")
 
 
 def _plain(v: Any) -> Any:
