@@ -118,7 +118,7 @@ class Document:
         (folder / "figures").mkdir(parents=True, exist_ok=True)
         for item in self.items:
             if isinstance(item, Table):
-                write_csv(folder / "tables" / f"{item.name}.csv", item.rows, item.columns)
+                write_frame(folder / "tables" / f"{item.name}.csv", item.frame)
         for name, png in self._figures.items():
             (folder / "figures" / f"{name}.png").write_bytes(png)
         from sizing.report.workbook import write_workbook
@@ -250,9 +250,14 @@ def table_frame(rows: list[dict[str, Any]], columns: list[str] | None = None) ->
     return pd.DataFrame([[_plain(r.get(c)) for c in cols] for r in rows], columns=cols, dtype=object)
 
 
+def write_frame(path: Path, frame: pd.DataFrame) -> None:
+    """A table's frame as a CSV with a header (the line ends of Python's csv module)."""
+    frame.to_csv(path, index=False, lineterminator="\r\n")
+
+
 def write_csv(path: Path, rows: list[dict[str, Any]], columns: list[str] | None = None) -> None:
-    """Rows as a CSV with a header (:func:`table_frame`; the line ends of Python's csv module)."""
-    table_frame(rows, columns).to_csv(path, index=False, lineterminator="\r\n")
+    """Rows as a CSV with a header (:func:`table_frame`)."""
+    write_frame(path, table_frame(rows, columns))
 
 
 def _plain(v: Any) -> Any:
