@@ -55,6 +55,8 @@ class _Background:
         self.todo = list(scenarios)
         self.started: dict = {}
         self.stopped = False
+        # the session's cache made here, not first in the feeder thread beside a test
+        self.args = (str(DATA), study_cache(), cache_solvers())
         self.feeder = threading.Thread(target=self._feed, daemon=True)
         self.feeder.start()
 
@@ -66,9 +68,7 @@ class _Background:
                 if self.stopped or not self.todo:
                     return
                 scn = self.todo.pop(0)
-                pending = self.pool.apply_async(
-                    schedule.solve_after_earlier, (scn, str(DATA), study_cache(), cache_solvers())
-                )
+                pending = self.pool.apply_async(schedule.solve_after_earlier, (scn, *self.args))
                 self.started[scn.name] = (scn, pending)
             pending.wait()
 
