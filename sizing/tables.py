@@ -2,8 +2,14 @@
 
 A :class:`TableSchema` lists the columns of one catalog file with their type, unit,
 allowed range and whether they may be empty, plus the columns that form the unique
-key. :func:`read_table` checks a file against it and returns typed rows, or raises
-:class:`~sizing.errors.InputError` carrying every violation found (not just the first).
+key. :func:`read_frame` reads a file into a pandas DataFrame (indexed by file line) and checks
+it against the schema, column by column, returning every violation found (not just the
+first); :func:`read_table` gives the same as typed rows. The catalog raises them together
+as one :class:`~sizing.errors.InputError`.
+
+The CSV is tokenized by the standard library's reader rather than ``pandas.read_csv``
+because an error must name the physical line a record starts on, and a quoted cell may
+span lines: the reader's line count gives it, pandas does not.
 
 Column names carry their unit as a suffix (``mass_kg``, ``volume_U``, ``isp_s``), so a
 header with the right quantity and another unit (``mass_g``) is reported as a wrong
@@ -18,6 +24,9 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+import pandas as pd
 
 from sizing.errors import InputError, InputIssue
 from sizing.files import read_text
@@ -154,21 +163,23 @@ def parse_cell(col: Column, raw: str) -> tuple[Any, str | None]:
     return value, None
 
 
-def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIssue]]:
-    """Read and validate one CSV file against its schema.
+def read_frame(path: Path, schema: TableSchema) -> tuple[pd.DataFrame, pd.Series, list[InputIssue]]:
+    """Read one CSV file into a DataFrame and validate it against its schema.
 
-    Returns every row (``Row.ok`` is False for a row with a bad cell) and every issue
-    found; a bad cell does not stop the check of the rest of the file.
+    Returns the typed frame (the schema's columns in its order, indexed by the file line a
+    record starts on; None where a cell is empty or refused), which of its rows passed every
+    rule, and every issue found: a bad cell does not stop the check of the rest of the file.
+    A file whose header is unusable gives an empty frame.
     """
     issues: list[InputIssue] = []
     spath = str(path)
     if not path.is_file():
         issues.append(InputIssue(spath, None, None, f"missing file: expected the {schema.title}"))
-        return [], issues
+        return _empty(schema), _none(), issues
     try:
         text = read_text(path)
     except InputError as exc:
-        return [], list(exc.issues)
+        return _empty(schema), _none(), list(exc.issues)
     # Drop blank lines but keep the numbering of the physical file: a record starts on the
     # line after the last one the reader consumed (a quoted cell may span lines).
     reader = csv.reader(io.StringIO(text, newline=""))
@@ -187,7 +198,7 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
                 "empty file: expected a header row with columns " + ", ".join(c.name for c in schema.columns),
             )
         )
-        return [], issues
+        return _empty(schema), _none(), issues
     header_line, header = numbered[0]
     header = [h.strip() for h in header]
     known = {c.name: c for c in schema.columns}
@@ -217,43 +228,91 @@ def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIs
         issues.append(InputIssue(spath, None, None, "empty file: a header but no rows"))
     if any(c.name not in header for c in schema.columns):
         # rows without a declared column (the key, say) are not rows of this table
-        return [], issues
-    index = {name: i for i, name in enumerate(header)}
-    rows: list[Row] = []
-    keys: dict[tuple, int] = {}
+        return _empty(schema), _none(), issues
+    records, lines, short = [], [], []
     for line, rec in numbered[1:]:
         if len(rec) != len(header):
-            issues.append(InputIssue(spath, line, None, f"expected {len(header)} cells, got {len(rec)}"))
+            short.append(InputIssue(spath, line, None, f"expected {len(header)} cells, got {len(rec)}"))
             continue
-        values: dict[str, Any] = {}
-        ok = True
-        for c in schema.columns:
-            if c.name not in index:
-                ok = False
-                continue
-            i = index[c.name]
-            raw = rec[i] if i < len(rec) else ""
-            value, err = parse_cell(c, raw)
-            if err:
-                issues.append(InputIssue(spath, line, c.name, err))
-                ok = False
-            values[c.name] = value
-        key = tuple(values.get(k) for k in schema.key)
-        if all(k is not None for k in key):
-            if key in keys:
-                shown = ", ".join(str(k) for k in key)
-                issues.append(
-                    InputIssue(
-                        spath, line, ",".join(schema.key), f"duplicate key '{shown}' (first at line {keys[key]})"
-                    )
-                )
-                ok = False
-            else:
-                keys[key] = line
-        if ok:
-            ok = _check_order(schema, spath, line, values, issues)
-        rows.append(Row(line, values, ok))
+        records.append(rec)
+        lines.append(line)
+    raw = pd.DataFrame(records, columns=header, index=pd.Index(lines, name="line"), dtype=object)
+    raw = raw.loc[:, ~raw.columns.duplicated(keep="last")]  # a repeated header: its last cell, as reported
+    frame, bad, found = validate_frame(raw, schema, spath)
+    issues.extend(sorted(short + found, key=lambda issue: issue.line))  # stable: a line's own order stays
+    return frame[[c.name for c in schema.columns]], ~bad, issues
+
+
+def _empty(schema: TableSchema) -> pd.DataFrame:
+    return pd.DataFrame({c.name: [] for c in schema.columns}, index=pd.Index([], name="line", dtype=int), dtype=object)
+
+
+def _none() -> pd.Series:
+    return pd.Series([], index=pd.Index([], name="line", dtype=int), dtype=bool)
+
+
+def read_table(path: Path, schema: TableSchema) -> tuple[list[Row], list[InputIssue]]:
+    """:func:`read_frame` as records: every row (``Row.ok`` False for a row that broke a rule)
+    and every issue."""
+    frame, ok, issues = read_frame(path, schema)
+    rows = [
+        Row(line, {c.name: _plain(v) for c, v in zip(schema.columns, values)}, bool(good))
+        for line, values, good in zip(frame.index, frame.itertuples(index=False, name=None), ok)
+    ]
     return rows, issues
+
+
+def _plain(v: Any) -> Any:
+    """A frame cell as the records hold it: None for an empty or refused cell, Python numbers."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return None
+    return v.item() if hasattr(v, "item") else v
+
+
+def validate_frame(raw: pd.DataFrame, schema: TableSchema, spath: str) -> tuple[pd.DataFrame, pd.Series, list]:
+    """Check a table of raw text cells (one column per header, indexed by file line) against
+    ``schema``, column by column.
+
+    Returns the typed frame (the schema's columns; None where a cell is empty or refused),
+    the rows that failed a rule, and the issues in file order (line, then the schema's column
+    order), with the messages of :func:`parse_cell`.
+    """
+    found: list[tuple[int, int, InputIssue]] = []
+    typed: dict[str, list] = {}
+    lines = raw.index.tolist()
+    bad = np.zeros(len(lines), dtype=bool)
+    for order, col in enumerate(schema.columns):
+        parsed = [parse_cell(col, text) for text in raw[col.name]]
+        typed[col.name] = [value for value, _ in parsed]
+        for i, (_, msg) in enumerate(parsed):
+            if msg is not None:
+                bad[i] = True
+                found.append((lines[i], order, InputIssue(spath, lines[i], col.name, msg)))
+    frame = pd.DataFrame(typed, index=raw.index, dtype=object)
+    if schema.key:
+        keyed = frame[list(schema.key)]
+        whole = keyed.notna().all(axis=1).to_numpy()
+        first: dict[tuple, int] = {}
+        for i, key in enumerate(keyed.itertuples(index=False, name=None)):
+            if not whole[i]:
+                continue
+            if key in first:
+                shown = ", ".join(str(k) for k in key)
+                message = f"duplicate key '{shown}' (first at line {first[key]})"
+                found.append(
+                    (lines[i], len(schema.columns), InputIssue(spath, lines[i], ",".join(schema.key), message))
+                )
+                bad[i] = True
+            else:
+                first[key] = lines[i]
+    if schema.ordered:
+        for i, values in enumerate(frame.to_dict("records")):
+            ordered: list[InputIssue] = []
+            if not bad[i] and not _check_order(schema, spath, lines[i], values, ordered):
+                bad[i] = True
+                found += [(lines[i], len(schema.columns) + 1, issue) for issue in ordered]
+    found.sort(key=lambda t: (t[0], t[1]))
+    return frame, pd.Series(bad, index=raw.index), [issue for _, _, issue in found]
 
 
 def _check_order(schema: TableSchema, spath: str, line: int, values: dict, issues: list[InputIssue]) -> bool:

@@ -7,8 +7,9 @@ import csv
 
 import pytest
 
-from sizing.catalog import SCHEMAS, load_catalog
+from sizing.catalog import SCHEMAS, THRUSTERS, load_catalog
 from sizing.errors import InputError
+from sizing.tables import read_frame
 from tests.conftest import DATA, edit_csv
 
 pytestmark = pytest.mark.unit
@@ -252,3 +253,23 @@ def test_numbers_no_real_part_has_are_refused(data_copy):
         for m in msgs
     )
     assert any(m.endswith("energy_storage.csv:2: max_dod: expected a number in [0.01, 1], got '1e-9'") for m in msgs)
+
+
+def test_a_catalog_file_reads_into_a_typed_frame_indexed_by_its_lines(data_copy):
+    """read_frame: the schema's columns in order, typed values, the index the file line a
+    record starts on (after a two-line cell), and a refused cell None with its row not ok."""
+    path = data_copy / "thrusters.csv"
+    rows = list(csv.reader(path.open(newline="")))
+    header = rows[0]
+    rows[1][header.index("source")] += "\nsecond line"
+    rows[2][header.index("isp_s")] = "abc"
+    with path.open("w", newline="") as fh:
+        csv.writer(fh).writerows(rows)
+    frame, ok, issues = read_frame(path, THRUSTERS)
+    assert list(frame.columns) == [c.name for c in THRUSTERS.columns]
+    assert frame.index.name == "line" and list(frame.index[:3]) == [2, 4, 5]
+    assert frame.loc[2, "name"] == rows[1][header.index("name")]
+    assert frame.loc[2, "source"].endswith("\nsecond line")
+    assert isinstance(frame.loc[5, "isp_s"], float) and frame.loc[5, "isp_s"] == float(rows[3][header.index("isp_s")])
+    assert frame.loc[4, "isp_s"] is None and not ok[4] and ok[2] and ok[5]
+    assert [str(i) for i in issues] == [f"{path}:4: isp_s: expected a positive number <= 20000 (s), got 'abc'"]
