@@ -27,7 +27,7 @@ TARGET_RATIO = 5.0
 def main(repeats: int = 3) -> dict:
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     cat = load_catalog(ROOT / "data")
     (scn,) = load_scenarios(ROOT / "data", cat, ["sizing-open-default"])

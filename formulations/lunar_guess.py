@@ -26,6 +26,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from formulations.core import pbrfbp as P
+from formulations.core.constants import DAY
 
 
 def _rhs_s(z, c0):
@@ -57,8 +58,8 @@ def scan(
     """
     g, d, p = (np.ravel(a) for a in np.meshgrid(gamma0, dv0_ms, phi0, indexing="ij"))
     z = np.vstack([np.zeros_like(g), P.geo_departure(g, d), p])
-    t_end = window_days[1] * 86400 / P.TU
-    t_start = window_days[0] * 86400 / P.TU
+    t_end = window_days[1] * DAY / P.TU
+    t_start = window_days[0] * DAY / P.TU
     best_r = np.full(g.size, np.inf)
     best_t = np.zeros(g.size)
     best_e = np.zeros(g.size)
@@ -87,7 +88,7 @@ def scan(
             float(d[i]),
             float(p[i]),
             float(best_r[i] * P.DU),
-            float(best_t[i] * P.TU / 86400),
+            float(best_t[i] * P.TU / DAY),
             float(best_e[i]),
         )
         for i in range(g.size)
@@ -133,7 +134,7 @@ class CaptureLaw:
         """Throttle (-) and thrust angle (rad) at time t (TU) and state ``(x, y, vx, vy, ...)``."""
         dx, dy, wx, wy, r, energy = P.moon_relative(state)
         retro = float(np.arctan2(-wy, -wx))
-        if r * P.DU > self.r_on_m or t * P.TU / 86400 < self.t_on_days:
+        if r * P.DU > self.r_on_m or t * P.TU / DAY < self.t_on_days:
             return 0.0, retro
         h = dx * wy - dy * wx
         if energy >= 0 or h <= 0:
@@ -193,7 +194,7 @@ def simulate(
     reached.terminal = True
 
     def late(_s, z):
-        return t_max_days * 86400 / P.TU - z[0]
+        return t_max_days * DAY / P.TU - z[0]
 
     late.terminal = True
 

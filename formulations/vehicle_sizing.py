@@ -51,10 +51,10 @@ import numpy as np
 import pyomo.environ as pyo
 from pyomo.environ import units as u
 
-from formulations.core.constants import G0
+from formulations.core.constants import DAY, G0
 from formulations.core.energy import degradation_factor
 
-YEAR = 365.25 * 86400.0
+YEAR = 365.25 * DAY
 U = u.L
 """A CubeSat unit (a 10 cm cube) is one litre: Pyomo's unit for the volumes in U."""
 S_PER_YEAR = YEAR * u.s / u.year
@@ -475,7 +475,7 @@ def design_of(c: Combination, f: FormFactorOption, t: float, cfg: SizingConfig) 
         "thruster": c.thruster,
         "power_W": p,
         "propellant_kg": c.m_p,
-        "escape_days": t / 86400,
+        "escape_days": t / DAY,
         "cycles": cycles,
         "mass_kg": c.mass,
         "mass_limit_kg": f.mass_kg,
@@ -496,7 +496,7 @@ def objective_value(objective: str, d: dict, dose_krad: float | None = None) -> 
     keys): years, kg, units, U, or krad for ``min_dose`` (given separately: only a flown
     trajectory has a dose)."""
     return {
-        "min_time": lambda: d["escape_days"] * 86400 / YEAR,
+        "min_time": lambda: d["escape_days"] * DAY / YEAR,
         "min_propellant": lambda: d["propellant_kg"],
         "min_cells": lambda: d["n_storage_units"],
         "min_volume": lambda: d["propulsion_volume_U"],

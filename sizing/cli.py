@@ -104,7 +104,7 @@ def cmd_solve(args) -> int:
     with _stdout_to_stderr():
         if args.cache:  # through the study cache a report keeps (sizing.cache): solved once
             from sizing.cache import StudyCache, solver_fingerprint
-            from sizing.studies.schedule import solve_study
+            from sizing.studies.dispatch import solve_study
 
             res = solve_study(
                 scn,

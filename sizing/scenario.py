@@ -103,7 +103,7 @@ class Orbit:
 
 
 @dataclass(frozen=True)
-class Vehicle:
+class VehicleSpec:
     """A fixed vehicle (escape and lunar studies) or the defaults of a sizing study."""
 
     components: str = spec(
@@ -432,7 +432,7 @@ class Transfer:
 
 SECTIONS: dict[str, type] = {
     "orbit": Orbit,
-    "vehicle": Vehicle,
+    "vehicle": VehicleSpec,
     "strategy": Strategy,
     "power": Power,
     "objective": Objective,
@@ -453,7 +453,7 @@ class Scenario:
     kind: str
     path: Path
     orbit: Orbit = field(default_factory=Orbit)
-    vehicle: Vehicle = field(default_factory=Vehicle)
+    vehicle: VehicleSpec = field(default_factory=VehicleSpec)
     strategy: Strategy = field(default_factory=Strategy)
     power: Power = field(default_factory=Power)
     objective: Objective = field(default_factory=Objective)
@@ -782,7 +782,7 @@ def check_references(scenarios: list[Scenario], catalog: Catalog) -> list[InputI
                 want = "a lunar scenario" + (" or an LPS chain (size_satellite = true)" if "lps" in kinds else "")
                 issue(scn, section, key, f"expected {want}, got {name!r} (kind {other.kind!r})")
     if not issues:
-        from sizing.studies.schedule import in_dependency_order
+        from sizing.studies.dispatch import in_dependency_order
 
         try:
             in_dependency_order(scenarios)

@@ -252,7 +252,7 @@ def run_all(fn, args: list[tuple], done, *, workers: int = 2, scheduler: str | N
         for i, a in enumerate(args):
             done(i, fn(*a))
         return "serial"
-    from sizing.studies.schedule import executor as open_executor
+    from sizing.studies.dispatch import executor as open_executor
 
     with open_executor(workers, scheduler) as (submit, wait_first, _):
         running = {submit(fn, *a): i for i, a in enumerate(args)}

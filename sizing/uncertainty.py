@@ -369,7 +369,7 @@ def flight_scenario(scn, result):
     carrying the propellant the nominal loads."""
     if scn.kind != "sizing":
         return scn
-    from sizing.studies.sizing import design_scenario
+    from sizing.studies.design import design_scenario
 
     d = result.sections["design"]
     s = design_scenario(scn, {**d, "power_W": d.get("power_W", scn.strategy.power_W)})
@@ -399,7 +399,7 @@ def sample_metrics(res, metrics: tuple[str, ...]) -> dict[str, float | None]:
 def run_sample(catalog_root: str, scn, inputs: tuple[Input, ...], values: tuple, metrics: tuple[str, ...]) -> dict:
     """Fly one sample: ``{status, metrics..., binding, message, wall_s}``. Never raises."""
     from sizing import studies
-    from sizing.studies.schedule import catalog_at
+    from sizing.studies.dispatch import catalog_at
     from sizing.sweep import apply
 
     t0 = time.perf_counter()
@@ -475,7 +475,7 @@ def run_uncertainty(
     """Solve the base scenario (or take ``base_result``), then fly every sample."""
     from sizing import studies
     from sizing.scenario import load_scenarios
-    from sizing.studies.schedule import catalog_at
+    from sizing.studies.dispatch import catalog_at
     from sizing.sweep import run_all
 
     t0 = time.perf_counter()

@@ -41,7 +41,7 @@ def pytest_collection_finish(session):
 
 
 class _Background:
-    """One spawned process (as the report's pool, :func:`sizing.studies.schedule.process_pool`)
+    """One spawned process (as the report's pool, :func:`sizing.studies.dispatch.process_pool`)
     solving scenarios one at a time, in the order given, fed by a thread so that a scenario
     not started yet can still be taken back (:meth:`claim`). A multiprocessing pool, so that a
     session ending early can terminate a solve still running."""
@@ -61,14 +61,14 @@ class _Background:
         self.feeder.start()
 
     def _feed(self) -> None:
-        from sizing.studies import schedule
+        from sizing.studies import dispatch
 
         while True:
             with self.lock:
                 if self.stopped or not self.todo:
                     return
                 scn = self.todo.pop(0)
-                pending = self.pool.apply_async(schedule.solve_after_earlier, (scn, *self.args))
+                pending = self.pool.apply_async(dispatch.solve_after_earlier, (scn, *self.args))
                 self.started[scn.name] = (scn, pending)
             pending.wait()
 
@@ -112,12 +112,12 @@ def _quiet() -> None:
 def _start_background() -> None:
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
-    from sizing.studies import schedule
+    from sizing.studies import dispatch
 
     cat = load_catalog(DATA)
     default = [s for s in load_scenarios(DATA, cat) if s.in_default_report]
     # the costliest first: the tests that ask for them by name come late in the run
-    todo = schedule.in_dependency_order(sorted(default, key=schedule.expected_cost, reverse=True))
+    todo = dispatch.in_dependency_order(sorted(default, key=dispatch.expected_cost, reverse=True))
     if todo:
         _BACKGROUND.append(_Background(todo))
 
@@ -145,13 +145,13 @@ def solved(catalog, name: str):
             _SOLVED[name] = got
     if name not in _SOLVED:
         from sizing.scenario import load_scenarios
-        from sizing.studies import schedule
+        from sizing.studies import dispatch
 
         (scn,) = load_scenarios(DATA, catalog, [name])
         # through the session's study cache, so that every result has its key and catalog reads
         _SOLVED[name] = (
             scn,
-            schedule.solve_study(
+            dispatch.solve_study(
                 scn,
                 str(DATA),
                 lambda s: None,

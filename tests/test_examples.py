@@ -83,7 +83,7 @@ def test_the_sizing_blocks_have_consistent_units(catalog):
     """The sizing MINLP (plain and elastic) and the one-combination NLP of each combination."""
     from formulations import vehicle_sizing as vs
     from sizing.scenario import load_scenarios
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
     from tests.conftest import DATA
 
     (scn,) = load_scenarios(DATA, catalog, ["sizing-open-default"])

@@ -145,7 +145,7 @@ def test_in_default_report_flag(data_copy, catalog):
     assert msg.endswith(":1: in_default_report: expected true or false, got 'no'")
     # every shipped study is in the default report but those that solve a verified lunar
     # transfer (tens of minutes each here: issue 17), which `--all` adds
-    from sizing.studies.schedule import solves_transfer
+    from sizing.studies.dispatch import solves_transfer
 
     out = [s for s in load_scenarios(DATA, catalog) if not s.in_default_report]
     assert [s.name for s in out] == ["lps-chain", "lunar-transfer-3kg", "lunar-transfer-4p5kg", "lunar-transfer-6p5kg"]

@@ -18,7 +18,7 @@ DAY = 86400.0
 @pytest.fixture(scope="module")
 def open_cfg(catalog):
     from sizing.scenario import load_scenarios
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     (scn,) = load_scenarios(DATA, catalog, ["sizing-open-default"])
     # The physics tests pin the papers' current best estimates; allowances have their own tests.
@@ -33,7 +33,7 @@ def cbe(scn):
 @pytest.fixture(scope="module")
 def enumerated(open_cfg):
     """Every combination's plain NLP: in the MINLP's domain, and without the convexity bound."""
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     return {"domain": S.enumerate_designs(open_cfg), "free": S.enumerate_designs(open_cfg, convex_domain=False)}
 
@@ -54,7 +54,7 @@ def test_fixed_design_nlp_obeys_the_physics(open_cfg):
     """One combination's plain NLP: rocket equation on the dry mass, burn time
     T = m_p / (delta p), power at the Eq. 8 limit of the first orbit, eclipse load covered."""
     from formulations import vehicle_sizing as vs
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     cfg = open_cfg
     d = S.solve_direct(
@@ -78,7 +78,7 @@ def test_fixed_design_nlp_obeys_the_physics(open_cfg):
 def test_too_few_cells_cannot_cover_the_faded_eclipse_load(open_cfg):
     """With Eq. 11 fade over ~4800 cycles, four cells (plus the bus battery) are too few at
     any power the thruster allows: the NLP is infeasible, six are enough."""
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     status = {
         n: S.solve_direct(
@@ -116,7 +116,7 @@ def test_reformulated_eclipse_function_is_concave_on_every_domain(open_cfg):
 def test_minlp_optimum_equals_best_enumerated_design(open_cfg, enumerated, objective, max_days):
     """Certification: MindtPy OA on the one-hot MINLP returns the best design that solving
     the plain NLP of every combination of the default catalog (496) finds, to 1e-4."""
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     cfg = dataclasses.replace(open_cfg, objective=objective, t_max_s=(max_days or S.DEFAULT_MAX_DAYS) * DAY)
     res, d, _ = S.solve_sizing_minlp(cfg, f"t-{objective}")
@@ -158,7 +158,7 @@ def test_oa_converges_in_few_master_iterations(open_cfg):
     """With the valid tangent cuts the first MILP master already knows the shape of every
     combination: OA closes in a few iterations on the 248 combinations (the benchmark
     compares its time with enumeration; a test counts, it does not time)."""
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     res, d, m = S.solve_sizing_minlp(open_cfg, "t-count")
     assert res.iterations <= 5 and len(m.sizing.combos) == 248
@@ -171,7 +171,7 @@ def test_3u_constant_thrust_is_infeasible_and_says_what_binds(catalog):
     design with the mass limit raised to the reported mass solves."""
     from formulations import vehicle_sizing as vs
     from sizing.scenario import load_scenarios
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     (scn,) = load_scenarios(DATA, catalog, ["sizing-3u-default"])
     cfg = S.config(scn, catalog)
@@ -202,7 +202,7 @@ def test_strategy_orderings_of_seed_000_conclusions(catalog):
     mass budget), on CBEs (the paper) and so also with the growth allowances (the shipped
     scenarios). With the allowances constant thrust in the sun-synchronous orbit no longer
     fits 3U either, by the mass its allowance adds."""
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     sso_scn, sso_mev = solved(catalog, "sizing-3u-sso")
     _, worst = solved(catalog, "sizing-3u-default")
@@ -226,8 +226,8 @@ def test_strategy_orderings_of_seed_000_conclusions(catalog):
 def test_perigee_branch_takes_the_most_cells_that_fit_and_fewer_are_slower(catalog):
     """The perigee branch's rule (Fig. 13: time falls with stored energy): its 3U design
     has the most cells the volume allows (one more breaks it), and fewer cells are slower."""
+    from sizing.studies import design as S
     from sizing.studies import escape as E
-    from sizing.studies import sizing as S
 
     scn, worst = solved(catalog, "sizing-3u-default")
     d = worst.artifacts["design"]
@@ -243,7 +243,7 @@ def test_perigee_branch_takes_the_most_cells_that_fit_and_fewer_are_slower(catal
 def test_pareto_front_trades_time_for_propellant(open_cfg):
     """Epsilon-constraint front: every point meets its time bound, propellant never rises as
     the bound loosens, and the ends are the two single-objective optima."""
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     rows = S.pareto(open_cfg, "min_propellant", points=4)
     assert len(rows) == 4 and all(r["status"] == "optimal" for r in rows)
@@ -298,7 +298,7 @@ def test_min_dose_goes_to_the_perigee_branch_and_needs_the_radiation_model(catal
     it with the escape study's dose objective); without the radiation model it is bad input."""
     from sizing.errors import InputError
     from sizing.scenario import load_scenarios
-    from sizing.studies import sizing as S
+    from sizing.studies import design as S
 
     (scn,) = load_scenarios(DATA, catalog, ["sizing-3u-sso"])
     dose = dataclasses.replace(scn, objective=dataclasses.replace(scn.objective, kind="min_dose"))

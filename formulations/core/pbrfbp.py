@@ -16,14 +16,14 @@ import math
 
 import numpy as np
 
-from formulations.core.constants import DU, G0, PBRFBP_MS, PBRFBP_MU, PBRFBP_RHO, PBRFBP_WS, TU_DAYS
+from formulations.core.constants import DAY, DU, G0, PBRFBP_MS, PBRFBP_MU, PBRFBP_RHO, PBRFBP_WS, TU_DAYS
 
 MU = PBRFBP_MU
 MS = PBRFBP_MS
 RHO = PBRFBP_RHO
 WS = PBRFBP_WS
 
-TU = TU_DAYS * 86400.0
+TU = TU_DAYS * DAY
 """Time unit, s, as the paper prints it (4.348 d; sqrt(DU^3 / G M) gives 4.342 d). It converts
 thrust and time between SI and scaled units, so results follow the paper's scaling."""
 VU = DU / TU

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from formulations.core.constants import MU_EARTH
+from formulations.core.constants import DAY, MU_EARTH
 
 ENERGY_E_MEV = np.geomspace(0.04, 7.0, 25)
 """Electron energy grid, MeV (the AE8 range)."""
@@ -57,7 +57,7 @@ def _gmst(epoch: str, t_s):
     from astropy.time import Time
 
     jd0 = Time(epoch, scale="utc").jd
-    d = jd0 - 2451545.0 + np.asarray(t_s) / 86400.0
+    d = jd0 - 2451545.0 + np.asarray(t_s) / DAY
     return np.radians((280.46061837 + 360.98564736629 * d) % 360.0)
 
 

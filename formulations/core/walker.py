@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from formulations.core.constants import MU_MOON, R_MOON
+from formulations.core.constants import DAY, MU_MOON, R_MOON
 
-MOON_ROTATION = 2 * np.pi / (27.321661 * 86400.0)
+MOON_ROTATION = 2 * np.pi / (27.321661 * DAY)
 """The Moon's sidereal rotation rate, rad/s."""
 
 

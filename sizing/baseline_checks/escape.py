@@ -216,9 +216,9 @@ for _e, _pct in ((1, 0.02), (10, 1.5), (20, 6.4)):
 
 @check("veh.bus_battery", "input")
 def _bus_batt(ctx):
-    from sizing.scenario import Vehicle
+    from sizing.scenario import VehicleSpec
 
-    return Outcome(Vehicle().bus_battery_Wh, "scenario default vehicle.bus_battery_Wh")
+    return Outcome(VehicleSpec().bus_battery_Wh, "scenario default vehicle.bus_battery_Wh")
 
 
 # ----------------------------------------------------------------- eclipses (Sec IV.B, IV.D)

@@ -487,7 +487,7 @@ def _table5(cat: Catalog) -> list[dict]:
     ]
 
 
-def assemble(
+def compose(
     cat: Catalog,
     scenarios: list[Scenario],
     results: list[StudyResult],
@@ -728,7 +728,7 @@ def assemble(
             "No lunar transfer in this run: the scenarios chosen solve none (seed 002 Table 3, the Fig. 2 "
             "and Fig. 3 analogues and the LPS chain come from the `lunar-transfer-*` and `lps-chain` scenarios)."
         )
-    from sizing.studies.schedule import solves_transfer
+    from sizing.studies.dispatch import solves_transfer
 
     later = [s.name for s in left_out if solves_transfer(s)]
     if later:
@@ -955,8 +955,8 @@ def _trade_case(
 ) -> dict:
     """One Sun geometry of the battery-size trade (a pool task): ``{"rows", "key", "origin"}``."""
     from sizing.cache import cached_call
+    from sizing.studies.dispatch import catalog_at, portable, study_inputs, worker_progress
     from sizing.studies.escape import battery_trade
-    from sizing.studies.schedule import catalog_at, portable, study_inputs, worker_progress
 
     cat = catalog_at(catalog_root)
     say = progress or worker_progress()
@@ -994,7 +994,7 @@ def _uncertainty_case(
     """The Monte Carlo of one uncertainty file over its base study's result (a pool task,
     its samples flown one after another): ``{"doc", "key", "origin"}``."""
     from sizing import cache as C
-    from sizing.studies.schedule import catalog_at, worker_progress
+    from sizing.studies.dispatch import catalog_at, worker_progress
     from sizing.uncertainty import cell_values, run_uncertainty, spec_document
 
     cat = catalog_at(catalog_root)
@@ -1041,7 +1041,7 @@ def solve_studies(
     ``uncertainty`` lists Monte Carlo files (:mod:`sizing.uncertainty`) run after their base
     study, whose documents ``uncertainty_docs`` receives."""
     trade_runs = trade_runs if trade_runs is not None else []
-    from sizing.studies import escape, schedule
+    from sizing.studies import dispatch, escape
 
     solvers = None
     if cache is not None:
@@ -1049,7 +1049,7 @@ def solve_studies(
 
         solvers = solver_fingerprint()
     local = progress if workers <= 1 and not scheduler else None
-    tasks = schedule.study_tasks(
+    tasks = dispatch.study_tasks(
         scenarios, catalog_dir, progress=local, solved=solved, cache=cache, solvers=solvers, fresh=fresh
     )
     per = next((s for s in scenarios if s.name == TRADE_SCENARIO), None)
@@ -1057,7 +1057,7 @@ def solve_studies(
     root = str(Path(catalog_dir).resolve())
     # five perigee solves per case: the longest tasks after the lunar transfers
     tasks += [
-        schedule.Task(
+        dispatch.Task(
             f"battery-size trade, {c[0]}",
             _trade_case,
             (per, root, c, local, cache, solvers, fresh),
@@ -1069,7 +1069,7 @@ def solve_studies(
     names = {s.name for s in scenarios}
     mc = [sp for sp in uncertainty if sp.base in names]
     tasks += [
-        schedule.Task(
+        dispatch.Task(
             f"uncertainty, {sp.name}",
             _uncertainty_case,
             (sp, root, local, cache, solvers, fresh),
@@ -1102,7 +1102,7 @@ def solve_studies(
             what = f"{len(res['rows'])} solves" if "rows" in res else f"{res['doc']['samples']} samples"
             progress(f"[{count['done']}/{n} done] {t.name}: {what}, {how}")
 
-    out = schedule.run_tasks(tasks, workers=workers, on_start=start, on_done=done, scheduler=scheduler)
+    out = dispatch.run_tasks(tasks, workers=workers, on_start=start, on_done=done, scheduler=scheduler)
     results = [out[s.name].result for s in scenarios]
     trade = None
     if cases:
@@ -1126,7 +1126,7 @@ def select_scenarios(
     """The scenarios a report solves, in dependency order, and the shipped ones it leaves
     out: those named with the scenarios they start from; else those marked
     ``in_default_report`` (all with ``everything``)."""
-    from sizing.studies.schedule import in_dependency_order, with_dependencies
+    from sizing.studies.dispatch import in_dependency_order, with_dependencies
 
     every = load_scenarios(catalog_dir, cat, None)
     if names:
@@ -1150,7 +1150,7 @@ def explain_report(
     last solve read, and whether the cache holds it or why it would be solved again.
     Nothing is solved."""
     from sizing import cache as C
-    from sizing.studies.schedule import dependencies, study_inputs
+    from sizing.studies.dispatch import dependencies, study_inputs
 
     catalog_dir = Path(catalog_dir)
     cat = load_catalog(catalog_dir)
@@ -1199,7 +1199,7 @@ def build_report(
 
     ``solved`` supplies results already computed by name (the tests pass the session's, so
     that each study is solved once); every other scenario is solved here, on ``workers``
-    processes (:mod:`sizing.studies.schedule`; 1 = in this process) or on the Dask cluster
+    processes (:mod:`sizing.studies.dispatch`; 1 = in this process) or on the Dask cluster
     at ``scheduler``. Without ``names`` the report has the scenarios marked
     ``in_default_report``, or, with ``everything``, all. A report of named scenarios
     solves nothing else: a baseline that needs another study is ``not evaluated``.
@@ -1277,7 +1277,7 @@ def build_report(
         manifest["inputs"] = _write_inputs(tmp, catalog_dir, scenarios)
         from sizing.sweep import load_written
 
-        doc = assemble(cat, scenarios, results, records, manifest, trade, load_written(out_dir), left_out, mc_docs)
+        doc = compose(cat, scenarios, results, records, manifest, trade, load_written(out_dir), left_out, mc_docs)
         doc.write(tmp)
         (tmp / "inputs" / "manifest.json").write_text(json.dumps(manifest, indent=2))
         (tmp / "results.json").write_text(

@@ -17,6 +17,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 from markdown_it import MarkdownIt  # noqa: E402
 
+from formulations.core.constants import DAY  # noqa: E402
+
 _MD = MarkdownIt("commonmark", {"html": False, "typographer": False})
 """The report's Markdown renderer (CommonMark: paragraphs, lists, links, code, emphasis); raw
 HTML in a text is escaped, never passed through."""
@@ -209,7 +211,7 @@ div.scroll{overflow-x:auto;max-width:100%}
 
 
 DISPLAY = {
-    "t_s": ("t_days", 1 / 86400.0),
+    "t_s": ("t_days", 1 / DAY),
     "duration_s": ("duration_min", 1 / 60.0),
     "eclipse_s": ("eclipse_min", 1 / 60.0),
     "sun_s": ("sun_min", 1 / 60.0),

@@ -401,7 +401,7 @@ def lunar_controls(results):
     fig, axes = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
     for res in results:
         n = res.sections["nodes"]
-        t = np.asarray(n["t"]) * P.TU / 86400
+        t = np.asarray(n["t"]) * P.TU / K.DAY
         vx, vy, th = (np.asarray(n[k]) for k in ("vx", "vy", "theta"))
         psi = np.degrees(np.angle(np.exp(1j * (th - np.arctan2(vy, vx)))))
         lab = f"{res.summary['m0_kg']:g} kg"

@@ -16,13 +16,13 @@ from sizing.catalog import Catalog
 from sizing.errors import SolverError
 from sizing.results import StudyResult
 from sizing.scenario import Scenario, check_scenario
-from sizing.studies import escape, lps, lunar, sizing
+from sizing.studies import design, escape, lps, lunar
 
 SOLVERS: dict[str, Callable[..., StudyResult]] = {
     "escape": escape.solve,
     "lps": lps.solve,
     "lunar": lunar.solve,
-    "sizing": sizing.solve,
+    "sizing": design.solve,
 }
 
 

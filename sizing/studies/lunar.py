@@ -109,7 +109,7 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
         return {"arc": None, "scan_arcs": len(arcs), "scan_s": scan_s, "tried": tried, "captured": []}
     captured.sort(key=lambda c: -c[1].y[5, -1])
     arc, sol, law = captured[0]
-    t_f = sol.y[0, -1] * P.TU / 86400
+    t_f = sol.y[0, -1] * P.TU / DAY
     progress(
         f"  capture guess ({tried} arcs simulated): arc r_min {arc.r_min_m / 1e3:.0f} km at "
         f"{arc.t_min_days:.1f} d reaches the target at {t_f:.1f} d, m_f/m_0 {sol.y[5, -1] / cfg.m0_kg:.4f}, "

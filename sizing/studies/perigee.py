@@ -2,15 +2,17 @@
 and the eclipse fixed point around the NLP of :mod:`formulations.orbit_raising`.
 
 1. Fly the largest feasible burn every orbit (:func:`simulate_greedy`): N_g burns. That
-   policy is feasible, so N_g burns suffice; one model is built with N_g orbits.
-2. The escape time grows with the number of burns once it is feasible (each burn adds a
-   period), so the time-optimal N is the smallest N whose *largest reachable* perigee
-   speed meets the target. Max-reach NLPs (always feasible) locate it: a first guess from
-   the last burns' delta-V, then steps of one.
-3. Minimum-time (or the scenario's objective) NLP at that N, with the eclipse times
-   recomputed from the solved trajectory and the NLP re-solved until they move by less
-   than a second. If that N turns infeasible with the updated eclipses, N + 1 is taken.
-   N + 1 is also solved to confirm that the time grows with N.
+   policy is feasible, so N_g burns suffice; one model is built with N_g orbits, started
+   from the simulated policy.
+2. Solve the scenario's objective at N_g (from the minimum-time point when the objective
+   is another), with the eclipse times recomputed from the solved trajectory and the NLP
+   re-solved until they move by less than a second (:func:`_fixed_point`).
+3. Search down in N. A max-reach NLP at the current N (target constraint off, always
+   feasible) says how far past the target its burns can reach, in burns' worth of
+   delta-V (the median of the last twenty burns). Under 1.5 burns to spare, N is the
+   answer. Otherwise the objective NLP is solved at N minus the whole burns to spare; a
+   feasible solve that is faster (for minimum time) becomes the current N and the step
+   repeats; an infeasible or slower one ends the search at the current N.
 
 The number of orbits is thus an output of the solve, never a hand-set constant.
 """
@@ -25,6 +27,7 @@ import numpy as np
 import pyomo.environ as pyo
 
 from formulations import orbit_raising as OR
+from formulations.core.constants import DAY
 from formulations.core.perigee import EclipseFn, PerigeeProblem, simulate_greedy
 from sizing import solvers
 
@@ -55,7 +58,21 @@ class PerigeeSolve:
         return sum(r.wall_s for r in self.runs)
 
 
-def _solve(m, b, name, log_dir, max_iter, tol) -> solvers.SolveResult:
+REACH_SCALE = 1e-4
+"""Scale of the max-reach objective, the final perigee speed (about 1e4 m/s): O(1)."""
+
+PROPELLANT_TIE_SCALE = 1e-6
+"""Factor on the burn-time tie-break in the minimum-propellant and minimum-dose objectives: the total burn
+time (about 1e5 s) times :data:`~formulations.orbit_raising.BURN_TIE_BREAK` and this is
+about 1e-4 kg, below the propellant differences the NLP resolves, so it only picks the
+shorter burns among equal-propellant schedules."""
+
+DOSE_TIE_DAYS = 100.0
+"""The minimum-dose objective adds the escape time in units of this many days (rad per
+100 days), so that ties in dose go to the faster schedule."""
+
+
+def _solve(m, name, log_dir, max_iter, tol) -> solvers.SolveResult:
     return solvers.solve_nlp(m, name=name, options=NLP_OPTIONS, max_iter=max_iter, tol=tol, log_dir=log_dir)
 
 
@@ -63,14 +80,15 @@ def _set_objective(m, b, kind: str, dose=None):
     if hasattr(m, "obj"):
         m.del_component("obj")
     if kind == "min_dose":
-        # rad, plus a small time term (days / 100) so that ties go to the faster schedule
         m.obj = pyo.Objective(
-            expr=OR.dose_expression(b, dose) + b.T_escape / 8.64e6 + OR.BURN_TIE_BREAK * b.burn_time * 1e-6
+            expr=OR.dose_expression(b, dose)
+            + b.T_escape / (DOSE_TIE_DAYS * DAY)
+            + OR.BURN_TIE_BREAK * b.burn_time * PROPELLANT_TIE_SCALE
         )
     elif kind == "max_reach":
-        m.obj = pyo.Objective(expr=b.v[b.horizon] * 1e-4, sense=pyo.maximize)
+        m.obj = pyo.Objective(expr=b.v[b.horizon] * REACH_SCALE, sense=pyo.maximize)
     elif kind == "min_propellant":
-        m.obj = pyo.Objective(expr=b.m_prop + 1e-6 * OR.BURN_TIE_BREAK * b.burn_time)
+        m.obj = pyo.Objective(expr=b.m_prop + PROPELLANT_TIE_SCALE * OR.BURN_TIE_BREAK * b.burn_time)
     else:  # min_time
         m.obj = pyo.Objective(expr=(b.T_escape + OR.BURN_TIE_BREAK * b.burn_time) * b.objective_scale)
 
@@ -79,7 +97,7 @@ def _fixed_point(m, b, prob, eclipse, runs, log_dir, max_iter, tol, name, rounds
     """Solve, recompute eclipses from the trajectory, repeat until they settle (< 1 s)."""
     res = None
     for _ in range(rounds):
-        res = _solve(m, b, name, log_dir, max_iter, tol)
+        res = _solve(m, name, log_dir, max_iter, tol)
         runs.append(res)
         if not res.ok:
             return res
@@ -121,7 +139,7 @@ def optimize(
     t_start = time.perf_counter()
     greedy = simulate_greedy(prob, eclipse)
     n = len(greedy["tau"])
-    progress(f"forward simulation: {n} burns, {greedy['T'] / 86400:.1f} days")
+    progress(f"forward simulation: {n} burns, {greedy['T'] / DAY:.1f} days")
     t0 = time.perf_counter()
     cfg = OR.PerigeeBlockConfig(prob, n, tuple(greedy["t_e"]))
     m = pyo.ConcreteModel()
@@ -140,7 +158,7 @@ def optimize(
         out.status, out.message = "error", f"perigee NLP with {n} burns: {res.termination}"
         return out
     best = (n, float(pyo.value(b.T_escape)), _snapshot(b))
-    out.probes.append({"n": n, "kind": objective, "T_days": best[1] / 86400})
+    out.probes.append({"n": n, "kind": objective, "T_days": best[1] / DAY})
 
     while True:
         # How far past the target can n burns reach, in burns' worth of delta-V?
@@ -148,7 +166,7 @@ def optimize(
         b.scaling_factor.pop(b.target, None)  # a deactivated constraint is not exported
         b.target.deactivate()
         _set_objective(m, b, "max_reach")
-        r = _solve(m, b, f"perigee-reach-{n}", log_dir, probe_iter, tol)
+        r = _solve(m, f"perigee-reach-{n}", log_dir, probe_iter, tol)
         out.runs.append(r)
         excess = float(pyo.value(b.v[n])) - prob.v_target if r.ok else 0.0
         dv = np.diff([pyo.value(b.v[k]) for k in range(max(0, n - 20), n + 1)])
@@ -164,7 +182,7 @@ def optimize(
         _set_objective(m, b, objective, dose)
         r = _fixed_point(m, b, prob, eclipse, out.runs, log_dir, probe_iter, tol, f"perigee-{cand}")
         T = float(pyo.value(b.T_escape)) if r.ok else np.inf
-        out.probes.append({"n": cand, "kind": objective, "T_days": T / 86400 if r.ok else None})
+        out.probes.append({"n": cand, "kind": objective, "T_days": T / DAY if r.ok else None})
         if not r.ok or (objective == "min_time" and T >= best[1]):
             _restore(b, best[2])
             break
@@ -177,7 +195,7 @@ def optimize(
     out.model = m
     out.total_s = time.perf_counter() - t_start
     progress(
-        f"optimum: {best[0]} burns, {best[1] / 86400:.2f} days, {out.iterations} IPOPT iterations, {out.total_s:.1f} s"
+        f"optimum: {best[0]} burns, {best[1] / DAY:.2f} days, {out.iterations} IPOPT iterations, {out.total_s:.1f} s"
     )
     return out
 

@@ -7,7 +7,7 @@ import pickle
 
 import pytest
 
-from sizing.studies import schedule as S
+from sizing.studies import dispatch as S
 from tests.conftest import DATA
 
 
@@ -147,8 +147,8 @@ def _tiny_minlp_objective(upstream=None) -> float:
 
 
 _AFTER_A_MINLP = """
-from tests.test_schedule import _tiny_minlp_objective
-from sizing.studies import schedule as S
+from tests.test_dispatch import _tiny_minlp_objective
+from sizing.studies import dispatch as S
 first = _tiny_minlp_objective()      # HiGHS's thread pool now exists in this process
 out = S.run_tasks([S.Task("a", _tiny_minlp_objective), S.Task("b", _tiny_minlp_objective)], workers=2)
 print(first, out["a"].result, out["b"].result)
