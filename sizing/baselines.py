@@ -1,7 +1,7 @@
 """Baseline reconciliation: every number of the papers we check, against the model.
 
 Each id of ``data/baselines.csv`` gets one :class:`Record` ``{id, paper, model, unit,
-rel_dev, status, note}``. A check is a function registered with :func:`check` that
+rel_dev, status, note}``. A check is a function registered in a :class:`CheckSet` that
 computes the model's value from the catalog and the formulations (never from the paper's
 number) and may give the computed reason why the paper's number differs.
 
@@ -82,49 +82,70 @@ class Check:
     id: str
     kind: str
     fn: Callable[["Context"], Outcome]
-    issue: str = ""
+    studies: tuple[str, ...] = ()
+    """The shipped scenarios whose results the check reads (:meth:`Context.study`)."""
 
 
-REGISTRY: dict[str, Check] = {}
-PENDING: dict[str, str] = {}
-"""Ids not modelled yet, with the issue that will model them."""
+class CheckSet:
+    """The checks of one module: ``check = CheckSet()``, then
+    ``@check("esc.perigee28_days", "simulated", studies=("escape-perigee-28cells",))``.
+
+    A check names the studies it reads, so that what a reconciliation needs is known before
+    anything runs (:func:`needed_studies`); :meth:`Context.study` refuses a study the running
+    check did not name."""
+
+    def __init__(self) -> None:
+        self.checks: dict[str, Check] = {}
+
+    def __call__(self, id_: str, kind: str = "closed", studies: tuple[str, ...] = ()):
+        if kind not in TOLERANCE:
+            raise ValueError(kind)
+
+        def deco(fn):
+            if id_ in self.checks:
+                raise ValueError(f"baseline {id_} registered twice")
+            self.checks[id_] = Check(id_, kind, fn, tuple(studies))
+            return fn
+
+        return deco
 
 
-def check(id_: str, kind: str = "closed"):
-    """Register a baseline check: ``@check("esc.dv_spiral_500km", "closed")``."""
-    if kind not in TOLERANCE:
-        raise ValueError(kind)
+def registry() -> dict[str, Check]:
+    """Every check, by baseline id, from the check modules :mod:`sizing.baseline_checks` lists."""
+    from sizing.baseline_checks import CHECK_SETS
 
-    def deco(fn):
-        if id_ in REGISTRY:
-            raise ValueError(f"baseline {id_} registered twice")
-        REGISTRY[id_] = Check(id_, kind, fn)
-        return fn
+    out: dict[str, Check] = {}
+    for checks in CHECK_SETS:
+        for id_, chk in checks.checks.items():
+            if id_ in out:
+                raise ValueError(f"baseline {id_} registered twice")
+            out[id_] = chk
+    return out
 
-    return deco
+
+def needed_studies() -> tuple[str, ...]:
+    """The shipped scenarios some check reads, sorted."""
+    return tuple(sorted({name for chk in registry().values() for name in chk.studies}))
 
 
-def pending(issue: str, *ids: str) -> None:
-    """Declare ids that a later issue models (reported ``open`` with that pointer)."""
-    for i in ids:
-        PENDING[i] = issue
+class UndeclaredStudy(Exception):
+    """A check read a study it does not name in its ``studies`` (a bug in the check)."""
 
 
 @dataclass
 class Context:
-    """What checks share: the catalog, and a memo so that each study is computed once."""
+    """What checks share: the catalog, the solved studies they read, and a memo so that each
+    value derived from them is computed once."""
 
     catalog: Catalog
     memo: dict[str, Any] = field(default_factory=dict)
     results: dict[str, Any] = field(default_factory=dict)
     """Study results by scenario name (the report passes its own, so nothing is solved twice)."""
-    solve_missing: bool = True
-    """Solve a study a check needs that ``results`` lacks; when False, the check is
-    ``not evaluated`` (a report of named scenarios never solves others behind the user's back)."""
-    progress: Callable[[str], None] = lambda s: None
     store: Any = None
     """A :class:`sizing.cache.StudyCache` that keeps costly check values computed from
     cached studies (keyed by the studies' keys), or None."""
+    reading: tuple[str, ...] | None = None
+    """The studies the running check declares (set by :func:`reconcile_one`; None outside a check)."""
 
     def cached(self, key: str, make: Callable[[], Any], study: str | None = None) -> Any:
         """``make()`` once per run; when it derives from study ``study`` only, once per that
@@ -149,30 +170,34 @@ class Context:
         return scn.in_default_report
 
     def study(self, name: str):
-        """The result of a shipped scenario of the catalog folder, solved once."""
-        if name not in self.results:
-            if not self.solve_missing:
-                raise NotEvaluated(name)
-            from sizing import studies
-            from sizing.scenario import load_scenarios
+        """The result of shipped scenario ``name``, from ``results``: nothing is solved here
+        (:func:`solve_needed` solves what the checks read, before they run).
 
-            (scn,) = load_scenarios(self.catalog.root, self.catalog, [name])
-            self.progress(f"  solving {name} for the baselines ...")
-            self.results[name] = studies.run(scn, self.catalog, upstream=_Upstream(self))
+        Raises:
+            NotEvaluated: this run has no result for ``name``.
+            UndeclaredStudy: the running check does not name ``name`` in its studies.
+        """
+        if self.reading is not None and name not in self.reading:
+            raise UndeclaredStudy(f"reads study {name!r}, which the check does not declare")
+        if name not in self.results:
+            raise NotEvaluated(name)
         return self.results[name]
 
 
-class _Upstream:
-    """Studies another study starts from, solved once through the context."""
+def solve_needed(catalog: Catalog, progress: Callable[[str], None] = lambda s: None) -> dict[str, Any]:
+    """Solve the studies the checks read (:func:`needed_studies`) that belong to the default
+    run, with the ones they start from, in dependency order; the checks of the others say
+    they are not in this run. Returns the results by scenario name."""
+    from sizing import studies
+    from sizing.scenario import load_scenarios
+    from sizing.studies.dispatch import with_dependencies
 
-    def __init__(self, ctx: Context):
-        self.ctx = ctx
-
-    def __contains__(self, name: str) -> bool:
-        return True
-
-    def __getitem__(self, name: str):
-        return self.ctx.study(name)
+    wanted = [s for s in load_scenarios(catalog.root, catalog, list(needed_studies())) if s.in_default_report]
+    results: dict[str, Any] = {}
+    for scn in with_dependencies(wanted, catalog):
+        progress(f"  solving {scn.name} for the baselines ...")
+        results[scn.name] = studies.run(scn, catalog, upstream=results)
+    return results
 
 
 def parse_paper(value: str) -> float | tuple[float, float] | str:
@@ -206,11 +231,10 @@ def deviation(paper, model) -> float | None:
 
 
 def reconcile_one(b: Baseline, ctx: Context) -> Record:
-    chk = REGISTRY.get(b.id)
+    chk = registry().get(b.id)
     if chk is None:
-        where = PENDING.get(b.id)
-        note = f"not modelled yet ({where})" if where else "not modelled yet"
-        return Record(b.id, b.value, None, b.unit, None, "open", note)
+        return Record(b.id, b.value, None, b.unit, None, "open", "not modelled yet")
+    ctx.reading = chk.studies
     try:
         out = chk.fn(ctx)
     except NotEvaluated as exc:
@@ -226,6 +250,8 @@ def reconcile_one(b: Baseline, ctx: Context) -> Record:
         )
     except Exception as exc:  # a failing check is reported, not fatal to the table
         return Record(b.id, b.value, None, b.unit, None, "open", f"check failed: {type(exc).__name__}: {exc}", chk.kind)
+    finally:
+        ctx.reading = None
     paper = parse_paper(b.value)
     model = out.model
     if isinstance(model, float) and not math.isfinite(model):
@@ -248,9 +274,6 @@ def reconcile_one(b: Baseline, ctx: Context) -> Record:
 
 def reconcile(catalog: Catalog, ctx: Context | None = None) -> list[Record]:
     """One record per baseline id, in file order."""
-    # Importing the check modules registers their checks.
-    from sizing import baseline_checks  # noqa: F401
-
     ctx = ctx or Context(catalog)
     return [reconcile_one(b, ctx) for b in catalog.baselines.values()]
 

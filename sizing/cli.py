@@ -128,11 +128,14 @@ def cmd_solve(args) -> int:
 
 
 def cmd_baselines(args) -> int:
-    from sizing.baselines import Context, counts, counts_text, reconcile
+    from sizing import baselines
+    from sizing.baselines import counts, counts_text, reconcile
     from sizing.catalog import load_catalog
 
     cat = load_catalog(args.catalog)
-    records = reconcile(cat, Context(cat, progress=lambda s: print(s, file=sys.stderr, flush=True)))
+    with _stdout_to_stderr():
+        results = baselines.solve_needed(cat, progress=lambda s: print(s, file=sys.stderr, flush=True))
+    records = reconcile(cat, baselines.Context(cat, results=results))
     if args.status:
         records = [r for r in records if r.status == args.status]
     if args.format == "json":

@@ -24,6 +24,32 @@ def records(baseline_records):
 def test_one_record_per_id(records, catalog):
     assert list(records) == list(catalog.baselines)
     assert {r.status for r in records.values()} <= {"reproduced", "explained", "open"}
+    # no check failed (one reading a study it does not declare would: UndeclaredStudy)
+    assert [r.id for r in records.values() if r.note.startswith("check failed")] == []
+
+
+@pytest.mark.unit
+def test_a_check_names_the_studies_it_reads_and_reading_solves_nothing(catalog):
+    """Every study a check declares is a shipped scenario; the context only reads results:
+    a missing one is `not evaluated`, one the running check did not declare is refused."""
+    from sizing import baselines
+    from sizing.results import StudyResult
+    from sizing.scenario import load_scenarios
+
+    needed = baselines.needed_studies()
+    assert "escape-perigee-28cells" in needed and "lps-constellation" in needed
+    assert {s.name for s in load_scenarios(catalog.root, catalog, list(needed))} == set(needed)
+    ctx = baselines.Context(
+        catalog, results={"escape-spiral-10w": StudyResult("escape-spiral-10w", "escape", "optimal")}
+    )
+    ctx.reading = ("escape-spiral-10w", "escape-perigee-28cells")
+    assert ctx.study("escape-spiral-10w").status == "optimal"
+    with pytest.raises(baselines.NotEvaluated):
+        ctx.study("escape-perigee-28cells")
+    with pytest.raises(baselines.UndeclaredStudy):
+        ctx.study("escape-battery-25wh")
+    rec = baselines.reconcile_one(catalog.baselines["esc.perigee28_days"], baselines.Context(catalog))
+    assert rec.status == "not evaluated" and "escape-perigee-28cells" in rec.note
 
 
 @pytest.mark.unit
@@ -150,10 +176,9 @@ def test_cli_baselines_json(cli, records, baseline_context, monkeypatch):
     from sizing import baselines
 
     real = baselines.Context
+    monkeypatch.setattr(baselines, "solve_needed", lambda catalog, **kw: baseline_context.results)
     monkeypatch.setattr(
-        baselines,
-        "Context",
-        lambda catalog, **kw: real(catalog, memo=baseline_context.memo, results=baseline_context.results, **kw),
+        baselines, "Context", lambda catalog, **kw: real(catalog, **{**kw, "memo": baseline_context.memo})
     )
     code, out, _ = cli("baselines", "--format", "json")
     docs = json.loads(out)

@@ -292,7 +292,6 @@ def test_table3_check_counts_only_verified_transfers(catalog):
     """A transfer that failed its segment-by-segment verification is an error study: its
     Table 3 rows are open with the reason, never a number; a verified one is a number, with
     the verification's figures in the note."""
-    import sizing.baseline_checks.lunar  # noqa: F401  (registers the checks)
     from sizing.baselines import Context, reconcile_one
     from sizing.results import StudyResult
 

@@ -1,3 +1,6 @@
-"""Baseline checks, one module per paper area; importing this package registers them."""
+"""Baseline checks, one module per paper area, each with its :class:`~sizing.baselines.CheckSet`."""
 
-from sizing.baseline_checks import escape, lunar, vehicle  # noqa: F401
+from sizing.baseline_checks import escape, lunar, vehicle
+
+CHECK_SETS = (escape.check, lunar.check, vehicle.check)
+"""Every module's checks; :func:`sizing.baselines.registry` reads them from here."""

@@ -7,7 +7,9 @@ import numpy as np
 from formulations.core import constants as K
 from formulations.core.eclipse import beta_no_eclipse, radius_no_eclipse
 from formulations.core.spiral import spiral, spiral_dv
-from sizing.baselines import Context, Outcome, check
+from sizing.baselines import CheckSet, Context, Outcome
+
+check = CheckSet()
 
 R0 = K.R_EARTH + 500e3
 M0_TABLE3 = 5.0  # kg: 3U standard limit; with 2.5 kg of propellant Table 3 implies m0 near 5 kg
@@ -316,12 +318,16 @@ def _battery_with_eclipse_cutoff(ctx, res, cutoff_alt):
     return run["T"] / K.YEAR
 
 
-check("esc.batt25_years", "simulated")(_battery_case("escape-battery-25wh", "escape_years", 0.51))
-check("esc.batt25_m0", "input")(_battery_case("escape-battery-25wh", "m0_kg"))
-check("esc.batt25_mf", "simulated")(_battery_case("escape-battery-25wh", "mf_kg"))
-check("esc.batt85_years", "simulated")(_battery_case("escape-battery-85wh", "escape_years", 0.45))
-check("esc.batt85_m0", "input")(_battery_case("escape-battery-85wh", "m0_kg"))
-check("esc.batt85_mf", "simulated")(_battery_case("escape-battery-85wh", "mf_kg"))
+check("esc.batt25_years", "simulated", studies=("escape-battery-25wh",))(
+    _battery_case("escape-battery-25wh", "escape_years", 0.51)
+)
+check("esc.batt25_m0", "input", studies=("escape-battery-25wh",))(_battery_case("escape-battery-25wh", "m0_kg"))
+check("esc.batt25_mf", "simulated", studies=("escape-battery-25wh",))(_battery_case("escape-battery-25wh", "mf_kg"))
+check("esc.batt85_years", "simulated", studies=("escape-battery-85wh",))(
+    _battery_case("escape-battery-85wh", "escape_years", 0.45)
+)
+check("esc.batt85_m0", "input", studies=("escape-battery-85wh",))(_battery_case("escape-battery-85wh", "m0_kg"))
+check("esc.batt85_mf", "simulated", studies=("escape-battery-85wh",))(_battery_case("escape-battery-85wh", "mf_kg"))
 
 
 # ----------------------------------------------------------------- perigee thrusting, 28 cells
@@ -341,7 +347,7 @@ def perigee_dv_bound(r_p=R0, r_target=K.R_SOI):
     return float(perigee_velocity(r_p, r_target) - circular_velocity(r_p))
 
 
-@check("esc.perigee28_days", "simulated")
+@check("esc.perigee28_days", "simulated", studies=(P28,))
 def _p28_days(ctx):
     r = ctx.study(P28)
     s = r.summary
@@ -357,13 +363,13 @@ def _p28_days(ctx):
     )
 
 
-@check("esc.perigee28_orbits", "simulated")
+@check("esc.perigee28_orbits", "simulated", studies=(P28,))
 def _p28_orbits(ctx):
     s = ctx.study(P28).summary
     return Outcome(s["orbits"], "burns (= battery cycles) of the minimum-time solution, from the solve")
 
 
-@check("esc.perigee28_prop", "simulated")
+@check("esc.perigee28_prop", "simulated", studies=(P28,))
 def _p28_prop(ctx):
     s = ctx.study(P28).summary
     c = _cat(ctx).isp_s * K.G0
@@ -381,7 +387,7 @@ def _p28_prop(ctx):
     )
 
 
-@check("esc.perigee28_prop_volume", "simulated")
+@check("esc.perigee28_prop_volume", "simulated", studies=(P28,))
 def _p28_pvol(ctx):
     s = ctx.study(P28).summary
     rho = ctx.catalog.propellants["I2"].density_kg_m3
@@ -395,7 +401,7 @@ def _p28_pvol(ctx):
     )
 
 
-@check("esc.perigee28_total_volume", "simulated")
+@check("esc.perigee28_total_volume", "simulated", studies=(P28,))
 def _p28_tvol(ctx):
     r = ctx.study(P28)
     b = r.sections["budgets"]["volume_U"]
@@ -413,7 +419,7 @@ def _p28_tvol(ctx):
     )
 
 
-@check("esc.perigee28_total_mass", "simulated")
+@check("esc.perigee28_total_mass", "simulated", studies=(P28,))
 def _p28_tmass(ctx):
     r = ctx.study(P28)
     b = r.sections["budgets"]["mass_kg"]
@@ -430,13 +436,13 @@ def _p28_tmass(ctx):
     )
 
 
-@check("esc.t4_perigee_thrust_minutes_max", "simulated")
+@check("esc.t4_perigee_thrust_minutes_max", "simulated", studies=(P28,))
 def _t4_burn(ctx):
     s = ctx.study(P28).summary
     return Outcome(s["burn_min_max"], f"longest burn of the 28-cell solution (shortest {s['burn_min_min']:.1f} min)")
 
 
-@check("esc.t4_perigee_power_min", "simulated")
+@check("esc.t4_perigee_power_min", "simulated", studies=(P28,))
 def _t4_pmin(ctx):
     s = ctx.study(P28).summary
     return Outcome(
@@ -451,20 +457,20 @@ def _t4_pmin(ctx):
     )
 
 
-@check("esc.t4_perigee_prop_batt_mass", "simulated")
+@check("esc.t4_perigee_prop_batt_mass", "simulated", studies=(P28,))
 def _t4_pb_mass(ctx):
     s = ctx.study(P28).summary
     cells = s["n_storage_units"] * ctx.catalog.energy_storage["18650 Li-ion"].mass_kg
     return Outcome(s["propellant_kg"] + cells, f"propellant {s['propellant_kg']:.3f} kg + 28 cells {cells:.2f} kg")
 
 
-@check("esc.t4_perigee_prop_batt_volume", "simulated")
+@check("esc.t4_perigee_prop_batt_volume", "simulated", studies=(P28,))
 def _t4_pb_vol(ctx):
     s = ctx.study(P28).summary
     return Outcome(s["propellant_volume_U"] + s["storage_volume_U"], "propellant volume + 28 cells")
 
 
-@check("esc.t4_const_prop_batt_volume", "simulated")
+@check("esc.t4_const_prop_batt_volume", "simulated", studies=("escape-spiral-10w",))
 def _t4_c_vol(ctx):
     s = ctx.study("escape-spiral-10w").summary
     rho = ctx.catalog.propellants["I2"].density_kg_m3
@@ -520,9 +526,13 @@ def _dose_check(name, paper):
     return fn
 
 
-check("esc.t4_dose_const_10w", "simulated")(_dose_check("escape-spiral-10w", 5.0))
-check("esc.t4_dose_const_25w", "simulated")(_dose_check("escape-spiral-25w-sso", 3.1))
-check("esc.t4_dose_perigee", "simulated")(_dose_check("escape-perigee-28cells", 2.1))
+check("esc.t4_dose_const_10w", "simulated", studies=("escape-spiral-10w",))(_dose_check("escape-spiral-10w", 5.0))
+check("esc.t4_dose_const_25w", "simulated", studies=("escape-spiral-25w-sso",))(
+    _dose_check("escape-spiral-25w-sso", 3.1)
+)
+check("esc.t4_dose_perigee", "simulated", studies=("escape-perigee-28cells",))(
+    _dose_check("escape-perigee-28cells", 2.1)
+)
 
 
 @check("esc.solar_proton_dose", "input")

@@ -11,7 +11,9 @@ from formulations.core.link import max_distance
 from formulations.core.maneuvers import edelbaum_plane_change, stage_payload, stage_payload_exact
 from formulations.core.orbits import circular_velocity
 from formulations.core.propulsion import ecr_resonance_field, efficiency_decomposition, thruster_efficiency
-from sizing.baselines import Context, Outcome, check
+from sizing.baselines import CheckSet, Context, Outcome
+
+check = CheckSet()
 
 _T2 = {"ecra": "ECRA ONERA", "bit1": "BIT-1 BUSEK", "ifm": "IFM 350 Nano", "rft": "Phase 4 RFT", "tile": "Tile 5000 AS"}
 
@@ -211,10 +213,10 @@ def _t3(case: str, key: str):
 
 for _case in _T3:
     for _key in ("dv0", "days", "mf_m0"):
-        check(f"lun.t3_{_case}_{_key}", "simulated")(_t3(_case, _key))
+        check(f"lun.t3_{_case}_{_key}", "simulated", studies=(_T3[_case][0],))(_t3(_case, _key))
 
 
-@check("lun.guess_days", "simulated")
+@check("lun.guess_days", "simulated", studies=("lunar-transfer-3kg",))
 def _guess_days(ctx):
     if not ctx.computed("lunar-transfer-3kg") and not ctx.in_default_run("lunar-transfer-3kg"):
         return Outcome(None, _NOT_RUN.format(name="lunar-transfer-3kg"))
@@ -246,13 +248,19 @@ def _lps_input(key, note):
     return fn
 
 
-check("con.radius", "input")(_lps_input("radius_km", "scenario lps-constellation, constellation.radius_km"))
-check("con.min_elev", "input")(_lps_input("min_elev_deg", "scenario lps-constellation, constellation.min_elev_deg"))
-check("con.sat_cost", "input")(_lps_input("sat_cost_kusd", "scenario input (the paper's estimate, Sec 4.3.2)"))
-check("con.gto_dv0", "input")(_lps_input("dv0_kms", "scenario input constellation.dv0_kms"))
+check("con.radius", "input", studies=(LPS,))(
+    _lps_input("radius_km", "scenario lps-constellation, constellation.radius_km")
+)
+check("con.min_elev", "input", studies=(LPS,))(
+    _lps_input("min_elev_deg", "scenario lps-constellation, constellation.min_elev_deg")
+)
+check("con.sat_cost", "input", studies=(LPS,))(
+    _lps_input("sat_cost_kusd", "scenario input (the paper's estimate, Sec 4.3.2)")
+)
+check("con.gto_dv0", "input", studies=(LPS,))(_lps_input("dv0_kms", "scenario input constellation.dv0_kms"))
 
 
-@check("con.min_visible_pole", "simulated")
+@check("con.min_visible_pole", "simulated", studies=(LPS,))
 def _pole(ctx):
     s = _lps(ctx)
     return Outcome(
@@ -267,7 +275,7 @@ def _pole(ctx):
     )
 
 
-@check("con.min_visible_anywhere", "simulated")
+@check("con.min_visible_anywhere", "simulated", studies=(LPS,))
 def _anywhere(ctx):
     s = _lps(ctx)
     return Outcome(
@@ -284,7 +292,7 @@ def _anywhere(ctx):
     )
 
 
-@check("con.prop_after_transfer", "closed")
+@check("con.prop_after_transfer", "closed", studies=(LPS,))
 def _prop_transfer(ctx):
     s = _lps(ctx)
     with_table3 = (6.5 - 4.5) - 6.5 * (1 - 0.8668)
@@ -298,7 +306,7 @@ def _prop_transfer(ctx):
     )
 
 
-@check("con.plane_change_prop", "closed")
+@check("con.plane_change_prop", "closed", studies=(LPS,))
 def _pc_prop(ctx):
     s = _lps(ctx)
     c = 1000 * K.G0
@@ -313,7 +321,7 @@ def _pc_prop(ctx):
     )
 
 
-@check("con.prop_after_plane_change", "closed")
+@check("con.prop_after_plane_change", "closed", studies=(LPS,))
 def _pc_left(ctx):
     s = _lps(ctx)
     return Outcome(
@@ -326,7 +334,7 @@ def _pc_left(ctx):
     )
 
 
-@check("con.sk_prop_per_year", "closed")
+@check("con.sk_prop_per_year", "closed", studies=(LPS,))
 def _sk_prop(ctx):
     s = _lps(ctx)
     c = 1000 * K.G0
@@ -342,7 +350,7 @@ def _sk_prop(ctx):
     )
 
 
-@check("con.lifetime", "closed")
+@check("con.lifetime", "closed", studies=(LPS,))
 def _life(ctx):
     s = _lps(ctx)
     return Outcome(
@@ -357,7 +365,7 @@ def _life(ctx):
     )
 
 
-@check("con.constellation_cost", "closed")
+@check("con.constellation_cost", "closed", studies=(LPS,))
 def _con_cost(ctx):
     s = _lps(ctx)
     return Outcome(
@@ -367,7 +375,7 @@ def _con_cost(ctx):
     )
 
 
-@check("con.launches", "closed")
+@check("con.launches", "closed", studies=(LPS,))
 def _launches(ctx):
     s = _lps(ctx)
     return Outcome(
@@ -381,7 +389,7 @@ def _launches(ctx):
     )
 
 
-@check("con.launch_cost", "closed")
+@check("con.launch_cost", "closed", studies=(LPS,))
 def _launch_cost(ctx):
     s = _lps(ctx)
     return Outcome(

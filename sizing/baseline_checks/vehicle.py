@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from sizing.baselines import Context, Outcome, check
+from sizing.baselines import CheckSet, Context, Outcome
+
+check = CheckSet()
 
 
 def _rows(ctx: Context, vehicle: str):

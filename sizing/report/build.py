@@ -1258,7 +1258,7 @@ def build_report(
     progress("reconciling baselines ...")
     records = reconcile(
         cat,
-        Context(cat, results={r.scenario: r for r in results}, solve_missing=not names, progress=progress, store=cache),
+        Context(cat, results={r.scenario: r for r in results}, store=cache),
     )
     stamp = time.strftime("%Y%m%d-%H%M%S")
     manifest = {
