@@ -356,6 +356,12 @@ class EnergyStorage:
     def degrades(self) -> bool:
         return bool(self.deg_A_J) and bool(self.deg_B_per_cycle)
 
+    @property
+    def fade(self) -> tuple[float, float, float] | None:
+        """Eq. 11 constants (A J, B per cycle, C J) of a unit that fades, else None; a missing
+        C (a floor the source does not give) is 0."""
+        return (self.deg_A_J, self.deg_B_per_cycle, self.deg_C_J or 0.0) if self.degrades else None
+
 
 @dataclass(frozen=True)
 class FormFactor:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from formulations.core.constants import R_EARTH
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 
@@ -100,6 +101,21 @@ class Orbit:
         positive=True,
         doc="escape target: apogee (or radius) to reach; Earth SOI of seed 000",
     )
+
+    @property
+    def r0_m(self) -> float:
+        """Radius of the initial circular orbit, m."""
+        return R_EARTH + self.altitude_km * 1e3
+
+    @property
+    def target_m(self) -> float:
+        """Radius (apogee) to reach, m."""
+        return self.target_radius_km * 1e3
+
+    @property
+    def beta_rad(self) -> float:
+        """Beta angle of the eclipse model, rad: 0 in the worst case (the longest shadow)."""
+        return 0.0 if self.eclipse == "worst-case" else math.radians(self.beta_deg)
 
 
 @dataclass(frozen=True)

@@ -91,7 +91,7 @@ def config(scn: Scenario, cat: Catalog) -> vs.SizingConfig:
     )
 
     def fade(e):
-        return (e.deg_A_J, e.deg_B_per_cycle, e.deg_C_J or 0.0) if e.degrades and scn.vehicle.battery_fade else None
+        return e.fade if scn.vehicle.battery_fade else None
 
     storages = tuple(
         vs.StorageOption(
@@ -138,9 +138,7 @@ def config(scn: Scenario, cat: Catalog) -> vs.SizingConfig:
                 )
             ]
         )
-    r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
-    rf = scn.orbit.target_radius_km * 1e3
-    beta = 0.0 if scn.orbit.eclipse == "worst-case" else np.radians(scn.orbit.beta_deg)
+    r0, rf, beta = scn.orbit.r0_m, scn.orbit.target_m, scn.orbit.beta_rad
     bus = base.bus_cell
     days = scn.objective.max_escape_days or DEFAULT_MAX_DAYS
     cfg = vs.SizingConfig(
@@ -623,8 +621,7 @@ def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=l
             {"strategy": "perigee"},
             message=f"the perigee branch answers {' and '.join(PERIGEE_OBJECTIVES)}, not {cfg.objective}",
         )
-    r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
-    rf = scn.orbit.target_radius_km * 1e3
+    r0, rf = scn.orbit.r0_m, scn.orbit.target_m
     cfg_p = dataclasses.replace(cfg, dv=float(perigee_velocity(r0, rf) - circular_velocity(r0)))
     e_need = 0.0
     if scn.orbit.eclipse != "ephemeris":

@@ -20,7 +20,7 @@ from formulations.core.perigee import PerigeeProblem, Storage
 from formulations.core.propulsion import exhaust_velocity
 from formulations.core.spiral import LIMITS, battery_limited_spiral, per_orbit, spiral
 from formulations.core.sun import EphemerisEclipse, raan_for_ltan, sso_inclination
-from sizing.catalog import Catalog, EnergyStorage
+from sizing.catalog import Catalog
 from sizing.results import Binding, StudyResult, budget_entry
 from sizing.scenario import Scenario
 from sizing.studies import perigee as perigee_solver
@@ -30,12 +30,6 @@ from sizing.vehicle import Vehicle, assemble
 # --------------------------------------------------------------------------- shared pieces
 
 
-def _fade(unit: EnergyStorage | None, enabled: bool):
-    if not enabled or unit is None or not unit.degrades:
-        return None
-    return (unit.deg_A_J, unit.deg_B_per_cycle, unit.deg_C_J)
-
-
 def storage_of(scn: Scenario, veh: Vehicle) -> Storage:
     """The battery: bus pack (fading like the catalog's Li-ion cell) plus extra units."""
     on = scn.vehicle.battery_fade
@@ -43,19 +37,14 @@ def storage_of(scn: Scenario, veh: Vehicle) -> Storage:
         bus_J=veh.bus_battery_J,
         unit_J=veh.storage.energy_J,
         n_units=veh.n_storage,
-        bus_fade=_fade(veh.bus_cell, on),
-        units_fade=_fade(veh.storage, on),
+        bus_fade=veh.bus_cell.fade if on and veh.bus_cell is not None else None,
+        units_fade=veh.storage.fade if on and veh.storage is not None else None,
     )
-
-
-def beta_of(scn: Scenario) -> float:
-    """Beta angle the eclipse model uses, rad."""
-    return 0.0 if scn.orbit.eclipse == "worst-case" else np.radians(scn.orbit.beta_deg)
 
 
 def ephemeris(scn: Scenario) -> EphemerisEclipse:
     """Real Sun from the start date; a sun-synchronous orbit takes its J2 inclination."""
-    r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
+    r0 = scn.orbit.r0_m
     i = sso_inclination(r0) if scn.orbit.sun_synchronous else np.radians(scn.orbit.inclination_deg)
     return EphemerisEclipse(scn.orbit.start_date, float(i), raan_for_ltan(scn.orbit.start_date, scn.orbit.ltan_h))
 
@@ -64,7 +53,7 @@ def circular_eclipse(scn: Scenario):
     """Eclipse of a circular orbit, ``f(r, t)`` in s (time-ordered calls for the ephemeris)."""
     if scn.orbit.eclipse == "ephemeris":
         return ephemeris(scn).circular
-    beta = beta_of(scn)
+    beta = scn.orbit.beta_rad
     return lambda r, t=0.0: float(eclipse_duration(r, beta))
 
 
@@ -74,7 +63,7 @@ def ellipse_eclipse(scn: Scenario, samples: int = 721):
     case), or with the real Sun (``ephemeris``)."""
     if scn.orbit.eclipse == "ephemeris":
         return ephemeris(scn).ellipse
-    sun = sun_perifocal_worst(beta_of(scn))
+    sun = sun_perifocal_worst(scn.orbit.beta_rad)
     return lambda r_p, r_a, t: ellipse_eclipse_time(r_p, r_a, sun, samples=samples)
 
 
@@ -209,11 +198,6 @@ def _infeasible(scn, reason: str, t0: float) -> StudyResult:
     )
 
 
-def _geometry(scn):
-    r0 = K.R_EARTH + scn.orbit.altitude_km * 1e3
-    return r0, scn.orbit.target_radius_km * 1e3
-
-
 # --------------------------------------------------------------------------- constant thrust
 
 
@@ -226,7 +210,7 @@ def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> Study
     t0 = time.perf_counter()
     veh = assemble(scn, cat)
     p = scn.strategy.power_W
-    r0, rf = _geometry(scn)
+    r0, rf = scn.orbit.r0_m, scn.orbit.target_m
     err = np.radians(scn.strategy.pointing_error_deg)
     dv = float(circular_velocity(r0) - circular_velocity(rf))
     m0, m_prop = initial_mass(scn, veh, dv)
@@ -293,7 +277,7 @@ def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> Study
         "m0_kg": m0,
         "mf_kg": sp.m_f,
         "dose_krad": None,
-        "beta_deg": float(np.degrees(beta_of(scn))),
+        "beta_deg": float(np.degrees(scn.orbit.beta_rad)),
     }
     check = (
         validate_spiral(
@@ -326,7 +310,7 @@ def solve_battery_limited(scn: Scenario, cat: Catalog) -> StudyResult:
     """Constant thrust at the largest power the energy constraints allow each orbit."""
     t0 = time.perf_counter()
     veh = assemble(scn, cat)
-    r0, rf = _geometry(scn)
+    r0, rf = scn.orbit.r0_m, scn.orbit.target_m
     dv = float(circular_velocity(r0) - circular_velocity(rf))
     m0, m_prop = initial_mass(scn, veh, dv)
     store = storage_of(scn, veh)
@@ -420,7 +404,7 @@ def dose_surrogate(scn: Scenario, r_p: float, r_target: float):
 
 
 def perigee_problem(scn: Scenario, veh: Vehicle, m0: float) -> PerigeeProblem:
-    r0, rf = _geometry(scn)
+    r0, rf = scn.orbit.r0_m, scn.orbit.target_m
     lo, hi = veh.thruster.power_range_W
     return PerigeeProblem(
         r_p=r0,
@@ -530,7 +514,7 @@ def solve_perigee(
         return smallest_storage(scn, cat, progress)
     t0 = time.perf_counter()
     veh = assemble(scn, cat)
-    r0, rf = _geometry(scn)
+    r0, rf = scn.orbit.r0_m, scn.orbit.target_m
     # Idealized impulsive perigee burns: the delta-V is exactly v_p(r0, rf) - v_c(r0),
     # whatever the schedule, so the propellant follows from the rocket equation.
     dv = float(perigee_velocity(r0, rf) - circular_velocity(r0))

@@ -188,6 +188,16 @@ monotone rule). With :data:`~sizing.solvers.WARM_START` every warm run that conv
 so in under 1000; the cold runs of the same steps took 414 to 2227."""
 
 
+SPLIT_MAX_ITER = 1500
+"""Iterations the every-segment split gets (from :data:`RESAMPLED_START`). It measures how
+much m_f/m_0 still moves, so it must converge; a split that stops here leaves the mesh that
+met the rule as the result, unverified, with how far m_f/m_0 had moved. Measured on the 3 kg
+transfer: the split of the converged 5359-segment mesh (10,718 segments) was optimal after
+150 + 3 iterations; the split of the pipeline's 6649-segment optimum (13,298 segments) crept
+instead (m_f/m_0 from 0.949881 to 0.949894 by iteration 372, about 3e-8 an iteration, its
+throttles 1e-4 off their bounds: the objective is nearly flat in them there)."""
+
+
 INTERMEDIATE_MAX_ITER = 500
 """Iterations an intermediate refinement pass gets from the last pass's multipliers. Its
 solution is only the start of the next, finer pass, so a pass that stops at this limit
@@ -352,8 +362,8 @@ def refine(
     passes: list[dict] = []
 
     def run(sol_in, mult_in, k, kind, resampled):
-        final = kind != "refine"
-        limit = min(scn.solver.max_iter, WARM_MAX_ITER if final else INTERMEDIATE_MAX_ITER)
+        cap = {"refine": INTERMEDIATE_MAX_ITER, "converge": WARM_MAX_ITER, "split": SPLIT_MAX_ITER}[kind]
+        limit = min(scn.solver.max_iter, cap)
 
         def stop_ok(res):
             # an intermediate pass may stop early on a feasible iterate (INTERMEDIATE_MAX_ITER)
@@ -365,7 +375,8 @@ def refine(
             time_limit_s=scn.solver.time_limit_s,
             log_dir=log_dir,
             name=f"{scn.name}-pass{k}",
-            load_last_iterate=not final,
+            # a stopped split is kept to say how far m_f/m_0 had moved, never as the result
+            load_last_iterate=kind != "converge",
         )
         if mult_in is not None:
             # on the mesh these multipliers belong to: from them
@@ -429,6 +440,12 @@ def refine(
             return {"status": "error", "passes": passes, "message": err}
     halves = np.full(len(sol["phase"]), 2)
     fine, fine_mult, _, err = solve_pass(lm.resample(sol, cfg, halves), None, "split")
+    if err is None and not passes[-1]["converged"]:
+        rec = passes[-1]
+        err = (
+            f"{rec['status']} after {rec['iterations']} iterations on {rec['segments']} segments; "
+            f"m_f/m_0 had moved {fine['mr'][-1] - sol['mr'][-1]:+.1e} and was still moving"
+        )
     if err is not None:
         # the mesh within the rule stands; its convergence is what stays unmeasured
         return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult, "mf_change": None, "split": err}
