@@ -53,6 +53,14 @@ def thruster_efficiency(thrust_N, mdot_kg_s, power_W):
     return np.asarray(thrust_N, dtype=float) ** 2 / (2.0 * np.asarray(mdot_kg_s) * np.asarray(power_W))
 
 
+ECR_EFFICIENCIES = {
+    "now (ONERA ECRA)": (0.62, 0.38, 0.83),
+    "projected": (0.90, 0.50, 0.83),
+}
+"""Mass, energy and divergence efficiencies (eta_M, eta_E, eta_D) of the ECR thruster, as
+measured on ONERA's ECRA and as projected: seed 002 Sec 2.3, the inputs of its Eq. 2."""
+
+
 def efficiency_decomposition(eta_m, eta_e, eta_d):
     """Thruster efficiency from mass, energy and divergence efficiencies,
     ``eta_T = eta_M eta_E eta_D^2``, - (Eq. 2 of seed 002)."""

@@ -10,7 +10,12 @@ from formulations.core import constants as K
 from formulations.core.link import max_distance
 from formulations.core.maneuvers import edelbaum_plane_change, stage_payload, stage_payload_exact
 from formulations.core.orbits import circular_velocity
-from formulations.core.propulsion import ecr_resonance_field, efficiency_decomposition, thruster_efficiency
+from formulations.core.propulsion import (
+    ECR_EFFICIENCIES,
+    ecr_resonance_field,
+    efficiency_decomposition,
+    thruster_efficiency,
+)
 from sizing.baselines import CheckSet, Context, Outcome
 
 check = CheckSet()
@@ -48,11 +53,12 @@ for _k in _T2:
 
 @check("lun.eff_now", "closed")
 def _eff_now(ctx):
-    eta = efficiency_decomposition(0.62, 0.38, 0.83) * 100
+    m, e, d = ECR_EFFICIENCIES["now (ONERA ECRA)"]
+    eta = efficiency_decomposition(m, e, d) * 100
     return Outcome(
         eta,
         (
-            f"Eq. 2: 0.62 x 0.38 x 0.83^2 = {eta:.1f} %; the paper's 'around 17 %' is the "
+            f"Eq. 2: {m:g} x {e:g} x {d:g}^2 = {eta:.1f} %; the paper's 'around 17 %' is the "
             f"measured total of ref [17], and Table 2's ECRA row gives "
             f"{float(thruster_efficiency(1e-3, 1e-7, 30)) * 100:.1f} %"
         ),
@@ -62,9 +68,12 @@ def _eff_now(ctx):
 
 @check("lun.eff_future", "closed")
 def _eff_future(ctx):
-    eta = efficiency_decomposition(0.90, 0.50, 0.83) * 100
+    m, e, d = ECR_EFFICIENCIES["projected"]
+    eta = efficiency_decomposition(m, e, d) * 100
     return Outcome(
-        eta, f"Eq. 2: 0.90 x 0.50 x 0.83^2 = {eta:.1f} %; the paper writes '~30 %'", explained=abs(eta - 30) < 1.5
+        eta,
+        f"Eq. 2: {m:.2f} x {e:.2f} x {d:.2f}^2 = {eta:.1f} %; the paper writes '~30 %'",
+        explained=abs(eta - 30) < 1.5,
     )
 
 
@@ -172,13 +181,20 @@ _NOT_RUN = (
     "not in this run: scenario {name} (in the default report; `sizing solve {name}` runs it alone, with "
     "the transfers it continues from)"
 )
-_T3 = {"3kg": ("lunar-transfer-3kg", 0.9590), "65kg": ("lunar-transfer-6p5kg", 0.8668)}
+TABLE3_CASES = {"3kg": ("lunar-transfer-3kg", 3.0), "65kg": ("lunar-transfer-6p5kg", 6.5)}
+"""Seed 002 Table 3's cases: the baseline ids' ``lun.t3_<case>_*`` part, the scenario and m0 (kg)."""
+
+
+def table3_paper(catalog, case: str) -> dict[str, float]:
+    """The paper's Table 3 row of ``case`` from the baselines: ``dv0`` km/s, ``days``, ``mf_m0``."""
+    return {k: float(catalog.baselines[f"lun.t3_{case}_{k}"].value) for k in ("dv0", "days", "mf_m0")}
 
 
 def _t3(case: str, key: str):
-    name, paper_mf = _T3[case]
+    name = TABLE3_CASES[case][0]
 
     def fn(ctx: Context):
+        paper_mf = table3_paper(ctx.catalog, case)["mf_m0"]
         if not ctx.computed(name) and not ctx.in_default_run(name):
             return Outcome(None, _NOT_RUN.format(name=name))
         r = ctx.study(name)
@@ -211,9 +227,9 @@ def _t3(case: str, key: str):
     return fn
 
 
-for _case in _T3:
+for _case in TABLE3_CASES:
     for _key in ("dv0", "days", "mf_m0"):
-        check(f"lun.t3_{_case}_{_key}", "simulated", studies=(_T3[_case][0],))(_t3(_case, _key))
+        check(f"lun.t3_{_case}_{_key}", "simulated", studies=(TABLE3_CASES[_case][0],))(_t3(_case, _key))
 
 
 @check("lun.guess_days", "simulated", studies=("lunar-transfer-3kg",))

@@ -27,7 +27,8 @@ from typing import Callable, Mapping
 import numpy as np
 
 from formulations.core import constants as K
-from formulations.core.propulsion import thruster_efficiency
+from formulations.core.propulsion import ECR_EFFICIENCIES, thruster_efficiency
+from sizing.baseline_checks.escape import M0_TABLE3, P28, R0
 from sizing.baselines import Context, Record, counts, counts_text, reconcile
 from sizing.catalog import SCHEMAS, Catalog, assumptions, load_catalog
 from sizing.report import figures
@@ -215,6 +216,20 @@ def _table1(cat: Catalog) -> list[dict]:
     return rows
 
 
+TABLE4_SCENARIOS = ("escape-spiral-10w", "escape-spiral-25w-sso", P28)
+"""Seed 000 Table 4's three maneuver approaches: 10 W and 25 W (sun-synchronous) constant
+thrust, and perigee thrusting with 28 cells."""
+
+
+def _paper_table3_note(cat: Catalog) -> str:
+    """Seed 000 Table 3 as printed, from the baselines."""
+    b = cat.baselines
+    rows = "; ".join(
+        f"{p} W {b[f'esc.t3_{p}w_orbits'].value} orbits {b[f'esc.t3_{p}w_days'].value} d" for p in (10, 20, 25)
+    )
+    return f"Paper: {rows}; {b['esc.t3_prop'].value} kg."
+
+
 def _table3(results: list[StudyResult]) -> list[dict]:
     rows = []
     for r in results:
@@ -235,7 +250,7 @@ def _table3(results: list[StudyResult]) -> list[dict]:
 
 def _seed000_table4(cat: Catalog, by_name: dict[str, StudyResult]) -> list[dict] | None:
     """Seed 000 Table 4 regenerated from the constant-thrust and perigee studies."""
-    c10, c25, per = (by_name.get(n) for n in ("escape-spiral-10w", "escape-spiral-25w-sso", "escape-perigee-28cells"))
+    c10, c25, per = (by_name.get(n) for n in TABLE4_SCENARIOS)
     if not (c10 and c25 and per) or "escape_days" not in per.summary:
         return None
     rho = cat.propellants["I2"].density_kg_m3
@@ -356,9 +371,6 @@ def _validation_rows(results: list[StudyResult]) -> list[dict]:
     return rows
 
 
-_PAPER_T3 = {3.0: (1.1772, 155.7, 0.9590), 6.5: (1.1436, 156.0, 0.8668)}
-
-
 def _chain_transfers(results: list[StudyResult]) -> list[StudyResult]:
     """The transfers LPS chains solved at their sized wet mass, named ``<chain>-transfer``."""
     return [
@@ -368,11 +380,17 @@ def _chain_transfers(results: list[StudyResult]) -> list[StudyResult]:
     ]
 
 
-def _table3_lunar(results: list[StudyResult]) -> list[dict]:
+def _table3_lunar(cat: Catalog, results: list[StudyResult]) -> list[dict]:
+    """Seed 002 Table 3 analogue: each transfer, with the paper's row (from the baselines)
+    beside those of the paper's initial masses."""
+    from sizing.baseline_checks.lunar import TABLE3_CASES, table3_paper
+
+    by_m0 = {m0: table3_paper(cat, case) for case, (_, m0) in TABLE3_CASES.items()}
     rows = []
     for r in results:
         s = r.summary
-        paper = _PAPER_T3.get(round(s["m0_kg"], 3), (None, None, None))
+        row = by_m0.get(round(s["m0_kg"], 3), {})
+        paper = (row.get("dv0"), row.get("days"), row.get("mf_m0"))
         rows.append(
             {
                 "scenario": r.scenario,
@@ -438,12 +456,23 @@ def _table2(cat: Catalog) -> list[dict]:
     return rows
 
 
+def _volume_left_for_cells(trade: list[dict]) -> float | None:
+    """Fig. 13's dotted line: the vehicle's usable volume less everything but its storage
+    (the catalog rows and the propellant), from the first study of the trade with budgets, U."""
+    for row in trade:
+        res = row["result"]
+        vol = res.sections.get("budgets", {}).get("volume_U")
+        if vol is not None and res.summary.get("storage_volume_U") is not None:
+            return vol["limit"] - (vol["used"] - res.summary["storage_volume_U"])
+    return None
+
+
 def _efficiency_rows() -> list[dict]:
     """Seed 002 Sec 2.3: eta_T = eta_M eta_E eta_D^2 now and projected; Sec 2.1.1: 2.45 GHz ECR field."""
     from formulations.core.propulsion import ecr_resonance_field, efficiency_decomposition
 
     rows = []
-    for case, m, e, d in (("now (ONERA ECRA)", 0.62, 0.38, 0.83), ("projected", 0.90, 0.50, 0.83)):
+    for case, (m, e, d) in ECR_EFFICIENCIES.items():
         rows.append(
             {
                 "case": case,
@@ -487,21 +516,8 @@ def _table5(cat: Catalog) -> list[dict]:
     ]
 
 
-def compose(
-    cat: Catalog,
-    scenarios: list[Scenario],
-    results: list[StudyResult],
-    records: list[Record],
-    manifest: dict,
-    trade: list[dict] | None = None,
-    sweeps: list[dict] = (),
-    left_out: list[Scenario] = (),
-    uncertainty: list[dict] = (),
-) -> Document:
-    """The report document. ``left_out``: shipped scenarios not in this run (the report
-    names those whose tables or figures it lacks)."""
-    doc = Document("Design-sizing report: small spacecraft with electric propulsion")
-    c = counts(records)
+def _overview(doc: Document, manifest: dict, scenarios: list[Scenario], results: list[StudyResult], c: dict) -> None:
+    """What the run solved and the baselines' counts, first."""
     failed = [r for r in results if r.status == "error"]
     doc.text(
         f"Generated {manifest['generated']} from catalog `{manifest['catalog']}` "
@@ -511,6 +527,9 @@ def compose(
         + (f" **{len(failed)} studies failed.**" if failed else "")
     )
 
+
+def _studies_section(doc: Document, results: list[StudyResult]) -> None:
+    """Every study's status and headline numbers, and the per-orbit schedules."""
     doc.heading("Studies")
     doc.table(
         "studies",
@@ -532,6 +551,9 @@ def compose(
                 note="Every orbit is in the CSV; the table shows a sample.",
             )
 
+
+def _escape_models_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> None:
+    """Seed 000's tables and the figures of its closed-form models."""
     doc.heading("Seed 000: Earth escape")
     doc.table("seed000-table1", "Table 1: mass and volume of the 3U CAT vehicle (from components.csv)", _table1(cat))
     t3 = _table3(results)
@@ -540,10 +562,10 @@ def compose(
             "seed000-table3",
             "Table 3: constant thrusting (model)",
             t3,
-            note="Paper: 10 W 1322 orbits 269 d; 20 W 681 orbits 134 d; 25 W 545 orbits 108 d; 2.5 kg.",
+            note=_paper_table3_note(cat),
         )
     perf = cat.performance("CAT", "I2")
-    r0 = K.R_EARTH + 500e3
+    r0 = R0
     doc.figure(
         "fig7a-dv-vs-propellant",
         "Fig. 7a analogue: delta-V vs propellant mass",
@@ -553,7 +575,7 @@ def compose(
     doc.figure(
         "fig7b-escape-time-vs-power",
         "Fig. 7b analogue: escape time vs power",
-        figures.escape_time_vs_power(r0, 5.0, perf.delta_kg_per_J, perf.isp_s, pts),
+        figures.escape_time_vs_power(r0, M0_TABLE3, perf.delta_kg_per_J, perf.isp_s, pts),
     )
     doc.figure(
         "fig8-eclipse-vs-altitude",
@@ -570,11 +592,15 @@ def compose(
     doc.figure(
         "fig10-no-eclipse-vs-beta",
         "Fig. 10 analogue: altitude and time to leave eclipses vs beta",
-        figures.no_eclipse_vs_beta(5.0, perf.delta_kg_per_J, perf.isp_s),
+        figures.no_eclipse_vs_beta(M0_TABLE3, perf.delta_kg_per_J, perf.isp_s),
     )
     doc.figure(
         "fig12-sso-year", "Fig. 12 analogue: a dawn-dusk sun-synchronous orbit through the year", figures.sso_year()
     )
+
+
+def _escape_studies_section(doc: Document, cat: Catalog, results: list[StudyResult], trade: list[dict] | None) -> None:
+    """Seed 000's figures and tables from the solved escape studies and the battery-size trade."""
     esc = [r for r in results if r.kind == "escape" and r.schedule]
     if esc:
         doc.figure(
@@ -589,7 +615,7 @@ def compose(
             figures.battery_limited_power(batt),
             caption="Largest constant power each orbit allows (Eqs. 8 and 10), beta 0.",
         )
-    per = by_name.get("escape-perigee-28cells")
+    per = by_name.get(P28)
     if per is not None and "perigee" in per.artifacts:
         doc.figure(
             "fig16-fig9-perigee-28cells",
@@ -602,7 +628,7 @@ def compose(
             "Fig. 13 data: minimum escape time vs battery size",
             [{k: v for k, v in r.items() if k != "result"} for r in trade],
         )
-        cells_left = cat.form_factors["3U"].volume_usable_U - 1.99 - 0.32
+        cells_left = _volume_left_for_cells(trade)
         doc.figure(
             "fig13-battery-trade",
             "Fig. 13 analogue: escape time vs battery volume",
@@ -657,6 +683,9 @@ def compose(
             "burns lose part of the Oberth gain, so extra burns are needed.",
         )
 
+
+def _sizing_section(doc: Document, cat: Catalog, results: list[StudyResult], uncertainty: list[dict]) -> None:
+    """The vehicle-sizing designs, their bills of materials and Pareto fronts, then the margins."""
     sizing = [r for r in results if r.kind == "sizing"]
     if sizing:
         doc.heading("Vehicle sizing: the vehicle and how to fly it, chosen together")
@@ -695,6 +724,11 @@ def compose(
     if sizing or uncertainty:
         _margins_section(doc, cat, sizing, uncertainty)
 
+
+def _lunar_section(
+    doc: Document, cat: Catalog, scenarios: list[Scenario], results: list[StudyResult], left_out: list[Scenario]
+) -> None:
+    """Seed 002's transfers: Table 3, each transfer's trajectory, verification and mesh passes."""
     doc.heading("Seed 002: lunar transfer (Sec 3)")
     lunar = sorted(
         [r for r in results if r.kind == "lunar" and r.status in ("optimal", "feasible") and "nodes" in r.sections]
@@ -702,7 +736,9 @@ def compose(
         key=lambda r: r.summary["m0_kg"],
     )
     if lunar:
-        doc.table("seed002-table3", "Table 3 analogue: optimized transfers (paper values beside)", _table3_lunar(lunar))
+        doc.table(
+            "seed002-table3", "Table 3 analogue: optimized transfers (paper values beside)", _table3_lunar(cat, lunar)
+        )
         for r in lunar:
             doc.figure(
                 f"fig2-trajectory-{r.scenario}",
@@ -737,6 +773,10 @@ def compose(
             "Each solves lunar transfers verified segment by segment, tens of minutes of IPOPT apiece "
             "on this machine; `sizing report --all` adds them."
         )
+
+
+def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> None:
+    """The constellation studies and seed 002's catalog tables."""
     doc.heading("Seed 002: Lunar Positioning System")
     for r in results:
         if r.kind == "lps" and "coverage" in r.artifacts:
@@ -770,6 +810,9 @@ def compose(
     doc.table("seed002-table4", "Table 4: LPS CubeSat mass and hardware cost", _seed002_table4(cat))
     doc.table("seed002-table5", "Table 5: very small launch vehicles", _table5(cat))
 
+
+def _sweeps_section(doc: Document, sweeps: list[dict]) -> None:
+    """Every sensitivity sweep: its rows and figure."""
     if sweeps:
         doc.heading("Sensitivity sweeps")
         for sw in sweeps:
@@ -780,6 +823,9 @@ def compose(
             doc.table(f"sweep-{sw['name']}", f"Sweep {sw['name']}", sw["rows"])
             doc.figure(f"sweep-{sw['name']}", f"Sweep {sw['name']}", figures.sweep(sw))
 
+
+def _baselines_section(doc: Document, records: list[Record], c: dict) -> None:
+    """Every paper baseline against the model."""
     doc.heading("Baseline reconciliation")
     doc.text(
         f"**{counts_text(c)}** of {len(records)}. "
@@ -794,6 +840,9 @@ def compose(
         columns=["id", "paper", "model", "unit", "rel_dev", "status", "note"],
     )
 
+
+def _inputs_section(doc: Document, cat: Catalog, manifest: dict) -> None:
+    """The catalog's assumptions, the input files and the versions."""
     doc.heading("Assumptions")
     doc.table("assumptions", "Catalog rows that rest on an assumption", assumptions(cat))
 
@@ -804,13 +853,40 @@ def compose(
         "Package and solver versions",
         [{"component": k, "version": v} for k, v in {**manifest["versions"], **manifest["solvers"]}.items()],
     )
+
+
+def compose(
+    cat: Catalog,
+    scenarios: list[Scenario],
+    results: list[StudyResult],
+    records: list[Record],
+    manifest: dict,
+    trade: list[dict] | None = None,
+    sweeps: list[dict] = (),
+    left_out: list[Scenario] = (),
+    uncertainty: list[dict] = (),
+) -> Document:
+    """The report document. ``left_out``: shipped scenarios not in this run (the report
+    names those whose tables or figures it lacks)."""
+    doc = Document("Design-sizing report: small spacecraft with electric propulsion")
+    c = counts(records)
+    _overview(doc, manifest, scenarios, results, c)
+    _studies_section(doc, results)
+    _escape_models_section(doc, cat, results)
+    _escape_studies_section(doc, cat, results, trade)
+    _sizing_section(doc, cat, results, uncertainty)
+    _lunar_section(doc, cat, scenarios, results, left_out)
+    _lps_section(doc, cat, results)
+    _sweeps_section(doc, sweeps)
+    _baselines_section(doc, records, c)
+    _inputs_section(doc, cat, manifest)
     return doc
 
 
 # --------------------------------------------------------------------------- run
 
 
-TRADE_SCENARIO = "escape-perigee-28cells"
+TRADE_SCENARIO = P28
 """The scenario whose cell count the battery-size trade (seed 000 Fig. 13) varies."""
 
 
