@@ -161,7 +161,11 @@ class SizingConfig:
         return rates.pop() if rates else None
 
 
-OBJECTIVES = ("min_time", "min_propellant", "min_cells", "min_volume")
+OBJECTIVE_UNITS = {"min_time": "yr", "min_propellant": "kg", "min_cells": "unit", "min_volume": "U"}
+"""The scenario objectives the MINLP minimizes, with the unit of its objective value (the
+block measures time in years); ``min_storage_volume`` (U) is the block's own, for the
+Pareto fronts."""
+OBJECTIVES = tuple(OBJECTIVE_UNITS)
 
 
 @dataclass(frozen=True)

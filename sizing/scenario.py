@@ -26,7 +26,32 @@ from sizing.errors import InputError, InputIssue
 
 KINDS = ("escape", "sizing", "lunar", "lps")
 STRATEGIES = ("constant", "perigee")
-OBJECTIVES = ("min_time", "min_propellant", "min_cells", "min_volume", "min_dose")
+
+
+@dataclass(frozen=True)
+class ObjectiveKind:
+    """One objective a scenario may name (``[objective] kind``): the summary key its value is
+    reported under and that value's unit."""
+
+    name: str
+    summary_key: str
+    unit: str
+
+
+OBJECTIVE_KINDS = {
+    o.name: o
+    for o in (
+        ObjectiveKind("min_time", "escape_days", "day"),
+        ObjectiveKind("min_propellant", "propellant_kg", "kg"),
+        ObjectiveKind("min_cells", "n_storage_units", "unit"),
+        ObjectiveKind("min_volume", "propulsion_volume_U", "U"),
+        ObjectiveKind("min_dose", "dose_krad", "krad"),
+    )
+}
+"""The objective vocabulary, the one table of it: the escape and sizing studies report
+their objective from it; the sizing MINLP's own subset and units are
+:data:`formulations.vehicle_sizing.OBJECTIVE_UNITS`."""
+OBJECTIVES = tuple(OBJECTIVE_KINDS)
 ECLIPSE_MODELS = ("worst-case", "beta", "ephemeris")
 
 

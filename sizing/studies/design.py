@@ -32,19 +32,13 @@ from formulations.core.orbits import circular_velocity, period
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import Binding, StudyResult, budget_entry
-from sizing.scenario import Scenario
+from sizing.scenario import OBJECTIVE_KINDS, Scenario
 from sizing.solvers import solve_minlp, solve_nlp
 from sizing.vehicle import assemble
 
 DEFAULT_MAX_DAYS = 5 * 365.25
-UNITS = {
-    "min_time": "yr",
-    "min_propellant": "kg",
-    "min_cells": "unit",
-    "min_volume": "U",
-    "min_storage_volume": "U",
-    "min_dose": "krad",
-}
+UNITS = {**vs.OBJECTIVE_UNITS, "min_storage_volume": "U", "min_dose": OBJECTIVE_KINDS["min_dose"].unit}
+"""Unit of a sizing study's objective value: the MINLP's, and the perigee branch's dose."""
 PERIGEE_OBJECTIVES = ("min_time", "min_dose")
 """Objectives the perigee branch answers (the most-units rule serves both: more stored
 energy, longer burns, fewer days in the belts); ``min_dose`` has no constant-thrust MINLP

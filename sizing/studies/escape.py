@@ -22,7 +22,7 @@ from formulations.core.spiral import LIMITS, battery_limited_spiral, per_orbit, 
 from formulations.core.sun import EphemerisEclipse, raan_for_ltan, sso_inclination
 from sizing.catalog import Catalog
 from sizing.results import Binding, StudyResult, budget_entry
-from sizing.scenario import Scenario
+from sizing.scenario import OBJECTIVE_KINDS, Scenario
 from sizing.studies import perigee as perigee_solver
 from sizing.validate import validate_perigee, validate_spiral
 from sizing.vehicle import Vehicle, assemble
@@ -422,13 +422,8 @@ def perigee_problem(scn: Scenario, veh: Vehicle, m0: float) -> PerigeeProblem:
     )
 
 
-OBJECTIVE_UNITS = {
-    "min_time": ("escape_days", "day"),
-    "min_propellant": ("propellant_kg", "kg"),
-    "min_cells": ("n_storage_units", "unit"),
-    "min_volume": ("propulsion_volume_U", "U"),
-    "min_dose": ("dose_krad", "krad"),
-}
+OBJECTIVE_UNITS = {o.name: (o.summary_key, o.unit) for o in OBJECTIVE_KINDS.values()}
+"""Summary key and unit of each objective's value (:data:`sizing.scenario.OBJECTIVE_KINDS`)."""
 
 
 def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> StudyResult:
