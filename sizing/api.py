@@ -96,6 +96,13 @@ class Result:
         return None if not b else pd.DataFrame.from_dict(b, orient="index").rename_axis("budget")
 
     @property
+    def bill_of_materials(self) -> pd.DataFrame | None:
+        """A sizing design's bill of materials (one row per line; masses in kg, volumes in U),
+        or None for other studies."""
+        bom = self.study.sections.get("bill_of_materials")
+        return None if not bom else pd.DataFrame(bom)
+
+    @property
     def binding(self) -> pd.DataFrame:
         """The constraints that bind (or break) the design, with their excess."""
         cols = ["constraint", "used", "limit", "unit", "excess", "where"]
@@ -104,6 +111,29 @@ class Result:
     def to_json(self) -> dict[str, Any]:
         """The document ``sizing solve --format json`` prints."""
         return self.study.to_json()
+
+
+def baselines(cat: Catalog, results: dict[str, Any] | None = None, progress=lambda s: None) -> pd.DataFrame:
+    """The baseline reconciliation as a DataFrame, one row per id of ``baselines.csv``
+    (``id, paper, model, unit, rel_dev, status, note``), from ``results`` (study results by
+    scenario name, :attr:`Result.study`) or, when None, from the studies the checks read,
+    solved here first (``sizing baselines`` does the same). A check whose study is missing
+    from ``results`` is ``not evaluated``."""
+    from sizing import baselines as B
+
+    if results is None:
+        results = B.solve_needed(cat, progress=progress)
+    records = B.reconcile(cat, B.Context(cat, results=dict(results)))
+    return pd.DataFrame([r.to_json() for r in records]).set_index("id")
+
+
+def sweep(path: str | Path, cat: Catalog, workers: int = 2, progress=lambda s: None) -> pd.DataFrame:
+    """Run the sweep file ``path`` (as ``sizing sweep``) on ``workers`` local processes and
+    return its rows as a DataFrame (:attr:`sizing.sweep.SweepResult.frame`)."""
+    from sizing.sweep import load_sweep, run_sweep
+
+    spec = load_sweep(path, cat, cat.root)
+    return run_sweep(spec, cat.root, workers=workers, progress=progress).frame
 
 
 def solve(scn: Scenario | str, cat: Catalog, progress=lambda s: None) -> Result:

@@ -199,6 +199,15 @@ class SweepResult:
     executor: str
     wall_s: float
 
+    @property
+    def frame(self):
+        """The rows as a pandas DataFrame: one per point, in point order; the swept keys
+        (``strategy.power_W``), status, message, wall_s and the metrics (summary keys, units
+        in their names)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows)
+
     def to_json(self) -> dict:
         from sizing.results import jsonable
 

@@ -58,3 +58,33 @@ def test_catalog_tables_come_as_dataframes_in_si_with_units_in_the_names():
     assert len(comps) == len(cat.components) and "mass_kg" in comps.columns
     with pytest.raises(KeyError, match="expected one of"):
         api.catalog_table(cat, "nope")
+
+
+@pytest.mark.unit
+def test_the_baselines_come_as_a_dataframe_and_a_missing_study_is_not_evaluated():
+    """From no results: one row per id; a closed form is computed, a number that needs a
+    study is `not evaluated` (nothing was solved to give it)."""
+    from sizing import api
+
+    cat = api.catalog(DATA)
+    df = api.baselines(cat, results={})
+    assert list(df.index) == list(cat.baselines) and df.index.name == "id"
+    assert list(df.columns) == ["paper", "model", "unit", "rel_dev", "status", "note"]
+    assert df.loc["esc.dv_spiral_500km", "status"] == "reproduced"
+    assert df.loc["esc.perigee28_days", "status"] == "not evaluated"
+    assert "escape-perigee-28cells" in df.loc["esc.perigee28_days", "note"]
+
+
+@pytest.mark.slow
+def test_a_sizing_design_has_its_bill_of_materials_as_a_dataframe(solved_results):
+    """The bill of materials of the 3U design: its lines, then a total that is their sum."""
+    from sizing import api
+
+    res = api.Result(solved_results["sizing-3u-default"])
+    bom = res.bill_of_materials
+    assert bom is not None and bom["item"].iloc[-1] == "total" and len(bom) >= 3
+    lines = bom.iloc[:-1]
+    for col in ("cbe_kg", "mev_kg", "volume_U"):
+        assert bom[col].iloc[-1] == pytest.approx(lines[col].sum(), rel=1e-12)
+    assert (lines["mev_kg"] >= lines["cbe_kg"]).all()
+    assert api.Result(solved_results["escape-spiral-20w"]).bill_of_materials is None

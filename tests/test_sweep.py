@@ -95,6 +95,9 @@ def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, catalog):
     by = {r["vehicle.thruster"]: r for r in res.rows}
     assert by["CAT"]["status"] == "optimal" and by["CAT"]["escape_days"] > 0
     assert by["ECRA ONERA"]["status"] == "error" and "I2" in by["ECRA ONERA"]["message"]
+    frame = res.frame  # the same rows as a DataFrame, in point order
+    assert list(frame["vehicle.thruster"]) == [r["vehicle.thruster"] for r in res.rows]
+    assert list(frame["status"]) == [r["status"] for r in res.rows]
 
 
 @pytest.mark.solver
