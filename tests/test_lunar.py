@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -326,7 +327,7 @@ def test_table3_check_counts_only_verified_transfers(catalog):
 
 
 @pytest.mark.solver
-def test_report_shows_a_transfers_verification(tmp_path):
+def test_report_shows_a_transfers_verification(tmp_path, catalog):
     """The report's lunar pieces from a transfer's result: the Table 3 row with the rule's
     figures, the mesh passes, the nodes with their phase, and the jumps figure as a PNG."""
     from formulations import lunar_verify as LV
@@ -367,8 +368,15 @@ def test_report_shows_a_transfers_verification(tmp_path):
         summary,
         sections={"nodes": nodes, "segments": lunar.segment_table(sol, jumps), "solver": {"passes": passes}},
     )
-    (row,) = build._table3_lunar([res])
+    (row,) = build._table3_lunar(catalog, [res])
     assert row["segments"] == 40 and row["correction_dv_ms"] == pytest.approx(jumps["velocity_ms"].sum())
+    # the paper's row beside a transfer of a paper mass, from the baselines
+    paper = catalog.baselines
+    if round(summary["m0_kg"], 3) == 3.0:
+        assert row["paper_mf_m0"] == float(paper["lun.t3_3kg_mf_m0"].value)
+    (heavy,) = build._table3_lunar(catalog, [dataclasses.replace(res, summary={**summary, "m0_kg": 6.5})])
+    want = tuple(float(paper[f"lun.t3_65kg_{k}"].value) for k in ("dv0", "days", "mf_m0"))
+    assert (heavy["paper_dv0_kms"], heavy["paper_days"], heavy["paper_mf_m0"]) == want and want[2] < 0.9
     assert build._mesh_passes(res)[0]["segments"] == 40
     assert nodes["phase"][0] == "departure" and nodes["phase"][-1] == "capture" and len(nodes["phase"]) == 81
     assert nodes["phase"][20] == "cruise" and nodes["s"][20] == 0.0 and nodes["s"][19] > 0
