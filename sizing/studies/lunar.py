@@ -194,8 +194,9 @@ much m_f/m_0 still moves, so it must converge; a split that stops here leaves th
 met the rule as the result, unverified, with how far m_f/m_0 had moved. Measured on the 3 kg
 transfer: the split of the converged 5359-segment mesh (10,718 segments) was optimal after
 150 + 3 iterations; the split of the pipeline's 6649-segment optimum (13,298 segments) crept
-instead (m_f/m_0 from 0.949881 to 0.949894 by iteration 372, about 3e-8 an iteration, its
-throttles 1e-4 off their bounds: the objective is nearly flat in them there)."""
+(m_f/m_0 from 0.949881 to 0.949894 by iteration 372, about 3e-8 an iteration, many
+throttles 1e-4 off their bounds, where the objective is nearly flat in them) and was
+optimal after 512 iterations, m_f/m_0 0.949898 (+1.8e-5)."""
 
 
 INTERMEDIATE_MAX_ITER = 500
