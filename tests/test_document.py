@@ -33,3 +33,21 @@ def test_a_wide_table_scrolls_in_its_box_and_the_browser_check_sees_one_that_doe
     bare = doc.html().replace('<div class="scroll">', "<div>")
     (tmp_path / "index.html").write_text(bare)
     assert browser.check_in_browser(tmp_path, width=800)["overflow_px"] > 100
+
+
+@pytest.mark.unit
+def test_the_page_shows_large_numbers_whole_with_separators():
+    """A reviewer reads 10,140 km, not 1.014e+04; four significant digits below 10,000 (and
+    for small numbers); powers of ten only from a billion."""
+    from sizing.report.document import _number, _shown_value
+
+    assert [_number(v) for v in (35.754, 6878.0, 9999.5, 10140.4, 121700.0, 0.00015)] == [
+        "35.75",
+        "6878",
+        "10,000",
+        "10,140",
+        "121,700",
+        "0.00015",
+    ]
+    assert _number(3.2e9) == "3.2000e+09"
+    assert _shown_value("r_p_m", 1.01404e7) == "10,140"  # m -> km on the page

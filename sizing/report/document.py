@@ -232,9 +232,17 @@ def _shown(col: str) -> str:
 
 def _shown_value(col: str, v: Any) -> str:
     if col in DISPLAY and isinstance(v, (int, float)) and not isinstance(v, bool):
-        v = float(v) * DISPLAY[col][1]
-        return f"{v:.4g}" if abs(v) < 1e6 else f"{v:.4e}"
+        return _number(float(v) * DISPLAY[col][1])
     return _cell(v)
+
+
+def _number(v: float) -> str:
+    """A number as the page shows it: four significant digits, whole numbers with thousands
+    separators from 10,000 (a radius of 10,140 km, not 1.014e+04), powers of ten beyond."""
+    if abs(v) >= 1e9:
+        return f"{v:.4e}"
+    short = f"{v:.4g}"
+    return f"{v:,.0f}" if abs(v) >= 1e4 or "e+" in short else short  # 9999.5 rounds up to 1e+04
 
 
 def _slug(title: str) -> str:
@@ -276,7 +284,7 @@ def _cell(v: Any) -> str:
     if isinstance(v, float):
         if not math.isfinite(v):
             return ""
-        return f"{v:.4g}" if abs(v) < 1e5 else f"{v:.4e}"
+        return _number(v)
     return str(v)
 
 
