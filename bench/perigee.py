@@ -75,7 +75,7 @@ def fixed_nlp_suite(prob, t_e, greedy, n):
     OR.initialize(m.b, cfg, greedy)
     solver._set_objective(m, m.b, "min_time")
     build = time.perf_counter() - t0
-    res = solver._solve(m, m.b, "bench-perigee-fixed", None, 3000, 1e-8)
+    res = solver._solve(m, "bench-perigee-fixed", None, 3000, 1e-8)
     wall = time.perf_counter() - t0
     obj = float(pyo.value(m.b.T_escape + OR.BURN_TIE_BREAK * m.b.burn_time))
     return wall, build, res.iterations, obj, res.status
