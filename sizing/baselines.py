@@ -20,6 +20,7 @@ Status rules:
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass, field
@@ -110,8 +111,10 @@ class CheckSet:
         return deco
 
 
+@functools.cache
 def registry() -> dict[str, Check]:
-    """Every check, by baseline id, from the check modules :mod:`sizing.baseline_checks` lists."""
+    """Every check, by baseline id, from the check modules :mod:`sizing.baseline_checks` lists
+    (gathered once: the modules' check sets are fixed when they are imported)."""
     from sizing.baseline_checks import CHECK_SETS
 
     out: dict[str, Check] = {}

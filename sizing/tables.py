@@ -240,7 +240,7 @@ def read_frame(path: Path, schema: TableSchema) -> tuple[pd.DataFrame, pd.Series
     raw = raw.loc[:, ~raw.columns.duplicated(keep="last")]  # a repeated header: its last cell, as reported
     frame, bad, found = validate_frame(raw, schema, spath)
     issues.extend(sorted(short + found, key=lambda issue: issue.line))  # stable: a line's own order stays
-    return frame[[c.name for c in schema.columns]], ~bad, issues
+    return frame, ~bad, issues
 
 
 def _empty(schema: TableSchema) -> pd.DataFrame:
