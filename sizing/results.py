@@ -16,6 +16,10 @@ import numpy as np
 STATUSES = ("optimal", "feasible", "infeasible", "error")
 
 
+DISPLAY_UNITS = {"J": ("W h", 1.0 / 3600.0)}
+"""Units a binding's text shows instead of its SI ``unit`` (``to_json`` keeps SI)."""
+
+
 @dataclass(frozen=True)
 class Binding:
     """A constraint that limits (or breaks) a design.
@@ -37,8 +41,11 @@ class Binding:
         return self.used - self.limit
 
     def describe(self) -> str:
+        """One line for a reader: energies in W h (a battery is rated so), the rest in ``unit``."""
         verb = "exceeds" if self.excess > 0 else "is within"
-        text = f"{self.constraint}: {self.used:.4g} {self.unit} {verb} {self.limit:.4g} {self.unit}"
+        unit, scale = DISPLAY_UNITS.get(self.unit, (self.unit, 1.0))
+        used, limit = self.used * scale, self.limit * scale
+        text = f"{self.constraint}: {used:.4g} {unit} {verb} {limit:.4g} {unit}"
         if self.where:
             text += f" ({self.where})"
         return text
