@@ -169,6 +169,10 @@ class Mesh:
         """Every segment's width in its phase's sigma = n_p s / S_p (about 1)."""
         return self.ell * self.counts[self.phase]
 
+    def same_as(self, other: Mesh) -> bool:
+        """The same segments (shares equal to rounding: a mesh written and read back)."""
+        return bool(np.array_equal(self.phase, other.phase) and np.allclose(self.ell, other.ell, rtol=1e-12, atol=0.0))
+
     def split(self, pieces) -> Mesh:
         """Every segment j cut into ``pieces[j]`` equal segments."""
         k = np.asarray(pieces, int)

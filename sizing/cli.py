@@ -115,7 +115,22 @@ def cmd_solve(args) -> int:
             )
             print(f"{scn.name}: {res.origin} (key {res.key[:12]})", file=sys.stderr)
         else:
-            res = studies.run(scn, cat)
+            res = studies.run(scn, cat, progress=lambda s: print(s, file=sys.stderr, flush=True))
+        if args.store_transfer:
+            from sizing.studies import lunar
+
+            try:
+                path = lunar.store(res, cat.root)
+            except ValueError as exc:
+                print(f"not stored: {exc}", file=sys.stderr)
+                stored_ok = False
+            else:
+                print(
+                    f"stored {path} ({path.stat().st_size / 1e6:.1f} MB): "
+                    "the next solve of this problem starts from it",
+                    file=sys.stderr,
+                )
+                stored_ok = True
     if args.format == "json":
         _print_json(res.to_json())
     else:
@@ -124,7 +139,9 @@ def cmd_solve(args) -> int:
             print(f"  {k:24s} {v:.6g}" if isinstance(v, float) else f"  {k:24s} {v}")
         if res.message:
             print(f"  reason: {res.message}")
-    return EXIT_FAIL if res.status == "error" else EXIT_OK
+    if res.status == "error" or (args.store_transfer and not stored_ok):
+        return EXIT_FAIL
+    return EXIT_OK
 
 
 def cmd_baselines(args) -> int:
@@ -369,6 +386,12 @@ def parser() -> argparse.ArgumentParser:
     sp.add_argument("scenario", help="scenario name (a file data/scenarios/NAME.toml)")
     sp.add_argument(
         "--cache", metavar="DIR", help="take the result from this study cache (a report's is <out>/.cache), or store it"
+    )
+    sp.add_argument(
+        "--store-transfer",
+        action="store_true",
+        help="lunar: keep the verified transfer in <catalog>/transfers/NAME.npz; the next solve of the "
+        "same problem starts from it (and verifies it again)",
     )
     catalog_opt(sp)
     format_opt(sp)

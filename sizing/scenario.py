@@ -462,6 +462,12 @@ class Transfer:
         doc="captured guesses (the best, by their final mass) solved on the initial mesh; the best "
         "optimum among them is refined and verified",
     )
+    use_stored: bool = spec(
+        True,
+        kind="bool",
+        doc="start from the verified transfer of the same problem in the catalog folder's transfers/, "
+        "if one is there (sizing.transfer_store; it is solved and verified again); false = from the guess",
+    )
     continue_from: str = spec(
         "",
         kind="str",

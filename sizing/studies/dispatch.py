@@ -124,6 +124,11 @@ def study_inputs(scn: Scenario, cat, upstream: Mapping[str, StudyResult], solver
         else:  # solved inside the study: its scenario is an input, its catalog reads are traced
             (other,) = load_scenarios(cat.root, cat, [name])
             ups[name] = "unsolved " + cache.digest(cache.scenario_document(other))
+    if scn.kind in ("lunar", "lps"):
+        # a transfer starts from the stored one of its problem, if any (sizing.transfer_store)
+        from sizing import transfer_store
+
+        ups["stored transfers"] = transfer_store.folder_digest(cat.root)
     return cache.Inputs(cache.scenario_document(scn), task, ups, cache.source_fingerprint(), solvers)
 
 

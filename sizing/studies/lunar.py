@@ -15,8 +15,10 @@ A transfer that fails the verification is an ``error``, with its figures and the
 
 from __future__ import annotations
 
+import datetime
 import math
 import time
+from pathlib import Path
 
 import numpy as np
 import pyomo.environ as pyo
@@ -27,6 +29,7 @@ from formulations import lunar_transfer as lt
 from formulations import lunar_verify as lv
 from formulations.core import pbrfbp as P
 from formulations.core.constants import DAY
+from sizing import transfer_store
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import StudyResult
@@ -347,22 +350,28 @@ def refine(
     log_dir=None,
     progress=lambda s: None,
     on_pass=None,
+    stored: transfer_store.StoredTransfer | None = None,
 ) -> dict:
     """Solve, refine where the segments' error is above :data:`TOLERANCE`, solve again from the
     last solution and multipliers, until no segment is above it (or ``refine_passes``); then
     once more with every segment split in two, to measure how much m_f/m_0 still moves.
 
+    With ``stored`` (a verified transfer of this problem; ``start`` is then its parent) the
+    first pass starts from that optimum's point as a refined pass does (:data:`RESAMPLED_START`)
+    and the split from the stored split, when the first pass kept the parent's mesh.
+
     Returns ``{status, passes}`` and either ``message`` (a solve failed) or ``sol``,
-    ``multipliers`` and ``mf_change`` (the split's change of m_f/m_0, None when the passes
-    ran out before every segment met the rule, so no split was solved, or when the split's
-    solve failed: then ``split`` says how). ``sol`` is the last solution: the split's when
-    it was solved. ``on_pass(record, sol, multipliers)``, when
+    ``multipliers`` and ``mf_change``: the split's change of m_f/m_0, None when the passes
+    ran out before every segment met the rule (so no split was solved) or when the split's
+    solve failed (then ``split`` says how). ``sol`` is the last solution: the split's when
+    it was solved, and then ``parent`` is the solution it was split from.
+    ``on_pass(record, sol, multipliers)``, when
     given, sees every pass as it ends (to keep or plot it).
     """
     tr = scn.transfer
     passes: list[dict] = []
 
-    def run(sol_in, mult_in, k, kind, resampled):
+    def run(sol_in, mult_in, k, kind, resampled, origin):
         cap = {"refine": INTERMEDIATE_MAX_ITER, "converge": WARM_MAX_ITER, "split": SPLIT_MAX_ITER}[kind]
         limit = min(scn.solver.max_iter, cap)
 
@@ -389,15 +398,15 @@ def refine(
             # an optimum moved onto a finer mesh: from its primal point (RESAMPLED_START)
             m, res, build_s = solve_collocation(cfg, sol_in, options=RESAMPLED_START, **common)
             if stop_ok(res) or kind == "split":
-                return m, res, build_s, "resampled"
+                return m, res, build_s, origin
             progress(f"  pass {k}: start from the resampled optimum {res.status} after {res.iterations} iterations")
         # again from the primal point alone, with IPOPT's default start
         m, res, build_s = solve_from_primal(scn, cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}")
         return m, res, build_s, "cold"
 
-    def solve_pass(sol_in, mult_in, kind, resampled=True):
+    def solve_pass(sol_in, mult_in, kind, resampled=True, origin="resampled"):
         k = len(passes) + 1
-        m, res, build_s, begun = run(sol_in, mult_in, k, kind, resampled)
+        m, res, build_s, begun = run(sol_in, mult_in, k, kind, resampled, origin)
         if not (res.ok or res.extra.get("last_iterate")):
             return (
                 None,
@@ -425,7 +434,10 @@ def refine(
             on_pass(rec, sol, res.multipliers)
         return sol, res.multipliers, ratio, None
 
-    sol, mult, ratio, err = solve_pass(start, multipliers, "refine", resampled=False)
+    if stored is None:
+        sol, mult, ratio, err = solve_pass(start, multipliers, "refine", resampled=False)
+    else:
+        sol, mult, ratio, err = solve_pass(start, None, "refine", origin="stored")
     while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
         pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
         sol, mult, ratio, err = solve_pass(lm.resample(sol, cfg, pieces), None, "refine")
@@ -440,7 +452,10 @@ def refine(
         if err is not None:
             return {"status": "error", "passes": passes, "message": err}
     halves = np.full(len(sol["phase"]), 2)
-    fine, fine_mult, _, err = solve_pass(lm.resample(sol, cfg, halves), None, "split")
+    split_in, origin = lm.resample(sol, cfg, halves), "resampled"
+    if stored is not None and lt.mesh_of(split_in).same_as(lt.mesh_of(stored.fine)):
+        split_in, origin = stored.fine, "stored"
+    fine, fine_mult, _, err = solve_pass(split_in, None, "split", origin=origin)
     if err is None and not passes[-1]["converged"]:
         rec = passes[-1]
         err = (
@@ -454,6 +469,7 @@ def refine(
         "status": "ok",
         "passes": passes,
         "sol": fine,
+        "parent": sol,
         "multipliers": fine_mult,
         "mf_change": float(fine["mr"][-1] - sol["mr"][-1]),
     }
@@ -559,7 +575,21 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
     cfg = config(scn, cat)
     tr = scn.transfer
     solver: dict = {}
-    if tr.continue_from:
+    stored = transfer_store.find(cat.root, cfg) if tr.use_stored else None
+    if stored is not None:
+        # a verified transfer of this very problem: solved and verified again from it
+        rec = stored.record
+        progress(
+            f"  starting from the stored transfer {stored.path.name} "
+            f"({lt.mesh_of(stored.parent).n_segments} and {lt.mesh_of(stored.fine).n_segments} segments, "
+            f"made {rec.get('date', '?')} from the built-in guess in {rec.get('nlp_iterations', '?')} IPOPT iterations)"
+        )
+        start = laid = stored.parent
+        multipliers = None
+        g = dict(rec.get("guess", {}))
+        solver["stored_start"] = {"file": str(stored.path.relative_to(cat.root)), **rec}
+        start_origin = f"stored transfer {solver['stored_start']['file']} (made {rec.get('date', '?')})"
+    elif tr.continue_from:
         # continuation in mass: a heavier spacecraft brakes too slowly for the capture law, so
         # its guess is the optimum of a lighter one (same trajectory family, less thrust per kg)
         base = continuation_source(scn, cat, upstream, progress)
@@ -579,6 +609,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
             for k in ("guess_days", "guess_mf_m0", "guess_m0_kg", "guess_arc_r_min_km", "guess_arc_days", "scan_arcs")
         }
         solver["continued_from"] = tr.continue_from
+        start_origin = f"continued in mass from {tr.continue_from}"
     else:
         found = find_guess(scn, cfg, progress)
         if found["arc"] is None:
@@ -601,6 +632,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
             laid = start = laid_guess(scn, cfg, found["captured"][0])
             multipliers = None
         solver["scan_s"] = found["scan_s"]
+        start_origin = "built-in guess (scan and capture law)"
         g = {
             "guess_days": found["tf_days"],
             "guess_mf_m0": found["mf_m0"],
@@ -610,7 +642,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
             "scan_arcs": found["scan_arcs"],
         }
 
-    out = refine(cfg, start, multipliers, scn, log_dir=log_dir, progress=progress)
+    out = refine(cfg, start, multipliers, scn, log_dir=log_dir, progress=progress, stored=stored)
     passes = out["passes"]
     solver.update(
         {
@@ -640,7 +672,13 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         failures.append(f"the every-segment split did not converge: {out['split']}")
     summary.update({k: v for k, v in check.items() if k != "bound_phases"})
     summary.update(
-        {"mesh_passes": len(passes), "verified": not failures, **g, "nlp_iterations": solver["nlp_iterations"]}
+        {
+            "mesh_passes": len(passes),
+            "verified": not failures,
+            **g,
+            "nlp_iterations": solver["nlp_iterations"],
+            "start": start_origin,
+        }
     )
     progress(
         f"  verification (DOP853 per segment, {solver['verify_s']:.0f} s): largest jumps "
@@ -663,5 +701,53 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         sections=sections,
         wall_s=time.perf_counter() - t_start,
         message=message,
-        artifacts={"solution": sol, "guess": laid, "config": cfg, "multipliers": out["multipliers"]},
+        artifacts={
+            "solution": sol,
+            "parent": out.get("parent"),
+            "guess": laid,
+            "config": cfg,
+            "multipliers": out["multipliers"],
+            "guess_summary": g,
+        },
     )
+
+
+VERIFICATION_KEYS = (
+    "max_position_jump_km",
+    "max_velocity_jump_ms",
+    "max_mass_jump_rel",
+    "correction_dv_ms",
+    "thrust_dv_ms",
+    "thrust_dv_bound_ms",
+    "mf_m0_change_last_refinement",
+)
+
+
+def store(res: StudyResult, root) -> Path:
+    """Keep a verified transfer in ``root``'s :data:`sizing.transfer_store.FOLDER` as the start
+    of the next solve of its problem (``sizing solve NAME --store-transfer``).
+
+    Raises:
+        ValueError: ``res`` is not a verified transfer whose every-segment split was solved.
+    """
+    parent = res.artifacts.get("parent")
+    if res.kind != "lunar" or res.status != "optimal" or parent is None:
+        raise ValueError(
+            f"{res.scenario}: only a verified transfer whose every-segment split was solved is stored "
+            f"(this one is {res.status}{': ' + res.message if res.message else ''})"
+        )
+    solver = res.sections["solver"]
+    record = {
+        "made_by": "sizing.studies.lunar.solve, " + res.summary["start"],
+        "date": datetime.date.today().isoformat(),
+        "scenario": res.scenario,
+        "passes": solver["passes"],
+        "nlp_iterations": solver["nlp_iterations"],
+        "nlp_wall_s": solver["nlp_wall_s"],
+        "verification": {k: res.summary[k] for k in VERIFICATION_KEYS},
+        "guess": res.artifacts["guess_summary"],
+    }
+    if "stored_start" in solver:
+        record["stored_start"] = solver["stored_start"]  # the run that made the start, and so on back
+    path = transfer_store.folder(root) / f"{res.scenario}.npz"
+    return transfer_store.save(path, res.artifacts["config"], parent, res.artifacts["solution"], record)

@@ -1,0 +1,152 @@
+"""Verified lunar transfers kept as the start of the next solve of the same problem.
+
+The pipeline of :mod:`sizing.studies.lunar` takes about 95 minutes on this 2-core machine
+from the built-in guess to a verified 3 kg transfer (issue 17). A verified transfer can be
+kept in the catalog folder's ``transfers/`` (``sizing solve NAME --store-transfer``) as
+two solutions: the mesh that met the rule (``parent``) and its every-segment split
+(``fine``), with the problem they solve (:class:`formulations.lunar_transfer.TransferConfig`
+as numbers) and the record of the run that made them.
+
+A later solve of the same problem starts from them and takes nothing else on trust: it
+solves the parent mesh again from its point, then the split from the stored split (so the
+change of m_f/m_0 between the two is measured again), and verifies the result with DOP853
+segment by segment like any other (:func:`sizing.studies.lunar.solve`). A different problem
+(another mass, thruster, target, time of flight) finds no stored transfer and is solved
+from the guess. Measured on the 3 kg transfer: from the stored 6649-segment optimum IPOPT
+was ``optimal`` again after 3 iterations (48 s with the model build).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from formulations import lunar_transfer as lt
+from sizing.errors import InputError, InputIssue
+
+FOLDER = "transfers"
+"""Folder of the stored transfers, inside the catalog folder."""
+
+FORMAT = 1
+"""Version of the file layout; a file of another version is an input error."""
+
+SOLUTION_KEYS = ("pi", "x", "y", "vx", "vy", "mr", "t", "th", "S", "phi0", "phase", "ell")
+"""Arrays of a solution dict (:func:`formulations.lunar_transfer.solution`)."""
+
+MESHES = ("parent", "fine")
+
+
+@dataclass(frozen=True)
+class StoredTransfer:
+    """A verified transfer as stored: ``parent`` (the mesh that met the rule) and ``fine``
+    (its every-segment split) as solution dicts, the ``problem`` they solve, and ``record``
+    (how they were made: passes, iterations, times, verification figures)."""
+
+    path: Path
+    problem: dict
+    parent: dict
+    fine: dict
+    record: dict
+
+
+def problem_of(cfg: lt.TransferConfig) -> dict:
+    """The problem a transfer solves, as JSON numbers."""
+    return json.loads(json.dumps(dataclasses.asdict(cfg)))
+
+
+def same_problem(a: dict, b: dict) -> bool:
+    """Equal keys and values (floats to 1e-12 relative: the same numbers written twice)."""
+    if a.keys() != b.keys():
+        return False
+
+    def eq(u, v):
+        if isinstance(u, list) and isinstance(v, list):
+            return len(u) == len(v) and all(eq(p, q) for p, q in zip(u, v))
+        if isinstance(u, (int, float)) and isinstance(v, (int, float)):
+            return math.isclose(u, v, rel_tol=1e-12, abs_tol=0.0)
+        return u == v
+
+    return all(eq(a[k], b[k]) for k in a)
+
+
+def folder(root: str | Path) -> Path:
+    return Path(root) / FOLDER
+
+
+def save(path: str | Path, cfg: lt.TransferConfig, parent: dict, fine: dict, record: dict) -> Path:
+    """Write a verified transfer (``.npz``); ``fine``'s mesh must be ``parent``'s split in two."""
+    pm, fm = lt.mesh_of(parent), lt.mesh_of(fine)
+    if not pm.split(np.full(pm.n_segments, 2)).same_as(fm):
+        raise ValueError("the fine solution's mesh is not the parent's every-segment split")
+    arrays = {f"{m}.{k}": np.asarray(sol[k]) for m, sol in (("parent", parent), ("fine", fine)) for k in SOLUTION_KEYS}
+    meta = {"format": FORMAT, "problem": problem_of(cfg), "record": record}
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as fh:
+        np.savez_compressed(fh, meta=np.array(json.dumps(meta, default=float)), **arrays)
+    tmp.replace(path)  # a stopped save leaves the old file
+    return path
+
+
+def load(path: str | Path) -> StoredTransfer:
+    """Read a stored transfer.
+
+    Raises:
+        InputError: the file is not one this version wrote (naming the file and what is wrong).
+    """
+    path = Path(path)
+
+    def bad(what: str) -> InputError:
+        return InputError([InputIssue(str(path), None, None, f"expected a stored lunar transfer: {what}")])
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            if meta.get("format") != FORMAT:
+                raise bad(f"format {meta.get('format')!r}, this version reads {FORMAT}")
+            sols = {m: {k: z[f"{m}.{k}"] for k in SOLUTION_KEYS} for m in MESHES}
+    except InputError:
+        raise
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        raise bad(f"{type(exc).__name__}: {exc}") from None
+    for m, sol in sols.items():
+        sol["phi0"] = float(sol["phi0"])
+        sol["phase"] = sol["phase"].astype(int)
+        try:
+            mesh = lt.mesh_of(sol)
+        except ValueError as exc:
+            raise bad(f"{m} mesh: {exc}") from None
+        n = mesh.n_segments
+        for k in SOLUTION_KEYS[:8]:
+            if sol[k].shape != (2 * n + 1,):
+                raise bad(f"{m}.{k} has shape {sol[k].shape}, expected ({2 * n + 1},) for {n} segments")
+    pm = lt.mesh_of(sols["parent"])
+    if not pm.split(np.full(pm.n_segments, 2)).same_as(lt.mesh_of(sols["fine"])):
+        raise bad("the fine mesh is not the parent's every-segment split")
+    return StoredTransfer(path, meta["problem"], sols["parent"], sols["fine"], meta.get("record", {}))
+
+
+def find(root: str | Path, cfg: lt.TransferConfig) -> StoredTransfer | None:
+    """The stored transfer of ``cfg``'s problem in ``root``'s :data:`FOLDER`, if there is one."""
+    want = problem_of(cfg)
+    for p in sorted(folder(root).glob("*.npz")):
+        st = load(p)
+        if same_problem(st.problem, want):
+            return st
+    return None
+
+
+def folder_digest(root: str | Path) -> str:
+    """Hash of the stored transfers (names and bytes): a study's cache key includes it."""
+    h = hashlib.sha256()
+    for p in sorted(folder(root).glob("*.npz")):
+        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()

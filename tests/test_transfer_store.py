@@ -1,0 +1,83 @@
+"""Stored verified lunar transfers (sizing.transfer_store): written, read back, found by problem."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from sizing import transfer_store as TS
+from sizing.errors import InputError
+from tests.test_lunar import _laid
+
+
+def _pair(counts=(4, 6, 4)):
+    from formulations import lunar_mesh as LM
+
+    parent, cfg = _laid(counts)
+    fine = LM.resample(parent, cfg, np.full(sum(counts), 2))
+    return parent, fine, cfg
+
+
+@pytest.mark.unit
+def test_a_stored_transfer_reads_back_exactly_and_is_found_by_its_problem_only(tmp_path):
+    parent, fine, cfg = _pair()
+    path = TS.save(TS.folder(tmp_path) / "t.npz", cfg, parent, fine, {"date": "2026-12-17", "passes": [{"pass": 1}]})
+    st = TS.load(path)
+    for name, sol in (("parent", parent), ("fine", fine)):
+        for k in TS.SOLUTION_KEYS:
+            assert np.array_equal(np.asarray(getattr(st, name)[k]), np.asarray(sol[k])), (name, k)
+    assert st.record["passes"] == [{"pass": 1}] and TS.same_problem(st.problem, TS.problem_of(cfg))
+    assert TS.find(tmp_path, cfg).path == path
+    # another mass, thrust or time of flight is another problem
+    for change in ({"m0_kg": cfg.m0_kg * (1 + 1e-9)}, {"tmax_N": 2e-3}, {"tf_days": (155.7, 155.7)}):
+        assert TS.find(tmp_path, dataclasses.replace(cfg, **change)) is None, change
+    assert TS.find(tmp_path / "elsewhere", cfg) is None
+
+
+@pytest.mark.unit
+def test_save_refuses_a_fine_solution_that_is_not_the_parents_split(tmp_path):
+    parent, _, cfg = _pair()
+    other, _, _ = _pair((4, 7, 4))
+    with pytest.raises(ValueError, match="every-segment split"):
+        TS.save(tmp_path / "t.npz", cfg, parent, other, {})
+    assert not (tmp_path / "t.npz").exists()
+
+
+@pytest.mark.unit
+def test_a_damaged_or_foreign_store_file_is_an_input_error_naming_it(tmp_path):
+    parent, fine, cfg = _pair()
+    good = TS.save(tmp_path / "good.npz", cfg, parent, fine, {})
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(good.read_bytes()[:5000])
+    other = tmp_path / "other.npz"
+    with open(other, "wb") as fh:
+        np.savez(fh, meta=np.array(json.dumps({"format": 99})))
+    short = tmp_path / "short.npz"
+    arrays = {f"{m}.{k}": np.asarray(s[k]) for m, s in (("parent", parent), ("fine", fine)) for k in TS.SOLUTION_KEYS}
+    arrays["fine.x"] = arrays["fine.x"][:-2]
+    with open(short, "wb") as fh:
+        np.savez(fh, meta=np.array(json.dumps({"format": TS.FORMAT, "problem": TS.problem_of(cfg)})), **arrays)
+    for path, what in ((cut, "BadZipFile"), (other, "format 99"), (short, "fine.x has shape")):
+        with pytest.raises(InputError) as exc:
+            TS.load(path)
+        assert str(path) in str(exc.value) and what in str(exc.value), str(exc.value)
+
+
+@pytest.mark.unit
+def test_the_shipped_3kg_transfer_is_stored_for_the_shipped_scenario(catalog):
+    """The stored start in data/transfers is of the problem the 3 kg scenario defines, and it
+    records how it was made and verified."""
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-3kg"])
+    st = TS.find(catalog.root, lunar.config(scn, catalog))
+    assert st is not None and st.path.name == "lunar-transfer-3kg.npz"
+    ver = st.record["verification"]
+    assert ver["max_position_jump_km"] <= 0.1 and ver["correction_dv_ms"] <= 1.0
+    assert abs(ver["mf_m0_change_last_refinement"]) <= 1e-4
+    assert st.record["passes"][-1]["kind"] == "split" and st.record["guess"]["guess_m0_kg"] == 3.0
+    assert float(st.fine["mr"][-1]) == pytest.approx(st.record["passes"][-1]["mf_m0"], abs=1e-12)
