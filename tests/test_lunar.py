@@ -380,6 +380,20 @@ def test_report_shows_a_transfers_verification(tmp_path, catalog):
     assert build._mesh_passes(res)[0]["segments"] == 40
     assert nodes["phase"][0] == "departure" and nodes["phase"][-1] == "capture" and len(nodes["phase"]) == 81
     assert nodes["phase"][20] == "cruise" and nodes["s"][20] == 0.0 and nodes["s"][19] > 0
+    # a transfer from a stored start says where the start came from and how it was made
+    from sizing.report.document import Document
+
+    doc = Document("t")
+    build._stored_start(doc, res)
+    assert doc.items == []
+    made = {"file": "transfers/coast.npz", "date": "2026-12-16", "nlp_iterations": 2581, "nlp_wall_s": 5700.0}
+    stored = dataclasses.replace(
+        res, sections={**res.sections, "solver": {"passes": passes, "stored_start": {**made, "passes": passes}}}
+    )
+    build._stored_start(doc, stored)
+    page = doc.html()
+    assert "started from the stored verified transfer <code>transfers/coast.npz</code>, made 2026-12-16" in page
+    assert "in 2581 IPOPT iterations (95 min" in page and "How the stored start of coast was made" in page
     fig = figures.lunar_jumps(res)
     fig.savefig(tmp_path / "jumps.png")
     assert (tmp_path / "jumps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

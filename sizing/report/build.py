@@ -419,6 +419,10 @@ def _table3_lunar(cat: Catalog, results: list[StudyResult]) -> list[dict]:
 
 def _mesh_passes(r: StudyResult) -> list[dict]:
     """One row per solve of a transfer's mesh refinement."""
+    return _pass_rows(r.sections["solver"]["passes"])
+
+
+def _pass_rows(passes: list[dict]) -> list[dict]:
     keys = (
         "pass",
         "kind",
@@ -432,7 +436,7 @@ def _mesh_passes(r: StudyResult) -> list[dict]:
         "correction_dv_ms",
         "segments_over_tolerance",
     )
-    return [{k: p[k] for k in keys} for p in r.sections["solver"]["passes"]]
+    return [{k: p.get(k) for k in keys} for p in passes]
 
 
 def _table2(cat: Catalog) -> list[dict]:
@@ -756,6 +760,7 @@ def _lunar_section(
                 f"1 m/s in all.",
             )
             doc.table(f"lunar-mesh-passes-{r.scenario}", f"Mesh refinement of {r.scenario}", _mesh_passes(r))
+            _stored_start(doc, r)
         doc.figure(
             "fig3-lunar-controls", "Fig. 3 analogue: mass, throttle and thrust angle psi", figures.lunar_controls(lunar)
         )
@@ -772,6 +777,26 @@ def _lunar_section(
             "Not in this run: " + ", ".join(f"`{n}`" for n in later) + " (`in_default_report = false`). "
             "Each solves lunar transfers verified segment by segment, tens of minutes of IPOPT apiece "
             "on this machine; `sizing report --all` adds them."
+        )
+
+
+def _stored_start(doc: Document, r: StudyResult) -> None:
+    """Where a transfer that started from a stored verified transfer came from."""
+    st = r.sections["solver"].get("stored_start")
+    if not st:
+        return
+    doc.text(
+        f"`{r.scenario}` started from the stored verified transfer `{st['file']}`, made {st.get('date', '?')} "
+        f"({st.get('made_by', '?')}) in {st.get('nlp_iterations', '?')} IPOPT iterations "
+        f"({st.get('nlp_wall_s', 0) / 60:.0f} min of IPOPT on the machine that made it). This run solved both of "
+        f"its meshes again ({r.summary['nlp_iterations']} iterations) and verified the result anew: nothing "
+        "but the start comes from the file (`sizing.transfer_store`)."
+    )
+    if st.get("passes"):
+        doc.table(
+            f"lunar-stored-passes-{r.scenario}",
+            f"How the stored start of {r.scenario} was made",
+            _pass_rows(st["passes"]),
         )
 
 
