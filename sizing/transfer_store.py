@@ -46,14 +46,16 @@ MESHES = ("parent", "fine")
 @dataclass(frozen=True)
 class StoredTransfer:
     """A verified transfer as stored: ``parent`` (the mesh that met the rule) and ``fine``
-    (its every-segment split) as solution dicts, the ``problem`` they solve, and ``record``
-    (how they were made: passes, iterations, times, verification figures)."""
+    (its every-segment split) as solution dicts, the ``problem`` they solve, ``record``
+    (how they were made: passes, iterations, times, verification figures) and, if kept,
+    ``coarse``: the first mesh's optimum, where a continuation in mass from it starts."""
 
     path: Path
     problem: dict
     parent: dict
     fine: dict
     record: dict
+    coarse: dict | None = None
 
 
 def problem_of(cfg: lt.TransferConfig) -> dict:
@@ -80,12 +82,15 @@ def folder(root: str | Path) -> Path:
     return Path(root) / FOLDER
 
 
-def save(path: str | Path, cfg: lt.TransferConfig, parent: dict, fine: dict, record: dict) -> Path:
+def save(
+    path: str | Path, cfg: lt.TransferConfig, parent: dict, fine: dict, record: dict, coarse: dict | None = None
+) -> Path:
     """Write a verified transfer (``.npz``); ``fine``'s mesh must be ``parent``'s split in two."""
     pm, fm = lt.mesh_of(parent), lt.mesh_of(fine)
     if not pm.split(np.full(pm.n_segments, 2)).same_as(fm):
         raise ValueError("the fine solution's mesh is not the parent's every-segment split")
-    arrays = {f"{m}.{k}": np.asarray(sol[k]) for m, sol in (("parent", parent), ("fine", fine)) for k in SOLUTION_KEYS}
+    sols = {"parent": parent, "fine": fine, **({"coarse": coarse} if coarse is not None else {})}
+    arrays = {f"{m}.{k}": np.asarray(sol[k]) for m, sol in sols.items() for k in SOLUTION_KEYS}
     meta = {"format": FORMAT, "problem": problem_of(cfg), "record": record}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -112,7 +117,8 @@ def load(path: str | Path) -> StoredTransfer:
             meta = json.loads(str(z["meta"]))
             if meta.get("format") != FORMAT:
                 raise bad(f"format {meta.get('format')!r}, this version reads {FORMAT}")
-            sols = {m: {k: z[f"{m}.{k}"] for k in SOLUTION_KEYS} for m in MESHES}
+            kept = MESHES + (("coarse",) if "coarse.x" in z.files else ())
+            sols = {m: {k: z[f"{m}.{k}"] for k in SOLUTION_KEYS} for m in kept}
     except InputError:
         raise
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
@@ -131,7 +137,9 @@ def load(path: str | Path) -> StoredTransfer:
     pm = lt.mesh_of(sols["parent"])
     if not pm.split(np.full(pm.n_segments, 2)).same_as(lt.mesh_of(sols["fine"])):
         raise bad("the fine mesh is not the parent's every-segment split")
-    return StoredTransfer(path, meta["problem"], sols["parent"], sols["fine"], meta.get("record", {}))
+    return StoredTransfer(
+        path, meta["problem"], sols["parent"], sols["fine"], meta.get("record", {}), sols.get("coarse")
+    )
 
 
 def find(root: str | Path, cfg: lt.TransferConfig) -> StoredTransfer | None:

@@ -34,7 +34,11 @@ def test_a_stored_transfer_reads_back_exactly_and_is_found_by_its_problem_only(t
     # another mass, thrust or time of flight is another problem
     for change in ({"m0_kg": cfg.m0_kg * (1 + 1e-9)}, {"tmax_N": 2e-3}, {"tf_days": (155.7, 155.7)}):
         assert TS.find(tmp_path, dataclasses.replace(cfg, **change)) is None, change
-    assert TS.find(tmp_path / "elsewhere", cfg) is None
+    assert TS.find(tmp_path / "elsewhere", cfg) is None and st.coarse is None
+    # the first mesh's optimum, when kept, comes back too
+    coarse, _ = _laid((2, 3, 2))
+    st = TS.load(TS.save(tmp_path / "c.npz", cfg, parent, fine, {}, coarse))
+    assert all(np.array_equal(np.asarray(st.coarse[k]), np.asarray(coarse[k])) for k in TS.SOLUTION_KEYS)
 
 
 @pytest.mark.unit
@@ -81,3 +85,7 @@ def test_the_shipped_3kg_transfer_is_stored_for_the_shipped_scenario(catalog):
     assert abs(ver["mf_m0_change_last_refinement"]) <= 1e-4
     assert st.record["passes"][-1]["kind"] == "split" and st.record["guess"]["guess_m0_kg"] == 3.0
     assert float(st.fine["mr"][-1]) == pytest.approx(st.record["passes"][-1]["mf_m0"], abs=1e-12)
+    # the first pass's optimum is kept for a continuation in mass
+    first = st.record["passes"][0]
+    assert first["converged"] and len(st.coarse["phase"]) == first["segments"]
+    assert float(st.coarse["mr"][-1]) == pytest.approx(first["mf_m0"], abs=1e-12)

@@ -15,6 +15,7 @@ A transfer that fails the verification is an ``error``, with its figures and the
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import math
 import time
@@ -182,13 +183,12 @@ again with 1e-3 (m_f/m_0 0.945 after 668 iterations, where 1e-2 had 0.951 by 600
 
 
 WARM_MAX_ITER = 1500
-"""Iterations a continuation gets from the source's multipliers before it starts again from
-the source's primal point alone. The warm path is fast when it works (3 -> 4.5 kg in 797
-iterations against 2121 without the multipliers, 6.2 -> 6.5 kg in 132 against 414) but
-chaotic: 4.5 -> 6.2007 kg took 701 iterations, 911 at the chain's sized 6.20072 kg, and
-had not converged after 3000 at 6.200724907429314 kg (with the barrier's adaptive or
-monotone rule). With :data:`~sizing.solvers.WARM_START` every warm run that converged did
-so in under 1000; the cold runs of the same steps took 414 to 2227."""
+"""Iterations a pass on an unchanged mesh gets from the last pass's multipliers (the
+``converge`` pass: the optimum of the mesh that met the rule, when the refinement pass that
+reached it stopped at :data:`INTERMEDIATE_MAX_ITER`). Measured on the 3 kg transfer: the
+5359-segment mesh's optimum took 366 iterations from its stopped pass's multipliers.
+Before :func:`continue_in_mass` the mass continuation used it too, on the source's
+refined mesh."""
 
 
 SPLIT_MAX_ITER = 1500
@@ -364,7 +364,8 @@ def refine(
     ``multipliers`` and ``mf_change``: the split's change of m_f/m_0, None when the passes
     ran out before every segment met the rule (so no split was solved) or when the split's
     solve failed (then ``split`` says how). ``sol`` is the last solution: the split's when
-    it was solved, and then ``parent`` is the solution it was split from.
+    it was solved, and then ``parent`` is the solution it was split from; ``coarse`` is the
+    first pass's optimum with its multipliers (None when that pass stopped short).
     ``on_pass(record, sol, multipliers)``, when
     given, sees every pass as it ends (to keep or plot it).
     """
@@ -438,6 +439,8 @@ def refine(
         sol, mult, ratio, err = solve_pass(start, multipliers, "refine", resampled=False)
     else:
         sol, mult, ratio, err = solve_pass(start, None, "refine", origin="stored")
+    # the first mesh's optimum: where a continuation in mass from this transfer is cheap
+    coarse = {"solution": sol, "multipliers": mult} if err is None and passes[-1]["converged"] else None
     while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
         pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
         sol, mult, ratio, err = solve_pass(lm.resample(sol, cfg, pieces), None, "refine")
@@ -445,7 +448,7 @@ def refine(
         return {"status": "error", "passes": passes, "message": err}
     if (ratio > 1).any():
         # out of passes: no convergence check to make on a mesh that is not yet within the rule
-        return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult, "mf_change": None}
+        return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult, "mf_change": None, "coarse": coarse}
     if not passes[-1]["converged"]:
         # the mesh within the rule came from a stopped pass: its optimum first, on the same mesh
         sol, mult, ratio, err = solve_pass(sol, mult, "converge")
@@ -464,7 +467,15 @@ def refine(
         )
     if err is not None:
         # the mesh within the rule stands; its convergence is what stays unmeasured
-        return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult, "mf_change": None, "split": err}
+        return {
+            "status": "ok",
+            "passes": passes,
+            "sol": sol,
+            "multipliers": mult,
+            "mf_change": None,
+            "split": err,
+            "coarse": coarse,
+        }
     return {
         "status": "ok",
         "passes": passes,
@@ -472,6 +483,7 @@ def refine(
         "parent": sol,
         "multipliers": fine_mult,
         "mf_change": float(fine["mr"][-1] - sol["mr"][-1]),
+        "coarse": coarse,
     }
 
 
@@ -570,6 +582,85 @@ def continuation_source(scn: Scenario, cat: Catalog, upstream, progress) -> Stud
     return base.artifacts.get("transfer", base) if base.kind == "lps" else base
 
 
+MASS_STEP_KG = 0.25
+"""First step of a continuation in mass; after a step that converges the next is 1.5 times
+longer (at most :data:`MASS_STEP_MAX_KG`), after one that does not, half as long. Measured
+on the 3 kg transfer's first mesh (1670 segments, 400-iteration steps from the last step's
+multipliers): 3 -> 3.5 kg optimal after 299 iterations; 3.5 -> 4 and 3.5 -> 3.75 not
+within 300; 3.5 -> 3.625 after 224 and 3.625 -> 3.75 after 269 (m_f/m_0 0.949638,
+0.947049, 0.946412, 0.945725). On the refined meshes a step is worse: 3 -> 4.5 kg from the
+5359-segment optimum's multipliers diverged (dual infeasibility 8e7 by iteration 87)."""
+
+MASS_STEP_MAX_KG = 0.5
+MASS_STEP_MIN_KG = 0.02
+MASS_STEP_MAX_ITER = 400
+
+
+def continue_in_mass(
+    scn: Scenario,
+    cfg: lt.TransferConfig,
+    sol: dict,
+    multipliers: Multipliers | None,
+    m_from_kg: float,
+    *,
+    log_dir=None,
+    progress=lambda s: None,
+) -> dict:
+    """Walk an optimum at ``m_from_kg`` to ``cfg.m0_kg`` in steps of mass on its own mesh,
+    each from the last step's solution and multipliers (:data:`MASS_STEP_KG`). A primal
+    point alone (a stored first-mesh optimum) is first solved again at its own mass, for its
+    multipliers. Returns ``{status, steps}`` and ``sol`` and ``multipliers``, or ``message``
+    when a step shorter than :data:`MASS_STEP_MIN_KG` fails."""
+    steps: list[dict] = []
+    common = dict(
+        max_iter=MASS_STEP_MAX_ITER, tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir
+    )
+
+    def step_to(m_kg: float, start: dict, mult, **kw):
+        model, res, _ = solve_collocation(
+            dataclasses.replace(cfg, m0_kg=m_kg),
+            start,
+            multipliers=mult,
+            name=f"{scn.name}-mass{m_kg:.4g}",
+            **common,
+            **kw,
+        )
+        rec = {"m0_kg": m_kg, "status": res.status, "iterations": res.iterations, "wall_s": res.wall_s}
+        if res.ok:
+            rec["mf_m0"] = float(pyo.value(model.transfer.mf))
+        steps.append(rec)
+        progress(
+            f"  mass step to {m_kg:.4g} kg ({len(lt.mesh_of(start).phase)} segments): {res.status} after "
+            f"{res.iterations} iterations in {res.wall_s:.0f} s" + (f", m_f/m_0 {rec['mf_m0']:.6f}" if res.ok else "")
+        )
+        return (lt.solution(model.transfer), res.multipliers) if res.ok else (None, None)
+
+    if multipliers is None:
+        sol, multipliers = step_to(m_from_kg, sol, None, options=RESAMPLED_START)
+        if sol is None:
+            return {
+                "status": "error",
+                "steps": steps,
+                "message": f"the source's optimum at {m_from_kg:g} kg did not converge again",
+            }
+    m, step = m_from_kg, MASS_STEP_KG
+    while m != cfg.m0_kg:
+        nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step else m + math.copysign(step, cfg.m0_kg - m)
+        new, new_mult = step_to(nxt, sol, multipliers)
+        if new is not None:
+            sol, multipliers, m, step = new, new_mult, nxt, min(1.5 * step, MASS_STEP_MAX_KG)
+            continue
+        step /= 2
+        if step < MASS_STEP_MIN_KG:
+            return {
+                "status": "error",
+                "steps": steps,
+                "message": f"no mass step of {2 * step:.3g} kg or more from {m:.4g} kg converged "
+                f"within {MASS_STEP_MAX_ITER} iterations (on the way from {m_from_kg:g} to {cfg.m0_kg:g} kg)",
+            }
+    return {"status": "ok", "steps": steps, "sol": sol, "multipliers": multipliers}
+
+
 def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None, upstream=None, **_) -> StudyResult:
     t_start = time.perf_counter()
     cfg = config(scn, cat)
@@ -587,6 +678,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         start = laid = stored.parent
         multipliers = None
         g = dict(rec.get("guess", {}))
+        stored_coarse = {"solution": stored.coarse, "multipliers": None} if stored.coarse is not None else None
         solver["stored_start"] = {"file": str(stored.path.relative_to(cat.root)), **rec}
         start_origin = f"stored transfer {solver['stored_start']['file']} (made {rec.get('date', '?')})"
     elif tr.continue_from:
@@ -600,10 +692,27 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
                 "error",
                 message=f"continuation source {tr.continue_from}: {base.status}: {base.message}",
             )
-        start = laid = base.artifacts["solution"]
-        # the source's multipliers too: from its primal point alone IPOPT's barrier pushes
-        # the iterates off the optimum's active set and the step took 2.7 times as long
-        multipliers = base.artifacts.get("multipliers")
+        # on the source's first mesh, where a step is cheap (the refined meshes are 4-8 times
+        # larger), then refined at this mass as from a guess
+        src = base.artifacts.get("coarse") or {
+            "solution": base.artifacts["solution"],
+            "multipliers": base.artifacts.get("multipliers"),
+        }
+        laid = src["solution"]
+        walked = continue_in_mass(
+            scn, cfg, src["solution"], src["multipliers"], base.summary["m0_kg"], log_dir=log_dir, progress=progress
+        )
+        solver["mass_steps"] = walked["steps"]
+        if walked["status"] != "ok":
+            return StudyResult(
+                scn.name,
+                "lunar",
+                "error",
+                sections={"solver": solver},
+                message=f"continuation from {tr.continue_from}: {walked['message']}",
+                wall_s=time.perf_counter() - t_start,
+            )
+        start, multipliers = walked["sol"], walked["multipliers"]
         g = {
             k: base.summary[k]
             for k in ("guess_days", "guess_mf_m0", "guess_m0_kg", "guess_arc_r_min_km", "guess_arc_days", "scan_arcs")
@@ -707,6 +816,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
             "guess": laid,
             "config": cfg,
             "multipliers": out["multipliers"],
+            "coarse": stored_coarse if stored is not None else out.get("coarse"),
             "guess_summary": g,
         },
     )
@@ -750,4 +860,5 @@ def store(res: StudyResult, root) -> Path:
     if "stored_start" in solver:
         record["stored_start"] = solver["stored_start"]  # the run that made the start, and so on back
     path = transfer_store.folder(root) / f"{res.scenario}.npz"
-    return transfer_store.save(path, res.artifacts["config"], parent, res.artifacts["solution"], record)
+    coarse = (res.artifacts.get("coarse") or {}).get("solution")
+    return transfer_store.save(path, res.artifacts["config"], parent, res.artifacts["solution"], record, coarse)
