@@ -51,3 +51,14 @@ def test_the_page_shows_large_numbers_whole_with_separators():
     ]
     assert _number(3.2e9) == "3.2000e+09"
     assert _shown_value("r_p_m", 1.01404e7) == "10,140"  # m -> km on the page
+
+
+@pytest.mark.unit
+def test_a_binding_energy_reads_in_watt_hours_and_stays_in_joules_in_json():
+    """Battery energies are rated in W h: the text a study writes says so, the JSON keeps SI."""
+    from sizing.results import Binding
+
+    b = Binding("battery depth of discharge (Eq. 10)", 249444.9, 90000.0, "J", "from orbit 513")
+    assert b.describe() == "battery depth of discharge (Eq. 10): 69.29 W h exceeds 25 W h (from orbit 513)"
+    assert b.to_json()["unit"] == "J" and b.to_json()["used"] == 249444.9
+    assert Binding("mass", 7.2, 6.0, "kg").describe() == "mass: 7.2 kg exceeds 6 kg"

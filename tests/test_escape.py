@@ -162,14 +162,6 @@ class TestBatteryLimited:
         _, res = run(catalog, "escape-battery-25wh", vehicle={"battery_fade": True})
         assert res.status == "infeasible" and "Eq. 10" in res.message and "below the thruster minimum" in res.message
 
-    def test_energy_bindings_read_in_watt_hours_and_stay_si_in_json(self, catalog):
-        # 30 W of thrust at all times drains the 25 W h bus battery in eclipse
-        _, res = run(catalog, "escape-battery-25wh", False, strategy={"battery_limited": False, "power_W": 30})
-        b = next(b for b in res.binding if b.unit == "J")
-        text = b.describe()
-        assert f"{b.used / 3600:.4g} W h" in text and f"{b.limit / 3600:.4g} W h" in text and " J " not in text
-        assert text in res.message and b.to_json()["unit"] == "J" and b.to_json()["used"] == b.used
-
 
 @pytest.mark.unit
 class TestSpiralValidation:
