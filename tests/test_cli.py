@@ -215,7 +215,7 @@ def test_report_writes_a_complete_report(
     assert _png_ok(latest / "figures" / "pareto-sizing-open-default.png")
     assert "figures/sweep-two-powers.png" in (latest / "index.html").read_text()
     assert (latest / "tables" / "sweep-two-powers.csv").read_text().count("\n") == 3
-    # The verified lunar transfers are left to `--all` (each takes tens of minutes): the report
+    # The verified lunar transfers are left to `--all` (minutes to hours each): the report
     # names them instead of showing a Table 3 of unverified numbers.
     md = (latest / "index.md").read_text()
     assert not (latest / "tables" / "seed002-table3.csv").exists()

@@ -144,7 +144,7 @@ def test_in_default_report_flag(data_copy, catalog):
     (msg,) = issues(write(data_copy, "v", 'in_default_report = "no"\n' + GOOD), catalog)
     assert msg.endswith(":1: in_default_report: expected true or false, got 'no'")
     # every shipped study is in the default report but those that solve a verified lunar
-    # transfer (tens of minutes each here: issue 17), which `--all` adds
+    # transfer (minutes from a stored one, hours from the guess here: issue 17), which `--all` adds
     from sizing.studies.dispatch import solves_transfer
 
     out = [s for s in load_scenarios(DATA, catalog) if not s.in_default_report]

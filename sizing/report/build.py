@@ -775,8 +775,10 @@ def _lunar_section(
     if later:
         doc.text(
             "Not in this run: " + ", ".join(f"`{n}`" for n in later) + " (`in_default_report = false`). "
-            "Each solves lunar transfers verified segment by segment, tens of minutes of IPOPT apiece "
-            "on this machine; `sizing report --all` adds them."
+            "Each solves lunar transfers verified segment by segment: about 4 minutes on this machine "
+            "from a stored verified transfer of the same problem (`data/transfers`; the 3 kg one is "
+            "shipped), otherwise about 95 minutes of IPOPT from the guess (the 3 kg pipeline), more "
+            "after a continuation in mass; `sizing report --all` adds them."
         )
 
 
