@@ -592,8 +592,13 @@ within 300; 3.5 -> 3.625 after 224 and 3.625 -> 3.75 after 269 (m_f/m_0 0.949638
 5359-segment optimum's multipliers diverged (dual infeasibility 8e7 by iteration 87)."""
 
 MASS_STEP_MAX_KG = 0.5
+"""Longest mass step: 3 -> 3.5 kg converged, barely (299 of 300 iterations)."""
+
 MASS_STEP_MIN_KG = 0.02
+"""Shortest mass step tried before the continuation is given up as failed."""
+
 MASS_STEP_MAX_ITER = 400
+"""Iterations a mass step gets; the steps that converged took 224-299."""
 
 
 def continue_in_mass(
