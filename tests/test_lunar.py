@@ -315,6 +315,11 @@ def test_table3_check_counts_only_verified_transfers(catalog):
     rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": good}))
     assert rec.status == "reproduced" and rec.model == pytest.approx(0.955)
     assert "correction delta-V 0.6 m/s" in rec.note and "Jacobi bound 300" in rec.note
+    assert "less of m0 than the paper" in rec.note and "paper's ratio needs" not in rec.note
+    # where the paper's ratio asks for less thrust than the trajectory's own bound, the note says so
+    tight = dataclasses.replace(good, summary={**summary, "thrust_dv_bound_ms": 420.0})
+    rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": tight}))
+    assert "The paper's ratio needs 410.5 m/s of thrust, below this trajectory's Jacobi bound of 420.0" in rec.note
     bad = StudyResult(
         "lunar-transfer-3kg",
         "lunar",

@@ -222,6 +222,14 @@ def _t3(case: str, key: str):
                 f"; it keeps {paper_mf - s['mf_m0']:.4f} less of m0 than the paper (thrust delta-V "
                 f"{s['thrust_dv_ms']:.0f} m/s against the paper's {dv_paper:.0f} m/s)"
             )
+            if dv_paper < s["thrust_dv_bound_ms"]:
+                # the measured reason: along this trajectory the paper's ratio is out of reach
+                note += (
+                    f". The paper's ratio needs {dv_paper:.1f} m/s of thrust, below this trajectory's "
+                    f"Jacobi bound of {s['thrust_dv_bound_ms']:.1f} m/s: no transfer with its Jacobi "
+                    "change, Sun work and speeds keeps that much; the paper's faster family (its "
+                    f"{table3_paper(ctx.catalog, case)['days']:g} d, another Sun phasing) is not built here"
+                )
         return Outcome(model, note, explained)
 
     return fn
