@@ -62,3 +62,13 @@ def test_a_binding_energy_reads_in_watt_hours_and_stays_in_joules_in_json():
     assert b.describe() == "battery depth of discharge (Eq. 10): 69.29 W h exceeds 25 W h (from orbit 513)"
     assert b.to_json()["unit"] == "J" and b.to_json()["used"] == 249444.9
     assert Binding("mass", 7.2, 6.0, "kg").describe() == "mass: 7.2 kg exceeds 6 kg"
+
+
+@pytest.mark.unit
+def test_mass_ratios_show_the_digits_a_mesh_refinement_moves():
+    doc = Document("t")
+    doc.table(
+        "p", "P", [{"pass": 1, "mf_m0": 0.949880691}, {"pass": 2, "mf_m0": 0.949896960}, {"pass": 3, "mf_m0": None}]
+    )
+    page = doc.html()
+    assert "<td>0.949881</td>" in page and "<td>0.949897</td>" in page and "0.9499<" not in page

@@ -398,7 +398,10 @@ def test_report_shows_a_transfers_verification(tmp_path, catalog):
     build._stored_start(doc, stored)
     page = doc.html()
     assert "started from the stored verified transfer <code>transfers/coast.npz</code>, made 2026-12-16" in page
-    assert "in 2581 IPOPT iterations (95 min" in page and "How the stored start of coast was made" in page
+    assert (
+        "in 2581 IPOPT iterations (95 min of IPOPT wall time" in page
+        and "How the stored start of coast was made" in page
+    )
     fig = figures.lunar_jumps(res)
     fig.savefig(tmp_path / "jumps.png")
     assert (tmp_path / "jumps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -178,8 +178,8 @@ def _walker(ctx):
 
 
 _NOT_RUN = (
-    "not in this run: scenario {name} (in the default report; `sizing solve {name}` runs it alone, with "
-    "the transfers it continues from)"
+    "not in this run: scenario {name} is not in the default report (`sizing report --all` adds it; "
+    "`sizing solve {name}` runs it alone, with the transfers it continues from)"
 )
 TABLE3_CASES = {"3kg": ("lunar-transfer-3kg", 3.0), "65kg": ("lunar-transfer-6p5kg", 6.5)}
 """Seed 002 Table 3's cases: the baseline ids' ``lun.t3_<case>_*`` part, the scenario and m0 (kg)."""
@@ -206,7 +206,7 @@ def _t3(case: str, key: str):
         dv_paper = K.G0 * s["isp_s"] * math.log(1.0 / paper_mf)
         note = (
             f"scenario {name}: multi-phase Hermite-Simpson NLP refined to {s['mesh_segments']} segments in "
-            f"{s['mesh_passes']} passes from the program's ballistic-scan + capture-law guess; m_f/m_0 "
+            f"{s['mesh_passes']} passes from the {s.get('start', 'built-in guess')}; m_f/m_0 "
             f"{s['mf_m0']:.4f} (paper {paper_mf}), {s['transfer_days']:.1f} d, dV0 {s['dv0_kms']:.4f} km/s; "
             f"verified segment by segment (DOP853): largest jumps {s['max_position_jump_km']:.2g} km and "
             f"{s['max_velocity_jump_ms']:.2g} m/s, correction delta-V {s['correction_dv_ms']:.2g} m/s, "

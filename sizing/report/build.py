@@ -790,7 +790,7 @@ def _stored_start(doc: Document, r: StudyResult) -> None:
     doc.text(
         f"`{r.scenario}` started from the stored verified transfer `{st['file']}`, made {st.get('date', '?')} "
         f"({st.get('made_by', '?')}) in {st.get('nlp_iterations', '?')} IPOPT iterations "
-        f"({st.get('nlp_wall_s', 0) / 60:.0f} min of IPOPT on the machine that made it). This run solved both of "
+        f"({st.get('nlp_wall_s', 0) / 60:.0f} min of IPOPT wall time where it was made). This run solved both of "
         f"its meshes again ({r.summary['nlp_iterations']} iterations) and verified the result anew: nothing "
         "but the start comes from the file (`sizing.transfer_store`)."
     )

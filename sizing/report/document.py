@@ -226,6 +226,11 @@ DISPLAY = {
 workbook keep SI): SI name -> (shown name, factor)."""
 
 
+DECIMALS = {"mf_m0": 6}
+"""Columns shown with a fixed number of decimals rather than four significant digits: the
+mass ratio of successive mesh passes moves by 1e-5 (0.949881 -> 0.949897)."""
+
+
 def _shown(col: str) -> str:
     return DISPLAY[col][0] if col in DISPLAY else col
 
@@ -233,6 +238,8 @@ def _shown(col: str) -> str:
 def _shown_value(col: str, v: Any) -> str:
     if col in DISPLAY and isinstance(v, (int, float)) and not isinstance(v, bool):
         return _number(float(v) * DISPLAY[col][1])
+    if col in DECIMALS and isinstance(v, float) and math.isfinite(v):
+        return f"{v:.{DECIMALS[col]}f}"
     return _cell(v)
 
 
