@@ -583,22 +583,22 @@ def continuation_source(scn: Scenario, cat: Catalog, upstream, progress) -> Stud
 
 
 MASS_STEP_KG = 0.25
-"""First step of a continuation in mass; after a step that converges the next is 1.5 times
-longer (at most :data:`MASS_STEP_MAX_KG`), after one that does not, half as long. Measured
-on the 3 kg transfer's first mesh (1670 segments, 400-iteration steps from the last step's
-multipliers): 3 -> 3.5 kg optimal after 299 iterations; 3.5 -> 4 and 3.5 -> 3.75 not
-within 300; 3.5 -> 3.625 after 224 and 3.625 -> 3.75 after 269 (m_f/m_0 0.949638,
-0.947049, 0.946412, 0.945725). On the refined meshes a step is worse: 3 -> 4.5 kg from the
-5359-segment optimum's multipliers diverged (dual infeasibility 8e7 by iteration 87)."""
-
-MASS_STEP_MAX_KG = 0.5
-"""Longest mass step: 3 -> 3.5 kg converged, barely (299 of 300 iterations)."""
+"""Longest step of a continuation in mass, and its first; after a step that does not
+converge the next is half as long, after one that does 1.5 times longer, up to this again.
+Measured on the 3 kg transfer's first mesh (1670 segments, each step from the last one's
+multipliers): converged 3 -> 3.5 kg after 299 iterations, 3 -> 3.25 after 140, 3.25 ->
+3.4375 after 225, 3.5 -> 3.625 after 224, 3.625 -> 3.75 after 269; not within 300-400:
+3.5 -> 4, 3.5 -> 3.75, 3.25 -> 3.625, 3.4375 -> 3.71875. Steps over 0.25 kg failed more
+often than not, each failure costing its whole iteration limit (m_f/m_0 0.949638 at 3 kg,
+0.948339 at 3.25, 0.947049 at 3.5, 0.945725 at 3.75). On the refined meshes a step is
+worse: 3 -> 4.5 kg from the 5359-segment optimum's multipliers diverged (dual
+infeasibility 8e7 by iteration 87)."""
 
 MASS_STEP_MIN_KG = 0.02
 """Shortest mass step tried before the continuation is given up as failed."""
 
 MASS_STEP_MAX_ITER = 400
-"""Iterations a mass step gets; the steps that converged took 224-299."""
+"""Iterations a mass step gets; the steps that converged took 140-299."""
 
 
 def continue_in_mass(
@@ -653,7 +653,7 @@ def continue_in_mass(
         nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step else m + math.copysign(step, cfg.m0_kg - m)
         new, new_mult = step_to(nxt, sol, multipliers)
         if new is not None:
-            sol, multipliers, m, step = new, new_mult, nxt, min(1.5 * step, MASS_STEP_MAX_KG)
+            sol, multipliers, m, step = new, new_mult, nxt, min(1.5 * step, MASS_STEP_KG)
             continue
         step /= 2
         if step < MASS_STEP_MIN_KG:
