@@ -678,7 +678,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         progress(
             f"  starting from the stored transfer {stored.path.name} "
             f"({lt.mesh_of(stored.parent).n_segments} and {lt.mesh_of(stored.fine).n_segments} segments, "
-            f"made {rec.get('date', '?')} from the built-in guess in {rec.get('nlp_iterations', '?')} IPOPT iterations)"
+            f"made {rec.get('date', '?')} in {rec.get('nlp_iterations', '?')} IPOPT iterations)"
         )
         start = laid = stored.parent
         multipliers = None
@@ -862,8 +862,9 @@ def store(res: StudyResult, root) -> Path:
         "verification": {k: res.summary[k] for k in VERIFICATION_KEYS},
         "guess": res.artifacts["guess_summary"],
     }
-    if "stored_start" in solver:
-        record["stored_start"] = solver["stored_start"]  # the run that made the start, and so on back
+    for key in ("mass_steps", "stored_start"):  # the continuation it came by; the run that made its start
+        if key in solver:
+            record[key] = solver[key]
     path = transfer_store.folder(root) / f"{res.scenario}.npz"
     coarse = (res.artifacts.get("coarse") or {}).get("solution")
     return transfer_store.save(path, res.artifacts["config"], parent, res.artifacts["solution"], record, coarse)
