@@ -89,3 +89,34 @@ def test_the_shipped_3kg_transfer_is_stored_for_the_shipped_scenario(catalog):
     first = st.record["passes"][0]
     assert first["converged"] and len(st.coarse["phase"]) == first["segments"]
     assert float(st.coarse["mr"][-1]) == pytest.approx(first["mf_m0"], abs=1e-12)
+
+
+@pytest.mark.unit
+def test_only_a_verified_transfer_with_its_split_is_stored_and_its_record_says_how_it_was_made(tmp_path):
+    from sizing.results import StudyResult
+    from sizing.studies import lunar
+
+    parent, fine, cfg = _pair()
+    summary = {k: 0.001 for k in lunar.VERIFICATION_KEYS} | {"start": "built-in guess (scan and capture law)"}
+    passes = [{"pass": 1, "kind": "refine", "segments": 14}, {"pass": 2, "kind": "split", "segments": 28}]
+    res = StudyResult(
+        "coast",
+        "lunar",
+        "optimal",
+        summary,
+        sections={"solver": {"passes": passes, "nlp_iterations": 7, "nlp_wall_s": 1.5, "mass_steps": [{"m0_kg": 3.2}]}},
+        artifacts={"solution": fine, "parent": parent, "config": cfg, "guess_summary": {"guess_m0_kg": 3.0}},
+    )
+    path = lunar.store(res, tmp_path)
+    assert path == tmp_path / "transfers" / "coast.npz"
+    st = TS.find(tmp_path, cfg)
+    assert st.path == path and st.coarse is None and st.record["passes"] == passes
+    assert st.record["made_by"].endswith("built-in guess (scan and capture law)")
+    assert st.record["mass_steps"] == [{"m0_kg": 3.2}] and st.record["verification"]["correction_dv_ms"] == 0.001
+    for bad in (
+        dataclasses.replace(res, status="error", message="verification failed: correction 42 m/s"),
+        dataclasses.replace(res, artifacts={**res.artifacts, "parent": None}),
+    ):
+        with pytest.raises(ValueError, match="only a verified transfer"):
+            lunar.store(bad, tmp_path / "other")
+    assert not (tmp_path / "other").exists()
