@@ -29,6 +29,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -309,6 +310,9 @@ class Hit:
     key: str
 
 
+_MISSING = object()
+
+
 class StudyCache:
     """The cache folder (see the module docstring). Safe to share between processes."""
 
@@ -327,15 +331,26 @@ class StudyCache:
     def __setstate__(self, state):
         self.__init__(state["folder"])
 
-    def _get(self, key):
-        try:
-            return self._db.get(key)
-        except Exception:  # a truncated or unreadable entry is a miss; drop it
+    def _get(self, key, attempts: int = 5):
+        for k in range(attempts):
             try:
-                self._db.delete(key)
-            except Exception:
-                pass
-            return None
+                value = self._db.get(key, default=_MISSING)
+            except Exception:  # a truncated or unreadable entry is a miss; drop it
+                try:
+                    self._db.delete(key)
+                except Exception:
+                    pass
+                return None
+            if value is not _MISSING:
+                return value
+            # diskcache returns the default when a large value's file is replaced by another
+            # process between its index read and its file read (two writers of one key): the
+            # key is still there, so read again (measured: 1 read in 80 missed in the test of
+            # two processes writing the same 40 keys)
+            if key not in self._db:
+                return None
+            time.sleep(0.01 * (k + 1))
+        return None
 
     def lookup(self, inputs: Inputs, cat: Catalog) -> Hit | None:
         static = inputs.key
