@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
+
+# a lunar solve resumes from a checkpoint of the same study and code (sizing.transfer_checkpoint):
+# the suite keeps its own, never one a run outside it left in the user's cache
+os.environ["SIZING_CHECKPOINTS"] = tempfile.mkdtemp(prefix="sizing-test-checkpoints-")
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"

@@ -396,7 +396,12 @@ def test_report_shows_a_transfers_verification(tmp_path, catalog):
         res, sections={**res.sections, "solver": {"passes": passes, "stored_start": {**made, "passes": passes}}}
     )
     build._stored_start(doc, stored)
+    resumed = dataclasses.replace(
+        res, sections={**res.sections, "solver": {"passes": passes, "resumed_from": ["mesh pass 3 (5119 segments)"]}}
+    )
+    build._stored_start(doc, resumed)
     page = doc.html()
+    assert "was solved in 2 runs: it resumed from the checkpoint of a stopped solve (mesh pass 3 (5119" in page
     assert "started from the stored verified transfer <code>transfers/coast.npz</code>, made 2026-12-16" in page
     assert (
         "in 2581 IPOPT iterations (95 min of IPOPT wall time" in page

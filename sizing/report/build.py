@@ -783,7 +783,15 @@ def _lunar_section(
 
 
 def _stored_start(doc: Document, r: StudyResult) -> None:
-    """Where a transfer that started from a stored verified transfer came from."""
+    """Where a transfer that started from a stored verified transfer came from, and the
+    checkpoints of a stopped solve it resumed from."""
+    resumed = r.sections["solver"].get("resumed_from")
+    if resumed:
+        doc.text(
+            f"`{r.scenario}` was solved in {len(resumed) + 1} runs: it resumed from the checkpoint of a stopped "
+            f"solve ({'; then '.join(resumed)}), the state that solve would have handed on to its next step "
+            "(`sizing.transfer_checkpoint`)."
+        )
     st = r.sections["solver"].get("stored_start")
     if not st:
         return

@@ -30,7 +30,7 @@ from formulations import lunar_transfer as lt
 from formulations import lunar_verify as lv
 from formulations.core import pbrfbp as P
 from formulations.core.constants import DAY
-from sizing import transfer_store
+from sizing import transfer_checkpoint, transfer_store
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import StudyResult
@@ -351,6 +351,8 @@ def refine(
     progress=lambda s: None,
     on_pass=None,
     stored: transfer_store.StoredTransfer | None = None,
+    resume: dict | None = None,
+    keep=None,
 ) -> dict:
     """Solve, refine where the segments' error is above :data:`TOLERANCE`, solve again from the
     last solution and multipliers, until no segment is above it (or ``refine_passes``); then
@@ -368,6 +370,10 @@ def refine(
     first pass's optimum with its multipliers (None when that pass stopped short).
     ``on_pass(record, sol, multipliers)``, when
     given, sees every pass as it ends (to keep or plot it).
+
+    ``keep(passes=, sol=, multipliers=, coarse=)``, when given, sees the state after every
+    pass before the split; ``resume`` (such a state) goes on from it instead of from
+    ``start`` (:mod:`sizing.transfer_checkpoint`).
     """
     tr = scn.transfer
     passes: list[dict] = []
@@ -435,15 +441,28 @@ def refine(
             on_pass(rec, sol, res.multipliers)
         return sol, res.multipliers, ratio, None
 
-    if stored is None:
-        sol, mult, ratio, err = solve_pass(start, multipliers, "refine", resampled=False)
+    def kept():
+        if keep is not None:
+            keep(passes=passes, sol=sol, multipliers=mult, coarse=coarse)
+
+    if resume is not None:
+        passes.extend(resume["passes"])
+        sol, mult, coarse, err = resume["sol"], resume["multipliers"], resume["coarse"], None
+        ratio = TOLERANCE.error_ratio(lv.fast_segment_errors(sol, cfg))
     else:
-        sol, mult, ratio, err = solve_pass(start, None, "refine", origin="stored")
-    # the first mesh's optimum: where a continuation in mass from this transfer is cheap
-    coarse = {"solution": sol, "multipliers": mult} if err is None and passes[-1]["converged"] else None
+        if stored is None:
+            sol, mult, ratio, err = solve_pass(start, multipliers, "refine", resampled=False)
+        else:
+            sol, mult, ratio, err = solve_pass(start, None, "refine", origin="stored")
+        # the first mesh's optimum: where a continuation in mass from this transfer is cheap
+        coarse = {"solution": sol, "multipliers": mult} if err is None and passes[-1]["converged"] else None
+        if err is None:
+            kept()
     while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
         pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
         sol, mult, ratio, err = solve_pass(lm.resample(sol, cfg, pieces), None, "refine")
+        if err is None:
+            kept()
     if err is not None:
         return {"status": "error", "passes": passes, "message": err}
     if (ratio > 1).any():
@@ -454,6 +473,7 @@ def refine(
         sol, mult, ratio, err = solve_pass(sol, mult, "converge")
         if err is not None:
             return {"status": "error", "passes": passes, "message": err}
+        kept()
     halves = np.full(len(sol["phase"]), 2)
     split_in, origin = lm.resample(sol, cfg, halves), "resampled"
     if stored is not None and lt.mesh_of(split_in).same_as(lt.mesh_of(stored.fine)):
@@ -597,8 +617,22 @@ infeasibility 8e7 by iteration 87)."""
 MASS_STEP_MIN_KG = 0.02
 """Shortest mass step tried before the continuation is given up as failed."""
 
-MASS_STEP_MAX_ITER = 400
-"""Iterations a mass step gets; the steps that converged took 140-299."""
+MASS_STEP_MAX_ITER = 500
+"""Iterations a mass step gets: the steps that converged with the adaptive barrier took
+140-386, with :data:`MASS_STEP_OPTIONS` 104-429."""
+
+MASS_STEP_OPTIONS = {"mu_strategy": "monotone", "mu_init": 1e-8}
+"""IPOPT options of a mass step (beyond :data:`sizing.solvers.WARM_START`, from the last
+step's multipliers): the barrier starts at 1e-8 and only falls. With the adaptive barrier
+from 1e-4 IPOPT first lets m_f/m_0 fall by about 1e-2 (the barrier rises to about 1e-5
+and the throttles leave their bounds) and then climbs back. Measured side by side on the
+1670-segment mesh, from the same 3.75 kg optimum: to 3.875 kg 157 iterations against 227
+(m_f/m_0 0.945019 against 0.945021), to 4.0 kg 429 iterations against 583 (0.944315
+against 0.944330: each ends on a neighbouring local optimum of the first mesh, 2e-6 and
+1.5e-5 apart, which the refinement then solves again). In the 3 -> 4.5 kg continuation
+with the adaptive barrier, steps of 0.09-0.25 kg from 3.8125 kg failed within 400
+iterations (one diverged, inf_pr 954 by iteration 274); 3.8125 -> 3.922 and 3.922 ->
+3.992 kg converged in 131 and 189."""
 
 
 def continue_in_mass(
@@ -610,13 +644,19 @@ def continue_in_mass(
     *,
     log_dir=None,
     progress=lambda s: None,
+    resume: dict | None = None,
+    keep=None,
 ) -> dict:
     """Walk an optimum at ``m_from_kg`` to ``cfg.m0_kg`` in steps of mass on its own mesh,
     each from the last step's solution and multipliers (:data:`MASS_STEP_KG`). A primal
     point alone (a stored first-mesh optimum) is first solved again at its own mass, for its
     multipliers. Returns ``{status, steps}`` and ``sol`` and ``multipliers``, or ``message``
-    when a step shorter than :data:`MASS_STEP_MIN_KG` fails."""
-    steps: list[dict] = []
+    when a step shorter than :data:`MASS_STEP_MIN_KG` fails.
+
+    ``keep(m_kg=, step_kg=, sol=, multipliers=, steps=)``, when given, sees the state after
+    every converged step; ``resume`` (such a state) goes on from it instead of from ``sol``
+    (:mod:`sizing.transfer_checkpoint`)."""
+    steps: list[dict] = list(resume["steps"]) if resume is not None else []
     common = dict(
         max_iter=MASS_STEP_MAX_ITER, tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir
     )
@@ -640,20 +680,25 @@ def continue_in_mass(
         )
         return (lt.solution(model.transfer), res.multipliers) if res.ok else (None, None)
 
-    if multipliers is None:
-        sol, multipliers = step_to(m_from_kg, sol, None, options=RESAMPLED_START)
-        if sol is None:
-            return {
-                "status": "error",
-                "steps": steps,
-                "message": f"the source's optimum at {m_from_kg:g} kg did not converge again",
-            }
-    m, step = m_from_kg, MASS_STEP_KG
+    if resume is not None:
+        sol, multipliers, m, step = resume["sol"], resume["multipliers"], resume["m_kg"], resume["step_kg"]
+    else:
+        if multipliers is None:
+            sol, multipliers = step_to(m_from_kg, sol, None, options=RESAMPLED_START)
+            if sol is None:
+                return {
+                    "status": "error",
+                    "steps": steps,
+                    "message": f"the source's optimum at {m_from_kg:g} kg did not converge again",
+                }
+        m, step = m_from_kg, MASS_STEP_KG
     while m != cfg.m0_kg:
         nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step else m + math.copysign(step, cfg.m0_kg - m)
-        new, new_mult = step_to(nxt, sol, multipliers)
+        new, new_mult = step_to(nxt, sol, multipliers, options=MASS_STEP_OPTIONS)
         if new is not None:
             sol, multipliers, m, step = new, new_mult, nxt, min(1.5 * step, MASS_STEP_KG)
+            if keep is not None:
+                keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
             continue
         step /= 2
         if step < MASS_STEP_MIN_KG:
@@ -666,12 +711,39 @@ def continue_in_mass(
     return {"status": "ok", "steps": steps, "sol": sol, "multipliers": multipliers}
 
 
-def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None, upstream=None, **_) -> StudyResult:
-    t_start = time.perf_counter()
-    cfg = config(scn, cat)
+def checkpoint_of(scn: Scenario, cat: Catalog, cfg: lt.TransferConfig):
+    """The :mod:`sizing.transfer_checkpoint` checkpoint of this study, or None when switched off."""
+    from sizing import cache
+    from sizing.solvers import ipopt_info
+
+    source = scn.transfer.continue_from
+    if source:
+        try:
+            source = cache.scenario_document(
+                other_scenario(scn, cat, source, key="transfer.continue_from", kind=("lunar", "lps"))
+            )
+        except InputError:  # a transfer an LPS chain hands on has no scenario file
+            pass
+    ip = ipopt_info()
+    return transfer_checkpoint.for_study(
+        scn.name,
+        {
+            "scenario": cache.scenario_document(scn),
+            "continue_from": source,
+            "problem": transfer_store.problem_of(cfg),
+            "stored transfers": transfer_store.folder_digest(cat.root),
+            "ipopt": f"{ip.version} {ip.linear_solver} {ip.path}",
+        },
+    )
+
+
+def _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state):
+    """Where the refinement starts: ``begun`` (``solver``, ``g`` the guess's summary,
+    ``start_origin``, ``laid``, ``stored_coarse``) with ``start`` and ``multipliers``, or a
+    StudyResult when there is no start (no guess, a failed continuation)."""
     tr = scn.transfer
     solver: dict = {}
-    stored = transfer_store.find(cat.root, cfg) if tr.use_stored else None
+    stored_coarse = None
     if stored is not None:
         # a verified transfer of this very problem: solved and verified again from it
         rec = stored.record
@@ -689,23 +761,59 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
     elif tr.continue_from:
         # continuation in mass: a heavier spacecraft brakes too slowly for the capture law, so
         # its guess is the optimum of a lighter one (same trajectory family, less thrust per kg)
-        base = continuation_source(scn, cat, upstream, progress)
-        if base.status not in ("optimal", "feasible"):
-            return StudyResult(
-                scn.name,
-                "lunar",
-                "error",
-                message=f"continuation source {tr.continue_from}: {base.status}: {base.message}",
-            )
-        # on the source's first mesh, where a step is cheap (the refined meshes are 4-8 times
-        # larger), then refined at this mass as from a guess
-        src = base.artifacts.get("coarse") or {
-            "solution": base.artifacts["solution"],
-            "multipliers": base.artifacts.get("multipliers"),
-        }
-        laid = src["solution"]
+        if state is not None:  # resumed at a mass step: the source is not needed again
+            begun, m_from = state["begun"], state["m_from_kg"]
+            solver = begun["solver"]
+            src = {"solution": None, "multipliers": None}
+        else:
+            base = continuation_source(scn, cat, upstream, progress)
+            if base.status not in ("optimal", "feasible"):
+                return StudyResult(
+                    scn.name,
+                    "lunar",
+                    "error",
+                    message=f"continuation source {tr.continue_from}: {base.status}: {base.message}",
+                )
+            # on the source's first mesh, where a step is cheap (the refined meshes are 4-8 times
+            # larger), then refined at this mass as from a guess
+            src = base.artifacts.get("coarse") or {
+                "solution": base.artifacts["solution"],
+                "multipliers": base.artifacts.get("multipliers"),
+            }
+            m_from = base.summary["m0_kg"]
+            solver["continued_from"] = tr.continue_from
+            g = {
+                k: base.summary[k]
+                for k in (
+                    "guess_days",
+                    "guess_mf_m0",
+                    "guess_m0_kg",
+                    "guess_arc_r_min_km",
+                    "guess_arc_days",
+                    "scan_arcs",
+                )
+            }
+            begun = {
+                "solver": solver,
+                "g": g,
+                "start_origin": f"continued in mass from {tr.continue_from}",
+                "laid": src["solution"],
+                "stored_coarse": None,
+            }
+
+        def keep(**step):
+            ck.save("mass", begun=begun, m_from_kg=m_from, **step)
+
         walked = continue_in_mass(
-            scn, cfg, src["solution"], src["multipliers"], base.summary["m0_kg"], log_dir=log_dir, progress=progress
+            scn,
+            cfg,
+            src["solution"],
+            src["multipliers"],
+            m_from,
+            log_dir=log_dir,
+            progress=progress,
+            resume=state,
+            keep=keep if ck is not None else None,
         )
         solver["mass_steps"] = walked["steps"]
         if walked["status"] != "ok":
@@ -715,15 +823,8 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
                 "error",
                 sections={"solver": solver},
                 message=f"continuation from {tr.continue_from}: {walked['message']}",
-                wall_s=time.perf_counter() - t_start,
             )
-        start, multipliers = walked["sol"], walked["multipliers"]
-        g = {
-            k: base.summary[k]
-            for k in ("guess_days", "guess_mf_m0", "guess_m0_kg", "guess_arc_r_min_km", "guess_arc_days", "scan_arcs")
-        }
-        solver["continued_from"] = tr.continue_from
-        start_origin = f"continued in mass from {tr.continue_from}"
+        return begun, walked["sol"], walked["multipliers"]
     else:
         found = find_guess(scn, cfg, progress)
         if found["arc"] is None:
@@ -755,8 +856,45 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
             "guess_arc_days": found["arc"].t_min_days,
             "scan_arcs": found["scan_arcs"],
         }
+    begun = {"solver": solver, "g": g, "start_origin": start_origin, "laid": laid, "stored_coarse": stored_coarse}
+    return begun, start, multipliers
 
-    out = refine(cfg, start, multipliers, scn, log_dir=log_dir, progress=progress, stored=stored)
+
+def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None, upstream=None, **_) -> StudyResult:
+    t_start = time.perf_counter()
+    cfg = config(scn, cat)
+    tr = scn.transfer
+    stored = transfer_store.find(cat.root, cfg) if tr.use_stored else None
+    ck = checkpoint_of(scn, cat, cfg)
+    state = ck.load() if ck is not None else None
+    if state is not None:
+        where = transfer_checkpoint.describe(state)
+        progress(f"  resuming from the checkpoint {ck.path} ({where})")
+        state["begun"]["solver"].setdefault("resumed_from", []).append(where)
+    if state is not None and state["stage"] == "pass":
+        begun, start, multipliers = state["begun"], None, None
+    else:
+        began = _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state)
+        if isinstance(began, StudyResult):
+            began.wall_s = time.perf_counter() - t_start
+            return began
+        begun, start, multipliers = began
+    solver, g, start_origin, laid = begun["solver"], begun["g"], begun["start_origin"], begun["laid"]
+
+    def keep(**state_now):
+        ck.save("pass", begun=begun, **state_now)
+
+    out = refine(
+        cfg,
+        start,
+        multipliers,
+        scn,
+        log_dir=log_dir,
+        progress=progress,
+        stored=stored,
+        resume=state if state is not None and state["stage"] == "pass" else None,
+        keep=keep if ck is not None else None,
+    )
     passes = out["passes"]
     solver.update(
         {
@@ -807,6 +945,8 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         "bound": check["bound_phases"],
     }
     status, message = ("error", "verification failed: " + "; ".join(failures)) if failures else ("optimal", "")
+    if ck is not None:  # a finished transfer, verified or not: nothing left to resume
+        ck.remove()
     return StudyResult(
         scn.name,
         "lunar",
@@ -821,7 +961,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
             "guess": laid,
             "config": cfg,
             "multipliers": out["multipliers"],
-            "coarse": stored_coarse if stored is not None else out.get("coarse"),
+            "coarse": begun["stored_coarse"] if stored is not None else out.get("coarse"),
             "guess_summary": g,
         },
     )
@@ -862,7 +1002,8 @@ def store(res: StudyResult, root) -> Path:
         "verification": {k: res.summary[k] for k in VERIFICATION_KEYS},
         "guess": res.artifacts["guess_summary"],
     }
-    for key in ("mass_steps", "stored_start"):  # the continuation it came by; the run that made its start
+    # the continuation it came by; the run that made its start; the checkpoints it resumed from
+    for key in ("mass_steps", "stored_start", "resumed_from"):
         if key in solver:
             record[key] = solver[key]
     path = transfer_store.folder(root) / f"{res.scenario}.npz"

@@ -1,0 +1,106 @@
+"""Checkpoints of a lunar-transfer solve (sizing.transfer_checkpoint): a stopped solve
+resumes from its latest mass step or mesh pass, and only with the same inputs and code."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sizing import transfer_checkpoint as TC
+from tests.test_lunar import _laid
+
+
+@pytest.fixture
+def here(tmp_path, monkeypatch):
+    monkeypatch.setenv("SIZING_CHECKPOINTS", str(tmp_path / "ck"))
+    return tmp_path / "ck"
+
+
+@pytest.mark.unit
+def test_a_checkpoint_reads_back_only_under_its_own_key_and_a_damaged_one_is_a_miss(here, monkeypatch):
+    sol, _ = _laid((4, 6, 4))
+    ck = TC.for_study("t", {"scenario": {"m0_kg": 3.0}})
+    assert ck.path.parent == here and ck.load() is None
+    ck.save("mass", m_kg=3.25, step_kg=0.25, sol=sol, multipliers=None, steps=[{"m0_kg": 3.25}])
+    got = ck.load()
+    assert got["stage"] == "mass" and got["m_kg"] == 3.25 and np.array_equal(got["sol"]["x"], sol["x"])
+    assert TC.describe(got).startswith("a mass step at 3.25 kg saved ")
+    # other inputs: another key, another file; the same inputs with other transfer code: a miss
+    other = TC.for_study("t", {"scenario": {"m0_kg": 3.5}})
+    assert other.path != ck.path and other.load() is None
+    monkeypatch.setattr(TC, "source_hash", lambda root=None: "edited")
+    assert TC.for_study("t", {"scenario": {"m0_kg": 3.0}}).load() is None
+    monkeypatch.undo()
+    monkeypatch.setenv("SIZING_CHECKPOINTS", str(here))
+    assert TC.for_study("t", {"scenario": {"m0_kg": 3.0}}).load() is not None
+    ck.path.write_bytes(ck.path.read_bytes()[:100])  # a stop mid-write of another tool
+    assert ck.load() is None
+    ck.remove()
+    assert not ck.path.exists()
+    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
+    assert TC.folder() is None and TC.for_study("t", {}) is None
+    monkeypatch.delenv("SIZING_CHECKPOINTS")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(here / "xdg"))
+    assert TC.folder() == here / "xdg" / "sizing" / "checkpoints"
+
+
+@pytest.mark.unit
+def test_a_lunar_solve_resumes_from_its_latest_mesh_pass_and_then_removes_the_checkpoint(here, catalog):
+    """A checkpoint after the last mesh pass allowed: the solve goes straight on to the
+    verification (no IPOPT), says where it resumed, and keeps the passes made before."""
+    from formulations import lunar_verify as LV
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-3kg"])
+    scn = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, refine_passes=1, use_stored=False))
+    cfg = lunar.config(scn, catalog)
+    sol, _ = _laid((4, 6, 4))
+    sol = {**sol, "x": sol["x"] + np.where(np.arange(sol["x"].size) == 10, 1e-3, 0.0)}  # a 384 km jump
+    assert (lunar.TOLERANCE.error_ratio(LV.fast_segment_errors(sol, cfg)) > 1).any()
+    passes = [{"pass": 1, "kind": "refine", "segments": 14, "iterations": 321, "wall_s": 60.0, "converged": False}]
+    begun = {
+        "solver": {"scan_s": 12.0},
+        "g": {"guess_days": 227.2},
+        "start_origin": "built-in guess (scan and capture law)",
+        "laid": sol,
+        "stored_coarse": None,
+    }
+    ck = lunar.checkpoint_of(scn, catalog, cfg)
+    ck.save("pass", begun=begun, passes=passes, sol=sol, multipliers=None, coarse=None)
+    # another mass is another problem: it finds no checkpoint
+    heavier = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, m0_kg=3.5))
+    assert lunar.checkpoint_of(heavier, catalog, lunar.config(heavier, catalog)).load() is None
+
+    lines: list[str] = []
+    res = lunar.solve(scn, catalog, progress=lines.append)
+    assert lines[0].startswith(f"  resuming from the checkpoint {ck.path} (mesh pass 1 (14 segments) saved ")
+    solver = res.sections["solver"]
+    assert solver["passes"] == passes and solver["nlp_iterations"] == 321 and solver["scan_s"] == 12.0
+    assert solver["resumed_from"] == [lines[0].split("(", 1)[1][:-1]]
+    assert res.summary["start"] == "built-in guess (scan and capture law)" and res.summary["guess_days"] == 227.2
+    # out of passes with segments over the rule: a finished answer (unverified), nothing to resume
+    assert res.status == "error" and "verification failed" in res.message
+    assert not ck.path.exists()
+
+
+@pytest.mark.unit
+def test_the_code_hash_ignores_docstrings_and_comments_but_not_code(tmp_path):
+    import shutil
+
+    for rel in TC.SOURCES:
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(TC.PACKAGE_ROOT / rel, tmp_path / rel)
+    base = TC.source_hash(tmp_path)
+    assert base == TC.source_hash()
+    lunar = tmp_path / "sizing/studies/lunar.py"
+    text = lunar.read_text()
+    assert '"""Iterations a mass step gets' in text
+    lunar.write_text(
+        text.replace('"""Iterations a mass step gets', '"""How many iterations a mass step gets') + "# x\n"
+    )
+    assert TC.source_hash(tmp_path) == base
+    lunar.write_text(text.replace("MASS_STEP_MAX_ITER = 500", "MASS_STEP_MAX_ITER = 501"))
+    assert TC.source_hash(tmp_path) != base
