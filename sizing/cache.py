@@ -269,8 +269,12 @@ def solver_fingerprint() -> dict[str, str]:
     from sizing import solvers
 
     ip = solvers.ipopt_info()
-    exe = hashlib.sha256(Path(ip.path).read_bytes()).hexdigest()[:16]
-    return {"ipopt": f"{ip.version} {ip.linear_solver} {exe}", "highs": solvers.highs_info().version}
+    return {"ipopt": f"{ip.version} {ip.linear_solver} {file_digest(ip.path)}", "highs": solvers.highs_info().version}
+
+
+def file_digest(path) -> str:
+    """Short hash of a file's bytes (an executable: the same build wherever it is linked from)."""
+    return hashlib.sha256(Path(path).resolve().read_bytes()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)

@@ -732,7 +732,7 @@ def checkpoint_of(scn: Scenario, cat: Catalog, cfg: lt.TransferConfig):
             "continue_from": source,
             "problem": transfer_store.problem_of(cfg),
             "stored transfers": transfer_store.folder_digest(cat.root),
-            "ipopt": f"{ip.version} {ip.linear_solver} {ip.path}",
+            "ipopt": f"{ip.version} {ip.linear_solver} {cache.file_digest(ip.path)}",
         },
     )
 
