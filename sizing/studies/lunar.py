@@ -603,16 +603,27 @@ def continuation_source(scn: Scenario, cat: Catalog, upstream, progress) -> Stud
 
 
 MASS_STEP_KG = 0.25
-"""Longest step of a continuation in mass, and its first; after a step that does not
-converge the next is half as long, after one that does 1.5 times longer, up to this again.
-Measured on the 3 kg transfer's first mesh (1670 segments, each step from the last one's
-multipliers): converged 3 -> 3.5 kg after 299 iterations, 3 -> 3.25 after 140, 3.25 ->
+"""Longest step of a continuation in mass. Measured on the 3 kg transfer's first mesh (1670
+segments, each step from the last one's multipliers, adaptive barrier): converged 3 ->
+3.5 kg after 299 iterations, 3 -> 3.25 after 140, 3.25 ->
 3.4375 after 225, 3.5 -> 3.625 after 224, 3.625 -> 3.75 after 269; not within 300-400:
 3.5 -> 4, 3.5 -> 3.75, 3.25 -> 3.625, 3.4375 -> 3.71875. Steps over 0.25 kg failed more
 often than not, each failure costing its whole iteration limit (m_f/m_0 0.949638 at 3 kg,
 0.948339 at 3.25, 0.947049 at 3.5, 0.945725 at 3.75). On the refined meshes a step is
 worse: 3 -> 4.5 kg from the 5359-segment optimum's multipliers diverged (dual
 infeasibility 8e7 by iteration 87)."""
+
+MASS_STEP_FIRST_KG = 0.125
+"""First step of a continuation in mass. After a step that does not converge the next is
+half as long; after one that does, the next is scaled by :data:`MASS_STEP_TARGET_ITER`
+over its iterations (between 0.5 and 1.5 times, up to :data:`MASS_STEP_KG`), so that the
+steps settle where one costs about that many iterations."""
+
+MASS_STEP_TARGET_ITER = 200
+"""Iterations a mass step should cost (:data:`MASS_STEP_FIRST_KG`). Measured with
+:data:`MASS_STEP_OPTIONS`: 0.125 kg from 3.75 kg took 157 iterations and 0.25 kg 429, and
+0.25 kg from 3.25 kg fell into IPOPT's restoration phase (m_f/m_0 0.68 by iteration 158,
+0.845 by 266), where the adaptive barrier had converged in 386."""
 
 MASS_STEP_MIN_KG = 0.02
 """Shortest mass step tried before the continuation is given up as failed."""
@@ -691,12 +702,13 @@ def continue_in_mass(
                     "steps": steps,
                     "message": f"the source's optimum at {m_from_kg:g} kg did not converge again",
                 }
-        m, step = m_from_kg, MASS_STEP_KG
+        m, step = m_from_kg, MASS_STEP_FIRST_KG
     while m != cfg.m0_kg:
         nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step else m + math.copysign(step, cfg.m0_kg - m)
         new, new_mult = step_to(nxt, sol, multipliers, options=MASS_STEP_OPTIONS)
         if new is not None:
-            sol, multipliers, m, step = new, new_mult, nxt, min(1.5 * step, MASS_STEP_KG)
+            grow = min(max(MASS_STEP_TARGET_ITER / max(steps[-1]["iterations"], 1), 0.5), 1.5)
+            sol, multipliers, m, step = new, new_mult, nxt, min(grow * step, MASS_STEP_KG)
             if keep is not None:
                 keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
             continue
