@@ -382,7 +382,12 @@ def parser() -> argparse.ArgumentParser:
     format_opt(sp)
     sp.set_defaults(fn=cmd_report)
 
-    sp = sub.add_parser("solve", help="solve one scenario")
+    sp = sub.add_parser(
+        "solve",
+        help="solve one scenario",
+        epilog="A stopped lunar solve resumes from its last converged mass step or mesh pass, kept in "
+        "$SIZING_CHECKPOINTS (default ~/.cache/sizing/checkpoints; 'off' keeps none).",
+    )
     sp.add_argument("scenario", help="scenario name (a file data/scenarios/NAME.toml)")
     sp.add_argument(
         "--cache", metavar="DIR", help="take the result from this study cache (a report's is <out>/.cache), or store it"
