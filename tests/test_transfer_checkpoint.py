@@ -104,3 +104,19 @@ def test_the_code_hash_ignores_docstrings_and_comments_but_not_code(tmp_path):
     assert TC.source_hash(tmp_path) == base
     lunar.write_text(text.replace("MASS_STEP_MAX_ITER = 500", "MASS_STEP_MAX_ITER = 501"))
     assert TC.source_hash(tmp_path) != base
+
+
+@pytest.mark.unit
+def test_a_continuation_in_mass_goes_on_from_a_resumed_step_and_not_from_its_source(catalog):
+    """Resumed at the last step (the target mass): the walk returns that step's point and
+    the steps made before the stop, with no solve and whatever source it is given."""
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    cfg = lunar.config(scn, catalog)
+    sol, _ = _laid((4, 6, 4))
+    steps = [{"m0_kg": 4.25, "status": "optimal", "iterations": 190}, {"m0_kg": 4.5, "status": "optimal"}]
+    state = {"m_kg": 4.5, "step_kg": 0.125, "sol": sol, "multipliers": None, "steps": steps}
+    out = lunar.continue_in_mass(scn, cfg, None, None, 3.0, resume=state, keep=lambda **kw: pytest.fail("kept"))
+    assert out["status"] == "ok" and out["sol"] is sol and out["steps"] == steps and out["steps"] is not steps
