@@ -620,30 +620,31 @@ over its iterations (between 0.5 and 1.5 times, up to :data:`MASS_STEP_KG`), so 
 steps settle where one costs about that many iterations."""
 
 MASS_STEP_TARGET_ITER = 200
-"""Iterations a mass step should cost (:data:`MASS_STEP_FIRST_KG`). Measured with
-:data:`MASS_STEP_OPTIONS`: 0.125 kg from 3.75 kg took 157 iterations and 0.25 kg 429, and
-0.25 kg from 3.25 kg fell into IPOPT's restoration phase (m_f/m_0 0.68 by iteration 158,
-0.845 by 266), where the adaptive barrier had converged in 386."""
+"""Iterations a mass step should cost (:data:`MASS_STEP_FIRST_KG`): the steps of 0.125-0.19
+kg that converged took 104-313 iterations, the longer ones 299-583 or failed."""
 
 MASS_STEP_MIN_KG = 0.02
 """Shortest mass step tried before the continuation is given up as failed."""
 
 MASS_STEP_MAX_ITER = 500
-"""Iterations a mass step gets: the steps that converged with the adaptive barrier took
-140-386, with :data:`MASS_STEP_OPTIONS` 104-429."""
+"""Iterations a mass step gets: the steps that converged took 86-386 (:data:`MASS_STEP_OPTIONS`)."""
 
-MASS_STEP_OPTIONS = {"mu_strategy": "monotone", "mu_init": 1e-8}
-"""IPOPT options of a mass step (beyond :data:`sizing.solvers.WARM_START`, from the last
-step's multipliers): the barrier starts at 1e-8 and only falls. With the adaptive barrier
-from 1e-4 IPOPT first lets m_f/m_0 fall by about 1e-2 (the barrier rises to about 1e-5
-and the throttles leave their bounds) and then climbs back. Measured side by side on the
-1670-segment mesh, from the same 3.75 kg optimum: to 3.875 kg 157 iterations against 227
-(m_f/m_0 0.945019 against 0.945021), to 4.0 kg 429 iterations against 583 (0.944315
-against 0.944330: each ends on a neighbouring local optimum of the first mesh, 2e-6 and
-1.5e-5 apart, which the refinement then solves again). In the 3 -> 4.5 kg continuation
-with the adaptive barrier, steps of 0.09-0.25 kg from 3.8125 kg failed within 400
-iterations (one diverged, inf_pr 954 by iteration 274); 3.8125 -> 3.922 and 3.922 ->
-3.992 kg converged in 131 and 189."""
+MASS_STEP_OPTIONS: dict = {}
+"""IPOPT options of a mass step beyond :data:`sizing.solvers.WARM_START` (from the last step's
+multipliers, the adaptive barrier from 1e-4, as every warm start). A monotone barrier from
+1e-8 was measured and is not the default: the adaptive barrier first lets m_f/m_0 fall by
+about 1e-2 and climbs back, the monotone one does not, but it cannot free the throttles
+from their bounds when a step moves a switch. Side by side (1670 segments, from the same
+optimum): 3 -> 3.125 kg 196 iterations monotone; 3 -> 3.25 kg 171 against 140 adaptive;
+3.25 -> 3.5 kg monotone fell into the restoration phase (m_f/m_0 0.68 by iteration 158,
+0.845 by 266) where adaptive converged in 386; 3.125 -> 3.253 kg monotone crept at a barrier
+of 1e-9 (m_f/m_0 +1e-5 over 200 iterations, 0.948339 at 329); 3.75 -> 3.875 kg 157 against
+227 and 3.75 -> 4.0 kg 429 against 583, ending 2e-6 and 1.5e-5 of m_f/m_0 apart on
+neighbouring local optima of the first mesh. In the adaptive continuation 3 -> 4.5 kg with
+the old step rule (0.25 kg, x1.5 after a success), steps of 0.09-0.25 kg from 3.8125 kg
+failed within 400 iterations (one diverged, inf_pr 954 by iteration 274) and 3.8125 ->
+3.922 and 3.922 -> 3.992 kg converged in 131 and 189: 60 minutes to 3.99 kg, 43 of them
+in the four failed steps."""
 
 
 def continue_in_mass(
