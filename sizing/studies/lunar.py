@@ -613,15 +613,15 @@ often than not, each failure costing its whole iteration limit (m_f/m_0 0.949638
 worse: 3 -> 4.5 kg from the 5359-segment optimum's multipliers diverged (dual
 infeasibility 8e7 by iteration 87)."""
 
-MASS_STEP_FIRST_KG = 0.125
-"""First step of a continuation in mass. After a step that does not converge the next is
-half as long; after one that does, the next is scaled by :data:`MASS_STEP_TARGET_ITER`
-over its iterations (between 0.5 and 1.5 times, up to :data:`MASS_STEP_KG`), so that the
-steps settle where one costs about that many iterations."""
-
-MASS_STEP_TARGET_ITER = 200
-"""Iterations a mass step should cost (:data:`MASS_STEP_FIRST_KG`): the steps of 0.125-0.19
-kg that converged took 104-313 iterations, the longer ones 299-583 or failed."""
+MASS_STEP_GROWTH = 1.5
+"""A continuation in mass starts with :data:`MASS_STEP_KG`; after a step that does not
+converge the next is half as long, after one that does this many times longer, up to
+:data:`MASS_STEP_KG` again. Measured against a rule that starts at 0.125 kg and scales
+each step by 200 over the last one's iterations (0.5-1.5 times), from the same 3 kg
+optimum: that rule stopped at 3.211 kg (3 -> 3.125 in 146 iterations, 3.125 -> 3.296
+failed, -> 3.211 in 229, then 3.285 and 3.248 failed and the step fell below
+:data:`MASS_STEP_MIN_KG`), where this one reached 3.99 kg: small steps follow an optimum
+to where its branch ends, longer ones reach another."""
 
 MASS_STEP_MIN_KG = 0.02
 """Shortest mass step tried before the continuation is given up as failed."""
@@ -703,13 +703,12 @@ def continue_in_mass(
                     "steps": steps,
                     "message": f"the source's optimum at {m_from_kg:g} kg did not converge again",
                 }
-        m, step = m_from_kg, MASS_STEP_FIRST_KG
+        m, step = m_from_kg, MASS_STEP_KG
     while m != cfg.m0_kg:
         nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step else m + math.copysign(step, cfg.m0_kg - m)
         new, new_mult = step_to(nxt, sol, multipliers, options=MASS_STEP_OPTIONS)
         if new is not None:
-            grow = min(max(MASS_STEP_TARGET_ITER / max(steps[-1]["iterations"], 1), 0.5), 1.5)
-            sol, multipliers, m, step = new, new_mult, nxt, min(grow * step, MASS_STEP_KG)
+            sol, multipliers, m, step = new, new_mult, nxt, min(MASS_STEP_GROWTH * step, MASS_STEP_KG)
             if keep is not None:
                 keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
             continue
