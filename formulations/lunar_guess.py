@@ -96,6 +96,11 @@ def scan(
     ]
 
 
+_NU = np.linspace(0.0, 2 * np.pi, 72, endpoint=False)
+_COS_NU, _SIN_NU = np.cos(_NU), np.sin(_NU)
+"""True anomalies on which :class:`CaptureLaw` looks for the orbit's best thrust point."""
+
+
 @dataclass(frozen=True)
 class CaptureLaw:
     """Feedback capture about the Moon (step 2 of the module docstring).
@@ -106,8 +111,9 @@ class CaptureLaw:
     while unbound it brakes against the velocity. The throttle is full where this point's
     rate of decrease of V is at least ``efficiency`` times the best on the osculating orbit
     (ramping to zero over 0.05 below it) once the semi-major axis is below ``a_efficient_m``
-    (before that, full braking secures the weak capture): thrust is spent where it pays, as
-    a fuel-optimal capture does (near perilune). Continuous, so DOP853 integrates it without chattering.
+    (before that, full throttle secures the weak capture; the two blend over 0.9-1 of it):
+    thrust is spent where it pays, as a fuel-optimal capture does (near perilune).
+    Continuous, so DOP853 integrates it without chattering.
 
     Attributes:
         r_target_m: target circular-orbit radius a_t, m; ``tol_m`` the stopping tolerance on
@@ -146,11 +152,15 @@ class CaptureLaw:
         g_r, g_t = self._gradient(a, p, h, r, e_sin, e_cos)
         # effectiveness: this point's rate of decrease of V against the best on the orbit
         e = math.hypot(e_sin, e_cos)
-        nu = np.linspace(0.0, 2 * np.pi, 72, endpoint=False)
-        r_nu = p / (1 + e * np.cos(nu))
-        best = np.max(np.hypot(*self._gradient(a, p, h, r_nu, e * np.sin(nu), e * np.cos(nu))))
-        eff = math.hypot(g_r, g_t) / best if a * P.DU < self.a_efficient_m else 1.0
-        throttle = float(np.clip((eff - self.efficiency) / 0.05, 0.0, 1.0))
+        r_nu = p / (1 + e * _COS_NU)
+        best = float(np.max(np.hypot(*self._gradient(a, p, h, r_nu, e * _SIN_NU, e * _COS_NU))))
+        eff = math.hypot(g_r, g_t) / best
+        # full braking above a_efficient_m, the rule from 0.9 of it down, and in between a blend:
+        # a step there is a sliding surface where DOP853's step collapses (the first 97.5 d arc
+        # of a 60-110 d scan sat at a = 20000 km, t = 105.05 d, for 80,000 evaluations)
+        above = min(max((a * P.DU / self.a_efficient_m - 0.9) / 0.1, 0.0), 1.0)
+        eff += above * (1.0 - eff)
+        throttle = min(max((eff - self.efficiency) / 0.05, 0.0), 1.0)
         rx, ry = dx / r, dy / r
         fx, fy = -(g_r * rx - g_t * ry), -(g_r * ry + g_t * rx)
         return throttle, float(np.arctan2(fy, fx))

@@ -454,6 +454,14 @@ class Transfer:
         (130.0, 175.0), kind="list_float", unit="day", doc="window in which the scan looks for the lunar pass"
     )
     candidates: int = spec(6, kind="int", lo=1, hi=100, doc="best scan arcs tried for the capture guess")
+    capture_efficiency: float = spec(
+        0.5,
+        kind="float",
+        lo=0.05,
+        hi=0.95,
+        doc="the capture guess's law thrusts where its rate of approach to the target orbit is at least "
+        "this fraction of the best on the orbit; lower reaches the target sooner on more propellant",
+    )
     starts: int = spec(
         1,
         kind="int",

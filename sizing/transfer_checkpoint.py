@@ -7,8 +7,9 @@ would otherwise start again from nothing. So :func:`sizing.studies.lunar.solve` 
 state after each converged mass step and after each mesh pass in one file, and the next
 solve of the same study, with the same code, starts from the latest one:
 
-* after a mass step: the step's mass, solution, multipliers, the next step's length and the
-  steps so far (:func:`sizing.studies.lunar.continue_in_mass` goes on from there);
+* after a mass step (or the first re-solve of the source's optimum): the step's mass,
+  solution, multipliers, the next step's length and the steps so far
+  (:func:`sizing.studies.lunar.continue_in_mass` goes on from there);
 * after a mesh pass: the passes so far, the pass's solution and multipliers and the first
   mesh's optimum (:func:`sizing.studies.lunar.refine` goes on from there).
 
@@ -141,6 +142,8 @@ def for_study(name: str, key_parts: dict) -> Checkpoint | None:
 def describe(state: dict) -> str:
     """One line on where a resumed solve starts, for its progress and its record."""
     if state["stage"] == "mass":
+        if state["m_kg"] == state.get("m_from_kg"):
+            return f"the source's optimum at {state['m_kg']:.4g} kg solved again, saved {state['saved']}"
         return f"a mass step at {state['m_kg']:.4g} kg saved {state['saved']}"
     last = state["passes"][-1]
     return f"mesh pass {last['pass']} ({last['segments']} segments) saved {state['saved']}"

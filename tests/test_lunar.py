@@ -78,6 +78,27 @@ def test_capture_law_brakes_at_perilune_and_stops_on_the_target_circle():
     assert law.done(np.array([1 - P.MU + rp, 0.0, 0.0, vc - rp]))
 
 
+@pytest.mark.unit
+def test_capture_law_throttle_has_no_step_at_the_efficient_semi_major_axis():
+    """At apolune of an e = 0.6 ellipse (a poor place to thrust) the throttle is full above
+    ``a_efficient_m`` and off well below it, and never jumps between neighbouring orbits:
+    a step there was a sliding surface that stalled DOP853 (a 97.5 d arc sat at 20,000 km)."""
+    from formulations import lunar_guess as L
+
+    law = L.CaptureLaw(t_on_days=0.0)
+
+    def at_apolune(a_m):
+        a, e = a_m / P.DU, 0.6
+        ra = a * (1 + e)
+        va = math.sqrt(P.MU * (2 / ra - 1 / a))
+        return law.control(0.0, np.array([1 - P.MU + ra, 0.0, 0.0, va - ra]))[0]
+
+    a_grid = np.linspace(0.85, 1.05, 401) * law.a_efficient_m  # steps of 0.05 % of it
+    throttle = np.array([at_apolune(a) for a in a_grid])
+    assert throttle[-1] == 1.0 and throttle[0] == 0.0
+    assert np.all(np.diff(throttle) >= -1e-12) and np.max(np.diff(throttle)) < 0.1
+
+
 COAST_CFG = dict(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0, r_departure_m=100000e3, r_capture_m=750000e3)
 """A 12-day coast from GEO goes out past 100,000 km from the Earth and comes back inside
 750,000 km of the Moon: three phases, as a transfer has."""

@@ -148,7 +148,13 @@ def test_in_default_report_flag(data_copy, catalog):
     from sizing.studies.dispatch import solves_transfer
 
     out = [s for s in load_scenarios(DATA, catalog) if not s.in_default_report]
-    assert [s.name for s in out] == ["lps-chain", "lunar-transfer-3kg", "lunar-transfer-4p5kg", "lunar-transfer-6p5kg"]
+    assert [s.name for s in out] == [
+        "lps-chain",
+        "lunar-transfer-3kg-paper-time",
+        "lunar-transfer-3kg",
+        "lunar-transfer-4p5kg",
+        "lunar-transfer-6p5kg",
+    ]
     assert all(solves_transfer(s) for s in out)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pyomo.environ as pyo
@@ -153,6 +154,11 @@ def test_a_wall_clock_guard_reports_the_iterations_done(tmp_path):
     assert res.message.startswith(f"time limit (1 s) after {res.iterations} iterations")
     assert res.iterations == iterations_in_log(Path(res.log_path).read_text()) >= 0
     assert not list(tmp_path.glob("*.ipopt.log"))  # the live log became the study's log
+    # a lunar step's progress line says the clock, not the iteration limit, ended it
+    from sizing.studies.lunar import stopped_by
+
+    assert stopped_by(res) == "stopped by the wall-clock guard"
+    assert stopped_by(dataclasses.replace(res, termination="maxIterations")) == "maxIterations"
 
 
 def test_the_resampled_start_takes_a_primal_point_alone_to_a_neighbours_optimum(tmp_path):

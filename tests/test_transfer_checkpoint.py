@@ -27,6 +27,8 @@ def test_a_checkpoint_reads_back_only_under_its_own_key_and_a_damaged_one_is_a_m
     got = ck.load()
     assert got["stage"] == "mass" and got["m_kg"] == 3.25 and np.array_equal(got["sol"]["x"], sol["x"])
     assert TC.describe(got).startswith("a mass step at 3.25 kg saved ")
+    # the first re-solve of a continuation's source (for its multipliers) is kept too
+    assert TC.describe({**got, "m_kg": 3.0, "m_from_kg": 3.0}).startswith("the source's optimum at 3 kg solved again")
     # other inputs: another key, another file; the same inputs with other transfer code: a miss
     other = TC.for_study("t", {"scenario": {"m0_kg": 3.5}})
     assert other.path != ck.path and other.load() is None

@@ -102,7 +102,12 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
     tried = 0
     for arc in near[: tr.candidates]:
         # stop within the arrival band (at least 20 km): a wider orbit is perturbed more
-        law = guess.CaptureLaw(r_target_m=cfg.r_target_m, tol_m=max(20e3, cfg.band_m), t_on_days=arc.t_min_days - 3.0)
+        law = guess.CaptureLaw(
+            r_target_m=cfg.r_target_m,
+            tol_m=max(20e3, cfg.band_m),
+            t_on_days=arc.t_min_days - 3.0,
+            efficiency=tr.capture_efficiency,
+        )
         sol, reached = guess.simulate(
             arc, cfg.m0_kg, cfg.tmax_N, cfg.isp_s, law=law, c0=cfg.c0, t_max_days=cfg.tf_days[1]
         )
@@ -308,6 +313,14 @@ def solve_collocation(
     return m, res, build_s
 
 
+def stopped_by(res) -> str:
+    """What ended an unconverged solve, for a progress line: the wall-clock guard of
+    :func:`guard_s` (the machine was slower than measured) or the solver itself."""
+    if res.termination == "maxTimeLimit":
+        return "stopped by the wall-clock guard"
+    return res.termination
+
+
 def solve_from_primal(scn: Scenario, cfg: lt.TransferConfig, start: dict, *, log_dir, name: str):
     """:func:`solve_collocation` from a primal point alone, with the scenario's solver limits."""
     return solve_collocation(
@@ -400,13 +413,16 @@ def refine(
             m, res, build_s = solve_collocation(cfg, sol_in, multipliers=mult_in, **common)
             if stop_ok(res):
                 return m, res, build_s, "warm"
-            progress(f"  pass {k}: warm start {res.status} after {res.iterations} iterations")
+            progress(f"  pass {k}: warm start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
         elif resampled:
             # an optimum moved onto a finer mesh: from its primal point (RESAMPLED_START)
             m, res, build_s = solve_collocation(cfg, sol_in, options=RESAMPLED_START, **common)
             if stop_ok(res) or kind == "split":
                 return m, res, build_s, origin
-            progress(f"  pass {k}: start from the resampled optimum {res.status} after {res.iterations} iterations")
+            progress(
+                f"  pass {k}: start from the resampled optimum {res.status} ({stopped_by(res)}) "
+                f"after {res.iterations} iterations"
+            )
         # again from the primal point alone, with IPOPT's default start
         m, res, build_s = solve_from_primal(scn, cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}")
         return m, res, build_s, "cold"
@@ -666,8 +682,8 @@ def continue_in_mass(
     when a step shorter than :data:`MASS_STEP_MIN_KG` fails.
 
     ``keep(m_kg=, step_kg=, sol=, multipliers=, steps=)``, when given, sees the state after
-    every converged step; ``resume`` (such a state) goes on from it instead of from ``sol``
-    (:mod:`sizing.transfer_checkpoint`)."""
+    every converged step (and after the re-solve of a primal point); ``resume`` (such a
+    state) goes on from it instead of from ``sol`` (:mod:`sizing.transfer_checkpoint`)."""
     steps: list[dict] = list(resume["steps"]) if resume is not None else []
     common = dict(
         max_iter=MASS_STEP_MAX_ITER, tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir
@@ -687,8 +703,10 @@ def continue_in_mass(
             rec["mf_m0"] = float(pyo.value(model.transfer.mf))
         steps.append(rec)
         progress(
-            f"  mass step to {m_kg:.4g} kg ({len(lt.mesh_of(start).phase)} segments): {res.status} after "
-            f"{res.iterations} iterations in {res.wall_s:.0f} s" + (f", m_f/m_0 {rec['mf_m0']:.6f}" if res.ok else "")
+            f"  mass step to {m_kg:.4g} kg ({len(lt.mesh_of(start).phase)} segments): "
+            + (f"{res.status}" if res.ok else f"{res.status} ({stopped_by(res)})")
+            + f" after {res.iterations} iterations in {res.wall_s:.0f} s"
+            + (f", m_f/m_0 {rec['mf_m0']:.6f}" if res.ok else "")
         )
         return (lt.solution(model.transfer), res.multipliers) if res.ok else (None, None)
 
@@ -704,6 +722,8 @@ def continue_in_mass(
                     "message": f"the source's optimum at {m_from_kg:g} kg did not converge again",
                 }
         m, step = m_from_kg, MASS_STEP_KG
+        if keep is not None:  # a resume then skips this re-solve too (5-8 minutes on 1670 segments)
+            keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
     while m != cfg.m0_kg:
         nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step else m + math.copysign(step, cfg.m0_kg - m)
         new, new_mult = step_to(nxt, sol, multipliers, options=MASS_STEP_OPTIONS)
