@@ -70,30 +70,30 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
     from sizing.scenario import load_scenarios
 
     scn = {s.name: s for s in load_scenarios(DATA, catalog)}
-    assert S.dependencies(scn["lunar-transfer-6p5kg"]) == ("lps-chain",)
+    assert S.dependencies(scn["lunar-transfer-6p5kg"]) == ()
     assert S.dependencies(scn["lunar-transfer-4p5kg"]) == ("lunar-transfer-3kg",)
     assert S.dependencies(scn["lps-chain"]) == (scn["lps-chain"].constellation.transfer_scenario,)
     assert S.dependencies(scn["lunar-transfer-3kg"]) == ()
     assert S.dependencies(scn["escape-spiral-10w"]) == ()
-    # the mass continuation in the order the tests' background worker solves it
+    # the chain after its transfer, the continuation after its source, the others as given
     chain = S.in_dependency_order(
         [
             scn[n]
             for n in (
-                "lunar-transfer-6p5kg",
                 "lps-chain",
                 "lunar-transfer-4p5kg",
                 "escape-spiral-10w",
+                "lunar-transfer-6p5kg",
                 "lunar-transfer-3kg",
             )
         ]
     )
     assert [s.name for s in chain] == [
         "escape-spiral-10w",
+        "lunar-transfer-6p5kg",
+        "lps-chain",
         "lunar-transfer-3kg",
         "lunar-transfer-4p5kg",
-        "lps-chain",
-        "lunar-transfer-6p5kg",
     ]
 
 

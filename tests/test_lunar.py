@@ -463,8 +463,8 @@ def test_a_transfer_continues_from_an_lps_chains_transfer(catalog):
     from tests.conftest import DATA
 
     (scn,) = load_scenarios(DATA, catalog, ["lunar-transfer-6p5kg"])
-    assert scn.transfer.continue_from == "lps-chain"
-    transfer = StudyResult("lunar-transfer-4p5kg@6.2007kg", "lunar", "optimal", {"m0_kg": 6.2007})
+    scn = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, continue_from="lps-chain"))
+    transfer = StudyResult("lunar-transfer-6p5kg@6.2007kg", "lunar", "optimal", {"m0_kg": 6.2007})
     chain = StudyResult("lps-chain", "lps", "infeasible", artifacts={"transfer": transfer})
     assert lunar.continuation_source(scn, catalog, {"lps-chain": chain}, print) is transfer
     failed = StudyResult("lps-chain", "lps", "error", message="sizing MINLP error")

@@ -172,8 +172,8 @@ def test_catalog_check_resolves_references_as_a_solve_would(cli, data_copy):
     assert cli("catalog", "check", data_copy)[0] == 0
     edit("lunar-transfer-3kg", 'propellant = "Xe"', 'propellant = "I2"')
     edit("lunar-transfer-4p5kg", 'continue_from = "lunar-transfer-3kg"', 'continue_from = "lunar-transfer-9kg"')
-    edit("lunar-transfer-6p5kg", 'continue_from = "lps-chain"', 'continue_from = "lunar-transfer-6p5kg"')
-    edit("lps-chain", 'transfer_scenario = "lunar-transfer-4p5kg"', 'transfer_scenario = "escape-spiral-10w"')
+    edit("lunar-transfer-6p5kg", "band_km = 50\n", 'band_km = 50\ncontinue_from = "lunar-transfer-6p5kg"\n')
+    edit("lps-chain", 'transfer_scenario = "lunar-transfer-6p5kg"', 'transfer_scenario = "escape-spiral-10w"')
     code, _, err = cli("catalog", "check", data_copy)
     assert code == 2 and "Traceback" not in err
     assert (
@@ -186,8 +186,8 @@ def test_catalog_check_resolves_references_as_a_solve_would(cli, data_copy):
     for name, old, new in (
         ("lunar-transfer-3kg", '"I2"', '"Xe"'),
         ("lunar-transfer-4p5kg", '"lunar-transfer-9kg"', '"lunar-transfer-6p5kg"'),
-        ("lunar-transfer-6p5kg", 'continue_from = "lunar-transfer-6p5kg"', 'continue_from = "lunar-transfer-4p5kg"'),
-        ("lps-chain", '"escape-spiral-10w"', '"lunar-transfer-4p5kg"'),
+        ("lunar-transfer-6p5kg", 'continue_from = "lunar-transfer-6p5kg"', 'continue_from = "lps-chain"'),
+        ("lps-chain", '"escape-spiral-10w"', '"lunar-transfer-6p5kg"'),
     ):
         edit(name, old, new)
     code, _, err = cli("catalog", "check", data_copy)
