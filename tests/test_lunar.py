@@ -350,6 +350,25 @@ def test_table3_check_counts_only_verified_transfers(catalog):
     )
     rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": bad}))
     assert rec.status == "open" and rec.model is None and "verification failed" in rec.note
+    # with the verified transfer at the paper's time in the run, the ratio compares like with like
+    timed = StudyResult(
+        "lunar-transfer-3kg-paper-time", "lunar", "optimal", {**summary, "transfer_days": 155.7, "mf_m0": 0.9412}
+    )
+    both = {"lunar-transfer-3kg": good, "lunar-transfer-3kg-paper-time": timed}
+    rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results=both))
+    assert rec.model == pytest.approx(0.9412) and "at the paper's 155.7 d: m_f/m_0 0.9412" in rec.note
+    assert "with the time free in [100, 240] d (lunar-transfer-3kg): 0.9550 at 160.0 d" in rec.note
+    assert "0.0178 less of m0 than the paper at the same time" in rec.note
+    # a paper-time transfer that failed its verification leaves the free-time comparison
+    failed = dataclasses.replace(timed, status="error", message="verification failed")
+    rec = reconcile_one(
+        catalog.baselines["lun.t3_3kg_mf_m0"],
+        Context(catalog, results={"lunar-transfer-3kg": good, "lunar-transfer-3kg-paper-time": failed}),
+    )
+    assert rec.model == pytest.approx(0.955) and "paper's 155.7" not in rec.note
+    # the other Table 3 rows stay the free-time transfer's
+    rec = reconcile_one(catalog.baselines["lun.t3_3kg_days"], Context(catalog, results=both))
+    assert rec.model == pytest.approx(160.0)
 
 
 @pytest.mark.solver

@@ -185,16 +185,34 @@ TABLE3_CASES = {"3kg": ("lunar-transfer-3kg", 3.0), "65kg": ("lunar-transfer-6p5
 """Seed 002 Table 3's cases: the baseline ids' ``lun.t3_<case>_*`` part, the scenario and m0 (kg)."""
 
 
+TABLE3_PAPER_TIME = {"3kg": "lunar-transfer-3kg-paper-time"}
+"""The Table 3 cases also solved at the paper's own time of flight (issue 17). When that
+transfer is in the run and verified, the case's ``mf_m0`` record compares it, like with like,
+and names the free-time optimum in its note; otherwise the free-time one, as before."""
+
+
 def table3_paper(catalog, case: str) -> dict[str, float]:
     """The paper's Table 3 row of ``case`` from the baselines: ``dv0`` km/s, ``days``, ``mf_m0``."""
     return {k: float(catalog.baselines[f"lun.t3_{case}_{k}"].value) for k in ("dv0", "days", "mf_m0")}
 
 
+def _verified(ctx: Context, name: str):
+    """The study ``name`` if it is in this run and verified, else None."""
+    if not ctx.computed(name) and not ctx.in_default_run(name):
+        return None
+    r = ctx.study(name)
+    return r if r.status in ("optimal", "feasible") else None
+
+
 def _t3(case: str, key: str):
     name = TABLE3_CASES[case][0]
+    paper_time = TABLE3_PAPER_TIME.get(case) if key == "mf_m0" else None
 
     def fn(ctx: Context):
         paper_mf = table3_paper(ctx.catalog, case)["mf_m0"]
+        timed = _verified(ctx, paper_time) if paper_time else None
+        if timed is not None:
+            return _t3_paper_time(ctx, case, timed, _verified(ctx, name))
         if not ctx.computed(name) and not ctx.in_default_run(name):
             return Outcome(None, _NOT_RUN.format(name=name))
         r = ctx.study(name)
@@ -235,9 +253,46 @@ def _t3(case: str, key: str):
     return fn
 
 
+def _t3_paper_time(ctx: Context, case: str, timed, free) -> Outcome:
+    """The ``mf_m0`` record of ``case`` from its verified transfer at the paper's time."""
+    paper = table3_paper(ctx.catalog, case)
+    s = timed.summary
+    dv_paper = K.G0 * s["isp_s"] * math.log(1.0 / paper["mf_m0"])
+    note = (
+        f"scenario {timed.scenario}, at the paper's {s['transfer_days']:.1f} d: m_f/m_0 {s['mf_m0']:.4f} "
+        f"(paper {paper['mf_m0']}), {s['mesh_segments']} segments in {s['mesh_passes']} passes; verified "
+        f"segment by segment: largest jumps {s['max_position_jump_km']:.2g} km and "
+        f"{s['max_velocity_jump_ms']:.2g} m/s, correction delta-V {s['correction_dv_ms']:.2g} m/s; thrust "
+        f"delta-V {s['thrust_dv_ms']:.0f} m/s against the Jacobi bound {s['thrust_dv_bound_ms']:.0f} m/s"
+    )
+    if free is not None:
+        f = free.summary
+        note += (
+            f"; with the time free in [100, 240] d ({free.scenario}): {f['mf_m0']:.4f} at {f['transfer_days']:.1f} d"
+        )
+    if s["mf_m0"] > paper["mf_m0"]:
+        return Outcome(
+            s["mf_m0"], note + "; it keeps more mass than the paper's solution at the same time: it beats Table 3", True
+        )
+    note += (
+        f"; it keeps {paper['mf_m0'] - s['mf_m0']:.4f} less of m0 than the paper at the same time (thrust "
+        f"delta-V {s['thrust_dv_ms']:.0f} m/s against the paper's {dv_paper:.0f} m/s)"
+    )
+    explained = dv_paper < s["thrust_dv_bound_ms"]
+    if explained:
+        note += (
+            f". The paper's ratio needs {dv_paper:.1f} m/s of thrust, below this trajectory's Jacobi bound "
+            f"of {s['thrust_dv_bound_ms']:.1f} m/s"
+        )
+    return Outcome(s["mf_m0"], note, explained)
+
+
 for _case in TABLE3_CASES:
     for _key in ("dv0", "days", "mf_m0"):
-        check(f"lun.t3_{_case}_{_key}", "simulated", studies=(TABLE3_CASES[_case][0],))(_t3(_case, _key))
+        _studies = (TABLE3_CASES[_case][0],) + (
+            (TABLE3_PAPER_TIME[_case],) if _key == "mf_m0" and _case in TABLE3_PAPER_TIME else ()
+        )
+        check(f"lun.t3_{_case}_{_key}", "simulated", studies=_studies)(_t3(_case, _key))
 
 
 @check("lun.guess_days", "simulated", studies=("lunar-transfer-3kg",))
