@@ -19,11 +19,13 @@ another honest route that lands in the same family of low-energy transfers:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import OdeSolution, solve_ivp
+from scipy.optimize import OptimizeResult as OdeResult
 
 from formulations.core import pbrfbp as P
 from formulations.core.constants import DAY
@@ -119,7 +121,8 @@ class CaptureLaw:
         r_target_m: target circular-orbit radius a_t, m; ``tol_m`` the stopping tolerance on
             both ``|a - a_t|`` and ``a e``.
         r_on_m: the thruster switches on inside this distance from the Moon, m, and only
-            after ``t_on_days``.
+            after ``t_on_days``; it is off again from ``t_off_days`` (a guess for a fixed
+            time of flight coasts on the target orbit from where it reached it: :func:`coast_to`).
     """
 
     r_target_m: float = 4000e3
@@ -128,6 +131,7 @@ class CaptureLaw:
     t_on_days: float = 100.0
     efficiency: float = 0.5
     a_efficient_m: float = 20000e3
+    t_off_days: float = math.inf
 
     def _gradient(self, a, p, h, r, e_sin, e_cos):
         """(dV/d f_r, dV/d f_theta) from Gauss's planar equations for da/dt and d(e^2)/dt."""
@@ -140,7 +144,7 @@ class CaptureLaw:
         """Throttle (-) and thrust angle (rad) at time t (TU) and state ``(x, y, vx, vy, ...)``."""
         dx, dy, wx, wy, r, energy = P.moon_relative(state)
         retro = float(np.arctan2(-wy, -wx))
-        if r * P.DU > self.r_on_m or t * P.TU / DAY < self.t_on_days:
+        if r * P.DU > self.r_on_m or not self.t_on_days <= t * P.TU / DAY < self.t_off_days:
             return 0.0, retro
         h = dx * wy - dy * wx
         if energy >= 0 or h <= 0:
@@ -190,18 +194,50 @@ def simulate(
     whether the law reached the target orbit before ``t_max_days``.
     """
     z0 = np.concatenate([[0.0], P.geo_departure(arc.gamma0, arc.dv0_ms), [m0_kg]])
+    sol = _fly(z0, 0.0, arc.phi0, tmax_N, isp_s, law, c0, t_max_days, rtol, stop_on_target=True)
+    return sol, bool(sol.t_events[0].size)
+
+
+def coast_to(sim, arc: Arc, law: CaptureLaw, t_days: float, c0: float = 3.0, rtol: float = 1e-10):
+    """A simulation that reached the target orbit, extended by a coast on it to ``t_days``
+    (a guess for a fixed time of flight then ends at that time, on the orbit: the Earth's
+    tide on a 4000 km lunar orbit is about 1e-4 of the Moon's pull). Returns the joined
+    solution (its ``sol`` the dense output over both) and the law with the thruster off
+    from the arrival (``t_off_days``), which is the control of the joined trajectory."""
+    z = sim.y[:, -1]
+    held = dataclasses.replace(law, t_off_days=float(z[0] * P.TU / DAY))
+    tail = _fly(z, float(sim.t[-1]), arc.phi0, 0.0, 1.0, held, c0, t_days, rtol, stop_on_target=False)
+    joined = OdeSolution(
+        np.concatenate([sim.sol.ts, tail.sol.ts[1:]]), list(sim.sol.interpolants) + list(tail.sol.interpolants)
+    )
+    out = OdeResult(
+        t=np.concatenate([sim.t, tail.t[1:]]),
+        y=np.hstack([sim.y, tail.y[:, 1:]]),
+        sol=joined,
+        t_events=sim.t_events,
+        nfev=sim.nfev + tail.nfev,
+        status=tail.status,
+        message=tail.message,
+        success=tail.success,
+    )
+    return out, held
+
+
+def _fly(z0, s0: float, phi0: float, tmax_N, isp_s, law: CaptureLaw, c0, t_max_days, rtol, *, stop_on_target):
+    """DOP853 in s of ``(t, x, y, vx, vy, m)`` from ``z0`` at ``s0`` under ``law``, to the
+    target orbit (when ``stop_on_target``), ``t_max_days``, or a crash."""
 
     def f(_s, z):
         t, *st = z
         pi, th = law.control(t, st)
         w = P.sundman_rate(z[1], z[2], c0)
-        d = P.rhs(t, np.asarray(st), arc.phi0, pi, th, tmax_N, isp_s)
+        d = P.rhs(t, np.asarray(st), phi0, pi, th, tmax_N, isp_s)
         return np.concatenate([[w], w * d])
 
     def reached(_s, z):
         return -1.0 if law.done(z[1:]) else 1.0
 
-    reached.terminal = True
+    reached.terminal = stop_on_target
 
     def late(_s, z):
         return t_max_days * DAY / P.TU - z[0]
@@ -216,9 +252,9 @@ def simulate(
 
     crash.terminal = True
 
-    sol = solve_ivp(
+    return solve_ivp(
         f,
-        (0.0, 1e5),
+        (s0, s0 + 1e5),
         z0,
         method="DOP853",
         rtol=rtol,
@@ -226,4 +262,3 @@ def simulate(
         events=(reached, late, crash),
         dense_output=True,
     )
-    return sol, bool(sol.t_events[0].size)

@@ -99,6 +99,28 @@ def test_capture_law_throttle_has_no_step_at_the_efficient_semi_major_axis():
     assert np.all(np.diff(throttle) >= -1e-12) and np.max(np.diff(throttle)) < 0.1
 
 
+@pytest.mark.unit
+def test_a_guess_for_a_fixed_time_coasts_on_the_target_orbit_to_that_time():
+    """coast_to joins a coast to a simulation that reached the orbit: one dense output over
+    both, continuous at the join, ending at the asked time on the orbit with the mass it
+    arrived with, and a law whose thruster is off from the arrival."""
+    from formulations import lunar_guess as L
+
+    law = L.CaptureLaw(t_on_days=1.2)  # a short burn on the circle, then the coast
+    arc = L.Arc(0.0, 1190.0, 0.0, 4000e3, 0.0, -0.1)
+    r = 4010e3 / P.DU
+    vc = math.sqrt(P.MU / r)
+    z0 = np.array([1.0 * 86400 / P.TU, 1 - P.MU + r, 0.0, 0.0, vc - r, 3.0])  # on the circle at 1 d
+    sim = L._fly(z0, 0.0, arc.phi0, 1e-3, 1000.0, law, 3.0, 1.5, 1e-10, stop_on_target=False)
+    joined, held = L.coast_to(sim, arc, law, 2.0)
+    assert held.t_off_days == pytest.approx(1.5) and held.control(1.7 * 86400 / P.TU, z0[1:5])[0] == 0.0
+    assert joined.y[0, -1] * P.TU / 86400 == pytest.approx(2.0, abs=1e-9)
+    assert joined.y[5, -1] == sim.y[5, -1] and law.done(joined.y[1:5, -1])
+    s_join = sim.t[-1]
+    assert np.allclose(joined.sol(s_join - 1e-9), joined.sol(s_join + 1e-9), rtol=0, atol=1e-8)
+    assert np.array_equal(joined.sol(0.5 * s_join), sim.sol(0.5 * s_join))
+
+
 COAST_CFG = dict(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0, r_departure_m=100000e3, r_capture_m=750000e3)
 """A 12-day coast from GEO goes out past 100,000 km from the Earth and comes back inside
 750,000 km of the Moon: three phases, as a transfer has."""

@@ -100,6 +100,7 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
     progress(f"  scan: {len(arcs)} arcs in {scan_s:.1f} s, {len(near)} pass within 40000 km of the Moon")
     captured = []
     tried = 0
+    fixed = cfg.tf_days[0] == cfg.tf_days[1]
     for arc in near[: tr.candidates]:
         # stop within the arrival band (at least 20 km): a wider orbit is perturbed more
         law = guess.CaptureLaw(
@@ -112,6 +113,9 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
             arc, cfg.m0_kg, cfg.tmax_N, cfg.isp_s, law=law, c0=cfg.c0, t_max_days=cfg.tf_days[1]
         )
         tried += 1
+        if reached and fixed:
+            # the time of flight is fixed: the guess coasts on the orbit to it (lunar_guess.coast_to)
+            sol, law = guess.coast_to(sol, arc, law, cfg.tf_days[1], c0=cfg.c0)
         if reached:
             captured.append((arc, sol, law))
     if not captured:
@@ -119,10 +123,11 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
     captured.sort(key=lambda c: -c[1].y[5, -1])
     arc, sol, law = captured[0]
     t_f = sol.y[0, -1] * P.TU / DAY
+    held = f" and coasts on it to {t_f:.1f} d" if math.isfinite(law.t_off_days) else ""
     progress(
         f"  capture guess ({tried} arcs simulated): arc r_min {arc.r_min_m / 1e3:.0f} km at "
-        f"{arc.t_min_days:.1f} d reaches the target at {t_f:.1f} d, m_f/m_0 {sol.y[5, -1] / cfg.m0_kg:.4f}, "
-        f"s {sol.t[-1]:.0f}"
+        f"{arc.t_min_days:.1f} d reaches the target at {min(t_f, law.t_off_days):.1f} d{held}, "
+        f"m_f/m_0 {sol.y[5, -1] / cfg.m0_kg:.4f}, s {sol.t[-1]:.0f}"
     )
     return {
         "arc": arc,
