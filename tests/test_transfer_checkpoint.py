@@ -122,3 +122,23 @@ def test_a_continuation_in_mass_goes_on_from_a_resumed_step_and_not_from_its_sou
     state = {"m_kg": 4.5, "step_kg": 0.125, "sol": sol, "multipliers": None, "steps": steps}
     out = lunar.continue_in_mass(scn, cfg, None, None, 3.0, resume=state, keep=lambda **kw: pytest.fail("kept"))
     assert out["status"] == "ok" and out["sol"] is sol and out["steps"] == steps and out["steps"] is not steps
+
+
+@pytest.mark.solver
+def test_a_first_pass_that_fails_is_an_error_study_that_says_so(here, catalog):
+    """Resumed at its last mass step on a small mesh, with one IPOPT iteration allowed: the
+    first pass cannot converge, and the study is an error naming the pass, not a traceback;
+    the checkpoint stays for a rerun with more iterations."""
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
+    cfg = lunar.config(scn, catalog)
+    sol, _ = _laid((4, 6, 4))
+    begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": sol, "stored_coarse": None}
+    ck = lunar.checkpoint_of(scn, catalog, cfg)
+    ck.save("mass", begun=begun, m_from_kg=3.0, m_kg=4.5, step_kg=0.25, sol=sol, multipliers=None, steps=[])
+    res = lunar.solve(scn, catalog)
+    assert res.status == "error" and res.message.startswith("IPOPT error (maxIterations) on pass 1 (14 segments)")
+    assert ck.path.exists()

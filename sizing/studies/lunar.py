@@ -940,7 +940,6 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
             "nlp_wall_s": sum(p["wall_s"] for p in passes),
         }
     )
-    sol = out["sol"]
     if out["status"] != "ok":
         return StudyResult(
             scn.name,
@@ -950,6 +949,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
             message=out["message"],
             wall_s=time.perf_counter() - t_start,
         )
+    sol = out["sol"]
     summary = summarize(sol, cfg)
     t0 = time.perf_counter()
     check = lv.verify(sol, cfg)
