@@ -127,8 +127,9 @@ def test_a_continuation_in_mass_goes_on_from_a_resumed_step_and_not_from_its_sou
 @pytest.mark.solver
 def test_a_first_pass_that_fails_is_an_error_study_that_says_so(here, catalog):
     """Resumed at its last mass step on a small mesh, with one IPOPT iteration allowed: the
-    first pass cannot converge, and the study is an error naming the pass, not a traceback;
-    the checkpoint stays for a rerun with more iterations."""
+    first pass stops far from feasible (a primal infeasibility of 20, where a stopped pass is
+    handed on only within ITERATE_INF_PR), and the study is an error naming the pass, not a
+    traceback; the checkpoint stays for a rerun with more iterations."""
     from sizing.scenario import load_scenarios
     from sizing.studies import lunar
 

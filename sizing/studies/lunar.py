@@ -326,7 +326,9 @@ def stopped_by(res) -> str:
     return res.termination
 
 
-def solve_from_primal(scn: Scenario, cfg: lt.TransferConfig, start: dict, *, log_dir, name: str):
+def solve_from_primal(
+    scn: Scenario, cfg: lt.TransferConfig, start: dict, *, log_dir, name: str, load_last_iterate: bool = False
+):
     """:func:`solve_collocation` from a primal point alone, with the scenario's solver limits."""
     return solve_collocation(
         cfg,
@@ -336,6 +338,7 @@ def solve_from_primal(scn: Scenario, cfg: lt.TransferConfig, start: dict, *, log
         time_limit_s=scn.solver.time_limit_s,
         log_dir=log_dir,
         name=name,
+        load_last_iterate=load_last_iterate,
     )
 
 
@@ -428,8 +431,14 @@ def refine(
                 f"  pass {k}: start from the resampled optimum {res.status} ({stopped_by(res)}) "
                 f"after {res.iterations} iterations"
             )
-        # again from the primal point alone, with IPOPT's default start
-        m, res, build_s = solve_from_primal(scn, cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}")
+        # again from the primal point alone, with IPOPT's default start; a refinement pass that
+        # stops there on a feasible iterate hands it on as any intermediate pass does (the
+        # first pass from a guess included: it would otherwise lose the whole iteration limit)
+        m, res, build_s = solve_from_primal(
+            scn, cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}", load_last_iterate=kind == "refine"
+        )
+        if res.extra.get("last_iterate") and not stop_ok(res):
+            res = dataclasses.replace(res, extra={**res.extra, "last_iterate": False})
         return m, res, build_s, "cold"
 
     def solve_pass(sol_in, mult_in, kind, resampled=True, origin="resampled"):
