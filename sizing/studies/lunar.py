@@ -272,11 +272,20 @@ SECONDS_PER_SEGMENT_ITERATION = 2.5e-4
 iterations on 1670 segments (2.3e-4), 1051 s for 799 on 5250 (2.5e-4)."""
 
 
+GUARD_FACTOR = 10.0
+"""How many times the idle rate (:data:`SECONDS_PER_SEGMENT_ITERATION`) a transfer solve
+may take before its wall-clock guard stops it. Three was not enough: beside a test suite and
+another transfer solve on this 2-core machine, the paper-time 3 kg transfer's second pass
+(3317 segments) ran at 9.7e-4 s a segment-iteration, 3.9 times the idle rate, and its guard
+stopped it after 387 of its 500 iterations."""
+
+
 def guard_s(time_limit_s: float, segments: int, max_iter: int) -> float:
     """The wall-clock guard of a transfer solve: the scenario's ``time_limit_s`` or, when
-    larger, three times what ``max_iter`` iterations take on this mesh at the measured rate,
-    so that the iteration limit, not the clock or the machine's load, ends a solve."""
-    return max(time_limit_s, 3.0 * SECONDS_PER_SEGMENT_ITERATION * segments * max_iter)
+    larger, :data:`GUARD_FACTOR` times what ``max_iter`` iterations take on this mesh at the
+    measured rate, so that the iteration limit, not the clock or the machine's load, ends a
+    solve."""
+    return max(time_limit_s, GUARD_FACTOR * SECONDS_PER_SEGMENT_ITERATION * segments * max_iter)
 
 
 def solve_collocation(
