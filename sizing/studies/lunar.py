@@ -276,7 +276,7 @@ GUARD_FACTOR = 10.0
 """How many times the idle rate (:data:`SECONDS_PER_SEGMENT_ITERATION`) a transfer solve
 may take before its wall-clock guard stops it. Three was not enough: beside a test suite and
 another transfer solve on this 2-core machine, the paper-time 3 kg transfer's second pass
-(3317 segments) ran at 9.7e-4 s a segment-iteration, 3.9 times the idle rate, and its guard
+(3187 segments) ran at 9.7e-4 s a segment-iteration, 3.9 times the idle rate, and its guard
 stopped it after 387 of its 500 iterations."""
 
 
