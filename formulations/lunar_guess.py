@@ -159,7 +159,7 @@ class CaptureLaw:
         r_nu = p / (1 + e * _COS_NU)
         best = float(np.max(np.hypot(*self._gradient(a, p, h, r_nu, e * _SIN_NU, e * _COS_NU))))
         eff = math.hypot(g_r, g_t) / best
-        # full braking above a_efficient_m, the rule from 0.9 of it down, and in between a blend:
+        # full throttle above a_efficient_m, the rule from 0.9 of it down, and in between a blend:
         # a step there is a sliding surface where DOP853's step collapses (the first 97.5 d arc
         # of a 60-110 d scan sat at a = 20000 km, t = 105.05 d, for 80,000 evaluations)
         above = min(max((a * P.DU / self.a_efficient_m - 0.9) / 0.1, 0.0), 1.0)
