@@ -472,6 +472,13 @@ def test_report_shows_a_transfers_verification(tmp_path, catalog):
     fig = figures.lunar_jumps(res)
     fig.savefig(tmp_path / "jumps.png")
     assert (tmp_path / "jumps.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # Fig. 2 has the Moon-centred capture panel; Fig. 3 tells a fixed-time transfer from a free one
+    fig = figures.lunar_trajectory(res)
+    assert [ax.get_title() for ax in fig.axes][2] == "capture: Moon-centred synodic frame"
+    fixed = dataclasses.replace(res, summary={**summary, "fixed_time": True})
+    labels = [t.get_text() for t in figures.lunar_controls([res, fixed]).axes[0].get_legend().get_texts()]
+    days = summary["transfer_days"]
+    assert labels == [f"{cfg.m0_kg:g} kg, {days:.1f} d", f"{cfg.m0_kg:g} kg, {days:.1f} d (time fixed)"]
 
 
 @pytest.mark.unit

@@ -748,7 +748,8 @@ def _lunar_section(
                 f"fig2-trajectory-{r.scenario}",
                 f"Fig. 2 analogue: {r.scenario}",
                 figures.lunar_trajectory(r),
-                caption="Hermite-Simpson nodes of the optimized transfer; thrust arcs coloured by throttle.",
+                caption="Hermite-Simpson nodes of the optimized transfer; thrust arcs coloured by throttle. "
+                "Right: the capture within 40,000 km of the Moon, with the target orbit.",
             )
             doc.figure(
                 f"lunar-verification-{r.scenario}",

@@ -342,7 +342,7 @@ def lunar_trajectory(res):
     x, y, t = np.asarray(n["x"]), np.asarray(n["y"]), np.asarray(n["t"])
     thr = np.asarray(n["throttle"])
     phi0 = res.summary["sun_phase0_rad"]
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.6))
+    fig, axes = plt.subplots(1, 3, figsize=(18, 5.6))
     ax = axes[0]
     ax.plot(x, y, lw=0.6, color="0.4")
     on = thr > 0.05
@@ -363,6 +363,19 @@ def lunar_trajectory(res):
     l2 = 1.5e9 / 1e6
     ax.plot([l2, -l2], [0, 0], "k+", label="Sun-Earth L2 / L1 (~1.5e6 km)")
     _plane(ax, "Sun-Earth synodic frame (Sun towards -x)", "x (1000 km)", "y (1000 km)")
+    # the capture spiral, invisible at Earth-Moon scale: Moon-centred, within 40,000 km
+    mxk, myk = (x - (1 - P.MU)) * P.DU / 1e3, y * P.DU / 1e3
+    near = np.hypot(mxk, myk) < 40e3
+    ax = axes[2]
+    ax.plot(mxk[near], myk[near], lw=0.3, color="0.4")
+    ax.scatter(mxk[near & on], myk[near & on], s=1, c=thr[near & on], cmap="autumn_r", vmin=0, vmax=1)
+    ring = np.linspace(0, 2 * np.pi, 200)
+    r_t = res.summary["r_final_target_km"]
+    ax.plot(r_t * np.cos(ring), r_t * np.sin(ring), "b--", lw=0.8, label=f"target orbit {r_t:g} km")
+    ax.plot([0], [0], "o", color="0.5", label="Moon")
+    _plane(ax, "capture: Moon-centred synodic frame", "x (1000 km)", "y (1000 km)")
+    ax.xaxis.set_major_formatter(lambda v, _: f"{v / 1e3:g}")
+    ax.yaxis.set_major_formatter(lambda v, _: f"{v / 1e3:g}")
     fig.suptitle(
         f"{res.scenario}: m0 {res.summary['m0_kg']:g} kg, {res.summary['transfer_days']:.1f} d, "
         f"m_f/m_0 {res.summary['mf_m0']:.4f}"
@@ -404,7 +417,8 @@ def lunar_controls(results):
         t = np.asarray(n["t"]) * P.TU / K.DAY
         vx, vy, th = (np.asarray(n[k]) for k in ("vx", "vy", "theta"))
         psi = np.degrees(np.angle(np.exp(1j * (th - np.arctan2(vy, vx)))))
-        lab = f"{res.summary['m0_kg']:g} kg"
+        days = res.summary["transfer_days"]
+        lab = f"{res.summary['m0_kg']:g} kg, {days:.1f} d" + (" (time fixed)" if res.summary.get("fixed_time") else "")
         axes[0].plot(t, n["m"], label=lab)
         axes[1].plot(t, n["throttle"], lw=0.7, label=lab)
         axes[2].plot(t, psi, ".", ms=1.5, label=lab)
