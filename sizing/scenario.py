@@ -480,8 +480,8 @@ class Transfer:
         "",
         kind="str",
         doc="lunar-transfer scenario, or LPS chain (the transfer it solved at the sized mass), "
-        "whose optimum and multipliers start this one (continuation in mass; empty = "
-        "scan and capture guess at m0_kg)",
+        "whose optimum and multipliers start this one (continuation in mass, or in the time "
+        "bounds at the same mass; empty = scan and capture guess at m0_kg)",
     )
 
 

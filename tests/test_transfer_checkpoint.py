@@ -125,6 +125,23 @@ def test_a_continuation_in_mass_goes_on_from_a_resumed_step_and_not_from_its_sou
 
 
 @pytest.mark.solver
+def test_the_re_solve_of_a_continuations_source_gets_the_studys_iteration_limit(catalog):
+    """The source's primal point is solved again under this study's own limit, not a mass
+    step's 500: a source that differs in its time of flight (a fixed-time optimum freed) is
+    a first solve, not a step. With ``max_iter = 3`` the re-solve stops at 3 iterations."""
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=3))
+    cfg = lunar.config(scn, catalog)
+    sol, _ = _laid((4, 6, 4))
+    out = lunar.continue_in_mass(scn, cfg, sol, None, cfg.m0_kg)
+    assert out["status"] == "error" and out["message"].endswith("did not converge again")
+    assert [(s["m0_kg"], s["status"], s["iterations"]) for s in out["steps"]] == [(cfg.m0_kg, "error", 3)]
+
+
+@pytest.mark.solver
 def test_a_first_pass_that_fails_is_an_error_study_that_says_so(here, catalog):
     """Resumed at its last mass step on a small mesh, with one IPOPT iteration allowed: the
     first pass stops far from feasible (a primal infeasibility of 20, where a stopped pass is

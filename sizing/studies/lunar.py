@@ -701,7 +701,9 @@ def continue_in_mass(
     """Walk an optimum at ``m_from_kg`` to ``cfg.m0_kg`` in steps of mass on its own mesh,
     each from the last step's solution and multipliers (:data:`MASS_STEP_KG`). A primal
     point alone (a stored first-mesh optimum) is first solved again at its own mass, for its
-    multipliers. Returns ``{status, steps}`` and ``sol`` and ``multipliers``, or ``message``
+    multipliers, under this problem's time bounds and the study's iteration limit: a source
+    of the same mass and another time of flight (the paper-time optimum for the free-time
+    transfer) is continued in time by that solve alone. Returns ``{status, steps}`` and ``sol`` and ``multipliers``, or ``message``
     when a step shorter than :data:`MASS_STEP_MIN_KG` fails.
 
     ``keep(m_kg=, step_kg=, sol=, multipliers=, steps=)``, when given, sees the state after
@@ -718,8 +720,7 @@ def continue_in_mass(
             start,
             multipliers=mult,
             name=f"{scn.name}-mass{m_kg:.4g}",
-            **common,
-            **kw,
+            **{**common, **kw},
         )
         rec = {"m0_kg": m_kg, "status": res.status, "iterations": res.iterations, "wall_s": res.wall_s}
         if res.ok:
@@ -737,7 +738,9 @@ def continue_in_mass(
         sol, multipliers, m, step = resume["sol"], resume["multipliers"], resume["m_kg"], resume["step_kg"]
     else:
         if multipliers is None:
-            sol, multipliers = step_to(m_from_kg, sol, None, options=RESAMPLED_START)
+            # the study's own limit, not a step's: the source's problem may differ in more than
+            # mass (a fixed-time optimum with its time freed climbed for 500 iterations)
+            sol, multipliers = step_to(m_from_kg, sol, None, options=RESAMPLED_START, max_iter=scn.solver.max_iter)
             if sol is None:
                 return {
                     "status": "error",
