@@ -703,8 +703,9 @@ def continue_in_mass(
     point alone (a stored first-mesh optimum) is first solved again at its own mass, for its
     multipliers, under this problem's time bounds and the study's iteration limit: a source
     of the same mass and another time of flight (the paper-time optimum for the free-time
-    transfer) is continued in time by that solve alone. Returns ``{status, steps}`` and ``sol`` and ``multipliers``, or ``message``
-    when a step shorter than :data:`MASS_STEP_MIN_KG` fails.
+    transfer) is continued in time by that solve alone. Returns ``{status, steps}`` and
+    ``sol`` and ``multipliers``, or ``message`` when a step shorter than
+    :data:`MASS_STEP_MIN_KG` fails.
 
     ``keep(m_kg=, step_kg=, sol=, multipliers=, steps=)``, when given, sees the state after
     every converged step (and after the re-solve of a primal point); ``resume`` (such a
