@@ -115,8 +115,12 @@ def cmd_solve(args) -> int:
             )
             print(f"{scn.name}: {res.origin} (key {res.key[:12]})", file=sys.stderr)
         else:
-            res = studies.run(scn, cat, progress=lambda s: print(s, file=sys.stderr, flush=True))
+            # --store-transfer also keeps a lunar solve's progress after every mesh pass
+            # (sizing.transfer_store.save_progress): a stopped solve goes on from it elsewhere
+            extra = {"keep_progress": True} if args.store_transfer and scn.kind == "lunar" else {}
+            res = studies.run(scn, cat, progress=lambda s: print(s, file=sys.stderr, flush=True), **extra)
         if args.store_transfer:
+            from sizing import transfer_store
             from sizing.studies import lunar
 
             try:
@@ -125,6 +129,7 @@ def cmd_solve(args) -> int:
                 print(f"not stored: {exc}", file=sys.stderr)
                 stored_ok = False
             else:
+                transfer_store.partial_path(cat.root, scn.name).unlink(missing_ok=True)
                 print(
                     f"stored {path} ({path.stat().st_size / 1e6:.1f} MB): "
                     "the next solve of this problem starts from it",
@@ -396,7 +401,8 @@ def parser() -> argparse.ArgumentParser:
         "--store-transfer",
         action="store_true",
         help="lunar: keep the verified transfer in <catalog>/transfers/NAME.npz; the next solve of the "
-        "same problem starts from it (and verifies it again)",
+        "same problem starts from it (and verifies it again); until then, the progress after every "
+        "mesh pass in <catalog>/transfers/partial/NAME.npz, where a stopped solve goes on",
     )
     catalog_opt(sp)
     format_opt(sp)

@@ -14,6 +14,15 @@ segment by segment like any other (:func:`sizing.studies.lunar.solve`). A differ
 (another mass, thruster, target, time of flight) finds no stored transfer and is solved
 from the guess. Measured on the 3 kg transfer: from the stored 6649-segment optimum IPOPT
 was ``optimal`` again after 3 iterations (48 s with the model build).
+
+A solve that is stopped before it is verified can keep its **progress** in
+``transfers/partial/`` (``--store-transfer`` writes it after every mesh pass): the last
+pass's solution, the first mesh's optimum, the passes so far and how the solve began. The
+checkpoints of :mod:`sizing.transfer_checkpoint` do that within one machine and one version
+of the code; this file goes with the catalog, so a one-to-two-hour solve goes on where it
+stopped on another machine or with later code. It is a start, never a result: the solve
+goes on with the next mesh pass (from the primal point) and verifies like any other, and a
+verified transfer stored for the problem removes it.
 """
 
 from __future__ import annotations
@@ -41,6 +50,31 @@ SOLUTION_KEYS = ("pi", "x", "y", "vx", "vy", "mr", "t", "th", "S", "phi0", "phas
 """Arrays of a solution dict (:func:`formulations.lunar_transfer.solution`)."""
 
 MESHES = ("parent", "fine")
+
+PARTIAL = "partial"
+"""Subfolder of :data:`FOLDER` with the progress of stopped solves (module docstring)."""
+
+
+@dataclass(frozen=True)
+class Progress:
+    """A stopped solve's progress as stored: ``sol`` (the last mesh pass's solution, not
+    verified), ``coarse`` (the first mesh's optimum, if that pass converged), ``laid`` (the
+    start the solve was laid from) and ``record`` (``passes`` so far, ``began``: how the
+    solve began, ``scenario``, ``date``)."""
+
+    path: Path
+    problem: dict
+    sol: dict
+    record: dict
+    coarse: dict | None = None
+    laid: dict | None = None
+
+    def describe(self) -> str:
+        last = self.record["passes"][-1]
+        return (
+            f"the stored progress {PARTIAL}/{self.path.name} (mesh pass {last['pass']}, {last['segments']} "
+            f"segments, made {self.record.get('date', '?')})"
+        )
 
 
 @dataclass(frozen=True)
@@ -90,6 +124,10 @@ def save(
     if not pm.split(np.full(pm.n_segments, 2)).same_as(fm):
         raise ValueError("the fine solution's mesh is not the parent's every-segment split")
     sols = {"parent": parent, "fine": fine, **({"coarse": coarse} if coarse is not None else {})}
+    return _write(path, cfg, sols, record)
+
+
+def _write(path: str | Path, cfg: lt.TransferConfig, sols: dict, record: dict) -> Path:
     arrays = {f"{m}.{k}": np.asarray(sol[k]) for m, sol in sols.items() for k in SOLUTION_KEYS}
     meta = {"format": FORMAT, "problem": problem_of(cfg), "record": record}
     path = Path(path)
@@ -101,23 +139,18 @@ def save(
     return path
 
 
-def load(path: str | Path) -> StoredTransfer:
-    """Read a stored transfer.
+def _read(path: Path, what: str, required: tuple[str, ...], optional: tuple[str, ...]) -> tuple[dict, dict]:
+    """The ``meta`` and the solutions of a file :func:`_write` wrote, each checked for shape."""
 
-    Raises:
-        InputError: the file is not one this version wrote (naming the file and what is wrong).
-    """
-    path = Path(path)
-
-    def bad(what: str) -> InputError:
-        return InputError([InputIssue(str(path), None, None, f"expected a stored lunar transfer: {what}")])
+    def bad(why: str) -> InputError:
+        return InputError([InputIssue(str(path), None, None, f"expected {what}: {why}")])
 
     try:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             if meta.get("format") != FORMAT:
                 raise bad(f"format {meta.get('format')!r}, this version reads {FORMAT}")
-            kept = MESHES + (("coarse",) if "coarse.x" in z.files else ())
+            kept = required + tuple(m for m in optional if f"{m}.x" in z.files)
             sols = {m: {k: z[f"{m}.{k}"] for k in SOLUTION_KEYS} for m in kept}
     except InputError:
         raise
@@ -134,9 +167,29 @@ def load(path: str | Path) -> StoredTransfer:
         for k in SOLUTION_KEYS[:8]:
             if sol[k].shape != (2 * n + 1,):
                 raise bad(f"{m}.{k} has shape {sol[k].shape}, expected ({2 * n + 1},) for {n} segments")
+    return meta, sols
+
+
+def load(path: str | Path) -> StoredTransfer:
+    """Read a stored transfer.
+
+    Raises:
+        InputError: the file is not one this version wrote (naming the file and what is wrong).
+    """
+    path = Path(path)
+    meta, sols = _read(path, "a stored lunar transfer", MESHES, ("coarse",))
     pm = lt.mesh_of(sols["parent"])
     if not pm.split(np.full(pm.n_segments, 2)).same_as(lt.mesh_of(sols["fine"])):
-        raise bad("the fine mesh is not the parent's every-segment split")
+        raise InputError(
+            [
+                InputIssue(
+                    str(path),
+                    None,
+                    None,
+                    "expected a stored lunar transfer: the fine mesh is not the parent's every-segment split",
+                )
+            ]
+        )
     return StoredTransfer(
         path, meta["problem"], sols["parent"], sols["fine"], meta.get("record", {}), sols.get("coarse")
     )
@@ -152,9 +205,54 @@ def find(root: str | Path, cfg: lt.TransferConfig) -> StoredTransfer | None:
     return None
 
 
+def partial_path(root: str | Path, scenario: str) -> Path:
+    return folder(root) / PARTIAL / f"{scenario}.npz"
+
+
+def save_progress(
+    root: str | Path,
+    scenario: str,
+    cfg: lt.TransferConfig,
+    sol: dict,
+    record: dict,
+    coarse: dict | None = None,
+    laid: dict | None = None,
+) -> Path:
+    """Keep a stopped solve's progress (:class:`Progress`) as ``transfers/partial/SCENARIO.npz``."""
+    if not record.get("passes"):
+        raise ValueError("progress is kept after a mesh pass: the record has no passes")
+    sols = {"sol": sol, **{m: v for m, v in (("coarse", coarse), ("laid", laid)) if v is not None}}
+    return _write(partial_path(root, scenario), cfg, sols, {"scenario": scenario, **record})
+
+
+def load_progress(path: str | Path) -> Progress:
+    """Read a stopped solve's progress.
+
+    Raises:
+        InputError: the file is not one this version wrote (naming the file and what is wrong).
+    """
+    path = Path(path)
+    meta, sols = _read(path, "a lunar solve's stored progress", ("sol",), ("coarse", "laid"))
+    record = meta.get("record", {})
+    if not record.get("passes") or "began" not in record:
+        raise InputError([InputIssue(str(path), None, None, "expected its passes and how it began in the record")])
+    return Progress(path, meta["problem"], sols["sol"], record, sols.get("coarse"), sols.get("laid"))
+
+
+def find_progress(root: str | Path, cfg: lt.TransferConfig) -> Progress | None:
+    """The stored progress of a solve of ``cfg``'s problem, if there is one."""
+    want = problem_of(cfg)
+    for p in sorted((folder(root) / PARTIAL).glob("*.npz")):
+        pr = load_progress(p)
+        if same_problem(pr.problem, want):
+            return pr
+    return None
+
+
 def folder_digest(root: str | Path) -> str:
-    """Hash of the stored transfers (names and bytes): a study's cache key includes it."""
+    """Hash of the stored transfers and progress (names and bytes): a study's cache key includes it."""
     h = hashlib.sha256()
-    for p in sorted(folder(root).glob("*.npz")):
-        h.update(p.name.encode() + b"\0" + p.read_bytes() + b"\0")
+    base = folder(root)
+    for p in sorted(base.glob("*.npz")) + sorted((base / PARTIAL).glob("*.npz")):
+        h.update(str(p.relative_to(base)).encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()

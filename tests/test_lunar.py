@@ -463,7 +463,10 @@ def test_report_shows_a_transfers_verification(tmp_path, catalog):
     )
     build._stored_start(doc, resumed)
     page = doc.html()
-    assert "was solved in 2 runs: it resumed from the checkpoint of a stopped solve (mesh pass 3 (5119" in page
+    assert (
+        "was solved in 2 runs: it resumed from the checkpoint or the stored progress of a stopped solve "
+        "(mesh pass 3 (5119" in page
+    )
     assert "started from the stored verified transfer <code>transfers/coast.npz</code>, made 2026-12-16" in page
     assert (
         "in 2581 IPOPT iterations (95 min of IPOPT wall time" in page

@@ -142,6 +142,31 @@ def test_the_re_solve_of_a_continuations_source_gets_the_studys_iteration_limit(
 
 
 @pytest.mark.solver
+def test_a_solve_goes_on_from_the_stored_progress_of_a_stopped_one(data_copy, monkeypatch):
+    """With no checkpoint (another machine), a solve finds the progress a stopped solve kept
+    in the catalog and goes on with the next mesh pass: pass 2 here, which one IPOPT
+    iteration cannot finish, and the study says it resumed from that file."""
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
+    cat = load_catalog(data_copy)
+    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
+    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
+    cfg = lunar.config(scn, cat)
+    sol, _ = _laid((4, 6, 4))
+    begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": None, "stored_coarse": None}
+    passes = [{"pass": 1, "kind": "refine", "segments": 14, "converged": False, "iterations": 40, "wall_s": 2.0}]
+    lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=None, coarse=None)
+    res = lunar.solve(scn, cat)
+    assert res.status == "error" and res.message.startswith("IPOPT error (maxIterations) on pass 2 ("), res.message
+    (where,) = res.sections["solver"]["resumed_from"]
+    assert where.startswith("the stored progress partial/lunar-transfer-4p5kg.npz (mesh pass 1, 14 segments")
+    assert res.sections["solver"]["passes"][0] == passes[0]
+
+
+@pytest.mark.solver
 def test_a_first_pass_that_fails_is_an_error_study_that_says_so(here, catalog):
     """Resumed at its last mass step on a small mesh, with one IPOPT iteration allowed: the
     first pass stops far from feasible (a primal infeasibility of 20, where a stopped pass is

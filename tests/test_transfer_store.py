@@ -120,3 +120,46 @@ def test_only_a_verified_transfer_with_its_split_is_stored_and_its_record_says_h
         with pytest.raises(ValueError, match="only a verified transfer"):
             lunar.store(bad, tmp_path / "other")
     assert not (tmp_path / "other").exists()
+
+
+@pytest.mark.unit
+def test_a_stopped_solves_progress_reads_back_is_found_by_its_problem_and_is_no_stored_transfer(tmp_path, catalog):
+    """What ``--store-transfer`` keeps after a mesh pass (sizing.studies.lunar._keep_progress)
+    comes back as the pass state the refinement resumes from; it is found by its problem,
+    never taken for a verified transfer, and enters the cache key."""
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    cfg = lunar.config(scn, catalog)
+    sol, _ = _laid((4, 6, 4))
+    coarse, _ = _laid((2, 3, 2))
+    passes = [{"pass": 1, "kind": "refine", "segments": 7, "converged": True}, {"pass": 2, "segments": 14}]
+    begun = {
+        "solver": {"scan_s": 15.5},
+        "g": {"guess_m0_kg": 4.5},
+        "start_origin": "built-in guess (scan and capture law)",
+        "laid": coarse,
+        "stored_coarse": None,
+    }
+    digest = TS.folder_digest(tmp_path)
+    lunar._keep_progress(
+        scn, tmp_path, cfg, begun, passes=passes, sol=sol, multipliers=None, coarse={"solution": coarse}
+    )
+    assert TS.find(tmp_path, cfg) is None and TS.folder_digest(tmp_path) != digest
+    kept = TS.find_progress(tmp_path, cfg)
+    assert kept.path == TS.partial_path(tmp_path, scn.name) == tmp_path / "transfers/partial/lunar-transfer-4p5kg.npz"
+    assert kept.describe().startswith("the stored progress partial/lunar-transfer-4p5kg.npz (mesh pass 2, 14 segments")
+    assert TS.find_progress(tmp_path, dataclasses.replace(cfg, m0_kg=6.5)) is None
+    state = lunar._state_of(kept)
+    assert state["stage"] == "pass" and state["passes"] == passes and state["multipliers"] is None
+    assert state["begun"]["start_origin"] == begun["start_origin"] and state["begun"]["g"] == begun["g"]
+    for got, want in ((state["sol"], sol), (state["coarse"]["solution"], coarse), (state["begun"]["laid"], coarse)):
+        assert all(np.array_equal(np.asarray(got[k]), np.asarray(want[k])) for k in TS.SOLUTION_KEYS)
+    # a file without its passes is refused, naming the file
+    bad = TS._write(tmp_path / "transfers/partial/bad.npz", cfg, {"sol": sol}, {"passes": []})
+    with pytest.raises(InputError) as exc:
+        TS.load_progress(bad)
+    assert str(bad) in str(exc.value) and "passes" in str(exc.value)
+    with pytest.raises(ValueError, match="after a mesh pass"):
+        TS.save_progress(tmp_path, "x", cfg, sol, {"passes": []})

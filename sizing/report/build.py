@@ -789,9 +789,9 @@ def _stored_start(doc: Document, r: StudyResult) -> None:
     resumed = r.sections["solver"].get("resumed_from")
     if resumed:
         doc.text(
-            f"`{r.scenario}` was solved in {len(resumed) + 1} runs: it resumed from the checkpoint of a stopped "
-            f"solve ({'; then '.join(resumed)}), the state that solve would have handed on to its next step "
-            "(`sizing.transfer_checkpoint`)."
+            f"`{r.scenario}` was solved in {len(resumed) + 1} runs: it resumed from the checkpoint or the "
+            f"stored progress of a stopped solve ({'; then '.join(resumed)}), the state that solve would have "
+            "handed on to its next step (`sizing.transfer_checkpoint`, `sizing.transfer_store`)."
         )
     st = r.sections["solver"].get("stored_start")
     if not st:

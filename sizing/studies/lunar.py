@@ -919,7 +919,21 @@ def _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state):
     return begun, start, multipliers
 
 
-def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None, upstream=None, **_) -> StudyResult:
+def solve(
+    scn: Scenario,
+    cat: Catalog,
+    *,
+    log_dir=None,
+    progress=lambda s: None,
+    upstream=None,
+    keep_progress: bool = False,
+    **_,
+) -> StudyResult:
+    """A verified transfer of ``scn`` (module docstring). It starts from, in this order: this
+    study's checkpoint (:mod:`sizing.transfer_checkpoint`), the stored transfer of its
+    problem, the stored progress of a stopped solve of it (:mod:`sizing.transfer_store`), a
+    continuation (``continue_from``) or the built-in guess. ``keep_progress`` keeps the
+    progress in the catalog after every mesh pass (``sizing solve --store-transfer``)."""
     t_start = time.perf_counter()
     cfg = config(scn, cat)
     tr = scn.transfer
@@ -930,6 +944,13 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         where = transfer_checkpoint.describe(state)
         progress(f"  resuming from the checkpoint {ck.path} ({where})")
         state["begun"]["solver"].setdefault("resumed_from", []).append(where)
+    elif stored is None and tr.use_stored:
+        kept_progress = transfer_store.find_progress(cat.root, cfg)
+        if kept_progress is not None:
+            state = _state_of(kept_progress)
+            where = kept_progress.describe()
+            progress(f"  resuming from {where}")
+            state["begun"]["solver"].setdefault("resumed_from", []).append(where)
     if state is not None and state["stage"] == "pass":
         begun, start, multipliers = state["begun"], None, None
     else:
@@ -941,7 +962,10 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
     solver, g, start_origin, laid = begun["solver"], begun["g"], begun["start_origin"], begun["laid"]
 
     def keep(**state_now):
-        ck.save("pass", begun=begun, **state_now)
+        if ck is not None:
+            ck.save("pass", begun=begun, **state_now)
+        if keep_progress:
+            _keep_progress(scn, cat.root, cfg, begun, **state_now)
 
     out = refine(
         cfg,
@@ -952,7 +976,7 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
         progress=progress,
         stored=stored,
         resume=state if state is not None and state["stage"] == "pass" else None,
-        keep=keep if ck is not None else None,
+        keep=keep if ck is not None or keep_progress else None,
     )
     passes = out["passes"]
     solver.update(
@@ -1024,6 +1048,28 @@ def solve(scn: Scenario, cat: Catalog, *, log_dir=None, progress=lambda s: None,
             "guess_summary": g,
         },
     )
+
+
+def _keep_progress(scn, root, cfg, begun, *, passes, sol, multipliers, coarse) -> None:
+    """The state after a mesh pass as :func:`sizing.transfer_store.save_progress` keeps it
+    (multipliers are not kept: the next pass starts from the primal point anyway)."""
+    began = {k: begun[k] for k in ("solver", "g", "start_origin")}
+    record = {"date": datetime.date.today().isoformat(), "passes": passes, "began": began}
+    laid = begun["laid"] if begun["laid"] is not None and begun["laid"] is not sol else None
+    transfer_store.save_progress(root, scn.name, cfg, sol, record, (coarse or {}).get("solution"), laid)
+
+
+def _state_of(kept: transfer_store.Progress) -> dict:
+    """A checkpoint's pass state (what :func:`refine` resumes from) from stored progress."""
+    began = kept.record["began"]
+    return {
+        "stage": "pass",
+        "begun": {**began, "solver": dict(began["solver"]), "laid": kept.laid, "stored_coarse": None},
+        "passes": list(kept.record["passes"]),
+        "sol": kept.sol,
+        "multipliers": None,
+        "coarse": {"solution": kept.coarse, "multipliers": None} if kept.coarse is not None else None,
+    }
 
 
 VERIFICATION_KEYS = (
