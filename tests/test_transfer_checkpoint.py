@@ -128,7 +128,8 @@ def test_a_continuation_in_mass_goes_on_from_a_resumed_step_and_not_from_its_sou
 def test_the_re_solve_of_a_continuations_source_gets_the_studys_iteration_limit(catalog):
     """The source's primal point is solved again under this study's own limit, not a mass
     step's 500: a source that differs in its time of flight (a fixed-time optimum freed) is
-    a first solve, not a step. With ``max_iter = 3`` the re-solve stops at 3 iterations."""
+    a first solve, not a step. With ``max_iter = 3`` the re-solve stops at 3 iterations, far
+    from feasible, and the walk fails; stopped on a feasible iterate it is handed on."""
     from sizing.scenario import load_scenarios
     from sizing.studies import lunar
 
@@ -139,6 +140,13 @@ def test_the_re_solve_of_a_continuations_source_gets_the_studys_iteration_limit(
     out = lunar.continue_in_mass(scn, cfg, sol, None, cfg.m0_kg)
     assert out["status"] == "error" and out["message"].endswith("did not converge again")
     assert [(s["m0_kg"], s["status"], s["iterations"]) for s in out["steps"]] == [(cfg.m0_kg, "error", 3)]
+    # stopped at 380 of the 390 iterations it takes, on a feasible iterate (primal
+    # infeasibility 3e-13): at the same mass nothing follows but the refinement, so it is handed on
+    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=380))
+    out = lunar.continue_in_mass(scn, cfg, sol, None, cfg.m0_kg)
+    assert out["status"] == "ok" and out["sol"] is not None and out["multipliers"] is not None
+    ((step),) = out["steps"]
+    assert step["iterations"] <= 380 and step["mf_m0"] == pytest.approx(float(out["sol"]["mr"][-1]), abs=1e-12)
 
 
 @pytest.mark.solver

@@ -715,25 +715,32 @@ def continue_in_mass(
         max_iter=MASS_STEP_MAX_ITER, tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir
     )
 
-    def step_to(m_kg: float, start: dict, mult, **kw):
+    def step_to(m_kg: float, start: dict, mult, accept_stopped: bool = False, **kw):
         model, res, _ = solve_collocation(
             dataclasses.replace(cfg, m0_kg=m_kg),
             start,
             multipliers=mult,
             name=f"{scn.name}-mass{m_kg:.4g}",
+            load_last_iterate=accept_stopped,
             **{**common, **kw},
         )
+        # a stopped feasible iterate is handed on where the refinement's first pass follows,
+        # as a stopped refinement pass is; a mass step must converge (the next one starts there)
+        handed = res.ok or bool(
+            accept_stopped and res.extra.get("last_iterate") and res.extra["inf_pr"] <= ITERATE_INF_PR
+        )
         rec = {"m0_kg": m_kg, "status": res.status, "iterations": res.iterations, "wall_s": res.wall_s}
-        if res.ok:
+        if handed:
             rec["mf_m0"] = float(pyo.value(model.transfer.mf))
         steps.append(rec)
         progress(
             f"  mass step to {m_kg:.4g} kg ({len(lt.mesh_of(start).phase)} segments): "
             + (f"{res.status}" if res.ok else f"{res.status} ({stopped_by(res)})")
             + f" after {res.iterations} iterations in {res.wall_s:.0f} s"
-            + (f", m_f/m_0 {rec['mf_m0']:.6f}" if res.ok else "")
+            + (f", m_f/m_0 {rec['mf_m0']:.6f}" if handed else "")
+            + (" (a feasible iterate, handed on)" if handed and not res.ok else "")
         )
-        return (lt.solution(model.transfer), res.multipliers) if res.ok else (None, None)
+        return (lt.solution(model.transfer), res.multipliers) if handed else (None, None)
 
     if resume is not None:
         sol, multipliers, m, step = resume["sol"], resume["multipliers"], resume["m_kg"], resume["step_kg"]
@@ -741,7 +748,14 @@ def continue_in_mass(
         if multipliers is None:
             # the study's own limit, not a step's: the source's problem may differ in more than
             # mass (a fixed-time optimum with its time freed climbed for 500 iterations)
-            sol, multipliers = step_to(m_from_kg, sol, None, options=RESAMPLED_START, max_iter=scn.solver.max_iter)
+            sol, multipliers = step_to(
+                m_from_kg,
+                sol,
+                None,
+                options=RESAMPLED_START,
+                max_iter=scn.solver.max_iter,
+                accept_stopped=m_from_kg == cfg.m0_kg,
+            )
             if sol is None:
                 return {
                     "status": "error",
