@@ -402,7 +402,7 @@ def parser() -> argparse.ArgumentParser:
         action="store_true",
         help="lunar: keep the verified transfer in <catalog>/transfers/NAME.npz; the next solve of the "
         "same problem starts from it (and verifies it again); until then, the progress after every "
-        "mesh pass in <catalog>/transfers/partial/NAME.npz, where a stopped solve goes on",
+        "mass step and mesh pass in <catalog>/transfers/partial/NAME.npz, where a stopped solve goes on",
     )
     catalog_opt(sp)
     format_opt(sp)

@@ -23,6 +23,12 @@ of the code; this file goes with the catalog, so a one-to-two-hour solve goes on
 stopped on another machine or with later code. It is a start, never a result: the solve
 goes on with the next mesh pass (from the primal point) and verifies like any other, and a
 verified transfer stored for the problem removes it.
+
+A **continuation in mass** (``continue_from``) keeps its progress too, after every converged
+mass step on the first mesh: the step's mass and solution, the next step's length, the
+steps so far and IPOPT's multipliers at that step (a mass step starts from them: from the
+primal point alone the 3 kg source took 2856 iterations to converge again, a step 86-386).
+The solve goes on with the next mass step.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ import numpy as np
 
 from formulations import lunar_transfer as lt
 from sizing.errors import InputError, InputIssue
+from sizing.solvers import Multipliers
 
 FOLDER = "transfers"
 """Folder of the stored transfers, inside the catalog folder."""
@@ -54,13 +61,17 @@ MESHES = ("parent", "fine")
 PARTIAL = "partial"
 """Subfolder of :data:`FOLDER` with the progress of stopped solves (module docstring)."""
 
+MULTIPLIER_KINDS = ("constraints", "lower", "upper")
+"""The fields of :class:`sizing.solvers.Multipliers`, each kept as names and values."""
+
 
 @dataclass(frozen=True)
 class Progress:
     """A stopped solve's progress as stored: ``sol`` (the last mesh pass's solution, not
-    verified), ``coarse`` (the first mesh's optimum, if that pass converged), ``laid`` (the
-    start the solve was laid from) and ``record`` (``passes`` so far, ``began``: how the
-    solve began, ``scenario``, ``date``)."""
+    verified, or the last mass step's), ``coarse`` (the first mesh's optimum, if that pass
+    converged), ``laid`` (the start the solve was laid from), ``multipliers`` (a mass
+    step's) and ``record`` (``passes`` so far, or ``mass``: ``m_from_kg``, ``m_kg``,
+    ``step_kg``, ``steps``; ``began``: how the solve began, ``scenario``, ``date``)."""
 
     path: Path
     problem: dict
@@ -68,13 +79,22 @@ class Progress:
     record: dict
     coarse: dict | None = None
     laid: dict | None = None
+    multipliers: Multipliers | None = None
+
+    @property
+    def stage(self) -> str:
+        """``mass`` (a continuation's mass step) or ``pass`` (a mesh pass)."""
+        return "mass" if "mass" in self.record else "pass"
 
     def describe(self) -> str:
-        last = self.record["passes"][-1]
-        return (
-            f"the stored progress {PARTIAL}/{self.path.name} (mesh pass {last['pass']}, {last['segments']} "
-            f"segments, made {self.record.get('date', '?')})"
-        )
+        n = lt.mesh_of(self.sol).n_segments
+        if self.stage == "mass":
+            m = self.record["mass"]
+            where = f"mass step at {m['m_kg']:.4g} kg on the way from {m['m_from_kg']:g} kg"
+        else:
+            where = f"mesh pass {self.record['passes'][-1]['pass']}"
+        made = self.record.get("date", "?")
+        return f"the stored progress {PARTIAL}/{self.path.name} ({where}, {n} segments, made {made})"
 
 
 @dataclass(frozen=True)
@@ -127,8 +147,15 @@ def save(
     return _write(path, cfg, sols, record)
 
 
-def _write(path: str | Path, cfg: lt.TransferConfig, sols: dict, record: dict) -> Path:
+def _write(
+    path: str | Path, cfg: lt.TransferConfig, sols: dict, record: dict, multipliers: Multipliers | None = None
+) -> Path:
     arrays = {f"{m}.{k}": np.asarray(sol[k]) for m, sol in sols.items() for k in SOLUTION_KEYS}
+    if multipliers is not None:
+        for kind in MULTIPLIER_KINDS:
+            named = getattr(multipliers, kind)
+            arrays[f"multipliers.{kind}.name"] = np.array(list(named), dtype=str)
+            arrays[f"multipliers.{kind}.value"] = np.array(list(named.values()), dtype=float)
     meta = {"format": FORMAT, "problem": problem_of(cfg), "record": record}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -140,7 +167,8 @@ def _write(path: str | Path, cfg: lt.TransferConfig, sols: dict, record: dict) -
 
 
 def _read(path: Path, what: str, required: tuple[str, ...], optional: tuple[str, ...]) -> tuple[dict, dict]:
-    """The ``meta`` and the solutions of a file :func:`_write` wrote, each checked for shape."""
+    """The ``meta`` and the solutions of a file :func:`_write` wrote, each checked for shape,
+    and its multipliers as ``sols["multipliers"]`` (None when it has none)."""
 
     def bad(why: str) -> InputError:
         return InputError([InputIssue(str(path), None, None, f"expected {what}: {why}")])
@@ -152,6 +180,14 @@ def _read(path: Path, what: str, required: tuple[str, ...], optional: tuple[str,
                 raise bad(f"format {meta.get('format')!r}, this version reads {FORMAT}")
             kept = required + tuple(m for m in optional if f"{m}.x" in z.files)
             sols = {m: {k: z[f"{m}.{k}"] for k in SOLUTION_KEYS} for m in kept}
+            mult = None
+            if "multipliers.constraints.name" in z.files:
+                mult = Multipliers(
+                    *(
+                        dict(zip(z[f"multipliers.{k}.name"].tolist(), z[f"multipliers.{k}.value"].tolist()))
+                        for k in MULTIPLIER_KINDS
+                    )
+                )
     except InputError:
         raise
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
@@ -167,7 +203,7 @@ def _read(path: Path, what: str, required: tuple[str, ...], optional: tuple[str,
         for k in SOLUTION_KEYS[:8]:
             if sol[k].shape != (2 * n + 1,):
                 raise bad(f"{m}.{k} has shape {sol[k].shape}, expected ({2 * n + 1},) for {n} segments")
-    return meta, sols
+    return meta, {**sols, "multipliers": mult}
 
 
 def load(path: str | Path) -> StoredTransfer:
@@ -217,12 +253,28 @@ def save_progress(
     record: dict,
     coarse: dict | None = None,
     laid: dict | None = None,
+    multipliers: Multipliers | None = None,
 ) -> Path:
     """Keep a stopped solve's progress (:class:`Progress`) as ``transfers/partial/SCENARIO.npz``."""
-    if not record.get("passes"):
-        raise ValueError("progress is kept after a mesh pass: the record has no passes")
+    _check_progress_record(record, multipliers, ValueError)
     sols = {"sol": sol, **{m: v for m, v in (("coarse", coarse), ("laid", laid)) if v is not None}}
-    return _write(partial_path(root, scenario), cfg, sols, {"scenario": scenario, **record})
+    return _write(partial_path(root, scenario), cfg, sols, {"scenario": scenario, **record}, multipliers)
+
+
+MASS_KEYS = ("m_from_kg", "m_kg", "step_kg", "steps")
+
+
+def _check_progress_record(record: dict, multipliers: Multipliers | None, error) -> None:
+    """Progress is kept after a mesh pass (``passes``) or a mass step (``mass``, with the
+    step's multipliers); ``error(why)`` is raised otherwise."""
+    if "mass" in record:
+        missing = [k for k in MASS_KEYS if k not in record["mass"]]
+        if missing or multipliers is None:
+            raise error(f"a mass step's progress needs {', '.join(missing) or 'its multipliers'}")
+    elif not record.get("passes"):
+        raise error("progress is kept after a mesh pass or a mass step: the record has no passes and no mass step")
+    if "began" not in record:
+        raise error("the record does not say how the solve began")
 
 
 def load_progress(path: str | Path) -> Progress:
@@ -234,9 +286,14 @@ def load_progress(path: str | Path) -> Progress:
     path = Path(path)
     meta, sols = _read(path, "a lunar solve's stored progress", ("sol",), ("coarse", "laid"))
     record = meta.get("record", {})
-    if not record.get("passes") or "began" not in record:
-        raise InputError([InputIssue(str(path), None, None, "expected its passes and how it began in the record")])
-    return Progress(path, meta["problem"], sols["sol"], record, sols.get("coarse"), sols.get("laid"))
+
+    def bad(why: str) -> InputError:
+        return InputError([InputIssue(str(path), None, None, f"expected a lunar solve's stored progress: {why}")])
+
+    _check_progress_record(record, sols["multipliers"], bad)
+    return Progress(
+        path, meta["problem"], sols["sol"], record, sols.get("coarse"), sols.get("laid"), sols["multipliers"]
+    )
 
 
 def find_progress(root: str | Path, cfg: lt.TransferConfig) -> Progress | None:

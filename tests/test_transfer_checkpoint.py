@@ -175,6 +175,53 @@ def test_a_solve_goes_on_from_the_stored_progress_of_a_stopped_one(data_copy, mo
 
 
 @pytest.mark.solver
+def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_copy, monkeypatch):
+    """With no checkpoint, a continuation in mass finds the mass step a stopped solve kept in
+    the catalog and takes the next step from that step's point and multipliers, not from its
+    source: with one IPOPT iteration a step, every step from 4.25 kg fails, down to the shortest."""
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
+    cat = load_catalog(data_copy)
+    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
+    cfg = lunar.config(scn, cat)
+    sol, _ = _laid((4, 6, 4))
+    mult = Multipliers({"transfer.tf": 1.0}, {}, {})
+    steps = [{"m0_kg": 4.25, "status": "optimal", "iterations": 190, "mf_m0": 0.94}]
+    begun = {"solver": {"continued_from": "lunar-transfer-3kg"}, "g": {}, "start_origin": "continued in mass"}
+    begun = {**begun, "laid": sol, "stored_coarse": None}
+    lunar._keep_mass_progress(
+        scn, cat.root, cfg, begun, 3.0, m_kg=4.25, step_kg=0.25, sol=sol, multipliers=mult, steps=steps
+    )
+    seen = []
+    solve_collocation = lunar.solve_collocation
+
+    def spy(cfg_, start, **kw):
+        seen.append((cfg_.m0_kg, start, kw.get("multipliers")))
+        return solve_collocation(cfg_, start, **kw)
+
+    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    monkeypatch.setattr(lunar, "continuation_source", lambda *a: pytest.fail("the source was solved again"))
+    monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
+    res = lunar.solve(scn, cat)
+    assert res.status == "error" and "no mass step of 0.0312 kg or more from 4.25 kg" in res.message, res.message
+    solver = res.sections["solver"]
+    (where,) = solver["resumed_from"]
+    assert where.startswith("the stored progress partial/lunar-transfer-4p5kg.npz (mass step at 4.25 kg")
+    assert solver["mass_steps"][0] == steps[0] and [s["m0_kg"] for s in solver["mass_steps"][1:]] == [
+        4.5,
+        4.375,
+        4.3125,
+        4.28125,
+    ]
+    assert seen[0][0] == 4.5 and seen[0][1] is not sol and np.array_equal(seen[0][1]["x"], sol["x"])
+    assert seen[0][2] == mult
+
+
+@pytest.mark.solver
 def test_a_first_pass_that_fails_is_an_error_study_that_says_so(here, catalog):
     """Resumed at its last mass step on a small mesh, with one IPOPT iteration allowed: the
     first pass stops far from feasible (a primal infeasibility of 20, where a stopped pass is

@@ -163,3 +163,42 @@ def test_a_stopped_solves_progress_reads_back_is_found_by_its_problem_and_is_no_
     assert str(bad) in str(exc.value) and "passes" in str(exc.value)
     with pytest.raises(ValueError, match="after a mesh pass"):
         TS.save_progress(tmp_path, "x", cfg, sol, {"passes": []})
+
+
+@pytest.mark.unit
+def test_a_continuations_mass_step_is_kept_with_its_multipliers(tmp_path, catalog):
+    """What ``--store-transfer`` keeps after a mass step of a continuation
+    (sizing.studies.lunar._keep_mass_progress) comes back as the mass state the walk resumes
+    from, multipliers included (a step starts from them); without them it is refused."""
+    from sizing.scenario import load_scenarios
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    cfg = lunar.config(scn, catalog)
+    sol, _ = _laid((2, 3, 2))
+    source, _ = _laid((4, 6, 4))
+    mult = Multipliers({"transfer.defect_x[3]": -1.5e-3, "transfer.tf": 2.0}, {"transfer.mr[1]": 0.25}, {})
+    steps = [{"m0_kg": 3.25, "status": "optimal", "iterations": 140, "mf_m0": 0.948339}]
+    begun = {"solver": {"continued_from": "lunar-transfer-3kg"}, "g": {"guess_m0_kg": 3.0}, "start_origin": "c"}
+    begun = {**begun, "laid": source, "stored_coarse": None}
+    lunar._keep_mass_progress(
+        scn, tmp_path, cfg, begun, 3.0, m_kg=3.25, step_kg=0.25, sol=sol, multipliers=mult, steps=steps
+    )
+    kept = TS.find_progress(tmp_path, cfg)
+    assert kept.stage == "mass" and kept.multipliers == mult
+    assert kept.describe().startswith(
+        "the stored progress partial/lunar-transfer-4p5kg.npz (mass step at 3.25 kg on the way from 3 kg, 7 segments"
+    )
+    state = lunar._state_of(kept)
+    assert state["stage"] == "mass" and (state["m_from_kg"], state["m_kg"], state["step_kg"]) == (3.0, 3.25, 0.25)
+    assert state["steps"] == steps and state["multipliers"] == mult and state["begun"]["g"] == begun["g"]
+    for got, want in ((state["sol"], sol), (state["begun"]["laid"], source)):
+        assert all(np.array_equal(np.asarray(got[k]), np.asarray(want[k])) for k in TS.SOLUTION_KEYS)
+    record = {"mass": {"m_from_kg": 3.0, "m_kg": 3.25, "step_kg": 0.25, "steps": []}, "began": {}}
+    with pytest.raises(ValueError, match="its multipliers"):
+        TS.save_progress(tmp_path, "x", cfg, sol, record)
+    bad = TS._write(tmp_path / "transfers/partial/bad.npz", cfg, {"sol": sol}, record)
+    with pytest.raises(InputError) as exc:
+        TS.load_progress(bad)
+    assert str(bad) in str(exc.value) and "multipliers" in str(exc.value)

@@ -810,10 +810,11 @@ def checkpoint_of(scn: Scenario, cat: Catalog, cfg: lt.TransferConfig):
     )
 
 
-def _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state):
+def _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state, keep_progress=False):
     """Where the refinement starts: ``begun`` (``solver``, ``g`` the guess's summary,
     ``start_origin``, ``laid``, ``stored_coarse``) with ``start`` and ``multipliers``, or a
-    StudyResult when there is no start (no guess, a failed continuation)."""
+    StudyResult when there is no start (no guess, a failed continuation). ``state`` is a
+    mass step to resume from; ``keep_progress`` keeps every mass step in the catalog."""
     tr = scn.transfer
     solver: dict = {}
     stored_coarse = None
@@ -875,7 +876,10 @@ def _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state):
             }
 
         def keep(**step):
-            ck.save("mass", begun=begun, m_from_kg=m_from, **step)
+            if ck is not None:
+                ck.save("mass", begun=begun, m_from_kg=m_from, **step)
+            if keep_progress:
+                _keep_mass_progress(scn, cat.root, cfg, begun, m_from, **step)
 
         walked = continue_in_mass(
             scn,
@@ -886,7 +890,7 @@ def _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state):
             log_dir=log_dir,
             progress=progress,
             resume=state,
-            keep=keep if ck is not None else None,
+            keep=keep if ck is not None or keep_progress else None,
         )
         solver["mass_steps"] = walked["steps"]
         if walked["status"] != "ok":
@@ -968,7 +972,7 @@ def solve(
     if state is not None and state["stage"] == "pass":
         begun, start, multipliers = state["begun"], None, None
     else:
-        began = _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state)
+        began = _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state, keep_progress)
         if isinstance(began, StudyResult):
             began.wall_s = time.perf_counter() - t_start
             return began
@@ -1073,12 +1077,37 @@ def _keep_progress(scn, root, cfg, begun, *, passes, sol, multipliers, coarse) -
     transfer_store.save_progress(root, scn.name, cfg, sol, record, (coarse or {}).get("solution"), laid)
 
 
+def _keep_mass_progress(scn, root, cfg, begun, m_from_kg, *, m_kg, step_kg, sol, multipliers, steps) -> None:
+    """The state after a mass step of a continuation (:func:`continue_in_mass`'s ``keep``)
+    as :func:`sizing.transfer_store.save_progress` keeps it, with the step's multipliers."""
+    record = {
+        "date": datetime.date.today().isoformat(),
+        "mass": {"m_from_kg": m_from_kg, "m_kg": m_kg, "step_kg": step_kg, "steps": steps},
+        "began": {k: begun[k] for k in ("solver", "g", "start_origin")},
+    }
+    transfer_store.save_progress(root, scn.name, cfg, sol, record, laid=begun["laid"], multipliers=multipliers)
+
+
 def _state_of(kept: transfer_store.Progress) -> dict:
-    """A checkpoint's pass state (what :func:`refine` resumes from) from stored progress."""
+    """A checkpoint's state (what :func:`refine` or, for a mass step, :func:`continue_in_mass`
+    resumes from) from stored progress."""
     began = kept.record["began"]
+    begun = {**began, "solver": dict(began["solver"]), "laid": kept.laid, "stored_coarse": None}
+    if kept.stage == "mass":
+        m = kept.record["mass"]
+        return {
+            "stage": "mass",
+            "begun": begun,
+            "m_from_kg": m["m_from_kg"],
+            "m_kg": m["m_kg"],
+            "step_kg": m["step_kg"],
+            "steps": list(m["steps"]),
+            "sol": kept.sol,
+            "multipliers": kept.multipliers,
+        }
     return {
         "stage": "pass",
-        "begun": {**began, "solver": dict(began["solver"]), "laid": kept.laid, "stored_coarse": None},
+        "begun": begun,
         "passes": list(kept.record["passes"]),
         "sol": kept.sol,
         "multipliers": None,
