@@ -72,6 +72,7 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
     scn = {s.name: s for s in load_scenarios(DATA, catalog)}
     assert S.dependencies(scn["lunar-transfer-6p5kg"]) == ()
     assert S.dependencies(scn["lunar-transfer-4p5kg"]) == ("lunar-transfer-3kg",)
+    assert S.dependencies(scn["lunar-transfer-6p5kg-paper-time"]) == ("lunar-transfer-3kg-paper-time",)
     assert S.dependencies(scn["lps-chain"]) == (scn["lps-chain"].constellation.transfer_scenario,)
     assert S.dependencies(scn["lunar-transfer-3kg"]) == ()
     assert S.dependencies(scn["escape-spiral-10w"]) == ()

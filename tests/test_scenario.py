@@ -153,6 +153,7 @@ def test_in_default_report_flag(data_copy, catalog):
         "lunar-transfer-3kg-paper-time",
         "lunar-transfer-3kg",
         "lunar-transfer-4p5kg",
+        "lunar-transfer-6p5kg-paper-time",
         "lunar-transfer-6p5kg",
     ]
     assert all(solves_transfer(s) for s in out)

@@ -185,7 +185,7 @@ TABLE3_CASES = {"3kg": ("lunar-transfer-3kg", 3.0), "65kg": ("lunar-transfer-6p5
 """Seed 002 Table 3's cases: the baseline ids' ``lun.t3_<case>_*`` part, the scenario and m0 (kg)."""
 
 
-TABLE3_PAPER_TIME = {"3kg": "lunar-transfer-3kg-paper-time"}
+TABLE3_PAPER_TIME = {"3kg": "lunar-transfer-3kg-paper-time", "65kg": "lunar-transfer-6p5kg-paper-time"}
 """The Table 3 cases also solved at the paper's own time of flight (issue 17). When that
 transfer is in the run and verified, the case's ``mf_m0`` record compares it, like with like,
 and names the free-time optimum in its note; otherwise the free-time one, as before."""
