@@ -308,3 +308,19 @@ def test_min_dose_goes_to_the_perigee_branch_and_needs_the_radiation_model(catal
     cfg = S.config(dose, catalog)
     r = S.constant_branch(dose, catalog, cfg)
     assert r.status == "error" and "perigee branch answers it" in r.message
+
+
+@pytest.mark.solver
+def test_the_perigee_branch_prunes_a_candidate_whose_burns_alone_outlast_the_best(catalog):
+    """min_time: a candidate whose propellant at the thruster's largest mass flow (Eq. 4 of
+    seed 000 at p_max) takes no less than the best escape found is not solved. The bound is
+    below every solved candidate's escape time; on the shipped catalog it prunes the ECRA
+    with Xe (at least 251 d of burns against the CAT's 226 d) and nothing else."""
+    _, res = solved(catalog, "sizing-open-default")
+    rows = res.sections["solver"]["perigee"]["candidates"]
+    solved_rows = [r for r in rows if r["status"] != "pruned"]
+    assert solved_rows and all(r["escape_days"] >= r["escape_days_bound"] for r in solved_rows)
+    best = min(r["escape_days"] for r in solved_rows if r["status"] == "optimal")
+    pruned = [r for r in rows if r["status"] == "pruned"]
+    assert [(r["thruster"], r["propellant"]) for r in pruned] == [("ECRA ONERA", "Xe")]
+    assert all(r["escape_days_bound"] >= best and f"{best:.1f} d" in r["message"] for r in pruned)

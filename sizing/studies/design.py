@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pyomo.environ as pyo
@@ -597,9 +598,22 @@ def perigee_candidates(cfg_p: vs.SizingConfig, e_need_J: float) -> list[dict]:
     return out
 
 
+def burn_time_bound_s(cfg_p: vs.SizingConfig, d: dict) -> float:
+    """A lower bound on the escape time of perigee candidate ``d``, s: its propellant (exact,
+    from the impulsive perigee dV) burned at the thruster's largest mass flow, Eq. 4 of seed
+    000 (mdot = delta p) at p_max. Every burn's power is at most p_max, so the burns alone
+    take at least this long."""
+    k = next(k for k in cfg_p.propellants if k.thruster == d["thruster"] and k.name == d["propellant"])
+    return d["propellant_kg"] / (k.delta_kg_per_J * k.p_max)
+
+
 def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=lambda s: None) -> StudyResult:
     """Perigee thrusting: the candidates of :func:`perigee_candidates`, each solved by the
     Earth-escape perigee NLP (power and duration of every burn); the best by the objective.
+    For ``min_time`` a candidate whose :func:`burn_time_bound_s` is no shorter than the best
+    escape found is not solved (``pruned``, with both figures): on the shipped catalog the
+    ECRA with Xe, at least 251 d of burns against 226 d (its NLP, 3700 orbits, took half
+    the study's time and was infeasible anyway).
 
     Only :data:`PERIGEE_OBJECTIVES` follow from the most-units rule; the others need the
     smallest feasible count per candidate and are answered by the constant branch."""
@@ -635,7 +649,27 @@ def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=l
             wall_s=time.perf_counter() - t0,
         )
     runs = []
-    for d in cands:
+    bounds = [burn_time_bound_s(cfg_p, d) for d in cands]
+    if cfg.objective == "min_time":
+        # shortest bound first, so that the incumbent that prunes the others comes early
+        order = sorted(range(len(cands)), key=bounds.__getitem__)
+        cands, bounds = [cands[i] for i in order], [bounds[i] for i in order]
+    for d, bound_s in zip(cands, bounds):
+        best_days = min((r.summary["escape_days"] for _, r in runs if r.status == "optimal"), default=np.inf)
+        if cfg.objective == "min_time" and bound_s / K.DAY >= best_days:
+            # a row of the candidates' table, not a study result (a candidate has no status of its own)
+            r = SimpleNamespace(
+                status="pruned",
+                summary={},
+                message=f"not solved: its burn time at full power, {bound_s / K.DAY:.1f} d, is no shorter than "
+                f"the best escape found, {best_days:.1f} d",
+            )
+            progress(
+                f"  perigee {d['n_storage_units']} x {d['storage']}, {d['thruster']} {d['propellant']}, "
+                f"{d['form_factor']}: pruned (at least {bound_s / K.DAY:.1f} d of burns, best {best_days:.1f} d)"
+            )
+            runs.append((d, r))
+            continue
         s = design_scenario(scn, d)
         s = dataclasses.replace(
             s,
@@ -644,20 +678,21 @@ def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=l
         )
         r = solve_perigee(s, cat)
         progress(
-            f"  perigee {d['n_storage_units']} x {d['storage']}, {d['propellant']}, {d['form_factor']}: "
-            f"{r.status}, {r.summary.get('escape_days', float('nan')):.1f} d"
+            f"  perigee {d['n_storage_units']} x {d['storage']}, {d['thruster']} {d['propellant']}, "
+            f"{d['form_factor']}: {r.status}, {r.summary.get('escape_days', float('nan')):.1f} d"
         )
         runs.append((d, r))
     table = [
         {
-            **{k: d[k] for k in ("form_factor", "storage", "n_storage_units", "propellant")},
+            **{k: d[k] for k in ("form_factor", "storage", "n_storage_units", "thruster", "propellant")},
             "status": r.status,
             "escape_days": r.summary.get("escape_days"),
+            "escape_days_bound": bound_s / K.DAY,
             "propellant_kg": r.summary.get("propellant_kg"),
             "dose_krad": r.summary.get("dose_krad"),
             "message": r.message,
         }
-        for d, r in runs
+        for (d, r), bound_s in zip(runs, bounds)
     ]
     solver = {
         "strategy": "perigee candidates (most units per storage and propellant) x perigee NLP",
