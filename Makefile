@@ -18,7 +18,7 @@ report: setup
 	$(VENV)/bin/sizing report
 
 test: setup
-	$(VENV)/bin/pytest -q
+	$(VENV)/bin/pytest -q --durations=15
 
 lint: setup
 	$(VENV)/bin/ruff check .
