@@ -166,12 +166,17 @@ def _write(
     return path
 
 
+def _not_a(path: Path, what: str, why: str) -> InputError:
+    """The input error of a file that is not ``what`` this version wrote, naming the file."""
+    return InputError([InputIssue(str(path), None, None, f"expected {what}: {why}")])
+
+
 def _read(path: Path, what: str, required: tuple[str, ...], optional: tuple[str, ...]) -> tuple[dict, dict]:
     """The ``meta`` and the solutions of a file :func:`_write` wrote, each checked for shape,
     and its multipliers as ``sols["multipliers"]`` (None when it has none)."""
 
     def bad(why: str) -> InputError:
-        return InputError([InputIssue(str(path), None, None, f"expected {what}: {why}")])
+        return _not_a(path, what, why)
 
     try:
         with np.load(path, allow_pickle=False) as z:
@@ -216,16 +221,7 @@ def load(path: str | Path) -> StoredTransfer:
     meta, sols = _read(path, "a stored lunar transfer", MESHES, ("coarse",))
     pm = lt.mesh_of(sols["parent"])
     if not pm.split(np.full(pm.n_segments, 2)).same_as(lt.mesh_of(sols["fine"])):
-        raise InputError(
-            [
-                InputIssue(
-                    str(path),
-                    None,
-                    None,
-                    "expected a stored lunar transfer: the fine mesh is not the parent's every-segment split",
-                )
-            ]
-        )
+        raise _not_a(path, "a stored lunar transfer", "the fine mesh is not the parent's every-segment split")
     return StoredTransfer(
         path, meta["problem"], sols["parent"], sols["fine"], meta.get("record", {}), sols.get("coarse")
     )
@@ -287,10 +283,9 @@ def load_progress(path: str | Path) -> Progress:
     meta, sols = _read(path, "a lunar solve's stored progress", ("sol",), ("coarse", "laid"))
     record = meta.get("record", {})
 
-    def bad(why: str) -> InputError:
-        return InputError([InputIssue(str(path), None, None, f"expected a lunar solve's stored progress: {why}")])
-
-    _check_progress_record(record, sols["multipliers"], bad)
+    _check_progress_record(
+        record, sols["multipliers"], lambda why: _not_a(path, "a lunar solve's stored progress", why)
+    )
     return Progress(
         path, meta["problem"], sols["sol"], record, sols.get("coarse"), sols.get("laid"), sols["multipliers"]
     )
