@@ -8,7 +8,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from formulations import lunar_transfer as lt
 from sizing import transfer_checkpoint as TC
+from sizing import transfer_store
 from tests.test_lunar import _laid
 
 
@@ -172,6 +174,63 @@ def test_a_solve_goes_on_from_the_stored_progress_of_a_stopped_one(data_copy, mo
     (where,) = res.sections["solver"]["resumed_from"]
     assert where.startswith("the stored progress partial/lunar-transfer-4p5kg.npz (mesh pass 1, 14 segments")
     assert res.sections["solver"]["passes"][0] == passes[0]
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("over_after", [9, 1])
+def test_a_stopped_pass_that_left_more_segments_over_the_rule_is_converged_before_any_split(
+    data_copy, monkeypatch, over_after
+):
+    """Resumed from stored progress whose last pass stopped at its limit: when that pass left
+    more segments over the rule than the pass before it (9 against 3; its iterate was
+    mid-swing), the next solve is on the same mesh from the multipliers kept with it, a
+    ``converge`` pass; when it left fewer (1), the next pass splits where the error is and
+    starts from the primal point. One IPOPT iteration finishes neither: the error names the
+    pass and its mesh."""
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
+    cat = load_catalog(data_copy)
+    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
+    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
+    cfg = lunar.config(scn, cat)
+    sol, _ = _laid((4, 6, 4))
+    sol = {**sol, "x": sol["x"] + np.where(np.arange(sol["x"].size) == 10, 1e-3, 0.0)}  # a 384 km jump
+    mult = Multipliers({"transfer.tf": 1.0}, {}, {})
+    begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": None, "stored_coarse": None}
+    stopped = {"kind": "refine", "segments": 14, "converged": False, "iterations": 500, "wall_s": 2.0}
+    passes = [{**stopped, "pass": 1, "segments_over_tolerance": 3}]
+    passes.append({**stopped, "pass": 2, "segments_over_tolerance": over_after})
+    lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=mult, coarse=None)
+    seen = []
+    solve_collocation = lunar.solve_collocation
+
+    def spy(cfg_, start, **kw):
+        seen.append((start, kw))
+        return solve_collocation(cfg_, start, **kw)
+
+    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    res = lunar.solve(scn, cat)
+    start, kw = seen[0]
+    if over_after > 3:
+        assert lunar.next_pass(passes) == "converge"
+        assert lt.mesh_of(start).same_as(lt.mesh_of(sol)) and np.array_equal(start["x"], sol["x"])
+        assert kw["multipliers"] == mult and not kw["load_last_iterate"]
+        assert res.message.startswith("IPOPT error (maxIterations) on pass 3 (14 segments)"), res.message
+    else:
+        assert lunar.next_pass(passes) == "refine"
+        assert lt.mesh_of(start).n_segments > 14 and kw.get("multipliers") is None
+        assert res.message.startswith("IPOPT error (maxIterations) on pass 3 ("), res.message
+        assert not res.message.startswith("IPOPT error (maxIterations) on pass 3 (14 segments)")
+    assert res.status == "error"
+    # a converged pass leaves no multipliers in the file: its successor starts on a finer mesh
+    done = [{**p, "converged": True} for p in passes]
+    lunar._keep_progress(scn, cat.root, cfg, begun, passes=done, sol=sol, multipliers=mult, coarse=None)
+    assert transfer_store.find_progress(cat.root, cfg).multipliers is None
+    assert lunar.next_pass(done) == "refine"
 
 
 @pytest.mark.solver

@@ -351,6 +351,23 @@ def solve_from_primal(
     )
 
 
+def next_pass(passes: list[dict]) -> str:
+    """The kind of the next pass while segments are over the rule: ``refine`` (split where the
+    error is) or, when the last pass stopped at its limit leaving more segments over the rule
+    than the pass before it, ``converge`` (the same mesh again, from that pass's multipliers).
+
+    Why: a stopped pass is handed on at any primal infeasibility within :data:`ITERATE_INF_PR`,
+    and the iterate it stops on may be mid-swing, buying m_f/m_0 with infeasibility; the error
+    estimate on it then measures the infeasibility, not the mesh. Measured: the 3 kg transfer's
+    pass 6 (2 segments split, 5838 in all) stopped at inf_pr 5.5e-3 with 2018 segments over the
+    rule where pass 5 had left 2, and the 6.5 kg transfer's pass 4 (6342) at 8.2e-3 with 4219
+    where pass 3 had left 24; splitting them would have grown the meshes by a third or more."""
+    if len(passes) >= 2 and passes[-1]["kind"] == "refine" and not passes[-1]["converged"]:
+        if passes[-1]["segments_over_tolerance"] > passes[-2]["segments_over_tolerance"]:
+            return "converge"
+    return "refine"
+
+
 def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, start: str, est: dict, ratio: np.ndarray) -> dict:
     return {
         "pass": k,
@@ -498,8 +515,11 @@ def refine(
         if err is None:
             kept()
     while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
-        pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
-        sol, mult, ratio, err = solve_pass(lm.resample(sol, cfg, pieces), None, "refine")
+        if next_pass(passes) == "converge":
+            sol, mult, ratio, err = solve_pass(sol, mult, "converge")
+        else:
+            pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
+            sol, mult, ratio, err = solve_pass(lm.resample(sol, cfg, pieces), None, "refine")
         if err is None:
             kept()
     if err is not None:
@@ -1069,12 +1089,15 @@ def solve(
 
 
 def _keep_progress(scn, root, cfg, begun, *, passes, sol, multipliers, coarse) -> None:
-    """The state after a mesh pass as :func:`sizing.transfer_store.save_progress` keeps it
-    (multipliers are not kept: the next pass starts from the primal point anyway)."""
+    """The state after a mesh pass as :func:`sizing.transfer_store.save_progress` keeps it,
+    with the pass's multipliers when it stopped short (a ``converge`` pass on its mesh starts
+    from them, :func:`next_pass`); a converged pass's are not kept: the next pass starts from
+    its primal point on a finer mesh."""
     began = {k: begun[k] for k in ("solver", "g", "start_origin")}
     record = {"date": datetime.date.today().isoformat(), "passes": passes, "began": began}
     laid = begun["laid"] if begun["laid"] is not None and begun["laid"] is not sol else None
-    transfer_store.save_progress(root, scn.name, cfg, sol, record, (coarse or {}).get("solution"), laid)
+    kept = None if passes[-1].get("converged") else multipliers
+    transfer_store.save_progress(root, scn.name, cfg, sol, record, (coarse or {}).get("solution"), laid, kept)
 
 
 def _keep_mass_progress(scn, root, cfg, begun, m_from_kg, *, m_kg, step_kg, sol, multipliers, steps) -> None:
@@ -1110,7 +1133,7 @@ def _state_of(kept: transfer_store.Progress) -> dict:
         "begun": begun,
         "passes": list(kept.record["passes"]),
         "sol": kept.sol,
-        "multipliers": None,
+        "multipliers": kept.multipliers,
         "coarse": {"solution": kept.coarse, "multipliers": None} if kept.coarse is not None else None,
     }
 
