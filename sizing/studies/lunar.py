@@ -824,6 +824,7 @@ def checkpoint_of(scn: Scenario, cat: Catalog, cfg: lt.TransferConfig):
             "scenario": cache.scenario_document(scn),
             "continue_from": source,
             "problem": transfer_store.problem_of(cfg),
+            # progress included: newer progress pulled from elsewhere must win over this checkpoint
             "stored transfers": transfer_store.folder_digest(cat.root),
             "ipopt": f"{ip.version} {ip.linear_solver} {cache.file_digest(ip.path)}",
         },
@@ -978,17 +979,18 @@ def solve(
     stored = transfer_store.find(cat.root, cfg) if tr.use_stored else None
     ck = checkpoint_of(scn, cat, cfg)
     state = ck.load() if ck is not None else None
+    said = None
     if state is not None:
         where = transfer_checkpoint.describe(state)
-        progress(f"  resuming from the checkpoint {ck.path} ({where})")
-        state["begun"]["solver"].setdefault("resumed_from", []).append(where)
+        said = f"the checkpoint {ck.path} ({where})"
     elif stored is None and tr.use_stored:
         kept_progress = transfer_store.find_progress(cat.root, cfg)
         if kept_progress is not None:
-            state = _state_of(kept_progress)
-            where = kept_progress.describe()
-            progress(f"  resuming from {where}")
-            state["begun"]["solver"].setdefault("resumed_from", []).append(where)
+            state, where = _state_of(kept_progress), kept_progress.describe()
+            said = where
+    if said is not None:
+        progress(f"  resuming from {said}")
+        state["begun"]["solver"].setdefault("resumed_from", []).append(where)
     if state is not None and state["stage"] == "pass":
         begun, start, multipliers = state["begun"], None, None
     else:
