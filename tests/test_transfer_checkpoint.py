@@ -177,22 +177,28 @@ def test_a_solve_goes_on_from_the_stored_progress_of_a_stopped_one(data_copy, mo
 
 
 @pytest.mark.solver
-@pytest.mark.parametrize("over_after", [9, 1])
-def test_a_stopped_pass_that_left_more_segments_over_the_rule_is_converged_before_any_split(
-    data_copy, monkeypatch, over_after
+@pytest.mark.parametrize(
+    "over_after, small, kind",
+    [(9, 0.01, "converge"), (1, 0.01, "refine"), (1, 1.0, "converge")],
+    ids=["more-over", "fewer-over", "small-refinement"],
+)
+def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_pay(
+    data_copy, monkeypatch, over_after, small, kind
 ):
-    """Resumed from stored progress whose last pass stopped at its limit: when that pass left
-    more segments over the rule than the pass before it (9 against 3; its iterate was
-    mid-swing), the next solve is on the same mesh from the multipliers kept with it, a
-    ``converge`` pass; when it left fewer (1), the next pass splits where the error is and
-    starts from the primal point. One IPOPT iteration finishes neither: the error names the
-    pass and its mesh."""
+    """Resumed from stored progress whose last pass stopped at its limit. When that pass left
+    a larger share of its segments over the rule than the pass before it (9 of 14 against 3;
+    its iterate was mid-swing), or when the refinement would add fewer segments than
+    SMALL_REFINEMENT of them, the next solve is on the same mesh from the multipliers kept
+    with it (a ``converge`` pass, iterate not handed on); otherwise (1 of 14, a refinement
+    above the share) it splits where the error is, from the primal point. One IPOPT
+    iteration finishes neither: the error names the pass and its mesh."""
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
     monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
+    monkeypatch.setattr(lunar, "SMALL_REFINEMENT", small)
     cat = load_catalog(data_copy)
     (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
     scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
@@ -215,22 +221,22 @@ def test_a_stopped_pass_that_left_more_segments_over_the_rule_is_converged_befor
     monkeypatch.setattr(lunar, "solve_collocation", spy)
     res = lunar.solve(scn, cat)
     start, kw = seen[0]
-    if over_after > 3:
-        assert lunar.next_pass(passes) == "converge"
+    assert res.status == "error"
+    if kind == "converge":
         assert lt.mesh_of(start).same_as(lt.mesh_of(sol)) and np.array_equal(start["x"], sol["x"])
         assert kw["multipliers"] == mult and not kw["load_last_iterate"]
         assert res.message.startswith("IPOPT error (maxIterations) on pass 3 (14 segments)"), res.message
     else:
-        assert lunar.next_pass(passes) == "refine"
         assert lt.mesh_of(start).n_segments > 14 and kw.get("multipliers") is None
         assert res.message.startswith("IPOPT error (maxIterations) on pass 3 ("), res.message
         assert not res.message.startswith("IPOPT error (maxIterations) on pass 3 (14 segments)")
-    assert res.status == "error"
-    # a converged pass leaves no multipliers in the file: its successor starts on a finer mesh
+    # the rule itself: a converged pass is followed by a refinement, however small
+    assert lunar.next_pass(passes, 0) == "converge"
     done = [{**p, "converged": True} for p in passes]
+    assert lunar.next_pass(done, 0) == "refine"
+    # and leaves no multipliers in the file: its successor starts on a finer mesh
     lunar._keep_progress(scn, cat.root, cfg, begun, passes=done, sol=sol, multipliers=mult, coarse=None)
     assert transfer_store.find_progress(cat.root, cfg).multipliers is None
-    assert lunar.next_pass(done) == "refine"
 
 
 @pytest.mark.solver

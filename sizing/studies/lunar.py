@@ -351,19 +351,41 @@ def solve_from_primal(
     )
 
 
-def next_pass(passes: list[dict]) -> str:
-    """The kind of the next pass while segments are over the rule: ``refine`` (split where the
-    error is) or, when the last pass stopped at its limit leaving more segments over the rule
-    than the pass before it, ``converge`` (the same mesh again, from that pass's multipliers).
+SMALL_REFINEMENT = 0.01
+"""Fraction of a stopped pass's segments below which a refinement does not follow it at
+once (:func:`next_pass`): the next mesh is almost its own, so that pass would only repeat
+the stopped one from a worse start (the primal point). Measured: the three refinements that
+added under 1 % of the segments all stopped at their 500-iteration limit (3 kg: 21 segments
+added to 5815, then 2 to 5836; 6.5 kg: 24 to 6318), the last two swinging out to 5.5e-3 and
+8.2e-3 of infeasibility, while the 5359-segment mesh's optimum took 366 iterations from its
+stopped pass's multipliers (:data:`WARM_MAX_ITER`); the refinements that added 3.5-98 %
+were no such repeats."""
 
-    Why: a stopped pass is handed on at any primal infeasibility within :data:`ITERATE_INF_PR`,
-    and the iterate it stops on may be mid-swing, buying m_f/m_0 with infeasibility; the error
-    estimate on it then measures the infeasibility, not the mesh. Measured: the 3 kg transfer's
-    pass 6 (2 segments split, 5838 in all) stopped at inf_pr 5.5e-3 with 2018 segments over the
-    rule where pass 5 had left 2, and the 6.5 kg transfer's pass 4 (6342) at 8.2e-3 with 4219
-    where pass 3 had left 24; splitting them would have grown the meshes by a third or more."""
-    if len(passes) >= 2 and passes[-1]["kind"] == "refine" and not passes[-1]["converged"]:
-        if passes[-1]["segments_over_tolerance"] > passes[-2]["segments_over_tolerance"]:
+
+def next_pass(passes: list[dict], added: int) -> str:
+    """The kind of the next pass while segments are over the rule, when the refinement would
+    add ``added`` segments: ``refine`` (split where the error is, from the primal point) or
+    ``converge`` (the same mesh again, from the last pass's multipliers), when the last pass
+    was a refinement that stopped at its limit and either
+
+    - the refinement is small (:data:`SMALL_REFINEMENT`), or
+    - it left a larger share of its segments over the rule than the pass before it (a share:
+      a finer mesh has more segments to be over). A stopped pass is handed on at any primal
+      infeasibility within :data:`ITERATE_INF_PR`, and the iterate it stops on may be
+      mid-swing, buying m_f/m_0 with infeasibility; the error estimate then measures the
+      infeasibility, not the mesh. Measured: the 3 kg transfer's pass 6 stopped at inf_pr
+      5.5e-3 with 2018 segments over the rule where pass 5 had left 2, the 6.5 kg transfer's
+      pass 4 at 8.2e-3 with 4219 where pass 3 had left 24; splitting on them would have grown
+      the meshes by a third or more.
+    """
+    last = passes[-1]
+    if last["kind"] != "refine" or last["converged"]:
+        return "refine"
+    if added < SMALL_REFINEMENT * last["segments"]:
+        return "converge"
+    if len(passes) >= 2:
+        share = [p["segments_over_tolerance"] / p["segments"] for p in passes[-2:]]
+        if share[1] > share[0]:
             return "converge"
     return "refine"
 
@@ -515,10 +537,10 @@ def refine(
         if err is None:
             kept()
     while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
-        if next_pass(passes) == "converge":
+        pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
+        if next_pass(passes, int(pieces.sum()) - len(pieces)) == "converge":
             sol, mult, ratio, err = solve_pass(sol, mult, "converge")
         else:
-            pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
             sol, mult, ratio, err = solve_pass(lm.resample(sol, cfg, pieces), None, "refine")
         if err is None:
             kept()
