@@ -189,7 +189,7 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
     a larger share of its segments over the rule than the pass before it (9 of 14 against 3;
     its iterate was mid-swing), or when the refinement would add fewer segments than
     SMALL_REFINEMENT of them, the next solve is on the same mesh from the multipliers kept
-    with it (a ``converge`` pass, iterate not handed on); otherwise (1 of 14, a refinement
+    with it (a ``converge`` pass, with CONVERGE_START); otherwise (1 of 14, a refinement
     above the share) it splits where the error is, from the primal point. One IPOPT
     iteration finishes neither: the error names the pass and its mesh."""
     from sizing.catalog import load_catalog
@@ -224,7 +224,7 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
     assert res.status == "error"
     if kind == "converge":
         assert lt.mesh_of(start).same_as(lt.mesh_of(sol)) and np.array_equal(start["x"], sol["x"])
-        assert kw["multipliers"] == mult and not kw["load_last_iterate"]
+        assert kw["multipliers"] == mult and kw["options"] == lunar.CONVERGE_START
         assert res.message.startswith("IPOPT error (maxIterations) on pass 3 (14 segments)"), res.message
     else:
         assert lt.mesh_of(start).n_segments > 14 and kw.get("multipliers") is None
@@ -232,6 +232,10 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
         assert not res.message.startswith("IPOPT error (maxIterations) on pass 3 (14 segments)")
     # the rule itself: a converged pass is followed by a refinement, however small
     assert lunar.next_pass(passes, 0) == "converge"
+    # a converge pass stopped at its limit goes on converging, however the shares moved
+    assert lunar.next_pass([*passes, {**passes[-1], "kind": "converge", "segments_over_tolerance": 0}], 14) == (
+        "converge"
+    )
     done = [{**p, "converged": True} for p in passes]
     assert lunar.next_pass(done, 0) == "refine"
     # and leaves no multipliers in the file: its successor starts on a finer mesh

@@ -351,6 +351,17 @@ def solve_from_primal(
     )
 
 
+CONVERGE_START = {"mu_strategy": "monotone", "mu_init": 1e-9}
+"""IPOPT options of a ``converge`` pass (the same mesh again, from a stopped pass's point and
+multipliers): the barrier fixed at tol/10 from the start, so IPOPT goes on from where the
+stopped pass was instead of re-centring. Measured from the 3 kg transfer's pass 4 (5815
+segments, stopped at its limit within 9e-6 of feasibility): with the adaptive barrier the
+barrier rose from 1e-11 to 1e-6 by iteration 2 and the run diverged (primal infeasibility
+9.7 by iteration 38, 15.6 by 118, m_f/m_0 down to 0.9446), and so did the 6.5 kg pass 4's
+(493 by iteration 96); with these options the 3 kg run stayed within 3e-3 of feasibility
+and m_f/m_0 went on rising (0.954194 to 0.954197 by iteration 115)."""
+
+
 SMALL_REFINEMENT = 0.01
 """Fraction of a stopped pass's segments below which a refinement does not follow it at
 once (:func:`next_pass`): the next mesh is almost its own, so that pass would only repeat
@@ -366,7 +377,8 @@ def next_pass(passes: list[dict], added: int) -> str:
     """The kind of the next pass while segments are over the rule, when the refinement would
     add ``added`` segments: ``refine`` (split where the error is, from the primal point) or
     ``converge`` (the same mesh again, from the last pass's multipliers), when the last pass
-    was a refinement that stopped at its limit and either
+    was a ``converge`` pass that stopped at its limit, or a refinement that stopped at its
+    limit and either
 
     - the refinement is small (:data:`SMALL_REFINEMENT`), or
     - it left a larger share of its segments over the rule than the pass before it (a share:
@@ -379,7 +391,11 @@ def next_pass(passes: list[dict], added: int) -> str:
       the meshes by a third or more.
     """
     last = passes[-1]
-    if last["kind"] != "refine" or last["converged"]:
+    if last["converged"]:
+        return "refine"
+    if last["kind"] == "converge":
+        return "converge"  # stopped at its limit: on from where it stopped, its state kept
+    if last["kind"] != "refine":
         return "refine"
     if added < SMALL_REFINEMENT * last["segments"]:
         return "converge"
@@ -461,12 +477,14 @@ def refine(
             time_limit_s=scn.solver.time_limit_s,
             log_dir=log_dir,
             name=f"{scn.name}-pass{k}",
-            # a stopped split is kept to say how far m_f/m_0 had moved, never as the result
-            load_last_iterate=kind != "converge",
+            # a stopped split is kept to say how far m_f/m_0 had moved, never as the result;
+            # a stopped converge pass is handed on to be converged further (next_pass)
+            load_last_iterate=True,
         )
         if mult_in is not None:
             # on the mesh these multipliers belong to: from them
-            m, res, build_s = solve_collocation(cfg, sol_in, multipliers=mult_in, **common)
+            opts = CONVERGE_START if kind == "converge" else None
+            m, res, build_s = solve_collocation(cfg, sol_in, multipliers=mult_in, options=opts, **common)
             if stop_ok(res):
                 return m, res, build_s, "warm"
             progress(f"  pass {k}: warm start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
@@ -483,7 +501,7 @@ def refine(
         # stops there on a feasible iterate hands it on as any intermediate pass does (the
         # first pass from a guess included: it would otherwise lose the whole iteration limit)
         m, res, build_s = solve_from_primal(
-            scn, cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}", load_last_iterate=kind == "refine"
+            scn, cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}", load_last_iterate=True
         )
         if res.extra.get("last_iterate") and not stop_ok(res):
             res = dataclasses.replace(res, extra={**res.extra, "last_iterate": False})
