@@ -15,11 +15,16 @@
   Hermite-Simpson collocation itself assumes, so its midpoint condition holds on the old
   segment), the angle by the segment's quadratic and the throttle as the segment's own
   (constant over it), so the refined NLP starts where the coarse one ended.
+- :func:`carry_multipliers` moves the block's multipliers onto the refined mesh the same
+  way (by component name), so that a small refinement of an optimum starts from its dual
+  point too (module docstring of :mod:`formulations.lunar_transfer` for the names).
 """
 
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Mapping
 
 import numpy as np
 from scipy.integrate import cumulative_simpson
@@ -138,6 +143,66 @@ def resample(sol: dict, cfg: lt.TransferConfig, pieces) -> dict:
     out["th"] = l0 * a[2 * jp] + l1 * a[2 * jp + 1] + l2 * a[2 * jp + 2]
     # every piece keeps its segment's throttle
     out["pi"] = lt.throttle_at_points(np.repeat(lt.segment_throttle(sol), k))
+    return out
+
+
+SEGMENT_FAMILIES = frozenset(
+    {"interp", "simpson", "grav_c", "clock_c", "pi", "th_c", "ax_c", "ay_c", "w_c", *(n + "_c" for n in lt.STATES)}
+)
+"""Block components indexed by segment (constraints, and variables whose bounds have multipliers)."""
+NODE_FAMILIES = frozenset({"grav", "clock", "clock_e", "w_e", "th", "ax", "ay", "w", *lt.STATES})
+"""Block components indexed by node (the first index)."""
+_NAME = re.compile(r"^(?P<prefix>(?:.*\.)?)(?P<base>\w+)\[(?P<first>\d+)(?P<rest>(?:,\d+)*)\]$")
+
+
+def carry_multipliers(values: Mapping[str, float], mesh: lt.Mesh, pieces) -> dict[str, float]:
+    """Multipliers by component name (``prefix.base[i, ...]``) on ``mesh``, moved onto
+    ``mesh.split(pieces)``: the start of a solve on a refinement of an optimum.
+
+    The scale of each family follows from where its multiplier comes from in the KKT
+    conditions of the separated Hermite-Simpson block. Simpson's defect multipliers are the
+    discrete costates: every piece keeps its segment's. Those of the interpolation, gravity
+    and clock definitions at a midpoint and of a segment's throttle bounds enter through
+    terms proportional to the segment's width: a piece gets its segment's share, 1/p of it;
+    the clock definitions also scale with the phase's segment count (the width in sigma is
+    ell n_p). A node that stays keeps its values; a new node inside a split segment takes the
+    segment's midpoint value of the same family over 2p (a node carries the width/6 of two
+    pieces where the midpoint carried 4/6 of the segment) and no bound multipliers.
+    Everything not indexed by segment or node (boundary conditions, ``S``, ``phi0``) stays.
+    Unsplit segments and their nodes therefore keep their values exactly, up to the clock's
+    count factor."""
+    k = np.asarray(pieces, int)
+    new = mesh.split(k)
+    first = np.concatenate([[0], np.cumsum(k)])  # new index of every old node
+    grow = new.counts / mesh.counts  # each phase's segment-count factor
+    node_phase = mesh.node_phase()
+    out: dict[str, float] = {}
+    for name, v in values.items():
+        m = _NAME.match(name)
+        if m is None or m["base"] not in SEGMENT_FAMILIES | NODE_FAMILIES:
+            out[name] = v
+            continue
+        pre, base, i, rest = m["prefix"], m["base"], int(m["first"]), m["rest"]
+        if base in SEGMENT_FAMILIES:
+            share = 1.0 if base == "simpson" else 1.0 / k[i]
+            if base == "clock_c":
+                share *= grow[mesh.phase[i]]
+            for q in range(k[i]):
+                out[f"{pre}{base}[{first[i] + q}{rest}]"] = v * share
+            continue
+        # a boundary node's clock_e is the clock of the phase that ends there
+        scale = {"clock": grow[node_phase[i]], "clock_e": grow[node_phase[i] - 1]}.get(base, 1.0)
+        out[f"{pre}{base}[{first[i]}{rest}]"] = v * scale
+    # new nodes inside split segments: from the segment's midpoint value of the same family
+    for base, mid in (("grav", "grav_c"), ("clock", "clock_c")):
+        for name, v in values.items():
+            m = _NAME.match(name)
+            if m is None or m["base"] != mid:
+                continue
+            j = int(m["first"])
+            share = (grow[mesh.phase[j]] if base == "clock" else 1.0) / (2 * k[j])
+            for q in range(1, k[j]):
+                out[f"{m['prefix']}{base}[{first[j] + q}{m['rest']}]"] = v * share
     return out
 
 

@@ -21,9 +21,10 @@ pass's solution, the first mesh's optimum, the passes so far and how the solve b
 checkpoints of :mod:`sizing.transfer_checkpoint` do that within one machine and one version
 of the code; this file goes with the catalog, so a one-to-two-hour solve goes on where it
 stopped on another machine or with later code. It is a start, never a result: the solve
-goes on with the next mesh pass (from the primal point; from the kept multipliers of a
-pass that stopped short, when the next pass converges on its mesh) and verifies like any
-other, and a verified transfer stored for the problem removes it.
+goes on with the next mesh pass (from the kept multipliers: of a pass that stopped short,
+when the next pass converges on its mesh; of a converged pass, carried onto a small
+refinement of it; else from the primal point) and verifies like any other, and a verified
+transfer stored for the problem removes it.
 
 A **continuation in mass** (``continue_from``) keeps its progress too, after every converged
 mass step on the first mesh: the step's mass and solution, the next step's length, the
@@ -71,7 +72,7 @@ class Progress:
     """A stopped solve's progress as stored: ``sol`` (the last mesh pass's solution, not
     verified, or the last mass step's), ``coarse`` (the first mesh's optimum, if that pass
     converged), ``laid`` (the start the solve was laid from), ``multipliers`` (a mass
-    step's, or a mesh pass's that stopped short) and ``record`` (``passes`` so far, or
+    step's or the last mesh pass's) and ``record`` (``passes`` so far, or
     ``mass``: ``m_from_kg``, ``m_kg``, ``step_kg``, ``steps``; ``began``: how the solve
     began, ``scenario``, ``date``)."""
 

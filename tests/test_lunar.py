@@ -233,6 +233,54 @@ def test_refinement_pieces_grow_as_the_fourth_root_of_the_error_ratio():
 
 
 @pytest.mark.unit
+def test_multipliers_carried_onto_a_refinement_name_every_constraint_and_keep_unsplit_ones():
+    """Carrying a block's multipliers onto a refinement of its mesh names exactly the refined
+    block's constraints; an unsplit segment and its nodes keep their values (the clock's
+    scaled by its phase's count factor); a split segment's pieces keep its Simpson
+    multipliers and share its midpoint ones, and its new nodes take the midpoint's over 2p;
+    with nothing split nothing changes."""
+    import pyomo.environ as pyo
+
+    from formulations import lunar_mesh as LM
+    from formulations import lunar_transfer as LT
+
+    def names(mesh, kind):
+        m = pyo.ConcreteModel()
+        m.b = pyo.Block()
+        LT.build(m.b, LT.TransferConfig(**COAST_CFG), mesh)
+        return {c.name for c in m.component_data_objects(kind, active=True)}
+
+    mesh = LT.Mesh.uniform((2, 3, 2))
+    pieces = np.array([1, 1, 3, 1, 1, 2, 1])  # cruise's third segment (j = 2) in three
+    old = {n: float(i + 1) for i, n in enumerate(sorted(names(mesh, pyo.Constraint)))}
+    new = LM.carry_multipliers(old, mesh, pieces)
+    fine = mesh.split(pieces)
+    assert set(new) == names(fine, pyo.Constraint)
+    assert LM.carry_multipliers(old, mesh, np.ones(7, int)) == old
+    grow = fine.counts / mesh.counts  # (1, 5/3, 3/2)
+    # segment 1 stays segment 1, segment 3 becomes segment 5; node 4 becomes node 6
+    assert new["b.simpson[1,2]"] == old["b.simpson[1,2]"] and new["b.simpson[5,0]"] == old["b.simpson[3,0]"]
+    assert new["b.grav[6,1]"] == old["b.grav[4,1]"] and new["b.interp[5,3]"] == old["b.interp[3,3]"]
+    assert new["b.clock_c[5]"] == pytest.approx(old["b.clock_c[3]"] * grow[1])
+    assert new["b.clock[6]"] == pytest.approx(old["b.clock[4]"] * grow[1])
+    for q in (2, 3, 4):  # the pieces of segment 2
+        assert new[f"b.simpson[{q},4]"] == old["b.simpson[2,4]"]
+        assert new[f"b.interp[{q},4]"] == pytest.approx(old["b.interp[2,4]"] / 3)
+        assert new[f"b.grav_c[{q},0]"] == pytest.approx(old["b.grav_c[2,0]"] / 3)
+    assert sum(new[f"b.interp[{q},4]"] for q in (2, 3, 4)) == pytest.approx(old["b.interp[2,4]"])
+    assert new["b.grav[3,0]"] == pytest.approx(old["b.grav_c[2,0]"] / 6)
+    assert new["b.clock[4]"] == pytest.approx(old["b.clock_c[2]"] * grow[1] / 6)
+    # the boundary conditions and the phase boundaries are not indexed by segment: kept
+    assert new["b.arrival_band"] == old["b.arrival_band"] and new["b.clock_e[7]"] == pytest.approx(
+        old["b.clock_e[5]"] * grow[1]
+    )
+    # bound multipliers go by variable name the same way
+    bounds = {n: 1.0 for n in names(mesh, pyo.Var) if n.startswith(("b.pi[", "b.mr["))}
+    moved = LM.carry_multipliers(bounds, mesh, pieces)
+    assert set(moved) <= names(fine, pyo.Var) and moved["b.pi[3]"] == pytest.approx(1 / 3)
+
+
+@pytest.mark.unit
 def test_the_throttle_is_one_per_segment_through_layout_resample_and_controls():
     """A segment's throttle holds over the whole segment (its midpoint value); a node carries
     the next segment's; refining a segment gives every piece its throttle."""

@@ -238,9 +238,15 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
     )
     done = [{**p, "converged": True} for p in passes]
     assert lunar.next_pass(done, 0) == "refine"
-    # and leaves no multipliers in the file: its successor starts on a finer mesh
+    # a converged pass's multipliers start a small refinement only (1 of 14 split: 7 %)
+    monkeypatch.setattr(lunar, "CARRY_BELOW", 0.1)
+    pieces = np.r_[np.full(13, 1), 2]
+    assert lunar.carried_start(done, mult, lt.mesh_of(sol), pieces) == mult
+    assert lunar.carried_start(passes, mult, lt.mesh_of(sol), pieces) is None
+    assert lunar.carried_start(done, mult, lt.mesh_of(sol), np.full(14, 2)) is None
+    # and keeps its multipliers in the file, for a small refinement to start from
     lunar._keep_progress(scn, cat.root, cfg, begun, passes=done, sol=sol, multipliers=mult, coarse=None)
-    assert transfer_store.find_progress(cat.root, cfg).multipliers is None
+    assert transfer_store.find_progress(cat.root, cfg).multipliers == mult
 
 
 @pytest.mark.solver
@@ -309,3 +315,49 @@ def test_a_first_pass_that_fails_is_an_error_study_that_says_so(here, catalog):
     res = lunar.solve(scn, catalog)
     assert res.status == "error" and res.message.startswith("IPOPT error (maxIterations) on pass 1 (14 segments)")
     assert ck.path.exists()
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("carry_below, carried", [(1.0, True), (0.0, False)], ids=["small", "large"])
+def test_a_small_refinement_of_a_converged_pass_starts_from_its_multipliers_carried(
+    data_copy, monkeypatch, carry_below, carried
+):
+    """Resumed from stored progress whose last pass converged, with its multipliers kept: a
+    refinement splitting under CARRY_BELOW of the segments starts from those multipliers
+    carried onto the new mesh (a Simpson multiplier of an unsplit segment under its new
+    index) with CONVERGE_START; a larger one from the primal point, with RESAMPLED_START."""
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
+    monkeypatch.setattr(lunar, "CARRY_BELOW", carry_below)
+    cat = load_catalog(data_copy)
+    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
+    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
+    cfg = lunar.config(scn, cat)
+    sol, _ = _laid((4, 6, 4))
+    sol = {**sol, "x": sol["x"] + np.where(np.arange(sol["x"].size) == 10, 1e-3, 0.0)}  # segments 4, 5 jump
+    mult = Multipliers({"transfer.tf": 1.0, "transfer.simpson[13,0]": 2.0}, {}, {})
+    begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": None, "stored_coarse": None}
+    passes = [{"kind": "refine", "segments": 14, "converged": True, "iterations": 50, "wall_s": 2.0, "pass": 1}]
+    passes[0]["segments_over_tolerance"] = 2
+    lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=mult, coarse=None)
+    seen = []
+    solve_collocation = lunar.solve_collocation
+
+    def spy(cfg_, start, **kw):
+        seen.append((start, kw))
+        return solve_collocation(cfg_, start, **kw)
+
+    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    lunar.solve(scn, cat)
+    start, kw = seen[0]
+    added = lt.mesh_of(start).n_segments - 14
+    assert added > 0
+    if carried:
+        assert kw["options"] == lunar.CONVERGE_START
+        assert kw["multipliers"].constraints == {"transfer.tf": 1.0, f"transfer.simpson[{13 + added},0]": 2.0}
+    else:
+        assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START

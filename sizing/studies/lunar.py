@@ -406,6 +406,29 @@ def next_pass(passes: list[dict], added: int) -> str:
     return "refine"
 
 
+CARRY_BELOW = 0.05
+"""Largest fraction of a converged pass's segments a refinement may split for the next pass
+to start from the optimum's multipliers carried onto the new mesh
+(:func:`formulations.lunar_mesh.carry_multipliers`, with :data:`CONVERGE_START`) instead of
+from the primal point (:data:`RESAMPLED_START`). Below it almost every constraint keeps its
+exact multiplier. Measured on the 3 kg free-time transfer: from the primal point,
+refinements of 21 and then 2 of about 5800 segments each stopped at their 500-iteration
+limit; the large first refinements (a third to a half of the segments split) keep the
+measured primal start."""
+
+
+def carried_start(passes: list[dict], multipliers: Multipliers | None, mesh: lt.Mesh, pieces) -> Multipliers | None:
+    """The multipliers a refinement pass starts from: the last pass's, carried onto
+    ``mesh.split(pieces)``, when that pass converged (its optimum's) and the refinement
+    splits under :data:`CARRY_BELOW` of its segments; else None (the primal start)."""
+    k = np.asarray(pieces, int)
+    if multipliers is None or not passes[-1]["converged"] or (k > 1).mean() >= CARRY_BELOW:
+        return None
+    return Multipliers(
+        *(lm.carry_multipliers(getattr(multipliers, f), mesh, k) for f in ("constraints", "lower", "upper"))
+    )
+
+
 def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, start: str, est: dict, ratio: np.ndarray) -> dict:
     return {
         "pass": k,
@@ -463,7 +486,7 @@ def refine(
     tr = scn.transfer
     passes: list[dict] = []
 
-    def run(sol_in, mult_in, k, kind, resampled, origin):
+    def run(sol_in, mult_in, k, kind, resampled, origin, carried):
         cap = {"refine": INTERMEDIATE_MAX_ITER, "converge": WARM_MAX_ITER, "split": SPLIT_MAX_ITER}[kind]
         limit = min(scn.solver.max_iter, cap)
 
@@ -482,13 +505,13 @@ def refine(
             load_last_iterate=True,
         )
         if mult_in is not None:
-            # on the mesh these multipliers belong to: from them
-            opts = CONVERGE_START if kind == "converge" else None
+            # on the mesh these multipliers belong to, or carried onto its refinement: from them
+            opts = CONVERGE_START if kind == "converge" or carried else None
             m, res, build_s = solve_collocation(cfg, sol_in, multipliers=mult_in, options=opts, **common)
             if stop_ok(res):
-                return m, res, build_s, "warm"
+                return m, res, build_s, "carried" if carried else "warm"
             progress(f"  pass {k}: warm start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
-        elif resampled:
+        if resampled and (mult_in is None or carried):
             # an optimum moved onto a finer mesh: from its primal point (RESAMPLED_START)
             m, res, build_s = solve_collocation(cfg, sol_in, options=RESAMPLED_START, **common)
             if stop_ok(res) or kind == "split":
@@ -507,9 +530,9 @@ def refine(
             res = dataclasses.replace(res, extra={**res.extra, "last_iterate": False})
         return m, res, build_s, "cold"
 
-    def solve_pass(sol_in, mult_in, kind, resampled=True, origin="resampled"):
+    def solve_pass(sol_in, mult_in, kind, resampled=True, origin="resampled", carried=False):
         k = len(passes) + 1
-        m, res, build_s, begun = run(sol_in, mult_in, k, kind, resampled, origin)
+        m, res, build_s, begun = run(sol_in, mult_in, k, kind, resampled, origin, carried)
         if not (res.ok or res.extra.get("last_iterate")):
             return (
                 None,
@@ -556,10 +579,13 @@ def refine(
             kept()
     while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
         pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
-        if next_pass(passes, int(pieces.sum()) - len(pieces)) == "converge":
+        added = int(pieces.sum()) - len(pieces)
+        if next_pass(passes, added) == "converge":
             sol, mult, ratio, err = solve_pass(sol, mult, "converge")
         else:
-            sol, mult, ratio, err = solve_pass(lm.resample(sol, cfg, pieces), None, "refine")
+            carried = carried_start(passes, mult, lt.mesh_of(sol), pieces)
+            start = lm.resample(sol, cfg, pieces)
+            sol, mult, ratio, err = solve_pass(start, carried, "refine", carried=carried is not None)
         if err is None:
             kept()
     if err is not None:
@@ -1132,14 +1158,13 @@ def solve(
 
 def _keep_progress(scn, root, cfg, begun, *, passes, sol, multipliers, coarse) -> None:
     """The state after a mesh pass as :func:`sizing.transfer_store.save_progress` keeps it,
-    with the pass's multipliers when it stopped short (a ``converge`` pass on its mesh starts
-    from them, :func:`next_pass`); a converged pass's are not kept: the next pass starts from
-    its primal point on a finer mesh."""
+    with the pass's multipliers: a ``converge`` pass on its mesh starts from those of a pass
+    that stopped short (:func:`next_pass`), a small refinement from those of a converged one
+    (:func:`carried_start`)."""
     began = {k: begun[k] for k in ("solver", "g", "start_origin")}
     record = {"date": datetime.date.today().isoformat(), "passes": passes, "began": began}
     laid = begun["laid"] if begun["laid"] is not None and begun["laid"] is not sol else None
-    kept = None if passes[-1].get("converged") else multipliers
-    transfer_store.save_progress(root, scn.name, cfg, sol, record, (coarse or {}).get("solution"), laid, kept)
+    transfer_store.save_progress(root, scn.name, cfg, sol, record, (coarse or {}).get("solution"), laid, multipliers)
 
 
 def _keep_mass_progress(scn, root, cfg, begun, m_from_kg, *, m_kg, step_kg, sol, multipliers, steps) -> None:
