@@ -65,7 +65,12 @@ def write_nl(path: Path) -> int:
 def _options() -> dict:
     from sizing.studies import lunar
 
-    return {**lunar.IPOPT_OPTIONS, "tol": 1e-8, "max_iter": ITERATIONS, "print_level": 5}
+    return {**lunar.IPOPT_OPTIONS, "tol": 1e-8, "max_iter": ITERATIONS, "print_level": 5, "print_user_options": "yes"}
+
+
+PIVOT_ORDER = 0
+"""MUMPS's AMD ordering, as every solve of the suite has it (``sizing.solvers.REPRODUCIBLE``):
+the same fill-reducing ordering in every run, so the runs factorize alike."""
 
 
 def _split(log: str, algorithm_key: str, evals_key: str) -> tuple[float, float]:
@@ -78,12 +83,15 @@ def _split(log: str, algorithm_key: str, evals_key: str) -> tuple[float, float]:
 
 def run_ampl(nl: Path, out: Path) -> dict:
     opts = {**_options(), "output_file": str(out)}
+    # the AMPL driver of 3.11 takes MUMPS options from an options file only
+    (out.parent / "ipopt.opt").write_text(f"mumps_pivot_order {PIVOT_ORDER}\n")
     t0 = time.perf_counter()
     subprocess.run(
         [str(ROOT / "tools" / "bin" / "ipopt"), str(nl), "-AMPL", *(f"{k}={v}" for k, v in opts.items())],
         capture_output=True,
         text=True,
         check=False,
+        cwd=out.parent,
     )
     wall = time.perf_counter() - t0
     log = out.read_text()
@@ -108,6 +116,8 @@ def run_casadi(nl: Path, out: Path, linear_solver: str) -> dict:
     b.import_nl(str(nl), {"verbose": False})
     prob = {"x": ca.vertcat(*b.x), "f": b.f, "g": ca.vertcat(*b.g)}
     opts = {**_options(), "linear_solver": linear_solver, "output_file": str(out), "print_timing_statistics": "yes"}
+    if linear_solver == "mumps":
+        opts["mumps_pivot_order"] = PIVOT_ORDER
     solver = ca.nlpsol("S", "ipopt", prob, {"ipopt": opts, "print_time": False})
     setup = time.perf_counter() - t0
     t0 = time.perf_counter()
