@@ -156,20 +156,8 @@ def test_a_solve_goes_on_from_the_stored_progress_of_a_stopped_one(data_copy, mo
     """With no checkpoint (another machine), a solve finds the progress a stopped solve kept
     in the catalog and goes on with the next mesh pass: pass 2 here, which one IPOPT
     iteration cannot finish, and the study says it resumed from that file."""
-    from sizing.catalog import load_catalog
-    from sizing.scenario import load_scenarios
-    from sizing.studies import lunar
-
-    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
-    cat = load_catalog(data_copy)
-    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
-    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
-    cfg = lunar.config(scn, cat)
-    sol, _ = _laid((4, 6, 4))
-    begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": None, "stored_coarse": None}
     passes = [{"pass": 1, "kind": "refine", "segments": 14, "converged": False, "iterations": 40, "wall_s": 2.0}]
-    lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=None, coarse=None)
-    res = lunar.solve(scn, cat)
+    *_, res, _ = _resumed_from_progress(data_copy, monkeypatch, passes, None, jump=False)
     assert res.status == "error" and res.message.startswith("IPOPT error (maxIterations) on pass 2 ("), res.message
     (where,) = res.sections["solver"]["resumed_from"]
     assert where.startswith("the stored progress partial/lunar-transfer-4p5kg.npz (mesh pass 1, 14 segments")
@@ -192,35 +180,15 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
     with it (a ``converge`` pass, with CONVERGE_START); otherwise (1 of 14, a refinement
     above the share) it splits where the error is, from the primal point. One IPOPT
     iteration finishes neither: the error names the pass and its mesh."""
-    from sizing.catalog import load_catalog
-    from sizing.scenario import load_scenarios
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
-    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
     monkeypatch.setattr(lunar, "SMALL_REFINEMENT", small)
-    cat = load_catalog(data_copy)
-    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
-    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
-    cfg = lunar.config(scn, cat)
-    sol, _ = _laid((4, 6, 4))
-    sol = {**sol, "x": sol["x"] + np.where(np.arange(sol["x"].size) == 10, 1e-3, 0.0)}  # a 384 km jump
     mult = Multipliers({"transfer.tf": 1.0}, {}, {})
-    begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": None, "stored_coarse": None}
     stopped = {"kind": "refine", "segments": 14, "converged": False, "iterations": 500, "wall_s": 2.0}
     passes = [{**stopped, "pass": 1, "segments_over_tolerance": 3}]
     passes.append({**stopped, "pass": 2, "segments_over_tolerance": over_after})
-    lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=mult, coarse=None)
-    seen = []
-    solve_collocation = lunar.solve_collocation
-
-    def spy(cfg_, start, **kw):
-        seen.append((start, kw))
-        return solve_collocation(cfg_, start, **kw)
-
-    monkeypatch.setattr(lunar, "solve_collocation", spy)
-    res = lunar.solve(scn, cat)
-    start, kw = seen[0]
+    scn, cat, cfg, begun, sol, res, (start, kw) = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
     assert res.status == "error"
     if kind == "converge":
         assert lt.mesh_of(start).same_as(lt.mesh_of(sol)) and np.array_equal(start["x"], sol["x"])
@@ -326,23 +294,41 @@ def test_a_small_refinement_of_a_converged_pass_starts_from_its_multipliers_carr
     refinement splitting under CARRY_BELOW of the segments starts from those multipliers
     carried onto the new mesh (a Simpson multiplier of an unsplit segment under its new
     index) with CONVERGE_START; a larger one from the primal point, with RESAMPLED_START."""
-    from sizing.catalog import load_catalog
-    from sizing.scenario import load_scenarios
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
-    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
     monkeypatch.setattr(lunar, "CARRY_BELOW", carry_below)
+    mult = Multipliers({"transfer.tf": 1.0, "transfer.simpson[13,0]": 2.0}, {}, {})
+    passes = [{"kind": "refine", "segments": 14, "converged": True, "iterations": 50, "wall_s": 2.0, "pass": 1}]
+    passes[0]["segments_over_tolerance"] = 2
+    *_, (start, kw) = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
+    added = lt.mesh_of(start).n_segments - 14
+    assert added > 0
+    if carried:
+        assert kw["options"] == lunar.CONVERGE_START
+        assert kw["multipliers"].constraints == {"transfer.tf": 1.0, f"transfer.simpson[{13 + added},0]": 2.0}
+    else:
+        assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START
+
+
+def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True):
+    """A 14-segment laid transfer, with a 384 km jump at node 5 (segments 4 and 5 over the
+    rule) when ``jump``, kept as the progress of ``passes`` with ``mult``, resumed by one IPOPT iteration.
+    Returns the scenario, catalog, config, how it began, the kept solution, the result and
+    the first solve's start and keywords."""
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
     cat = load_catalog(data_copy)
     (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
     scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
     cfg = lunar.config(scn, cat)
     sol, _ = _laid((4, 6, 4))
-    sol = {**sol, "x": sol["x"] + np.where(np.arange(sol["x"].size) == 10, 1e-3, 0.0)}  # segments 4, 5 jump
-    mult = Multipliers({"transfer.tf": 1.0, "transfer.simpson[13,0]": 2.0}, {}, {})
+    if jump:
+        sol = {**sol, "x": sol["x"] + np.where(np.arange(sol["x"].size) == 10, 1e-3, 0.0)}
     begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": None, "stored_coarse": None}
-    passes = [{"kind": "refine", "segments": 14, "converged": True, "iterations": 50, "wall_s": 2.0, "pass": 1}]
-    passes[0]["segments_over_tolerance"] = 2
     lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=mult, coarse=None)
     seen = []
     solve_collocation = lunar.solve_collocation
@@ -352,12 +338,5 @@ def test_a_small_refinement_of_a_converged_pass_starts_from_its_multipliers_carr
         return solve_collocation(cfg_, start, **kw)
 
     monkeypatch.setattr(lunar, "solve_collocation", spy)
-    lunar.solve(scn, cat)
-    start, kw = seen[0]
-    added = lt.mesh_of(start).n_segments - 14
-    assert added > 0
-    if carried:
-        assert kw["options"] == lunar.CONVERGE_START
-        assert kw["multipliers"].constraints == {"transfer.tf": 1.0, f"transfer.simpson[{13 + added},0]": 2.0}
-    else:
-        assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START
+    res = lunar.solve(scn, cat)
+    return scn, cat, cfg, begun, sol, res, seen[0]
