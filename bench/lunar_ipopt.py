@@ -73,6 +73,13 @@ PIVOT_ORDER = 0
 the same fill-reducing ordering in every run, so the runs factorize alike."""
 
 
+def _objective(log: str) -> float:
+    """The last iterate's objective as IPOPT reports it (the runs' paths differ after the
+    first iterations: same work per iteration, not the same iterates)."""
+    found = re.search(r"Objective\.*:\s*(\S+)", log)
+    return float(found.group(1)) if found else float("nan")
+
+
 def _split(log: str, algorithm_key: str, evals_key: str) -> tuple[float, float]:
     def num(key):
         found = re.search(re.escape(key) + r"[ .]*:?\s*=?\s*([0-9.]+)", log)
@@ -105,6 +112,7 @@ def run_ampl(nl: Path, out: Path) -> dict:
         "iterations": iters,
         "algorithm_cpu_s": algo,
         "evaluations_cpu_s": evals,
+        "objective": _objective(log),
     }
 
 
@@ -132,6 +140,7 @@ def run_casadi(nl: Path, out: Path, linear_solver: str) -> dict:
         "iterations": int(solver.stats()["iter_count"]),
         "algorithm_cpu_s": overall - evals,
         "evaluations_cpu_s": evals,
+        "objective": _objective(log),
     }
 
 
@@ -149,7 +158,8 @@ def main() -> list[dict]:
         r["per_iteration_s"] = (r["algorithm_cpu_s"] + r["evaluations_cpu_s"]) / r["iterations"]
         print(
             f"{r['stack'][:64]:64s} {r['iterations']:>4d} it  wall {r['wall_s']:7.1f} s  algorithm "
-            f"{r['algorithm_cpu_s']:6.1f} s  evaluations {r['evaluations_cpu_s']:6.1f} s CPU",
+            f"{r['algorithm_cpu_s']:6.1f} s  evaluations {r['evaluations_cpu_s']:6.1f} s CPU  objective "
+            f"{r['objective']:.6f}",
             flush=True,
         )
     ampl, cas = runs[0], runs[1]
