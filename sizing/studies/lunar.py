@@ -358,8 +358,9 @@ stopped pass was instead of re-centring. Measured from the 3 kg transfer's pass 
 segments, stopped at its limit within 9e-6 of feasibility): with the adaptive barrier the
 barrier rose from 1e-11 to 1e-6 by iteration 2 and the run diverged (primal infeasibility
 9.7 by iteration 38, 15.6 by 118, m_f/m_0 down to 0.9446), and so did the 6.5 kg pass 4's
-(493 by iteration 96); with these options the 3 kg run stayed within 3e-3 of feasibility
-and m_f/m_0 went on rising (0.954194 to 0.954197 by iteration 115)."""
+(493 by iteration 96); with these options the 3 kg run stayed within 3e-3 of feasibility,
+m_f/m_0 rising slowly (0.954194 to 0.954228 by iteration 500), and was optimal after 1045
+iterations at 0.954262."""
 
 
 SMALL_REFINEMENT = 0.01
