@@ -16,7 +16,8 @@ transfer (1670 segments); from there each solver runs ``ITERATIONS`` iterations 
 study's options (the default start, not a warm start: the same work per iteration in
 each). Writes ``bench/lunar-ipopt.json``.
 
-Run: ``.venv/bin/python bench/lunar_ipopt.py`` (needs the bench extra's CasADi).
+Run: ``.venv/bin/python bench/lunar_ipopt.py`` (needs the bench extra's CasADi), or
+``make bench``, which copies its row into ``bench/results.json``.
 """
 
 from __future__ import annotations
@@ -163,8 +164,8 @@ def main() -> list[dict]:
             flush=True,
         )
     ampl, cas = runs[0], runs[1]
-    # the most a faster stack could give per iteration: 3.14's algorithm with the AMPL
-    # library's evaluations, or no evaluation time at all
+    # the most a faster stack could give per iteration: the faster algorithm part with no
+    # evaluation time at all
     best = min(cas["algorithm_cpu_s"], ampl["algorithm_cpu_s"])
     ceiling = (ampl["algorithm_cpu_s"] + ampl["evaluations_cpu_s"]) / best
     rows = [

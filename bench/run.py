@@ -17,6 +17,7 @@ sys.path.insert(0, str(ROOT))
 
 def main() -> list[dict]:
     import lunar
+    import lunar_ipopt
     import minlp
     import perigee
     import report
@@ -28,6 +29,7 @@ def main() -> list[dict]:
     rows.append(minlp.main())
     rows += sweeps.main()
     rows += lunar.main()
+    rows += lunar_ipopt.main()
     rows += report.main()
     (ROOT / "bench" / "results.json").write_text(json.dumps(rows, indent=1))
     print()

@@ -189,20 +189,14 @@ def carry_multipliers(values: Mapping[str, float], mesh: lt.Mesh, pieces) -> dic
                 share *= grow[mesh.phase[i]]
             for q in range(k[i]):
                 out[f"{pre}{base}[{first[i] + q}{rest}]"] = v * share
+            # the new nodes inside a split segment, from its midpoint value of the same family
+            node = {"grav_c": "grav", "clock_c": "clock"}.get(base)
+            for q in range(1, k[i] if node else 1):
+                out[f"{pre}{node}[{first[i] + q}{rest}]"] = v * share / 2
             continue
         # a boundary node's clock_e is the clock of the phase that ends there
         scale = {"clock": grow[node_phase[i]], "clock_e": grow[node_phase[i] - 1]}.get(base, 1.0)
         out[f"{pre}{base}[{first[i]}{rest}]"] = v * scale
-    # new nodes inside split segments: from the segment's midpoint value of the same family
-    for base, mid in (("grav", "grav_c"), ("clock", "clock_c")):
-        for name, v in values.items():
-            m = _NAME.match(name)
-            if m is None or m["base"] != mid:
-                continue
-            j = int(m["first"])
-            share = (grow[mesh.phase[j]] if base == "clock" else 1.0) / (2 * k[j])
-            for q in range(1, k[j]):
-                out[f"{m['prefix']}{base}[{first[j] + q}{m['rest']}]"] = v * share
     return out
 
 
