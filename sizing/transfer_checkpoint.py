@@ -12,6 +12,8 @@ solve of the same study, with the same code, starts from the latest one:
   (:func:`sizing.studies.lunar.continue_in_mass` goes on from there);
 * after a mesh pass: the passes so far, the pass's solution and multipliers and the first
   mesh's optimum (:func:`sizing.studies.lunar.refine` goes on from there).
+* after a piece of the every-segment split that stopped short: the same, with the split's
+  iterate and multipliers (the next piece goes on from them).
 
 That state is exactly what the uninterrupted solve hands from one step to the next, so a
 resumed solve ends on the same transfer; the result says which stage it resumed from. The
@@ -146,4 +148,5 @@ def describe(state: dict) -> str:
             return f"the source's optimum at {state['m_kg']:.4g} kg solved again, saved {state['saved']}"
         return f"a mass step at {state['m_kg']:.4g} kg saved {state['saved']}"
     last = state["passes"][-1]
-    return f"mesh pass {last['pass']} ({last['segments']} segments) saved {state['saved']}"
+    where = "the every-segment split, stopped at pass" if state.get("split") is not None else "mesh pass"
+    return f"{where} {last['pass']} ({last['segments']} segments) saved {state['saved']}"

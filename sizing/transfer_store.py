@@ -24,7 +24,8 @@ stopped on another machine or with later code. It is a start, never a result: th
 goes on with the next mesh pass (from the kept multipliers: of a pass that stopped short,
 when the next pass converges on its mesh; of a converged pass, carried onto a small
 refinement of it; else from the primal point) and verifies like any other, and a verified
-transfer stored for the problem removes it.
+transfer stored for the problem removes it. A split that stopped short is kept with it
+(its iterate and multipliers), and the next solve goes on with the split.
 
 A **continuation in mass** (``continue_from``) keeps its progress too, after every converged
 mass step on the first mesh: the step's mass and solution, the next step's length, the
@@ -66,6 +67,10 @@ PARTIAL = "partial"
 MULTIPLIER_KINDS = ("constraints", "lower", "upper")
 """The fields of :class:`sizing.solvers.Multipliers`, each kept as names and values."""
 
+MULTIPLIER_SETS = ("multipliers", "split.multipliers")
+"""Prefixes of the multiplier sets a file may keep: the last pass's (or mass step's), and
+those of a stopped every-segment split."""
+
 
 @dataclass(frozen=True)
 class Progress:
@@ -74,7 +79,9 @@ class Progress:
     converged), ``laid`` (the start the solve was laid from), ``multipliers`` (a mass
     step's or the last mesh pass's) and ``record`` (``passes`` so far, or
     ``mass``: ``m_from_kg``, ``m_kg``, ``step_kg``, ``steps``; ``began``: how the solve
-    began, ``scenario``, ``date``)."""
+    began, ``scenario``, ``date``). When the every-segment split of ``sol`` (a mesh within
+    the rule, solved to optimality) stopped short, ``split`` is its last iterate and
+    ``split_multipliers`` its multipliers: the next solve goes on with the split."""
 
     path: Path
     problem: dict
@@ -83,6 +90,8 @@ class Progress:
     coarse: dict | None = None
     laid: dict | None = None
     multipliers: Multipliers | None = None
+    split: dict | None = None
+    split_multipliers: Multipliers | None = None
 
     @property
     def stage(self) -> str:
@@ -94,6 +103,9 @@ class Progress:
         if self.stage == "mass":
             m = self.record["mass"]
             where = f"mass step at {m['m_kg']:.4g} kg on the way from {m['m_from_kg']:g} kg"
+        elif self.split is not None:
+            n = lt.mesh_of(self.split).n_segments
+            where = f"every-segment split, stopped at pass {self.record['passes'][-1]['pass']}"
         else:
             where = f"mesh pass {self.record['passes'][-1]['pass']}"
         made = self.record.get("date", "?")
@@ -150,15 +162,17 @@ def save(
     return _write(path, cfg, sols, record)
 
 
-def _write(
-    path: str | Path, cfg: lt.TransferConfig, sols: dict, record: dict, multipliers: Multipliers | None = None
-) -> Path:
+def _write(path: str | Path, cfg: lt.TransferConfig, sols: dict, record: dict, multipliers: dict | None = None) -> Path:
+    """``multipliers``: sets of :class:`sizing.solvers.Multipliers` by the prefix they are
+    kept under (:data:`MULTIPLIER_SETS`), None ones left out."""
     arrays = {f"{m}.{k}": np.asarray(sol[k]) for m, sol in sols.items() for k in SOLUTION_KEYS}
-    if multipliers is not None:
+    for prefix, mult in (multipliers or {}).items():
+        if mult is None:
+            continue
         for kind in MULTIPLIER_KINDS:
-            named = getattr(multipliers, kind)
-            arrays[f"multipliers.{kind}.name"] = np.array(list(named), dtype=str)
-            arrays[f"multipliers.{kind}.value"] = np.array(list(named.values()), dtype=float)
+            named = getattr(mult, kind)
+            arrays[f"{prefix}.{kind}.name"] = np.array(list(named), dtype=str)
+            arrays[f"{prefix}.{kind}.value"] = np.array(list(named.values()), dtype=float)
     meta = {"format": FORMAT, "problem": problem_of(cfg), "record": record}
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -176,7 +190,8 @@ def _not_a(path: Path, what: str, why: str) -> InputError:
 
 def _read(path: Path, what: str, required: tuple[str, ...], optional: tuple[str, ...]) -> tuple[dict, dict]:
     """The ``meta`` and the solutions of a file :func:`_write` wrote, each checked for shape,
-    and its multipliers as ``sols["multipliers"]`` (None when it has none)."""
+    and each set of its multipliers under its prefix (``sols["multipliers"]``,
+    ``sols["split.multipliers"]``; None when it has none)."""
 
     def bad(why: str) -> InputError:
         return _not_a(path, what, why)
@@ -188,14 +203,17 @@ def _read(path: Path, what: str, required: tuple[str, ...], optional: tuple[str,
                 raise bad(f"format {meta.get('format')!r}, this version reads {FORMAT}")
             kept = required + tuple(m for m in optional if f"{m}.x" in z.files)
             sols = {m: {k: z[f"{m}.{k}"] for k in SOLUTION_KEYS} for m in kept}
-            mult = None
-            if "multipliers.constraints.name" in z.files:
-                mult = Multipliers(
+            mult = {
+                prefix: Multipliers(
                     *(
-                        dict(zip(z[f"multipliers.{k}.name"].tolist(), z[f"multipliers.{k}.value"].tolist()))
+                        dict(zip(z[f"{prefix}.{k}.name"].tolist(), z[f"{prefix}.{k}.value"].tolist()))
                         for k in MULTIPLIER_KINDS
                     )
                 )
+                if f"{prefix}.constraints.name" in z.files
+                else None
+                for prefix in MULTIPLIER_SETS
+            }
     except InputError:
         raise
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
@@ -211,7 +229,7 @@ def _read(path: Path, what: str, required: tuple[str, ...], optional: tuple[str,
         for k in SOLUTION_KEYS[:8]:
             if sol[k].shape != (2 * n + 1,):
                 raise bad(f"{m}.{k} has shape {sol[k].shape}, expected ({2 * n + 1},) for {n} segments")
-    return meta, {**sols, "multipliers": mult}
+    return meta, {**sols, **mult}
 
 
 def load(path: str | Path) -> StoredTransfer:
@@ -253,11 +271,19 @@ def save_progress(
     coarse: dict | None = None,
     laid: dict | None = None,
     multipliers: Multipliers | None = None,
+    split: dict | None = None,
+    split_multipliers: Multipliers | None = None,
 ) -> Path:
     """Keep a stopped solve's progress (:class:`Progress`) as ``transfers/partial/SCENARIO.npz``."""
     _check_progress_record(record, multipliers, ValueError)
-    sols = {"sol": sol, **{m: v for m, v in (("coarse", coarse), ("laid", laid)) if v is not None}}
-    return _write(partial_path(root, scenario), cfg, sols, {"scenario": scenario, **record}, multipliers)
+    if split is not None:
+        m = lt.mesh_of(sol)
+        if not m.split(np.full(m.n_segments, 2)).same_as(lt.mesh_of(split)):
+            raise ValueError("the split's mesh is not the solution's every-segment split")
+    named = (("coarse", coarse), ("laid", laid), ("split", split))
+    sols = {"sol": sol, **{m: v for m, v in named if v is not None}}
+    mult = {"multipliers": multipliers, "split.multipliers": split_multipliers}
+    return _write(partial_path(root, scenario), cfg, sols, {"scenario": scenario, **record}, mult)
 
 
 MASS_KEYS = ("m_from_kg", "m_kg", "step_kg", "steps")
@@ -283,14 +309,22 @@ def load_progress(path: str | Path) -> Progress:
         InputError: the file is not one this version wrote (naming the file and what is wrong).
     """
     path = Path(path)
-    meta, sols = _read(path, "a lunar solve's stored progress", ("sol",), ("coarse", "laid"))
+    meta, sols = _read(path, "a lunar solve's stored progress", ("sol",), ("coarse", "laid", "split"))
     record = meta.get("record", {})
 
     _check_progress_record(
         record, sols["multipliers"], lambda why: _not_a(path, "a lunar solve's stored progress", why)
     )
     return Progress(
-        path, meta["problem"], sols["sol"], record, sols.get("coarse"), sols.get("laid"), sols["multipliers"]
+        path,
+        meta["problem"],
+        sols["sol"],
+        record,
+        sols.get("coarse"),
+        sols.get("laid"),
+        sols["multipliers"],
+        sols.get("split"),
+        sols["split.multipliers"],
     )
 
 

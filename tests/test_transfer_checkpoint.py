@@ -311,6 +311,61 @@ def test_a_small_refinement_of_a_converged_pass_starts_from_its_multipliers_carr
         assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START
 
 
+@pytest.mark.solver
+def test_a_stopped_split_goes_on_in_pieces_from_its_kept_iterate_and_keeps_each(data_copy, monkeypatch):
+    """Resumed from stored progress that holds a stopped every-segment split: the solve goes
+    straight on with the split, from the split's kept iterate and multipliers
+    (CONVERGE_START), not from a new resampling. With one IPOPT iteration a piece and two a
+    solve (SPLIT_MAX_ITER), it solves two pieces, keeps the last one's iterate for the next
+    solve, and the study is an unverified result that says the split did not converge."""
+    from formulations import lunar_mesh as lm
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
+    monkeypatch.setattr(lunar, "SPLIT_MAX_ITER", 2)
+    cat = load_catalog(data_copy)
+    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
+    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
+    cfg = lunar.config(scn, cat)
+    sol, _ = _laid((4, 6, 4))
+    fine = lm.resample(sol, cfg, np.full(14, 2))
+    fine_mult = Multipliers({"transfer.tf": 1.0}, {}, {})
+    passes = [
+        {"pass": 1, "kind": "refine", "segments": 14, "converged": True, "iterations": 50, "wall_s": 2.0},
+        {"pass": 2, "kind": "split", "segments": 28, "converged": False, "iterations": 300, "wall_s": 9.0},
+    ]
+    begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": None, "stored_coarse": None}
+    split = {"sol": fine, "multipliers": fine_mult}
+    lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=None, coarse=None, split=split)
+    seen = []
+    solve_collocation = lunar.solve_collocation
+
+    def spy(cfg_, start, **kw):
+        seen.append((start, kw))
+        return solve_collocation(cfg_, start, **kw)
+
+    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    res = lunar.solve(scn, cat, keep_progress=True)
+    start, kw = seen[0]
+    assert start is not fine and np.array_equal(start["x"], fine["x"])
+    assert kw["multipliers"] == fine_mult and kw["options"] == lunar.CONVERGE_START and kw["max_iter"] == 1
+    assert all(lt.mesh_of(s).n_segments == 28 for s, _ in seen)
+    got = res.sections["solver"]["passes"]
+    assert got[:2] == passes and [p["kind"] for p in got[2:]] == ["split", "split"]
+    assert not any(p["converged"] for p in got[2:])
+    assert res.status == "error" and "the every-segment split did not converge" in res.message, res.message
+    kept = transfer_store.find_progress(cat.root, cfg)
+    assert kept.record["passes"] == got and kept.split is not None and kept.split_multipliers is not None
+    assert np.array_equal(kept.sol["x"], sol["x"]) and lt.mesh_of(kept.split).n_segments == 28
+    # each piece from the last one's iterate and multipliers; a warm start that stops far from
+    # feasible (here inf_pr 20) is followed by one from its primal point (RESAMPLED_START)
+    assert [k["options"] for _, k in seen] == [lunar.CONVERGE_START, lunar.RESAMPLED_START] * 2
+    assert seen[2][1]["multipliers"] is not None and seen[2][1]["multipliers"] != fine_mult
+
+
 def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True):
     """A 14-segment laid transfer, with a 384 km jump at node 5 (segments 4 and 5 over the
     rule) when ``jump``, kept as the progress of ``passes`` with ``mult``, resumed by one IPOPT iteration.

@@ -166,6 +166,46 @@ def test_a_stopped_solves_progress_reads_back_is_found_by_its_problem_and_is_no_
 
 
 @pytest.mark.unit
+def test_a_stopped_split_is_kept_with_its_iterate_and_multipliers_beside_its_parent(tmp_path, catalog):
+    """A piece of the every-segment split that stopped short is kept with the progress: the
+    split's iterate and multipliers beside the parent's (each set under its own names), so
+    the next solve goes on with the split; a split that is not the parent's is refused."""
+    from formulations import lunar_mesh as lm
+    from sizing.scenario import load_scenarios
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    cfg = lunar.config(scn, catalog)
+    sol, _ = _laid((4, 6, 4))
+    fine = lm.resample(sol, cfg, np.full(14, 2))
+    mult = Multipliers({"transfer.tf": 1.0}, {"transfer.u[3]": 0.5}, {})
+    fine_mult = Multipliers({"transfer.tf": 2.0, "transfer.simpson[27,0]": 3.0}, {}, {"transfer.u[1]": 0.25})
+    passes = [
+        {"pass": 1, "kind": "refine", "segments": 14, "converged": True},
+        {"pass": 2, "kind": "split", "segments": 28, "converged": False},
+    ]
+    begun = {"solver": {}, "g": {}, "start_origin": "built-in guess", "laid": None, "stored_coarse": None}
+    split = {"sol": fine, "multipliers": fine_mult}
+    lunar._keep_progress(scn, tmp_path, cfg, begun, passes=passes, sol=sol, multipliers=mult, coarse=None, split=split)
+    kept = TS.find_progress(tmp_path, cfg)
+    assert kept.multipliers == mult and kept.split_multipliers == fine_mult
+    assert kept.describe().startswith(
+        "the stored progress partial/lunar-transfer-4p5kg.npz (every-segment split, stopped at pass 2, 28 segments"
+    )
+    state = lunar._state_of(kept)
+    assert state["split"]["multipliers"] == fine_mult and state["multipliers"] == mult
+    assert all(np.array_equal(np.asarray(state["split"]["sol"][k]), np.asarray(fine[k])) for k in TS.SOLUTION_KEYS)
+    assert all(np.array_equal(np.asarray(state["sol"][k]), np.asarray(sol[k])) for k in TS.SOLUTION_KEYS)
+    # progress without a split reads back without one
+    lunar._keep_progress(scn, tmp_path, cfg, begun, passes=passes[:1], sol=sol, multipliers=mult, coarse=None)
+    kept = TS.find_progress(tmp_path, cfg)
+    assert kept.split is None and kept.split_multipliers is None and lunar._state_of(kept)["split"] is None
+    with pytest.raises(ValueError, match="every-segment split"):
+        TS.save_progress(tmp_path, "x", cfg, sol, {"passes": passes, "began": {}}, split=sol)
+
+
+@pytest.mark.unit
 def test_a_continuations_mass_step_is_kept_with_its_multipliers(tmp_path, catalog):
     """What ``--store-transfer`` keeps after a mass step of a continuation
     (sizing.studies.lunar._keep_mass_progress) comes back as the mass state the walk resumes

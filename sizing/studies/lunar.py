@@ -202,14 +202,26 @@ refined mesh."""
 
 
 SPLIT_MAX_ITER = 1500
-"""Iterations the every-segment split gets (from :data:`RESAMPLED_START`). It measures how
-much m_f/m_0 still moves, so it must converge; a split that stops here leaves the mesh that
-met the rule as the result, unverified, with how far m_f/m_0 had moved. Measured on the 3 kg
+"""Iterations one solve gives the every-segment split (from :data:`RESAMPLED_START`, then in
+pieces of :data:`SPLIT_PIECE_ITER`). It measures how much m_f/m_0 still moves, so it must
+converge; a split that stops here leaves the mesh that met the rule as the result,
+unverified, with how far m_f/m_0 had moved, and its last iterate is kept with the progress
+(``--store-transfer``), where the next solve goes on with it. Measured on the 3 kg
 transfer: the split of the converged 5359-segment mesh (10,718 segments) was optimal after
 150 + 3 iterations; the split of the pipeline's 6649-segment optimum (13,298 segments) crept
 (m_f/m_0 from 0.949881 to 0.949894 by iteration 372, about 3e-8 an iteration, many
 throttles 1e-4 off their bounds, where the objective is nearly flat in them) and was
 optimal after 512 iterations, m_f/m_0 0.949898 (+1.8e-5)."""
+
+
+SPLIT_PIECE_ITER = 300
+"""Iterations of one piece of the every-segment split: a piece that stops short is kept
+(``keep``: the progress with ``--store-transfer``, and the checkpoint) and the next piece
+goes on from its iterate and multipliers (:data:`CONVERGE_START`). IPOPT 3.11's AMPL driver
+writes no iterate when it is killed, so without pieces a solve stopped during a creeping
+split lost all of it: the 3 kg free-time split (11,700 segments, about 5 s an iteration
+beside another solve) had moved m_f/m_0 from 0.954262 to 0.954294 by iteration 430, still
+creeping at 5e-8 an iteration."""
 
 
 INTERMEDIATE_MAX_ITER = 500
@@ -481,14 +493,16 @@ def refine(
     given, sees every pass as it ends (to keep or plot it).
 
     ``keep(passes=, sol=, multipliers=, coarse=)``, when given, sees the state after every
-    pass before the split; ``resume`` (such a state) goes on from it instead of from
-    ``start`` (:mod:`sizing.transfer_checkpoint`).
+    pass before the split, and after every piece of the split that stops short, with
+    ``split=`` (its ``sol`` and ``multipliers``); ``resume`` (such a state) goes on from it
+    instead of from ``start`` (:mod:`sizing.transfer_checkpoint`), with the split when it
+    has one.
     """
     tr = scn.transfer
     passes: list[dict] = []
 
     def run(sol_in, mult_in, k, kind, resampled, origin, carried):
-        cap = {"refine": INTERMEDIATE_MAX_ITER, "converge": WARM_MAX_ITER, "split": SPLIT_MAX_ITER}[kind]
+        cap = {"refine": INTERMEDIATE_MAX_ITER, "converge": WARM_MAX_ITER, "split": SPLIT_PIECE_ITER}[kind]
         limit = min(scn.solver.max_iter, cap)
 
         def stop_ok(res):
@@ -507,12 +521,12 @@ def refine(
         )
         if mult_in is not None:
             # on the mesh these multipliers belong to, or carried onto its refinement: from them
-            opts = CONVERGE_START if kind == "converge" or carried else None
+            opts = CONVERGE_START if kind in ("converge", "split") or carried else None
             m, res, build_s = solve_collocation(cfg, sol_in, multipliers=mult_in, options=opts, **common)
             if stop_ok(res):
                 return m, res, build_s, "carried" if carried else "warm"
             progress(f"  pass {k}: warm start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
-        if resampled and (mult_in is None or carried):
+        if resampled and (mult_in is None or carried or kind == "split"):
             # an optimum moved onto a finer mesh: from its primal point (RESAMPLED_START)
             m, res, build_s = solve_collocation(cfg, sol_in, options=RESAMPLED_START, **common)
             if stop_ok(res) or kind == "split":
@@ -565,9 +579,11 @@ def refine(
         if keep is not None:
             keep(passes=passes, sol=sol, multipliers=mult, coarse=coarse)
 
+    split = None
     if resume is not None:
         passes.extend(resume["passes"])
         sol, mult, coarse, err = resume["sol"], resume["multipliers"], resume["coarse"], None
+        split = resume.get("split")
         ratio = TOLERANCE.error_ratio(lv.fast_segment_errors(sol, cfg))
     else:
         if stored is None:
@@ -578,7 +594,7 @@ def refine(
         coarse = {"solution": sol, "multipliers": mult} if err is None and passes[-1]["converged"] else None
         if err is None:
             kept()
-    while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
+    while split is None and err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
         pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
         added = int(pieces.sum()) - len(pieces)
         if next_pass(passes, added) == "converge":
@@ -591,20 +607,35 @@ def refine(
             kept()
     if err is not None:
         return {"status": "error", "passes": passes, "message": err}
-    if (ratio > 1).any():
+    if split is None and (ratio > 1).any():
         # out of passes: no convergence check to make on a mesh that is not yet within the rule
+        # (a resumed split was begun on a mesh within it)
         return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult, "mf_change": None, "coarse": coarse}
-    if not passes[-1]["converged"]:
+    if split is None and not passes[-1]["converged"]:
         # the mesh within the rule came from a stopped pass: its optimum first, on the same mesh
         sol, mult, ratio, err = solve_pass(sol, mult, "converge")
         if err is not None:
             return {"status": "error", "passes": passes, "message": err}
         kept()
-    halves = np.full(len(sol["phase"]), 2)
-    split_in, origin = lm.resample(sol, cfg, halves), "resampled"
-    if stored is not None and lt.mesh_of(split_in).same_as(lt.mesh_of(stored.fine)):
-        split_in, origin = stored.fine, "stored"
-    fine, fine_mult, _, err = solve_pass(split_in, None, "split", origin=origin)
+    if split is not None:  # a stopped split resumed: on from its iterate and multipliers
+        split_in, split_mult, origin = split["sol"], split["multipliers"], "kept"
+    else:
+        split_in, split_mult, origin = lm.resample(sol, cfg, np.full(len(sol["phase"]), 2)), None, "resampled"
+        if stored is not None and lt.mesh_of(split_in).same_as(lt.mesh_of(stored.fine)):
+            split_in, origin = stored.fine, "stored"
+    spent = 0
+    while True:
+        # in pieces of SPLIT_PIECE_ITER, each stopped piece kept: a long split goes on where
+        # a stopped or killed solve left it
+        fine, fine_mult, _, err = solve_pass(split_in, split_mult, "split", origin=origin)
+        if err is not None or passes[-1]["converged"]:
+            break
+        spent += passes[-1]["iterations"]
+        split_in, split_mult, origin = fine, fine_mult, "kept"
+        if keep is not None:
+            keep(passes=passes, sol=sol, multipliers=mult, coarse=coarse, split={"sol": fine, "multipliers": fine_mult})
+        if spent >= SPLIT_MAX_ITER:
+            break
     if err is None and not passes[-1]["converged"]:
         rec = passes[-1]
         err = (
@@ -1157,15 +1188,28 @@ def solve(
     )
 
 
-def _keep_progress(scn, root, cfg, begun, *, passes, sol, multipliers, coarse) -> None:
+def _keep_progress(scn, root, cfg, begun, *, passes, sol, multipliers, coarse, split=None) -> None:
     """The state after a mesh pass as :func:`sizing.transfer_store.save_progress` keeps it,
     with the pass's multipliers: a ``converge`` pass on its mesh starts from those of a pass
     that stopped short (:func:`next_pass`), a small refinement from those of a converged one
-    (:func:`carried_start`)."""
+    (:func:`carried_start`); ``split`` (``sol``, ``multipliers``): a stopped every-segment
+    split of ``sol``, which the next solve goes on with."""
     began = {k: begun[k] for k in ("solver", "g", "start_origin")}
     record = {"date": datetime.date.today().isoformat(), "passes": passes, "began": began}
     laid = begun["laid"] if begun["laid"] is not None and begun["laid"] is not sol else None
-    transfer_store.save_progress(root, scn.name, cfg, sol, record, (coarse or {}).get("solution"), laid, multipliers)
+    split = split or {}
+    transfer_store.save_progress(
+        root,
+        scn.name,
+        cfg,
+        sol,
+        record,
+        (coarse or {}).get("solution"),
+        laid,
+        multipliers,
+        split=split.get("sol"),
+        split_multipliers=split.get("multipliers"),
+    )
 
 
 def _keep_mass_progress(scn, root, cfg, begun, m_from_kg, *, m_kg, step_kg, sol, multipliers, steps) -> None:
@@ -1203,6 +1247,7 @@ def _state_of(kept: transfer_store.Progress) -> dict:
         "sol": kept.sol,
         "multipliers": kept.multipliers,
         "coarse": {"solution": kept.coarse, "multipliers": None} if kept.coarse is not None else None,
+        "split": {"sol": kept.split, "multipliers": kept.split_multipliers} if kept.split is not None else None,
     }
 
 
