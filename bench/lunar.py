@@ -10,7 +10,8 @@ writes ``bench/lunar.json``; the run from the guess is also stored (``bench/luna
 and compared with the shipped store.
 
 Run: ``.venv/bin/python bench/lunar.py [--stored-only]`` (or ``make bench``). From the guess
-it takes about 95 minutes here.
+it takes about 95 minutes here, and finds the guess's own family (m_f/m_0 0.9499 at 240 d),
+not the shipped transfer's (the paper-time optimum with its time freed, ``continue_from``).
 """
 
 from __future__ import annotations
@@ -68,7 +69,10 @@ def main(name: str = "lunar-transfer-3kg", stored_only: bool = False) -> list[di
 
     cat = load_catalog(ROOT / "data")
     (scn,) = load_scenarios(ROOT / "data", cat, [name])
-    guess_scn = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, use_stored=False))
+    # from the built-in guess: neither the stored transfer nor a continuation from another's
+    guess_scn = dataclasses.replace(
+        scn, transfer=dataclasses.replace(scn.transfer, use_stored=False, continue_from=None)
+    )
     stored = _run(scn, cat, "stored")
     guess = None if stored_only else _run(guess_scn, cat, "guess")
     rows = []

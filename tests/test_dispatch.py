@@ -74,7 +74,7 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
     assert S.dependencies(scn["lunar-transfer-4p5kg"]) == ("lunar-transfer-3kg",)
     assert S.dependencies(scn["lunar-transfer-6p5kg-paper-time"]) == ("lunar-transfer-3kg-paper-time",)
     assert S.dependencies(scn["lps-chain"]) == (scn["lps-chain"].constellation.transfer_scenario,)
-    assert S.dependencies(scn["lunar-transfer-3kg"]) == ()
+    assert S.dependencies(scn["lunar-transfer-3kg"]) == ("lunar-transfer-3kg-paper-time",)
     assert S.dependencies(scn["escape-spiral-10w"]) == ()
     # the chain after its transfer, the continuation after its source, the others as given
     chain = S.in_dependency_order(
