@@ -188,7 +188,7 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
     stopped = {"kind": "refine", "segments": 14, "converged": False, "iterations": 500, "wall_s": 2.0}
     passes = [{**stopped, "pass": 1, "segments_over_tolerance": 3}]
     passes.append({**stopped, "pass": 2, "segments_over_tolerance": over_after})
-    scn, cat, cfg, begun, sol, res, (start, kw) = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
+    scn, cat, cfg, begun, sol, res, ((start, kw), *_) = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
     assert res.status == "error"
     if kind == "converge":
         assert lt.mesh_of(start).same_as(lt.mesh_of(sol)) and np.array_equal(start["x"], sol["x"])
@@ -301,7 +301,7 @@ def test_a_small_refinement_of_a_converged_pass_starts_from_its_multipliers_carr
     mult = Multipliers({"transfer.tf": 1.0, "transfer.simpson[13,0]": 2.0}, {}, {})
     passes = [{"kind": "refine", "segments": 14, "converged": True, "iterations": 50, "wall_s": 2.0, "pass": 1}]
     passes[0]["segments_over_tolerance"] = 2
-    *_, (start, kw) = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
+    *_, ((start, kw), *_) = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
     added = lt.mesh_of(start).n_segments - 14
     assert added > 0
     if carried:
@@ -319,36 +319,21 @@ def test_a_stopped_split_goes_on_in_pieces_from_its_kept_iterate_and_keeps_each(
     solve (SPLIT_MAX_ITER), it solves two pieces, keeps the last one's iterate for the next
     solve, and the study is an unverified result that says the split did not converge."""
     from formulations import lunar_mesh as lm
-    from sizing.catalog import load_catalog
-    from sizing.scenario import load_scenarios
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
-    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
     monkeypatch.setattr(lunar, "SPLIT_MAX_ITER", 2)
-    cat = load_catalog(data_copy)
-    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
-    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
-    cfg = lunar.config(scn, cat)
-    sol, _ = _laid((4, 6, 4))
+    sol, cfg = _laid((4, 6, 4))
     fine = lm.resample(sol, cfg, np.full(14, 2))
     fine_mult = Multipliers({"transfer.tf": 1.0}, {}, {})
     passes = [
         {"pass": 1, "kind": "refine", "segments": 14, "converged": True, "iterations": 50, "wall_s": 2.0},
         {"pass": 2, "kind": "split", "segments": 28, "converged": False, "iterations": 300, "wall_s": 9.0},
     ]
-    begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": None, "stored_coarse": None}
     split = {"sol": fine, "multipliers": fine_mult}
-    lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=None, coarse=None, split=split)
-    seen = []
-    solve_collocation = lunar.solve_collocation
-
-    def spy(cfg_, start, **kw):
-        seen.append((start, kw))
-        return solve_collocation(cfg_, start, **kw)
-
-    monkeypatch.setattr(lunar, "solve_collocation", spy)
-    res = lunar.solve(scn, cat, keep_progress=True)
+    scn, cat, cfg, _, sol, res, seen = _resumed_from_progress(
+        data_copy, monkeypatch, passes, None, jump=False, split=split
+    )
     start, kw = seen[0]
     assert start is not fine and np.array_equal(start["x"], fine["x"])
     assert kw["multipliers"] == fine_mult and kw["options"] == lunar.CONVERGE_START and kw["max_iter"] == 1
@@ -366,11 +351,12 @@ def test_a_stopped_split_goes_on_in_pieces_from_its_kept_iterate_and_keeps_each(
     assert seen[2][1]["multipliers"] is not None and seen[2][1]["multipliers"] != fine_mult
 
 
-def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True):
+def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True, split=None):
     """A 14-segment laid transfer, with a 384 km jump at node 5 (segments 4 and 5 over the
-    rule) when ``jump``, kept as the progress of ``passes`` with ``mult``, resumed by one IPOPT iteration.
+    rule) when ``jump``, kept as the progress of ``passes`` with ``mult`` (and ``split``, a
+    stopped split of it), resumed by one IPOPT iteration a solve, keeping its progress.
     Returns the scenario, catalog, config, how it began, the kept solution, the result and
-    the first solve's start and keywords."""
+    every solve's start and keywords."""
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
     from sizing.studies import lunar
@@ -384,7 +370,7 @@ def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True):
     if jump:
         sol = {**sol, "x": sol["x"] + np.where(np.arange(sol["x"].size) == 10, 1e-3, 0.0)}
     begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": None, "stored_coarse": None}
-    lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=mult, coarse=None)
+    lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=mult, coarse=None, split=split)
     seen = []
     solve_collocation = lunar.solve_collocation
 
@@ -393,5 +379,5 @@ def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True):
         return solve_collocation(cfg_, start, **kw)
 
     monkeypatch.setattr(lunar, "solve_collocation", spy)
-    res = lunar.solve(scn, cat)
-    return scn, cat, cfg, begun, sol, res, seen[0]
+    res = lunar.solve(scn, cat, keep_progress=True)
+    return scn, cat, cfg, begun, sol, res, seen
