@@ -584,7 +584,8 @@ def refine(
         passes.extend(resume["passes"])
         sol, mult, coarse, err = resume["sol"], resume["multipliers"], resume["coarse"], None
         split = resume.get("split")
-        ratio = TOLERANCE.error_ratio(lv.fast_segment_errors(sol, cfg))
+        # a resumed split was begun on a mesh within the rule: no refinement to decide
+        ratio = TOLERANCE.error_ratio(lv.fast_segment_errors(sol, cfg)) if split is None else None
     else:
         if stored is None:
             sol, mult, ratio, err = solve_pass(start, multipliers, "refine", resampled=False)
@@ -594,35 +595,41 @@ def refine(
         coarse = {"solution": sol, "multipliers": mult} if err is None and passes[-1]["converged"] else None
         if err is None:
             kept()
-    while split is None and err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
-        pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
-        added = int(pieces.sum()) - len(pieces)
-        if next_pass(passes, added) == "converge":
-            sol, mult, ratio, err = solve_pass(sol, mult, "converge")
-        else:
-            carried = carried_start(passes, mult, lt.mesh_of(sol), pieces)
-            start = lm.resample(sol, cfg, pieces)
-            sol, mult, ratio, err = solve_pass(start, carried, "refine", carried=carried is not None)
-        if err is None:
-            kept()
-    if err is not None:
-        return {"status": "error", "passes": passes, "message": err}
-    if split is None and (ratio > 1).any():
-        # out of passes: no convergence check to make on a mesh that is not yet within the rule
-        # (a resumed split was begun on a mesh within it)
-        return {"status": "ok", "passes": passes, "sol": sol, "multipliers": mult, "mf_change": None, "coarse": coarse}
-    if split is None and not passes[-1]["converged"]:
-        # the mesh within the rule came from a stopped pass: its optimum first, on the same mesh
-        sol, mult, ratio, err = solve_pass(sol, mult, "converge")
+    if split is None:
+        while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
+            pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
+            added = int(pieces.sum()) - len(pieces)
+            if next_pass(passes, added) == "converge":
+                sol, mult, ratio, err = solve_pass(sol, mult, "converge")
+            else:
+                carried = carried_start(passes, mult, lt.mesh_of(sol), pieces)
+                start = lm.resample(sol, cfg, pieces)
+                sol, mult, ratio, err = solve_pass(start, carried, "refine", carried=carried is not None)
+            if err is None:
+                kept()
         if err is not None:
             return {"status": "error", "passes": passes, "message": err}
-        kept()
-    if split is not None:  # a stopped split resumed: on from its iterate and multipliers
-        split_in, split_mult, origin = split["sol"], split["multipliers"], "kept"
-    else:
+        if (ratio > 1).any():
+            # out of passes: no convergence check to make on a mesh that is not yet within the rule
+            return {
+                "status": "ok",
+                "passes": passes,
+                "sol": sol,
+                "multipliers": mult,
+                "mf_change": None,
+                "coarse": coarse,
+            }
+        if not passes[-1]["converged"]:
+            # the mesh within the rule came from a stopped pass: its optimum first, on the same mesh
+            sol, mult, ratio, err = solve_pass(sol, mult, "converge")
+            if err is not None:
+                return {"status": "error", "passes": passes, "message": err}
+            kept()
         split_in, split_mult, origin = lm.resample(sol, cfg, np.full(len(sol["phase"]), 2)), None, "resampled"
         if stored is not None and lt.mesh_of(split_in).same_as(lt.mesh_of(stored.fine)):
             split_in, origin = stored.fine, "stored"
+    else:  # a stopped split resumed: on from its iterate and multipliers
+        split_in, split_mult, origin = split["sol"], split["multipliers"], "kept"
     spent = 0
     while True:
         # in pieces of SPLIT_PIECE_ITER, each stopped piece kept: a long split goes on where
