@@ -579,6 +579,18 @@ def refine(
         if keep is not None:
             keep(passes=passes, sol=sol, multipliers=mult, coarse=coarse)
 
+    def unmeasured(**why):
+        # the mesh reached so far as the result, its convergence of m_f/m_0 unmeasured
+        return {
+            "status": "ok",
+            "passes": passes,
+            "sol": sol,
+            "multipliers": mult,
+            "mf_change": None,
+            "coarse": coarse,
+            **why,
+        }
+
     split = None
     if resume is not None:
         passes.extend(resume["passes"])
@@ -611,14 +623,7 @@ def refine(
             return {"status": "error", "passes": passes, "message": err}
         if (ratio > 1).any():
             # out of passes: no convergence check to make on a mesh that is not yet within the rule
-            return {
-                "status": "ok",
-                "passes": passes,
-                "sol": sol,
-                "multipliers": mult,
-                "mf_change": None,
-                "coarse": coarse,
-            }
+            return unmeasured()
         if not passes[-1]["converged"]:
             # the mesh within the rule came from a stopped pass: its optimum first, on the same mesh
             sol, mult, ratio, err = solve_pass(sol, mult, "converge")
@@ -651,15 +656,7 @@ def refine(
         )
     if err is not None:
         # the mesh within the rule stands; its convergence is what stays unmeasured
-        return {
-            "status": "ok",
-            "passes": passes,
-            "sol": sol,
-            "multipliers": mult,
-            "mf_change": None,
-            "split": err,
-            "coarse": coarse,
-        }
+        return unmeasured(split=err)
     return {
         "status": "ok",
         "passes": passes,
