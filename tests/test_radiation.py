@@ -8,10 +8,12 @@ import pytest
 
 from formulations.core import constants as K
 from formulations.core.radiation import (
+    AE8_AP8_MODEL,
     DEPTH_GRID_MIL,
     ENERGY_E_MEV,
     ENERGY_P_MEV,
     OrbitSpan,
+    _earth_fixed_re,
     dose_depth,
     mission_dose,
     sample_positions,
@@ -19,34 +21,101 @@ from formulations.core.radiation import (
     trapped_flux,
 )
 
+RE = 6371.2e3
+"""IRBEM's Earth radius, m."""
+
+POINTS = np.array([[1.2 * RE, 0, 0.3 * RE], [3.0 * RE, 0.5 * RE, 0.0], [1.5 * RE, -0.2 * RE, 0.4 * RE]])
+"""Inertial positions in the inner belt, the outer belt and between them, m."""
+
 
 @pytest.mark.unit
-def test_vector_flux_call_matches_single_point_api():
-    import spacepy.coordinates as spc
+def test_flux_lookup_matches_irbems_single_point_api():
+    """AE8/AP8 at traced (B/B0, L), vectorized, equal IRBEM's own lookup point by point."""
     import spacepy.irbempy as ib
-    import spacepy.time as spt
 
-    re = 6371.2e3
-    x = np.array([[1.2 * re, 0, 0.3 * re], [3.0 * re, 0.5 * re, 0.0], [1.5 * re, -0.2 * re, 0.4 * re]])
-    fe = trapped_flux(x, np.zeros(3), "2015-03-20", "e", "max")
-    fp = trapped_flux(x, np.zeros(3), "2015-03-20", "p", "min")
-    from formulations.core.radiation import _gmst
+    from formulations.core.radiation import AE8_AP8_FIELD, ae8_ap8_flux, field_coordinates
 
-    th = _gmst("2015-03-20", 0.0)
+    geo = _earth_fixed_re(POINTS, np.zeros(3), "2015-03-20")
+    for (species, solar), model, energies in ((("e", "max"), 2, ENERGY_E_MEV), (("p", "min"), 3, ENERGY_P_MEV)):
+        bbo, lm = field_coordinates(geo, "2015-03-20", AE8_AP8_FIELD[model])
+        flux = ae8_ap8_flux(bbo, lm, model, energies)
+        for k in range(len(geo)):
+            for j in (5, 12):
+                ref = ib.get_AEP8(float(energies[j]), [bbo[k], lm[k]], model=solar, fluxtype="diff", particles=species)
+                assert flux[k, j] == pytest.approx(np.nan_to_num(ref), rel=1e-9)
+
+
+def _fly_in_nasa_aeap1(geo_re, epoch: str, model: int, energies) -> np.ndarray:
+    """IRBEM's ``fly_in_nasa_aeap1`` on GEO positions (Earth radii): it traces the field itself
+    on every call (what spacepy's ``get_AEP8`` calls for one position at a time)."""
+    import ctypes
+    import datetime
+
+    from spacepy.irbempy import int4, irbemlib, real8
+
+    nt, ne, n = 100_000, 25, len(geo_re)
+    day = datetime.date.fromisoformat(epoch)
+    year, doy = np.full(nt, day.year, np.int32), np.full(nt, day.timetuple().tm_yday, np.int32)
+    xin = [np.zeros(nt) for _ in range(3)]
     for k in range(3):
-        g = (
-            np.array(
-                [np.cos(th) * x[k, 0] + np.sin(th) * x[k, 1], -np.sin(th) * x[k, 0] + np.cos(th) * x[k, 1], x[k, 2]]
-            )
-            / re
-        )
-        c = spc.Coords([g], "GEO", "car", use_irbem=True)
-        c.ticks = spt.Ticktock(["2015-03-20T00:00:00"], "ISO")
-        for j in (5, 12):
-            ref_e = ib.get_AEP8(float(ENERGY_E_MEV[j]), c, model="max", fluxtype="diff", particles="e")
-            ref_p = ib.get_AEP8(float(ENERGY_P_MEV[j]), c, model="min", fluxtype="diff", particles="p")
-            assert fe[k, j] == pytest.approx(np.nan_to_num(ref_e), rel=1e-9)
-            assert fp[k, j] == pytest.approx(np.nan_to_num(ref_p), rel=1e-9)
+        xin[k][:n] = geo_re[:, k]
+    energy = np.zeros((2, ne), order="F")
+    energy[0, : len(energies)] = energies
+    flux = np.zeros(nt * ne)
+
+    def ptr(a, ctype):
+        return a.ctypes.data_as(ctypes.POINTER(ctype))
+
+    irbemlib.fly_in_nasa_aeap1(
+        int4(n), int4(1), int4(model), int4(1), int4(len(energies)), ptr(energy, (real8 * 2) * ne),
+        ptr(year, int4 * nt), ptr(doy, int4 * nt), ptr(np.zeros(nt), real8 * nt),
+        *(ptr(v, real8 * nt) for v in xin), ptr(flux, (real8 * nt) * ne),
+    )  # fmt: skip
+    f = flux.reshape(ne, nt)[: len(energies), :n].T
+    return np.where((f > 0) & np.isfinite(f) & (f < 1e30), f, 0.0)
+
+
+@pytest.mark.unit
+def test_traced_flux_matches_irbems_fly_in_routine():
+    """Against IRBEM's ``fly_in_nasa_aeap1``, which traces the field again for every call
+    (ours traces once with ``make_lstar1`` and looks up both species): the same samples in
+    and out of the belts, fluxes within 1e-4 (measured: 2.6e-5 at most)."""
+    spans = [OrbitSpan(0.0, 6.9e6 + 3e5 * k, 6.9e6 + 3e6 * k, 8.64e4) for k in range(10)]
+    x, t, _ = sample_positions(spans, np.radians(98), 0.0, per_orbit=64)
+    x, t = np.concatenate([POINTS, x]), np.concatenate([np.zeros(3), t])
+    geo = _earth_fixed_re(x, t, "2015-03-20")
+    for (species, solar), model in AE8_AP8_MODEL.items():
+        energies = ENERGY_E_MEV if species == "e" else ENERGY_P_MEV
+        ours = trapped_flux(x, t, "2015-03-20", species, solar)
+        ref = _fly_in_nasa_aeap1(geo, "2015-03-20", model, energies)
+        assert np.array_equal(ours > 0, ref > 0)
+        assert (ref[:, 8] > 0).sum() > 100  # the orbits cross the belt
+        assert ours == pytest.approx(ref, rel=1e-4)
+
+
+@pytest.mark.unit
+def test_fluxes_at_the_same_samples_share_one_field_trace(monkeypatch):
+    """The electron and proton fluxes of a dose, and its solar-cycle variants, trace the field
+    once per field model: AE8MIN, AE8MAX and AP8MIN are mapped in one field, AP8MAX in another."""
+    from spacepy.irbempy import irbemlib
+
+    from formulations.core import radiation
+
+    traced = []
+    trace = irbemlib.make_lstar1
+    monkeypatch.setattr(irbemlib, "make_lstar1", lambda *a: traced.append(a[2][4]) or trace(*a))
+    monkeypatch.setattr(radiation, "_FIELD_CACHE", {})
+    x = POINTS * 1.01  # samples no other test traced
+    first = trapped_flux(x, np.zeros(3), "2015-03-20", "e", "max")
+    for species, solar in (("p", "min"), ("e", "min"), ("e", "max")):
+        trapped_flux(x, np.zeros(3), "2015-03-20", species, solar)
+    assert traced == [2]
+    trapped_flux(x, np.zeros(3), "2015-03-20", "p", "max")
+    assert traced == [2, 3]
+    # the same answer from the cache
+    assert np.array_equal(trapped_flux(x, np.zeros(3), "2015-03-20", "e", "max"), first)
+    trapped_flux(x * 1.01, np.zeros(3), "2015-03-20", "e", "max")
+    assert traced == [2, 3, 2]
 
 
 @pytest.mark.unit

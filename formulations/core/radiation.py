@@ -3,7 +3,8 @@
 The chain SPENVIS uses, with IRBEM through spacepy (offline):
 
 1. trapped electron and proton differential fluxes from AE8 and AP8 at sampled
-   positions (IGRF field, so the South Atlantic Anomaly is in), cm^-2 s^-1 MeV^-1;
+   positions, in the B/B0 and L of each model's own multipole field (Jensen & Cain 1960,
+   GSFC 12/66: :data:`AE8_AP8_FIELD`; the South Atlantic Anomaly is in), cm^-2 s^-1 MeV^-1;
 2. integrated over the trajectory into fluence spectra, cm^-2 MeV^-1;
 3. folded through the SHIELDOSE-2 dose-depth model: dose at the centre of a solid
    aluminium sphere (exposure from all directions), silicon detector, rad.
@@ -17,6 +18,7 @@ a different model, so agreement is expected in order of magnitude, not to the pe
 from __future__ import annotations
 
 import ctypes
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,77 +90,135 @@ def sample_positions(
     return np.concatenate(xs), np.concatenate(ts), np.concatenate(ws)
 
 
+AE8_AP8_MODEL = {("e", "min"): 1, ("e", "max"): 2, ("p", "min"): 3, ("p", "max"): 4}
+"""IRBEM's number of each (species, solar-cycle) version of AE8/AP8."""
+
+AE8_AP8_FIELD = {1: 2, 2: 2, 3: 2, 4: 3}
+"""IRBEM internal field (``options(5)``) each AE8/AP8 version is ordered on, as IRBEM's own
+``fly_in_nasa_aeap1`` chooses it (``AE8_AP8.f``): Jensen & Cain 1960 (2) for AE8MIN, AE8MAX
+and AP8MIN, GSFC 12/66 updated to 1970 (3) for AP8MAX. A model's maps are in B/B0 and L of
+its own field, not of today's IGRF; both fields have the South Atlantic Anomaly."""
+
+_NTIME_MAX, _NENE_MAX = 100_000, 25
+"""Array sizes IRBEM is compiled with (``ntime_max.inc``; ``nene_max`` of ``AE8_AP8.f``)."""
+
+_FIELD_CACHE: dict = {}
+"""The last few :func:`field_coordinates` results by (positions, epoch, field): the electron and
+proton fluxes at the same samples share one field-line trace, and so do the solar-cycle
+variants of a dose (:func:`trapped_flux`)."""
+
+_FIELD_CACHE_SIZE = 4
+
+
+def _earth_fixed_re(x_eci_m, t_s, epoch: str) -> np.ndarray:
+    """GEO positions, Earth radii (IRBEM's), of inertial positions at times after the epoch."""
+    theta = _gmst(epoch, t_s)
+    c, s = np.cos(theta), np.sin(theta)
+    x = np.asarray(x_eci_m, dtype=float)
+    return np.stack([c * x[:, 0] + s * x[:, 1], -s * x[:, 0] + c * x[:, 1], x[:, 2]], axis=1) / (RE_IRBEM_KM * 1e3)
+
+
+def _ptr(a: np.ndarray, ctype):
+    return a.ctypes.data_as(ctypes.POINTER(ctype))
+
+
+def field_coordinates(geo_re, epoch: str, field: int) -> tuple[np.ndarray, np.ndarray]:
+    """McIlwain L and B/B0 at GEO positions (Earth radii) in IRBEM internal field ``field``
+    (:data:`AE8_AP8_FIELD`), the coordinates AE8/AP8 are mapped in.
+
+    The field-line trace of IRBEM's ``make_lstar1`` without L* (``options(1) = 0``), with
+    B0 from McIlwain's dipole moment, ``B0 = 31165.3 / L^3`` nT, and negative L (field lines
+    through the Earth) made positive: what ``fly_in_nasa_aeap1`` does inside before its
+    flux lookup. The two fluxes agree to 2e-5 relative (``test_radiation``): the traces
+    start from slightly different steps. Field epoch: the mission start (the positions'
+    time enters only through the frame rotation done before this).
+    """
+    from spacepy.irbempy import int4, irbemlib, real8
+
+    geo = np.ascontiguousarray(geo_re, dtype=float)
+    key = (hashlib.blake2b(geo.tobytes(), digest_size=16).digest(), geo.shape, epoch, field)
+    if key in _FIELD_CACHE:
+        return _FIELD_CACHE[key]
+    import datetime
+
+    day = datetime.date.fromisoformat(epoch)
+    nt = _NTIME_MAX
+    year, doy, ut = np.full(nt, day.year, np.int32), np.full(nt, day.timetuple().tm_yday, np.int32), np.zeros(nt)
+    magin = np.zeros((nt, 25))  # external-field inputs: none (kext 0)
+    bbo, lm = np.empty(len(geo)), np.empty(len(geo))
+    for lo in range(0, len(geo), nt):
+        g = geo[lo : lo + nt]
+        n = len(g)
+        xin = [np.zeros(nt) for _ in range(3)]
+        for k in range(3):
+            xin[k][:n] = g[:, k]
+        out = [np.zeros(nt) for _ in range(6)]  # Lm, L*, B local, B min, XJ, MLT
+        irbemlib.make_lstar1(
+            int4(n),
+            int4(0),  # no external field
+            (int4 * 5)(0, 0, 2, 0, field),  # no L*; IGRF yearly (unused here); the L* resolution of fly_in
+            int4(1),  # GEO cartesian
+            _ptr(year, int4 * nt),
+            _ptr(doy, int4 * nt),
+            _ptr(ut, real8 * nt),
+            *(_ptr(v, real8 * nt) for v in xin),
+            _ptr(magin, (real8 * 25) * nt),
+            *(_ptr(v, real8 * nt) for v in out),
+        )
+        L = out[0][:n]
+        L = np.where((L <= 0) & (L != -1e31), -L, L)
+        lm[lo : lo + n] = L
+        bbo[lo : lo + n] = out[2][:n] / (31165.3 / L**3)
+    bbo.setflags(write=False)
+    lm.setflags(write=False)
+    if len(_FIELD_CACHE) >= _FIELD_CACHE_SIZE:
+        _FIELD_CACHE.pop(next(iter(_FIELD_CACHE)))
+    _FIELD_CACHE[key] = (bbo, lm)
+    return bbo, lm
+
+
+def ae8_ap8_flux(bbo, lm, model: int, energies) -> np.ndarray:
+    """AE8/AP8 differential flux at (B/B0, L) points, shape (n, len(energies)), cm^-2 s^-1
+    MeV^-1 (IRBEM's ``get_AE8_AP8_flux``); points outside the model get zero."""
+    from spacepy.irbempy import int4, irbemlib, real8
+
+    nt, ne = _NTIME_MAX, _NENE_MAX
+    energy = np.zeros((2, ne), order="F")
+    energy[0, : len(energies)] = energies
+    out = np.zeros((len(lm), len(energies)))
+    for lo in range(0, len(lm), nt):
+        n = len(lm[lo : lo + nt])
+        b, L = np.zeros(nt), np.zeros(nt)
+        b[:n], L[:n] = bbo[lo : lo + n], lm[lo : lo + n]
+        flux = np.zeros(nt * ne)
+        irbemlib.get_ae8_ap8_flux(
+            int4(n),
+            int4(model),
+            int4(1),  # differential
+            int4(len(energies)),
+            _ptr(energy, (real8 * 2) * ne),
+            _ptr(b, real8 * nt),
+            _ptr(L, real8 * nt),
+            _ptr(flux, (real8 * nt) * ne),
+        )
+        f = flux.reshape(ne, nt)[: len(energies), :n].T  # Fortran order: [energy, point]
+        out[lo : lo + n] = np.where((f > 0) & np.isfinite(f) & (f < 1e30), f, 0.0)
+    return out
+
+
 def trapped_flux(x_eci_m, t_s, epoch: str, species: str, solar: str = "max") -> np.ndarray:
     """AE8/AP8 differential flux at the samples, shape (n, n_energies), cm^-2 s^-1 MeV^-1.
 
     Args:
         species: ``e`` (AE8, ``ENERGY_E_MEV``) or ``p`` (AP8, ``ENERGY_P_MEV``).
         solar: ``max`` or ``min``, the solar-cycle version of the model.
-    Points outside the model (beyond the belts) get zero flux.
+    Points outside the model (beyond the belts) get zero flux. The field coordinates are
+    traced once per set of samples and field (:func:`field_coordinates`), so the electron
+    flux and the proton flux at the same samples cost about one trace.
     """
-    import spacepy.coordinates as spc
-    import spacepy.time as spt
-    from spacepy.irbempy import int4, irbemlib, prep_ctypes, prep_irbem, real8
-
-    energies = ENERGY_E_MEV if species == "e" else ENERGY_P_MEV
-    which = {("e", "min"): 1, ("e", "max"): 2, ("p", "min"): 3, ("p", "max"): 4}[(species, solar)]
-    theta = _gmst(epoch, t_s)
-    c, s = np.cos(theta), np.sin(theta)
-    x = np.asarray(x_eci_m, dtype=float)
-    geo = np.stack([c * x[:, 0] + s * x[:, 1], -s * x[:, 0] + c * x[:, 1], x[:, 2]], axis=1) / (RE_IRBEM_KM * 1e3)
-    out = np.zeros((len(geo), len(energies)))
-    stamp = f"{epoch}T00:00:00"
-    chunk = 50_000
-    for lo in range(0, len(geo), chunk):
-        g = geo[lo : lo + chunk]
-        n = len(g)
-        coords = spc.Coords(g, "GEO", "car", use_irbem=True)
-        coords.ticks = spt.Ticktock([stamp] * n, "ISO")  # field epoch: the mission start
-        omni = {
-            k: [0] * n
-            for k in (
-                "Kp",
-                "Dst",
-                "dens",
-                "velo",
-                "Pdyn",
-                "ByIMF",
-                "BzIMF",
-                "G1",
-                "G2",
-                "G3",
-                "W1",
-                "W2",
-                "W3",
-                "W4",
-                "W5",
-                "W6",
-            )
-        }
-        d = prep_irbem(ticks=coords.ticks, loci=coords, omnivals=omni)
-        dc = prep_ctypes(d)
-        ne_max, nt_max = d["nalp_max"], d["ntime_max"]
-        E = np.zeros((2, ne_max), order="F")
-        E[0, : len(energies)] = energies
-        flux = np.zeros(nt_max * ne_max)
-        irbemlib.fly_in_nasa_aeap1(
-            int4(n),
-            dc["sysaxes"],
-            int4(which),
-            int4(1),
-            int4(len(energies)),
-            E.ctypes.data_as(ctypes.POINTER((real8 * 2) * ne_max)),
-            dc["iyearsat"],
-            dc["idoysat"],
-            dc["utsat"],
-            dc["xin1"],
-            dc["xin2"],
-            dc["xin3"],
-            flux.ctypes.data_as(ctypes.POINTER((real8 * nt_max) * ne_max)),
-        )
-        f = flux.reshape(ne_max, nt_max)[: len(energies), :n].T  # Fortran order: [energy, point]
-        out[lo : lo + n] = np.where((f > 0) & np.isfinite(f) & (f < 1e30), f, 0.0)
-    return out
+    model = AE8_AP8_MODEL[(species, solar)]
+    bbo, lm = field_coordinates(_earth_fixed_re(x_eci_m, t_s, epoch), epoch, AE8_AP8_FIELD[model])
+    return ae8_ap8_flux(bbo, lm, model, ENERGY_E_MEV if species == "e" else ENERGY_P_MEV)
 
 
 def dose_depth(fluence_e, fluence_p, depths_mil, solar_p_fluence=None, detector: int = 3) -> dict:
