@@ -199,7 +199,8 @@ def _mutate_toml(rng: random.Random, path: Path) -> str:
 
 def make_case(rng: random.Random, index: int, data: Path, dst: Path) -> Case:
     """Copy ``data`` to ``dst`` and break one of its files."""
-    shutil.copytree(data, dst)
+    # not the stored transfers: megabytes that `catalog check` never reads and no case breaks
+    shutil.copytree(data, dst, ignore=shutil.ignore_patterns("transfers"))
     files = sorted(p for p in dst.glob("*.csv")) + sorted((dst / "scenarios").glob("*.toml"))
     target = rng.choice(files)
     fault = _mutate_csv(rng, target) if target.suffix == ".csv" else _mutate_toml(rng, target)
