@@ -74,8 +74,11 @@ def main() -> list[dict]:
     # benchmark process ever waited for (the SLSQP child's dense Jacobians, sweep workers),
     # which measured 2.6 GB where the report itself never passed 0.6 GB.
     peak_mb = max(peaks.values()) if peaks else float("nan")
-    studies = re.findall(r"^\[\d+/\d+ done\] (\S+): (\w+) in ([\d.]+) s", proc.stderr, re.M)
-    other = re.findall(r"^\[\d+/\d+ done\] (battery-size trade, .+?): (\d+) solves in ([\d.]+) s", proc.stderr, re.M)
+    # the report's progress lines (sizing.report.build.solve_studies): "NAME: STATUS, solved in X s"
+    studies = re.findall(r"^\[\d+/\d+ done\] (\S+): (\w+), solved in ([\d.]+) s", proc.stderr, re.M)
+    other = re.findall(
+        r"^\[\d+/\d+ done\] (battery-size trade, .+?): (\d+) solves, solved in ([\d.]+) s", proc.stderr, re.M
+    )
     print(f"default report: exit {proc.returncode}, {wall:.0f} s (target {TARGET_S:.0f} s), peak RSS {peak_mb:.0f} MB")
     for name, status, secs in studies:
         print(f"  {name:34s} {status:10s} {float(secs):7.1f} s")
