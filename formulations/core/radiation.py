@@ -129,9 +129,11 @@ def field_coordinates(geo_re, epoch: str, field: int) -> tuple[np.ndarray, np.nd
     The field-line trace of IRBEM's ``make_lstar1`` without L* (``options(1) = 0``), with
     B0 from McIlwain's dipole moment, ``B0 = 31165.3 / L^3`` nT, and negative L (field lines
     through the Earth) made positive: what ``fly_in_nasa_aeap1`` does inside before its
-    flux lookup. The two fluxes agree to 2e-5 relative (``test_radiation``): the traces
-    start from slightly different steps. Field epoch: the mission start (the positions'
-    time enters only through the frame rotation done before this).
+    flux lookup. The fluxes from the two agree to 2.6e-5 relative at most, the same points
+    in and out of the belts (``test_radiation`` holds them to 1e-4); where inside IRBEM the
+    two traces part is not known (not the L* options, which change nothing here). Field
+    epoch: the mission start (the positions' time enters only through the frame rotation
+    done before this).
     """
     from spacepy.irbempy import int4, irbemlib, real8
 
