@@ -48,31 +48,24 @@ def test_flux_lookup_matches_irbems_single_point_api():
 def _fly_in_nasa_aeap1(geo_re, epoch: str, model: int, energies) -> np.ndarray:
     """IRBEM's ``fly_in_nasa_aeap1`` on GEO positions (Earth radii): it traces the field itself
     on every call (what spacepy's ``get_AEP8`` calls for one position at a time)."""
-    import ctypes
-    import datetime
-
     from spacepy.irbempy import int4, irbemlib, real8
 
-    nt, ne, n = 100_000, 25, len(geo_re)
-    day = datetime.date.fromisoformat(epoch)
-    year, doy = np.full(nt, day.year, np.int32), np.full(nt, day.timetuple().tm_yday, np.int32)
+    from formulations.core.radiation import _NENE_MAX, _NTIME_MAX, _flux_table, _irbem_dates, _ptr
+
+    nt, ne, n = _NTIME_MAX, _NENE_MAX, len(geo_re)
+    year, doy, ut = _irbem_dates(epoch)
     xin = [np.zeros(nt) for _ in range(3)]
     for k in range(3):
         xin[k][:n] = geo_re[:, k]
     energy = np.zeros((2, ne), order="F")
     energy[0, : len(energies)] = energies
     flux = np.zeros(nt * ne)
-
-    def ptr(a, ctype):
-        return a.ctypes.data_as(ctypes.POINTER(ctype))
-
     irbemlib.fly_in_nasa_aeap1(
-        int4(n), int4(1), int4(model), int4(1), int4(len(energies)), ptr(energy, (real8 * 2) * ne),
-        ptr(year, int4 * nt), ptr(doy, int4 * nt), ptr(np.zeros(nt), real8 * nt),
-        *(ptr(v, real8 * nt) for v in xin), ptr(flux, (real8 * nt) * ne),
+        int4(n), int4(1), int4(model), int4(1), int4(len(energies)), _ptr(energy, (real8 * 2) * ne),
+        _ptr(year, int4 * nt), _ptr(doy, int4 * nt), _ptr(ut, real8 * nt),
+        *(_ptr(v, real8 * nt) for v in xin), _ptr(flux, (real8 * nt) * ne),
     )  # fmt: skip
-    f = flux.reshape(ne, nt)[: len(energies), :n].T
-    return np.where((f > 0) & np.isfinite(f) & (f < 1e30), f, 0.0)
+    return _flux_table(flux, n, len(energies))
 
 
 @pytest.mark.unit
@@ -105,7 +98,7 @@ def test_fluxes_at_the_same_samples_share_one_field_trace(monkeypatch):
     trace = irbemlib.make_lstar1
     monkeypatch.setattr(irbemlib, "make_lstar1", lambda *a: traced.append(a[2][4]) or trace(*a))
     monkeypatch.setattr(radiation, "_FIELD_CACHE", {})
-    x = POINTS * 1.01  # samples no other test traced
+    x = POINTS
     first = trapped_flux(x, np.zeros(3), "2015-03-20", "e", "max")
     for species, solar in (("p", "min"), ("e", "min"), ("e", "max")):
         trapped_flux(x, np.zeros(3), "2015-03-20", species, solar)

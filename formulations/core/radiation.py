@@ -108,6 +108,7 @@ proton fluxes at the same samples share one field-line trace, and so do the sola
 variants of a dose (:func:`trapped_flux`)."""
 
 _FIELD_CACHE_SIZE = 4
+"""Entries :data:`_FIELD_CACHE` keeps (each two floats a sample; a dose has about 30,000)."""
 
 
 def _earth_fixed_re(x_eci_m, t_s, epoch: str) -> np.ndarray:
@@ -120,6 +121,22 @@ def _earth_fixed_re(x_eci_m, t_s, epoch: str) -> np.ndarray:
 
 def _ptr(a: np.ndarray, ctype):
     return a.ctypes.data_as(ctypes.POINTER(ctype))
+
+
+def _irbem_dates(epoch: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """IRBEM's year, day-of-year and UT (s) arrays, every point at 0 h of ``epoch``."""
+    import datetime
+
+    day = datetime.date.fromisoformat(epoch)
+    nt = _NTIME_MAX
+    return np.full(nt, day.year, np.int32), np.full(nt, day.timetuple().tm_yday, np.int32), np.zeros(nt)
+
+
+def _flux_table(flux: np.ndarray, n: int, n_energies: int) -> np.ndarray:
+    """IRBEM's flux output (Fortran order: [energy, point]) as (n, n_energies), with its
+    fill values (points outside the model) as zero."""
+    f = flux.reshape(_NENE_MAX, _NTIME_MAX)[:n_energies, :n].T
+    return np.where((f > 0) & np.isfinite(f) & (f < 1e30), f, 0.0)
 
 
 def field_coordinates(geo_re, epoch: str, field: int) -> tuple[np.ndarray, np.ndarray]:
@@ -141,11 +158,8 @@ def field_coordinates(geo_re, epoch: str, field: int) -> tuple[np.ndarray, np.nd
     key = (hashlib.blake2b(geo.tobytes(), digest_size=16).digest(), geo.shape, epoch, field)
     if key in _FIELD_CACHE:
         return _FIELD_CACHE[key]
-    import datetime
-
-    day = datetime.date.fromisoformat(epoch)
     nt = _NTIME_MAX
-    year, doy, ut = np.full(nt, day.year, np.int32), np.full(nt, day.timetuple().tm_yday, np.int32), np.zeros(nt)
+    year, doy, ut = _irbem_dates(epoch)
     magin = np.zeros((nt, 25))  # external-field inputs: none (kext 0)
     bbo, lm = np.empty(len(geo)), np.empty(len(geo))
     for lo in range(0, len(geo), nt):
@@ -189,7 +203,7 @@ def ae8_ap8_flux(bbo, lm, model: int, energies) -> np.ndarray:
     energy[0, : len(energies)] = energies
     out = np.zeros((len(lm), len(energies)))
     for lo in range(0, len(lm), nt):
-        n = len(lm[lo : lo + nt])
+        n = min(nt, len(lm) - lo)
         b, L = np.zeros(nt), np.zeros(nt)
         b[:n], L[:n] = bbo[lo : lo + n], lm[lo : lo + n]
         flux = np.zeros(nt * ne)
@@ -203,8 +217,7 @@ def ae8_ap8_flux(bbo, lm, model: int, energies) -> np.ndarray:
             _ptr(L, real8 * nt),
             _ptr(flux, (real8 * nt) * ne),
         )
-        f = flux.reshape(ne, nt)[: len(energies), :n].T  # Fortran order: [energy, point]
-        out[lo : lo + n] = np.where((f > 0) & np.isfinite(f) & (f < 1e30), f, 0.0)
+        out[lo : lo + n] = _flux_table(flux, n, len(energies))
     return out
 
 
