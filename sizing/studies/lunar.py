@@ -363,7 +363,22 @@ def solve_from_primal(
     )
 
 
-CONVERGE_START = {"mu_strategy": "monotone", "mu_init": 1e-9}
+OBJECTIVE_SCALING = 100.0
+"""IPOPT's ``obj_scaling_factor`` in a pass that goes on from its last pass's multipliers
+(:data:`CONVERGE_START`). A throttle's gradient of the objective is about its segment's
+``mdot h``, 1e-5 to 1e-4, so its bound multiplier is as small, and at a barrier of 1e-9 a
+throttle on a bound sits mu/z, 1e-5 to 1e-4, inside it, where the objective is nearly flat
+in it. Scaling the objective scales those multipliers with it, so that the same barrier
+holds the throttles 100 times nearer their bounds. Measured side by side from the 6.5 kg
+free-time transfer's pass 6 (6342 segments, m_f/m_0 0.943690, inf_pr 3.6e-3), 300
+iterations with :data:`CONVERGE_START` each: unscaled, m_f/m_0 0.943863 bought with
+infeasibility (inf_pr 3.0e-3); scaled by 100, 0.943769 at inf_pr 2.2e-5, 234 segments
+over the rule and an estimated correction of 0.74 m/s (0.943875, 2.1e-5, 235, 0.75 m/s at
+900 iterations). From the 3 kg free-time transfer's first-mesh optimum (1670 segments),
+re-solved from its point to 0.953958: optimal again after 1 iteration unscaled, after 12
+scaled, at 0.953960 (the stored optimum's figure)."""
+
+CONVERGE_START = {"mu_strategy": "monotone", "mu_init": 1e-9, "obj_scaling_factor": OBJECTIVE_SCALING}
 """IPOPT options of a ``converge`` pass (the same mesh again, from a stopped pass's point and
 multipliers): the barrier fixed at tol/10 from the start, so IPOPT goes on from where the
 stopped pass was instead of re-centring. Measured from the 3 kg transfer's pass 4 (5815
@@ -372,7 +387,7 @@ barrier rose from 1e-11 to 1e-6 by iteration 2 and the run diverged (primal infe
 9.7 by iteration 38, 15.6 by 118, m_f/m_0 down to 0.9446), and so did the 6.5 kg pass 4's
 (493 by iteration 96); with these options the 3 kg run stayed within 3e-3 of feasibility,
 m_f/m_0 rising slowly (0.954194 to 0.954228 by iteration 500), and was optimal after 1045
-iterations at 0.954262."""
+iterations at 0.954262 (before :data:`OBJECTIVE_SCALING`)."""
 
 
 SMALL_REFINEMENT = 0.01
