@@ -376,7 +376,11 @@ infeasibility (inf_pr 3.0e-3); scaled by 100, 0.943769 at inf_pr 2.2e-5, 234 seg
 over the rule and an estimated correction of 0.74 m/s (0.943875, 2.1e-5, 235, 0.75 m/s at
 900 iterations). From the 3 kg free-time transfer's first-mesh optimum (1670 segments),
 re-solved from its point to 0.953958: optimal again after 1 iteration unscaled, after 12
-scaled, at 0.953960 (the stored optimum's figure)."""
+scaled, at 0.953960 (the stored optimum's figure). Not in :data:`RESAMPLED_START`: the 3 kg
+transfer's first refinement (3307 segments, from that optimum's point) stopped at its
+500 iterations at m_f/m_0 0.954084 with it, 0.954105 without, feasible to 4.2e-8 against
+6.2e-3 but 2233 segments over the rule; nor larger: 1e4 from the 6.5 kg pass 7 crept at the
+same rate as 100 (0.943942 and 0.943941 after 150 iterations)."""
 
 CONVERGE_START = {"mu_strategy": "monotone", "mu_init": 1e-9, "obj_scaling_factor": OBJECTIVE_SCALING}
 """IPOPT options of a ``converge`` pass (the same mesh again, from a stopped pass's point and
