@@ -575,3 +575,33 @@ def test_a_transfer_continues_from_an_lps_chains_transfer(catalog):
     with pytest.raises(InputError) as exc:
         lunar.continuation_source(plain, catalog, {}, print)
     assert "transfer.continue_from" in str(exc.value.issues[0]) and "solves no transfer" in str(exc.value.issues[0])
+
+
+@pytest.mark.solver
+def test_a_converge_pass_keeps_an_optimum_with_the_scaled_objective(catalog, tmp_path):
+    """A ``converge`` pass (``CONVERGE_START``, with ``OBJECTIVE_SCALING``) from an optimum's
+    own point and multipliers finds it optimal again at once and keeps its m_f/m_0: the
+    scaling changes how IPOPT steps, not the problem. The optimum is the stored 3 kg
+    transfer's first mesh (1670 segments), solved again from its point for its multipliers."""
+    from formulations import lunar_transfer as lt
+    from sizing import transfer_store
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-3kg"])
+    cfg = lunar.config(scn, catalog)
+    coarse = transfer_store.find(catalog.root, cfg).coarse
+    limits = dict(max_iter=100, tol=scn.solver.tol, time_limit_s=600, log_dir=tmp_path)
+    m, first, _ = lunar.solve_collocation(cfg, coarse, options=lunar.RESAMPLED_START, **limits)
+    assert first.ok, first.status
+    optimum = lt.solution(m.transfer)
+    assert lunar.CONVERGE_START["obj_scaling_factor"] == lunar.OBJECTIVE_SCALING > 1
+    m, again, _ = lunar.solve_collocation(
+        cfg, optimum, multipliers=first.multipliers, options=lunar.CONVERGE_START, **limits
+    )
+    assert again.ok and again.iterations <= 30, (again.status, again.iterations)
+    mf = float(m.transfer.mf())
+    # the scaled barrier holds the throttles nearer their bounds: no less mass than the
+    # unscaled re-solve (0.953958), and within 1e-5 of the stored optimum (0.953960)
+    assert mf >= optimum["mr"][-1] - 1e-9
+    assert abs(mf - float(coarse["mr"][-1])) <= 1e-5
