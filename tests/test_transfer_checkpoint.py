@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from formulations import lunar_transfer as lt
+from formulations import lunar_verify as lv
 from sizing import transfer_checkpoint as TC
 from sizing import transfer_store
 from tests.test_lunar import _laid
@@ -221,7 +222,9 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
 def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_copy, monkeypatch):
     """With no checkpoint, a continuation in mass finds the mass step a stopped solve kept in
     the catalog and takes the next step from that step's point and multipliers, not from its
-    source: with one IPOPT iteration a step, every step from 4.25 kg fails, down to the shortest."""
+    source: with one IPOPT iteration a step, every step from 4.25 kg fails, down to the
+    shortest. Its 14 segments are within the rule, so the walk stops there; held to a rule
+    they are over, it first refines its mesh at 4.25 kg, which one iteration cannot solve either."""
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
     from sizing.solvers import Multipliers
@@ -249,8 +252,10 @@ def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_
     monkeypatch.setattr(lunar, "solve_collocation", spy)
     monkeypatch.setattr(lunar, "continuation_source", lambda *a: pytest.fail("the source was solved again"))
     monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
+    monkeypatch.setattr(lunar, "MASS_REFINE_MAX_ITER", 1)
     res = lunar.solve(scn, cat)
     assert res.status == "error" and "no mass step of 0.0312 kg or more from 4.25 kg" in res.message, res.message
+    assert "within 1 iterations on 14 segments" in res.message and "refined" not in res.message
     solver = res.sections["solver"]
     (where,) = solver["resumed_from"]
     assert where.startswith("the stored progress partial/lunar-transfer-4p5kg.npz (mass step at 4.25 kg")
@@ -262,6 +267,16 @@ def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_
     ]
     assert seen[0][0] == 4.5 and seen[0][1] is not sol and np.array_equal(seen[0][1]["x"], sol["x"])
     assert seen[0][2] == mult
+    # the refinement: at the last optimum's mass, on a finer mesh, from its primal point alone
+    seen.clear()
+    monkeypatch.setattr(lunar, "TOLERANCE", lv.Tolerance(position_km=1e-6, velocity_ms=1e-9))
+    res = lunar.solve(scn, cat)
+    assert "within 1 iterations on 14 segments" in res.message and "; the mesh refined there (" in res.message
+    solver = res.sections["solver"]
+    assert [s["m0_kg"] for s in solver["mass_steps"][1:]] == [4.5, 4.375, 4.3125, 4.28125, 4.25]
+    refined = solver["mass_steps"][-1]
+    assert refined["refined_segments"] > 14 and refined["status"] != "optimal" and "mf_m0" not in refined
+    assert seen[-1][0] == 4.25 and len(seen[-1][1]["phase"]) == refined["refined_segments"] and seen[-1][2] is None
 
 
 @pytest.mark.solver

@@ -809,6 +809,25 @@ MASS_STEP_MIN_KG = 0.02
 MASS_STEP_MAX_ITER = 500
 """Iterations a mass step gets: the steps that converged took 86-386 (:data:`MASS_STEP_OPTIONS`)."""
 
+MASS_WALK_REFINEMENTS = 2
+"""Times a continuation in mass refines its mesh where it stalls: when no step of
+:data:`MASS_STEP_MIN_KG` or more converges, the last optimum is refined at its own mass
+where its segments are over :data:`TOLERANCE` (as a refinement pass is, from its primal
+point, :data:`RESAMPLED_START`), and the walk goes on on the finer mesh from that optimum's
+multipliers, with the step that failed last. Measured on the 6.5 kg paper-time walk, stalled
+at 4.688 kg on the 3 kg transfer's first mesh (1670 segments; 4.688 -> 4.712 kg stopped at
+500 iterations, scaled objective or not): refined once (3179 segments) it was optimal after
+481 iterations (m_f/m_0 0.945822), and from there the same step was optimal after 571
+(:data:`MASS_STEP_MAX_ITER_REFINED`)."""
+
+MASS_REFINE_MAX_ITER = 1000
+"""Iterations the walk's refinement gets (481 in the measurement of :data:`MASS_WALK_REFINEMENTS`)."""
+
+MASS_STEP_MAX_ITER_REFINED = 1000
+"""Iterations a mass step gets on a mesh the walk has refined: the step measured in
+:data:`MASS_WALK_REFINEMENTS` took 571, and stopped at 500 just short of converging
+(primal infeasibility 3.7e-6, dual 2.8e-7, barrier 6e-11)."""
+
 MASS_STEP_OPTIONS: dict = {}
 """IPOPT options of a mass step beyond :data:`sizing.solvers.WARM_START` (from the last step's
 multipliers, the adaptive barrier from 1e-4, as every warm start). A monotone barrier from
@@ -850,18 +869,20 @@ def continue_in_mass(
 
     ``keep(m_kg=, step_kg=, sol=, multipliers=, steps=)``, when given, sees the state after
     every converged step (and after the re-solve of a primal point); ``resume`` (such a
-    state) goes on from it instead of from ``sol`` (:mod:`sizing.transfer_checkpoint`)."""
-    steps: list[dict] = list(resume["steps"]) if resume is not None else []
-    common = dict(
-        max_iter=MASS_STEP_MAX_ITER, tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir
-    )
+    state) goes on from it instead of from ``sol`` (:mod:`sizing.transfer_checkpoint`).
 
-    def step_to(m_kg: float, start: dict, mult, accept_stopped: bool = False, **kw):
+    Where no step of :data:`MASS_STEP_MIN_KG` or more converges, the mesh is refined at the
+    last optimum's mass, up to :data:`MASS_WALK_REFINEMENTS` times (a step record with
+    ``refined_segments``), and the walk goes on on the finer mesh."""
+    steps: list[dict] = list(resume["steps"]) if resume is not None else []
+    common = dict(tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir)
+
+    def step_to(m_kg: float, start: dict, mult, accept_stopped: bool = False, refining: bool = False, **kw):
         model, res, _ = solve_collocation(
             dataclasses.replace(cfg, m0_kg=m_kg),
             start,
             multipliers=mult,
-            name=f"{scn.name}-mass{m_kg:.4g}",
+            name=f"{scn.name}-mass{m_kg:.4g}" + ("-refined" if refining else ""),
             load_last_iterate=accept_stopped,
             **{**common, **kw},
         )
@@ -871,11 +892,14 @@ def continue_in_mass(
             accept_stopped and res.extra.get("last_iterate") and res.extra["inf_pr"] <= ITERATE_INF_PR
         )
         rec = {"m0_kg": m_kg, "status": res.status, "iterations": res.iterations, "wall_s": res.wall_s}
+        if refining:
+            rec["refined_segments"] = len(start["phase"])
         if handed:
             rec["mf_m0"] = float(pyo.value(model.transfer.mf))
         steps.append(rec)
         progress(
-            f"  mass step to {m_kg:.4g} kg ({len(lt.mesh_of(start).phase)} segments): "
+            f"  {'mesh refined at' if refining else 'mass step to'} {m_kg:.4g} kg "
+            f"({len(lt.mesh_of(start).phase)} segments): "
             + (f"{res.status}" if res.ok else f"{res.status} ({stopped_by(res)})")
             + f" after {res.iterations} iterations in {res.wall_s:.0f} s"
             + (f", m_f/m_0 {rec['mf_m0']:.6f}" if handed else "")
@@ -906,22 +930,50 @@ def continue_in_mass(
         m, step = m_from_kg, MASS_STEP_KG
         if keep is not None:  # a resume then skips this re-solve too (5-8 minutes on 1670 segments)
             keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
+    refined = sum("refined_segments" in s for s in steps)
+
+    def step_limit() -> int:
+        return MASS_STEP_MAX_ITER_REFINED if refined else MASS_STEP_MAX_ITER
+
     while m != cfg.m0_kg:
         nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step else m + math.copysign(step, cfg.m0_kg - m)
-        new, new_mult = step_to(nxt, sol, multipliers, options=MASS_STEP_OPTIONS)
+        new, new_mult = step_to(nxt, sol, multipliers, options=MASS_STEP_OPTIONS, max_iter=step_limit())
         if new is not None:
             sol, multipliers, m, step = new, new_mult, nxt, min(MASS_STEP_GROWTH * step, MASS_STEP_KG)
             if keep is not None:
                 keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
             continue
         step /= 2
-        if step < MASS_STEP_MIN_KG:
+        if step >= MASS_STEP_MIN_KG:
+            continue
+        failed = (
+            f"no mass step of {2 * step:.3g} kg or more from {m:.4g} kg converged within {step_limit()} "
+            f"iterations on {len(sol['phase'])} segments (on the way from {m_from_kg:g} to {cfg.m0_kg:g} kg)"
+        )
+        m_cfg = dataclasses.replace(cfg, m0_kg=m)
+        pieces = lm.refine_pieces(
+            TOLERANCE.error_ratio(lv.fast_segment_errors(sol, m_cfg)), max_pieces=scn.transfer.refine_max_pieces
+        )
+        if refined >= MASS_WALK_REFINEMENTS or (pieces == 1).all():
+            return {"status": "error", "steps": steps, "message": failed}
+        new, new_mult = step_to(
+            m,
+            lm.resample(sol, m_cfg, pieces),
+            None,
+            options=RESAMPLED_START,
+            max_iter=MASS_REFINE_MAX_ITER,
+            refining=True,
+        )
+        if new is None:
             return {
                 "status": "error",
                 "steps": steps,
-                "message": f"no mass step of {2 * step:.3g} kg or more from {m:.4g} kg converged "
-                f"within {MASS_STEP_MAX_ITER} iterations (on the way from {m_from_kg:g} to {cfg.m0_kg:g} kg)",
+                "message": f"{failed}; the mesh refined there ({int(pieces.sum())} segments) did not converge "
+                f"within {MASS_REFINE_MAX_ITER} iterations",
             }
+        sol, multipliers, step, refined = new, new_mult, 2 * step, refined + 1
+        if keep is not None:
+            keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
     return {"status": "ok", "steps": steps, "sol": sol, "multipliers": multipliers}
 
 
