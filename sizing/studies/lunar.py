@@ -826,7 +826,10 @@ MASS_REFINE_MAX_ITER = 1000
 MASS_STEP_MAX_ITER_REFINED = 1000
 """Iterations a mass step gets on a mesh the walk has refined: the step measured in
 :data:`MASS_WALK_REFINEMENTS` took 571, and stopped at 500 just short of converging
-(primal infeasibility 3.7e-6, dual 2.8e-7, barrier 6e-11)."""
+(primal infeasibility 3.7e-6, dual 2.8e-7, barrier 6e-11). The walk's next eight steps
+on that mesh, to 5.447 kg, converged after 161-868 iterations; a step that failed took
+all 1000, and one that diverged (primal infeasibility 4, Hessian perturbation 1e2) spent
+30 s an iteration in inertia corrections."""
 
 MASS_STEP_OPTIONS: dict = {}
 """IPOPT options of a mass step beyond :data:`sizing.solvers.WARM_START` (from the last step's
