@@ -21,8 +21,10 @@ import math
 import os
 import re
 import shutil
+import signal
 import subprocess
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -272,8 +274,110 @@ def iterations_in_log(text: str) -> int:
 def last_infeasibility(text: str) -> float:
     """The primal infeasibility (``inf_pr``) of the last IPOPT iteration printed in ``text``
     (inf when none was)."""
-    rows = [ln.split() for ln in text.splitlines() if _ITERATION_LINE.match(ln)]
-    return float(rows[-1][2]) if rows else math.inf
+    rows = iteration_rows(text)
+    return rows[-1][1] if rows else math.inf
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """When a warm-started IPOPT run is given up as diverged: after ``iterations``
+    consecutive iterations with a primal infeasibility (``inf_pr``) over ``inf_pr``. A warm
+    start begins within about 1e-6 of feasibility, so such a run has left its optimum's
+    neighbourhood; IPOPT would spend the rest of its iteration limit (or the wall-clock
+    guard) getting nowhere. Counted in iterations from IPOPT's own log, so where a run is
+    stopped does not depend on the machine's load."""
+
+    inf_pr: float = 1.0
+    iterations: int = 50
+
+    def tripped_at(self, rows) -> int | None:
+        """The iteration at which ``rows`` (``(iteration, inf_pr)`` pairs in log order)
+        complete a run of :attr:`iterations` over :attr:`inf_pr`, or None."""
+        run = 0
+        for k, inf_pr in rows:
+            run = run + 1 if inf_pr > self.inf_pr else 0
+            if run >= self.iterations:
+                return k
+        return None
+
+
+def iteration_rows(text: str) -> list[tuple[int, float]]:
+    """``(iteration, inf_pr)`` of every IPOPT iteration line in ``text``."""
+    rows = []
+    for ln in text.splitlines():
+        if _ITERATION_LINE.match(ln):
+            f = ln.split()
+            rows.append((int(f[0].rstrip("r")), float(f[2])))
+    return rows
+
+
+WATCH_PERIOD_S = 2.0
+"""How often a run under a :class:`Divergence` rule has its log read."""
+
+
+def _children_running(executable: str) -> list[int]:
+    """Process ids of this process's children running ``executable`` (Linux ``/proc``)."""
+    me, found = os.getpid(), []
+    for d in Path("/proc").glob("[0-9]*"):
+        try:
+            stat = (d / "stat").read_text()
+            ppid = int(stat[stat.rindex(")") + 2 :].split()[1])
+            argv0 = (d / "cmdline").read_bytes().split(b"\0")[0].decode()
+        except (OSError, ValueError, IndexError):
+            continue  # gone, or not ours to read
+        if ppid == me and os.path.realpath(argv0) == os.path.realpath(executable):
+            found.append(int(d.name))
+    return found
+
+
+class _QuietWhenStopped(logging.Filter):
+    """Drops Pyomo's report of a non-zero return code once the watch has stopped IPOPT on
+    purpose: the result says so, with the iteration and the log."""
+
+    def __init__(self, watch: _DivergenceWatch):
+        super().__init__()
+        self.watch = watch
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return self.watch.tripped_at is None
+
+
+class _DivergenceWatch(threading.Thread):
+    """Reads a running IPOPT's log every :data:`WATCH_PERIOD_S` and stops the process when
+    ``rule`` trips (IPOPT 3.11's AMPL executable has no callback to stop it from within)."""
+
+    def __init__(self, live: Path, rule: Divergence, executable: str):
+        super().__init__(daemon=True)
+        self.live, self.rule, self.executable = live, rule, executable
+        self.done = threading.Event()
+        self.tripped_at: int | None = None
+
+    def run(self) -> None:
+        offset, rows, tail = 0, [], ""
+        while not self.done.wait(WATCH_PERIOD_S):
+            try:
+                with open(self.live, errors="replace") as f:
+                    f.seek(offset)
+                    chunk = f.read()
+                    offset = f.tell()
+            except OSError:
+                continue  # not written yet
+            lines = (tail + chunk).split("\n")
+            tail = lines.pop()  # a line still being written
+            rows += iteration_rows("\n".join(lines))
+            self.tripped_at = self.rule.tripped_at(rows)
+            if self.tripped_at is not None:
+                for pid in _children_running(self.executable):
+                    with contextlib.suppress(ProcessLookupError):
+                        os.kill(pid, signal.SIGTERM)
+                return
+
+
+def _kept_log(live: Path, log: Path) -> str:
+    """Keep the log IPOPT was writing when its process was stopped; returns its text."""
+    text = live.read_text(errors="replace") if live.exists() else ""
+    log.write_text(text)
+    return text
 
 
 def solve_nlp(
@@ -288,6 +392,7 @@ def solve_nlp(
     multipliers: Multipliers | None = None,
     keep_multipliers: bool = False,
     load_last_iterate: bool = False,
+    divergence: Divergence | None = None,
 ) -> SolveResult:
     """Solve an NLP with IPOPT, loading the solution into the model when one is found.
 
@@ -305,8 +410,12 @@ def solve_nlp(
             multipliers) all the same; the status stays ``error`` and ``extra`` holds
             ``last_iterate`` True and the iterate's ``inf_pr`` (a caller that only needs a
             start for another solve, as a mesh-refinement pass does, may use it).
+        divergence: stop the run when this rule trips (:class:`Divergence`); it is then
+            ``error`` with the termination ``diverged`` and ``iterations`` the iteration
+            where the rule tripped.
     """
-    ipopt = pyo.SolverFactory("ipopt", executable=ipopt_path())
+    executable = ipopt_path()
+    ipopt = pyo.SolverFactory("ipopt", executable=executable)
     log = _log_file(log_dir, name)
     live = log.with_suffix(".ipopt.log")
     opts = {
@@ -324,16 +433,19 @@ def solve_nlp(
     opts.update(options or {})
     for k, v in opts.items():
         ipopt.options[k] = v
+    watch = _DivergenceWatch(live, divergence, executable) if divergence is not None else None
+    quiet = _QuietWhenStopped(watch) if watch is not None else None
     t0 = time.perf_counter()
     try:
+        if watch is not None:
+            logging.getLogger("pyomo.opt").addFilter(quiet)
+            watch.start()
         results = ipopt.solve(
             model, tee=False, logfile=str(log), load_solutions=False, timelimit=max(1, int(math.ceil(time_limit_s)))
         )
     except subprocess.TimeoutExpired:
         wall = time.perf_counter() - t0
-        text = live.read_text(errors="replace") if live.exists() else ""
-        log.write_text(text)
-        k = iterations_in_log(text)
+        k = iterations_in_log(_kept_log(live, log))
         return SolveResult(
             "error",
             "maxTimeLimit",
@@ -342,11 +454,27 @@ def solve_nlp(
             str(log),
             f"time limit ({time_limit_s:.0f} s) after {k} iterations (log: {log})",
         )
-    except Exception as exc:  # the solver crashed or could not be started
+    except Exception as exc:  # the solver crashed, could not be started, or was stopped as diverged
+        if watch is not None and watch.tripped_at is not None:
+            # IPOPT wrote no solution: Pyomo reports the stopped process
+            wall = time.perf_counter() - t0
+            _kept_log(live, log)
+            return SolveResult(
+                "error",
+                "diverged",
+                watch.tripped_at,
+                wall,
+                str(log),
+                f"diverged: primal infeasibility over {divergence.inf_pr:g} for {divergence.iterations} "
+                f"iterations by iteration {watch.tripped_at} (log: {log}; {type(exc).__name__})",
+            )
         return SolveResult(
             "error", type(exc).__name__, wall_s=time.perf_counter() - t0, log_path=str(log), message=str(exc)
         )
     finally:
+        if watch is not None:
+            watch.done.set()
+            logging.getLogger("pyomo.opt").removeFilter(quiet)
         if live.exists() and log.exists() and live != log:
             live.unlink()
     wall = time.perf_counter() - t0

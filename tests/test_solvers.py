@@ -161,6 +161,40 @@ def test_a_wall_clock_guard_reports_the_iterations_done(tmp_path):
     assert stopped_by(dataclasses.replace(res, termination="maxIterations")) == "maxIterations"
 
 
+def test_a_divergence_rule_counts_a_run_of_infeasible_iterations():
+    rule = solvers.Divergence(inf_pr=1.0, iterations=3)
+    assert rule.tripped_at([(0, 2.0), (1, 5.0), (2, 0.5), (3, 2.0), (4, 3.0)]) is None  # a run broken
+    assert rule.tripped_at([(0, 2.0), (1, 0.5), (2, 2.0), (3, 3.0), (4, 1.5), (5, 9.0)]) == 4
+    assert rule.tripped_at([(0, 1.0), (1, 1.0), (2, 1.0)]) is None  # over, not at
+    text = (
+        "iter    objective    inf_pr ...\n  12 -9.41e-01 3.58e-04 6.04e-02  -9.8 6.59e-01  -8.1 4.76e-01 6.06e-01f  1\n"
+    )
+    text += "  13r -9.41e-01 1.08e+01 7.93e-02  -9.8 3.34e+00  -8.6 3.20e-02 2.74e-01f  1\n"
+    assert solvers.iteration_rows(text) == [(12, 3.58e-4), (13, 10.8)]
+
+
+@pytest.mark.solver
+def test_a_run_that_stays_infeasible_is_stopped_where_its_divergence_rule_trips(tmp_path, monkeypatch):
+    """A real IPOPT run on a problem that no point satisfies: without a rule it goes on to its
+    own verdict; with one it is stopped at the iteration where the rule trips, its log kept
+    and no IPOPT process left behind."""
+    n = 2000  # about 120 iterations, 2 s here: the watch, read every 0.05 s, sees it running
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(range(n), initialize=lambda m, i: 0.5 + 1e-3 * i)
+    m.c = pyo.Constraint(range(n), rule=lambda m, i: m.x[i] ** 2 + m.x[(i + 1) % n] ** 2 == -1.0)
+    m.o = pyo.Objective(expr=sum(m.x.values()))
+    free = solvers.solve_nlp(m, name="free", log_dir=tmp_path)
+    assert free.status == "infeasible" and free.iterations > 50
+    monkeypatch.setattr(solvers, "WATCH_PERIOD_S", 0.05)
+    rule = solvers.Divergence(inf_pr=0.5, iterations=5)
+    res = solvers.solve_nlp(m, name="watched", log_dir=tmp_path, divergence=rule)
+    assert res.status == "error" and res.termination == "diverged"
+    rows = solvers.iteration_rows(Path(res.log_path).read_text())
+    assert res.iterations == rule.tripped_at(rows) == 4 and len(rows) < free.iterations
+    assert res.message.startswith("diverged: primal infeasibility over 0.5 for 5 iterations by iteration 4")
+    assert not list(tmp_path.glob("*.ipopt.log")) and not solvers._children_running(solvers.ipopt_path())
+
+
 def test_the_resampled_start_takes_a_primal_point_alone_to_a_neighbours_optimum(tmp_path):
     """The IPOPT options of a pass on a finer mesh (least-squares constraint multipliers, bound
     multipliers mu/slack, the final barrier at once: ``lunar.RESAMPLED_START``) are all accepted

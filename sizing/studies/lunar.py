@@ -35,7 +35,7 @@ from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
-from sizing.solvers import Multipliers, solve_nlp
+from sizing.solvers import Divergence, Multipliers, solve_nlp
 from sizing.studies.upstream import other_result, other_scenario
 
 
@@ -300,6 +300,20 @@ def guard_s(time_limit_s: float, segments: int, max_iter: int) -> float:
     return max(time_limit_s, GUARD_FACTOR * SECONDS_PER_SEGMENT_ITERATION * segments * max_iter)
 
 
+WARM_DIVERGENCE = Divergence(inf_pr=1.0, iterations=50)
+"""When a mass step or a converge pass (each from the multipliers of an optimum or a stopped
+pass, within about 1e-6 and 1e-2 of feasibility) is given up as diverged. Measured on the
+IPOPT logs of the 6.5 kg walks: the converged mass steps on 3179 segments had at most 5
+iterations in a row over a primal infeasibility of 1 (14.7 at most), the converge passes
+9-12 none; the 5.397 kg step, which went on to a Hessian perturbation of 1e2 and 30 s an
+iteration (stopped by hand at iteration 273, 17 minutes), trips at iteration 148; the 5.728
+kg step (m_f/m_0 0.82, primal infeasibility 17) at 124; the 5.152 kg step, which failed at
+its 1000-iteration limit, at 439; and the 6.5 kg converge pass 7, which fell into the
+restoration phase and stayed at 1.35 (stopped by hand at iteration 841), at 721. Refinement
+passes, which start from a point moved onto a finer mesh, are not held to it: none of theirs
+was measured."""
+
+
 def solve_collocation(
     cfg: lt.TransferConfig,
     start: dict,
@@ -312,10 +326,12 @@ def solve_collocation(
     multipliers: Multipliers | None = None,
     load_last_iterate: bool = False,
     options: dict | None = None,
+    divergence: Divergence | None = None,
 ):
     """Build the block on ``start``'s mesh, load it (and, from a neighbouring optimum, its
     multipliers) and solve with IPOPT under the guard of :func:`guard_s`; ``options`` are
-    added to :data:`IPOPT_OPTIONS`. Returns (model, SolveResult with the solution's
+    added to :data:`IPOPT_OPTIONS`, and ``divergence`` (:data:`WARM_DIVERGENCE`) stops it
+    where it diverges. Returns (model, SolveResult with the solution's
     multipliers, build_s)."""
     t0 = time.perf_counter()
     m = pyo.ConcreteModel()
@@ -335,6 +351,7 @@ def solve_collocation(
         multipliers=multipliers,
         keep_multipliers=True,
         load_last_iterate=load_last_iterate,
+        divergence=divergence,
     )
     return m, res, build_s
 
@@ -344,6 +361,9 @@ def stopped_by(res) -> str:
     :func:`guard_s` (the machine was slower than measured) or the solver itself."""
     if res.termination == "maxTimeLimit":
         return "stopped by the wall-clock guard"
+    if res.termination == "diverged":
+        d = WARM_DIVERGENCE
+        return f"diverged: primal infeasibility over {d.inf_pr:g} for {d.iterations} iterations"
     return res.termination
 
 
@@ -541,7 +561,10 @@ def refine(
         if mult_in is not None:
             # on the mesh these multipliers belong to, or carried onto its refinement: from them
             opts = CONVERGE_START if kind in ("converge", "split") or carried else None
-            m, res, build_s = solve_collocation(cfg, sol_in, multipliers=mult_in, options=opts, **common)
+            held = WARM_DIVERGENCE if kind == "converge" else None
+            m, res, build_s = solve_collocation(
+                cfg, sol_in, multipliers=mult_in, options=opts, divergence=held, **common
+            )
             if stop_ok(res):
                 return m, res, build_s, "carried" if carried else "warm"
             progress(f"  pass {k}: warm start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
@@ -940,7 +963,9 @@ def continue_in_mass(
 
     while m != cfg.m0_kg:
         nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step else m + math.copysign(step, cfg.m0_kg - m)
-        new, new_mult = step_to(nxt, sol, multipliers, options=MASS_STEP_OPTIONS, max_iter=step_limit())
+        new, new_mult = step_to(
+            nxt, sol, multipliers, options=MASS_STEP_OPTIONS, max_iter=step_limit(), divergence=WARM_DIVERGENCE
+        )
         if new is not None:
             sol, multipliers, m, step = new, new_mult, nxt, min(MASS_STEP_GROWTH * step, MASS_STEP_KG)
             if keep is not None:
