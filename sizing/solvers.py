@@ -275,39 +275,49 @@ def last_infeasibility(text: str) -> float:
     """The primal infeasibility (``inf_pr``) of the last IPOPT iteration printed in ``text``
     (inf when none was)."""
     rows = iteration_rows(text)
-    return rows[-1][1] if rows else math.inf
+    return rows[-1][2] if rows else math.inf
 
 
 @dataclass(frozen=True)
 class Divergence:
     """When a warm-started IPOPT run is given up as diverged: after ``iterations``
-    consecutive iterations with a primal infeasibility (``inf_pr``) over ``inf_pr``. A warm
-    start begins within about 1e-6 of feasibility, so such a run has left its optimum's
-    neighbourhood; IPOPT would spend the rest of its iteration limit (or the wall-clock
+    consecutive iterations each either over ``inf_pr`` in primal infeasibility or over its
+    first iterate's objective by more than ``objective_rise`` (in the objective's own
+    units, as IPOPT prints it). A warm start begins near an optimum, so such a run has left
+    its neighbourhood; IPOPT would spend the rest of its iteration limit (or the wall-clock
     guard) getting nowhere. Counted in iterations from IPOPT's own log, so where a run is
     stopped does not depend on the machine's load."""
 
     inf_pr: float = 1.0
     iterations: int = 50
+    objective_rise: float = math.inf
+
+    def describe(self) -> str:
+        """What the rule counts, for a message."""
+        off = f"a primal infeasibility over {self.inf_pr:g}"
+        if math.isfinite(self.objective_rise):
+            off += f" or an objective over its start's by {self.objective_rise:g}"
+        return f"{self.iterations} iterations in a row with {off}"
 
     def tripped_at(self, rows) -> int | None:
-        """The iteration at which ``rows`` (``(iteration, inf_pr)`` pairs in log order)
-        complete a run of :attr:`iterations` over :attr:`inf_pr`, or None."""
+        """The iteration at which ``rows`` (``(iteration, objective, inf_pr)`` in log order,
+        the first being the start) complete a run of :attr:`iterations` off course, or None."""
         run = 0
-        for k, inf_pr in rows:
-            run = run + 1 if inf_pr > self.inf_pr else 0
+        for n, (k, objective, inf_pr) in enumerate(rows):
+            off = inf_pr > self.inf_pr or objective > rows[0][1] + self.objective_rise
+            run = run + 1 if off and n > 0 else 0
             if run >= self.iterations:
                 return k
         return None
 
 
-def iteration_rows(text: str) -> list[tuple[int, float]]:
-    """``(iteration, inf_pr)`` of every IPOPT iteration line in ``text``."""
+def iteration_rows(text: str) -> list[tuple[int, float, float]]:
+    """``(iteration, objective, inf_pr)`` of every IPOPT iteration line in ``text``."""
     rows = []
     for ln in text.splitlines():
         if _ITERATION_LINE.match(ln):
             f = ln.split()
-            rows.append((int(f[0].rstrip("r")), float(f[2])))
+            rows.append((int(f[0].rstrip("r")), float(f[1]), float(f[2])))
     return rows
 
 
@@ -465,8 +475,7 @@ def solve_nlp(
                 watch.tripped_at,
                 wall,
                 str(log),
-                f"diverged: primal infeasibility over {divergence.inf_pr:g} for {divergence.iterations} "
-                f"iterations by iteration {watch.tripped_at} (log: {log}; {type(exc).__name__})",
+                f"diverged: {divergence.describe()} by iteration {watch.tripped_at} (log: {log}; {type(exc).__name__})",
             )
         return SolveResult(
             "error", type(exc).__name__, wall_s=time.perf_counter() - t0, log_path=str(log), message=str(exc)

@@ -161,16 +161,22 @@ def test_a_wall_clock_guard_reports_the_iterations_done(tmp_path):
     assert stopped_by(dataclasses.replace(res, termination="maxIterations")) == "maxIterations"
 
 
-def test_a_divergence_rule_counts_a_run_of_infeasible_iterations():
-    rule = solvers.Divergence(inf_pr=1.0, iterations=3)
-    assert rule.tripped_at([(0, 2.0), (1, 5.0), (2, 0.5), (3, 2.0), (4, 3.0)]) is None  # a run broken
-    assert rule.tripped_at([(0, 2.0), (1, 0.5), (2, 2.0), (3, 3.0), (4, 1.5), (5, 9.0)]) == 4
-    assert rule.tripped_at([(0, 1.0), (1, 1.0), (2, 1.0)]) is None  # over, not at
+def test_a_divergence_rule_counts_a_run_of_iterations_off_course():
+    rule = solvers.Divergence(inf_pr=1.0, iterations=3, objective_rise=0.05)
+    start = (0, -0.94, 1e-6)
+    assert rule.tripped_at([start, (1, -0.9, 2.0), (2, -0.9, 5.0), (3, -0.9, 0.5), (4, -0.9, 2.0)]) is None
+    assert rule.tripped_at([start, (1, -0.9, 0.5), (2, -0.9, 2.0), (3, -0.9, 3.0), (4, -0.9, 1.5)]) == 4
+    assert rule.tripped_at([start, (1, -0.8, 0.1), (2, -0.85, 0.1), (3, -0.9, 2.0)]) == 3  # fallen, or infeasible
+    assert rule.tripped_at([start, (1, -0.89, 0.1), (2, -0.89, 0.1), (3, -0.89, 0.1)]) is None  # fallen 0.05
+    assert rule.tripped_at([(0, -0.9, 9.0), (1, -0.9, 9.0), (2, -0.9, 9.0)]) is None  # the start is not counted
+    assert "or an objective over its start's by 0.05" in rule.describe()
+    assert "objective" not in solvers.Divergence().describe()
     text = (
         "iter    objective    inf_pr ...\n  12 -9.41e-01 3.58e-04 6.04e-02  -9.8 6.59e-01  -8.1 4.76e-01 6.06e-01f  1\n"
     )
     text += "  13r -9.41e-01 1.08e+01 7.93e-02  -9.8 3.34e+00  -8.6 3.20e-02 2.74e-01f  1\n"
-    assert solvers.iteration_rows(text) == [(12, 3.58e-4), (13, 10.8)]
+    assert solvers.iteration_rows(text) == [(12, -0.941, 3.58e-4), (13, -0.941, 10.8)]
+    assert solvers.last_infeasibility(text) == 10.8
 
 
 @pytest.mark.solver
@@ -190,8 +196,8 @@ def test_a_run_that_stays_infeasible_is_stopped_where_its_divergence_rule_trips(
     res = solvers.solve_nlp(m, name="watched", log_dir=tmp_path, divergence=rule)
     assert res.status == "error" and res.termination == "diverged"
     rows = solvers.iteration_rows(Path(res.log_path).read_text())
-    assert res.iterations == rule.tripped_at(rows) == 4 and len(rows) < free.iterations
-    assert res.message.startswith("diverged: primal infeasibility over 0.5 for 5 iterations by iteration 4")
+    assert res.iterations == rule.tripped_at(rows) == 5 and len(rows) < free.iterations
+    assert res.message.startswith(f"diverged: {rule.describe()} by iteration 5")
     assert not list(tmp_path.glob("*.ipopt.log")) and not solvers._children_running(solvers.ipopt_path())
 
 

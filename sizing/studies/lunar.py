@@ -300,18 +300,20 @@ def guard_s(time_limit_s: float, segments: int, max_iter: int) -> float:
     return max(time_limit_s, GUARD_FACTOR * SECONDS_PER_SEGMENT_ITERATION * segments * max_iter)
 
 
-WARM_DIVERGENCE = Divergence(inf_pr=1.0, iterations=50)
+WARM_DIVERGENCE = Divergence(inf_pr=1.0, iterations=50, objective_rise=0.05)
 """When a mass step or a converge pass (each from the multipliers of an optimum or a stopped
-pass, within about 1e-6 and 1e-2 of feasibility) is given up as diverged. Measured on the
-IPOPT logs of the 6.5 kg walks: the converged mass steps on 3179 segments had at most 5
-iterations in a row over a primal infeasibility of 1 (14.7 at most), the converge passes
-9-12 none; the 5.397 kg step, which went on to a Hessian perturbation of 1e2 and 30 s an
-iteration (stopped by hand at iteration 273, 17 minutes), trips at iteration 148; the 5.728
-kg step (m_f/m_0 0.82, primal infeasibility 17) at 124; the 5.152 kg step, which failed at
-its 1000-iteration limit, at 439; and the 6.5 kg converge pass 7, which fell into the
-restoration phase and stayed at 1.35 (stopped by hand at iteration 841), at 721. Refinement
-passes, which start from a point moved onto a finer mesh, are not held to it: none of theirs
-was measured."""
+pass, within about 1e-6 and 1e-2 of feasibility) is given up as diverged: 50 iterations in a
+row over a primal infeasibility of 1 or with m_f/m_0 more than 0.05 below its start. Measured
+on the IPOPT logs of the 6.5 kg walks: the 13 converged mass steps on 3179 segments had at
+most 5 iterations in a row over a primal infeasibility of 1 (14.7 at most) and let m_f/m_0
+fall by at most 0.026 (the adaptive barrier's dip), the converge passes 9-12 neither; the
+5.397 kg step, which went on to a Hessian perturbation of 1e2 and 30 s an iteration (stopped
+by hand at iteration 273, 17 minutes), trips at iteration 148; the 5.728 kg step (m_f/m_0
+0.82, primal infeasibility 17) at 124; the 5.152 kg step, which failed at its 1000-iteration
+limit, at 439; the 5.903 kg step, feasible to 5e-2 but at m_f/m_0 0.80 from 0.941, at 191;
+and the 6.5 kg converge pass 7, which fell into the restoration phase and stayed at 1.35
+(stopped by hand at iteration 841), at 721. Refinement passes, which start from a point
+moved onto a finer mesh, are not held to it: none of theirs was measured."""
 
 
 def solve_collocation(
@@ -362,8 +364,7 @@ def stopped_by(res) -> str:
     if res.termination == "maxTimeLimit":
         return "stopped by the wall-clock guard"
     if res.termination == "diverged":
-        d = WARM_DIVERGENCE
-        return f"diverged: primal infeasibility over {d.inf_pr:g} for {d.iterations} iterations"
+        return f"diverged: {WARM_DIVERGENCE.describe()}"
     return res.termination
 
 
