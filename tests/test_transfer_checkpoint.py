@@ -280,6 +280,37 @@ def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_
 
 
 @pytest.mark.solver
+def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, monkeypatch):
+    """One IPOPT iteration a step, every step stops at its limit. After a refinement of the
+    walk's (a step record with refined_segments), each stopped step within ITERATE_INF_PR
+    of feasibility is the next one's start, the step no longer: 4.25 -> 4.5 kg in five equal
+    steps. Before one, a stopped step is a failed one and the step halves."""
+    from sizing.scenario import load_scenarios
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    cfg = lunar.config(scn, catalog)
+    sol, _ = _laid((4, 6, 4))
+    monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
+    monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER_REFINED", 1)
+    monkeypatch.setattr(lunar, "ITERATE_INF_PR", 1e6)  # the laid start is far from feasible
+    refinement = {"m0_kg": 4.25, "status": "optimal", "iterations": 60, "refined_segments": 14, "mf_m0": 0.94}
+    resume = dict(sol=sol, multipliers=Multipliers({}, {}, {}), m_kg=4.25, step_kg=0.05)
+
+    walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume={**resume, "steps": [refinement]})
+    assert walked["status"] == "ok" and walked["sol"] is not sol
+    handed = walked["steps"][1:]
+    assert [s["m0_kg"] for s in handed] == pytest.approx([4.3, 4.35, 4.4, 4.45, 4.5])
+    assert all(s["status"] == "error" and s["iterations"] == 1 and "mf_m0" in s for s in handed)
+
+    monkeypatch.setattr(lunar, "MASS_STEP_MIN_KG", 0.02)
+    walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume={**resume, "steps": []})
+    assert walked["status"] == "error" and "no mass step of 0.025 kg or more from 4.25 kg" in walked["message"]
+    assert [s["m0_kg"] for s in walked["steps"]] == pytest.approx([4.3, 4.275])
+
+
+@pytest.mark.solver
 def test_a_first_pass_that_fails_is_an_error_study_that_says_so(here, catalog):
     """Resumed at its last mass step on a small mesh, with one IPOPT iteration allowed: the
     first pass stops far from feasible (a primal infeasibility of 20, where a stopped pass is

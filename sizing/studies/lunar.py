@@ -900,7 +900,16 @@ def continue_in_mass(
 
     Where no step of :data:`MASS_STEP_MIN_KG` or more converges, the mesh is refined at the
     last optimum's mass, up to :data:`MASS_WALK_REFINEMENTS` times (a step record with
-    ``refined_segments``), and the walk goes on on the finer mesh."""
+    ``refined_segments``), and the walk goes on on the finer mesh. There a step that stops at
+    its iteration limit on an iterate within :data:`ITERATE_INF_PR` of feasibility is handed
+    on as the next step's start (the next step no longer), as an intermediate refinement
+    pass is, for there the steps creep as the converge passes do. Measured on the 6.5 kg
+    paper-time walk, refined a second time at 5.76 kg (5375 segments, optimal after 60
+    iterations at m_f/m_0 0.940993): the step to 5.796 kg was feasible to 3e-9 by iteration
+    803 and then crept at a barrier of 1e-9 to 1e-11 (m_f/m_0 0.940824 -> 0.940831) to its
+    1000-iteration limit (primal infeasibility 3.2e-5), where the walk, its refinements
+    used, failed. On the first mesh a stopped step is a failed one: the walk's refinement
+    follows."""
     steps: list[dict] = list(resume["steps"]) if resume is not None else []
     common = dict(tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir)
 
@@ -914,7 +923,7 @@ def continue_in_mass(
             **{**common, **kw},
         )
         # a stopped feasible iterate is handed on where the refinement's first pass follows,
-        # as a stopped refinement pass is; a mass step must converge (the next one starts there)
+        # as a stopped refinement pass is, and by a step on a refined mesh
         handed = res.ok or bool(
             accept_stopped and res.extra.get("last_iterate") and res.extra["inf_pr"] <= ITERATE_INF_PR
         )
@@ -963,12 +972,21 @@ def continue_in_mass(
         return MASS_STEP_MAX_ITER_REFINED if refined else MASS_STEP_MAX_ITER
 
     while m != cfg.m0_kg:
-        nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step else m + math.copysign(step, cfg.m0_kg - m)
+        # within a rounding of the step, the last one ends at the mass itself (not 1e-15 short)
+        nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step * (1 + 1e-9) else m + math.copysign(step, cfg.m0_kg - m)
         new, new_mult = step_to(
-            nxt, sol, multipliers, options=MASS_STEP_OPTIONS, max_iter=step_limit(), divergence=WARM_DIVERGENCE
+            nxt,
+            sol,
+            multipliers,
+            options=MASS_STEP_OPTIONS,
+            max_iter=step_limit(),
+            divergence=WARM_DIVERGENCE,
+            accept_stopped=bool(refined),
         )
         if new is not None:
-            sol, multipliers, m, step = new, new_mult, nxt, min(MASS_STEP_GROWTH * step, MASS_STEP_KG)
+            # a step handed on stopped is not made longer
+            grow = MASS_STEP_GROWTH if steps[-1]["status"] == "optimal" else 1.0
+            sol, multipliers, m, step = new, new_mult, nxt, min(grow * step, MASS_STEP_KG)
             if keep is not None:
                 keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
             continue
