@@ -325,17 +325,19 @@ WATCH_PERIOD_S = 2.0
 """How often a run under a :class:`Divergence` rule has its log read."""
 
 
-def _children_running(executable: str) -> list[int]:
-    """Process ids of this process's children running ``executable`` (Linux ``/proc``)."""
-    me, found = os.getpid(), []
+def _children_writing(executable: str, live: Path) -> list[int]:
+    """Process ids of this process's children running ``executable`` with its log going to
+    ``live`` (the ``output_file`` option is on IPOPT's command line), so that a run in
+    another thread is left alone (Linux ``/proc``)."""
+    me, found, option = os.getpid(), [], f"output_file={live}".encode()
     for d in Path("/proc").glob("[0-9]*"):
         try:
             stat = (d / "stat").read_text()
             ppid = int(stat[stat.rindex(")") + 2 :].split()[1])
-            argv0 = (d / "cmdline").read_bytes().split(b"\0")[0].decode()
+            argv = (d / "cmdline").read_bytes().split(b"\0")
         except (OSError, ValueError, IndexError):
             continue  # gone, or not ours to read
-        if ppid == me and os.path.realpath(argv0) == os.path.realpath(executable):
+        if ppid == me and os.path.realpath(argv[0].decode()) == os.path.realpath(executable) and option in argv:
             found.append(int(d.name))
     return found
 
@@ -377,7 +379,7 @@ class _DivergenceWatch(threading.Thread):
             rows += iteration_rows("\n".join(lines))
             self.tripped_at = self.rule.tripped_at(rows)
             if self.tripped_at is not None:
-                for pid in _children_running(self.executable):
+                for pid in _children_writing(self.executable, self.live):
                     with contextlib.suppress(ProcessLookupError):
                         os.kill(pid, signal.SIGTERM)
                 return
