@@ -267,8 +267,8 @@ _ITERATION_LINE = re.compile(r"^\s*(\d+)r?\s+[-+]?\d\.\d+e[-+]\d+\s+\d\.\d+e[-+]
 
 def iterations_in_log(text: str) -> int:
     """The last IPOPT iteration printed in ``text`` (-1 when none was)."""
-    found = _ITERATION_LINE.findall(text)
-    return int(found[-1]) if found else -1
+    rows = iteration_rows(text)
+    return rows[-1][0] if rows else -1
 
 
 def last_infeasibility(text: str) -> float:

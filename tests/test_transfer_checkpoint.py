@@ -304,7 +304,6 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     assert [s["m0_kg"] for s in handed] == pytest.approx([4.3, 4.35, 4.4, 4.45, 4.5])
     assert all(s["status"] == "error" and s["iterations"] == 1 and "mf_m0" in s for s in handed)
 
-    monkeypatch.setattr(lunar, "MASS_STEP_MIN_KG", 0.02)
     walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume={**resume, "steps": []})
     assert walked["status"] == "error" and "no mass step of 0.025 kg or more from 4.25 kg" in walked["message"]
     assert [s["m0_kg"] for s in walked["steps"]] == pytest.approx([4.3, 4.275])

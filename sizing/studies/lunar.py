@@ -984,8 +984,8 @@ def continue_in_mass(
             accept_stopped=bool(refined),
         )
         if new is not None:
-            # a step handed on stopped is not made longer
-            grow = MASS_STEP_GROWTH if steps[-1]["status"] == "optimal" else 1.0
+            # a step handed on stopped at its limit (its status an error) is not made longer
+            grow = MASS_STEP_GROWTH if steps[-1]["status"] != "error" else 1.0
             sol, multipliers, m, step = new, new_mult, nxt, min(grow * step, MASS_STEP_KG)
             if keep is not None:
                 keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
