@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import os
 import shutil
 import tempfile
@@ -12,6 +13,7 @@ import pytest
 # a lunar solve resumes from a checkpoint of the same study and code (sizing.transfer_checkpoint):
 # the suite keeps its own, never one a run outside it left in the user's cache
 os.environ["SIZING_CHECKPOINTS"] = tempfile.mkdtemp(prefix="sizing-test-checkpoints-")
+atexit.register(shutil.rmtree, os.environ["SIZING_CHECKPOINTS"], True)
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"
@@ -176,9 +178,6 @@ def study_cache():
     """The session's study cache (:mod:`sizing.cache`): every study the session solves is
     stored in it, in a temporary folder removed at the end."""
     if not _CACHE:
-        import atexit
-        import tempfile
-
         from sizing.cache import StudyCache, solver_fingerprint
 
         folder = tempfile.mkdtemp(prefix="sizing-test-cache-")
