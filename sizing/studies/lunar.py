@@ -847,13 +847,18 @@ at 4.688 kg on the 3 kg transfer's first mesh (1670 segments; 4.688 -> 4.712 kg 
 MASS_REFINE_MAX_ITER = 1000
 """Iterations the walk's refinement gets (481 in the measurement of :data:`MASS_WALK_REFINEMENTS`)."""
 
-MASS_STEP_MAX_ITER_REFINED = 1000
-"""Iterations a mass step gets on a mesh the walk has refined: the step measured in
-:data:`MASS_WALK_REFINEMENTS` took 571, and stopped at 500 just short of converging
-(primal infeasibility 3.7e-6, dual 2.8e-7, barrier 6e-11). The walk's next eight steps
-on that mesh, to 5.447 kg, converged after 161-868 iterations; a step that failed took
-all 1000, and one that diverged (primal infeasibility 4, Hessian perturbation 1e2) spent
-30 s an iteration in inertia corrections."""
+MASS_STEP_MAX_ITER_REFINED = 400
+"""Iterations a mass step gets on a mesh the walk has refined, where a step stopped at this
+limit within :data:`ITERATE_INF_PR` of feasibility is handed on (:func:`continue_in_mass`).
+There a step's m_f/m_0 is settled long before IPOPT's tolerance is met: the rest is the creep
+of the converge passes. Measured on the 6.5 kg paper-time walk's steps on its refined meshes
+(3179 and 5375 segments, with 1000 iterations a step): of the ten that ran past 400, nine
+were at iteration 400 within 1.1e-4 of the m_f/m_0 where they ended (six within 1e-5) at a
+primal infeasibility of at most 2e-3; the tenth (to 5.152 kg) was diverging there
+(infeasibility 20, stopped by :data:`WARM_DIVERGENCE` at 439). The step to 5.796 kg was at
+0.940830 by iteration 300 and ended, at 1000, at 0.940831 (28 minutes). The walk's first
+refinement needed 571 iterations for the step that had failed, but then a stopped step
+failed; now it is handed on."""
 
 MASS_STEP_OPTIONS: dict = {}
 """IPOPT options of a mass step beyond :data:`sizing.solvers.WARM_START` (from the last step's
