@@ -4,6 +4,7 @@ resumes from its latest mass step or mesh pass, and only with the same inputs an
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -284,7 +285,8 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     """One IPOPT iteration a step, every step stops at its limit. After a refinement of the
     walk's (a step record with refined_segments), each stopped step within ITERATE_INF_PR
     of feasibility is the next one's start, the step no longer: 4.25 -> 4.5 kg in five equal
-    steps. Before one, a stopped step is a failed one and the step halves."""
+    steps. Before one, a stopped step is a failed one and the step halves; so is one whose
+    m_f/m_0 was not seen to settle (SETTLED_WINDOW), after a refinement too."""
     from sizing.scenario import load_scenarios
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
@@ -295,6 +297,8 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
     monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER_REFINED", 1)
     monkeypatch.setattr(lunar, "ITERATE_INF_PR", 1e6)  # the laid start is far from feasible
+    monkeypatch.setattr(lunar, "SETTLED_WINDOW", 1)  # a one-iteration run has two rows
+    monkeypatch.setattr(lunar, "SETTLED_SWING", math.inf)
     refinement = {"m0_kg": 4.25, "status": "optimal", "iterations": 60, "refined_segments": 14, "mf_m0": 0.94}
     resume = dict(sol=sol, multipliers=Multipliers({}, {}, {}), m_kg=4.25, step_kg=0.05)
 
@@ -307,6 +311,40 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume={**resume, "steps": []})
     assert walked["status"] == "error" and "no mass step of 0.025 kg or more from 4.25 kg" in walked["message"]
     assert [s["m0_kg"] for s in walked["steps"]] == pytest.approx([4.3, 4.275])
+
+    # a stopped step not seen to settle is not handed on, refined mesh or not: a one-iteration
+    # run is shorter than a window of two
+    monkeypatch.setattr(lunar, "SETTLED_WINDOW", 2)
+    monkeypatch.setattr(lunar, "MASS_WALK_REFINEMENTS", 1)
+    walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume={**resume, "steps": [refinement]})
+    assert walked["status"] == "error" and "no mass step of 0.025 kg or more from 4.25 kg" in walked["message"]
+    assert [s["m0_kg"] for s in walked["steps"][1:]] == pytest.approx([4.3, 4.275])
+
+
+@pytest.mark.unit
+def test_a_stopped_step_has_settled_when_its_objective_stays_within_the_swing(tmp_path, monkeypatch):
+    """settled() reads the objective of the last SETTLED_WINDOW + 1 iteration lines of the log."""
+    from sizing.solvers import SolveResult
+    from sizing.studies import lunar
+
+    monkeypatch.setattr(lunar, "SETTLED_WINDOW", 3)
+    monkeypatch.setattr(lunar, "SETTLED_SWING", 1e-4)
+
+    def run(*objectives):
+        log = tmp_path / f"run{len(objectives)}-{objectives[-1]}.log"
+        lines = [
+            f"{k:4d} {-f:.7e} 1.00e-06 1.00e-03  -9.0 1.00e-01  -7.0 1.00e+00 1.00e+00h  1"
+            for k, f in enumerate(objectives)
+        ]
+        log.write_text(
+            "iter    objective    inf_pr   inf_du lg(mu)  ||d||  lg(rg) alpha_du alpha_pr  ls\n" + "\n".join(lines)
+        )
+        return SolveResult("error", "maxIterations", len(objectives) - 1, 1.0, str(log))
+
+    assert lunar.settled(run(0.90, 0.94, 0.94005, 0.94009, 0.94001))  # early climb outside the window
+    assert not lunar.settled(run(0.94, 0.94005, 0.94009, 0.94011, 0.94030))  # still climbing
+    assert not lunar.settled(run(0.94, 0.94, 0.94))  # fewer iterations than the window
+    assert not lunar.settled(SolveResult("error", "maxIterations", 5, 1.0, str(tmp_path / "none.log")))
 
 
 @pytest.mark.solver

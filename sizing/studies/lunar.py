@@ -35,7 +35,7 @@ from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
-from sizing.solvers import Divergence, Multipliers, solve_nlp
+from sizing.solvers import Divergence, Multipliers, iteration_rows, solve_nlp
 from sizing.studies.upstream import other_result, other_scenario
 
 
@@ -860,6 +860,25 @@ primal infeasibility of at most 2e-3; the tenth (to 5.152 kg) was diverging ther
 refinement needed 571 iterations for the step that had failed, but then a stopped step
 failed; now it is handed on."""
 
+SETTLED_WINDOW = 50
+SETTLED_SWING = 1e-4
+"""A mass step stopped at its limit on a refined mesh is handed on only when its m_f/m_0 has
+settled: over its last :data:`SETTLED_WINDOW` iterations it moved within this (the largest
+less the smallest, from IPOPT's log). Measured at iteration 400 on the 6.5 kg paper-time
+walk's steps that ran past it (:data:`MASS_STEP_MAX_ITER_REFINED`): the nine that went on to
+converge, or crept, had moved 4e-7 to 2.1e-5 over their last 50 iterations; the one that
+diverged 6.9e-3; and the step 5.796 -> 5.832 kg, 3.3e-3 below its start's m_f/m_0 by
+iteration 230 and climbing 5e-6 an iteration, about 2.5e-4."""
+
+
+def settled(res) -> bool:
+    """Whether the run of ``res`` ended with its objective within :data:`SETTLED_SWING` over
+    its last :data:`SETTLED_WINDOW` iterations."""
+    text = Path(res.log_path).read_text(errors="replace") if res.log_path and Path(res.log_path).exists() else ""
+    tail = [objective for _, objective, _ in iteration_rows(text)[-(SETTLED_WINDOW + 1) :]]
+    return len(tail) > SETTLED_WINDOW and max(tail) - min(tail) <= SETTLED_SWING
+
+
 MASS_STEP_OPTIONS: dict = {}
 """IPOPT options of a mass step beyond :data:`sizing.solvers.WARM_START` (from the last step's
 multipliers, the adaptive barrier from 1e-4, as every warm start). A monotone barrier from
@@ -906,7 +925,8 @@ def continue_in_mass(
     Where no step of :data:`MASS_STEP_MIN_KG` or more converges, the mesh is refined at the
     last optimum's mass, up to :data:`MASS_WALK_REFINEMENTS` times (a step record with
     ``refined_segments``), and the walk goes on on the finer mesh. There a step that stops at
-    its iteration limit on an iterate within :data:`ITERATE_INF_PR` of feasibility is handed
+    its iteration limit (:data:`MASS_STEP_MAX_ITER_REFINED`) on an iterate within
+    :data:`ITERATE_INF_PR` of feasibility, its m_f/m_0 settled (:func:`settled`), is handed
     on as the next step's start (the next step no longer), as an intermediate refinement
     pass is, for there the steps creep as the converge passes do. Measured on the 6.5 kg
     paper-time walk, refined a second time at 5.76 kg (5375 segments, optimal after 60
@@ -918,7 +938,7 @@ def continue_in_mass(
     steps: list[dict] = list(resume["steps"]) if resume is not None else []
     common = dict(tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir)
 
-    def step_to(m_kg: float, start: dict, mult, accept_stopped: bool = False, refining: bool = False, **kw):
+    def step_to(m_kg: float, start: dict, mult, accept_stopped=False, settle=False, refining=False, **kw):
         model, res, _ = solve_collocation(
             dataclasses.replace(cfg, m0_kg=m_kg),
             start,
@@ -930,7 +950,10 @@ def continue_in_mass(
         # a stopped feasible iterate is handed on where the refinement's first pass follows,
         # as a stopped refinement pass is, and by a step on a refined mesh
         handed = res.ok or bool(
-            accept_stopped and res.extra.get("last_iterate") and res.extra["inf_pr"] <= ITERATE_INF_PR
+            accept_stopped
+            and res.extra.get("last_iterate")
+            and res.extra["inf_pr"] <= ITERATE_INF_PR
+            and (not settle or settled(res))
         )
         rec = {"m0_kg": m_kg, "status": res.status, "iterations": res.iterations, "wall_s": res.wall_s}
         if refining:
@@ -987,6 +1010,7 @@ def continue_in_mass(
             max_iter=step_limit(),
             divergence=WARM_DIVERGENCE,
             accept_stopped=bool(refined),
+            settle=True,
         )
         if new is not None:
             # a step handed on stopped at its limit (its status an error) is not made longer
