@@ -262,7 +262,8 @@ def _multipliers_of(model) -> Multipliers:
     return Multipliers(named(model.dual), named(model.ipopt_zL_out), named(model.ipopt_zU_out))
 
 
-_ITERATION_LINE = re.compile(r"^\s*(\d+)r?\s+[-+]?\d\.\d+e[-+]\d+\s+\d\.\d+e[-+]\d+", re.M)
+# a restoration-phase line runs its negative objective into the "r" ("  12r-9.4e-01 ...")
+_ITERATION_LINE = re.compile(r"^[ \t]*(\d+)r?[ \t]*([-+]?\d\.\d+e[-+]\d+)[ \t]+(\d\.\d+e[-+]\d+)", re.M)
 
 
 def iterations_in_log(text: str) -> int:
@@ -313,12 +314,7 @@ class Divergence:
 
 def iteration_rows(text: str) -> list[tuple[int, float, float]]:
     """``(iteration, objective, inf_pr)`` of every IPOPT iteration line in ``text``."""
-    rows = []
-    for ln in text.splitlines():
-        if _ITERATION_LINE.match(ln):
-            f = ln.split()
-            rows.append((int(f[0].rstrip("r")), float(f[1]), float(f[2])))
-    return rows
+    return [(int(k), float(objective), float(inf_pr)) for k, objective, inf_pr in _ITERATION_LINE.findall(text)]
 
 
 WATCH_PERIOD_S = 2.0

@@ -175,8 +175,12 @@ def test_a_divergence_rule_counts_a_run_of_iterations_off_course():
         "iter    objective    inf_pr ...\n  12 -9.41e-01 3.58e-04 6.04e-02  -9.8 6.59e-01  -8.1 4.76e-01 6.06e-01f  1\n"
     )
     text += "  13r -9.41e-01 1.08e+01 7.93e-02  -9.8 3.34e+00  -8.6 3.20e-02 2.74e-01f  1\n"
-    assert solvers.iteration_rows(text) == [(12, -0.941, 3.58e-4), (13, -0.941, 10.8)]
-    assert solvers.last_infeasibility(text) == 10.8
+    # as IPOPT prints a restoration iteration of a negative objective: no space after the r
+    text += " 114r-9.4000000e-01 2.03e+01 9.99e+02   1.3 0.00e+00    -  0.00e+00 7.06e-08R  5\n"
+    text += "\nNumber of Iterations....: 114\n"
+    assert solvers.iteration_rows(text) == [(12, -0.941, 3.58e-4), (13, -0.941, 10.8), (114, -0.94, 20.3)]
+    assert solvers.last_infeasibility(text) == 20.3
+    assert solvers.iterations_in_log(text) == 114
 
 
 @pytest.mark.solver

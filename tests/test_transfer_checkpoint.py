@@ -281,7 +281,7 @@ def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_
 
 
 @pytest.mark.solver
-def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, monkeypatch):
+def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, monkeypatch, tmp_path):
     """One IPOPT iteration a step, every step stops at its limit. After a refinement of the
     walk's (a step record with refined_segments), each stopped step within ITERATE_INF_PR
     of feasibility is the next one's start, the step no longer: 4.25 -> 4.5 kg in five equal
@@ -302,15 +302,24 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     refinement = {"m0_kg": 4.25, "status": "optimal", "iterations": 60, "refined_segments": 14, "mf_m0": 0.94}
     resume = dict(sol=sol, multipliers=Multipliers({}, {}, {}), m_kg=4.25, step_kg=0.05)
 
-    walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume={**resume, "steps": [refinement]})
+    walked = lunar.continue_in_mass(
+        scn, cfg, sol, None, 3.0, resume={**resume, "steps": [refinement]}, log_dir=tmp_path / "refined"
+    )
     assert walked["status"] == "ok" and walked["sol"] is not sol
     handed = walked["steps"][1:]
     assert [s["m0_kg"] for s in handed] == pytest.approx([4.3, 4.35, 4.4, 4.45, 4.5])
     assert all(s["status"] == "error" and s["iterations"] == 1 and "mf_m0" in s for s in handed)
 
-    walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume={**resume, "steps": []})
+    walked = lunar.continue_in_mass(
+        scn, cfg, sol, None, 3.0, resume={**resume, "steps": []}, log_dir=tmp_path / "first"
+    )
     assert walked["status"] == "error" and "no mass step of 0.025 kg or more from 4.25 kg" in walked["message"]
     assert [s["m0_kg"] for s in walked["steps"]] == pytest.approx([4.3, 4.275])
+    # on a refined mesh from a barrier fixed at 1e-9 (MASS_STEP_OPTIONS_REFINED), on the first
+    # from the warm start's adaptive one
+    assert _first_barriers(tmp_path / "refined") == [-9.0] * 5
+    first = _first_barriers(tmp_path / "first")
+    assert len(first) == 2 and -9.0 not in first  # IPOPT prints 0.0 there for the adaptive barrier
 
     # a stopped step not seen to settle is not handed on, refined mesh or not: a one-iteration
     # run is shorter than a window of two
@@ -319,6 +328,15 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume={**resume, "steps": [refinement]})
     assert walked["status"] == "error" and "no mass step of 0.025 kg or more from 4.25 kg" in walked["message"]
     assert [s["m0_kg"] for s in walked["steps"][1:]] == pytest.approx([4.3, 4.275])
+
+
+def _first_barriers(log_dir) -> list[float]:
+    """lg(mu) of iteration 0 (the barrier a run starts from) in each IPOPT log of ``log_dir``."""
+    found = []
+    for log in sorted(log_dir.glob("*.log")):
+        (row,) = [ln.split() for ln in log.read_text().splitlines() if ln.split()[:1] == ["0"]]
+        found.append(float(row[4]))
+    return found
 
 
 @pytest.mark.unit

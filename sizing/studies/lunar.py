@@ -897,6 +897,19 @@ failed within 400 iterations (one diverged, inf_pr 954 by iteration 274) and 3.8
 in the four failed steps."""
 
 
+MASS_STEP_OPTIONS_REFINED = CONVERGE_START
+"""IPOPT options of a mass step on a mesh the walk has refined: the barrier fixed at 1e-9, as
+a converge pass's, instead of :data:`MASS_STEP_OPTIONS`' adaptive one, which re-centres the
+iterate off the optimum's active set and there, on the 6.5 kg paper-time walk's second
+refined mesh (5375 segments), did not come back. Side by side from the same 5.827 kg
+optimum (m_f/m_0 0.940685), the step to 5.847 kg: adaptive, m_f/m_0 fell to 0.91 and the
+run was stopped as diverged at iteration 189 (437 s), and so was the half step to 5.837 kg;
+with these options it stayed within 4e-5 of feasibility at m_f/m_0 0.94059 throughout and
+was optimal after 180 iterations (495 s) at 0.940590, the branch's slope (0.0047 a kg)
+predicting 0.940591. Before that, on the same mesh, adaptive steps of 0.027-0.036 kg from
+5.796 and 5.814 kg had diverged or stopped 3.3e-3 below their start (:data:`SETTLED_SWING`)."""
+
+
 def continue_in_mass(
     scn: Scenario,
     cfg: lt.TransferConfig,
@@ -928,7 +941,9 @@ def continue_in_mass(
     its iteration limit (:data:`MASS_STEP_MAX_ITER_REFINED`) on an iterate within
     :data:`ITERATE_INF_PR` of feasibility, its m_f/m_0 settled (:func:`settled`), is handed
     on as the next step's start (the next step no longer), as an intermediate refinement
-    pass is, for there the steps creep as the converge passes do. Measured on the 6.5 kg
+    pass is, for there the steps creep as the converge passes do; and there a step starts,
+    as a converge pass does, from a barrier fixed at 1e-9 (:data:`MASS_STEP_OPTIONS_REFINED`).
+    Measured on the 6.5 kg
     paper-time walk, refined a second time at 5.76 kg (5375 segments, optimal after 60
     iterations at m_f/m_0 0.940993): the step to 5.796 kg was feasible to 3e-9 by iteration
     803 and then crept at a barrier of 1e-9 to 1e-11 (m_f/m_0 0.940824 -> 0.940831) to its
@@ -1006,7 +1021,7 @@ def continue_in_mass(
             nxt,
             sol,
             multipliers,
-            options=MASS_STEP_OPTIONS,
+            options=MASS_STEP_OPTIONS_REFINED if refined else MASS_STEP_OPTIONS,
             max_iter=step_limit(),
             divergence=WARM_DIVERGENCE,
             accept_stopped=bool(refined),
