@@ -474,6 +474,7 @@ def solve_nlp(
                 wall,
                 str(log),
                 f"diverged: {divergence.describe()} by iteration {watch.tripped_at} (log: {log}; {type(exc).__name__})",
+                extra={"divergence": divergence.describe()},
             )
         return SolveResult(
             "error", type(exc).__name__, wall_s=time.perf_counter() - t0, log_path=str(log), message=str(exc)

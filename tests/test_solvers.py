@@ -202,6 +202,7 @@ def test_a_run_that_stays_infeasible_is_stopped_where_its_divergence_rule_trips(
     rows = solvers.iteration_rows(Path(res.log_path).read_text())
     assert res.iterations == rule.tripped_at(rows) == 5 and len(rows) < free.iterations
     assert res.message.startswith(f"diverged: {rule.describe()} by iteration 5")
+    assert res.extra["divergence"] == rule.describe()
     assert not list(tmp_path.glob("*.ipopt.log"))
     assert not solvers._children_writing(solvers.ipopt_path(), Path(res.log_path).with_suffix(".ipopt.log"))
 

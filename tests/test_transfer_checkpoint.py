@@ -340,6 +340,21 @@ def _first_barriers(log_dir) -> list[float]:
 
 
 @pytest.mark.unit
+def test_a_run_from_a_fixed_barrier_is_cut_when_it_falls_where_a_warm_start_may_dip():
+    """Pass 17's course in short: a fall of 0.0105 in m_f/m_0 at a primal infeasibility of
+    5e-2 trips FIXED_BARRIER_DIVERGENCE after 50 iterations and not WARM_DIVERGENCE, whose
+    adaptive barrier may dip 0.026 (the mass steps on the first mesh); a creep up trips neither."""
+    from sizing.studies import lunar
+
+    start = (0, -0.944678, 5.5e-5)
+    fallen = [start] + [(k, -0.934, 5e-2) for k in range(1, 80)]
+    creep = [start] + [(k, -0.944678 - 1e-7 * k, 1e-3) for k in range(1, 80)]
+    assert lunar.FIXED_BARRIER_DIVERGENCE.tripped_at(fallen) == 50
+    assert lunar.WARM_DIVERGENCE.tripped_at(fallen) is None
+    assert lunar.FIXED_BARRIER_DIVERGENCE.tripped_at(creep) is None
+
+
+@pytest.mark.unit
 def test_a_stopped_step_has_settled_when_its_objective_stays_within_the_swing(tmp_path, monkeypatch):
     """settled() reads the objective of the last SETTLED_WINDOW + 1 iteration lines of the log."""
     from sizing.solvers import SolveResult

@@ -301,8 +301,8 @@ def guard_s(time_limit_s: float, segments: int, max_iter: int) -> float:
 
 
 WARM_DIVERGENCE = Divergence(inf_pr=1.0, iterations=50, objective_rise=0.05)
-"""When a mass step or a converge pass (each from the multipliers of an optimum or a stopped
-pass, within about 1e-6 and 1e-2 of feasibility) is given up as diverged: 50 iterations in a
+"""When a mass step on the walk's first mesh (from the multipliers of an optimum, within about
+1e-6 of feasibility, with the adaptive barrier) is given up as diverged: 50 iterations in a
 row over a primal infeasibility of 1 or with m_f/m_0 more than 0.05 below its start. Measured
 on the IPOPT logs of the 6.5 kg walks: the 13 converged mass steps on 3179 segments had at
 most 5 iterations in a row over a primal infeasibility of 1 (14.7 at most) and let m_f/m_0
@@ -313,7 +313,22 @@ by hand at iteration 273, 17 minutes), trips at iteration 148; the 5.728 kg step
 limit, at 439; the 5.903 kg step, feasible to 5e-2 but at m_f/m_0 0.80 from 0.941, at 191;
 and the 6.5 kg converge pass 7, which fell into the restoration phase and stayed at 1.35
 (stopped by hand at iteration 841), at 721. Refinement passes, which start from a point
-moved onto a finer mesh, are not held to it: none of theirs was measured."""
+moved onto a finer mesh, are not held to it: none of theirs was measured. A run from a
+barrier fixed at 1e-9 is held to :data:`FIXED_BARRIER_DIVERGENCE`."""
+
+FIXED_BARRIER_DIVERGENCE = Divergence(inf_pr=1.0, iterations=50, objective_rise=0.005)
+"""When a converge pass (:data:`CONVERGE_START`) or a mass step on a refined mesh
+(:data:`MASS_STEP_OPTIONS_REFINED`), each from multipliers and a barrier fixed at 1e-9, is
+given up as diverged: as :data:`WARM_DIVERGENCE`, but m_f/m_0 may fall only 0.005 below its
+start, since from a fixed barrier it does not dip. Measured on the 6.5 kg logs: the
+free-time converge passes 8-16 (and pass 7 run again) never fell below their start by more
+than 1.2e-7, the fixed-barrier
+mass steps 5.827 -> 5.847 -> 5.877 -> 5.907 -> 5.937 kg by at most 1.5e-4, where the adaptive
+ones from the same 5.827 kg optimum fell by 0.036-0.136. The free-time converge pass 17
+fell into IPOPT's restoration phase at iteration 129, came back at m_f/m_0 0.934 (0.0105
+under its start) with steps of 1e5-1e6, and was stopped by hand at 335 before its limit
+could hand that iterate on: this rule trips it at 273, the 0.05 one not at all; pass 7 it
+trips at 718."""
 
 
 def solve_collocation(
@@ -332,8 +347,8 @@ def solve_collocation(
 ):
     """Build the block on ``start``'s mesh, load it (and, from a neighbouring optimum, its
     multipliers) and solve with IPOPT under the guard of :func:`guard_s`; ``options`` are
-    added to :data:`IPOPT_OPTIONS`, and ``divergence`` (:data:`WARM_DIVERGENCE`) stops it
-    where it diverges. Returns (model, SolveResult with the solution's
+    added to :data:`IPOPT_OPTIONS`, and ``divergence`` (:data:`WARM_DIVERGENCE`,
+    :data:`FIXED_BARRIER_DIVERGENCE`) stops it where it diverges. Returns (model, SolveResult with the solution's
     multipliers, build_s)."""
     t0 = time.perf_counter()
     m = pyo.ConcreteModel()
@@ -364,7 +379,7 @@ def stopped_by(res) -> str:
     if res.termination == "maxTimeLimit":
         return "stopped by the wall-clock guard"
     if res.termination == "diverged":
-        return f"diverged: {WARM_DIVERGENCE.describe()}"
+        return f"diverged: {res.extra['divergence']}"
     return res.termination
 
 
@@ -562,15 +577,16 @@ def refine(
         if mult_in is not None:
             # on the mesh these multipliers belong to, or carried onto its refinement: from them
             opts = CONVERGE_START if kind in ("converge", "split") or carried else None
-            held = WARM_DIVERGENCE if kind == "converge" else None
+            held = FIXED_BARRIER_DIVERGENCE if kind == "converge" else None
             m, res, build_s = solve_collocation(
                 cfg, sol_in, multipliers=mult_in, options=opts, divergence=held, **common
             )
             if stop_ok(res):
                 return m, res, build_s, "carried" if carried else "warm"
             progress(f"  pass {k}: warm start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
-        if resampled and (mult_in is None or carried or kind == "split"):
-            # an optimum moved onto a finer mesh: from its primal point (RESAMPLED_START)
+        if resampled and (mult_in is None or carried or kind in ("split", "converge")):
+            # an optimum moved onto a finer mesh, or a converge pass cut as diverged: from its
+            # primal point (RESAMPLED_START)
             m, res, build_s = solve_collocation(cfg, sol_in, options=RESAMPLED_START, **common)
             if stop_ok(res) or kind == "split":
                 return m, res, build_s, origin
@@ -1023,7 +1039,7 @@ def continue_in_mass(
             multipliers,
             options=MASS_STEP_OPTIONS_REFINED if refined else MASS_STEP_OPTIONS,
             max_iter=step_limit(),
-            divergence=WARM_DIVERGENCE,
+            divergence=FIXED_BARRIER_DIVERGENCE if refined else WARM_DIVERGENCE,
             accept_stopped=bool(refined),
             settle=True,
         )
