@@ -152,13 +152,17 @@ def ipopt_info() -> SolverInfo:
     return SolverInfo("ipopt", version, path, linear)
 
 
+def log_text(res) -> str:
+    """The text of the log a :class:`SolveResult` names ("" when there is none)."""
+    return Path(res.log_path).read_text(errors="replace") if res.log_path and Path(res.log_path).exists() else ""
+
+
 def _probe_linear_solver() -> str:
     m = pyo.ConcreteModel()
     m.x = pyo.Var(initialize=1.0)
     m.o = pyo.Objective(expr=(m.x - 2.0) ** 2)
     res = solve_nlp(m, name="probe")
-    text = Path(res.log_path).read_text(errors="replace") if res.log_path and Path(res.log_path).exists() else ""
-    hit = re.search(r"running with linear solver (\w+)", text)
+    hit = re.search(r"running with linear solver (\w+)", log_text(res))
     return hit.group(1) if hit else "unknown"
 
 

@@ -35,7 +35,7 @@ from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
-from sizing.solvers import Divergence, Multipliers, iteration_rows, solve_nlp
+from sizing.solvers import Divergence, Multipliers, iteration_rows, log_text, solve_nlp
 from sizing.studies.upstream import other_result, other_scenario
 
 
@@ -322,9 +322,9 @@ FIXED_BARRIER_DIVERGENCE = Divergence(inf_pr=1.0, iterations=50, objective_rise=
 given up as diverged: as :data:`WARM_DIVERGENCE`, but m_f/m_0 may fall only 0.005 below its
 start, since from a fixed barrier it does not dip. Measured on the 6.5 kg logs: the
 free-time converge passes 8-16 (and pass 7 run again) never fell below their start by more
-than 1.2e-7, the fixed-barrier
-mass steps 5.827 -> 5.847 -> 5.877 -> 5.907 -> 5.937 kg by at most 1.5e-4, where the adaptive
-ones from the same 5.827 kg optimum fell by 0.036-0.136. The free-time converge pass 17
+than 1.2e-7, the fixed-barrier mass steps 5.827 -> 5.847 -> 5.877 -> 5.907 -> 5.937 kg by
+at most 1.5e-4, where the adaptive ones from the same 5.827 kg optimum fell by 0.036-0.136. The
+free-time converge pass 17
 fell into IPOPT's restoration phase at iteration 129, came back at m_f/m_0 0.934 (0.0105
 under its start) with steps of 1e5-1e6, and was stopped by hand at 335 before its limit
 could hand that iterate on: this rule trips it at 273, the 0.05 one not at all; pass 7 it
@@ -890,8 +890,7 @@ iteration 230 and climbing 5e-6 an iteration, about 2.5e-4."""
 def settled(res) -> bool:
     """Whether the run of ``res`` ended with its objective within :data:`SETTLED_SWING` over
     its last :data:`SETTLED_WINDOW` iterations."""
-    text = Path(res.log_path).read_text(errors="replace") if res.log_path and Path(res.log_path).exists() else ""
-    tail = [objective for _, objective, _ in iteration_rows(text)[-(SETTLED_WINDOW + 1) :]]
+    tail = [objective for _, objective, _ in iteration_rows(log_text(res))[-(SETTLED_WINDOW + 1) :]]
     return len(tail) > SETTLED_WINDOW and max(tail) - min(tail) <= SETTLED_SWING
 
 
