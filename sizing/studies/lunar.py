@@ -863,12 +863,18 @@ at 4.688 kg on the 3 kg transfer's first mesh (1670 segments; 4.688 -> 4.712 kg 
 MASS_REFINE_MAX_ITER = 1000
 """Iterations the walk's refinement gets (481 in the measurement of :data:`MASS_WALK_REFINEMENTS`)."""
 
-MASS_STEP_MAX_ITER_REFINED = 400
+MASS_STEP_MAX_ITER_REFINED = 200
 """Iterations a mass step gets on a mesh the walk has refined, where a step stopped at this
 limit within :data:`ITERATE_INF_PR` of feasibility is handed on (:func:`continue_in_mass`).
 There a step's m_f/m_0 is settled long before IPOPT's tolerance is met: the rest is the creep
-of the converge passes. Measured on the 6.5 kg paper-time walk's steps on its refined meshes
-(3179 and 5375 segments, with 1000 iterations a step): of the ten that ran past 400, nine
+of the converge passes. With the barrier fixed (:data:`MASS_STEP_OPTIONS_REFINED`), measured
+on the 6.5 kg paper-time walk's steps of 0.03 kg on 5375 segments, run to 400 iterations
+(11-15 minutes): at iteration 200 the steps to 5.877, 5.907 and 5.937 kg were within 1.1e-5,
+3e-6 and 1e-6 of the m_f/m_0 where they stopped, had moved at most 2.3e-6 over the 50
+iterations before (:func:`settled`) and were within 1e-5 of feasibility; the step to 5.967 kg,
+0.011 under its start at iteration 150 and climbing 1e-3 per 50 iterations, was not settled at
+any of them. Before, with the adaptive barrier and 1000 iterations a step (3179 and 5375
+segments): of the ten that ran past 400, nine
 were at iteration 400 within 1.1e-4 of the m_f/m_0 where they ended (six within 1e-5) at a
 primal infeasibility of at most 2e-3; the tenth (to 5.152 kg) was diverging there
 (infeasibility 20, stopped by :data:`WARM_DIVERGENCE` at 439). The step to 5.796 kg was at
