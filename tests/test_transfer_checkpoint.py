@@ -497,3 +497,54 @@ def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True, spli
     monkeypatch.setattr(lunar, "solve_collocation", spy)
     res = lunar.solve(scn, cat, keep_progress=True)
     return scn, cat, cfg, begun, sol, res, seen
+
+
+@pytest.mark.solver
+@pytest.mark.parametrize("refined", [True, False])
+def test_after_a_walk_that_refined_its_mesh_the_first_pass_is_a_converge_pass(data_copy, monkeypatch, refined):
+    """Resumed at the walk's last step (the target mass): when the walk had refined its mesh
+    the refinement's first pass starts as a converge pass does, from the step's multipliers
+    with the barrier fixed (CONVERGE_START, WARM_MAX_ITER, FIXED_BARRIER_DIVERGENCE); when it
+    had not, as a warm-started refinement pass (the adaptive barrier, INTERMEDIATE_MAX_ITER)."""
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
+    cat = load_catalog(data_copy)
+    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
+    scn = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, refine_passes=1))
+    cfg = lunar.config(scn, cat)
+    sol, _ = _laid((4, 6, 4))
+    mult = Multipliers({"transfer.tf": 1.0}, {}, {})
+    steps = [{"m0_kg": 4.25, "status": "optimal", "iterations": 60, "mf_m0": 0.94}]
+    if refined:
+        steps[0]["refined_segments"] = 14
+    steps.append({"m0_kg": 4.5, "status": "error", "iterations": 200, "mf_m0": 0.93})
+    begun = {"solver": {"continued_from": "lunar-transfer-3kg"}, "g": {}, "start_origin": "continued in mass"}
+    begun = {**begun, "laid": sol, "stored_coarse": None}
+    lunar._keep_mass_progress(
+        scn, cat.root, cfg, begun, 3.0, m_kg=4.5, step_kg=0.25, sol=sol, multipliers=mult, steps=steps
+    )
+    seen = []
+    solve_collocation = lunar.solve_collocation
+
+    def spy(cfg_, start, **kw):
+        seen.append(kw)
+        return solve_collocation(cfg_, start, **kw)
+
+    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    monkeypatch.setattr(lunar, "WARM_MAX_ITER", 2)
+    monkeypatch.setattr(lunar, "INTERMEDIATE_MAX_ITER", 1)
+    monkeypatch.setattr(lunar, "ITERATE_INF_PR", 1e6)  # the laid start is far from feasible
+    res = lunar.solve(scn, cat)
+    first = res.sections["solver"]["passes"][0]
+    assert lunar.first_pass(res.sections["solver"]) == first["kind"] == ("converge" if refined else "refine")
+    kw = seen[0]
+    assert kw["multipliers"] == mult
+    if refined:
+        assert kw["options"] == lunar.CONVERGE_START and kw["max_iter"] == 2
+        assert kw["divergence"] == lunar.FIXED_BARRIER_DIVERGENCE
+    else:
+        assert kw["options"] is None and kw["max_iter"] == 1 and kw["divergence"] is None

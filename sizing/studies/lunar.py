@@ -529,6 +529,7 @@ def refine(
     stored: transfer_store.StoredTransfer | None = None,
     resume: dict | None = None,
     keep=None,
+    first: str = "refine",
 ) -> dict:
     """Solve, refine where the segments' error is above :data:`TOLERANCE`, solve again from the
     last solution and multipliers, until no segment is above it (or ``refine_passes``); then
@@ -546,6 +547,9 @@ def refine(
     first pass's optimum with its multipliers (None when that pass stopped short).
     ``on_pass(record, sol, multipliers)``, when
     given, sees every pass as it ends (to keep or plot it).
+
+    ``first`` is the first pass's kind (:func:`first_pass`): ``converge`` starts it as a
+    converge pass, from ``multipliers`` with the barrier fixed (:data:`CONVERGE_START`).
 
     ``keep(passes=, sol=, multipliers=, coarse=)``, when given, sees the state after every
     pass before the split, and after every piece of the split that stops short, with
@@ -659,7 +663,7 @@ def refine(
         ratio = TOLERANCE.error_ratio(lv.fast_segment_errors(sol, cfg)) if split is None else None
     else:
         if stored is None:
-            sol, mult, ratio, err = solve_pass(start, multipliers, "refine", resampled=False)
+            sol, mult, ratio, err = solve_pass(start, multipliers, first, resampled=first == "converge")
         else:
             sol, mult, ratio, err = solve_pass(start, None, "refine", origin="stored")
         # the first mesh's optimum: where a continuation in mass from this transfer is cheap
@@ -725,6 +729,18 @@ def refine(
         "mf_change": float(fine["mr"][-1] - sol["mr"][-1]),
         "coarse": coarse,
     }
+
+
+def first_pass(solver: dict) -> str:
+    """The kind of a refinement's first pass (:func:`refine`): ``converge`` after a
+    continuation in mass that refined its mesh (``solver["mass_steps"]``, a step with
+    ``refined_segments``), else ``refine``. Such a walk ends on a fine mesh with a step from a
+    barrier fixed at 1e-9 (:data:`MASS_STEP_OPTIONS_REFINED`), often stopped at its limit and
+    handed on; its first pass at the final mass is that step's problem once more, which the
+    adaptive barrier of a warm-started refinement pass re-centres off the optimum's active set,
+    as it did the walk's steps there (m_f/m_0 down to 0.91 in 189 iterations, where the fixed
+    barrier was optimal after 180)."""
+    return "converge" if any("refined_segments" in s for s in solver.get("mass_steps", ())) else "refine"
 
 
 def summarize(sol: dict, cfg: lt.TransferConfig) -> dict:
@@ -1302,6 +1318,7 @@ def solve(
         stored=stored,
         resume=state if state is not None and state["stage"] == "pass" else None,
         keep=keep if ck is not None or keep_progress else None,
+        first=first_pass(solver),
     )
     passes = out["passes"]
     solver.update(
