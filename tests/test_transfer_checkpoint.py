@@ -300,7 +300,16 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     monkeypatch.setattr(lunar, "SETTLED_WINDOW", 1)  # a one-iteration run has two rows
     monkeypatch.setattr(lunar, "SETTLED_SWING", math.inf)
     refinement = {"m0_kg": 4.25, "status": "optimal", "iterations": 60, "refined_segments": 14, "mf_m0": 0.94}
-    resume = dict(sol=sol, multipliers=Multipliers({}, {}, {}), m_kg=4.25, step_kg=0.05)
+    mult = Multipliers({"transfer.tf": 1.0}, {}, {})
+    resume = dict(sol=sol, multipliers=mult, m_kg=4.25, step_kg=0.05)
+    starts = []
+    solve_collocation = lunar.solve_collocation
+
+    def spy(cfg_, start, **kw):
+        starts.append((kw["multipliers"], kw["options"]))
+        return solve_collocation(cfg_, start, **kw)
+
+    monkeypatch.setattr(lunar, "solve_collocation", spy)
 
     walked = lunar.continue_in_mass(
         scn, cfg, sol, None, 3.0, resume={**resume, "steps": [refinement]}, log_dir=tmp_path / "refined"
@@ -309,17 +318,21 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     handed = walked["steps"][1:]
     assert [s["m0_kg"] for s in handed] == pytest.approx([4.3, 4.35, 4.4, 4.45, 4.5])
     assert all(s["status"] == "error" and s["iterations"] == 1 and "mf_m0" in s for s in handed)
+    # on the refined mesh each step from the last one's point alone (MASS_STEP_OPTIONS_REFINED)
+    assert starts == [(None, lunar.RESAMPLED_START)] * 5
+    starts.clear()
 
     walked = lunar.continue_in_mass(
         scn, cfg, sol, None, 3.0, resume={**resume, "steps": []}, log_dir=tmp_path / "first"
     )
     assert walked["status"] == "error" and "no mass step of 0.025 kg or more from 4.25 kg" in walked["message"]
     assert [s["m0_kg"] for s in walked["steps"]] == pytest.approx([4.3, 4.275])
-    # on a refined mesh from a barrier fixed at 1e-9 (MASS_STEP_OPTIONS_REFINED), on the first
-    # from the warm start's adaptive one
+    # on the first mesh from the last optimum's multipliers and the warm start's adaptive
+    # barrier; on a refined one from a barrier fixed at 1e-9
     assert _first_barriers(tmp_path / "refined") == [-9.0] * 5
     first = _first_barriers(tmp_path / "first")
     assert len(first) == 2 and -9.0 not in first  # IPOPT prints 0.0 there for the adaptive barrier
+    assert starts == [(mult, lunar.MASS_STEP_OPTIONS)] * 2
 
     # a stopped step not seen to settle is not handed on, refined mesh or not: a one-iteration
     # run is shorter than a window of two

@@ -318,7 +318,7 @@ barrier fixed at 1e-9 is held to :data:`FIXED_BARRIER_DIVERGENCE`."""
 
 FIXED_BARRIER_DIVERGENCE = Divergence(inf_pr=1.0, iterations=50, objective_rise=0.005)
 """When a converge pass (:data:`CONVERGE_START`) or a mass step on a refined mesh
-(:data:`MASS_STEP_OPTIONS_REFINED`), each from multipliers and a barrier fixed at 1e-9, is
+(:data:`MASS_STEP_OPTIONS_REFINED`), each from a barrier fixed at 1e-9, is
 given up as diverged: as :data:`WARM_DIVERGENCE`, but m_f/m_0 may fall only 0.005 below its
 start, since from a fixed barrier it does not dip. Measured on the 6.5 kg logs: the
 free-time converge passes 8-16 (and pass 7 run again) never fell below their start by more
@@ -735,8 +735,8 @@ def first_pass(solver: dict) -> str:
     """The kind of a refinement's first pass (:func:`refine`): ``converge`` after a
     continuation in mass that refined its mesh (``solver["mass_steps"]``, a step with
     ``refined_segments``), else ``refine``. Such a walk ends on a fine mesh with a step from a
-    barrier fixed at 1e-9 (:data:`MASS_STEP_OPTIONS_REFINED`), often stopped at its limit and
-    handed on; its first pass at the final mass is that step's problem once more, which the
+    barrier fixed at 1e-9 (:data:`MASS_STEP_OPTIONS_REFINED`), optimal or stopped at its limit
+    and handed on; its first pass at the final mass is that step's problem once more, which the
     adaptive barrier of a warm-started refinement pass re-centres off the optimum's active set,
     as it did the walk's steps there (m_f/m_0 down to 0.91 in 189 iterations, where the fixed
     barrier was optimal after 180)."""
@@ -934,17 +934,22 @@ failed within 400 iterations (one diverged, inf_pr 954 by iteration 274) and 3.8
 in the four failed steps."""
 
 
-MASS_STEP_OPTIONS_REFINED = CONVERGE_START
-"""IPOPT options of a mass step on a mesh the walk has refined: the barrier fixed at 1e-9, as
-a converge pass's, instead of :data:`MASS_STEP_OPTIONS`' adaptive one, which re-centres the
-iterate off the optimum's active set and there, on the 6.5 kg paper-time walk's second
-refined mesh (5375 segments), did not come back. Side by side from the same 5.827 kg
-optimum (m_f/m_0 0.940685), the step to 5.847 kg: adaptive, m_f/m_0 fell to 0.91 and the
-run was stopped as diverged at iteration 189 (437 s), and so was the half step to 5.837 kg;
-with these options it stayed within 4e-5 of feasibility at m_f/m_0 0.94059 throughout and
-was optimal after 180 iterations (495 s) at 0.940590, the branch's slope (0.0047 a kg)
-predicting 0.940591. Before that, on the same mesh, adaptive steps of 0.027-0.036 kg from
-5.796 and 5.814 kg had diverged or stopped 3.3e-3 below their start (:data:`SETTLED_SWING`)."""
+MASS_STEP_OPTIONS_REFINED = RESAMPLED_START
+"""IPOPT options of a mass step on a mesh the walk has refined: from the last step's primal
+point alone (no multipliers), with the barrier fixed at 1e-9, as a refinement pass starts
+(:data:`RESAMPLED_START`). Measured on the 6.5 kg paper-time walk's second refined mesh
+(5375 segments), from the 5.937 kg step (m_f/m_0 0.940181), where from its multipliers with
+the barrier fixed (:data:`CONVERGE_START`) the step to 5.967 kg and then the half step to
+5.952 kg diverged (dual infeasibility 1e3-1e6, then IPOPT's restoration phase; cut by
+:data:`FIXED_BARRIER_DIVERGENCE` at iterations 124 and 99): from the primal point the step
+to 5.952 kg was optimal after 71 iterations (263 s, 0.940105), to 5.967 kg after 65 (206 s,
+0.940032) and to 5.997 kg after 90 (281 s, 0.939887). From multipliers, the steps there had
+taken 180 iterations when optimal (5.827 -> 5.847 kg) and had otherwise stopped at their
+limit, handed on settled (5.877, 5.907, 5.937 kg: 400 iterations, 11-15 minutes each). Before
+that, from multipliers with the adaptive barrier of :data:`MASS_STEP_OPTIONS`, steps of
+0.01-0.036 kg from 5.796-5.827 kg had diverged, m_f/m_0 falling to 0.91 (the barrier
+re-centres a step off the optimum's active set). On the first mesh the warm start stays
+(:data:`MASS_STEP_OPTIONS`)."""
 
 
 def continue_in_mass(
@@ -960,7 +965,8 @@ def continue_in_mass(
     keep=None,
 ) -> dict:
     """Walk an optimum at ``m_from_kg`` to ``cfg.m0_kg`` in steps of mass on its own mesh,
-    each from the last step's solution and multipliers (:data:`MASS_STEP_KG`). A primal
+    each from the last step's solution and multipliers (:data:`MASS_STEP_KG`; after a
+    refinement from its solution alone, below). A primal
     point alone (a stored first-mesh optimum) is first solved again at its own mass, for its
     multipliers, under this problem's time bounds and the study's iteration limit: a source
     of the same mass and another time of flight (the paper-time optimum for the free-time
@@ -978,9 +984,9 @@ def continue_in_mass(
     its iteration limit (:data:`MASS_STEP_MAX_ITER_REFINED`) on an iterate within
     :data:`ITERATE_INF_PR` of feasibility, its m_f/m_0 settled (:func:`settled`), is handed
     on as the next step's start (the next step no longer), as an intermediate refinement
-    pass is, for there the steps creep as the converge passes do; and there a step starts,
-    as a converge pass does, from a barrier fixed at 1e-9 (:data:`MASS_STEP_OPTIONS_REFINED`).
-    Measured on the 6.5 kg
+    pass is, for there the steps creep as the converge passes do; and there a step starts
+    from the last one's primal point alone with a barrier fixed at 1e-9
+    (:data:`MASS_STEP_OPTIONS_REFINED`), not from its multipliers. Measured on the 6.5 kg
     paper-time walk, refined a second time at 5.76 kg (5375 segments, optimal after 60
     iterations at m_f/m_0 0.940993): the step to 5.796 kg was feasible to 3e-9 by iteration
     803 and then crept at a barrier of 1e-9 to 1e-11 (m_f/m_0 0.940824 -> 0.940831) to its
@@ -1057,7 +1063,7 @@ def continue_in_mass(
         new, new_mult = step_to(
             nxt,
             sol,
-            multipliers,
+            None if refined else multipliers,
             options=MASS_STEP_OPTIONS_REFINED if refined else MASS_STEP_OPTIONS,
             max_iter=step_limit(),
             divergence=FIXED_BARRIER_DIVERGENCE if refined else WARM_DIVERGENCE,
