@@ -226,31 +226,11 @@ def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_
     source: with one IPOPT iteration a step, every step from 4.25 kg fails, down to the
     shortest. Its 14 segments are within the rule, so the walk stops there; held to a rule
     they are over, it first refines its mesh at 4.25 kg, which one iteration cannot solve either."""
-    from sizing.catalog import load_catalog
-    from sizing.scenario import load_scenarios
-    from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
-    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
-    cat = load_catalog(data_copy)
-    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
-    cfg = lunar.config(scn, cat)
-    sol, _ = _laid((4, 6, 4))
-    mult = Multipliers({"transfer.tf": 1.0}, {}, {})
     steps = [{"m0_kg": 4.25, "status": "optimal", "iterations": 190, "mf_m0": 0.94}]
-    begun = {"solver": {"continued_from": "lunar-transfer-3kg"}, "g": {}, "start_origin": "continued in mass"}
-    begun = {**begun, "laid": sol, "stored_coarse": None}
-    lunar._keep_mass_progress(
-        scn, cat.root, cfg, begun, 3.0, m_kg=4.25, step_kg=0.25, sol=sol, multipliers=mult, steps=steps
-    )
-    seen = []
-    solve_collocation = lunar.solve_collocation
-
-    def spy(cfg_, start, **kw):
-        seen.append((cfg_.m0_kg, start, kw.get("multipliers")))
-        return solve_collocation(cfg_, start, **kw)
-
-    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    scn, cat, sol, mult = _kept_walk(data_copy, monkeypatch, steps, 4.25)
+    seen = _spy_on_solves(monkeypatch)
     monkeypatch.setattr(lunar, "continuation_source", lambda *a: pytest.fail("the source was solved again"))
     monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
     monkeypatch.setattr(lunar, "MASS_REFINE_MAX_ITER", 1)
@@ -266,8 +246,8 @@ def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_
         4.3125,
         4.28125,
     ]
-    assert seen[0][0] == 4.5 and seen[0][1] is not sol and np.array_equal(seen[0][1]["x"], sol["x"])
-    assert seen[0][2] == mult
+    assert seen[0][0].m0_kg == 4.5 and seen[0][1] is not sol and np.array_equal(seen[0][1]["x"], sol["x"])
+    assert seen[0][2]["multipliers"] == mult
     # the refinement: at the last optimum's mass, on a finer mesh, from its primal point alone
     seen.clear()
     monkeypatch.setattr(lunar, "TOLERANCE", lv.Tolerance(position_km=1e-6, velocity_ms=1e-9))
@@ -277,7 +257,8 @@ def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_
     assert [s["m0_kg"] for s in solver["mass_steps"][1:]] == [4.5, 4.375, 4.3125, 4.28125, 4.25]
     refined = solver["mass_steps"][-1]
     assert refined["refined_segments"] > 14 and refined["status"] != "optimal" and "mf_m0" not in refined
-    assert seen[-1][0] == 4.25 and len(seen[-1][1]["phase"]) == refined["refined_segments"] and seen[-1][2] is None
+    assert seen[-1][0].m0_kg == 4.25 and len(seen[-1][1]["phase"]) == refined["refined_segments"]
+    assert seen[-1][2]["multipliers"] is None
 
 
 @pytest.mark.solver
@@ -302,14 +283,10 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     refinement = {"m0_kg": 4.25, "status": "optimal", "iterations": 60, "refined_segments": 14, "mf_m0": 0.94}
     mult = Multipliers({"transfer.tf": 1.0}, {}, {})
     resume = dict(sol=sol, multipliers=mult, m_kg=4.25, step_kg=0.05)
-    starts = []
-    solve_collocation = lunar.solve_collocation
+    seen = _spy_on_solves(monkeypatch)
 
-    def spy(cfg_, start, **kw):
-        starts.append((kw["multipliers"], kw["options"]))
-        return solve_collocation(cfg_, start, **kw)
-
-    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    def starts():
+        return [(kw["multipliers"], kw["options"]) for _, _, kw in seen]
 
     walked = lunar.continue_in_mass(
         scn, cfg, sol, None, 3.0, resume={**resume, "steps": [refinement]}, log_dir=tmp_path / "refined"
@@ -319,8 +296,8 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     assert [s["m0_kg"] for s in handed] == pytest.approx([4.3, 4.35, 4.4, 4.45, 4.5])
     assert all(s["status"] == "error" and s["iterations"] == 1 and "mf_m0" in s for s in handed)
     # on the refined mesh each step from the last one's point alone (MASS_STEP_OPTIONS_REFINED)
-    assert starts == [(None, lunar.RESAMPLED_START)] * 5
-    starts.clear()
+    assert starts() == [(None, lunar.RESAMPLED_START)] * 5
+    seen.clear()
 
     walked = lunar.continue_in_mass(
         scn, cfg, sol, None, 3.0, resume={**resume, "steps": []}, log_dir=tmp_path / "first"
@@ -332,7 +309,7 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     assert _first_barriers(tmp_path / "refined") == [-9.0] * 5
     first = _first_barriers(tmp_path / "first")
     assert len(first) == 2 and -9.0 not in first  # IPOPT prints 0.0 there for the adaptive barrier
-    assert starts == [(mult, lunar.MASS_STEP_OPTIONS)] * 2
+    assert starts() == [(mult, lunar.MASS_STEP_OPTIONS)] * 2
 
     # a stopped step not seen to settle is not handed on, refined mesh or not: a one-iteration
     # run is shorter than a window of two
@@ -341,6 +318,45 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume={**resume, "steps": [refinement]})
     assert walked["status"] == "error" and "no mass step of 0.025 kg or more from 4.25 kg" in walked["message"]
     assert [s["m0_kg"] for s in walked["steps"][1:]] == pytest.approx([4.3, 4.275])
+
+
+def _spy_on_solves(monkeypatch) -> list:
+    """Every lunar collocation solve from here on, as ``(cfg, start, keywords)``, each still solved."""
+    from sizing.studies import lunar
+
+    seen = []
+    solve_collocation = lunar.solve_collocation
+
+    def spy(cfg_, start, **kw):
+        seen.append((cfg_, start, kw))
+        return solve_collocation(cfg_, start, **kw)
+
+    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    return seen
+
+
+def _kept_walk(data_copy, monkeypatch, steps: list, m_kg: float, **transfer):
+    """The 4.5 kg continuation's catalog with a walk's progress kept at ``m_kg`` after
+    ``steps``: the 14-segment laid transfer with a marker for multipliers, and no checkpoint.
+    Returns the scenario (``transfer`` fields replaced), catalog, laid solution and multipliers."""
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
+    cat = load_catalog(data_copy)
+    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
+    scn = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, **transfer))
+    cfg = lunar.config(scn, cat)
+    sol, _ = _laid((4, 6, 4))
+    mult = Multipliers({"transfer.tf": 1.0}, {}, {})
+    begun = {"solver": {"continued_from": "lunar-transfer-3kg"}, "g": {}, "start_origin": "continued in mass"}
+    begun = {**begun, "laid": sol, "stored_coarse": None}
+    lunar._keep_mass_progress(
+        scn, cat.root, cfg, begun, 3.0, m_kg=m_kg, step_kg=0.25, sol=sol, multipliers=mult, steps=steps
+    )
+    return scn, cat, sol, mult
 
 
 def _first_barriers(log_dir) -> list[float]:
@@ -500,16 +516,9 @@ def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True, spli
         sol = {**sol, "x": sol["x"] + np.where(np.arange(sol["x"].size) == 10, 1e-3, 0.0)}
     begun = {"solver": {}, "g": {}, "start_origin": "continued in mass", "laid": None, "stored_coarse": None}
     lunar._keep_progress(scn, cat.root, cfg, begun, passes=passes, sol=sol, multipliers=mult, coarse=None, split=split)
-    seen = []
-    solve_collocation = lunar.solve_collocation
-
-    def spy(cfg_, start, **kw):
-        seen.append((start, kw))
-        return solve_collocation(cfg_, start, **kw)
-
-    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    seen = _spy_on_solves(monkeypatch)
     res = lunar.solve(scn, cat, keep_progress=True)
-    return scn, cat, cfg, begun, sol, res, seen
+    return scn, cat, cfg, begun, sol, res, [(start, kw) for _, start, kw in seen]
 
 
 @pytest.mark.solver
@@ -519,42 +528,21 @@ def test_after_a_walk_that_refined_its_mesh_the_first_pass_is_a_converge_pass(da
     the refinement's first pass starts as a converge pass does, from the step's multipliers
     with the barrier fixed (CONVERGE_START, WARM_MAX_ITER, FIXED_BARRIER_DIVERGENCE); when it
     had not, as a warm-started refinement pass (the adaptive barrier, INTERMEDIATE_MAX_ITER)."""
-    from sizing.catalog import load_catalog
-    from sizing.scenario import load_scenarios
-    from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
-    monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
-    cat = load_catalog(data_copy)
-    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
-    scn = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, refine_passes=1))
-    cfg = lunar.config(scn, cat)
-    sol, _ = _laid((4, 6, 4))
-    mult = Multipliers({"transfer.tf": 1.0}, {}, {})
     steps = [{"m0_kg": 4.25, "status": "optimal", "iterations": 60, "mf_m0": 0.94}]
     if refined:
         steps[0]["refined_segments"] = 14
     steps.append({"m0_kg": 4.5, "status": "error", "iterations": 200, "mf_m0": 0.93})
-    begun = {"solver": {"continued_from": "lunar-transfer-3kg"}, "g": {}, "start_origin": "continued in mass"}
-    begun = {**begun, "laid": sol, "stored_coarse": None}
-    lunar._keep_mass_progress(
-        scn, cat.root, cfg, begun, 3.0, m_kg=4.5, step_kg=0.25, sol=sol, multipliers=mult, steps=steps
-    )
-    seen = []
-    solve_collocation = lunar.solve_collocation
-
-    def spy(cfg_, start, **kw):
-        seen.append(kw)
-        return solve_collocation(cfg_, start, **kw)
-
-    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    scn, cat, _, mult = _kept_walk(data_copy, monkeypatch, steps, 4.5, refine_passes=1)
+    seen = _spy_on_solves(monkeypatch)
     monkeypatch.setattr(lunar, "WARM_MAX_ITER", 2)
     monkeypatch.setattr(lunar, "INTERMEDIATE_MAX_ITER", 1)
     monkeypatch.setattr(lunar, "ITERATE_INF_PR", 1e6)  # the laid start is far from feasible
     res = lunar.solve(scn, cat)
     first = res.sections["solver"]["passes"][0]
     assert lunar.first_pass(res.sections["solver"]) == first["kind"] == ("converge" if refined else "refine")
-    kw = seen[0]
+    kw = seen[0][2]
     assert kw["multipliers"] == mult
     if refined:
         assert kw["options"] == lunar.CONVERGE_START and kw["max_iter"] == 2
