@@ -525,9 +525,9 @@ def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True, spli
 @pytest.mark.parametrize("refined", [True, False])
 def test_after_a_walk_that_refined_its_mesh_the_first_pass_is_a_converge_pass(data_copy, monkeypatch, refined):
     """Resumed at the walk's last step (the target mass): when the walk had refined its mesh
-    the refinement's first pass starts as a converge pass does, from the step's multipliers
-    with the barrier fixed (CONVERGE_START, WARM_MAX_ITER, FIXED_BARRIER_DIVERGENCE); when it
-    had not, as a warm-started refinement pass (the adaptive barrier, INTERMEDIATE_MAX_ITER)."""
+    the refinement's first pass is a converge pass (WARM_MAX_ITER) from the step's point alone
+    (RESAMPLED_START), as the walk's steps there; when it had not, a refinement pass from the
+    step's multipliers (the warm start's adaptive barrier, INTERMEDIATE_MAX_ITER)."""
     from sizing.studies import lunar
 
     steps = [{"m0_kg": 4.25, "status": "optimal", "iterations": 60, "mf_m0": 0.94}]
@@ -543,9 +543,8 @@ def test_after_a_walk_that_refined_its_mesh_the_first_pass_is_a_converge_pass(da
     first = res.sections["solver"]["passes"][0]
     assert lunar.first_pass(res.sections["solver"]) == first["kind"] == ("converge" if refined else "refine")
     kw = seen[0][2]
-    assert kw["multipliers"] == mult
     if refined:
-        assert kw["options"] == lunar.CONVERGE_START and kw["max_iter"] == 2
-        assert kw["divergence"] == lunar.FIXED_BARRIER_DIVERGENCE
+        assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START and kw["max_iter"] == 2
     else:
-        assert kw["options"] is None and kw["max_iter"] == 1 and kw["divergence"] is None
+        assert kw["multipliers"] == mult and kw["options"] is None and kw["max_iter"] == 1
+    assert kw.get("divergence") is None

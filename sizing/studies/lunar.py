@@ -548,8 +548,9 @@ def refine(
     ``on_pass(record, sol, multipliers)``, when
     given, sees every pass as it ends (to keep or plot it).
 
-    ``first`` is the first pass's kind (:func:`first_pass`): ``converge`` starts it as a
-    converge pass, from ``multipliers`` with the barrier fixed (:data:`CONVERGE_START`).
+    ``first`` is the first pass's kind (:func:`first_pass`): ``converge`` solves ``start``
+    again on its own mesh from its primal point alone (:data:`RESAMPLED_START`), not from
+    ``multipliers``.
 
     ``keep(passes=, sol=, multipliers=, coarse=)``, when given, sees the state after every
     pass before the split, and after every piece of the split that stops short, with
@@ -663,7 +664,9 @@ def refine(
         ratio = TOLERANCE.error_ratio(lv.fast_segment_errors(sol, cfg)) if split is None else None
     else:
         if stored is None:
-            sol, mult, ratio, err = solve_pass(start, multipliers, first, resampled=first == "converge")
+            # after a refined walk from the last step's point alone, as its steps were
+            walked = first == "converge"
+            sol, mult, ratio, err = solve_pass(start, None if walked else multipliers, first, resampled=walked)
         else:
             sol, mult, ratio, err = solve_pass(start, None, "refine", origin="stored")
         # the first mesh's optimum: where a continuation in mass from this transfer is cheap
@@ -734,12 +737,17 @@ def refine(
 def first_pass(solver: dict) -> str:
     """The kind of a refinement's first pass (:func:`refine`): ``converge`` after a
     continuation in mass that refined its mesh (``solver["mass_steps"]``, a step with
-    ``refined_segments``), else ``refine``. Such a walk ends on a fine mesh with a step from a
-    barrier fixed at 1e-9 (:data:`MASS_STEP_OPTIONS_REFINED`), optimal or stopped at its limit
-    and handed on; its first pass at the final mass is that step's problem once more, which the
-    adaptive barrier of a warm-started refinement pass re-centres off the optimum's active set,
-    as it did the walk's steps there (m_f/m_0 down to 0.91 in 189 iterations, where the fixed
-    barrier was optimal after 180)."""
+    ``refined_segments``), else ``refine``. Such a walk ends on its fine mesh with a step from
+    the last one's point alone (:data:`MASS_STEP_OPTIONS_REFINED`), optimal or stopped at its
+    limit and handed on; the first pass solves that step's problem once more, on the same mesh,
+    the same way (:data:`RESAMPLED_START`). Measured on the 6.5 kg paper-time walk's last step
+    (5375 segments, stopped at 200 iterations at m_f/m_0 0.937206, creeping 3e-7 an
+    iteration), side by side: from its primal point, IPOPT's acceptable level (an NLP error of
+    1.4e-8) after 69 iterations (228 s) at 0.937228; from its multipliers with the barrier
+    fixed (:data:`CONVERGE_START`), 800 iterations (20 minutes) later still creeping, dual
+    infeasibility 0.3-16, at 0.937480. Before that, the adaptive barrier of a warm-started
+    refinement pass had re-centred the walk's steps on that mesh off their active set
+    (m_f/m_0 down to 0.91 in 189 iterations)."""
     return "converge" if any("refined_segments" in s for s in solver.get("mass_steps", ())) else "refine"
 
 
