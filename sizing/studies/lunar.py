@@ -1062,22 +1062,22 @@ def continue_in_mass(
             keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
     refined = sum("refined_segments" in s for s in steps)
 
-    def step_limit() -> int:
-        return MASS_STEP_MAX_ITER_REFINED if refined else MASS_STEP_MAX_ITER
+    def step_rules() -> dict:
+        # on the first mesh from the last optimum's multipliers, a stopped step a failed one; on
+        # a refined mesh from the last step's point alone, a settled stopped step handed on
+        if refined:
+            return dict(
+                options=MASS_STEP_OPTIONS_REFINED,
+                max_iter=MASS_STEP_MAX_ITER_REFINED,
+                divergence=FIXED_BARRIER_DIVERGENCE,
+                accept_stopped=True,
+            )
+        return dict(options=MASS_STEP_OPTIONS, max_iter=MASS_STEP_MAX_ITER, divergence=WARM_DIVERGENCE)
 
     while m != cfg.m0_kg:
         # within a rounding of the step, the last one ends at the mass itself (not 1e-15 short)
         nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step * (1 + 1e-9) else m + math.copysign(step, cfg.m0_kg - m)
-        new, new_mult = step_to(
-            nxt,
-            sol,
-            None if refined else multipliers,
-            options=MASS_STEP_OPTIONS_REFINED if refined else MASS_STEP_OPTIONS,
-            max_iter=step_limit(),
-            divergence=FIXED_BARRIER_DIVERGENCE if refined else WARM_DIVERGENCE,
-            accept_stopped=bool(refined),
-            settle=True,
-        )
+        new, new_mult = step_to(nxt, sol, None if refined else multipliers, settle=True, **step_rules())
         if new is not None:
             # a step handed on stopped at its limit (its status an error) is not made longer
             grow = MASS_STEP_GROWTH if steps[-1]["status"] != "error" else 1.0
@@ -1089,7 +1089,7 @@ def continue_in_mass(
         if step >= MASS_STEP_MIN_KG:
             continue
         failed = (
-            f"no mass step of {2 * step:.3g} kg or more from {m:.4g} kg converged within {step_limit()} "
+            f"no mass step of {2 * step:.3g} kg or more from {m:.4g} kg converged within {step_rules()['max_iter']} "
             f"iterations on {len(sol['phase'])} segments (on the way from {m_from_kg:g} to {cfg.m0_kg:g} kg)"
         )
         m_cfg = dataclasses.replace(cfg, m0_kg=m)
