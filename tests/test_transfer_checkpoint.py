@@ -179,9 +179,10 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
     a larger share of its segments over the rule than the pass before it (9 of 14 against 3;
     its iterate was mid-swing), or when the refinement would add fewer segments than
     SMALL_REFINEMENT of them, the next solve is on the same mesh from the multipliers kept
-    with it (a ``converge`` pass, with CONVERGE_START); otherwise (1 of 14, a refinement
-    above the share) it splits where the error is, from the primal point. One IPOPT
-    iteration finishes neither: the error names the pass and its mesh."""
+    with it (a ``converge`` pass: from its point alone with RESAMPLED_START, then from its
+    multipliers with CONVERGE_START, each held to FIXED_BARRIER_DIVERGENCE); otherwise (1 of
+    14, a refinement above the share) it splits where the error is, from the primal point.
+    One IPOPT iteration finishes neither: the error names the pass and its mesh."""
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
@@ -190,11 +191,15 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
     stopped = {"kind": "refine", "segments": 14, "converged": False, "iterations": 500, "wall_s": 2.0}
     passes = [{**stopped, "pass": 1, "segments_over_tolerance": 3}]
     passes.append({**stopped, "pass": 2, "segments_over_tolerance": over_after})
-    scn, cat, cfg, begun, sol, res, ((start, kw), *_) = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
+    scn, cat, cfg, begun, sol, res, seen = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
+    ((start, kw), *_) = seen
+    starts = [(k.get("multipliers"), k.get("options"), k.get("divergence")) for _, k in seen]
     assert res.status == "error"
     if kind == "converge":
         assert lt.mesh_of(start).same_as(lt.mesh_of(sol)) and np.array_equal(start["x"], sol["x"])
-        assert kw["multipliers"] == mult and kw["options"] == lunar.CONVERGE_START
+        held = lunar.FIXED_BARRIER_DIVERGENCE
+        assert starts[:2] == [(None, lunar.RESAMPLED_START, held), (mult, lunar.CONVERGE_START, held)]
+        assert all(lt.mesh_of(s).same_as(lt.mesh_of(sol)) for s, _ in seen)
         assert res.message.startswith("IPOPT error (maxIterations) on pass 3 (14 segments)"), res.message
     else:
         assert lt.mesh_of(start).n_segments > 14 and kw.get("multipliers") is None
@@ -526,8 +531,9 @@ def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True, spli
 def test_after_a_walk_that_refined_its_mesh_the_first_pass_is_a_converge_pass(data_copy, monkeypatch, refined):
     """Resumed at the walk's last step (the target mass): when the walk had refined its mesh
     the refinement's first pass is a converge pass (WARM_MAX_ITER) from the step's point alone
-    (RESAMPLED_START), as the walk's steps there; when it had not, a refinement pass from the
-    step's multipliers (the warm start's adaptive barrier, INTERMEDIATE_MAX_ITER)."""
+    (RESAMPLED_START, held to FIXED_BARRIER_DIVERGENCE), as the walk's steps there; when it
+    had not, a refinement pass from the step's multipliers (the warm start's adaptive barrier,
+    INTERMEDIATE_MAX_ITER, no divergence rule)."""
     from sizing.studies import lunar
 
     steps = [{"m0_kg": 4.25, "status": "optimal", "iterations": 60, "mf_m0": 0.94}]
@@ -542,9 +548,10 @@ def test_after_a_walk_that_refined_its_mesh_the_first_pass_is_a_converge_pass(da
     res = lunar.solve(scn, cat)
     first = res.sections["solver"]["passes"][0]
     assert lunar.first_pass(res.sections["solver"]) == first["kind"] == ("converge" if refined else "refine")
-    kw = seen[0][2]
+    starts = [(kw.get("multipliers"), kw.get("options"), kw.get("divergence"), kw["max_iter"]) for *_, kw in seen]
     if refined:
-        assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START and kw["max_iter"] == 2
+        held = lunar.FIXED_BARRIER_DIVERGENCE
+        # feasible enough here (ITERATE_INF_PR) to be handed on: the multipliers are not needed
+        assert starts[0] == (None, lunar.RESAMPLED_START, held, 2) and first["start"] == "point"
     else:
-        assert kw["multipliers"] == mult and kw["options"] is None and kw["max_iter"] == 1
-    assert kw.get("divergence") is None
+        assert starts[0] == (mult, None, None, 1)

@@ -193,10 +193,11 @@ again with 1e-3 (m_f/m_0 0.945 after 668 iterations, where 1e-2 had 0.951 by 600
 
 
 WARM_MAX_ITER = 1500
-"""Iterations a pass on an unchanged mesh gets from the last pass's multipliers (the
-``converge`` pass: the optimum of the mesh that met the rule, when the refinement pass that
-reached it stopped at :data:`INTERMEDIATE_MAX_ITER`). Measured on the 3 kg transfer: the
-5359-segment mesh's optimum took 366 iterations from its stopped pass's multipliers.
+"""Iterations a pass on an unchanged mesh gets from the last pass's point (the ``converge``
+pass, :func:`pass_starts`: the optimum of the mesh that met the rule, when the refinement
+pass that reached it stopped at :data:`INTERMEDIATE_MAX_ITER`). Measured on the 3 kg
+transfer: the 5359-segment mesh's optimum took 366 iterations from its stopped pass's
+multipliers.
 Before :func:`continue_in_mass` the mass continuation used it too, on the source's
 refined mesh."""
 
@@ -317,7 +318,7 @@ moved onto a finer mesh, are not held to it: none of theirs was measured. A run 
 barrier fixed at 1e-9 is held to :data:`FIXED_BARRIER_DIVERGENCE`."""
 
 FIXED_BARRIER_DIVERGENCE = Divergence(inf_pr=1.0, iterations=50, objective_rise=0.005)
-"""When a converge pass (:data:`CONVERGE_START`) or a mass step on a refined mesh
+"""When a converge pass (either start, :func:`pass_starts`) or a mass step on a refined mesh
 (:data:`MASS_STEP_OPTIONS_REFINED`), each from a barrier fixed at 1e-9, is
 given up as diverged: as :data:`WARM_DIVERGENCE`, but m_f/m_0 may fall only 0.005 below its
 start, since from a fixed barrier it does not dip. Measured on the 6.5 kg logs: the
@@ -419,9 +420,10 @@ transfer's first refinement (3307 segments, from that optimum's point) stopped a
 same rate as 100 (0.943942 and 0.943941 after 150 iterations)."""
 
 CONVERGE_START = {"mu_strategy": "monotone", "mu_init": 1e-9, "obj_scaling_factor": OBJECTIVE_SCALING}
-"""IPOPT options of a ``converge`` pass (the same mesh again, from a stopped pass's point and
-multipliers): the barrier fixed at tol/10 from the start, so IPOPT goes on from where the
-stopped pass was instead of re-centring. Measured from the 3 kg transfer's pass 4 (5815
+"""IPOPT options of a ``converge`` pass's second start (the same mesh again, from a stopped
+pass's point and multipliers, :func:`pass_starts`) and of a split piece's: the barrier
+fixed at tol/10 from the start, so IPOPT goes on from where the stopped pass was instead of
+re-centring. Measured from the 3 kg transfer's pass 4 (5815
 segments, stopped at its limit within 9e-6 of feasibility): with the adaptive barrier the
 barrier rose from 1e-11 to 1e-6 by iteration 2 and the run diverged (primal infeasibility
 9.7 by iteration 38, 15.6 by 118, m_f/m_0 down to 0.9446), and so did the 6.5 kg pass 4's
@@ -517,6 +519,45 @@ def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, start: str, 
     }
 
 
+PassStart = tuple[Multipliers | None, dict | None, Divergence | None, str]
+
+
+def pass_starts(kind: str, multipliers, resampled: bool, carried: bool, origin: str) -> list[PassStart]:
+    """The starts a pass of :func:`refine` tries in turn, each as (multipliers, IPOPT options,
+    divergence rule, the record's ``start``), before IPOPT's default start from the primal point
+    (``cold``). A start is left for the next when its run fails, is cut as diverged, or stops
+    beyond :data:`ITERATE_INF_PR`.
+
+    - ``converge`` (the same mesh again): from the stopped pass's point alone
+      (:data:`RESAMPLED_START`), then from its multipliers (:data:`CONVERGE_START`), each held
+      to :data:`FIXED_BARRIER_DIVERGENCE`, as the walk's steps on a refined mesh are
+      (:data:`MASS_STEP_OPTIONS_REFINED`). Measured on the 6.5 kg paper-time transfer (5375
+      and 5536 segments): from the point alone, the walk's last step's problem and then pass
+      2's (stopped at 500 iterations, inf_pr 1.1e-4) each reached IPOPT's acceptable level,
+      after 69 iterations (m_f/m_0 0.937206 -> 0.937228) and 67 (0.937421 -> 0.937426); from
+      their multipliers, both crept, dual infeasibility 0.3-16: 800 iterations later at 0.937480,
+      100 later at 0.937442. The creep finds better neighbours (the problem is nonconvex), but
+      never an optimum to verify.
+    - a refinement pass: from the multipliers given (the last pass's on its own mesh, the
+      adaptive barrier; or carried onto the refinement, :data:`CONVERGE_START`), then, when
+      ``resampled`` (an optimum moved onto a finer mesh), from its point alone.
+    - ``split``: from the kept split's multipliers when given, then from its point alone
+      (:data:`RESAMPLED_START`), which is its last start.
+    """
+    if kind == "converge":
+        starts = [(None, RESAMPLED_START, FIXED_BARRIER_DIVERGENCE, "point")]
+        if multipliers is not None:
+            starts.append((multipliers, CONVERGE_START, FIXED_BARRIER_DIVERGENCE, "warm"))
+        return starts
+    starts = []
+    if multipliers is not None:
+        opts = CONVERGE_START if kind == "split" or carried else None
+        starts.append((multipliers, opts, None, "carried" if carried else "warm"))
+    if resampled and (multipliers is None or carried or kind == "split"):
+        starts.append((None, RESAMPLED_START, None, origin))
+    return starts
+
+
 def refine(
     cfg: lt.TransferConfig,
     start: dict,
@@ -549,8 +590,7 @@ def refine(
     given, sees every pass as it ends (to keep or plot it).
 
     ``first`` is the first pass's kind (:func:`first_pass`): ``converge`` solves ``start``
-    again on its own mesh from its primal point alone (:data:`RESAMPLED_START`), not from
-    ``multipliers``.
+    again on its own mesh, first from its point alone (:func:`pass_starts`).
 
     ``keep(passes=, sol=, multipliers=, coarse=)``, when given, sees the state after every
     pass before the split, and after every piece of the split that stops short, with
@@ -579,26 +619,14 @@ def refine(
             # a stopped converge pass is handed on to be converged further (next_pass)
             load_last_iterate=True,
         )
-        if mult_in is not None:
-            # on the mesh these multipliers belong to, or carried onto its refinement: from them
-            opts = CONVERGE_START if kind in ("converge", "split") or carried else None
-            held = FIXED_BARRIER_DIVERGENCE if kind == "converge" else None
+        for mult_try, opts, held, label in pass_starts(kind, mult_in, resampled, carried, origin):
             m, res, build_s = solve_collocation(
-                cfg, sol_in, multipliers=mult_in, options=opts, divergence=held, **common
+                cfg, sol_in, multipliers=mult_try, options=opts, divergence=held, **common
             )
-            if stop_ok(res):
-                return m, res, build_s, "carried" if carried else "warm"
-            progress(f"  pass {k}: warm start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
-        if resampled and (mult_in is None or carried or kind in ("split", "converge")):
-            # an optimum moved onto a finer mesh, or a converge pass cut as diverged: from its
-            # primal point (RESAMPLED_START)
-            m, res, build_s = solve_collocation(cfg, sol_in, options=RESAMPLED_START, **common)
-            if stop_ok(res) or kind == "split":
-                return m, res, build_s, origin
-            progress(
-                f"  pass {k}: start from the resampled optimum {res.status} ({stopped_by(res)}) "
-                f"after {res.iterations} iterations"
-            )
+            # a split's start from its primal point is its last: a stopped split is kept as it is
+            if stop_ok(res) or (kind == "split" and mult_try is None):
+                return m, res, build_s, label
+            progress(f"  pass {k}: {label} start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
         # again from the primal point alone, with IPOPT's default start; a refinement pass that
         # stops there on a feasible iterate hands it on as any intermediate pass does (the
         # first pass from a guess included: it would otherwise lose the whole iteration limit)
@@ -664,9 +692,7 @@ def refine(
         ratio = TOLERANCE.error_ratio(lv.fast_segment_errors(sol, cfg)) if split is None else None
     else:
         if stored is None:
-            # after a refined walk from the last step's point alone, as its steps were
-            walked = first == "converge"
-            sol, mult, ratio, err = solve_pass(start, None if walked else multipliers, first, resampled=walked)
+            sol, mult, ratio, err = solve_pass(start, multipliers, first, resampled=False)
         else:
             sol, mult, ratio, err = solve_pass(start, None, "refine", origin="stored")
         # the first mesh's optimum: where a continuation in mass from this transfer is cheap
@@ -735,19 +761,19 @@ def refine(
 
 
 def first_pass(solver: dict) -> str:
-    """The kind of a refinement's first pass (:func:`refine`): ``converge`` after a
-    continuation in mass that refined its mesh (``solver["mass_steps"]``, a step with
-    ``refined_segments``), else ``refine``. Such a walk ends on its fine mesh with a step from
-    the last one's point alone (:data:`MASS_STEP_OPTIONS_REFINED`), optimal or stopped at its
-    limit and handed on; the first pass solves that step's problem once more, on the same mesh,
-    the same way (:data:`RESAMPLED_START`). Measured on the 6.5 kg paper-time walk's last step
-    (5375 segments, stopped at 200 iterations at m_f/m_0 0.937206, creeping 3e-7 an
-    iteration), side by side: from its primal point, IPOPT's acceptable level (an NLP error of
-    1.4e-8) after 69 iterations (228 s) at 0.937228; from its multipliers with the barrier
-    fixed (:data:`CONVERGE_START`), 800 iterations (20 minutes) later still creeping, dual
-    infeasibility 0.3-16, at 0.937480. Before that, the adaptive barrier of a warm-started
-    refinement pass had re-centred the walk's steps on that mesh off their active set
-    (m_f/m_0 down to 0.91 in 189 iterations)."""
+    """The kind of a refinement's first pass (:func:`refine`): ``converge`` after a continuation in
+    mass that refined its mesh (``solver["mass_steps"]``, a step with ``refined_segments``),
+    else ``refine``. Such a walk ends on its fine mesh with a step from the last one's point
+    alone (:data:`MASS_STEP_OPTIONS_REFINED`), optimal or stopped at its limit and handed
+    on; the first pass solves that step's problem once more, on the same mesh, the same way
+    (:data:`RESAMPLED_START`, as every converge pass begins: :func:`pass_starts`). Measured
+    on the 6.5 kg paper-time walk's last step (5375 segments, stopped at 200 iterations at
+    m_f/m_0 0.937206, creeping 3e-7 an iteration), side by side: from its primal point,
+    IPOPT's acceptable level (an NLP error of 1.4e-8) after 69 iterations (228 s) at
+    0.937228; from its multipliers with the barrier fixed (:data:`CONVERGE_START`), 800
+    iterations (20 minutes) later still creeping, dual infeasibility 0.3-16, at 0.937480.
+    Before that, the adaptive barrier of a warm-started refinement pass had re-centred the
+    walk's steps on that mesh off their active set (m_f/m_0 down to 0.91 in 189 iterations)."""
     return "converge" if any("refined_segments" in s for s in solver.get("mass_steps", ())) else "refine"
 
 
