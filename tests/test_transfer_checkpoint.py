@@ -437,13 +437,14 @@ def test_a_first_pass_that_fails_is_an_error_study_that_says_so(here, catalog):
 
 @pytest.mark.solver
 @pytest.mark.parametrize("carry_below, carried", [(1.0, True), (0.0, False)], ids=["small", "large"])
-def test_a_small_refinement_of_a_converged_pass_starts_from_its_multipliers_carried(
+def test_a_small_refinement_of_a_converged_pass_falls_back_on_its_multipliers_carried(
     data_copy, monkeypatch, carry_below, carried
 ):
     """Resumed from stored progress whose last pass converged, with its multipliers kept: a
-    refinement splitting under CARRY_BELOW of the segments starts from those multipliers
-    carried onto the new mesh (a Simpson multiplier of an unsplit segment under its new
-    index) with CONVERGE_START; a larger one from the primal point, with RESAMPLED_START."""
+    refinement splitting under CARRY_BELOW of the segments starts from the resampled point
+    alone (RESAMPLED_START) and, when one IPOPT iteration leaves that far from feasible, from
+    those multipliers carried onto the new mesh (a Simpson multiplier of an unsplit segment
+    under its new index) with CONVERGE_START; a larger one from the primal point only."""
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
@@ -451,14 +452,16 @@ def test_a_small_refinement_of_a_converged_pass_starts_from_its_multipliers_carr
     mult = Multipliers({"transfer.tf": 1.0, "transfer.simpson[13,0]": 2.0}, {}, {})
     passes = [{"kind": "refine", "segments": 14, "converged": True, "iterations": 50, "wall_s": 2.0, "pass": 1}]
     passes[0]["segments_over_tolerance"] = 2
-    *_, ((start, kw), *_) = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
+    *_, seen = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
+    (start, kw), (_, then), *_ = seen
     added = lt.mesh_of(start).n_segments - 14
-    assert added > 0
+    assert added > 0 and all(lt.mesh_of(s).n_segments == 14 + added for s, _ in seen)
+    assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START
     if carried:
-        assert kw["options"] == lunar.CONVERGE_START
-        assert kw["multipliers"].constraints == {"transfer.tf": 1.0, f"transfer.simpson[{13 + added},0]": 2.0}
+        assert then["options"] == lunar.CONVERGE_START
+        assert then["multipliers"].constraints == {"transfer.tf": 1.0, f"transfer.simpson[{13 + added},0]": 2.0}
     else:
-        assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START
+        assert then.get("multipliers") is None and then.get("options") is None  # IPOPT's default start
 
 
 @pytest.mark.solver

@@ -478,19 +478,21 @@ def next_pass(passes: list[dict], added: int) -> str:
 
 CARRY_BELOW = 0.05
 """Largest fraction of a converged pass's segments a refinement may split for the next pass
-to start from the optimum's multipliers carried onto the new mesh
-(:func:`formulations.lunar_mesh.carry_multipliers`, with :data:`CONVERGE_START`) instead of
-from the primal point (:data:`RESAMPLED_START`). Below it almost every constraint keeps its
-exact multiplier. Measured on the 3 kg free-time transfer: from the primal point,
-refinements of 21 and then 2 of about 5800 segments each stopped at their 500-iteration
-limit; the large first refinements (a third to a half of the segments split) keep the
-measured primal start."""
+to have the optimum's multipliers carried onto the new mesh
+(:func:`formulations.lunar_mesh.carry_multipliers`, with :data:`CONVERGE_START`) as its
+second start, after the resampled point alone (:func:`pass_starts`). Below it almost every
+constraint keeps its exact multiplier. Measured on the 3 kg free-time transfer: from the
+primal point, refinements of 21 and then 2 of about 5800 segments each stopped at their
+500-iteration limit, which is why the carried start was made; on the 6.5 kg paper-time
+transfer the carried start crept where the point alone converged (:func:`pass_starts`), so
+the point comes first."""
 
 
 def carried_start(passes: list[dict], multipliers: Multipliers | None, mesh: lt.Mesh, pieces) -> Multipliers | None:
-    """The multipliers a refinement pass starts from: the last pass's, carried onto
-    ``mesh.split(pieces)``, when that pass converged (its optimum's) and the refinement
-    splits under :data:`CARRY_BELOW` of its segments; else None (the primal start)."""
+    """The multipliers a refinement pass may start from after its point alone
+    (:func:`pass_starts`): the last pass's, carried onto ``mesh.split(pieces)``, when that
+    pass converged (its optimum's) and the refinement splits under :data:`CARRY_BELOW` of its
+    segments; else None (the primal start only)."""
     k = np.asarray(pieces, int)
     if multipliers is None or not passes[-1]["converged"] or (k > 1).mean() >= CARRY_BELOW:
         return None
@@ -535,27 +537,35 @@ def pass_starts(kind: str, multipliers, resampled: bool, carried: bool, origin: 
       and 5536 segments): from the point alone, the walk's last step's problem and then pass
       2's (stopped at 500 iterations, inf_pr 1.1e-4) each reached IPOPT's acceptable level,
       after 69 iterations (m_f/m_0 0.937206 -> 0.937228) and 67 (0.937421 -> 0.937426); from
-      their multipliers, both crept, dual infeasibility 0.3-16: 800 iterations later at 0.937480,
-      100 later at 0.937442. The creep finds better neighbours (the problem is nonconvex), but
-      never an optimum to verify.
-    - a refinement pass: from the multipliers given (the last pass's on its own mesh, the
-      adaptive barrier; or carried onto the refinement, :data:`CONVERGE_START`), then, when
-      ``resampled`` (an optimum moved onto a finer mesh), from its point alone.
-    - ``split``: from the kept split's multipliers when given, then from its point alone
-      (:data:`RESAMPLED_START`), which is its last start.
+      their multipliers, both crept, dual infeasibility 0.3-16: 800 iterations later at
+      0.937480, 100 later at 0.937442. The creep finds better neighbours (the problem is
+      nonconvex), but never an optimum to verify.
+    - a refinement with multipliers ``carried`` onto it (:func:`carried_start`): from the
+      resampled point alone first, then from those multipliers (:data:`CONVERGE_START`).
+      Measured on the same transfer, the optimum of pass 3 with 21 segments over the rule
+      split (5557 segments): from the point alone, optimal after 127 iterations (about 270 s)
+      at m_f/m_0 0.937451; from the carried multipliers, 166 iterations later still creeping
+      (dual infeasibility 12-14, steps of 1e-3), as pass 2 had (161 split, stopped at its 500
+      iterations).
+    - another refinement: from the multipliers given (the last pass's, on its own mesh, with
+      the adaptive barrier) or, when ``resampled`` (an optimum moved onto a finer mesh), from
+      its point alone.
+    - ``split``: from the kept split's multipliers when given (:data:`CONVERGE_START`), then
+      from its point alone (:data:`RESAMPLED_START`), which is its last start.
     """
+    point = (None, RESAMPLED_START, None, origin)
     if kind == "converge":
-        starts = [(None, RESAMPLED_START, FIXED_BARRIER_DIVERGENCE, "point")]
-        if multipliers is not None:
-            starts.append((multipliers, CONVERGE_START, FIXED_BARRIER_DIVERGENCE, "warm"))
-        return starts
-    starts = []
+        held = FIXED_BARRIER_DIVERGENCE
+        warm = [(multipliers, CONVERGE_START, held, "warm")] if multipliers is not None else []
+        return [(None, RESAMPLED_START, held, "point"), *warm]
+    if carried:
+        return [point, (multipliers, CONVERGE_START, None, "carried")]
+    if kind == "split":
+        warm = [(multipliers, CONVERGE_START, None, "warm")] if multipliers is not None else []
+        return [*warm, point]
     if multipliers is not None:
-        opts = CONVERGE_START if kind == "split" or carried else None
-        starts.append((multipliers, opts, None, "carried" if carried else "warm"))
-    if resampled and (multipliers is None or carried or kind == "split"):
-        starts.append((None, RESAMPLED_START, None, origin))
-    return starts
+        return [(multipliers, None, None, "warm")]
+    return [point] if resampled else []
 
 
 def refine(
