@@ -437,14 +437,14 @@ def test_a_first_pass_that_fails_is_an_error_study_that_says_so(here, catalog):
 
 @pytest.mark.solver
 @pytest.mark.parametrize("carry_below, carried", [(1.0, True), (0.0, False)], ids=["small", "large"])
-def test_a_small_refinement_of_a_converged_pass_falls_back_on_its_multipliers_carried(
+def test_a_small_refinement_of_a_converged_pass_tries_its_multipliers_carried_first(
     data_copy, monkeypatch, carry_below, carried
 ):
     """Resumed from stored progress whose last pass converged, with its multipliers kept: a
-    refinement splitting under CARRY_BELOW of the segments starts from the resampled point
-    alone (RESAMPLED_START) and, when one IPOPT iteration leaves that far from feasible, from
-    those multipliers carried onto the new mesh (a Simpson multiplier of an unsplit segment
-    under its new index) with CONVERGE_START; a larger one from the primal point only."""
+    refinement splitting under CARRY_BELOW of the segments tries those multipliers carried
+    onto the new mesh (a Simpson multiplier of an unsplit segment under its new index) with
+    CONVERGE_START for CARRIED_TRIAL_ITER, then, not optimal there, the resampled point alone
+    (RESAMPLED_START); a larger one starts from the resampled point."""
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
@@ -452,16 +452,24 @@ def test_a_small_refinement_of_a_converged_pass_falls_back_on_its_multipliers_ca
     mult = Multipliers({"transfer.tf": 1.0, "transfer.simpson[13,0]": 2.0}, {}, {})
     passes = [{"kind": "refine", "segments": 14, "converged": True, "iterations": 50, "wall_s": 2.0, "pass": 1}]
     passes[0]["segments_over_tolerance"] = 2
-    *_, seen = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
-    (start, kw), (_, then), *_ = seen
+    # every stopped iterate is feasible enough to hand on: only a trial's stop is not
+    monkeypatch.setattr(lunar, "ITERATE_INF_PR", 1e6)
+    monkeypatch.setattr(lunar, "CARRIED_TRIAL_ITER", 1)
+    monkeypatch.setattr(lunar, "SPLIT_MAX_ITER", 1)
+    *_, res, seen = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
+    (start, kw), (then_start, then), *_ = seen
     added = lt.mesh_of(start).n_segments - 14
-    assert added > 0 and all(lt.mesh_of(s).n_segments == 14 + added for s, _ in seen)
-    assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START
+    assert added > 0
+    p2 = res.sections["solver"]["passes"][1]
     if carried:
-        assert then["options"] == lunar.CONVERGE_START
-        assert then["multipliers"].constraints == {"transfer.tf": 1.0, f"transfer.simpson[{13 + added},0]": 2.0}
+        assert kw["options"] == lunar.CONVERGE_START and kw["max_iter"] == 1
+        assert kw["multipliers"].constraints == {"transfer.tf": 1.0, f"transfer.simpson[{13 + added},0]": 2.0}
+        # stopped short of an optimum, the trial gives way to the point alone, on the same mesh
+        assert then.get("multipliers") is None and then["options"] == lunar.RESAMPLED_START
+        assert np.array_equal(then_start["x"], start["x"]) and p2["start"] == "resampled"
     else:
-        assert then.get("multipliers") is None and then.get("options") is None  # IPOPT's default start
+        assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START
+        assert p2["start"] == "resampled" and p2["iterations"] == 1  # one start: the point's
 
 
 @pytest.mark.solver

@@ -478,21 +478,31 @@ def next_pass(passes: list[dict], added: int) -> str:
 
 CARRY_BELOW = 0.05
 """Largest fraction of a converged pass's segments a refinement may split for the next pass
-to have the optimum's multipliers carried onto the new mesh
-(:func:`formulations.lunar_mesh.carry_multipliers`, with :data:`CONVERGE_START`) as its
-second start, after the resampled point alone (:func:`pass_starts`). Below it almost every
-constraint keeps its exact multiplier. Measured on the 3 kg free-time transfer: from the
-primal point, refinements of 21 and then 2 of about 5800 segments each stopped at their
-500-iteration limit, which is why the carried start was made; on the 6.5 kg paper-time
-transfer the carried start crept where the point alone converged (:func:`pass_starts`), so
-the point comes first."""
+to try the optimum's multipliers carried onto the new mesh first
+(:func:`formulations.lunar_mesh.carry_multipliers`, with :data:`CONVERGE_START`, for at most
+:data:`CARRIED_TRIAL_ITER` iterations), before the resampled point alone
+(:func:`pass_starts`). Below it almost every constraint keeps its exact multiplier. Measured
+on the 3 kg free-time transfer: from the primal point, refinements of 21 and then 2 of
+about 5800 segments each stopped at their 500-iteration limit; the large first refinements
+(a third to a half of the segments split) keep the measured primal start."""
+
+
+CARRIED_TRIAL_ITER = 100
+"""Iterations a refinement's start from carried multipliers (:data:`CARRY_BELOW`) gets to
+reach an optimum before the pass starts again from the resampled point alone
+(:func:`pass_starts`). Measured: on the 3 kg free-time transfer (32 of 5400 segments split)
+the carried start was optimal after 15 iterations, where the point alone was still swinging
+(primal infeasibility 5e-3) at iteration 86; on the 6.5 kg paper-time transfer (21 of 5536
+split) the carried start was still creeping 166 iterations in (dual infeasibility 12-14,
+steps of 1e-3), as pass 2 had to its 500-iteration limit (161 split), where the point alone
+was optimal after 127 iterations (about 270 s) at m_f/m_0 0.937451."""
 
 
 def carried_start(passes: list[dict], multipliers: Multipliers | None, mesh: lt.Mesh, pieces) -> Multipliers | None:
-    """The multipliers a refinement pass may start from after its point alone
-    (:func:`pass_starts`): the last pass's, carried onto ``mesh.split(pieces)``, when that
-    pass converged (its optimum's) and the refinement splits under :data:`CARRY_BELOW` of its
-    segments; else None (the primal start only)."""
+    """The multipliers a refinement pass tries first (:func:`pass_starts`): the last pass's,
+    carried onto ``mesh.split(pieces)``, when that pass converged (its optimum's) and the
+    refinement splits under :data:`CARRY_BELOW` of its segments; else None (the primal
+    start)."""
     k = np.asarray(pieces, int)
     if multipliers is None or not passes[-1]["converged"] or (k > 1).mean() >= CARRY_BELOW:
         return None
@@ -521,14 +531,15 @@ def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, start: str, 
     }
 
 
-PassStart = tuple[Multipliers | None, dict | None, Divergence | None, str]
+PassStart = tuple[Multipliers | None, dict | None, Divergence | None, str, int | None]
 
 
 def pass_starts(kind: str, multipliers, resampled: bool, carried: bool, origin: str) -> list[PassStart]:
     """The starts a pass of :func:`refine` tries in turn, each as (multipliers, IPOPT options,
-    divergence rule, the record's ``start``), before IPOPT's default start from the primal point
-    (``cold``). A start is left for the next when its run fails, is cut as diverged, or stops
-    beyond :data:`ITERATE_INF_PR`.
+    divergence rule, the record's ``start``, a trial's iteration limit), before IPOPT's default
+    start from the primal point (``cold``). A start is left for the next when its run fails,
+    is cut as diverged, or stops beyond :data:`ITERATE_INF_PR`; a trial (a limit given) when
+    it is not optimal within that limit.
 
     - ``converge`` (the same mesh again): from the stopped pass's point alone
       (:data:`RESAMPLED_START`), then from its multipliers (:data:`CONVERGE_START`), each held
@@ -540,31 +551,27 @@ def pass_starts(kind: str, multipliers, resampled: bool, carried: bool, origin: 
       their multipliers, both crept, dual infeasibility 0.3-16: 800 iterations later at
       0.937480, 100 later at 0.937442. The creep finds better neighbours (the problem is
       nonconvex), but never an optimum to verify.
-    - a refinement with multipliers ``carried`` onto it (:func:`carried_start`): from the
-      resampled point alone first, then from those multipliers (:data:`CONVERGE_START`).
-      Measured on the same transfer, the optimum of pass 3 with 21 segments over the rule
-      split (5557 segments): from the point alone, optimal after 127 iterations (about 270 s)
-      at m_f/m_0 0.937451; from the carried multipliers, 166 iterations later still creeping
-      (dual infeasibility 12-14, steps of 1e-3), as pass 2 had (161 split, stopped at its 500
-      iterations).
+    - a refinement with multipliers ``carried`` onto it (:func:`carried_start`): from them
+      (:data:`CONVERGE_START`) as a trial of :data:`CARRIED_TRIAL_ITER`, then from the
+      resampled point alone.
     - another refinement: from the multipliers given (the last pass's, on its own mesh, with
       the adaptive barrier) or, when ``resampled`` (an optimum moved onto a finer mesh), from
       its point alone.
     - ``split``: from the kept split's multipliers when given (:data:`CONVERGE_START`), then
       from its point alone (:data:`RESAMPLED_START`), which is its last start.
     """
-    point = (None, RESAMPLED_START, None, origin)
+    point = (None, RESAMPLED_START, None, origin, None)
     if kind == "converge":
         held = FIXED_BARRIER_DIVERGENCE
-        warm = [(multipliers, CONVERGE_START, held, "warm")] if multipliers is not None else []
-        return [(None, RESAMPLED_START, held, "point"), *warm]
+        warm = [(multipliers, CONVERGE_START, held, "warm", None)] if multipliers is not None else []
+        return [(None, RESAMPLED_START, held, "point", None), *warm]
     if carried:
-        return [point, (multipliers, CONVERGE_START, None, "carried")]
+        return [(multipliers, CONVERGE_START, None, "carried", CARRIED_TRIAL_ITER), point]
     if kind == "split":
-        warm = [(multipliers, CONVERGE_START, None, "warm")] if multipliers is not None else []
+        warm = [(multipliers, CONVERGE_START, None, "warm", None)] if multipliers is not None else []
         return [*warm, point]
     if multipliers is not None:
-        return [(multipliers, None, None, "warm")]
+        return [(multipliers, None, None, "warm", None)]
     return [point] if resampled else []
 
 
@@ -629,12 +636,18 @@ def refine(
             # a stopped converge pass is handed on to be converged further (next_pass)
             load_last_iterate=True,
         )
-        for mult_try, opts, held, label in pass_starts(kind, mult_in, resampled, carried, origin):
+        for mult_try, opts, held, label, trial in pass_starts(kind, mult_in, resampled, carried, origin):
             m, res, build_s = solve_collocation(
-                cfg, sol_in, multipliers=mult_try, options=opts, divergence=held, **common
+                cfg,
+                sol_in,
+                multipliers=mult_try,
+                options=opts,
+                divergence=held,
+                **{**common, "max_iter": min(limit, trial or limit)},
             )
-            # a split's start from its primal point is its last: a stopped split is kept as it is
-            if stop_ok(res) or (kind == "split" and mult_try is None):
+            # a trial must reach an optimum; a split's start from its primal point is its last
+            # (a stopped split is kept as it is)
+            if res.ok or (not trial and (stop_ok(res) or (kind == "split" and mult_try is None))):
                 return m, res, build_s, label
             progress(f"  pass {k}: {label} start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
         # again from the primal point alone, with IPOPT's default start; a refinement pass that
