@@ -92,6 +92,33 @@ def test_the_shipped_3kg_transfer_is_stored_for_the_shipped_scenario(catalog):
 
 
 @pytest.mark.unit
+def test_every_shipped_transfer_is_its_scenarios_and_passes_the_rule_when_propagated_again(catalog):
+    """Each file in data/transfers is the stored transfer of the scenario it is named after
+    (the problem that scenario defines finds it), and its split, re-propagated now with
+    DOP853 segment by segment from each segment's first node, meets every figure of the rule:
+    jumps, correction delta-V, the split's change of m_f/m_0 against its parent, and thrust
+    delta-V at or above the Jacobi bound. The record's own figures are not trusted."""
+    from formulations import lunar_verify as LV
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    shipped = sorted(TS.folder(catalog.root).glob("*.npz"))
+    assert {p.stem for p in shipped} >= {"lunar-transfer-3kg", "lunar-transfer-6p5kg-paper-time"}
+    for path in shipped:
+        (scn,) = load_scenarios(catalog.root, catalog, [path.stem])
+        cfg = lunar.config(scn, catalog)
+        st = TS.find(catalog.root, cfg)
+        assert st is not None and st.path == path, path.name
+        v = LV.verify(st.fine, cfg)
+        v["mf_m0_change_last_refinement"] = float(st.fine["mr"][-1] - st.parent["mr"][-1])
+        assert lunar.TOLERANCE.failures(v) == [], (path.name, lunar.TOLERANCE.failures(v))
+        assert v["max_position_jump_km"] <= 0.1 and v["max_velocity_jump_ms"] <= 0.01, path.name
+        if scn.transfer.tf_min_days == scn.transfer.tf_max_days:
+            days = float(st.fine["t"][-1]) * lunar.P.TU_DAYS
+            assert days == pytest.approx(scn.transfer.tf_min_days, abs=1e-6), path.name
+
+
+@pytest.mark.unit
 def test_only_a_verified_transfer_with_its_split_is_stored_and_its_record_says_how_it_was_made(tmp_path):
     from sizing.results import StudyResult
     from sizing.studies import lunar
