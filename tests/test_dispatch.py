@@ -84,14 +84,14 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
                 "lps-chain",
                 "lunar-transfer-4p5kg",
                 "escape-spiral-10w",
-                "lunar-transfer-6p5kg",
+                "lunar-transfer-6p5kg-paper-time",
                 "lunar-transfer-3kg",
             )
         ]
     )
     assert [s.name for s in chain] == [
         "escape-spiral-10w",
-        "lunar-transfer-6p5kg",
+        "lunar-transfer-6p5kg-paper-time",
         "lps-chain",
         "lunar-transfer-3kg",
         "lunar-transfer-4p5kg",
