@@ -269,10 +269,11 @@ def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_
 @pytest.mark.solver
 def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, monkeypatch, tmp_path):
     """One IPOPT iteration a step, every step stops at its limit. After a refinement of the
-    walk's (a step record with refined_segments), each stopped step within ITERATE_INF_PR
-    of feasibility is the next one's start, the step no longer: 4.25 -> 4.5 kg in five equal
-    steps. Before one, a stopped step is a failed one and the step halves; so is one whose
-    m_f/m_0 was not seen to settle (SETTLED_WINDOW), after a refinement too."""
+    walk's (a step record with refined_segments), or from a source finer than the scenario's
+    first mesh (each step record with fine_mesh), each stopped step within ITERATE_INF_PR of
+    feasibility is the next one's start, the step no longer: 4.25 -> 4.5 kg in five equal
+    steps. Before one, on the first mesh, a stopped step is a failed one and the step halves;
+    so is one whose m_f/m_0 was not seen to settle (SETTLED_WINDOW), after a refinement too."""
     from sizing.scenario import load_scenarios
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
@@ -304,9 +305,24 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     assert starts() == [(None, lunar.RESAMPLED_START)] * 5
     seen.clear()
 
+    # a source finer than the scenario's first mesh (7 segments here) is walked so at once
+    counts = dict(departure_segments=2, cruise_segments=3, capture_segments=2)
+    coarse = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, **counts))
+    walked = lunar.continue_in_mass(
+        coarse, cfg, sol, None, 3.0, resume={**resume, "steps": []}, log_dir=tmp_path / "fine"
+    )
+    assert walked["status"] == "ok" and [s["m0_kg"] for s in walked["steps"]] == pytest.approx(
+        [4.3, 4.35, 4.4, 4.45, 4.5]
+    )
+    assert all(s["fine_mesh"] and "refined_segments" not in s for s in walked["steps"])
+    assert starts() == [(None, lunar.RESAMPLED_START)] * 5
+    assert lunar.first_pass({"mass_steps": walked["steps"]}) == "converge"
+    seen.clear()
+
     walked = lunar.continue_in_mass(
         scn, cfg, sol, None, 3.0, resume={**resume, "steps": []}, log_dir=tmp_path / "first"
     )
+    assert not any(s.get("fine_mesh") for s in walked["steps"])
     assert walked["status"] == "error" and "no mass step of 0.025 kg or more from 4.25 kg" in walked["message"]
     assert [s["m0_kg"] for s in walked["steps"]] == pytest.approx([4.3, 4.275])
     # on the first mesh from the last optimum's multipliers and the warm start's adaptive

@@ -785,8 +785,9 @@ def refine(
 
 def first_pass(solver: dict) -> str:
     """The kind of a refinement's first pass (:func:`refine`): ``converge`` after a continuation in
-    mass that refined its mesh (``solver["mass_steps"]``, a step with ``refined_segments``),
-    else ``refine``. Such a walk ends on its fine mesh with a step from the last one's point
+    mass that refined its mesh or walked on a mesh finer than the first
+    (``solver["mass_steps"]``, a step with ``refined_segments`` or ``fine_mesh``), else
+    ``refine``. Such a walk ends on its fine mesh with a step from the last one's point
     alone (:data:`MASS_STEP_OPTIONS_REFINED`), optimal or stopped at its limit and handed
     on; the first pass solves that step's problem once more, on the same mesh, the same way
     (:data:`RESAMPLED_START`, as every converge pass begins: :func:`pass_starts`). Measured
@@ -797,7 +798,8 @@ def first_pass(solver: dict) -> str:
     iterations (20 minutes) later still creeping, dual infeasibility 0.3-16, at 0.937480.
     Before that, the adaptive barrier of a warm-started refinement pass had re-centred the
     walk's steps on that mesh off their active set (m_f/m_0 down to 0.91 in 189 iterations)."""
-    return "converge" if any("refined_segments" in s for s in solver.get("mass_steps", ())) else "refine"
+    steps = solver.get("mass_steps", ())
+    return "converge" if any("refined_segments" in s or s.get("fine_mesh") for s in steps) else "refine"
 
 
 def summarize(sol: dict, cfg: lt.TransferConfig) -> dict:
@@ -1049,11 +1051,20 @@ def continue_in_mass(
     803 and then crept at a barrier of 1e-9 to 1e-11 (m_f/m_0 0.940824 -> 0.940831) to its
     1000-iteration limit (primal infeasibility 3.2e-5), where the walk, its refinements
     used, failed. On the first mesh a stopped step is a failed one: the walk's refinement
-    follows."""
+    follows.
+
+    A source finer than the scenario's first mesh (:func:`initial_counts`: a stored transfer's
+    first-pass optimum, as the LPS chain's transfer at its sized mass starts from) is walked
+    as a refined mesh from its first step (a step record with ``fine_mesh``). Measured from the
+    6.5 kg paper-time transfer's (5375 segments) to 6.25 kg, from its multipliers with the
+    adaptive barrier: still creeping at a barrier of 1e-11 after 247 iterations (m_f/m_0
+    0.938673, primal infeasibility 2e-4, dual 0.1-0.3)."""
     steps: list[dict] = list(resume["steps"]) if resume is not None else []
     common = dict(tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir)
 
-    def step_to(m_kg: float, start: dict, mult, accept_stopped=False, settle=False, refining=False, **kw):
+    def step_to(
+        m_kg: float, start: dict, mult, accept_stopped=False, settle=False, refining=False, fine_mesh=False, **kw
+    ):
         model, res, _ = solve_collocation(
             dataclasses.replace(cfg, m0_kg=m_kg),
             start,
@@ -1073,6 +1084,8 @@ def continue_in_mass(
         rec = {"m0_kg": m_kg, "status": res.status, "iterations": res.iterations, "wall_s": res.wall_s}
         if refining:
             rec["refined_segments"] = len(start["phase"])
+        if fine_mesh:
+            rec["fine_mesh"] = True
         if handed:
             rec["mf_m0"] = float(pyo.value(model.transfer.mf))
         steps.append(rec)
@@ -1110,12 +1123,15 @@ def continue_in_mass(
         if keep is not None:  # a resume then skips this re-solve too (5-8 minutes on 1670 segments)
             keep(m_kg=m, step_kg=step, sol=sol, multipliers=multipliers, steps=steps)
     refined = sum("refined_segments" in s for s in steps)
+    first_mesh = sum(initial_counts(scn))
 
     def step_rules() -> dict:
         # on the first mesh from the last optimum's multipliers, a stopped step a failed one; on
-        # a refined mesh from the last step's point alone, a settled stopped step handed on
-        if refined:
+        # a refined mesh (by this walk, or a source finer than the first mesh) from the last
+        # step's point alone, a settled stopped step handed on
+        if refined or len(sol["phase"]) > first_mesh:
             return dict(
+                fine_mesh=True,
                 options=MASS_STEP_OPTIONS_REFINED,
                 max_iter=MASS_STEP_MAX_ITER_REFINED,
                 divergence=FIXED_BARRIER_DIVERGENCE,
@@ -1126,7 +1142,8 @@ def continue_in_mass(
     while m != cfg.m0_kg:
         # within a rounding of the step, the last one ends at the mass itself (not 1e-15 short)
         nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step * (1 + 1e-9) else m + math.copysign(step, cfg.m0_kg - m)
-        new, new_mult = step_to(nxt, sol, None if refined else multipliers, settle=True, **step_rules())
+        rules = step_rules()
+        new, new_mult = step_to(nxt, sol, None if rules.get("fine_mesh") else multipliers, settle=True, **rules)
         if new is not None:
             # a step handed on stopped at its limit (its status an error) is not made longer
             grow = MASS_STEP_GROWTH if steps[-1]["status"] != "error" else 1.0
