@@ -1131,19 +1131,21 @@ def continue_in_mass(
         # step's point alone, a settled stopped step handed on
         if refined or len(sol["phase"]) > first_mesh:
             return dict(
+                mult=None,
                 fine_mesh=True,
                 options=MASS_STEP_OPTIONS_REFINED,
                 max_iter=MASS_STEP_MAX_ITER_REFINED,
                 divergence=FIXED_BARRIER_DIVERGENCE,
                 accept_stopped=True,
             )
-        return dict(options=MASS_STEP_OPTIONS, max_iter=MASS_STEP_MAX_ITER, divergence=WARM_DIVERGENCE)
+        return dict(
+            mult=multipliers, options=MASS_STEP_OPTIONS, max_iter=MASS_STEP_MAX_ITER, divergence=WARM_DIVERGENCE
+        )
 
     while m != cfg.m0_kg:
         # within a rounding of the step, the last one ends at the mass itself (not 1e-15 short)
         nxt = cfg.m0_kg if abs(cfg.m0_kg - m) <= step * (1 + 1e-9) else m + math.copysign(step, cfg.m0_kg - m)
-        rules = step_rules()
-        new, new_mult = step_to(nxt, sol, None if rules.get("fine_mesh") else multipliers, settle=True, **rules)
+        new, new_mult = step_to(nxt, sol, settle=True, **step_rules())
         if new is not None:
             # a step handed on stopped at its limit (its status an error) is not made longer
             grow = MASS_STEP_GROWTH if steps[-1]["status"] != "error" else 1.0
