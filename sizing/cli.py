@@ -94,6 +94,34 @@ def _stdout_to_stderr():
         os.close(saved)
 
 
+def _store_transfers(res, root) -> bool:
+    """Keep the verified transfers of ``res`` (a lunar solve's, or those an LPS chain solved
+    at its sized masses) in ``root``'s ``transfers/``; False when one could not be kept."""
+    from sizing import transfer_store
+    from sizing.studies import lunar
+
+    if res.kind == "lps":
+        transfers = res.artifacts.get("chain_transfers", [])
+        if not transfers:
+            print(f"{res.scenario}: no transfer was solved at a sized mass, nothing to store", file=sys.stderr)
+    else:
+        transfers = [res]
+    ok = True
+    for tr in transfers:
+        try:
+            path = lunar.store(tr, root)
+        except ValueError as exc:
+            print(f"not stored: {exc}", file=sys.stderr)
+            ok = False
+            continue
+        transfer_store.partial_path(root, tr.scenario).unlink(missing_ok=True)
+        print(
+            f"stored {path} ({path.stat().st_size / 1e6:.1f} MB): the next solve of this problem starts from it",
+            file=sys.stderr,
+        )
+    return ok
+
+
 def cmd_solve(args) -> int:
     from sizing import studies
     from sizing.catalog import load_catalog
@@ -119,23 +147,7 @@ def cmd_solve(args) -> int:
             # (sizing.transfer_store.save_progress): a stopped solve goes on from it elsewhere
             extra = {"keep_progress": True} if args.store_transfer and scn.kind == "lunar" else {}
             res = studies.run(scn, cat, progress=lambda s: print(s, file=sys.stderr, flush=True), **extra)
-        if args.store_transfer:
-            from sizing import transfer_store
-            from sizing.studies import lunar
-
-            try:
-                path = lunar.store(res, cat.root)
-            except ValueError as exc:
-                print(f"not stored: {exc}", file=sys.stderr)
-                stored_ok = False
-            else:
-                transfer_store.partial_path(cat.root, scn.name).unlink(missing_ok=True)
-                print(
-                    f"stored {path} ({path.stat().st_size / 1e6:.1f} MB): "
-                    "the next solve of this problem starts from it",
-                    file=sys.stderr,
-                )
-                stored_ok = True
+        stored_ok = _store_transfers(res, cat.root) if args.store_transfer else True
     if args.format == "json":
         _print_json(res.to_json())
     else:
@@ -144,7 +156,7 @@ def cmd_solve(args) -> int:
             print(f"  {k:24s} {v:.6g}" if isinstance(v, float) else f"  {k:24s} {v}")
         if res.message:
             print(f"  reason: {res.message}")
-    if res.status == "error" or (args.store_transfer and not stored_ok):
+    if res.status == "error" or not stored_ok:
         return EXIT_FAIL
     return EXIT_OK
 

@@ -248,14 +248,34 @@ def load(path: str | Path) -> StoredTransfer:
     )
 
 
+def _problem_in(path: Path, what: str) -> dict:
+    """The problem a file :func:`_write` wrote solves, read without its arrays (a stored
+    transfer is megabytes; finding one reads only the problems)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        raise _not_a(path, what, f"{type(exc).__name__}: {exc}") from None
+    if meta.get("format") != FORMAT or not isinstance(meta.get("problem"), dict):
+        raise _not_a(path, what, f"format {meta.get('format')!r} with a problem, this version reads {FORMAT}")
+    return meta["problem"]
+
+
+def _find_in(paths, cfg: lt.TransferConfig, what: str) -> Path | None:
+    want = problem_of(cfg)
+    return next((p for p in sorted(paths) if same_problem(_problem_in(p, what), want)), None)
+
+
 def find(root: str | Path, cfg: lt.TransferConfig) -> StoredTransfer | None:
     """The stored transfer of ``cfg``'s problem in ``root``'s :data:`FOLDER`, if there is one."""
-    want = problem_of(cfg)
-    for p in sorted(folder(root).glob("*.npz")):
-        st = load(p)
-        if same_problem(st.problem, want):
-            return st
-    return None
+    path = _find_in(folder(root).glob("*.npz"), cfg, "a stored lunar transfer")
+    return load(path) if path is not None else None
+
+
+def has_stored(root: str | Path, cfg: lt.TransferConfig) -> bool:
+    """Whether :func:`find` would find a stored transfer of ``cfg``'s problem (read from the
+    problems alone)."""
+    return _find_in(folder(root).glob("*.npz"), cfg, "a stored lunar transfer") is not None
 
 
 def partial_path(root: str | Path, scenario: str) -> Path:
@@ -330,12 +350,8 @@ def load_progress(path: str | Path) -> Progress:
 
 def find_progress(root: str | Path, cfg: lt.TransferConfig) -> Progress | None:
     """The stored progress of a solve of ``cfg``'s problem, if there is one."""
-    want = problem_of(cfg)
-    for p in sorted((folder(root) / PARTIAL).glob("*.npz")):
-        pr = load_progress(p)
-        if same_problem(pr.problem, want):
-            return pr
-    return None
+    path = _find_in((folder(root) / PARTIAL).glob("*.npz"), cfg, "a lunar solve's stored progress")
+    return load_progress(path) if path is not None else None
 
 
 def folder_digest(root: str | Path) -> str:

@@ -76,6 +76,16 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
     assert S.dependencies(scn["lps-chain"]) == (scn["lps-chain"].constellation.transfer_scenario,)
     assert S.dependencies(scn["lunar-transfer-3kg"]) == ("lunar-transfer-3kg-paper-time",)
     assert S.dependencies(scn["escape-spiral-10w"]) == ()
+    # given the catalog, a transfer stored for its problem starts from that alone
+    assert S.dependencies(scn["lunar-transfer-6p5kg-paper-time"], catalog) == ()
+    assert S.dependencies(scn["lunar-transfer-4p5kg"], catalog) == ("lunar-transfer-3kg",)
+    assert [s.name for s in S.with_dependencies([scn["lunar-transfer-6p5kg-paper-time"]], catalog)] == [
+        "lunar-transfer-6p5kg-paper-time"
+    ]
+    unstored = dataclasses.replace(scn["lunar-transfer-6p5kg-paper-time"].transfer, use_stored=False)
+    assert S.dependencies(dataclasses.replace(scn["lunar-transfer-6p5kg-paper-time"], transfer=unstored), catalog) == (
+        "lunar-transfer-3kg-paper-time",
+    )
     # the chain after its transfer, the continuation after its source, the others as given
     chain = S.in_dependency_order(
         [

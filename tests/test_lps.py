@@ -214,3 +214,46 @@ def test_chain_sizes_the_satellite_and_budgets_from_the_transfer_at_that_mass(ca
     assert res.status == "infeasible" and "lifetime" in res.message
     with pytest.raises(InputError, match="transfer_scenario"):
         lps_study.solve(dataclasses.replace(scn2, constellation=dataclasses.replace(c, transfer_scenario="")), catalog)
+
+
+@pytest.mark.unit
+def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_store(catalog, monkeypatch, capsys):
+    """A transfer at a sized mass is asked for at the mass rounded to
+    TRANSFER_MASS_DECIMALS (the same problem on every machine, so its stored transfer is
+    found), continued from the last transfer, and handed on in ``chain_transfers`` for
+    ``sizing solve --store-transfer``, which refuses one that is not verified."""
+    import dataclasses
+
+    from sizing.cli import _store_transfers
+    from sizing.results import StudyResult
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lps as lps_study
+    from sizing.studies import lps_chain, lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lps-chain"])
+    c = dataclasses.replace(scn.constellation, transfer_scenario="lunar-transfer-6p5kg", grid_deg=30.0, time_steps=8)
+    scn2 = dataclasses.replace(scn, constellation=c)
+    source = StudyResult(
+        "lunar-transfer-6p5kg", "lunar", "optimal", {"mf_m0": 0.9375, "m0_kg": 6.5, "transfer_days": 156.0}
+    )
+    asked = []
+
+    def transfer_at(derived, cat, *, upstream, progress):
+        asked.append((derived, sorted(upstream)))
+        return StudyResult(derived.name, "lunar", "optimal", {**source.summary, "m0_kg": derived.transfer.m0_kg})
+
+    monkeypatch.setattr(lunar, "solve", transfer_at)
+    res = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": source})
+    assert len(asked) == 1 and res.summary["chain_converged"] and res.summary["chain_passes"] == 2
+    derived, ups = asked[0]
+    sized = res.sections["chain"][0]["m0_kg"]
+    assert sized < 6.5 - 0.1 and sized != round(sized, lps_chain.TRANSFER_MASS_DECIMALS)
+    assert derived.transfer.m0_kg == round(sized, lps_chain.TRANSFER_MASS_DECIMALS)
+    assert derived.name == f"lunar-transfer-6p5kg@{derived.transfer.m0_kg:.4f}kg" and ups == ["lunar-transfer-6p5kg"]
+    assert derived.transfer.continue_from == "lunar-transfer-6p5kg"
+    assert [t.scenario for t in res.artifacts["chain_transfers"]] == [derived.name]
+    # not verified (no split solved): not stored, and said so
+    root = catalog.root
+    assert _store_transfers(res, root) is False
+    assert "only a verified transfer" in capsys.readouterr().err
+    assert not (root / "transfers" / f"{derived.name}.npz").exists()

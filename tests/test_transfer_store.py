@@ -68,6 +68,17 @@ def test_a_damaged_or_foreign_store_file_is_an_input_error_naming_it(tmp_path):
         with pytest.raises(InputError) as exc:
             TS.load(path)
         assert str(path) in str(exc.value) and what in str(exc.value), str(exc.value)
+    # finding a transfer reads only the problems, and a foreign file among them is named too
+    TS.folder(tmp_path).mkdir()
+    moved = good.replace(TS.folder(tmp_path) / "good.npz")
+    assert TS.has_stored(tmp_path, cfg) and TS.find(tmp_path, cfg).path == moved
+    for path, what in ((cut, "BadZipFile"), (other, "format 99")):
+        bad = path.replace(TS.folder(tmp_path) / f"a-{path.name}")
+        for look in (TS.find, TS.has_stored):
+            with pytest.raises(InputError) as exc:
+                look(tmp_path, cfg)
+            assert str(bad) in str(exc.value) and what in str(exc.value), str(exc.value)
+        bad.unlink()
 
 
 @pytest.mark.unit
@@ -100,12 +111,17 @@ def test_every_shipped_transfer_is_its_scenarios_and_passes_the_rule_when_propag
     delta-V at or above the Jacobi bound. The record's own figures are not trusted."""
     from formulations import lunar_verify as LV
     from sizing.scenario import load_scenarios
-    from sizing.studies import lunar
+    from sizing.studies import lps_chain, lunar
 
     shipped = sorted(TS.folder(catalog.root).glob("*.npz"))
     assert {p.stem for p in shipped} >= {"lunar-transfer-3kg", "lunar-transfer-6p5kg-paper-time"}
     for path in shipped:
-        (scn,) = load_scenarios(catalog.root, catalog, [path.stem])
+        # NAME@M.MMMMkg: an LPS chain's transfer at its sized mass (lps_chain.derived_scenario)
+        name, _, mass = path.stem.partition("@")
+        (scn,) = load_scenarios(catalog.root, catalog, [name])
+        if mass:
+            scn = lps_chain.derived_scenario(scn, float(mass.removesuffix("kg")), name)
+            assert scn.name == path.stem, path.name
         cfg = lunar.config(scn, catalog)
         st = TS.find(catalog.root, cfg)
         assert st is not None and st.path == path, path.name

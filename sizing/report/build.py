@@ -1248,7 +1248,7 @@ def select_scenarios(
     else:
         chosen = [s for s in every if s.in_default_report]
     picked = {s.name for s in chosen}
-    return in_dependency_order(chosen), [s for s in every if s.name not in picked]
+    return in_dependency_order(chosen, cat), [s for s in every if s.name not in picked]
 
 
 def explain_report(
@@ -1273,7 +1273,7 @@ def explain_report(
     keys: dict[str, StudyResult] = {}
     rows = []
     for scn in scenarios:
-        deps = dependencies(scn)
+        deps = dependencies(scn, cat)
         inputs = study_inputs(scn, cat, keys, solvers)
         if inputs is None:  # a study it starts from will be solved again, so will it
             last = store.last(scn.name, "study") if store else None

@@ -38,14 +38,24 @@ def process_pool(workers: int) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
 
-def dependencies(scn: Scenario) -> tuple[str, ...]:
-    """Names of the scenarios whose results ``scn`` starts from."""
+def dependencies(scn: Scenario, cat=None) -> tuple[str, ...]:
+    """Names of the scenarios whose results ``scn`` starts from. Given the catalog ``cat``,
+    a transfer with a stored transfer of its problem there starts from that alone
+    (:func:`sizing.studies.lunar.solve`), not from its ``continue_from``."""
     names = []
-    if scn.kind == "lunar" and scn.transfer.continue_from:
+    if scn.kind == "lunar" and scn.transfer.continue_from and not (cat is not None and starts_stored(scn, cat)):
         names.append(scn.transfer.continue_from)
     if scn.kind == "lps" and scn.constellation.transfer_scenario:
         names.append(scn.constellation.transfer_scenario)
     return tuple(names)
+
+
+def starts_stored(scn: Scenario, cat) -> bool:
+    """Whether lunar transfer ``scn`` starts from a stored transfer of its problem in ``cat``."""
+    from sizing import transfer_store
+    from sizing.studies import lunar
+
+    return scn.transfer.use_stored and transfer_store.has_stored(cat.root, lunar.config(scn, cat))
 
 
 @dataclass
@@ -116,7 +126,7 @@ def study_inputs(scn: Scenario, cat, upstream: Mapping[str, StudyResult], solver
     if solvers is None:
         return None
     ups = {}
-    for name in dependencies(scn):
+    for name in dependencies(scn, cat):
         if name in upstream:
             if not upstream[name].key:
                 return None
@@ -188,29 +198,30 @@ def with_dependencies(scenarios: list[Scenario], cat) -> list[Scenario]:
     from sizing.scenario import load_scenarios
 
     out = {s.name: s for s in scenarios}
-    todo = [d for s in scenarios for d in dependencies(s)]
+    todo = [d for s in scenarios for d in dependencies(s, cat)]
     while todo:
         name = todo.pop()
         if name not in out:
             (other,) = load_scenarios(cat.root, cat, [name])
             out[name] = other
-            todo.extend(dependencies(other))
-    return in_dependency_order(list(out.values()))
+            todo.extend(dependencies(other, cat))
+    return in_dependency_order(list(out.values()), cat)
 
 
-def in_dependency_order(scenarios: list[Scenario]) -> list[Scenario]:
+def in_dependency_order(scenarios: list[Scenario], cat=None) -> list[Scenario]:
     """``scenarios`` reordered so that each comes after those of the list it starts from
-    (otherwise in the order given).
+    (:func:`dependencies`, given ``cat``; otherwise in the order given).
 
     Raises:
         ValueError: the scenarios start from each other in a cycle.
     """
     names = {s.name for s in scenarios}
+    deps = {s.name: dependencies(s, cat) for s in scenarios}
     out: list[Scenario] = []
     left = list(scenarios)
     while left:
         placed = {s.name for s in out}
-        ready = [s for s in left if all(d in placed or d not in names for d in dependencies(s))]
+        ready = [s for s in left if all(d in placed or d not in names for d in deps[s.name])]
         if not ready:
             raise ValueError(f"scenarios start from each other: {sorted(s.name for s in left)}")
         out.append(ready[0])
@@ -386,7 +397,7 @@ def study_tasks(
                     scn.name,
                     fn,
                     (scn, root, progress),
-                    after=dependencies(scn),
+                    after=dependencies(scn, catalog_at(root)),
                     cost=expected_cost(scn),
                     label=scn.kind,
                 )

@@ -104,7 +104,12 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         chained = lps_chain.run(scn, cat, upstream=upstream, progress=progress, log_dir=log_dir)
         if chained["status"] == "error":
             return StudyResult(
-                scn.name, "lps", "error", message=f"chain: {chained['message']}", sections={"chain": chained["passes"]}
+                scn.name,
+                "lps",
+                "error",
+                message=f"chain: {chained['message']}",
+                sections={"chain": chained["passes"]},
+                artifacts={"chain_transfers": chained.get("derived", [])},
             )
         if chained["status"] == "infeasible":
             b = chained["binding"]
@@ -294,5 +299,10 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         message="; ".join(words),
         wall_s=time.perf_counter() - t0,
         sections=sections,
-        artifacts={"coverage": cov, "lat": lat, "lon": lon, **({"transfer": transfer} if chained is not None else {})},
+        artifacts={
+            "coverage": cov,
+            "lat": lat,
+            "lon": lon,
+            **({"transfer": transfer, "chain_transfers": chained["derived"]} if chained is not None else {}),
+        },
     )

@@ -32,6 +32,12 @@ from sizing.studies.upstream import other_result, other_scenario
 M0_TOL_KG = 1e-4
 """Wet masses closer than this are the same design: the chain has converged."""
 
+TRANSFER_MASS_DECIMALS = 4
+"""A transfer at a sized mass is solved at the mass rounded to this many decimals of a kg
+(within M0_TOL_KG / 2 of the design, a few ppm of its delta-V), so that the same chain
+asks for the same problem on every machine and finds its stored transfer
+(``sizing solve lps-chain --store-transfer``), however the sizing's last digits fall."""
+
 
 def launch_offer(c, cat: Catalog) -> dict:
     """Mass one launch injects into lunar transfer (third stage on the GEO payload, Eq. 12
@@ -114,16 +120,24 @@ def size(cfg: cb.BudgetConfig, *, name: str, log_dir=None, time_limit_s: float =
     }
 
 
+def derived_scenario(ref_scn: Scenario, m0_kg: float, continue_from: str) -> Scenario:
+    """``ref_scn``'s transfer at wet mass ``m0_kg`` (rounded, :data:`TRANSFER_MASS_DECIMALS`),
+    named ``REF@M.MMMMkg``, continued from ``continue_from``."""
+    m0_kg = round(m0_kg, TRANSFER_MASS_DECIMALS)
+    return dataclasses.replace(
+        ref_scn,
+        name=f"{ref_scn.name}@{m0_kg:.{TRANSFER_MASS_DECIMALS}f}kg",
+        transfer=dataclasses.replace(ref_scn.transfer, m0_kg=m0_kg, continue_from=continue_from),
+    )
+
+
 def _transfer_at(ref_scn: Scenario, m0_kg: float, prev: StudyResult, cat: Catalog, progress) -> StudyResult:
-    """The transfer of ``ref_scn`` at wet mass ``m0_kg``, continued from ``prev``'s optimum."""
+    """The transfer of ``ref_scn`` at wet mass ``m0_kg`` (:func:`derived_scenario`), continued
+    from ``prev``'s optimum or started from its stored transfer."""
     from sizing.studies import lunar
 
-    derived = dataclasses.replace(
-        ref_scn,
-        name=f"{ref_scn.name}@{m0_kg:.4f}kg",
-        transfer=dataclasses.replace(ref_scn.transfer, m0_kg=m0_kg, continue_from=prev.scenario),
-    )
-    progress(f"  transfer at {m0_kg:.4f} kg, continued from {prev.scenario} ...")
+    derived = derived_scenario(ref_scn, m0_kg, prev.scenario)
+    progress(f"  transfer at {derived.transfer.m0_kg:.4f} kg, continued from {prev.scenario} ...")
     return lunar.solve(derived, cat, upstream={prev.scenario: prev}, progress=progress)
 
 
@@ -135,7 +149,9 @@ def dv_of(transfer: StudyResult, c_ms: float) -> float:
 def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, log_dir=None) -> dict:
     """Sizing -> transfer passes until the wet mass settles. Returns ``status``, the final
     ``design`` and ``transfer``, the ``passes`` (each: delta-V assumed, design, delta-V of the
-    transfer at that mass) and, when it fails or is infeasible, ``message`` / ``binding``."""
+    transfer at that mass), ``derived`` (the transfers solved at the sized masses, in order:
+    ``sizing solve --store-transfer`` keeps the verified ones) and, when it fails or is
+    infeasible, ``message`` / ``binding``."""
     c = scn.constellation
     key = "constellation.transfer_scenario"
     if not c.transfer_scenario:
@@ -152,6 +168,7 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
     ref_scn = other_scenario(scn, cat, c.transfer_scenario, key=key, kind="lunar")
     transfer = other_result(scn, cat, c.transfer_scenario, key=key, kind="lunar", upstream=upstream, progress=progress)
     passes: list[dict] = []
+    derived: list[StudyResult] = []
     if transfer.status not in ("optimal", "feasible"):
         return {
             "status": "error",
@@ -165,7 +182,7 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
         cfg = dataclasses.replace(cfg, dv_transfer_ms=dv)
         sized = size(cfg, name=f"{scn.name}-sizing-{k}", log_dir=log_dir)
         if sized["status"] not in ("optimal", "feasible"):
-            return {**sized, "passes": passes, "transfer": transfer, "config": cfg}
+            return {**sized, "passes": passes, "transfer": transfer, "derived": derived, "config": cfg}
         design = sized["design"]
         row = {"pass": k, "dv_assumed_ms": dv, **design, "sizing_solver": sized["solver"]}
         progress(
@@ -180,16 +197,19 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
                 "design": design,
                 "transfer": transfer,
                 "passes": passes,
+                "derived": derived,
                 "converged": True,
                 "config": cfg,
             }
         transfer = _transfer_at(ref_scn, design["m0_kg"], transfer, cat, progress)
+        derived.append(transfer)
         if transfer.status not in ("optimal", "feasible"):
             passes.append(row)
             return {
                 "status": "error",
                 "passes": passes,
                 "transfer": transfer,
+                "derived": derived,
                 "config": cfg,
                 "message": f"transfer at {design['m0_kg']:.4f} kg: {transfer.status}: {transfer.message}",
             }
@@ -213,6 +233,7 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
         "design": design,
         "transfer": transfer,
         "passes": passes,
+        "derived": derived,
         "converged": False,
         "config": cfg,
         "message": f"the wet mass had not settled after {c.chain_passes} passes",
