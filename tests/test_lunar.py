@@ -605,3 +605,50 @@ def test_a_converge_pass_keeps_an_optimum_with_the_scaled_objective(catalog, tmp
     # unscaled re-solve (0.953958), and within 1e-5 of the stored optimum (0.953960)
     assert mf >= optimum["mr"][-1] - 1e-9
     assert abs(mf - float(coarse["mr"][-1])) <= 1e-5
+
+
+@pytest.mark.unit
+@pytest.mark.parametrize("helps", [True, False])
+def test_a_time_at_its_upper_bound_is_pinned_and_a_days_worth_is_read_from_the_multipliers(catalog, tmp_path, helps):
+    """A free-time start ending at the upper time bound is solved with the time fixed there
+    (``time_pinned``); ``time_bound_gain`` reads what one more day is worth from IPOPT's
+    multipliers, the time constraint's and the time variables' bounds together (both hold
+    the last node at the bound). Checked on a block with the transfer's names whose m_f/m_0
+    is known in closed form: mr = 1 - 1/(1 + t_f) (more time helps) or 1/(1 + t_f)."""
+    import dataclasses
+
+    import pyomo.environ as pyo
+
+    from formulations.core import pbrfbp as P
+    from formulations.core.constants import DAY
+    from sizing.scenario import load_scenarios
+    from sizing.solvers import solve_nlp
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-6p5kg"])
+    cfg = lunar.config(scn, catalog)
+    lo, hi = cfg.tf_days
+    assert lo < hi
+    at = {"t": np.array([0.0, hi * DAY / P.TU])}
+    short = {"t": np.array([0.0, (hi - 10 * lunar.PIN_TOL_DAYS) * DAY / P.TU])}
+    assert lunar.time_pinned(cfg, at).tf_days == (hi, hi)
+    assert lunar.time_pinned(cfg, short) is cfg
+    fixed = dataclasses.replace(cfg, tf_days=(156.0, 156.0))
+    assert lunar.time_pinned(fixed, at) is fixed
+
+    T = 2.0  # TU
+    m = pyo.ConcreteModel()
+    b = m.transfer = pyo.Block()
+    b.t = pyo.Var([0, 1], bounds=(0.0, T), initialize=0.5)
+    b.t_c = pyo.Var([0], bounds=(0.0, T), initialize=0.5)
+    b.mr = pyo.Var(bounds=(0.0, 1.0), initialize=0.5)
+    b.start = pyo.Constraint(expr=b.t[0] == 0)
+    b.mid = pyo.Constraint(expr=b.t_c[0] == 0.5 * (b.t[0] + b.t[1]))
+    gained = 1 - 1 / (1 + b.t[1]) if helps else 1 / (1 + b.t[1])
+    b.mass = pyo.Constraint(expr=b.mr == gained)
+    b.tf_fixed = pyo.Constraint(expr=b.t[1] == T)
+    b.obj = pyo.Objective(expr=-b.mr)
+    res = solve_nlp(m, name="test-time-gain", log_dir=tmp_path, keep_multipliers=True)
+    assert res.ok, res.status
+    per_day = (1 if helps else -1) / (1 + T) ** 2 / (P.TU / DAY)
+    assert lunar.time_bound_gain(res.multipliers) == pytest.approx(per_day, rel=1e-6)

@@ -618,7 +618,7 @@ def refine(
     tr = scn.transfer
     passes: list[dict] = []
 
-    def run(sol_in, mult_in, k, kind, resampled, origin, carried):
+    def run(pass_cfg, sol_in, mult_in, k, kind, resampled, origin, carried):
         cap = {"refine": INTERMEDIATE_MAX_ITER, "converge": WARM_MAX_ITER, "split": SPLIT_PIECE_ITER}[kind]
         limit = min(scn.solver.max_iter, cap)
 
@@ -638,7 +638,7 @@ def refine(
         )
         for mult_try, opts, held, label, trial in pass_starts(kind, mult_in, resampled, carried, origin):
             m, res, build_s = solve_collocation(
-                cfg,
+                pass_cfg,
                 sol_in,
                 multipliers=mult_try,
                 options=opts,
@@ -654,7 +654,7 @@ def refine(
         # stops there on a feasible iterate hands it on as any intermediate pass does (the
         # first pass from a guess included: it would otherwise lose the whole iteration limit)
         m, res, build_s = solve_from_primal(
-            scn, cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}", load_last_iterate=True
+            scn, pass_cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}", load_last_iterate=True
         )
         if res.extra.get("last_iterate") and not stop_ok(res):
             res = dataclasses.replace(res, extra={**res.extra, "last_iterate": False})
@@ -662,7 +662,8 @@ def refine(
 
     def solve_pass(sol_in, mult_in, kind, resampled=True, origin="resampled", carried=False):
         k = len(passes) + 1
-        m, res, build_s, begun = run(sol_in, mult_in, k, kind, resampled, origin, carried)
+        pinned = time_pinned(cfg, sol_in)
+        m, res, build_s, begun = run(pinned, sol_in, mult_in, k, kind, resampled, origin, carried)
         if not (res.ok or res.extra.get("last_iterate")):
             return (
                 None,
@@ -678,6 +679,8 @@ def refine(
         est = lv.fast_segment_errors(sol, cfg)
         ratio = TOLERANCE.error_ratio(est)
         rec = _pass_record(k, kind, sol, res, build_s, begun, est, ratio)
+        if pinned is not cfg:
+            rec["time_pinned_days"] = pinned.tf_days[1]
         passes.append(rec)
         progress(
             f"  pass {k} ({kind}): {rec['segments']} segments {rec['segments_per_phase']}, {rec['status']} "
@@ -800,6 +803,43 @@ def first_pass(solver: dict) -> str:
     walk's steps on that mesh off their active set (m_f/m_0 down to 0.91 in 189 iterations)."""
     steps = solver.get("mass_steps", ())
     return "converge" if any("refined_segments" in s or s.get("fine_mesh") for s in steps) else "refine"
+
+
+PIN_TOL_DAYS = 1e-3
+"""A free-time pass whose start ends this close to the upper time bound solves with the time
+fixed there (:func:`time_pinned`)."""
+
+
+def time_pinned(cfg: lt.TransferConfig, start: dict) -> lt.TransferConfig:
+    """``cfg`` with the time fixed at its upper bound when the time is free and ``start`` ends
+    within :data:`PIN_TOL_DAYS` of that bound; else ``cfg`` itself.
+
+    Why: at such an optimum the bound is weakly active (measured on the 6.5 kg free-time
+    transfer at 240 d: one more day is worth about 4e-5 of m_f/m_0, against the barrier's
+    1e-9), and the time of the last node is held by its variable bound and the time
+    constraint at once, so the active constraints' gradients are dependent; IPOPT crept there
+    for 18 passes (m_f/m_0 +1e-7 an iteration, primal infeasibility up to 5e-3) where the
+    problem with the time fixed was optimal after 62 iterations from the same point (pass 18,
+    6342 segments, 0.944788). Fixing the time there is an active-set choice, not a new
+    problem: the result is the free-time optimum only if the bound binds, which
+    :func:`time_bound_gain` measures from the solution's multipliers and the result reports."""
+    lo, hi = cfg.tf_days
+    if lo == hi or float(start["t"][-1]) * P.TU / DAY < hi - PIN_TOL_DAYS:
+        return cfg
+    return dataclasses.replace(cfg, tf_days=(hi, hi))
+
+
+def time_bound_gain(multipliers: Multipliers) -> float:
+    """How much m_f/m_0 one more day would buy at a pinned time (:func:`time_pinned`), from
+    the multipliers of the solve that pinned it: the sensitivity of the optimum to the time
+    bound is the time constraint's multiplier plus the upper-bound multipliers of every time
+    variable (the bound raised with it), each IPOPT's d(objective)/d(bound) (AMPL's sign
+    convention, unscaled); the objective is -m_f/m_0 in TU. Positive: the bound binds and
+    the pinned optimum is a KKT point of the free-time problem."""
+    d_obj = multipliers.constraints.get("transfer.tf_fixed", 0.0) + sum(
+        v for k, v in multipliers.upper.items() if k.startswith(("transfer.t[", "transfer.t_c["))
+    )
+    return -d_obj / (P.TU / DAY)
 
 
 def summarize(sol: dict, cfg: lt.TransferConfig) -> dict:
@@ -1452,6 +1492,23 @@ def solve(
         "bound": check["bound_phases"],
     }
     status, message = ("error", "verification failed: " + "; ".join(failures)) if failures else ("optimal", "")
+    pinned = passes[-1].get("time_pinned_days")
+    gain = time_bound_gain(out["multipliers"]) if pinned is not None and out["multipliers"] else None
+    summary.update({"time_pinned_at_bound": pinned is not None, "mf_m0_gain_per_day_at_bound": gain})
+    if pinned is not None:
+        binds = gain is not None and gain > 0
+        said = f"{gain:+.2g}" if gain is not None else "(no multipliers to tell)"
+        progress(
+            f"  the time was fixed at its {pinned:g} d bound (lunar.time_pinned): one more day would change "
+            f"m_f/m_0 by {said}: " + ("the bound binds" if binds else "it does NOT bind")
+        )
+        if status == "optimal" and not binds:
+            # a verified trajectory, optimal at the bound, but not shown to be the free-time optimum
+            status = "feasible"
+            message = (
+                f"optimal with the time fixed at its {pinned:g} d bound, which does not bind (one more day "
+                f"would change m_f/m_0 by {said}): a free-time optimum lies inside the bounds"
+            )
     if ck is not None:  # a finished transfer, verified or not: nothing left to resume
         ck.remove()
     return StudyResult(
