@@ -439,6 +439,14 @@ def test_table3_check_counts_only_verified_transfers(catalog):
     # the other Table 3 rows stay the free-time transfer's
     rec = reconcile_one(catalog.baselines["lun.t3_3kg_days"], Context(catalog, results=both))
     assert rec.model == pytest.approx(160.0)
+    # a transfer solved with its time fixed at the upper bound says whether the bound binds
+    for gain, says in ((4e-5, "binds (one more day would add 4e-05 of m_f/m_0)"), (-1e-5, "does not bind")):
+        at_bound = {**summary, "transfer_days": 240.0, "time_pinned_at_bound": True}
+        pinned = dataclasses.replace(good, summary={**at_bound, "mf_m0_gain_per_day_at_bound": gain})
+        rec = reconcile_one(
+            catalog.baselines["lun.t3_3kg_days"], Context(catalog, results={"lunar-transfer-3kg": pinned})
+        )
+        assert rec.model == pytest.approx(240.0) and f"its 240 d upper bound, which {says}" in rec.note, rec.note
 
 
 @pytest.mark.solver
@@ -652,3 +660,24 @@ def test_a_time_at_its_upper_bound_is_pinned_and_a_days_worth_is_read_from_the_m
     assert res.ok, res.status
     per_day = (1 if helps else -1) / (1 + T) ** 2 / (P.TU / DAY)
     assert lunar.time_bound_gain(res.multipliers) == pytest.approx(per_day, rel=1e-6)
+
+
+@pytest.mark.unit
+def test_the_report_says_which_passes_pinned_the_time_and_whether_the_bound_binds():
+    from sizing.report import build
+    from sizing.report.document import Document
+    from sizing.results import StudyResult
+
+    passes = [{"pass": 17, "mf_m0": 0.9447}, {"pass": 18, "mf_m0": 0.9448, "time_pinned_days": 240.0}]
+    for gain, says in ((4e-5, "binds and the transfer is a KKT point"), (-1e-5, "does not bind")):
+        summary = {"time_pinned_at_bound": True, "mf_m0_gain_per_day_at_bound": gain, "transfer_days": 240.0}
+        r = StudyResult("t", "lunar", "optimal", summary, sections={"solver": {"passes": passes}})
+        doc = Document("t")
+        build._time_bound(doc, r)
+        text = doc.markdown()
+        assert "ends at its upper time bound, 240.0 d: passes 18 started there" in text and says in text, text
+        assert build._pass_rows(passes)[1]["time_pinned_days"] == 240.0
+    doc = Document("t")
+    build._time_bound(doc, StudyResult("t", "lunar", "optimal", {"time_pinned_at_bound": False}))
+    assert "upper time bound" not in doc.markdown()
+    assert "time_pinned_days" not in build._pass_rows(passes[:1])[0]

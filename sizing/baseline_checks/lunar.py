@@ -231,6 +231,12 @@ def _t3(case: str, key: str):
             f"m_f/m_0 moved {s['mf_m0_change_last_refinement']:.1g} on the last every-segment split; thrust "
             f"delta-V {s['thrust_dv_ms']:.0f} m/s against the Jacobi bound {s['thrust_dv_bound_ms']:.0f} m/s"
         )
+        if s.get("time_pinned_at_bound") and s.get("mf_m0_gain_per_day_at_bound") is not None:
+            # solved with the time fixed at its upper bound (sizing.studies.lunar.time_pinned)
+            gain = s["mf_m0_gain_per_day_at_bound"]
+            note += f"; the time sits at its {s['transfer_days']:.0f} d upper bound, which " + (
+                f"binds (one more day would add {gain:.1g} of m_f/m_0)" if gain > 0 else "does not bind"
+            )
         explained = False
         if s["mf_m0"] > paper_mf:
             note += "; it keeps more mass than the paper's solution: a better verified optimum, it beats Table 3"

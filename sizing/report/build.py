@@ -436,6 +436,8 @@ def _pass_rows(passes: list[dict]) -> list[dict]:
         "correction_dv_ms",
         "segments_over_tolerance",
     )
+    if any(p.get("time_pinned_days") is not None for p in passes):  # sizing.studies.lunar.time_pinned
+        keys += ("time_pinned_days",)
     return [{k: p.get(k) for k in keys} for p in passes]
 
 
@@ -761,6 +763,7 @@ def _lunar_section(
                 f"1 m/s in all.",
             )
             doc.table(f"lunar-mesh-passes-{r.scenario}", f"Mesh refinement of {r.scenario}", _mesh_passes(r))
+            _time_bound(doc, r)
             _stored_start(doc, r)
         doc.figure(
             "fig3-lunar-controls", "Fig. 3 analogue: mass, throttle and thrust angle psi", figures.lunar_controls(lunar)
@@ -781,6 +784,27 @@ def _lunar_section(
             "shipped), otherwise about 95 minutes of IPOPT from the guess (the 3 kg pipeline), more "
             "after a continuation in mass; `sizing report --all` adds them."
         )
+
+
+def _time_bound(doc: Document, r: StudyResult) -> None:
+    """What a free-time transfer solved with its time fixed at the upper bound says about
+    that bound (:func:`sizing.studies.lunar.time_pinned`)."""
+    if not r.summary.get("time_pinned_at_bound"):
+        return
+    gain = r.summary.get("mf_m0_gain_per_day_at_bound")
+    pinned = [p["pass"] for p in r.sections["solver"]["passes"] if p.get("time_pinned_days") is not None]
+    said = f"{gain:+.2g} of m_f/m_0" if gain is not None else "an unmeasured amount"
+    doc.text(
+        f"`{r.scenario}` ends at its upper time bound, {r.summary['transfer_days']:.1f} d: passes "
+        f"{', '.join(map(str, pinned))} started there and were solved with the time fixed at it "
+        f"(`sizing.studies.lunar.time_pinned`, where the free-time solve had crept). One more day would change "
+        f"m_f/m_0 by {said} (IPOPT's multipliers of the time constraint and bounds), so the bound "
+        + (
+            "binds and the transfer is a KKT point of the free-time problem with the bound active."
+            if gain is not None and gain > 0
+            else "does not bind: a free-time optimum lies inside the bounds, and this transfer is not it."
+        )
+    )
 
 
 def _stored_start(doc: Document, r: StudyResult) -> None:
