@@ -421,7 +421,7 @@ class Transfer:
         doc="distance from the Moon where the capture phase starts",
     )
     refine_passes: int = spec(
-        6, kind="int", lo=1, hi=20, doc="solves on refined meshes at most before the final every-segment split"
+        6, kind="int", lo=1, hi=40, doc="solves on refined meshes at most before the final every-segment split"
     )
     refine_max_pieces: int = spec(
         4, kind="int", lo=2, hi=16, doc="most pieces one segment is cut into in one refinement pass"
