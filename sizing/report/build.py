@@ -793,7 +793,7 @@ def _time_bound(doc: Document, r: StudyResult) -> None:
         return
     gain = r.summary.get("mf_m0_gain_per_day_at_bound")
     pinned = [p["pass"] for p in r.sections["solver"]["passes"] if p.get("time_pinned_days") is not None]
-    said = f"{gain:+.2g} of m_f/m_0" if gain is not None else "an unmeasured amount"
+    said = f"{gain:+.2g}" if gain is not None else "an unmeasured amount"
     doc.text(
         f"`{r.scenario}` ends at its upper time bound, {r.summary['transfer_days']:.1f} d: passes "
         f"{', '.join(map(str, pinned))} started there and were solved with the time fixed at it "
