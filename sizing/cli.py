@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import os
 import sys
@@ -129,6 +130,8 @@ def cmd_solve(args) -> int:
 
     cat = load_catalog(args.catalog)
     (scn,) = load_scenarios(args.catalog, cat, [args.scenario])
+    if args.resolve_stored and scn.kind == "lunar":
+        scn = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, resolve_stored=True))
     with _stdout_to_stderr():
         if args.cache:  # through the study cache a report keeps (sizing.cache): solved once
             from sizing.cache import StudyCache, solver_fingerprint
@@ -408,6 +411,12 @@ def parser() -> argparse.ArgumentParser:
     sp.add_argument("scenario", help="scenario name (a file data/scenarios/NAME.toml)")
     sp.add_argument(
         "--cache", metavar="DIR", help="take the result from this study cache (a report's is <out>/.cache), or store it"
+    )
+    sp.add_argument(
+        "--resolve-stored",
+        action="store_true",
+        help="lunar: solve a stored transfer of the same problem again (both meshes) instead of only "
+        "re-propagating its split (the scenario's transfer.resolve_stored)",
     )
     sp.add_argument(
         "--store-transfer",

@@ -476,6 +476,13 @@ class Transfer:
         doc="start from the verified transfer of the same problem in the catalog folder's transfers/, "
         "if one is there (sizing.transfer_store; it is solved and verified again); false = from the guess",
     )
+    resolve_stored: bool = spec(
+        True,
+        kind="bool",
+        doc="with a stored transfer of the same problem (use_stored): true = solve both its meshes again "
+        "and verify the result; false = take its every-segment split as it is and verify that by DOP853 "
+        "segment by segment (seconds, where solving again takes minutes: the shipped scenarios' choice)",
+    )
     continue_from: str = spec(
         "",
         kind="str",

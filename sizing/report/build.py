@@ -820,10 +820,22 @@ def _stored_start(doc: Document, r: StudyResult) -> None:
     st = r.sections["solver"].get("stored_start")
     if not st:
         return
+    made = (
+        f"the stored verified transfer `{st['file']}`, made {st.get('date', '?')} ({st.get('made_by', '?')}) in "
+        f"{st.get('nlp_iterations', '?')} IPOPT iterations ({st.get('nlp_wall_s', 0) / 60:.0f} min of IPOPT wall "
+        "time where it was made)"
+    )
+    if r.sections["solver"].get("resolved") is False:
+        doc.text(
+            f"`{r.scenario}` is {made}, not solved again in this run (`resolve_stored = false`): its "
+            "every-segment split was re-propagated by DOP853 segment by segment, and the figures above are "
+            "that verification's; the mesh passes are those of the run that made it, and the split's change "
+            "of m_f/m_0 is between the file's two meshes. `sizing solve` with `--resolve-stored` solves "
+            "both meshes again."
+        )
+        return
     doc.text(
-        f"`{r.scenario}` started from the stored verified transfer `{st['file']}`, made {st.get('date', '?')} "
-        f"({st.get('made_by', '?')}) in {st.get('nlp_iterations', '?')} IPOPT iterations "
-        f"({st.get('nlp_wall_s', 0) / 60:.0f} min of IPOPT wall time where it was made). This run solved both of "
+        f"`{r.scenario}` started from {made}. This run solved both of "
         f"its meshes again ({r.summary['nlp_iterations']} iterations) and verified the result anew: nothing "
         "but the start comes from the file (`sizing.transfer_store`)."
     )

@@ -1430,18 +1430,23 @@ def solve(
         if keep_progress:
             _keep_progress(scn, cat.root, cfg, begun, **state_now)
 
-    out = refine(
-        cfg,
-        start,
-        multipliers,
-        scn,
-        log_dir=log_dir,
-        progress=progress,
-        stored=stored,
-        resume=state if state is not None and state["stage"] == "pass" else None,
-        keep=keep if ck is not None or keep_progress else None,
-        first=first_pass(solver),
-    )
+    if stored is not None and not tr.resolve_stored and state is None:
+        progress("  not solved again (resolve_stored = false): its split is verified as stored")
+        out = as_stored(stored)
+        solver["resolved"] = False
+    else:
+        out = refine(
+            cfg,
+            start,
+            multipliers,
+            scn,
+            log_dir=log_dir,
+            progress=progress,
+            stored=stored,
+            resume=state if state is not None and state["stage"] == "pass" else None,
+            keep=keep if ck is not None or keep_progress else None,
+            first=first_pass(solver),
+        )
     passes = out["passes"]
     solver.update(
         {
@@ -1493,7 +1498,9 @@ def solve(
     }
     status, message = ("error", "verification failed: " + "; ".join(failures)) if failures else ("optimal", "")
     pinned = passes[-1].get("time_pinned_days")
-    gain = time_bound_gain(out["multipliers"]) if pinned is not None and out["multipliers"] else None
+    gain = out.get("time_bound_gain")
+    if pinned is not None and out["multipliers"]:
+        gain = time_bound_gain(out["multipliers"])
     summary.update({"time_pinned_at_bound": pinned is not None, "mf_m0_gain_per_day_at_bound": gain})
     if pinned is not None:
         binds = gain is not None and gain > 0
@@ -1529,6 +1536,25 @@ def solve(
             "guess_summary": g,
         },
     )
+
+
+def as_stored(stored: transfer_store.StoredTransfer) -> dict:
+    """A stored transfer as :func:`refine` would return it, solved no further
+    (``resolve_stored = false``): its split as the solution, the mesh passes of the run that
+    made it, the split's change of m_f/m_0 between its two stored meshes, and the time
+    bound's worth that run measured (:func:`time_bound_gain`). The solve verifies the split
+    by DOP853 segment by segment like any other."""
+    rec = stored.record
+    return {
+        "status": "ok",
+        "passes": rec.get("passes", []),
+        "sol": stored.fine,
+        "parent": stored.parent,
+        "multipliers": None,
+        "mf_change": float(stored.fine["mr"][-1] - stored.parent["mr"][-1]),
+        "coarse": None,
+        "time_bound_gain": rec.get("verification", {}).get("mf_m0_gain_per_day_at_bound"),
+    }
 
 
 def _keep_progress(scn, root, cfg, begun, *, passes, sol, multipliers, coarse, split=None) -> None:
@@ -1602,6 +1628,7 @@ VERIFICATION_KEYS = (
     "thrust_dv_ms",
     "thrust_dv_bound_ms",
     "mf_m0_change_last_refinement",
+    "mf_m0_gain_per_day_at_bound",
 )
 
 
@@ -1626,7 +1653,7 @@ def store(res: StudyResult, root) -> Path:
         "passes": solver["passes"],
         "nlp_iterations": solver["nlp_iterations"],
         "nlp_wall_s": solver["nlp_wall_s"],
-        "verification": {k: res.summary[k] for k in VERIFICATION_KEYS},
+        "verification": {k: res.summary.get(k) for k in VERIFICATION_KEYS},
         "guess": res.artifacts["guess_summary"],
     }
     # the continuation it came by; the run that made its start; the checkpoints it resumed from
