@@ -143,20 +143,20 @@ def test_in_default_report_flag(data_copy, catalog):
     assert load_scenario(write(data_copy, "u", GOOD), catalog).in_default_report is True
     (msg,) = issues(write(data_copy, "v", 'in_default_report = "no"\n' + GOOD), catalog)
     assert msg.endswith(":1: in_default_report: expected true or false, got 'no'")
-    # every shipped study is in the default report but those that solve a verified lunar
-    # transfer (minutes from a stored one, hours from the guess here: issue 17), which `--all` adds
+    # every shipped study is in the default report but the lunar transfer with no stored
+    # transfer (hours from a continuation here: issue 17), which `--all` adds
     from sizing.studies.dispatch import solves_transfer
 
     out = [s for s in load_scenarios(DATA, catalog) if not s.in_default_report]
-    assert [s.name for s in out] == [
-        "lps-chain",
-        "lunar-transfer-3kg-paper-time",
-        "lunar-transfer-3kg",
-        "lunar-transfer-4p5kg",
-        "lunar-transfer-6p5kg-paper-time",
-        "lunar-transfer-6p5kg",
-    ]
+    assert [s.name for s in out] == ["lunar-transfer-4p5kg"]
     assert all(solves_transfer(s) for s in out)
+    # those in it with a stored transfer take it as stored, verified by DOP853 (seconds)
+    from sizing import transfer_store
+    from sizing.studies import lunar
+
+    for s in load_scenarios(DATA, catalog):
+        if s.kind == "lunar" and s.in_default_report:
+            assert not s.transfer.resolve_stored and transfer_store.has_stored(DATA, lunar.config(s, catalog)), s.name
 
 
 def test_catalog_check_resolves_references_as_a_solve_would(cli, data_copy):

@@ -285,3 +285,36 @@ def test_a_continuations_mass_step_is_kept_with_its_multipliers(tmp_path, catalo
     with pytest.raises(InputError) as exc:
         TS.load_progress(bad)
     assert str(bad) in str(exc.value) and "multipliers" in str(exc.value)
+
+
+@pytest.mark.unit
+def test_a_stored_transfer_taken_as_stored_is_verified_by_propagation_and_a_doctored_one_fails(data_copy):
+    """``resolve_stored = false`` (the shipped scenarios): no IPOPT run; the stored split is
+    the solution and DOP853 verifies it segment by segment, the split's change of m_f/m_0 is
+    the file's two meshes' and the time bound's worth that of the run that made it. A split
+    moved off the dynamics (one node's velocity by 1 m/s) fails the verification: an error
+    study, not a number."""
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    cat = load_catalog(data_copy)
+    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-6p5kg"])
+    assert not scn.transfer.resolve_stored
+    cfg = lunar.config(scn, cat)
+    st = TS.find(data_copy, cfg)
+    res = lunar.solve(scn, cat)
+    s = res.summary
+    assert res.status == "optimal" and s["verified"] and res.sections["solver"]["resolved"] is False
+    assert s["mf_m0"] == float(st.fine["mr"][-1]) and s["mesh_segments"] == len(st.fine["phase"])
+    assert s["mf_m0_change_last_refinement"] == pytest.approx(float(st.fine["mr"][-1] - st.parent["mr"][-1]))
+    assert s["time_pinned_at_bound"] and s["mf_m0_gain_per_day_at_bound"] > 0
+    assert s["mf_m0_gain_per_day_at_bound"] == st.record["verification"]["mf_m0_gain_per_day_at_bound"]
+    assert s["max_velocity_jump_ms"] <= 0.01 and s["correction_dv_ms"] <= 1.0
+    fine = {k: np.array(v, copy=True) for k, v in st.fine.items()}
+    k = 2 * (len(fine["phase"]) // 2)  # a node (the points are node, midpoint, node, ...)
+    fine["vx"][k] += 1.0 / lunar.P.VU  # 1 m/s at a node
+    TS.save(st.path, cfg, st.parent, fine, st.record, st.coarse)
+    bad = lunar.solve(scn, cat)
+    assert bad.status == "error" and "verification failed" in bad.message, bad.message
+    assert bad.summary["max_velocity_jump_ms"] > 0.5

@@ -779,10 +779,11 @@ def _lunar_section(
     if later:
         doc.text(
             "Not in this run: " + ", ".join(f"`{n}`" for n in later) + " (`in_default_report = false`). "
-            "Each solves lunar transfers verified segment by segment: about 4 minutes on this machine "
-            "from a stored verified transfer of the same problem (`data/transfers`; the 3 kg one is "
-            "shipped), otherwise about 95 minutes of IPOPT from the guess (the 3 kg pipeline), more "
-            "after a continuation in mass; `sizing report --all` adds them."
+            "Each solves lunar transfers verified segment by segment. The transfers in this report are "
+            "stored ones (`data/transfers`), each verified again by DOP853 in seconds (`resolve_stored = "
+            "false`) or solved again in minutes; without a stored transfer a solve takes about 95 minutes "
+            "of IPOPT from the guess here (the 3 kg pipeline), more after a continuation in mass. "
+            "`sizing report --all` adds them, and `sizing solve NAME --store-transfer` keeps the result."
         )
 
 
