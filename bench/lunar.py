@@ -69,6 +69,8 @@ def main(name: str = "lunar-transfer-3kg", stored_only: bool = False) -> list[di
 
     cat = load_catalog(ROOT / "data")
     (scn,) = load_scenarios(ROOT / "data", cat, [name])
+    # from the store, both meshes solved again (the shipped scenario only re-propagates them)
+    scn = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, resolve_stored=True))
     # from the built-in guess: neither the stored transfer nor a continuation from another's
     guess_scn = dataclasses.replace(
         scn, transfer=dataclasses.replace(scn.transfer, use_stored=False, continue_from=None)

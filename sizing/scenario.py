@@ -474,7 +474,8 @@ class Transfer:
         True,
         kind="bool",
         doc="start from the verified transfer of the same problem in the catalog folder's transfers/, "
-        "if one is there (sizing.transfer_store; it is solved and verified again); false = from the guess",
+        "if one is there (sizing.transfer_store; solved again or verified as stored: resolve_stored); "
+        "false = from the guess",
     )
     resolve_stored: bool = spec(
         True,
