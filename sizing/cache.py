@@ -443,14 +443,22 @@ def explain(cache: StudyCache | None, name: str, inputs: Inputs, cat: Catalog) -
         for up, k in inputs.upstream.items():
             if last["upstream"].get(up) != k:
                 reasons.append(f"{up} (which it starts from) has another result")
-    for address, was in last["reads"]:
-        if value_at(cat, address) != was:
-            reasons.append(f"{_one(address)} changed: {was} -> {value_at(cat, address)}")
+    reasons += changed_reads(last, cat)
     status = "cached" if not reasons and cache.lookup(inputs, cat) is not None else "solve"
     if status == "solve" and not reasons:
         reasons.append("its entry is missing or unreadable")
     addresses = [a for a, _ in last["reads"]]
     return {"status": status, "reasons": reasons, "reads": describe(addresses), "addresses": addresses}
+
+
+def changed_reads(last: dict | None, cat: Catalog) -> list[str]:
+    """The catalog cells the ``last`` solve of a study read (:meth:`StudyCache.last`) whose
+    values have changed since, each as ``ADDRESS changed: WAS -> NOW``."""
+    return [
+        f"{_one(address)} changed: {was} -> {value_at(cat, address)}"
+        for address, was in (last or {}).get("reads", [])
+        if value_at(cat, address) != was
+    ]
 
 
 def _changed_keys(old: dict, new: dict, prefix: str = "") -> str:

@@ -403,13 +403,19 @@ def test_table3_check_counts_only_verified_transfers(catalog):
         "thrust_dv_bound_ms": 300.0,
     }
     good = StudyResult("lunar-transfer-3kg", "lunar", "optimal", summary)
-    rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": good}))
+    # the paper-time transfer is in the default run: here it failed, so the free-time one counts
+    untimed = StudyResult("lunar-transfer-3kg-paper-time", "lunar", "error", summary, message="not verified")
+
+    def alone(res):
+        return {"lunar-transfer-3kg": res, "lunar-transfer-3kg-paper-time": untimed}
+
+    rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results=alone(good)))
     assert rec.status == "reproduced" and rec.model == pytest.approx(0.955)
     assert "correction delta-V 0.6 m/s" in rec.note and "Jacobi bound 300" in rec.note
     assert "less of m0 than the paper" in rec.note and "paper's ratio needs" not in rec.note
     # where the paper's ratio asks for less thrust than the trajectory's own bound, the note says so
     tight = dataclasses.replace(good, summary={**summary, "thrust_dv_bound_ms": 420.0})
-    rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": tight}))
+    rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results=alone(tight)))
     assert "The paper's ratio needs 410.5 m/s of thrust, below this trajectory's Jacobi bound of 420.0" in rec.note
     bad = StudyResult(
         "lunar-transfer-3kg",
@@ -418,7 +424,7 @@ def test_table3_check_counts_only_verified_transfers(catalog):
         summary,
         message="verification failed: m/s correction delta-V 42.3 exceeds 1",
     )
-    rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results={"lunar-transfer-3kg": bad}))
+    rec = reconcile_one(catalog.baselines["lun.t3_3kg_mf_m0"], Context(catalog, results=alone(bad)))
     assert rec.status == "open" and rec.model is None and "verification failed" in rec.note
     # with the verified transfer at the paper's time in the run, the ratio compares like with like
     timed = StudyResult(
@@ -443,9 +449,7 @@ def test_table3_check_counts_only_verified_transfers(catalog):
     for gain, says in ((4e-5, "binds (one more day would add 4e-05 of m_f/m_0)"), (-1e-5, "does not bind")):
         at_bound = {**summary, "transfer_days": 240.0, "time_pinned_at_bound": True}
         pinned = dataclasses.replace(good, summary={**at_bound, "mf_m0_gain_per_day_at_bound": gain})
-        rec = reconcile_one(
-            catalog.baselines["lun.t3_3kg_days"], Context(catalog, results={"lunar-transfer-3kg": pinned})
-        )
+        rec = reconcile_one(catalog.baselines["lun.t3_3kg_days"], Context(catalog, results=alone(pinned)))
         assert rec.model == pytest.approx(240.0) and f"its 240 d upper bound, which {says}" in rec.note, rec.note
 
 

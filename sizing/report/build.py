@@ -1319,7 +1319,8 @@ def explain_report(
                 "status": "solve",
                 "reads": C.describe(addresses),
                 "addresses": addresses,
-                "reasons": [f"{d} (which it starts from) is solved again" for d in deps if not keys[d].key],
+                "reasons": [f"{d} (which it starts from) is solved again" for d in deps if not keys[d].key]
+                + C.changed_reads(last, cat),
             }
         else:
             why = C.explain(store, scn.name, inputs, cat)
