@@ -109,6 +109,9 @@ def _store_transfers(res, root) -> bool:
         transfers = [res]
     ok = True
     for tr in transfers:
+        if tr.sections.get("solver", {}).get("resolved") is False:
+            print(f"{tr.scenario}: taken as stored, already in {transfer_store.FOLDER}/", file=sys.stderr)
+            continue
         try:
             path = lunar.store(tr, root)
         except ValueError as exc:

@@ -311,6 +311,13 @@ def test_a_stored_transfer_taken_as_stored_is_verified_by_propagation_and_a_doct
     assert s["time_pinned_at_bound"] and s["mf_m0_gain_per_day_at_bound"] > 0
     assert s["mf_m0_gain_per_day_at_bound"] == st.record["verification"]["mf_m0_gain_per_day_at_bound"]
     assert s["max_velocity_jump_ms"] <= 0.01 and s["correction_dv_ms"] <= 1.0
+    # nothing new to store: `solve --store-transfer` says so and leaves the file as it was
+    from sizing.cli import _store_transfers
+
+    with pytest.raises(ValueError, match="taken as stored"):
+        lunar.store(res, data_copy)
+    made = st.path.read_bytes()
+    assert _store_transfers(res, data_copy) is True and st.path.read_bytes() == made
     fine = {k: np.array(v, copy=True) for k, v in st.fine.items()}
     k = 2 * (len(fine["phase"]) // 2)  # a node (the points are node, midpoint, node, ...)
     fine["vx"][k] += 1.0 / lunar.P.VU  # 1 m/s at a node

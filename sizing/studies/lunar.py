@@ -818,11 +818,12 @@ def time_pinned(cfg: lt.TransferConfig, start: dict) -> lt.TransferConfig:
     transfer at 240 d: one more day is worth about 4e-5 of m_f/m_0, against the barrier's
     1e-9), and the time of the last node is held by its variable bound and the time
     constraint at once, so the active constraints' gradients are dependent; IPOPT crept there
-    for 18 passes (m_f/m_0 +1e-7 an iteration, primal infeasibility up to 5e-3) where the
-    problem with the time fixed was optimal after 62 iterations from the same point (pass 18,
-    6342 segments, 0.944788). Fixing the time there is an active-set choice, not a new
-    problem: the result is the free-time optimum only if the bound binds, which
-    :func:`time_bound_gain` measures from the solution's multipliers and the result reports."""
+    from pass 15, which reached the bound, to pass 18 (m_f/m_0 +1e-7 an iteration, primal
+    infeasibility up to 5e-3), where the problem with the time fixed was optimal after 62
+    iterations from the same point (pass 18, 6342 segments, 0.944788). Fixing the time there
+    is an active-set choice, not a new problem: the result is the free-time optimum only if
+    the bound binds, which :func:`time_bound_gain` measures from the solution's multipliers
+    and the result reports."""
     lo, hi = cfg.tf_days
     if lo == hi or float(start["t"][-1]) * P.TU / DAY < hi - PIN_TOL_DAYS:
         return cfg
@@ -1637,9 +1638,15 @@ def store(res: StudyResult, root) -> Path:
     of the next solve of its problem (``sizing solve NAME --store-transfer``).
 
     Raises:
-        ValueError: ``res`` is not a verified transfer whose every-segment split was solved.
+        ValueError: ``res`` is not a verified transfer whose every-segment split was solved, or
+            it was taken as stored (``resolve_stored = false``).
     """
     parent = res.artifacts.get("parent")
+    if res.sections.get("solver", {}).get("resolved") is False:
+        raise ValueError(
+            f"{res.scenario}: taken as stored (resolve_stored = false), nothing new to store; "
+            "`--resolve-stored` solves it again"
+        )
     if res.kind != "lunar" or res.status != "optimal" or parent is None:
         raise ValueError(
             f"{res.scenario}: only a verified transfer whose every-segment split was solved is stored "
