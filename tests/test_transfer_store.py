@@ -102,36 +102,41 @@ def test_the_shipped_3kg_transfer_is_stored_for_the_shipped_scenario(catalog):
     assert float(st.coarse["mr"][-1]) == pytest.approx(first["mf_m0"], abs=1e-12)
 
 
-@pytest.mark.unit
-def test_every_shipped_transfer_is_its_scenarios_and_passes_the_rule_when_propagated_again(catalog):
+@pytest.mark.slow
+def test_every_shipped_transfer_is_its_scenarios_and_passes_the_rule_when_propagated_again(catalog, solved_results):
     """Each file in data/transfers is the stored transfer of the scenario it is named after
-    (the problem that scenario defines finds it), and its split, re-propagated now with
-    DOP853 segment by segment from each segment's first node, meets every figure of the rule:
-    jumps, correction delta-V, the split's change of m_f/m_0 against its parent, and thrust
-    delta-V at or above the Jacobi bound. The record's own figures are not trusted."""
-    from formulations import lunar_verify as LV
+    (the problem that scenario defines finds it, and the study started from it), and this
+    session's study of it, which re-propagated its split with DOP853 segment by segment from
+    each segment's first node, meets every figure of the rule: jumps, correction delta-V,
+    the split's change of m_f/m_0 against its parent, and thrust delta-V at or above the
+    Jacobi bound. The record's own figures are not trusted. A chain's transfer at its sized
+    mass (NAME@M.MMMMkg) is the LPS chain's."""
     from sizing.scenario import load_scenarios
     from sizing.studies import lps_chain, lunar
 
     shipped = sorted(TS.folder(catalog.root).glob("*.npz"))
     assert {p.stem for p in shipped} >= {"lunar-transfer-3kg", "lunar-transfer-6p5kg-paper-time"}
     for path in shipped:
-        # NAME@M.MMMMkg: an LPS chain's transfer at its sized mass (lps_chain.derived_scenario)
         name, _, mass = path.stem.partition("@")
         (scn,) = load_scenarios(catalog.root, catalog, [name])
         if mass:
             scn = lps_chain.derived_scenario(scn, float(mass.removesuffix("kg")), name)
             assert scn.name == path.stem, path.name
-        cfg = lunar.config(scn, catalog)
-        st = TS.find(catalog.root, cfg)
+            res = solved_results["lps-chain"].artifacts["transfer"]
+        else:
+            res = solved_results[name]
+        assert scn.in_default_report and not scn.transfer.resolve_stored, path.name
+        st = TS.find(catalog.root, lunar.config(scn, catalog))
         assert st is not None and st.path == path, path.name
-        v = LV.verify(st.fine, cfg)
-        v["mf_m0_change_last_refinement"] = float(st.fine["mr"][-1] - st.parent["mr"][-1])
-        assert lunar.TOLERANCE.failures(v) == [], (path.name, lunar.TOLERANCE.failures(v))
-        assert v["max_position_jump_km"] <= 0.1 and v["max_velocity_jump_ms"] <= 0.01, path.name
+        s = res.summary
+        assert res.scenario == scn.name and res.sections["solver"]["stored_start"]["file"].endswith(path.name)
+        assert res.status == "optimal" and s["verified"], (path.name, res.message)
+        assert lunar.TOLERANCE.failures(s) == [], (path.name, lunar.TOLERANCE.failures(s))
+        assert s["max_position_jump_km"] <= 0.1 and s["max_velocity_jump_ms"] <= 0.01, path.name
+        assert s["thrust_dv_ms"] >= s["thrust_dv_bound_ms"] and abs(s["mf_m0_change_last_refinement"]) <= 1e-4
+        assert s["mf_m0"] == float(st.fine["mr"][-1]), path.name
         if scn.transfer.tf_min_days == scn.transfer.tf_max_days:
-            days = float(st.fine["t"][-1]) * lunar.P.TU_DAYS
-            assert days == pytest.approx(scn.transfer.tf_min_days, abs=1e-6), path.name
+            assert s["transfer_days"] == pytest.approx(scn.transfer.tf_min_days, abs=1e-6), path.name
 
 
 @pytest.mark.unit
@@ -287,8 +292,10 @@ def test_a_continuations_mass_step_is_kept_with_its_multipliers(tmp_path, catalo
     assert str(bad) in str(exc.value) and "multipliers" in str(exc.value)
 
 
-@pytest.mark.unit
-def test_a_stored_transfer_taken_as_stored_is_verified_by_propagation_and_a_doctored_one_fails(data_copy):
+@pytest.mark.slow
+def test_a_stored_transfer_taken_as_stored_is_verified_by_propagation_and_a_doctored_one_fails(
+    data_copy, solved_results
+):
     """``resolve_stored = false`` (the shipped scenarios): no IPOPT run; the stored split is
     the solution and DOP853 verifies it segment by segment, the split's change of m_f/m_0 is
     the file's two meshes' and the time bound's worth that of the run that made it. A split
@@ -303,7 +310,7 @@ def test_a_stored_transfer_taken_as_stored_is_verified_by_propagation_and_a_doct
     assert not scn.transfer.resolve_stored
     cfg = lunar.config(scn, cat)
     st = TS.find(data_copy, cfg)
-    res = lunar.solve(scn, cat)
+    res = solved_results["lunar-transfer-6p5kg"]  # this session's study of the shipped file
     s = res.summary
     assert res.status == "optimal" and s["verified"] and res.sections["solver"]["resolved"] is False
     assert s["mf_m0"] == float(st.fine["mr"][-1]) and s["mesh_segments"] == len(st.fine["phase"])
