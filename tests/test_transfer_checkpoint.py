@@ -341,6 +341,31 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     assert [s["m0_kg"] for s in walked["steps"][1:]] == pytest.approx([4.3, 4.275])
 
 
+@pytest.mark.solver
+def test_a_mass_step_from_an_optimum_at_its_upper_time_bound_fixes_the_time_there(catalog, monkeypatch):
+    """A walk down from the 6.5 kg free-time transfer starts at its 240 d bound, where a free
+    time creeps (:func:`lunar.time_pinned`): each step from a start that ends at the upper
+    bound is solved with the time fixed there and says so; a start inside the bounds is not."""
+    from formulations.core import pbrfbp as P
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    sol, _ = _laid((4, 6, 4))
+    end_days = float(sol["t"][-1]) * P.TU / lunar.DAY
+    monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
+    monkeypatch.setattr(lunar, "MASS_WALK_REFINEMENTS", 0)
+    resume = dict(sol=sol, multipliers=None, m_kg=4.25, step_kg=0.25, steps=[])
+    seen = _spy_on_solves(monkeypatch)
+    for hi, pinned in ((end_days, True), (end_days + 10 * lunar.PIN_TOL_DAYS, False)):
+        cfg = dataclasses.replace(lunar.config(scn, catalog), tf_days=(5.0, hi))
+        seen.clear()
+        walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume=resume)
+        assert walked["status"] == "error" and len(seen) == len(walked["steps"]) >= 2  # halved to the least step
+        assert {c.tf_days for c, _, _ in seen} == ({(hi, hi)} if pinned else {(5.0, hi)})
+        assert all(s.get("time_pinned_days") == (hi if pinned else None) for s in walked["steps"])
+
+
 def _spy_on_solves(monkeypatch) -> list:
     """Every lunar collocation solve from here on, as ``(cfg, start, keywords)``, each still solved."""
     from sizing.studies import lunar

@@ -1106,8 +1106,10 @@ def continue_in_mass(
     def step_to(
         m_kg: float, start: dict, mult, accept_stopped=False, settle=False, refining=False, fine_mesh=False, **kw
     ):
+        # a step from an optimum at the upper time bound pins it there, as a mesh pass does
+        step_cfg = time_pinned(dataclasses.replace(cfg, m0_kg=m_kg), start)
         model, res, _ = solve_collocation(
-            dataclasses.replace(cfg, m0_kg=m_kg),
+            step_cfg,
             start,
             multipliers=mult,
             name=f"{scn.name}-mass{m_kg:.4g}" + ("-refined" if refining else ""),
@@ -1127,6 +1129,8 @@ def continue_in_mass(
             rec["refined_segments"] = len(start["phase"])
         if fine_mesh:
             rec["fine_mesh"] = True
+        if step_cfg.tf_days != cfg.tf_days:
+            rec["time_pinned_days"] = step_cfg.tf_days[1]
         if handed:
             rec["mf_m0"] = float(pyo.value(model.transfer.mf))
         steps.append(rec)
@@ -1295,10 +1299,12 @@ def _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state, keep_p
                 )
             # on the source's first mesh, where a step is cheap (the refined meshes are 4-8 times
             # larger), then refined at this mass as from a guess
-            src = base.artifacts.get("coarse") or {
-                "solution": base.artifacts["solution"],
-                "multipliers": base.artifacts.get("multipliers"),
-            }
+            # with no first mesh (a transfer stored without one), on the mesh before its split
+            src = base.artifacts.get("coarse") or (
+                {"solution": base.artifacts["parent"], "multipliers": None}
+                if base.artifacts.get("parent") is not None
+                else {"solution": base.artifacts["solution"], "multipliers": base.artifacts.get("multipliers")}
+            )
             m_from = base.summary["m0_kg"]
             solver["continued_from"] = tr.continue_from
             g = {
