@@ -448,7 +448,9 @@ def test_table3_check_counts_only_verified_transfers(catalog):
     # a transfer solved with its time fixed at the upper bound says whether the bound binds
     for gain, says in ((4e-5, "binds (one more day would add 4e-05 of m_f/m_0)"), (-1e-5, "does not bind")):
         at_bound = {**summary, "transfer_days": 240.0, "time_pinned_at_bound": True}
-        pinned = dataclasses.replace(good, summary={**at_bound, "mf_m0_gain_per_day_at_bound": gain})
+        pinned = dataclasses.replace(
+            good, summary={**at_bound, "mf_m0_gain_per_day_at_bound": gain, "time_bound_binds": gain > 0}
+        )
         rec = reconcile_one(catalog.baselines["lun.t3_3kg_days"], Context(catalog, results=alone(pinned)))
         assert rec.model == pytest.approx(240.0) and f"its 240 d upper bound, which {says}" in rec.note, rec.note
 
@@ -674,7 +676,12 @@ def test_the_report_says_which_passes_pinned_the_time_and_whether_the_bound_bind
 
     passes = [{"pass": 17, "mf_m0": 0.9447}, {"pass": 18, "mf_m0": 0.9448, "time_pinned_days": 240.0}]
     for gain, says in ((4e-5, "binds and the transfer is a KKT point"), (-1e-5, "does not bind")):
-        summary = {"time_pinned_at_bound": True, "mf_m0_gain_per_day_at_bound": gain, "transfer_days": 240.0}
+        summary = {
+            "time_pinned_at_bound": True,
+            "mf_m0_gain_per_day_at_bound": gain,
+            "time_bound_binds": gain > 0,
+            "transfer_days": 240.0,
+        }
         r = StudyResult("t", "lunar", "optimal", summary, sections={"solver": {"passes": passes}})
         doc = Document("t")
         build._time_bound(doc, r)

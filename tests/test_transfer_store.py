@@ -315,7 +315,7 @@ def test_a_stored_transfer_taken_as_stored_is_verified_by_propagation_and_a_doct
     assert res.status == "optimal" and s["verified"] and res.sections["solver"]["resolved"] is False
     assert s["mf_m0"] == float(st.fine["mr"][-1]) and s["mesh_segments"] == len(st.fine["phase"])
     assert s["mf_m0_change_last_refinement"] == pytest.approx(float(st.fine["mr"][-1] - st.parent["mr"][-1]))
-    assert s["time_pinned_at_bound"] and s["mf_m0_gain_per_day_at_bound"] > 0
+    assert s["time_pinned_at_bound"] and s["mf_m0_gain_per_day_at_bound"] > 0 and s["time_bound_binds"]
     assert s["mf_m0_gain_per_day_at_bound"] == st.record["verification"]["mf_m0_gain_per_day_at_bound"]
     assert s["max_velocity_jump_ms"] <= 0.01 and s["correction_dv_ms"] <= 1.0
     # nothing new to store: `solve --store-transfer` says so and leaves the file as it was

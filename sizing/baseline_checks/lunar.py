@@ -235,7 +235,9 @@ def _t3(case: str, key: str):
             # solved with the time fixed at its upper bound (sizing.studies.lunar.time_pinned)
             gain = s["mf_m0_gain_per_day_at_bound"]
             note += f"; the time sits at its {s['transfer_days']:.0f} d upper bound, which " + (
-                f"binds (one more day would add {gain:.1g} of m_f/m_0)" if gain > 0 else "does not bind"
+                f"binds (one more day would add {gain:.1g} of m_f/m_0)"
+                if s.get("time_bound_binds")
+                else "does not bind"
             )
         explained = False
         if s["mf_m0"] > paper_mf:

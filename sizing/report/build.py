@@ -802,7 +802,7 @@ def _time_bound(doc: Document, r: StudyResult) -> None:
         f"m_f/m_0 by {said} (IPOPT's multipliers of the time constraint and bounds), so the bound "
         + (
             "binds and the transfer is a KKT point of the free-time problem with the bound active."
-            if gain is not None and gain > 0
+            if r.summary.get("time_bound_binds")
             else "does not bind: a free-time optimum lies inside the bounds, and this transfer is not it."
         )
     )

@@ -1508,9 +1508,12 @@ def solve(
     gain = out.get("time_bound_gain")
     if pinned is not None and out["multipliers"]:
         gain = time_bound_gain(out["multipliers"])
-    summary.update({"time_pinned_at_bound": pinned is not None, "mf_m0_gain_per_day_at_bound": gain})
+    # whether the bound binds is judged here once: the report and the baseline note read it
+    binds = (gain is not None and gain > 0) if pinned is not None else None
+    summary.update(
+        {"time_pinned_at_bound": pinned is not None, "mf_m0_gain_per_day_at_bound": gain, "time_bound_binds": binds}
+    )
     if pinned is not None:
-        binds = gain is not None and gain > 0
         said = f"{gain:+.2g}" if gain is not None else "(no multipliers to tell)"
         progress(
             f"  the time was fixed at its {pinned:g} d bound (lunar.time_pinned): one more day would change "
