@@ -692,3 +692,26 @@ def test_the_report_says_which_passes_pinned_the_time_and_whether_the_bound_bind
     build._time_bound(doc, StudyResult("t", "lunar", "optimal", {"time_pinned_at_bound": False}))
     assert "upper time bound" not in doc.markdown()
     assert "time_pinned_days" not in build._pass_rows(passes[:1])[0]
+
+
+@pytest.mark.unit
+def test_the_report_names_the_transfers_left_out_of_its_run(catalog):
+    """A transfer scenario not in the run (``in_default_report = false``) is named under the
+    lunar section with how to add it; one that solves no transfer is not, and none left out
+    says nothing."""
+    from sizing.report import build
+    from sizing.report.document import Document
+    from sizing.scenario import load_scenarios
+    from tests.conftest import DATA
+
+    every = {s.name: s for s in load_scenarios(DATA, catalog)}
+    out = [
+        dataclasses.replace(every["lunar-transfer-4p5kg"], in_default_report=False),
+        dataclasses.replace(every["escape-spiral-10w"], in_default_report=False),
+    ]
+    for left_out, says in ((out, True), ([], False)):
+        doc = Document("t")
+        build._lunar_section(doc, catalog, [], [], left_out)
+        text = doc.markdown()
+        assert ("Not in this run: `lunar-transfer-4p5kg` (`in_default_report = false`)" in text) == says, text
+        assert "escape-spiral-10w" not in text and ("`sizing report --all` adds them" in text) == says
