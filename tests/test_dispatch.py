@@ -71,14 +71,14 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
 
     scn = {s.name: s for s in load_scenarios(DATA, catalog)}
     assert S.dependencies(scn["lunar-transfer-6p5kg"]) == ()
-    assert S.dependencies(scn["lunar-transfer-4p5kg"]) == ("lunar-transfer-3kg",)
+    assert S.dependencies(scn["lunar-transfer-4p5kg"]) == ("lunar-transfer-6p5kg",)
     assert S.dependencies(scn["lunar-transfer-6p5kg-paper-time"]) == ("lunar-transfer-3kg-paper-time",)
     assert S.dependencies(scn["lps-chain"]) == (scn["lps-chain"].constellation.transfer_scenario,)
     assert S.dependencies(scn["lunar-transfer-3kg"]) == ("lunar-transfer-3kg-paper-time",)
     assert S.dependencies(scn["escape-spiral-10w"]) == ()
     # given the catalog, a transfer stored for its problem starts from that alone
     assert S.dependencies(scn["lunar-transfer-6p5kg-paper-time"], catalog) == ()
-    assert S.dependencies(scn["lunar-transfer-4p5kg"], catalog) == ("lunar-transfer-3kg",)
+    assert S.dependencies(scn["lunar-transfer-4p5kg"], catalog) == ("lunar-transfer-6p5kg",)
     assert [s.name for s in S.with_dependencies([scn["lunar-transfer-6p5kg-paper-time"]], catalog)] == [
         "lunar-transfer-6p5kg-paper-time"
     ]
@@ -96,6 +96,7 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
                 "escape-spiral-10w",
                 "lunar-transfer-6p5kg-paper-time",
                 "lunar-transfer-3kg",
+                "lunar-transfer-6p5kg",
             )
         ]
     )
@@ -104,6 +105,7 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
         "lunar-transfer-6p5kg-paper-time",
         "lps-chain",
         "lunar-transfer-3kg",
+        "lunar-transfer-6p5kg",
         "lunar-transfer-4p5kg",
     ]
 
@@ -114,6 +116,7 @@ def test_dependency_order_refuses_a_cycle(catalog):
 
     a, b = load_scenarios(DATA, catalog, ["lunar-transfer-3kg", "lunar-transfer-4p5kg"])
     a = dataclasses.replace(a, transfer=dataclasses.replace(a.transfer, continue_from=b.name))
+    b = dataclasses.replace(b, transfer=dataclasses.replace(b.transfer, continue_from=a.name))
     with pytest.raises(ValueError, match="start from each other"):
         S.in_dependency_order([a, b])
 
