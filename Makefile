@@ -18,6 +18,7 @@ report: setup
 	$(VENV)/bin/sizing report
 
 test: setup
+	@bash tools/install-chromium.sh
 	$(VENV)/bin/pytest -q --durations=15
 
 lint: setup
