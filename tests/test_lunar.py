@@ -715,3 +715,21 @@ def test_the_report_names_the_transfers_left_out_of_its_run(catalog):
         text = doc.markdown()
         assert ("Not in this run: `lunar-transfer-4p5kg` (`in_default_report = false`)" in text) == says, text
         assert "escape-spiral-10w" not in text and ("`sizing report --all` adds them" in text) == says
+
+
+@pytest.mark.unit
+def test_the_best_start_is_the_converged_one_keeping_the_most_mass():
+    """``best_start`` keeps the start whose first-mesh optimum keeps the most mass: a start
+    that did not converge is never chosen however much its last iterate kept, a later start
+    must beat an earlier one to replace it, and with none converged there is no choice (the
+    refinement then starts from the first captured guess)."""
+    from sizing.studies import lunar
+
+    def rec(mf):
+        return {"mf_m0": mf}
+
+    assert lunar.chosen_start([rec(0.9527), rec(0.9525)]) == 0
+    assert lunar.chosen_start([rec(None), rec(0.9501), rec(0.9526)]) == 2
+    assert lunar.chosen_start([rec(0.9526), rec(0.9526)]) == 0
+    assert lunar.chosen_start([rec(None), rec(None)]) is None
+    assert lunar.chosen_start([]) is None

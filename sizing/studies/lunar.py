@@ -176,12 +176,19 @@ def best_start(scn: Scenario, cfg: lt.TransferConfig, captured: list, *, log_dir
             f"{arc.phi0:.2f} rad): {res.status} after {res.iterations} iterations in {res.wall_s:.0f} s"
             + (f", m_f/m_0 {rec['mf_m0']:.6f}" if res.ok else "")
         )
-        if res.ok and (best is None or rec["mf_m0"] > best[3]):
-            best = (start, lt.solution(m.transfer), res.multipliers, rec["mf_m0"], k)
+        if chosen_start(records) == k:
+            best = (start, lt.solution(m.transfer), res.multipliers)
     if best is None:
         return laid_guess(scn, cfg, captured[0]), None, None, records
-    records[best[4]]["chosen"] = True
+    records[chosen_start(records)]["chosen"] = True
     return best[0], best[1], best[2], records
+
+
+def chosen_start(records: list) -> int | None:
+    """Index of the start that keeps the most mass among those that converged (the first of
+    equals, so that a later start must beat it), or None when none did."""
+    ok = [(r["mf_m0"], -k) for k, r in enumerate(records) if r["mf_m0"] is not None]
+    return -max(ok)[1] if ok else None
 
 
 IPOPT_OPTIONS = {"mu_strategy": "adaptive", "mu_max": 1e-2, "constr_viol_tol": 1e-9}
