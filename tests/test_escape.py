@@ -208,6 +208,27 @@ class TestObjectives:
             objective={"kind": "min_time"},
         )
         assert fewer.summary["escape_days"] > 250
+        # the interpolated steps find it in fewer solves than bisection's 6 (28, 13, 20, 16, 14, 15)
+        assert len(res.sections["solver"]["storage_counts_tried"]) <= 4
+
+
+@pytest.mark.unit
+def test_the_count_search_interpolates_the_escape_time_in_one_over_n():
+    """Where the escape time is a + b/n, the interpolated count is the answer at once; with
+    no escape time at the failing end (a count not solved, or an error) there is none and
+    the search bisects."""
+    from sizing.results import StudyResult
+    from sizing.studies.escape import _next_count
+
+    def at(n):
+        return StudyResult("s", "escape", "optimal", {"escape_days": 90 + 2440 / n})
+
+    assert _next_count(13, 28, at, 250.0) == 16  # 2440 / 160 = 15.25 cells
+    assert _next_count(15, 28, at, 250.0) == 16
+    assert _next_count(-1, 28, at, 250.0) is None
+    assert _next_count(13, 28, lambda n: StudyResult("s", "escape", "error") if n == 13 else at(n), 250.0) is None
+    # clamped inside the bracket: never the meeting end again
+    assert _next_count(15, 16, at, 250.0) == 15
 
 
 @pytest.mark.solver

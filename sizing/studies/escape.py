@@ -9,6 +9,7 @@ result with status ``infeasible`` naming each broken constraint and by how much.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -429,8 +430,9 @@ OBJECTIVE_UNITS = {o.name: (o.summary_key, o.unit) for o in OBJECTIVE_KINDS.valu
 def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> StudyResult:
     """min_cells / min_volume: the fewest storage units that escape within the bound.
 
-    The minimum escape time falls as storage grows (Fig. 13), so bisection over whole
-    units finds the smallest count whose min-time trajectory meets ``max_escape_days``;
+    The minimum escape time falls as storage grows (Fig. 13), so a search over whole units
+    (bisection, with the steps interpolated by :func:`_next_count` while they halve the
+    bracket) finds the smallest count whose min-time trajectory meets ``max_escape_days``;
     with one storage technology the propulsion volume falls with the count too.
     """
     import dataclasses
@@ -477,9 +479,14 @@ def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> St
                 t0,
             )
         lo, hi = hi, min(2 * hi, scn.choices.n_storage_max)
+    interpolate = True
     while hi - lo > 1:
-        mid = (lo + hi) // 2
-        lo, hi = (lo, mid) if meets(mid) else (mid, hi)
+        n = _next_count(lo, hi, at, bound) if interpolate else None
+        guessed, before = n is not None, hi - lo
+        n = (lo + hi) // 2 if n is None else n
+        lo, hi = (lo, n) if meets(n) else (n, hi)
+        # an interpolation that does not halve the bracket hands the next step to bisection
+        interpolate = not guessed or hi - lo <= before // 2
     best = at(hi)
     key, unit = OBJECTIVE_UNITS[scn.objective.kind]
     best.summary.update(
@@ -488,6 +495,22 @@ def smallest_storage(scn: Scenario, cat: Catalog, progress=lambda s: None) -> St
     best.scenario = scn.name
     best.sections["solver"] = {**best.sections.get("solver", {}), "storage_counts_tried": sorted(cache)}
     return best
+
+
+def _next_count(lo: int, hi: int, at, bound: float) -> int | None:
+    """The count to try next between a failing ``lo`` and a meeting ``hi``: where the escape
+    time, linear in 1/n, reaches the bound (None when ``lo`` has no escape time to
+    interpolate from). The minimum escape time of a fixed-power schedule falls nearly as
+    a + b/n with the storage count: on the 250-day min-cells scenario 13, 20 and 28 cells
+    give b = 2448 and 2436 d between neighbours, so the first interpolation from 13 and 28
+    lands on the answer, 16, and the search solves 4 counts where bisection solved 6."""
+    if lo < 1 or "escape_days" not in at(lo).summary:
+        return None
+    t_lo, t_hi = at(lo).summary["escape_days"], at(hi).summary["escape_days"]
+    if not t_lo > bound >= t_hi:
+        return None
+    x = 1 / lo + (bound - t_lo) / (t_hi - t_lo) * (1 / hi - 1 / lo)
+    return min(max(math.ceil(1 / x), lo + 1), hi - 1)
 
 
 def solve_perigee(
