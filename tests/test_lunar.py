@@ -692,6 +692,36 @@ def test_the_report_says_which_passes_pinned_the_time_and_whether_the_bound_bind
     build._time_bound(doc, StudyResult("t", "lunar", "optimal", {"time_pinned_at_bound": False}))
     assert "upper time bound" not in doc.markdown()
     assert "time_pinned_days" not in build._pass_rows(passes[:1])[0]
+    # a bound that did not bind, freed again: the passes after it are free, and the page says so
+    freed = [*passes, {"pass": 19, "mf_m0": 0.9450, "time_freed_from_days": 240.0}]
+    r = StudyResult("t", "lunar", "optimal", {"transfer_days": 221.4}, sections={"solver": {"passes": freed}})
+    doc = Document("t")
+    build._time_bound(doc, r)
+    text = doc.markdown()
+    assert "passes 18 were solved with the time fixed there" in text and "from pass 19 on the time is free" in text
+    assert "takes 221.4 d" in text and "ends at its upper time bound" not in text, text
+    assert [p["time_freed_from_days"] for p in build._pass_rows(freed)] == [None, None, 240.0]
+
+
+@pytest.mark.unit
+def test_a_pinned_optimum_whose_bound_does_not_bind_frees_the_time():
+    """``refine`` frees the time again after a pass pinned at its bound (``time_pinned``) that
+    converged with multipliers saying one more day loses mass; not after one that gains
+    from the bound, one that stopped short (its multipliers are not a KKT point's), or one
+    whose time was free."""
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    def mult(d_obj):  # IPOPT's d(objective)/d(bound) on the time constraint, objective -m_f/m_0
+        return Multipliers(constraints={"transfer.tf_fixed": d_obj}, lower={}, upper={})
+
+    pinned = {"time_pinned_days": 240.0, "converged": True}
+    assert lunar.time_bound_gain(mult(1e-3)) < 0 < lunar.time_bound_gain(mult(-1e-3))
+    assert lunar.bound_released(pinned, mult(1e-3))
+    assert not lunar.bound_released(pinned, mult(-1e-3))
+    assert not lunar.bound_released({**pinned, "converged": False}, mult(1e-3))
+    assert not lunar.bound_released({"converged": True}, mult(1e-3))
+    assert not lunar.bound_released(pinned, None)
 
 
 @pytest.mark.unit

@@ -438,6 +438,8 @@ def _pass_rows(passes: list[dict]) -> list[dict]:
     )
     if any(p.get("time_pinned_days") is not None for p in passes):  # sizing.studies.lunar.time_pinned
         keys += ("time_pinned_days",)
+    if any(p.get("time_freed_from_days") is not None for p in passes):  # sizing.studies.lunar.bound_released
+        keys += ("time_freed_from_days",)
     return [{k: p.get(k) for k in keys} for p in passes]
 
 
@@ -789,7 +791,20 @@ def _lunar_section(
 
 def _time_bound(doc: Document, r: StudyResult) -> None:
     """What a free-time transfer solved with its time fixed at the upper bound says about
-    that bound (:func:`sizing.studies.lunar.time_pinned`)."""
+    that bound (:func:`sizing.studies.lunar.time_pinned`), or that its passes freed it again
+    where it did not bind (:func:`sizing.studies.lunar.bound_released`)."""
+    passes = r.sections.get("solver", {}).get("passes", [])
+    freed = next((p for p in passes if p.get("time_freed_from_days") is not None), None)
+    if freed is not None:
+        pinned = [p["pass"] for p in passes if p.get("time_pinned_days") is not None]
+        doc.text(
+            f"`{r.scenario}` began at its upper time bound, {freed['time_freed_from_days']:g} d: passes "
+            f"{', '.join(map(str, pinned))} were solved with the time fixed there "
+            "(`sizing.studies.lunar.time_pinned`). The last of them was optimal with multipliers "
+            "saying one more day would lose mass, so the bound does not bind "
+            f"(`sizing.studies.lunar.bound_released`), and from pass {freed['pass']} on the time "
+            f"is free: the transfer takes {r.summary['transfer_days']:.1f} d."
+        )
     if not r.summary.get("time_pinned_at_bound"):
         return
     gain = r.summary.get("mf_m0_gain_per_day_at_bound")

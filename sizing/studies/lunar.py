@@ -624,6 +624,7 @@ def refine(
     """
     tr = scn.transfer
     passes: list[dict] = []
+    freed = []  # the bound a pinned optimum showed not to bind: every pass after it solves with the time free
 
     def run(pass_cfg, sol_in, mult_in, k, kind, resampled, origin, carried):
         cap = {"refine": INTERMEDIATE_MAX_ITER, "converge": WARM_MAX_ITER, "split": SPLIT_PIECE_ITER}[kind]
@@ -669,7 +670,7 @@ def refine(
 
     def solve_pass(sol_in, mult_in, kind, resampled=True, origin="resampled", carried=False):
         k = len(passes) + 1
-        pinned = time_pinned(cfg, sol_in)
+        pinned = cfg if freed else time_pinned(cfg, sol_in)
         m, res, build_s, begun = run(pinned, sol_in, mult_in, k, kind, resampled, origin, carried)
         if not (res.ok or res.extra.get("last_iterate")):
             return (
@@ -688,6 +689,8 @@ def refine(
         rec = _pass_record(k, kind, sol, res, build_s, begun, est, ratio)
         if pinned is not cfg:
             rec["time_pinned_days"] = pinned.tf_days[1]
+        elif freed and not any("time_freed_from_days" in p for p in passes):
+            rec["time_freed_from_days"] = freed[0]
         passes.append(rec)
         progress(
             f"  pass {k} ({kind}): {rec['segments']} segments {rec['segments_per_phase']}, {rec['status']} "
@@ -703,6 +706,20 @@ def refine(
     def kept():
         if keep is not None:
             keep(passes=passes, sol=sol, multipliers=mult, coarse=coarse)
+
+    def unpinned(sol, mult, ratio, err):
+        # a pinned optimum whose bound does not bind: the same mesh again with the time free
+        if err is None and not freed and bound_released(passes[-1], mult):
+            freed.append(passes[-1]["time_pinned_days"])
+            progress(
+                f"  pass {passes[-1]['pass']}: one more day at the {freed[0]:g} d bound would change m_f/m_0 by "
+                f"{time_bound_gain(mult):+.2g}: the bound does not bind, so the passes from here solve with the "
+                "time free"
+            )
+            sol, mult, ratio, err = solve_pass(sol, mult, "converge")
+            if err is None:
+                kept()
+        return sol, mult, ratio, err
 
     def unmeasured(**why):
         # the mesh reached so far as the result, its convergence of m_f/m_0 unmeasured
@@ -721,8 +738,12 @@ def refine(
         passes.extend(resume["passes"])
         sol, mult, coarse, err = resume["sol"], resume["multipliers"], resume["coarse"], None
         split = resume.get("split")
+        if split is not None and bound_released(passes[-1], mult):
+            split = None  # begun with the time pinned at a bound that does not bind: begun again free
         # a resumed split was begun on a mesh within the rule: no refinement to decide
         ratio = TOLERANCE.error_ratio(lv.fast_segment_errors(sol, cfg)) if split is None else None
+        if split is None:
+            sol, mult, ratio, err = unpinned(sol, mult, ratio, err)
     else:
         if stored is None:
             sol, mult, ratio, err = solve_pass(start, multipliers, first, resampled=False)
@@ -732,6 +753,7 @@ def refine(
         coarse = {"solution": sol, "multipliers": mult} if err is None and passes[-1]["converged"] else None
         if err is None:
             kept()
+            sol, mult, ratio, err = unpinned(sol, mult, ratio, err)
     if split is None:
         while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
             pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
@@ -744,6 +766,7 @@ def refine(
                 sol, mult, ratio, err = solve_pass(start, carried, "refine", carried=carried is not None)
             if err is None:
                 kept()
+                sol, mult, ratio, err = unpinned(sol, mult, ratio, err)
         if err is not None:
             return {"status": "error", "passes": passes, "message": err}
         if (ratio > 1).any():
@@ -752,9 +775,11 @@ def refine(
         if not passes[-1]["converged"]:
             # the mesh within the rule came from a stopped pass: its optimum first, on the same mesh
             sol, mult, ratio, err = solve_pass(sol, mult, "converge")
+            if err is None:
+                kept()
+                sol, mult, ratio, err = unpinned(sol, mult, ratio, err)
             if err is not None:
                 return {"status": "error", "passes": passes, "message": err}
-            kept()
         split_in, split_mult, origin = lm.resample(sol, cfg, np.full(len(sol["phase"]), 2)), None, "resampled"
         if stored is not None and lt.mesh_of(split_in).same_as(lt.mesh_of(stored.fine)):
             split_in, origin = stored.fine, "stored"
@@ -835,6 +860,18 @@ def time_pinned(cfg: lt.TransferConfig, start: dict) -> lt.TransferConfig:
     if lo == hi or float(start["t"][-1]) * P.TU / DAY < hi - PIN_TOL_DAYS:
         return cfg
     return dataclasses.replace(cfg, tf_days=(hi, hi))
+
+
+def bound_released(rec: dict, multipliers: Multipliers | None) -> bool:
+    """True when the pass ``rec`` was solved with the time pinned at its upper bound
+    (:func:`time_pinned`), converged, and its multipliers say one more day would lose mass
+    (:func:`time_bound_gain` negative): the free-time optimum lies inside the bounds, so
+    :func:`refine` solves the same mesh again with the time free. Measured on the 4.5 kg
+    transfer walked down from the 6.5 kg one at 240 d: its pass 4 (6645 segments, optimal,
+    pinned since the walk) had -5.3e-5 a day, and its split -5.6e-5."""
+    if rec.get("time_pinned_days") is None or not rec.get("converged") or multipliers is None:
+        return False
+    return time_bound_gain(multipliers) < 0
 
 
 def time_bound_gain(multipliers: Multipliers) -> float:
