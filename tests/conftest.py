@@ -54,13 +54,17 @@ class _Background:
     not started yet can still be taken back (:meth:`claim`). A multiprocessing pool, so that a
     session ending early can terminate a solve still running."""
 
-    def __init__(self, scenarios):
+    def __init__(self, scenarios, extras=()):
         import multiprocessing
         import threading
 
         self.pool = multiprocessing.get_context("spawn").Pool(1, initializer=_quiet)
         self.lock = threading.Lock()
         self.todo = list(scenarios)
+        # (function, args) run after the scenarios into the session's cache, results unused:
+        # the report test finds them there instead of solving them on its critical path
+        self.extras = list(extras)
+        self.extras_started: list = []
         self.started: dict = {}
         self.stopped = False
         # the session's cache made here, not first in the feeder thread beside a test
@@ -73,11 +77,24 @@ class _Background:
 
         while True:
             with self.lock:
-                if self.stopped or not self.todo:
+                if self.stopped or not (self.todo or self.extras):
                     return
-                scn = self.todo.pop(0)
-                pending = self.pool.apply_async(dispatch.solve_after_earlier, (scn, *self.args))
-                self.started[scn.name] = (scn, pending)
+                if self.todo:
+                    scn = self.todo.pop(0)
+                    pending = self.pool.apply_async(dispatch.solve_after_earlier, (scn, *self.args))
+                    self.started[scn.name] = (scn, pending)
+                else:
+                    func, args = self.extras.pop(0)
+                    pending = self.pool.apply_async(func, args)
+                    self.extras_started.append(pending)
+            pending.wait()
+
+    def wait_extras(self) -> None:
+        """Wait for the extras under way, and take back those not started (the caller solves them)."""
+        with self.lock:
+            self.extras = []
+            under_way = list(self.extras_started)
+        for pending in under_way:
             pending.wait()
 
     def claim(self, name: str):
@@ -97,7 +114,7 @@ class _Background:
     def close(self) -> None:
         with self.lock:
             self.stopped = True
-            done = all(p.ready() for _, p in self.started.values())
+            done = all(p.ready() for _, p in self.started.values()) and all(p.ready() for p in self.extras_started)
         if done:
             self.pool.close()
         else:
@@ -127,7 +144,23 @@ def _start_background() -> None:
     # the costliest first: the tests that ask for them by name come late in the run
     todo = dispatch.in_dependency_order(sorted(default, key=dispatch.expected_cost, reverse=True))
     if todo:
-        _BACKGROUND.append(_Background(todo))
+        _BACKGROUND.append(_Background(todo, _report_extras(default)))
+
+
+def _report_extras(default) -> list:
+    """The default report's battery-size trade cases (seed 000 Fig. 13), as the report's own
+    tasks call them (:func:`sizing.report.build.solve_studies`), into the session's cache: two
+    to three minutes of perigee solves that the full-report test would otherwise make last."""
+    from sizing.report import build
+    from sizing.studies import escape
+
+    per = next((s for s in default if s.name == build.TRADE_SCENARIO), None)
+    if per is None:
+        return []
+    return [
+        (build._trade_case, (per, str(DATA.resolve()), case, None, study_cache(), cache_solvers(), False))
+        for case in escape.TRADE_CASES
+    ]
 
 
 def pytest_sessionfinish(session, exitstatus):
@@ -229,9 +262,12 @@ def solved_results(catalog):
 
         def so_far(self) -> dict:
             """The results the session has solved until now, and those of the background
-            solves (waited for: they are under way); nothing else is solved to give them."""
+            solves (waited for: they are under way, and so are its report extras, which the
+            report then finds in the session's cache); nothing else is solved to give them."""
             for name in _BACKGROUND[0].names() if _BACKGROUND else ():
                 solved(catalog, name)
+            if _BACKGROUND:
+                _BACKGROUND[0].wait_extras()
             return {name: res for name, (_, res) in _SOLVED.items()}
 
     return _Lazy()

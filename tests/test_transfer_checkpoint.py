@@ -553,10 +553,10 @@ def test_a_stopped_split_goes_on_in_pieces_from_its_kept_iterate_and_keeps_each(
     assert seen[2][1]["multipliers"] is not None and seen[2][1]["multipliers"] != fine_mult
 
 
-def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True, split=None):
+def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True, split=None, max_iter=1):
     """A 14-segment laid transfer, with a 384 km jump at node 5 (segments 4 and 5 over the
     rule) when ``jump``, kept as the progress of ``passes`` with ``mult`` (and ``split``, a
-    stopped split of it), resumed by one IPOPT iteration a solve, keeping its progress.
+    stopped split of it), resumed by ``max_iter`` IPOPT iterations a solve, keeping its progress.
     Returns the scenario, catalog, config, how it began, the kept solution, the result and
     every solve's start and keywords."""
     from sizing.catalog import load_catalog
@@ -566,7 +566,7 @@ def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True, spli
     monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
     cat = load_catalog(data_copy)
     (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
-    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
+    scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=max_iter))
     cfg = lunar.config(scn, cat)
     sol, _ = _laid((4, 6, 4))
     if jump:
@@ -607,3 +607,42 @@ def test_after_a_walk_that_refined_its_mesh_the_first_pass_is_a_converge_pass(da
         assert starts[0] == (None, lunar.RESAMPLED_START, held, 2) and first["start"] == "point"
     else:
         assert starts[0] == (mult, None, None, 1)
+
+
+@pytest.mark.solver
+def test_a_resumed_pass_pinned_at_a_bound_that_does_not_bind_is_solved_again_with_the_time_free(data_copy, monkeypatch):
+    """Resumed from progress whose last pass was optimal with the time pinned at the 240 d
+    bound and multipliers saying one more day loses mass (``bound_released``): the next pass
+    is a converge pass on the same mesh with the scenario's own time bounds, its record says
+    where the time was freed, and the progress kept after it holds that pass's own solution
+    (not the one it started from)."""
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    monkeypatch.setattr(lunar, "ITERATE_INF_PR", 1e6)  # a stopped pass is handed on and kept
+    monkeypatch.setattr(lunar, "SPLIT_MAX_ITER", 1)
+    kept, seen = [], []
+    keep_progress, solve_collocation = lunar._keep_progress, lunar.solve_collocation
+
+    def keep_spy(*a, **kw):
+        kept.append((kw["passes"][-1]["pass"], kw["sol"]["x"].copy()))
+        return keep_progress(*a, **kw)
+
+    def solve_spy(cfg_, start, **kw):  # wrapped by the helper's own spy
+        m, res, build_s = solve_collocation(cfg_, start, **kw)
+        seen.append((cfg_, start, lt.solution(m.transfer)["x"].copy()))
+        return m, res, build_s
+
+    monkeypatch.setattr(lunar, "_keep_progress", keep_spy)
+    monkeypatch.setattr(lunar, "solve_collocation", solve_spy)
+    mult = Multipliers({"transfer.tf_fixed": 1e-3}, {}, {})
+    pinned = {"kind": "converge", "segments": 14, "converged": True, "iterations": 400, "wall_s": 2.0}
+    passes = [{**pinned, "pass": 1, "segments_over_tolerance": 0, "time_pinned_days": 240.0}]
+    _, _, cfg, _, sol, res, _ = _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=False, max_iter=5)
+    assert lunar.bound_released(passes[0], mult)
+    second = res.sections["solver"]["passes"][1]
+    assert second["kind"] == "converge" and second["time_freed_from_days"] == 240.0
+    assert "time_pinned_days" not in second
+    assert seen[0][0].tf_days == cfg.tf_days and lt.mesh_of(seen[0][1]).same_as(lt.mesh_of(sol))
+    (after,) = [x for k, x in kept if k == 2]
+    assert np.array_equal(after, seen[0][2]) and not np.array_equal(after, sol["x"])

@@ -703,7 +703,7 @@ def refine(
             on_pass(rec, sol, res.multipliers)
         return sol, res.multipliers, ratio, None
 
-    def kept():
+    def kept(sol, mult):
         if keep is not None:
             keep(passes=passes, sol=sol, multipliers=mult, coarse=coarse)
 
@@ -718,7 +718,7 @@ def refine(
             )
             sol, mult, ratio, err = solve_pass(sol, mult, "converge")
             if err is None:
-                kept()
+                kept(sol, mult)
         return sol, mult, ratio, err
 
     def unmeasured(**why):
@@ -736,6 +736,7 @@ def refine(
     split = None
     if resume is not None:
         passes.extend(resume["passes"])
+        freed.extend(p["time_freed_from_days"] for p in passes if p.get("time_freed_from_days") is not None)
         sol, mult, coarse, err = resume["sol"], resume["multipliers"], resume["coarse"], None
         split = resume.get("split")
         if split is not None and bound_released(passes[-1], mult):
@@ -752,7 +753,7 @@ def refine(
         # the first mesh's optimum: where a continuation in mass from this transfer is cheap
         coarse = {"solution": sol, "multipliers": mult} if err is None and passes[-1]["converged"] else None
         if err is None:
-            kept()
+            kept(sol, mult)
             sol, mult, ratio, err = unpinned(sol, mult, ratio, err)
     if split is None:
         while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
@@ -765,7 +766,7 @@ def refine(
                 start = lm.resample(sol, cfg, pieces)
                 sol, mult, ratio, err = solve_pass(start, carried, "refine", carried=carried is not None)
             if err is None:
-                kept()
+                kept(sol, mult)
                 sol, mult, ratio, err = unpinned(sol, mult, ratio, err)
         if err is not None:
             return {"status": "error", "passes": passes, "message": err}
@@ -776,7 +777,7 @@ def refine(
             # the mesh within the rule came from a stopped pass: its optimum first, on the same mesh
             sol, mult, ratio, err = solve_pass(sol, mult, "converge")
             if err is None:
-                kept()
+                kept(sol, mult)
                 sol, mult, ratio, err = unpinned(sol, mult, ratio, err)
             if err is not None:
                 return {"status": "error", "passes": passes, "message": err}
