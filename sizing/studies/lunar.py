@@ -616,6 +616,10 @@ def refine(
     ``first`` is the first pass's kind (:func:`first_pass`): ``converge`` solves ``start``
     again on its own mesh, first from its point alone (:func:`pass_starts`).
 
+    A pass solved with the time pinned at its upper bound (:func:`time_pinned`) whose
+    optimum shows the bound does not bind (:func:`bound_released`) is followed by a
+    ``converge`` pass on its mesh with the time free, and every later pass is free too.
+
     ``keep(passes=, sol=, multipliers=, coarse=)``, when given, sees the state after every
     pass before the split, and after every piece of the split that stops short, with
     ``split=`` (its ``sol`` and ``multipliers``); ``resume`` (such a state) goes on from it
