@@ -763,3 +763,26 @@ def test_the_best_start_is_the_converged_one_keeping_the_most_mass():
     assert lunar.chosen_start([rec(0.9526), rec(0.9526)]) == 0
     assert lunar.chosen_start([rec(None), rec(None)]) is None
     assert lunar.chosen_start([]) is None
+
+
+@pytest.mark.unit
+def test_before_the_split_a_stopped_pass_is_converged_and_the_rule_checked_again():
+    """``before_split``: refinement while segments are over the rule and passes are left; a
+    mesh within the rule from a stopped pass is converged on that mesh first, and when that
+    optimum moves segments over the rule, the refinement goes on (it is not split as it is);
+    a converge pass that stops too is handed on to the split."""
+    from sizing.studies import lunar
+
+    stopped = {"converged": False, "kind": "refine"}
+    done = {"converged": True, "kind": "refine"}
+    assert lunar.before_split([done], True, None, 5) == "refine"
+    assert lunar.before_split([done] * 5, True, None, 5) == "unmeasured"
+    assert lunar.before_split([done], False, None, 5) == "split"
+    assert lunar.before_split([done, stopped], False, None, 5) == "converge"
+    converged = {"converged": True, "kind": "converge"}
+    # the converge pass (pass 3) moved segments over the rule: refine again, not split
+    assert lunar.before_split([done, stopped, converged], True, 3, 5) == "refine"
+    assert lunar.before_split([done, stopped, converged], False, 3, 5) == "split"
+    assert lunar.before_split([done, stopped, {**converged, "converged": False}], False, 3, 5) == "split"
+    # a later stopped refinement is converged in its turn
+    assert lunar.before_split([done, stopped, converged, stopped], False, 3, 5) == "converge"

@@ -450,6 +450,21 @@ stopped pass's multipliers (:data:`WARM_MAX_ITER`); the refinements that added 3
 were no such repeats."""
 
 
+def before_split(passes: list[dict], over: bool, handed: int | None, max_passes: int) -> str:
+    """What :func:`refine` does next before its every-segment split, ``over`` saying whether
+    segments of the last pass are over the rule: ``refine`` while they are and passes are left
+    (the pass's kind then from :func:`next_pass`), ``unmeasured`` when they are and none are
+    left; on a mesh within the rule, ``split`` from a converged pass, else ``converge``: the
+    stopped pass's optimum first, on its own mesh. The rule is checked again on that
+    optimum, which may move segments over it; when the converge pass (``handed``, the pass
+    count after it) stops too, it is handed on to the split as it is."""
+    if over:
+        return "refine" if len(passes) < max_passes else "unmeasured"
+    if passes[-1]["converged"] or len(passes) == handed:
+        return "split"
+    return "converge"
+
+
 def next_pass(passes: list[dict], added: int) -> str:
     """The kind of the next pass while segments are over the rule, when the refinement would
     add ``added`` segments: ``refine`` (split where the error is, from the primal point) or
@@ -759,27 +774,22 @@ def refine(
         if err is None:
             kept(sol, mult)
             sol, mult, ratio, err = unpinned(sol, mult, ratio, err)
+    if err is not None:
+        return {"status": "error", "passes": passes, "message": err}
     if split is None:
-        while err is None and (ratio > 1).any() and len(passes) < tr.refine_passes:
-            pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces)
-            added = int(pieces.sum()) - len(pieces)
-            if next_pass(passes, added) == "converge":
+        handed = None  # the pass count after a converge pass on a stopped pass's mesh
+        while (step := before_split(passes, bool((ratio > 1).any()), handed, tr.refine_passes)) != "split":
+            if step == "unmeasured":
+                # out of passes: no convergence check to make on a mesh that is not yet within the rule
+                return unmeasured()
+            pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces) if step == "refine" else None
+            if step == "converge" or next_pass(passes, int(pieces.sum()) - len(pieces)) == "converge":
                 sol, mult, ratio, err = solve_pass(sol, mult, "converge")
+                handed = len(passes) if step == "converge" else handed
             else:
                 carried = carried_start(passes, mult, lt.mesh_of(sol), pieces)
                 start = lm.resample(sol, cfg, pieces)
                 sol, mult, ratio, err = solve_pass(start, carried, "refine", carried=carried is not None)
-            if err is None:
-                kept(sol, mult)
-                sol, mult, ratio, err = unpinned(sol, mult, ratio, err)
-        if err is not None:
-            return {"status": "error", "passes": passes, "message": err}
-        if (ratio > 1).any():
-            # out of passes: no convergence check to make on a mesh that is not yet within the rule
-            return unmeasured()
-        if not passes[-1]["converged"]:
-            # the mesh within the rule came from a stopped pass: its optimum first, on the same mesh
-            sol, mult, ratio, err = solve_pass(sol, mult, "converge")
             if err is None:
                 kept(sol, mult)
                 sol, mult, ratio, err = unpinned(sol, mult, ratio, err)
