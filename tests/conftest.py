@@ -54,13 +54,17 @@ class _Background:
     not started yet can still be taken back (:meth:`claim`). A multiprocessing pool, so that a
     session ending early can terminate a solve still running."""
 
-    def __init__(self, scenarios, extras=()):
+    def __init__(self, scenarios, extras=(), tasks=None):
         import multiprocessing
         import threading
 
         self.pool = multiprocessing.get_context("spawn").Pool(1, initializer=_quiet)
         self.lock = threading.Lock()
         self.todo = list(scenarios)
+        # {key: (function, args)} run after the scenarios, before the extras: the computations
+        # test modules registered (in_background), claimed by key (claim_task)
+        self.tasks = dict(tasks or {})
+        self.tasks_started: dict = {}
         # (function, args) run after the scenarios into the session's cache, results unused:
         # the report test finds them there instead of solving them on its critical path
         self.extras = list(extras)
@@ -77,12 +81,16 @@ class _Background:
 
         while True:
             with self.lock:
-                if self.stopped or not (self.todo or self.extras):
+                if self.stopped or not (self.todo or self.tasks or self.extras):
                     return
                 if self.todo:
                     scn = self.todo.pop(0)
                     pending = self.pool.apply_async(dispatch.solve_after_earlier, (scn, *self.args))
                     self.started[scn.name] = (scn, pending)
+                elif self.tasks:
+                    key = next(iter(self.tasks))  # in the order registered: the order the tests ask
+                    func, args = self.tasks.pop(key)
+                    pending = self.tasks_started[key] = self.pool.apply_async(func, args)
                 else:
                     func, args = self.extras.pop(0)
                     pending = self.pool.apply_async(func, args)
@@ -107,6 +115,16 @@ class _Background:
             scn, pending = self.started[name]
         return scn, pending.get()
 
+    def claim_task(self, key: str):
+        """``(True, result)`` of a registered task the background has started (waited for);
+        ``(False, None)`` if not, and then it never will: the caller computes it."""
+        with self.lock:
+            if key not in self.tasks_started:
+                self.tasks.pop(key, None)
+                return False, None
+            pending = self.tasks_started[key]
+        return True, pending.get()
+
     def names(self) -> list[str]:
         with self.lock:
             return list(self.started)
@@ -114,7 +132,8 @@ class _Background:
     def close(self) -> None:
         with self.lock:
             self.stopped = True
-            done = all(p.ready() for _, p in self.started.values()) and all(p.ready() for p in self.extras_started)
+            done = all(p.ready() for p in [*(p for _, p in self.started.values()), *self.tasks_started.values()])
+            done = done and all(p.ready() for p in self.extras_started)
         if done:
             self.pool.close()
         else:
@@ -144,7 +163,30 @@ def _start_background() -> None:
     # the costliest first: the tests that ask for them by name come late in the run
     todo = dispatch.in_dependency_order(sorted(default, key=dispatch.expected_cost, reverse=True))
     if todo:
-        _BACKGROUND.append(_Background(todo, _report_extras(default)))
+        _BACKGROUND.append(_Background(todo, _report_extras(default), _TASKS))
+
+
+_TASKS: dict = {}
+
+
+def in_background(key: str, func, *args) -> None:
+    """Register a computation a test module will ask for by ``key`` (:func:`from_background`),
+    at its import (collection comes before the background starts): the background runs it on
+    its core after the scenarios and before the report's extras (which only the last tests
+    need), where it would otherwise idle while this core computes it. ``func`` is a module
+    function and its result picklable."""
+    _TASKS[key] = (func, args)
+
+
+def from_background(key: str):
+    """The result of a registered computation: the background's if it has started it, else
+    computed here (and the background leaves it)."""
+    if _BACKGROUND:
+        started, result = _BACKGROUND[0].claim_task(key)
+        if started:
+            return result
+    func, args = _TASKS[key]
+    return func(*args)
 
 
 def _report_extras(default) -> list:

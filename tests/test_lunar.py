@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from formulations.core import pbrfbp as P
+from tests.conftest import DATA, from_background, in_background
 
 
 @pytest.mark.unit
@@ -553,7 +554,6 @@ def test_bad_scan_window_is_an_input_error(catalog):
     from sizing.errors import InputError
     from sizing.scenario import load_scenarios
     from sizing.studies import lunar
-    from tests.conftest import DATA
 
     (scn,) = load_scenarios(DATA, catalog, ["lunar-transfer-3kg"])
     bad = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, scan_window_days=(175.0, 130.0)))
@@ -573,7 +573,6 @@ def test_a_transfer_continues_from_an_lps_chains_transfer(catalog):
     from sizing.results import StudyResult
     from sizing.scenario import load_scenarios
     from sizing.studies import lunar
-    from tests.conftest import DATA
 
     (scn,) = load_scenarios(DATA, catalog, ["lunar-transfer-6p5kg"])
     scn = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, continue_from="lps-chain"))
@@ -591,34 +590,58 @@ def test_a_transfer_continues_from_an_lps_chains_transfer(catalog):
     assert "transfer.continue_from" in str(exc.value.issues[0]) and "solves no transfer" in str(exc.value.issues[0])
 
 
+def _converge_pass_again() -> dict:
+    """The stored 3 kg transfer's first mesh (1670 segments) solved again from its point for
+    its multipliers, then a ``converge`` pass from that optimum and its multipliers: what the
+    test below asserts on."""
+    import tempfile
+    from pathlib import Path
+
+    from formulations import lunar_transfer as lt
+    from sizing import transfer_store
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    catalog = load_catalog(DATA)
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-3kg"])
+    cfg = lunar.config(scn, catalog)
+    coarse = transfer_store.find(catalog.root, cfg).coarse
+    with tempfile.TemporaryDirectory(prefix="sizing-test-converge-") as logs:
+        limits = dict(max_iter=100, tol=scn.solver.tol, time_limit_s=600, log_dir=Path(logs))
+        m, first, _ = lunar.solve_collocation(cfg, coarse, options=lunar.RESAMPLED_START, **limits)
+        out = {"first": (first.ok, first.status), "stored_mf": float(coarse["mr"][-1])}
+        if first.ok:
+            optimum = lt.solution(m.transfer)
+            m, again, _ = lunar.solve_collocation(
+                cfg, optimum, multipliers=first.multipliers, options=lunar.CONVERGE_START, **limits
+            )
+            out.update(again=(again.ok, again.status, again.iterations), mf=float(m.transfer.mf()))
+            out["optimum_mf"] = float(optimum["mr"][-1])
+    return out
+
+
+# two solves of a minute or so, on the background's core while the tests before this run
+in_background("lunar-converge-pass", _converge_pass_again)
+
+
 @pytest.mark.solver
-def test_a_converge_pass_keeps_an_optimum_with_the_scaled_objective(catalog, tmp_path):
+def test_a_converge_pass_keeps_an_optimum_with_the_scaled_objective():
     """A ``converge`` pass (``CONVERGE_START``, with ``OBJECTIVE_SCALING``) from an optimum's
     own point and multipliers finds it optimal again at once and keeps its m_f/m_0: the
     scaling changes how IPOPT steps, not the problem. The optimum is the stored 3 kg
     transfer's first mesh (1670 segments), solved again from its point for its multipliers."""
-    from formulations import lunar_transfer as lt
-    from sizing import transfer_store
-    from sizing.scenario import load_scenarios
     from sizing.studies import lunar
 
-    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-3kg"])
-    cfg = lunar.config(scn, catalog)
-    coarse = transfer_store.find(catalog.root, cfg).coarse
-    limits = dict(max_iter=100, tol=scn.solver.tol, time_limit_s=600, log_dir=tmp_path)
-    m, first, _ = lunar.solve_collocation(cfg, coarse, options=lunar.RESAMPLED_START, **limits)
-    assert first.ok, first.status
-    optimum = lt.solution(m.transfer)
+    got = from_background("lunar-converge-pass")
+    assert got["first"][0], got["first"]
     assert lunar.CONVERGE_START["obj_scaling_factor"] == lunar.OBJECTIVE_SCALING > 1
-    m, again, _ = lunar.solve_collocation(
-        cfg, optimum, multipliers=first.multipliers, options=lunar.CONVERGE_START, **limits
-    )
-    assert again.ok and again.iterations <= 30, (again.status, again.iterations)
-    mf = float(m.transfer.mf())
+    ok, status, iterations = got["again"]
+    assert ok and iterations <= 30, (status, iterations)
     # the scaled barrier holds the throttles nearer their bounds: no less mass than the
     # unscaled re-solve (0.953958), and within 1e-5 of the stored optimum (0.953960)
-    assert mf >= optimum["mr"][-1] - 1e-9
-    assert abs(mf - float(coarse["mr"][-1])) <= 1e-5
+    assert got["mf"] >= got["optimum_mf"] - 1e-9
+    assert abs(got["mf"] - got["stored_mf"]) <= 1e-5
 
 
 @pytest.mark.unit
@@ -732,7 +755,6 @@ def test_the_report_names_the_transfers_left_out_of_its_run(catalog):
     from sizing.report import build
     from sizing.report.document import Document
     from sizing.scenario import load_scenarios
-    from tests.conftest import DATA
 
     every = {s.name: s for s in load_scenarios(DATA, catalog)}
     out = [

@@ -10,13 +10,12 @@ import numpy as np
 import pytest
 
 from formulations.core.constants import G0
-from tests.conftest import DATA, solved
+from tests.conftest import DATA, from_background, in_background, solved
 
 DAY = 86400.0
 
 
-@pytest.fixture(scope="module")
-def open_cfg(catalog):
+def _open_cfg(catalog):
     from sizing.scenario import load_scenarios
     from sizing.studies import design as S
 
@@ -25,17 +24,32 @@ def open_cfg(catalog):
     return S.config(cbe(scn), catalog)
 
 
+@pytest.fixture(scope="module")
+def open_cfg(catalog):
+    return _open_cfg(catalog)
+
+
 def cbe(scn):
     """The scenario sized on current best estimates (no growth allowance)."""
     return dataclasses.replace(scn, vehicle=dataclasses.replace(scn.vehicle, use_growth_allowance=False))
 
 
-@pytest.fixture(scope="module")
-def enumerated(open_cfg):
+def _enumerations() -> dict:
     """Every combination's plain NLP: in the MINLP's domain, and without the convexity bound."""
+    from sizing.catalog import load_catalog
     from sizing.studies import design as S
 
-    return {"domain": S.enumerate_designs(open_cfg), "free": S.enumerate_designs(open_cfg, convex_domain=False)}
+    cfg = _open_cfg(load_catalog(DATA))
+    return {"domain": S.enumerate_designs(cfg), "free": S.enumerate_designs(cfg, convex_domain=False)}
+
+
+# a minute or two of NLPs, on the background's core while the tests before these run
+in_background("sizing-enumerations", _enumerations)
+
+
+@pytest.fixture(scope="module")
+def enumerated():
+    return from_background("sizing-enumerations")
 
 
 def _value(row, objective):
