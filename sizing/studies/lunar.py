@@ -785,7 +785,8 @@ def refine(
             pieces = lm.refine_pieces(ratio, max_pieces=tr.refine_max_pieces) if step == "refine" else None
             if step == "converge" or next_pass(passes, int(pieces.sum()) - len(pieces)) == "converge":
                 sol, mult, ratio, err = solve_pass(sol, mult, "converge")
-                handed = len(passes) if step == "converge" else handed
+                if step == "converge":
+                    handed = len(passes)
             else:
                 carried = carried_start(passes, mult, lt.mesh_of(sol), pieces)
                 start = lm.resample(sol, cfg, pieces)
