@@ -54,21 +54,18 @@ class _Background:
     not started yet can still be taken back (:meth:`claim`). A multiprocessing pool, so that a
     session ending early can terminate a solve still running."""
 
-    def __init__(self, scenarios, extras=(), tasks=None):
+    def __init__(self, scenarios, tasks=None):
         import multiprocessing
         import threading
 
         self.pool = multiprocessing.get_context("spawn").Pool(1, initializer=_quiet)
         self.lock = threading.Lock()
         self.todo = list(scenarios)
-        # {key: (function, args)} run after the scenarios, before the extras: the computations
-        # test modules registered (in_background), claimed by key (claim_task)
+        # {key: (function, args)} run after the scenarios, in this order: the computations test
+        # modules registered (in_background), claimed by key (claim_task), then the report's
+        # trade cases (waited for by key, wait_tasks)
         self.tasks = dict(tasks or {})
         self.tasks_started: dict = {}
-        # (function, args) run after the scenarios into the session's cache, results unused:
-        # the report test finds them there instead of solving them on its critical path
-        self.extras = list(extras)
-        self.extras_started: list = []
         self.started: dict = {}
         self.stopped = False
         # the session's cache made here, not first in the feeder thread beside a test
@@ -81,27 +78,25 @@ class _Background:
 
         while True:
             with self.lock:
-                if self.stopped or not (self.todo or self.tasks or self.extras):
+                if self.stopped or not (self.todo or self.tasks):
                     return
                 if self.todo:
                     scn = self.todo.pop(0)
                     pending = self.pool.apply_async(dispatch.solve_after_earlier, (scn, *self.args))
                     self.started[scn.name] = (scn, pending)
-                elif self.tasks:
+                else:
                     key = next(iter(self.tasks))  # in the order registered: the order the tests ask
                     func, args = self.tasks.pop(key)
                     pending = self.tasks_started[key] = self.pool.apply_async(func, args)
-                else:
-                    func, args = self.extras.pop(0)
-                    pending = self.pool.apply_async(func, args)
-                    self.extras_started.append(pending)
             pending.wait()
 
-    def wait_extras(self) -> None:
-        """Wait for the extras under way, and take back those not started (the caller solves them)."""
+    def wait_tasks(self, keys) -> None:
+        """Wait for those of the tasks ``keys`` under way, results unused (a failure shows when the
+        caller computes it again), and take back those not started (the caller computes them)."""
         with self.lock:
-            self.extras = []
-            under_way = list(self.extras_started)
+            for key in keys:
+                self.tasks.pop(key, None)
+            under_way = [self.tasks_started[key] for key in keys if key in self.tasks_started]
         for pending in under_way:
             pending.wait()
 
@@ -129,11 +124,15 @@ class _Background:
         with self.lock:
             return list(self.started)
 
+    def keys(self) -> list:
+        """Keys of every task, started or not."""
+        with self.lock:
+            return [*self.tasks_started, *self.tasks]
+
     def close(self) -> None:
         with self.lock:
             self.stopped = True
             done = all(p.ready() for p in [*(p for _, p in self.started.values()), *self.tasks_started.values()])
-            done = done and all(p.ready() for p in self.extras_started)
         if done:
             self.pool.close()
         else:
@@ -163,7 +162,8 @@ def _start_background() -> None:
     # the costliest first: the tests that ask for them by name come late in the run
     todo = dispatch.in_dependency_order(sorted(default, key=dispatch.expected_cost, reverse=True))
     if todo:
-        _BACKGROUND.append(_Background(todo, _report_extras(default), _TASKS))
+        # the report's trade cases last: only the last tests need them
+        _BACKGROUND.append(_Background(todo, {**_TASKS, **_report_tasks(default)}))
 
 
 _TASKS: dict = {}
@@ -172,8 +172,8 @@ _TASKS: dict = {}
 def in_background(key: str, func, *args) -> None:
     """Register a computation a test module will ask for by ``key`` (:func:`from_background`),
     at its import (collection comes before the background starts): the background runs it on
-    its core after the scenarios and before the report's extras (which only the last tests
-    need), where it would otherwise idle while this core computes it. ``func`` is a module
+    its core after the scenarios and before the report's trade cases (which only the last
+    tests need), where it would otherwise idle while this core computes it. ``func`` is a module
     function and its result picklable."""
     _TASKS[key] = (func, args)
 
@@ -189,20 +189,28 @@ def from_background(key: str):
     return func(*args)
 
 
-def _report_extras(default) -> list:
-    """The default report's battery-size trade cases (seed 000 Fig. 13), as the report's own
-    tasks call them (:func:`sizing.report.build.solve_studies`), into the session's cache: two
-    to three minutes of perigee solves that the full-report test would otherwise make last."""
+REPORT_TASK = "report trade case "
+"""How the keys of the report's trade-case tasks begin (:func:`_report_tasks`)."""
+
+
+def _report_tasks(default) -> dict:
+    """The default report's battery-size trade cases (seed 000 Fig. 13) as background tasks,
+    called as the report's own tasks call them (:func:`sizing.report.build.solve_studies`), into
+    the session's cache, results unused: two to three minutes of perigee solves that the
+    full-report test finds there instead of making them last."""
     from sizing.report import build
     from sizing.studies import escape
 
     per = next((s for s in default if s.name == build.TRADE_SCENARIO), None)
     if per is None:
-        return []
-    return [
-        (build._trade_case, (per, str(DATA.resolve()), case, None, study_cache(), cache_solvers(), False))
-        for case in escape.TRADE_CASES
-    ]
+        return {}
+    return {
+        f"{REPORT_TASK}{k}": (
+            build._trade_case,
+            (per, str(DATA.resolve()), case, None, study_cache(), cache_solvers(), False),
+        )
+        for k, case in enumerate(escape.TRADE_CASES)
+    }
 
 
 def pytest_sessionfinish(session, exitstatus):
@@ -304,12 +312,13 @@ def solved_results(catalog):
 
         def so_far(self) -> dict:
             """The results the session has solved until now, and those of the background
-            solves (waited for: they are under way, and so are its report extras, which the
-            report then finds in the session's cache); nothing else is solved to give them."""
+            solves (waited for: they are under way, and so are its report trade cases, which
+            the report then finds in the session's cache); nothing else is solved to give them."""
             for name in _BACKGROUND[0].names() if _BACKGROUND else ():
                 solved(catalog, name)
             if _BACKGROUND:
-                _BACKGROUND[0].wait_extras()
+                bg = _BACKGROUND[0]
+                bg.wait_tasks([k for k in bg.keys() if k.startswith(REPORT_TASK)])
             return {name: res for name, (_, res) in _SOLVED.items()}
 
     return _Lazy()
