@@ -216,16 +216,15 @@ def test_report_writes_a_complete_report(
     assert "figures/sweep-two-powers.png" in (latest / "index.html").read_text()
     assert (latest / "tables" / "sweep-two-powers.csv").read_text().count("\n") == 3
     # The stored verified transfers are in it, each re-propagated as stored (resolve_stored =
-    # false), with the LPS chain on them; the one with no stored transfer is left to `--all`.
+    # false), with the LPS chain on them; none is left to `--all`.
     md = (latest / "index.md").read_text()
     table3 = {r["scenario"]: r for r in csv.DictReader((latest / "tables" / "seed002-table3.csv").open())}
-    for name in ("lunar-transfer-3kg", "lunar-transfer-3kg-paper-time", "lunar-transfer-6p5kg"):
+    for name in ("lunar-transfer-3kg", "lunar-transfer-3kg-paper-time", "lunar-transfer-6p5kg", "lunar-transfer-4p5kg"):
         assert docs[name]["status"] == "optimal" and docs[name]["summary"]["verified"], name
         assert float(table3[name]["correction_dv_ms"]) <= 1.0, name
     assert "not solved again in this run (`resolve_stored = false`)" in md
     assert docs["lps-chain"]["summary"]["transfer_source"] == "lunar-transfer-6p5kg-paper-time@6.2007kg"
-    left = md[md.index("Not in this run") :].split("\n", 1)[0]
-    assert "`lunar-transfer-4p5kg`" in left and "`lunar-transfer-3kg`" not in left
+    assert "Not in this run" not in md
     dated = [p for p in out.iterdir() if p.name[0].isdigit()]
     assert len(dated) == 1 and (dated[0] / "index.html").read_text() == (latest / "index.html").read_text()
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary folders left

@@ -78,7 +78,7 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
     assert S.dependencies(scn["escape-spiral-10w"]) == ()
     # given the catalog, a transfer stored for its problem starts from that alone
     assert S.dependencies(scn["lunar-transfer-6p5kg-paper-time"], catalog) == ()
-    assert S.dependencies(scn["lunar-transfer-4p5kg"], catalog) == ("lunar-transfer-6p5kg",)
+    assert S.dependencies(scn["lunar-transfer-4p5kg"], catalog) == ()
     assert [s.name for s in S.with_dependencies([scn["lunar-transfer-6p5kg-paper-time"]], catalog)] == [
         "lunar-transfer-6p5kg-paper-time"
     ]

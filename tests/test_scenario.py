@@ -143,13 +143,8 @@ def test_in_default_report_flag(data_copy, catalog):
     assert load_scenario(write(data_copy, "u", GOOD), catalog).in_default_report is True
     (msg,) = issues(write(data_copy, "v", 'in_default_report = "no"\n' + GOOD), catalog)
     assert msg.endswith(":1: in_default_report: expected true or false, got 'no'")
-    # every shipped study is in the default report but the lunar transfer with no stored
-    # transfer (hours from a continuation here: issue 17), which `--all` adds
-    from sizing.studies.dispatch import solves_transfer
-
-    out = [s for s in load_scenarios(DATA, catalog) if not s.in_default_report]
-    assert [s.name for s in out] == ["lunar-transfer-4p5kg"]
-    assert all(solves_transfer(s) for s in out)
+    # every shipped study is in the default report
+    assert [s.name for s in load_scenarios(DATA, catalog) if not s.in_default_report] == []
     # those in it with a stored transfer take it as stored, verified by DOP853 (seconds)
     from sizing import transfer_store
     from sizing.studies import lunar

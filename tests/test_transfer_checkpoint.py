@@ -116,10 +116,9 @@ def test_the_code_hash_ignores_docstrings_and_comments_but_not_code(tmp_path):
 def test_a_continuation_in_mass_goes_on_from_a_resumed_step_and_not_from_its_source(catalog):
     """Resumed at the last step (the target mass): the walk returns that step's point and
     the steps made before the stop, with no solve and whatever source it is given."""
-    from sizing.scenario import load_scenarios
     from sizing.studies import lunar
 
-    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    scn = _continuation(catalog.root, catalog)
     cfg = lunar.config(scn, catalog)
     sol, _ = _laid((4, 6, 4))
     steps = [{"m0_kg": 4.25, "status": "optimal", "iterations": 190}, {"m0_kg": 4.5, "status": "optimal"}]
@@ -134,10 +133,9 @@ def test_the_re_solve_of_a_continuations_source_gets_the_studys_iteration_limit(
     step's 500: a source that differs in its time of flight (a fixed-time optimum freed) is
     a first solve, not a step. With ``max_iter = 3`` the re-solve stops at 3 iterations, far
     from feasible, and the walk fails; stopped on a feasible iterate it is handed on."""
-    from sizing.scenario import load_scenarios
     from sizing.studies import lunar
 
-    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    scn = _continuation(catalog.root, catalog)
     scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=3))
     cfg = lunar.config(scn, catalog)
     sol, _ = _laid((4, 6, 4))
@@ -274,11 +272,10 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     feasibility is the next one's start, the step no longer: 4.25 -> 4.5 kg in five equal
     steps. Before one, on the first mesh, a stopped step is a failed one and the step halves;
     so is one whose m_f/m_0 was not seen to settle (SETTLED_WINDOW), after a refinement too."""
-    from sizing.scenario import load_scenarios
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
-    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    scn = _continuation(catalog.root, catalog)
     cfg = lunar.config(scn, catalog)
     sol, _ = _laid((4, 6, 4))
     monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
@@ -347,10 +344,9 @@ def test_a_mass_step_from_an_optimum_at_its_upper_time_bound_fixes_the_time_ther
     time creeps (:func:`lunar.time_pinned`): each step from a start that ends at the upper
     bound is solved with the time fixed there and says so; a start inside the bounds is not."""
     from formulations.core import pbrfbp as P
-    from sizing.scenario import load_scenarios
     from sizing.studies import lunar
 
-    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    scn = _continuation(catalog.root, catalog)
     sol, _ = _laid((4, 6, 4))
     end_days = float(sol["t"][-1]) * P.TU / lunar.DAY
     monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
@@ -386,13 +382,12 @@ def _kept_walk(data_copy, monkeypatch, steps: list, m_kg: float, **transfer):
     ``steps``: the 14-segment laid transfer with a marker for multipliers, and no checkpoint.
     Returns the scenario (``transfer`` fields replaced), catalog, laid solution and multipliers."""
     from sizing.catalog import load_catalog
-    from sizing.scenario import load_scenarios
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
     monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
     cat = load_catalog(data_copy)
-    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
+    scn = _unstored_continuation(data_copy, cat)
     scn = dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, **transfer))
     cfg = lunar.config(scn, cat)
     sol, _ = _laid((4, 6, 4))
@@ -461,10 +456,9 @@ def test_a_first_pass_that_fails_is_an_error_study_that_says_so(here, catalog):
     first pass stops far from feasible (a primal infeasibility of 20, where a stopped pass is
     handed on only within ITERATE_INF_PR), and the study is an error naming the pass, not a
     traceback; the checkpoint stays for a rerun with more iterations."""
-    from sizing.scenario import load_scenarios
     from sizing.studies import lunar
 
-    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-4p5kg"])
+    scn = _continuation(catalog.root, catalog)
     scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=1))
     cfg = lunar.config(scn, catalog)
     sol, _ = _laid((4, 6, 4))
@@ -516,10 +510,11 @@ def test_a_small_refinement_of_a_converged_pass_tries_its_multipliers_carried_fi
 @pytest.mark.solver
 def test_a_stopped_split_goes_on_in_pieces_from_its_kept_iterate_and_keeps_each(data_copy, monkeypatch):
     """Resumed from stored progress that holds a stopped every-segment split: the solve goes
-    straight on with the split, from the split's kept iterate and multipliers
-    (CONVERGE_START), not from a new resampling. With one IPOPT iteration a piece and two a
-    solve (SPLIT_MAX_ITER), it solves two pieces, keeps the last one's iterate for the next
-    solve, and the study is an unverified result that says the split did not converge."""
+    straight on with the split, from the split's kept iterate, not from a new resampling:
+    from its point alone (RESAMPLED_START), as a converge pass. With one IPOPT iteration a
+    piece and two a solve (SPLIT_MAX_ITER), it solves two pieces, keeps the last one's iterate
+    and multipliers for the next solve, and the study is an unverified result that says the
+    split did not converge."""
     from formulations import lunar_mesh as lm
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
@@ -538,7 +533,7 @@ def test_a_stopped_split_goes_on_in_pieces_from_its_kept_iterate_and_keeps_each(
     )
     start, kw = seen[0]
     assert start is not fine and np.array_equal(start["x"], fine["x"])
-    assert kw["multipliers"] == fine_mult and kw["options"] == lunar.CONVERGE_START and kw["max_iter"] == 1
+    assert kw.get("multipliers") is None and kw["options"] == lunar.RESAMPLED_START and kw["max_iter"] == 1
     assert all(lt.mesh_of(s).n_segments == 28 for s, _ in seen)
     got = res.sections["solver"]["passes"]
     assert got[:2] == passes and [p["kind"] for p in got[2:]] == ["split", "split"]
@@ -547,10 +542,31 @@ def test_a_stopped_split_goes_on_in_pieces_from_its_kept_iterate_and_keeps_each(
     kept = transfer_store.find_progress(cat.root, cfg)
     assert kept.record["passes"] == got and kept.split is not None and kept.split_multipliers is not None
     assert np.array_equal(kept.sol["x"], sol["x"]) and lt.mesh_of(kept.split).n_segments == 28
-    # each piece from the last one's iterate and multipliers; a warm start that stops far from
-    # feasible (here inf_pr 20) is followed by one from its primal point (RESAMPLED_START)
-    assert [k["options"] for _, k in seen] == [lunar.CONVERGE_START, lunar.RESAMPLED_START] * 2
-    assert seen[2][1]["multipliers"] is not None and seen[2][1]["multipliers"] != fine_mult
+    # each piece from the last one's point alone, kept though it stopped: the kept split's
+    # multipliers are only the start after a failed run
+    assert [k["options"] for _, k in seen] == [lunar.RESAMPLED_START] * 2
+    assert all(k.get("multipliers") is None for _, k in seen)
+    assert kept.split_multipliers != fine_mult  # the last piece's own, kept with its iterate
+
+
+def _continuation(root, cat):
+    """The shipped continuation in mass, ``lunar-transfer-4p5kg``, as a solve sees it that
+    does not use stored transfers (``use_stored = false``: it has one since 2026-12-22), so
+    that these solves walk and refine from a checkpoint instead of verifying that transfer."""
+    from sizing.scenario import load_scenarios
+
+    (scn,) = load_scenarios(root, cat, ["lunar-transfer-4p5kg"])
+    return dataclasses.replace(scn, transfer=dataclasses.replace(scn.transfer, use_stored=False))
+
+
+def _unstored_continuation(data_copy, cat):
+    """``lunar-transfer-4p5kg`` in a copy of the data without its stored transfer, as it was
+    before 2026-12-22: a solve of it then goes on from its stored progress."""
+    from sizing.scenario import load_scenarios
+
+    (data_copy / "transfers" / "lunar-transfer-4p5kg.npz").unlink()
+    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
+    return scn
 
 
 def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True, split=None, max_iter=1):
@@ -560,12 +576,11 @@ def _resumed_from_progress(data_copy, monkeypatch, passes, mult, jump=True, spli
     Returns the scenario, catalog, config, how it began, the kept solution, the result and
     every solve's start and keywords."""
     from sizing.catalog import load_catalog
-    from sizing.scenario import load_scenarios
     from sizing.studies import lunar
 
     monkeypatch.setenv("SIZING_CHECKPOINTS", "off")
     cat = load_catalog(data_copy)
-    (scn,) = load_scenarios(data_copy, cat, ["lunar-transfer-4p5kg"])
+    scn = _unstored_continuation(data_copy, cat)
     scn = dataclasses.replace(scn, solver=dataclasses.replace(scn.solver, max_iter=max_iter))
     cfg = lunar.config(scn, cat)
     sol, _ = _laid((4, 6, 4))

@@ -225,7 +225,7 @@ optimal after 512 iterations, m_f/m_0 0.949898 (+1.8e-5)."""
 SPLIT_PIECE_ITER = 300
 """Iterations of one piece of the every-segment split: a piece that stops short is kept
 (``keep``: the progress with ``--store-transfer``, and the checkpoint) and the next piece
-goes on from its iterate and multipliers (:data:`CONVERGE_START`). IPOPT 3.11's AMPL driver
+goes on from its iterate, from the point alone first (:func:`pass_starts`). IPOPT 3.11's AMPL driver
 writes no iterate when it is killed, so without pieces a solve stopped during a creeping
 split lost all of it: the 3 kg free-time split (11,700 segments, about 5 s an iteration
 beside another solve) had moved m_f/m_0 from 0.954262 to 0.954294 by iteration 430, still
@@ -579,8 +579,14 @@ def pass_starts(kind: str, multipliers, resampled: bool, carried: bool, origin: 
     - another refinement: from the multipliers given (the last pass's, on its own mesh, with
       the adaptive barrier) or, when ``resampled`` (an optimum moved onto a finer mesh), from
       its point alone.
-    - ``split``: from the kept split's multipliers when given (:data:`CONVERGE_START`), then
-      from its point alone (:data:`RESAMPLED_START`), which is its last start.
+    - ``split``: from its point alone (:data:`RESAMPLED_START`), which is kept even when it
+      stops (a piece), then, if that run fails, from the kept split's multipliers when given
+      (:data:`CONVERGE_START`). The same order as a converge pass, for the same reason:
+      measured on the 4.5 kg free-time split (13,338 segments), four pieces of 300 iterations
+      each from the last piece's multipliers crept from m_f/m_0 0.951175 to 0.951203 (about
+      1e-8 an iteration, inertia corrected at every iteration), and 114 more from them were
+      still creeping into the restoration phase; from that iterate's point alone the split was
+      optimal after 49 iterations (381 s), at 0.951189.
     """
     point = (None, RESAMPLED_START, None, origin, None)
     if kind == "converge":
@@ -591,7 +597,7 @@ def pass_starts(kind: str, multipliers, resampled: bool, carried: bool, origin: 
         return [(multipliers, CONVERGE_START, None, "carried", CARRIED_TRIAL_ITER), point]
     if kind == "split":
         warm = [(multipliers, CONVERGE_START, None, "warm", None)] if multipliers is not None else []
-        return [*warm, point]
+        return [point, *warm]
     if multipliers is not None:
         return [(multipliers, None, None, "warm", None)]
     return [point] if resampled else []
@@ -672,8 +678,8 @@ def refine(
                 divergence=held,
                 **{**common, "max_iter": min(limit, trial or limit)},
             )
-            # a trial must reach an optimum; a split's start from its primal point is its last
-            # (a stopped split is kept as it is)
+            # a trial must reach an optimum; a split's start from its primal point is kept even
+            # when it stops (a piece: the next goes on from it)
             if res.ok or (not trial and (stop_ok(res) or (kind == "split" and mult_try is None))):
                 return m, res, build_s, label
             progress(f"  pass {k}: {label} start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
