@@ -767,6 +767,11 @@ def test_the_report_names_the_transfers_left_out_of_its_run(catalog):
         text = doc.markdown()
         assert ("Not in this run: `lunar-transfer-4p5kg` (`in_default_report = false`)" in text) == says, text
         assert "escape-spiral-10w" not in text and ("`sizing report --all` adds them" in text) == says
+    # a run of chosen scenarios leaves out default-report ones too: named, not flagged
+    doc = Document("t")
+    build._lunar_section(doc, catalog, [], [], [every["lunar-transfer-3kg"], *out])
+    text = doc.markdown()
+    assert "Not in this run: `lunar-transfer-3kg`, `lunar-transfer-4p5kg` (`in_default_report = false`)." in text
 
 
 @pytest.mark.unit

@@ -777,15 +777,18 @@ def _lunar_section(
         )
     from sizing.studies.dispatch import solves_transfer
 
-    later = [s.name for s in left_out if solves_transfer(s)]
+    later = [s for s in left_out if solves_transfer(s)]
     if later:
+        # a run of chosen scenarios (--scenario) leaves out default ones too: only the others are flagged
+        named = [f"`{s.name}`" + ("" if s.in_default_report else " (`in_default_report = false`)") for s in later]
         doc.text(
-            "Not in this run: " + ", ".join(f"`{n}`" for n in later) + " (`in_default_report = false`). "
+            "Not in this run: " + ", ".join(named) + ". "
             "Each solves lunar transfers verified segment by segment. The transfers in this report are "
             "stored ones (`data/transfers`), each verified again by DOP853 in seconds (`resolve_stored = "
             "false`) or solved again in minutes; without a stored transfer a solve takes about 95 minutes "
             "of IPOPT from the guess here (the 3 kg pipeline), more after a continuation in mass. "
-            "`sizing report --all` adds them, and `sizing solve NAME --store-transfer` keeps the result."
+            "`sizing report --all` adds them (the default report, those not flagged), and "
+            "`sizing solve NAME --store-transfer` keeps the result."
         )
 
 
