@@ -787,7 +787,7 @@ def _lunar_section(
             "stored ones (`data/transfers`), each verified again by DOP853 in seconds (`resolve_stored = "
             "false`) or solved again in minutes; without a stored transfer a solve takes about 95 minutes "
             "of IPOPT from the guess here (the 3 kg pipeline), more after a continuation in mass. "
-            "`sizing report --all` adds them (the default report, those not flagged), and "
+            "`sizing report` adds those not flagged, `sizing report --all` adds them all, and "
             "`sizing solve NAME --store-transfer` keeps the result."
         )
 
