@@ -813,3 +813,25 @@ def test_before_the_split_a_stopped_pass_is_converged_and_the_rule_checked_again
     assert lunar.before_split([done, stopped, {**converged, "converged": False}], False, 3, 5) == "split"
     # a later stopped refinement is converged in its turn
     assert lunar.before_split([done, stopped, converged, stopped], False, 3, 5) == "converge"
+
+
+@pytest.mark.unit
+def test_a_split_piece_starts_from_its_point_alone_and_from_its_multipliers_only_after_a_failed_run():
+    """``pass_starts`` for the every-segment split: the point alone first (RESAMPLED_START, no
+    multipliers, no trial limit), then the kept split's multipliers (CONVERGE_START) when it
+    has them; a converge pass in the same order, each held to the fixed-barrier rule."""
+    from sizing.solvers import Multipliers
+    from sizing.studies import lunar
+
+    mult = Multipliers({"transfer.tf": 1.0}, {}, {})
+    point, warm = lunar.pass_starts("split", mult, True, False, "kept")
+    assert point == (None, lunar.RESAMPLED_START, None, "kept", None)
+    assert warm == (mult, lunar.CONVERGE_START, None, "warm", None)
+    assert lunar.pass_starts("split", None, True, False, "resampled") == [
+        (None, lunar.RESAMPLED_START, None, "resampled", None)
+    ]
+    held = lunar.FIXED_BARRIER_DIVERGENCE
+    assert [s[1:4] for s in lunar.pass_starts("converge", mult, True, False, "kept")] == [
+        (lunar.RESAMPLED_START, held, "point"),
+        (lunar.CONVERGE_START, held, "warm"),
+    ]
