@@ -21,6 +21,7 @@ window.addEventListener('load', () => {
     bad_anchors: [...document.querySelectorAll('a[href^="#"]')].map(a => a.getAttribute('href').slice(1))
       .filter(h => !ids.has(h)),
     overflow_px: document.documentElement.scrollWidth - W,
+    scrolled_tables: [...document.querySelectorAll('div.scroll')].filter(d => d.scrollWidth > d.clientWidth).length,
     width: W,
   });
   document.body.appendChild(out);
@@ -34,8 +35,9 @@ def chromium() -> str | None:
 
 def check_in_browser(folder: Path, width: int = 1280) -> dict:
     """Open ``folder/index.html`` in headless chromium at ``width`` px and return what the page
-    found once loaded: figures shown and broken, contents links without a target, and how
-    far the page scrolls sideways (a table or figure wider than the window)."""
+    found once loaded: figures shown and broken, contents links without a target, how
+    far the page scrolls sideways (a table or figure wider than the window), and how many
+    tables are wider than the page and scroll in their own box."""
     page = folder / ".browser-check.html"
     page.write_text((folder / "index.html").read_text().replace("</body>", _CHECK + "</body>"))
     try:

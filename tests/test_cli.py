@@ -189,7 +189,7 @@ def test_report_writes_a_complete_report(
     search = next(d for d in results["results"] if d["scenario"] == "lps-design-search")["summary"]
     assert studies["lps-design-search"]["headline"].startswith(f"found Walker {search['search_walker']} at ")
     page = (latest / "index.html").read_text()
-    assert "<th>t_days</th>" in page and "<th>t_s</th>" not in page
+    assert "<th>t_<wbr>days</th>" in page and "<th>t_<wbr>s</th>" not in page
     assert "t_s" in (latest / "tables" / "schedule-escape-spiral-20w.csv").read_text().splitlines()[0]
     # The LPS design search found a pattern meeting the usable-satellite requirement.
     docs = {d["scenario"]: d for d in results["results"]}
@@ -218,10 +218,10 @@ def test_report_writes_a_complete_report(
     # The stored verified transfers are in it, each re-propagated as stored (resolve_stored =
     # false), with the LPS chain on them; none is left to `--all`.
     md = (latest / "index.md").read_text()
-    table3 = {r["scenario"]: r for r in csv.DictReader((latest / "tables" / "seed002-table3.csv").open())}
+    checked = {r["scenario"]: r for r in csv.DictReader((latest / "tables" / "seed002-table3-verification.csv").open())}
     for name in ("lunar-transfer-3kg", "lunar-transfer-3kg-paper-time", "lunar-transfer-6p5kg", "lunar-transfer-4p5kg"):
         assert docs[name]["status"] == "optimal" and docs[name]["summary"]["verified"], name
-        assert float(table3[name]["correction_dv_ms"]) <= 1.0, name
+        assert float(checked[name]["correction_dv_ms"]) <= 1.0, name
     assert "not solved again in this run (`resolve_stored = false`)" in md
     assert docs["lps-chain"]["summary"]["transfer_source"] == "lunar-transfer-6p5kg-paper-time@6.2007kg"
     assert "Not in this run" not in md

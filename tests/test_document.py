@@ -36,6 +36,45 @@ def test_a_wide_table_scrolls_in_its_box_and_the_browser_check_sees_one_that_doe
 
 
 @pytest.mark.unit
+def test_seed002_table3_and_its_verification_wrap_their_heads_and_fit_the_page(tmp_path, catalog):
+    """Seed 002's Table 3 analogue and its verification table have columns named like
+    ``max_position_jump_km``: their heads break after an underscore, so that at 1000 px
+    neither scrolls in its box; with the heads unbroken both would."""
+    from sizing.report import build
+    from sizing.results import StudyResult
+    from tests import browser
+
+    if not browser.chromium():
+        pytest.skip("no chromium on this machine (apt-get install chromium)")
+    summary = {
+        "m0_kg": 6.5,
+        "fixed_time": True,
+        "dv0_kms": 1.213,
+        "transfer_days": 156.0,
+        "mf_m0": 0.937468,
+        "propellant_kg": 0.4063,
+        "thrust_dv_ms": 633.2,
+        "thrust_dv_bound_ms": 493.5,
+        "mesh_segments": 11120,
+        "mesh_passes": 7,
+        "max_position_jump_km": 0.002512,
+        "max_velocity_jump_ms": 3.2e-5,
+        "correction_dv_ms": 0.03118,
+        "mf_m0_change_last_refinement": 1.2e-5,
+        "nlp_iterations": 2934,
+    }
+    res = [StudyResult("lunar-transfer-6p5kg-paper-time", "lunar", "optimal", summary)]
+    doc = Document("t")
+    doc.table("t3", "Table 3", build._table3_lunar(catalog, res))
+    doc.table("t3v", "Verification", build._table3_verification(res))
+    assert doc.items[0].rows[0]["paper_mf_m0"] == float(catalog.baselines["lun.t3_65kg_mf_m0"].value)
+    (tmp_path / "index.html").write_text(doc.html())
+    assert browser.check_in_browser(tmp_path, width=1000)["scrolled_tables"] == 0
+    (tmp_path / "index.html").write_text(doc.html().replace("<wbr>", ""))
+    assert browser.check_in_browser(tmp_path, width=1000)["scrolled_tables"] == 2
+
+
+@pytest.mark.unit
 def test_the_page_shows_large_numbers_whole_with_separators():
     """A reviewer reads 10,140 km, not 1.014e+04; four significant digits below 10,000 (and
     for small numbers); powers of ten only from a billion."""

@@ -499,7 +499,8 @@ def test_report_shows_a_transfers_verification(tmp_path, catalog):
         sections={"nodes": nodes, "segments": lunar.segment_table(sol, jumps), "solver": {"passes": passes}},
     )
     (row,) = build._table3_lunar(catalog, [res])
-    assert row["segments"] == 40 and row["correction_dv_ms"] == pytest.approx(jumps["velocity_ms"].sum())
+    (check,) = build._table3_verification([res])
+    assert check["segments"] == 40 and check["correction_dv_ms"] == pytest.approx(jumps["velocity_ms"].sum())
     # the paper's row beside a transfer of a paper mass, from the baselines
     paper = catalog.baselines
     if round(summary["m0_kg"], 3) == 3.0:
@@ -835,3 +836,34 @@ def test_a_split_piece_starts_from_its_point_alone_and_from_its_multipliers_only
         (lunar.RESAMPLED_START, held, "point"),
         (lunar.CONVERGE_START, held, "warm"),
     ]
+
+
+@pytest.mark.solver
+def test_the_same_transfer_nlp_solved_twice_takes_the_same_path_to_the_last_bit(tmp_path):
+    """Run to run, IPOPT on one NLP lands on the same iterate bit for bit
+    (``sizing.solvers.REPRODUCIBLE``): measured on 2026-12-22 on this 700-segment transfer,
+    8 iterations, MUMPS's automatic ordering left every one of its 14,716 variables
+    different in four runs of four; with AMD none. On the stored 3 kg paper-time transfer's
+    5691-segment NL, two IPOPT runs of it side by side printed the same 55 iterations, and
+    its NL was byte for byte the same under three hash seeds."""
+    import pyomo.environ as pyo
+
+    from sizing.studies import lunar
+
+    start, cfg = _laid((200, 300, 200))
+    runs = []
+    for k in range(2):
+        m, res, _ = lunar.solve_collocation(
+            cfg,
+            start,
+            max_iter=8,
+            tol=1e-8,
+            time_limit_s=600,
+            log_dir=tmp_path,
+            name=f"twice{k}",
+            load_last_iterate=True,
+        )
+        assert res.iterations == 8 or res.extra.get("last_iterate"), res.status
+        runs.append(np.array([pyo.value(v) for v in m.component_data_objects(pyo.Var)]))
+    assert runs[0].size > 14000 and np.all(np.isfinite(runs[0]))
+    assert np.array_equal(runs[0], runs[1]), int(np.sum(runs[0] != runs[1]))

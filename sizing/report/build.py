@@ -405,16 +405,28 @@ def _table3_lunar(cat: Catalog, results: list[StudyResult]) -> list[dict]:
                 "propellant_kg": s["propellant_kg"],
                 "thrust_dv_ms": s["thrust_dv_ms"],
                 "thrust_dv_bound_ms": s["thrust_dv_bound_ms"],
-                "segments": s["mesh_segments"],
-                "mesh_passes": s["mesh_passes"],
-                "max_position_jump_km": s["max_position_jump_km"],
-                "max_velocity_jump_ms": s["max_velocity_jump_ms"],
-                "correction_dv_ms": s["correction_dv_ms"],
-                "mf_m0_change_last_refinement": s["mf_m0_change_last_refinement"],
-                "ipopt_iterations": s["nlp_iterations"],
             }
         )
     return rows
+
+
+def _table3_verification(results: list[StudyResult]) -> list[dict]:
+    """The verification of each Table 3 transfer, row for row beside :func:`_table3_lunar`:
+    its mesh, the DOP853 re-propagation segment by segment, and the last refinement's change."""
+    return [
+        {
+            "scenario": r.scenario,
+            "segments": s["mesh_segments"],
+            "mesh_passes": s["mesh_passes"],
+            "max_position_jump_km": s["max_position_jump_km"],
+            "max_velocity_jump_ms": s["max_velocity_jump_ms"],
+            "correction_dv_ms": s["correction_dv_ms"],
+            "mf_m0_change_last_refinement": s["mf_m0_change_last_refinement"],
+            "ipopt_iterations": s["nlp_iterations"],
+        }
+        for r in results
+        for s in (r.summary,)
+    ]
 
 
 def _mesh_passes(r: StudyResult) -> list[dict]:
@@ -746,6 +758,15 @@ def _lunar_section(
     if lunar:
         doc.table(
             "seed002-table3", "Table 3 analogue: optimized transfers (paper values beside)", _table3_lunar(cat, lunar)
+        )
+        doc.table(
+            "seed002-table3-verification",
+            "Table 3 analogue: how each transfer was verified",
+            _table3_verification(lunar),
+            note="Each transfer's mesh and its re-propagation by DOP853 segment by segment, from each "
+            "segment's first node with the collocated controls to its end node (the rule: 0.1 km and "
+            "1 cm/s per segment, 1 m/s of correction in all, and m_f/m_0 moved at most 1e-4 by the "
+            "last every-segment split).",
         )
         for r in lunar:
             doc.figure(

@@ -178,7 +178,7 @@ class Document:
                 shown = item.shown_frame
                 body.append(
                     '<div class="scroll"><table><thead><tr>'
-                    + "".join(f"<th>{e(c)}</th>" for c in shown.columns)
+                    + "".join(f"<th>{_header(c)}</th>" for c in shown.columns)
                     + "</tr></thead><tbody>"
                 )
                 for r, cells in zip(item.shown_rows, shown.itertuples(index=False)):
@@ -250,6 +250,13 @@ def _number(v: float) -> str:
         return f"{v:.4e}"
     short = f"{v:.4g}"
     return f"{v:,.0f}" if abs(v) >= 1e4 or "e+" in short else short  # 9999.5 rounds up to 1e+04
+
+
+def _header(col: str) -> str:
+    """A column name as a table head: it may break after an underscore, so that a table of
+    long names (``max_position_jump_km``) wraps its heads and fits the page instead of
+    running off its right edge."""
+    return html.escape(col).replace("_", "_<wbr>")
 
 
 def _slug(title: str) -> str:
