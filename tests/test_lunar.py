@@ -446,6 +446,24 @@ def test_table3_check_counts_only_verified_transfers(catalog):
     # the other Table 3 rows stay the free-time transfer's
     rec = reconcile_one(catalog.baselines["lun.t3_3kg_days"], Context(catalog, results=both))
     assert rec.model == pytest.approx(160.0)
+    # its time is explained where the run shows it: lunar-transfer-3kg continues from the
+    # paper-time transfer (data/scenarios), which is verified, and freeing the time kept more mass
+    late = dataclasses.replace(good, summary={**summary, "transfer_days": 185.2})
+    rec = reconcile_one(
+        catalog.baselines["lun.t3_3kg_days"],
+        Context(catalog, results={"lunar-transfer-3kg": late, "lunar-transfer-3kg-paper-time": timed}),
+    )
+    assert rec.status == "explained" and rec.model == pytest.approx(185.2), rec.note
+    assert "moves to 185.2 d and keeps 0.0138 more of m0" in rec.note
+    assert "The paper's times (155.7 d and 156 d) sit within a day of its initial guess's 155 d" in rec.note
+    # ... and not where freeing it lost mass, nor without the paper-time transfer verified
+    worse = dataclasses.replace(timed, summary={**timed.summary, "mf_m0": 0.96})
+    for paper_time in (worse, failed):
+        rec = reconcile_one(
+            catalog.baselines["lun.t3_3kg_days"],
+            Context(catalog, results={"lunar-transfer-3kg": late, "lunar-transfer-3kg-paper-time": paper_time}),
+        )
+        assert rec.status == "open" and "moves to" not in rec.note, rec.note
     # a transfer solved with its time fixed at the upper bound says whether the bound binds
     for gain, says in ((4e-5, "binds (one more day would add 4e-05 of m_f/m_0)"), (-1e-5, "does not bind")):
         at_bound = {**summary, "transfer_days": 240.0, "time_pinned_at_bound": True}

@@ -243,6 +243,9 @@ def _t3(case: str, key: str):
         if s["mf_m0"] > paper_mf:
             note += "; it keeps more mass than the paper's solution: a better verified optimum, it beats Table 3"
             explained = True
+        elif key == "days" and (freed := _time_freed(ctx, case, name, s)):
+            note += freed
+            explained = True
         elif key == "mf_m0":
             note += (
                 f"; it keeps {paper_mf - s['mf_m0']:.4f} less of m0 than the paper (thrust delta-V "
@@ -259,6 +262,33 @@ def _t3(case: str, key: str):
         return Outcome(model, note, explained)
 
     return fn
+
+
+def _time_freed(ctx: Context, case: str, name: str, s: dict) -> str | None:
+    """Why the free-time transfer ``name`` does not end at the paper's time, where this run
+    shows it: ``name`` continues from the case's paper-time transfer (the same trajectory
+    family, its optimum with the time freed), that transfer is verified in the run, and
+    freeing the time moved it and kept more mass. None otherwise."""
+    from sizing.scenario import load_scenarios
+
+    paper_time = TABLE3_PAPER_TIME.get(case)
+    timed = _verified(ctx, paper_time) if paper_time else None
+    if timed is None:
+        return None
+    (scn,) = load_scenarios(ctx.catalog.root, ctx.catalog, [name])
+    t = timed.summary
+    gain = s["mf_m0"] - t["mf_m0"]
+    if scn.transfer.continue_from != paper_time or gain <= 0:
+        return None
+    times = " and ".join(f"{table3_paper(ctx.catalog, c)['days']:g} d" for c in TABLE3_CASES)
+    guess = float(ctx.catalog.baselines["lun.guess_days"].value)
+    return (
+        f"; freed from the paper's {t['transfer_days']:.1f} d ({paper_time}, m_f/m_0 {t['mf_m0']:.4f}), the same "
+        f"trajectory family's optimum moves to {s['transfer_days']:.1f} d and keeps {gain:.4f} more of m0: the "
+        f"time of a free-time optimum is its family's. The paper's times ({times}) sit within a day of its "
+        f"initial guess's {guess:g} d (Sec 3.1); Table 3's mass ratio is compared at the paper's time "
+        f"(lun.t3_{case}_mf_m0)"
+    )
 
 
 def _t3_paper_time(ctx: Context, case: str, timed, free) -> Outcome:
@@ -298,7 +328,7 @@ def _t3_paper_time(ctx: Context, case: str, timed, free) -> Outcome:
 for _case in TABLE3_CASES:
     for _key in ("dv0", "days", "mf_m0"):
         _studies = (TABLE3_CASES[_case][0],) + (
-            (TABLE3_PAPER_TIME[_case],) if _key == "mf_m0" and _case in TABLE3_PAPER_TIME else ()
+            (TABLE3_PAPER_TIME[_case],) if _key in ("mf_m0", "days") and _case in TABLE3_PAPER_TIME else ()
         )
         check(f"lun.t3_{_case}_{_key}", "simulated", studies=_studies)(_t3(_case, _key))
 
