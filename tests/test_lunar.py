@@ -464,6 +464,9 @@ def test_table3_check_counts_only_verified_transfers(catalog):
             Context(catalog, results={"lunar-transfer-3kg": late, "lunar-transfer-3kg-paper-time": paper_time}),
         )
         assert rec.status == "open" and "moves to" not in rec.note, rec.note
+    # a run without the paper-time transfer (`--scenario lunar-transfer-3kg`) still evaluates the row
+    rec = reconcile_one(catalog.baselines["lun.t3_3kg_days"], Context(catalog, results={"lunar-transfer-3kg": late}))
+    assert rec.status == "open" and rec.model == pytest.approx(185.2), rec.note
     # a transfer solved with its time fixed at the upper bound says whether the bound binds
     for gain, says in ((4e-5, "binds (one more day would add 4e-05 of m_f/m_0)"), (-1e-5, "does not bind")):
         at_bound = {**summary, "transfer_days": 240.0, "time_pinned_at_bound": True}

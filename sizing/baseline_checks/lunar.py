@@ -268,12 +268,15 @@ def _time_freed(ctx: Context, case: str, name: str, s: dict) -> str | None:
     """Why the free-time transfer ``name`` does not end at the paper's time, where this run
     shows it: ``name`` continues from the case's paper-time transfer (the same trajectory
     family, its optimum with the time freed), that transfer is verified in the run, and
-    freeing the time moved it and kept more mass. None otherwise."""
+    freeing the time moved it and kept more mass. None otherwise: in a run without the
+    paper-time transfer the row stays evaluated, from the free-time one, and open."""
     from sizing.scenario import load_scenarios
 
     paper_time = TABLE3_PAPER_TIME.get(case)
-    timed = _verified(ctx, paper_time) if paper_time else None
-    if timed is None:
+    if not paper_time or not ctx.computed(paper_time):
+        return None
+    timed = ctx.study(paper_time)
+    if timed.status not in ("optimal", "feasible"):
         return None
     (scn,) = load_scenarios(ctx.catalog.root, ctx.catalog, [name])
     t = timed.summary
