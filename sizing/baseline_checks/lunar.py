@@ -16,7 +16,7 @@ from formulations.core.propulsion import (
     efficiency_decomposition,
     thruster_efficiency,
 )
-from sizing.baselines import CheckSet, Context, Outcome
+from sizing.baselines import CheckSet, Context, NotEvaluated, Outcome
 
 check = CheckSet()
 
@@ -273,10 +273,11 @@ def _time_freed(ctx: Context, case: str, name: str, s: dict) -> str | None:
     from sizing.scenario import load_scenarios
 
     paper_time = TABLE3_PAPER_TIME.get(case)
-    if not paper_time or not ctx.computed(paper_time):
+    try:
+        timed = _verified(ctx, paper_time) if paper_time else None
+    except NotEvaluated:  # this run has none (`--scenario lunar-transfer-3kg`)
         return None
-    timed = ctx.study(paper_time)
-    if timed.status not in ("optimal", "feasible"):
+    if timed is None:
         return None
     (scn,) = load_scenarios(ctx.catalog.root, ctx.catalog, [name])
     t = timed.summary
