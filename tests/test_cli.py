@@ -164,11 +164,12 @@ def test_report_writes_a_complete_report(
     # the table of contents leads to every section
     assert len(parser.anchors) >= 5 and {a[1:] for a in parser.anchors} <= parser.ids
     # and in a browser (Debian's chromium, where it is installed): every figure shows, every
-    # contents link has its target, and nothing makes the page scroll sideways
+    # contents link has its target, nothing makes the page scroll sideways, and no table is
+    # wider than the page (a table that scrolls in its box hides columns from a printed review)
     if browser.chromium():
         seen = browser.check_in_browser(latest)
         assert seen["images"] == len(parser.imgs) and not seen["broken"] and not seen["bad_anchors"], seen
-        assert seen["overflow_px"] <= 0, seen
+        assert seen["overflow_px"] <= 0 and seen["scrolled_tables"] == 0, seen
     for csv_file in (latest / "tables").glob("*.csv"):
         assert len(csv_file.read_text().strip().splitlines()) >= 2, csv_file
     assert (latest / "index.md").read_text().count("![") == len(parser.imgs)

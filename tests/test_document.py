@@ -75,6 +75,20 @@ def test_seed002_table3_and_its_verification_wrap_their_heads_and_fit_the_page(t
 
 
 @pytest.mark.unit
+def test_a_table_shows_its_chosen_columns_on_the_page_and_keeps_them_all_in_the_csv(tmp_path):
+    rows = [{"a_days": 1.0, "b": "x", "c_kg": 2.5, "d": 7}]
+    doc = Document("t")
+    doc.table("t", "T", rows, shown_columns=["c_kg", "a_days"])
+    doc.write(tmp_path)
+    page = doc.html()
+    assert "<th>c_<wbr>kg</th><th>a_<wbr>days</th></tr>" in page and "<th>b</th>" not in page
+    assert "2 of its 4 columns; all are in the CSV." in page and "2 of its 4 columns" in doc.markdown()
+    assert (tmp_path / "tables" / "t.csv").read_text().splitlines()[0] == "a_days,b,c_kg,d"
+    with pytest.raises(ValueError, match=r"has no columns \['e'\]"):
+        doc.table("u", "U", rows, shown_columns=["a_days", "e"])
+
+
+@pytest.mark.unit
 def test_the_page_shows_large_numbers_whole_with_separators():
     """A reviewer reads 10,140 km, not 1.014e+04; four significant digits below 10,000 (and
     for small numbers); powers of ten only from a billion."""

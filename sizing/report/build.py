@@ -704,6 +704,25 @@ def _escape_studies_section(doc: Document, cat: Catalog, results: list[StudyResu
         )
 
 
+PARETO_SHOWN = (
+    "epsilon_days",
+    "status",
+    "form_factor",
+    "storage",
+    "n_storage_units",
+    "propellant",
+    "thruster",
+    "power_W",
+    "escape_days",
+    "propellant_kg",
+    "mass_kg",
+    "volume_U",
+    "storage_volume_U",
+)
+"""The columns of a Pareto front's table that the page shows: the bound, the design chosen
+and what it trades; its CSV has every budget and energy beside them."""
+
+
 def _sizing_section(doc: Document, cat: Catalog, results: list[StudyResult], uncertainty: list[dict]) -> None:
     """The vehicle-sizing designs, their bills of materials and Pareto fronts, then the margins."""
     sizing = [r for r in results if r.kind == "sizing"]
@@ -739,6 +758,7 @@ def _sizing_section(doc: Document, cat: Catalog, results: list[StudyResult], unc
                         f"pareto-{r.scenario}-{against}",
                         f"Pareto front data: escape time vs {against}",
                         [{k: v for k, v in row.items() if not isinstance(v, dict)} for row in rows],
+                        shown_columns=[c for c in PARETO_SHOWN if c in rows[0]],
                     )
 
     if sizing or uncertainty:

@@ -33,10 +33,16 @@ class Table:
     note: str = ""
     shown: int | None = None
     """Rows the page shows (the first ones); the CSV and the workbook have them all."""
+    shown_columns: list[str] | None = None
+    """Columns the page shows, in this order; the CSV and the workbook have them all."""
 
     @property
     def shown_rows(self) -> list[dict[str, Any]]:
         return self.rows if self.shown is None else self.rows[: self.shown]
+
+    @property
+    def page_columns(self) -> list[str]:
+        return self.columns if self.shown_columns is None else self.shown_columns
 
     @property
     def frame(self) -> pd.DataFrame:
@@ -48,15 +54,19 @@ class Table:
         """The rows the page shows, as text in the units a reviewer reads (:data:`DISPLAY`),
         under the shown column names."""
         return pd.DataFrame(
-            [[_shown_value(c, r.get(c)) for c in self.columns] for r in self.shown_rows],
-            columns=[_shown(c) for c in self.columns],
+            [[_shown_value(c, r.get(c)) for c in self.page_columns] for r in self.shown_rows],
+            columns=[_shown(c) for c in self.page_columns],
             dtype=object,
         )
 
     @property
     def more(self) -> str:
-        n = len(self.rows) - len(self.shown_rows)
-        return f"The first {len(self.shown_rows)} of {len(self.rows)} rows; all are in the CSV." if n > 0 else ""
+        said = []
+        if len(self.rows) > len(self.shown_rows):
+            said.append(f"The first {len(self.shown_rows)} of {len(self.rows)} rows; all are in the CSV.")
+        if len(self.page_columns) < len(self.columns):
+            said.append(f"{len(self.page_columns)} of its {len(self.columns)} columns; all are in the CSV.")
+        return " ".join(said)
 
 
 @dataclass
@@ -99,11 +109,14 @@ class Document:
         columns: list[str] | None = None,
         note: str = "",
         shown: int | None = None,
+        shown_columns: list[str] | None = None,
     ) -> None:
         if not rows:
             raise ValueError(f"table {name} has no rows")
         cols = columns or list(rows[0].keys())
-        self.items.append(Table(name, title, cols, rows, note, shown))
+        if shown_columns is not None and (missing := [c for c in shown_columns if c not in cols]):
+            raise ValueError(f"table {name} has no columns {missing}")
+        self.items.append(Table(name, title, cols, rows, note, shown, shown_columns))
 
     def figure(self, name: str, title: str, fig, caption: str = "") -> None:
         # rendered now and closed, so that a long report does not hold every figure open
