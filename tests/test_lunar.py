@@ -841,7 +841,8 @@ def test_before_the_split_a_stopped_pass_is_converged_and_the_rule_checked_again
 def test_a_split_piece_starts_from_its_point_alone_and_from_its_multipliers_only_after_a_failed_run():
     """``pass_starts`` for the every-segment split: the point alone first (RESAMPLED_START, no
     multipliers, no trial limit), then the kept split's multipliers (CONVERGE_START) when it
-    has them; a converge pass in the same order, each held to the fixed-barrier rule."""
+    has them; a converge pass in the same order, each held to the fixed-barrier rule. And
+    ``start_taken``: the multipliers are tried only when the point's run fails."""
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
@@ -857,6 +858,22 @@ def test_a_split_piece_starts_from_its_point_alone_and_from_its_multipliers_only
         (lunar.RESAMPLED_START, held, "point"),
         (lunar.CONVERGE_START, held, "warm"),
     ]
+    # which run a pass takes: the split's point start when it stops at its limit, however far
+    # from feasible (a piece); when it fails otherwise, the pass goes on to the multipliers
+    from sizing.solvers import SolveResult
+
+    stopped = SolveResult("error", "maxIterations", 300, 1.0, "", extra={"last_iterate": True, "inf_pr": 0.5})
+    diverged = SolveResult("error", "diverged", 50, 1.0, "")
+    optimal = SolveResult("optimal", "optimal", 40, 1.0, "")
+    assert lunar.start_taken("split", stopped, trial=None, warm=False, last=False)
+    assert not lunar.start_taken("split", diverged, trial=None, warm=False, last=False)
+    assert lunar.start_taken("split", diverged, trial=None, warm=True, last=True)  # its last start
+    assert not lunar.start_taken("split", stopped, trial=None, warm=True, last=False)
+    assert not lunar.start_taken("converge", stopped, trial=None, warm=False, last=False)
+    feasible = SolveResult("error", "maxIterations", 300, 1.0, "", extra={"last_iterate": True, "inf_pr": 1e-3})
+    assert lunar.start_taken("refine", feasible, trial=None, warm=True, last=False)
+    assert not lunar.start_taken("refine", feasible, trial=100, warm=True, last=False)  # a trial must converge
+    assert lunar.start_taken("refine", optimal, trial=100, warm=True, last=False)
 
 
 @pytest.mark.solver

@@ -556,6 +556,28 @@ def _pass_record(k: int, kind: str, sol: dict, res, build_s: float, start: str, 
 PassStart = tuple[Multipliers | None, dict | None, Divergence | None, str, int | None]
 
 
+def stopped_feasible(res) -> bool:
+    """An optimum, or a run stopped at its iteration limit on an iterate within
+    :data:`ITERATE_INF_PR` of feasible: an intermediate pass hands it on (INTERMEDIATE_MAX_ITER)."""
+    return res.ok or bool(res.extra.get("last_iterate") and res.extra["inf_pr"] <= ITERATE_INF_PR)
+
+
+def start_taken(kind: str, res, *, trial, warm: bool, last: bool) -> bool:
+    """Whether a pass of ``kind`` takes the run ``res`` of one of its starts
+    (:func:`pass_starts`) or goes on to the next: a trial (``trial`` iterations) must reach an
+    optimum, any other start may stop on a feasible iterate (:func:`stopped_feasible`). A
+    split's start from its point alone (not ``warm``) is kept whenever it stops at its
+    iteration limit (a piece: the next goes on from it), and a split's ``last`` start is kept
+    as it ends; a split's point start that fails otherwise goes on to its kept multipliers."""
+    if res.ok:
+        return True
+    if trial:
+        return False
+    if stopped_feasible(res):
+        return True
+    return kind == "split" and ((bool(res.extra.get("last_iterate")) and not warm) or last)
+
+
 def pass_starts(kind: str, multipliers, resampled: bool, carried: bool, origin: str) -> list[PassStart]:
     """The starts a pass of :func:`refine` tries in turn, each as (multipliers, IPOPT options,
     divergence rule, the record's ``start``, a trial's iteration limit), before IPOPT's default
@@ -655,10 +677,6 @@ def refine(
         cap = {"refine": INTERMEDIATE_MAX_ITER, "converge": WARM_MAX_ITER, "split": SPLIT_PIECE_ITER}[kind]
         limit = min(scn.solver.max_iter, cap)
 
-        def stop_ok(res):
-            # an intermediate pass may stop early on a feasible iterate (INTERMEDIATE_MAX_ITER)
-            return res.ok or (res.extra.get("last_iterate") and res.extra["inf_pr"] <= ITERATE_INF_PR)
-
         common = dict(
             max_iter=limit,
             tol=scn.solver.tol,
@@ -669,7 +687,8 @@ def refine(
             # a stopped converge pass is handed on to be converged further (next_pass)
             load_last_iterate=True,
         )
-        for mult_try, opts, held, label, trial in pass_starts(kind, mult_in, resampled, carried, origin):
+        starts = pass_starts(kind, mult_in, resampled, carried, origin)
+        for n, (mult_try, opts, held, label, trial) in enumerate(starts):
             m, res, build_s = solve_collocation(
                 pass_cfg,
                 sol_in,
@@ -678,9 +697,7 @@ def refine(
                 divergence=held,
                 **{**common, "max_iter": min(limit, trial or limit)},
             )
-            # a trial must reach an optimum; a split's start from its primal point is kept even
-            # when it stops (a piece: the next goes on from it)
-            if res.ok or (not trial and (stop_ok(res) or (kind == "split" and mult_try is None))):
+            if start_taken(kind, res, trial=trial, warm=mult_try is not None, last=n == len(starts) - 1):
                 return m, res, build_s, label
             progress(f"  pass {k}: {label} start {res.status} ({stopped_by(res)}) after {res.iterations} iterations")
         # again from the primal point alone, with IPOPT's default start; a refinement pass that
@@ -689,7 +706,7 @@ def refine(
         m, res, build_s = solve_from_primal(
             scn, pass_cfg, sol_in, log_dir=log_dir, name=f"{scn.name}-pass{k}", load_last_iterate=True
         )
-        if res.extra.get("last_iterate") and not stop_ok(res):
+        if res.extra.get("last_iterate") and not stopped_feasible(res):
             res = dataclasses.replace(res, extra={**res.extra, "last_iterate": False})
         return m, res, build_s, "cold"
 
