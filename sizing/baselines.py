@@ -165,12 +165,16 @@ class Context:
         """True when the result of ``name`` is already at hand (nothing is solved to tell)."""
         return name in self.results.keys()
 
-    def in_default_run(self, name: str) -> bool:
-        """Whether a shipped scenario belongs to the default run (long studies may not)."""
+    def scenario(self, name: str):
+        """Shipped scenario ``name`` as its TOML gives it (read, never solved)."""
         from sizing.scenario import load_scenarios
 
         (scn,) = load_scenarios(self.catalog.root, self.catalog, [name])
-        return scn.in_default_report
+        return scn
+
+    def in_default_run(self, name: str) -> bool:
+        """Whether a shipped scenario belongs to the default run (long studies may not)."""
+        return self.scenario(name).in_default_report
 
     def study(self, name: str):
         """The result of shipped scenario ``name``, from ``results``: nothing is solved here

@@ -1,6 +1,6 @@
 """Verified lunar transfers kept as the start of the next solve of the same problem.
 
-The pipeline of :mod:`sizing.studies.lunar` takes about 95 minutes on this 2-core machine
+The pipeline of :mod:`sizing.studies.lunar` takes about 110 minutes on this 2-core machine
 from the built-in guess to a verified 3 kg transfer (issue 17). A verified transfer can be
 kept in the catalog folder's ``transfers/`` (``sizing solve NAME --store-transfer``) as
 two solutions: the mesh that met the rule (``parent``) and its every-segment split

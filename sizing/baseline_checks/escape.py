@@ -484,11 +484,10 @@ def _dose_variant(ctx, name, **changes) -> float:
     """The dose of a solved study recomputed with other radiation settings, krad."""
     import dataclasses
 
-    from sizing.scenario import load_scenarios
     from sizing.studies.escape import dose
 
     def make():
-        (scn,) = load_scenarios(ctx.catalog.root, ctx.catalog, [name])
+        scn = ctx.scenario(name)
         scn = dataclasses.replace(scn, radiation=dataclasses.replace(scn.radiation, **changes))
         return dose(scn, ctx.study(name).schedule)["dose_krad"]
 

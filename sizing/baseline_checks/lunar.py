@@ -270,8 +270,6 @@ def _time_freed(ctx: Context, case: str, name: str, s: dict) -> str | None:
     family, its optimum with the time freed), that transfer is verified in the run, and
     freeing the time moved it and kept more mass. None otherwise: in a run without the
     paper-time transfer the row stays evaluated, from the free-time one, and open."""
-    from sizing.scenario import load_scenarios
-
     paper_time = TABLE3_PAPER_TIME.get(case)
     try:
         timed = _verified(ctx, paper_time) if paper_time else None
@@ -279,7 +277,7 @@ def _time_freed(ctx: Context, case: str, name: str, s: dict) -> str | None:
         return None
     if timed is None:
         return None
-    (scn,) = load_scenarios(ctx.catalog.root, ctx.catalog, [name])
+    scn = ctx.scenario(name)
     t = timed.summary
     gain = s["mf_m0"] - t["mf_m0"]
     if scn.transfer.continue_from != paper_time or gain <= 0:
@@ -361,10 +359,7 @@ def _lps(ctx: Context):
 
 def _lps_input(key, note):
     def fn(ctx):
-        from sizing.scenario import load_scenarios
-
-        (scn,) = load_scenarios(ctx.catalog.root, ctx.catalog, [LPS])
-        return Outcome(getattr(scn.constellation, key), note)
+        return Outcome(getattr(ctx.scenario(LPS).constellation, key), note)
 
     return fn
 

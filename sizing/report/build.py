@@ -826,8 +826,8 @@ def _lunar_section(
             "Not in this run: " + ", ".join(named) + ". "
             "Each solves lunar transfers verified segment by segment. The transfers in this report are "
             "stored ones (`data/transfers`), each verified again by DOP853 in seconds (`resolve_stored = "
-            "false`) or solved again in minutes; without a stored transfer a solve takes about 95 minutes "
-            "of IPOPT from the guess here (the 3 kg pipeline), more after a continuation in mass. "
+            "false`) or solved again in minutes; without a stored transfer a solve takes about 110 minutes "
+            "from the guess here (the 3 kg pipeline: 6622 s in `bench/lunar.py`), more after a continuation in mass. "
             "`sizing report` adds those not flagged, `sizing report --all` adds them all, and "
             "`sizing solve NAME --store-transfer` keeps the result."
         )
