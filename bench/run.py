@@ -17,6 +17,7 @@ sys.path.insert(0, str(ROOT))
 
 def main() -> list[dict]:
     import lunar
+    import lunar_fast
     import lunar_ipopt
     import minlp
     import perigee
@@ -30,6 +31,7 @@ def main() -> list[dict]:
     rows += sweeps.main()
     rows += lunar.main()
     rows += lunar_ipopt.main()
+    rows += lunar_fast.main()
     rows += report.main()
     (ROOT / "bench" / "results.json").write_text(json.dumps(rows, indent=1))
     print()

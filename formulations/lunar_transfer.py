@@ -227,6 +227,87 @@ def _g(ax, ay, vx, vy, mr, th, pi, cfg: TransferConfig, cos=np.cos, sin=np.sin):
     return (vx, vy, ax + 2 * vy + at * cos(th), ay - 2 * vx + at * sin(th), -pi * cfg.mdot, 1.0)
 
 
+def state_bounds(cfg: TransferConfig) -> dict[str, tuple[float, float]]:
+    """Bounds of every state in :data:`STATES` (DU, DU/TU, -, TU): wide boxes that only keep
+    the iterates finite, and the mass ratio and time of the problem."""
+    big = 10.0
+    return {
+        "x": (-big, big),
+        "y": (-big, big),
+        "vx": (-big, big),
+        "vy": (-big, big),
+        "mr": (0.3, 1.0),
+        "t": (0.0, cfg.tf_days[1] * DAY / P.TU),
+    }
+
+
+def hermite_simpson(z0, zc, z1, f0, fc, f1, h):
+    """Residuals ``(interpolation, quadrature)`` of separated Hermite-Simpson collocation on one
+    segment of width ``h``: the midpoint state against the cubic through the end states and
+    slopes, and the end state against Simpson's rule. Each argument is one state's value (or
+    slope d/dsigma) at the first node, the midpoint and the end node, of any numeric type."""
+    return zc - 0.5 * (z0 + z1) - h / 8 * (f0 - f1), z1 - z0 - h / 6 * (f0 + 4 * fc + f1)
+
+
+BOUNDARY = (
+    "departure_end",
+    "capture_start",
+    "t0",
+    "m0",
+    "geo_radius",
+    "geo_tangent",
+    "impulse_bound",
+    "prograde",
+    "arrival_band",
+    "circ_x",
+    "circ_y",
+    "tf",
+)
+"""Names of the boundary conditions of :func:`boundary_conditions`, in its order."""
+
+
+def boundary_conditions(cfg: TransferConfig, first, last, departure, capture, sqrt=np.sqrt) -> dict:
+    """Every boundary condition as ``name: (lower, body, upper)`` (a bound None where there is
+    none; equal bounds an equality), from the states ``(x, y, vx, vy, mr, t)`` at the first
+    and last node and ``(x, y)`` at the nodes where the departure phase ends and the capture
+    phase starts. Eqs. (5)-(9) of seed 002; ``sqrt`` of the expressions' type."""
+    x0, y0, vx0, vy0, mr0, t0 = first
+    xf, yf, vxf, vyf, _, tf = last
+    r_geo = cfg.r_geo_m / P.DU
+    v_geo = cfg.v_geo
+    dv_max = (cfg.dv0_max_ms / P.VU) if cfg.dv0_max_ms is not None else 0.5 * v_geo
+    # impulse vector = inertial velocity - GEO velocity (-V sin g, V cos g), with
+    # (cos g, sin g) = ((x0 + mu), y0) / r_geo on the GEO circle
+    dvx0 = vx0 - y0 + v_geo * y0 / r_geo
+    dvy0 = vy0 + x0 + P.MU - v_geo * (x0 + P.MU) / r_geo
+    dxf = xf - 1 + P.MU
+    r2sq = dxf**2 + yf**2
+    rf = sqrt(r2sq)
+    lo, hi = (cfg.r_target_m - cfg.band_m) / P.DU, (cfg.r_target_m + cfg.band_m) / P.DU
+    t_lo, t_hi = (d * DAY / P.TU for d in cfg.tf_days)
+    r_dep, r_cap = cfg.r_departure_m / P.DU, cfg.r_capture_m / P.DU
+    return {
+        # phase boundaries: departure ends on the r_departure sphere about the Earth,
+        # capture starts on the r_capture sphere about the Moon
+        "departure_end": (r_dep**2, (departure[0] + P.MU) ** 2 + departure[1] ** 2, r_dep**2),
+        "capture_start": (r_cap**2, (capture[0] - 1 + P.MU) ** 2 + capture[1] ** 2, r_cap**2),
+        # departure: Eqs. (5)-(7)
+        "t0": (0.0, t0, 0.0),
+        "m0": (1.0, mr0, 1.0),
+        "geo_radius": (r_geo**2, (x0 + P.MU) ** 2 + y0**2, r_geo**2),
+        "geo_tangent": (0.0, (x0 + P.MU) * (vx0 - y0) + y0 * (vy0 + x0 + P.MU), 0.0),
+        "impulse_bound": (None, dvx0**2 + dvy0**2, dv_max**2),
+        # prograde: the impulse points along the GEO velocity
+        "prograde": (0.0, dvx0 * (-y0) + dvy0 * (x0 + P.MU), None),
+        # arrival: Eqs. (8)-(9); circular velocity (-Vc sin g, Vc cos g) with
+        # Vc = sqrt(mu / r), multiplied through by r
+        "arrival_band": (lo**2, r2sq, hi**2),
+        "circ_x": (0.0, (vxf - yf) * rf + sqrt(P.MU / rf) * yf, 0.0),
+        "circ_y": (0.0, (vyf + dxf) * rf - sqrt(P.MU / rf) * dxf, 0.0),
+        "tf": (t_lo, tf, t_hi),
+    }
+
+
 def segment_throttle(sol: dict) -> np.ndarray:
     """Every segment's throttle (constant over it), -."""
     return np.asarray(sol["pi"], float)[1::2]
@@ -259,16 +340,7 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     b.K = pyo.RangeSet(0, n)  # nodes
     b.J = pyo.RangeSet(0, n - 1)  # segments (midpoints)
     b.PH = pyo.RangeSet(0, len(PHASES) - 1)
-    big = 10.0
-    # states at nodes (suffix n) and midpoints (suffix c); DU, DU/TU, -, TU
-    bounds = {
-        "x": (-big, big),
-        "y": (-big, big),
-        "vx": (-big, big),
-        "vy": (-big, big),
-        "mr": (0.3, 1.0),
-        "t": (0.0, cfg.tf_days[1] * DAY / P.TU),
-    }
+    bounds = state_bounds(cfg)
     # Units: Eq. (3) is written in the Earth-Moon canonical units (DU = Earth-Moon distance,
     # TU = 1/mean motion), in which every state is a pure number; the Pyomo unit of those
     # variables is therefore dimensionless, and each doc names the canonical unit.
@@ -357,63 +429,26 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
         return w * b.g_e[j, k]
 
     width = mesh.sigma_width()
-    # Hermite-Simpson on segment j, of width width[j] in its phase's sigma
-    b.interp = pyo.Constraint(
-        b.J,
-        range(6),
-        rule=lambda _, j, k: (
-            mid(j)[k] == 0.5 * (node(j)[k] + node(j + 1)[k]) + width[j] / 8 * (b.w[j] * b.g[j, k] - f_end(j, k))
-        ),
-    )
-    b.simpson = pyo.Constraint(
-        b.J,
-        range(6),
-        rule=lambda _, j, k: (
-            node(j + 1)[k] - node(j)[k]
-            == width[j] / 6 * (b.w[j] * b.g[j, k] + 4 * b.w_c[j] * b.g_c[j, k] + f_end(j, k))
-        ),
-    )
 
-    # phase boundaries: departure ends on the r_departure sphere about the Earth, capture
-    # starts on the r_capture sphere about the Moon
+    def collocation(j, k):
+        """Eq. (3)'s Hermite-Simpson residuals on segment j, of width width[j] in its phase's sigma."""
+        f0, fc = b.w[j] * b.g[j, k], b.w_c[j] * b.g_c[j, k]
+        return hermite_simpson(node(j)[k], mid(j)[k], node(j + 1)[k], f0, fc, f_end(j, k), width[j])
+
+    b.interp = pyo.Constraint(b.J, range(6), rule=lambda _, j, k: collocation(j, k)[0] == 0)
+    b.simpson = pyo.Constraint(b.J, range(6), rule=lambda _, j, k: collocation(j, k)[1] == 0)
+
     i_dep, i_cap = bnd
-    b.departure_end = pyo.Constraint(expr=(b.x[i_dep] + P.MU) ** 2 + b.y[i_dep] ** 2 == (cfg.r_departure_m / P.DU) ** 2)
-    b.capture_start = pyo.Constraint(
-        expr=(b.x[i_cap] - 1 + P.MU) ** 2 + b.y[i_cap] ** 2 == (cfg.r_capture_m / P.DU) ** 2
+    conditions = boundary_conditions(
+        cfg, node(0), node(n), (b.x[i_dep], b.y[i_dep]), (b.x[i_cap], b.y[i_cap]), sqrt=pyo.sqrt
     )
-
-    # departure: Eqs. (5)-(7) of seed 002
-    r_geo = cfg.r_geo_m / P.DU
-    x0, y0, vx0, vy0 = b.x[0], b.y[0], b.vx[0], b.vy[0]
-    b.t0 = pyo.Constraint(expr=b.t[0] == 0)
-    b.m0 = pyo.Constraint(expr=b.mr[0] == 1)
-    b.geo_radius = pyo.Constraint(expr=(x0 + P.MU) ** 2 + y0**2 == r_geo**2)
-    b.geo_tangent = pyo.Constraint(expr=(x0 + P.MU) * (vx0 - y0) + y0 * (vy0 + x0 + P.MU) == 0)
-    # impulse vector = inertial velocity - GEO velocity (-V sin g, V cos g), with
-    # (cos g, sin g) = ((x0 + mu), y0) / r_geo on the GEO circle
-    v_geo = cfg.v_geo
-    dv_max = (cfg.dv0_max_ms / P.VU) if cfg.dv0_max_ms is not None else 0.5 * v_geo
-    b.dvx0 = pyo.Expression(expr=vx0 - y0 + v_geo * y0 / r_geo)
-    b.dvy0 = pyo.Expression(expr=vy0 + x0 + P.MU - v_geo * (x0 + P.MU) / r_geo)
-    b.impulse_bound = pyo.Constraint(expr=b.dvx0**2 + b.dvy0**2 <= dv_max**2)
-    # prograde: the impulse points along the GEO velocity
-    b.prograde = pyo.Constraint(expr=b.dvx0 * (-y0) + b.dvy0 * (x0 + P.MU) >= 0)
-
-    # arrival: Eqs. (8)-(9)
-    xf, yf, vxf, vyf = b.x[n], b.y[n], b.vx[n], b.vy[n]
-    dxf = xf - 1 + P.MU
-    r2sq = dxf**2 + yf**2
-    lo, hi = (cfg.r_target_m - cfg.band_m) / P.DU, (cfg.r_target_m + cfg.band_m) / P.DU
-    b.arrival_band = pyo.Constraint(expr=pyo.inequality(lo**2, r2sq, hi**2))
-    # circular velocity (-Vc sin g, Vc cos g) with Vc = sqrt(mu / r): multiply through by r
-    rf = pyo.sqrt(r2sq)
-    b.circ_x = pyo.Constraint(expr=(vxf - yf) * rf + pyo.sqrt(P.MU / rf) * yf == 0)
-    b.circ_y = pyo.Constraint(expr=(vyf + dxf) * rf - pyo.sqrt(P.MU / rf) * dxf == 0)
-    t_lo, t_hi = (d * DAY / P.TU for d in cfg.tf_days)
-    if t_lo == t_hi:
-        b.tf_fixed = pyo.Constraint(expr=b.t[n] == t_hi)
-    else:
-        b.tf_bounds = pyo.Constraint(expr=pyo.inequality(t_lo, b.t[n], t_hi))
+    for name, (lo, body, hi) in conditions.items():
+        if name == "tf":  # the name tells a fixed time from a bounded one
+            name = "tf_fixed" if lo == hi else "tf_bounds"
+        if lo is not None and lo == hi:
+            b.add_component(name, pyo.Constraint(expr=body == lo))
+        else:
+            b.add_component(name, pyo.Constraint(expr=pyo.inequality(lo, body, hi)))
 
     b.mf = pyo.Expression(expr=b.mr[n], doc="final to initial mass, -")
     b.obj = pyo.Objective(expr=-b.mr[n])

@@ -230,6 +230,8 @@ def cmd_report(args) -> int:
                 f"{r['scenario']} ({r['kind']}{after}): "
                 + ("cached" if r["status"] == "cached" else "would be solved: " + "; ".join(r["reasons"]))
             )
+            if r.get("stored_start") and r["status"] != "cached":
+                print(f"    starts from {r['stored_start']}")
             for line in r["reads"]:
                 print(f"    reads {line}")
         return EXIT_OK

@@ -272,10 +272,82 @@ def find(root: str | Path, cfg: lt.TransferConfig) -> StoredTransfer | None:
     return load(path) if path is not None else None
 
 
+NEIGHBOUR_INPUTS = ("m0_kg", "tmax_N", "isp_s", "r_target_m", "band_m")
+"""Inputs in which a stored transfer may differ from the problem it starts (a continuation
+walks them, :mod:`sizing.studies.lunar_fast`); with ``tf_days`` the others must be equal."""
+
+NEIGHBOUR_REACH = 1.0
+"""Largest distance (:func:`neighbour_distance`) at which a stored transfer is a start:
+e^1, a factor 2.7 in mass, thrust, Isp or radius."""
+
+
+def neighbour_distance(stored: dict, want: dict) -> float | None:
+    """How far the problem ``want`` lies from a stored one (both as :func:`problem_of` gives
+    them): the sum of ``|ln(want / stored)|`` over :data:`NEIGHBOUR_INPUTS` and the two time
+    bounds; None when another input differs (the clock, the GEO radius, the impulse bound,
+    the phase spheres), which no walk changes."""
+    if stored.keys() != want.keys():
+        return None
+    rest = [k for k in want if k not in NEIGHBOUR_INPUTS and k != "tf_days"]
+    if not same_problem({k: stored[k] for k in rest}, {k: want[k] for k in rest}):
+        return None
+    pairs = [(stored[k], want[k]) for k in NEIGHBOUR_INPUTS] + list(zip(stored["tf_days"], want["tf_days"]))
+    if any(not (a > 0 and b > 0) for a, b in pairs):
+        return None
+    return float(sum(abs(math.log(b / a)) for a, b in pairs))
+
+
+@dataclass(frozen=True)
+class Neighbour:
+    """The stored transfer nearest a problem: its file, the problem it solves, the distance
+    and the inputs that differ (``name: (stored, wanted)``)."""
+
+    path: Path
+    problem: dict
+    distance: float
+    changed: dict
+
+    def config(self) -> lt.TransferConfig:
+        """The stored problem as a config."""
+        return lt.TransferConfig(**{**self.problem, "tf_days": tuple(self.problem["tf_days"])})
+
+    def describe(self) -> str:
+        if not self.changed:
+            return f"the stored transfer of its own problem, {self.path.name}"
+        what = ", ".join(f"{k} {a:g} -> {b:g}" for k, (a, b) in self.changed.items() if k != "tf_days")
+        if "tf_days" in self.changed:
+            (a0, a1), (b0, b1) = self.changed["tf_days"]
+            what = ", ".join(x for x in (what, f"time bounds {a0:g}-{a1:g} d -> {b0:g}-{b1:g} d") if x)
+        return f"the nearest stored transfer {self.path.name} ({what})"
+
+
+def nearest(root: str | Path, cfg: lt.TransferConfig) -> Neighbour | None:
+    """The stored transfer whose problem is nearest ``cfg``'s (:func:`neighbour_distance`,
+    within :data:`NEIGHBOUR_REACH`; the first by file name of equally near ones), when
+    none solves ``cfg``'s own problem; read from the problems alone."""
+    want = problem_of(cfg)
+    best = None
+    for path in sorted(folder(root).glob("*.npz")):
+        problem = _problem_in(path, "a stored lunar transfer")
+        d = neighbour_distance(problem, want)
+        if d is None or d > NEIGHBOUR_REACH:
+            continue
+        if d == 0.0 or same_problem(problem, want):
+            return None  # its own problem is stored: find() takes it
+        if best is None or d < best.distance:
+            changed = {k: (problem[k], want[k]) for k in want if not same_problem({k: problem[k]}, {k: want[k]})}
+            best = Neighbour(path, problem, d, changed)
+    return best
+
+
+def stored_path(root: str | Path, cfg: lt.TransferConfig) -> Path | None:
+    """The file :func:`find` would read for ``cfg``'s problem (read from the problems alone)."""
+    return _find_in(folder(root).glob("*.npz"), cfg, "a stored lunar transfer")
+
+
 def has_stored(root: str | Path, cfg: lt.TransferConfig) -> bool:
-    """Whether :func:`find` would find a stored transfer of ``cfg``'s problem (read from the
-    problems alone)."""
-    return _find_in(folder(root).glob("*.npz"), cfg, "a stored lunar transfer") is not None
+    """Whether :func:`find` would find a stored transfer of ``cfg``'s problem."""
+    return stored_path(root, cfg) is not None
 
 
 def partial_path(root: str | Path, scenario: str) -> Path:

@@ -1358,7 +1358,7 @@ def explain_report(
     last solve read, and whether the cache holds it or why it would be solved again.
     Nothing is solved."""
     from sizing import cache as C
-    from sizing.studies.dispatch import dependencies, study_inputs
+    from sizing.studies.dispatch import dependencies, stored_start, study_inputs
 
     catalog_dir = Path(catalog_dir)
     cat = load_catalog(catalog_dir)
@@ -1385,7 +1385,8 @@ def explain_report(
             why = C.explain(store, scn.name, inputs, cat)
         hit = store.lookup(inputs, cat) if (store and inputs and why["status"] == "cached") else None
         keys[scn.name] = StudyResult(scn.name, scn.kind, "optimal", key=hit.key if hit else "")
-        rows.append({"scenario": scn.name, "kind": scn.kind, "starts_from": list(deps), **why})
+        start = stored_start(scn, cat) if scn.kind == "lunar" else None
+        rows.append({"scenario": scn.name, "kind": scn.kind, "starts_from": list(deps), "stored_start": start, **why})
     return rows
 
 

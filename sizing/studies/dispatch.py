@@ -51,11 +51,25 @@ def dependencies(scn: Scenario, cat=None) -> tuple[str, ...]:
 
 
 def starts_stored(scn: Scenario, cat) -> bool:
-    """Whether lunar transfer ``scn`` starts from a stored transfer of its problem in ``cat``."""
+    """Whether lunar transfer ``scn`` starts from a stored transfer in ``cat``: of its own
+    problem, or the nearest one (:func:`sizing.transfer_store.nearest`)."""
+    return stored_start(scn, cat) is not None
+
+
+def stored_start(scn: Scenario, cat) -> str | None:
+    """Which stored transfer lunar transfer ``scn`` starts from, in words; None when none
+    (it then starts from its ``continue_from`` or the built-in guess)."""
     from sizing import transfer_store
     from sizing.studies import lunar
 
-    return scn.transfer.use_stored and transfer_store.has_stored(cat.root, lunar.config(scn, cat))
+    if scn.kind != "lunar" or not scn.transfer.use_stored:
+        return None
+    cfg = lunar.config(scn, cat)
+    path = transfer_store.stored_path(cat.root, cfg)
+    if path is not None:
+        return f"the stored transfer of its own problem, {path.name}"
+    near = transfer_store.nearest(cat.root, cfg)
+    return near.describe() if near is not None else None
 
 
 @dataclass

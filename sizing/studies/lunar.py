@@ -1504,7 +1504,21 @@ def solve(
     if said is not None:
         progress(f"  resuming from {said}")
         state["begun"]["solver"].setdefault("resumed_from", []).append(where)
-    if state is not None and state["stage"] == "pass":
+    near = None
+    if state is None and stored is None and tr.use_stored:
+        near = transfer_store.nearest(cat.root, cfg)
+    elif state is None and stored is not None and tr.resolve_stored:
+        near = transfer_store.Neighbour(stored.path, stored.problem, 0.0, {})  # solved again from itself
+    if near is not None:
+        out = _from_neighbour(scn, cfg, near, progress)
+        if out["status"] == "ok":
+            begun = _neighbour_begun(near)
+        else:
+            progress(f"  the continuation from {near.path.name} failed ({out['message']}): solved as without it")
+            near = None
+    if near is not None:
+        start = multipliers = None
+    elif state is not None and state["stage"] == "pass":
         begun, start, multipliers = state["begun"], None, None
     else:
         began = _begin(scn, cat, cfg, stored, upstream, log_dir, progress, ck, state, keep_progress)
@@ -1520,7 +1534,10 @@ def solve(
         if keep_progress:
             _keep_progress(scn, cat.root, cfg, begun, **state_now)
 
-    if stored is not None and not tr.resolve_stored and state is None:
+    if near is not None:
+        solver["continued_from_stored"] = {"file": near.path.name, "changed": near.changed, "walk": out["walk"]}
+        solver["path"] = "compiled derivatives, bang-bang structure (sizing.studies.lunar_fast)"
+    elif stored is not None and not tr.resolve_stored and state is None:
         progress("  not solved again (resolve_stored = false): its split is verified as stored")
         out = as_stored(stored)
         solver["resolved"] = False
@@ -1625,10 +1642,51 @@ def solve(
             "guess": laid,
             "config": cfg,
             "multipliers": out["multipliers"],
-            "coarse": begun["stored_coarse"] if stored is not None else out.get("coarse"),
+            "coarse": begun["stored_coarse"] if stored is not None or near is not None else out.get("coarse"),
             "guess_summary": g,
         },
     )
+
+
+def _from_neighbour(scn: Scenario, cfg: lt.TransferConfig, near: transfer_store.Neighbour, progress) -> dict:
+    """:func:`sizing.studies.lunar_fast.refine_from_neighbour` from the stored transfer
+    ``near``: its mesh before the split, walked to ``cfg`` in steps."""
+    from sizing.studies import lunar_fast
+
+    progress(f"  starting from {near.describe()}")
+    stored = transfer_store.load(near.path)
+    return lunar_fast.refine_from_neighbour(
+        cfg,
+        near.config(),
+        stored.parent,
+        TOLERANCE,
+        progress=progress,
+        guard_s=guard_s(scn.solver.time_limit_s, 2 * len(stored.parent["phase"]), WARM_MAX_ITER),
+        max_pieces=scn.transfer.refine_max_pieces,
+    )
+
+
+def _neighbour_begun(near: transfer_store.Neighbour) -> dict:
+    """What :func:`_begin` says of a start, for a solve from a stored transfer: its own
+    problem's (whose first-mesh optimum stays the start of a mass continuation from it) or
+    a neighbour's."""
+    stored = transfer_store.load(near.path)
+    rec = stored.record
+    own = not near.changed
+    solver = {"stored_start": {"file": near.path.name, **rec}} if own else {}
+    return {
+        "solver": solver,
+        "g": dict(rec.get("guess", {})),
+        "start_origin": (
+            f"stored transfer {near.path.name} (made {rec.get('date', '?')})"
+            if own
+            else f"continued from {near.describe()}"
+        ),
+        "laid": None,
+        "stored_coarse": {"solution": stored.coarse, "multipliers": None}
+        if own and stored.coarse is not None
+        else None,
+    }
 
 
 def as_stored(stored: transfer_store.StoredTransfer) -> dict:

@@ -1,0 +1,152 @@
+"""A changed lunar problem starts from the nearest stored transfer and walks to its own."""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+
+import numpy as np
+import pytest
+
+from tests.conftest import DATA, from_background, in_background
+
+
+def _edited_catalog(tmp_path, file: str, old: str, new: str):
+    from sizing.catalog import load_catalog
+
+    data = tmp_path / "data"
+    shutil.copytree(DATA, data)
+    path = data / file
+    text = path.read_text()
+    assert text.count(old) == 1, old
+    path.write_text(text.replace(old, new))
+    return load_catalog(data)
+
+
+@pytest.mark.unit
+def test_the_distance_between_problems_walks_mass_thrust_isp_radius_and_time_and_nothing_else():
+    from formulations import lunar_transfer as lt
+    from sizing import transfer_store as ts
+
+    base = lt.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0, tf_days=(100.0, 240.0))
+    a = ts.problem_of(base)
+    assert ts.neighbour_distance(a, a) == 0.0
+    isp = ts.problem_of(dataclasses.replace(base, isp_s=1100.0))
+    assert ts.neighbour_distance(a, isp) == pytest.approx(np.log(1.1))
+    both = ts.problem_of(dataclasses.replace(base, isp_s=1100.0, m0_kg=3.5, tf_days=(100.0, 200.0)))
+    assert ts.neighbour_distance(a, both) == pytest.approx(np.log(1.1) + np.log(3.5 / 3) + np.log(240 / 200))
+    # a change no walk makes (the clock, the phase spheres) is no neighbour
+    assert ts.neighbour_distance(a, ts.problem_of(dataclasses.replace(base, c0=2.0))) is None
+    assert ts.neighbour_distance(a, ts.problem_of(dataclasses.replace(base, r_capture_m=50000e3))) is None
+
+
+@pytest.mark.unit
+def test_an_edited_isp_starts_from_the_nearest_stored_transfer_and_no_longer_from_its_continuation(tmp_path):
+    from sizing.scenario import load_scenarios
+    from sizing.studies import dispatch, lunar
+
+    cat = _edited_catalog(tmp_path, "thruster_propellants.csv", "ECRA ONERA,Xe,1000,", "ECRA ONERA,Xe,1100,")
+    (scn,) = load_scenarios(cat.root, cat, ["lunar-transfer-4p5kg"])
+    from sizing import transfer_store
+
+    near = transfer_store.nearest(cat.root, lunar.config(scn, cat))
+    # the 4.5 kg transfer's own stored one, at the old Isp: nearer than the 3 kg ones
+    assert near.path.name == "lunar-transfer-4p5kg.npz"
+    assert near.changed == {"isp_s": (1000.0, 1100.0)}
+    said = dispatch.stored_start(scn, cat)
+    assert said == "the nearest stored transfer lunar-transfer-4p5kg.npz (isp_s 1000 -> 1100)"
+    # it starts from the stored neighbour, not from the 3 kg transfer it continues from
+    assert dispatch.dependencies(scn, cat) == ()
+    assert near.config().isp_s == 1000.0 and near.config().tf_days == (100.0, 240.0)
+
+
+@pytest.mark.unit
+def test_an_unchanged_problem_takes_its_own_stored_transfer_and_a_far_one_none(tmp_path, catalog):
+    from sizing import transfer_store
+    from sizing.scenario import load_scenarios
+    from sizing.studies import dispatch, lunar
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lunar-transfer-3kg"])
+    cfg = lunar.config(scn, catalog)
+    assert transfer_store.nearest(catalog.root, cfg) is None  # its own is stored
+    assert dispatch.stored_start(scn, catalog) == "the stored transfer of its own problem, lunar-transfer-3kg.npz"
+    far = dataclasses.replace(cfg, m0_kg=30.0)
+    assert transfer_store.nearest(catalog.root, far) is None  # beyond the reach: from the guess
+
+
+@pytest.mark.unit
+def test_a_walk_takes_steps_of_at_most_a_tenth_and_ends_on_the_problem_itself():
+    from formulations import lunar_transfer as lt
+    from sizing.studies import lunar_fast
+
+    a = lt.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0, r_target_m=4000e3)
+    b = dataclasses.replace(a, isp_s=1100.0, r_target_m=5000e3, tf_days=(100.0, 180.0))
+    n = lunar_fast.steps(a, b)
+    assert n == int(np.ceil(np.log(1.25) / np.log(1.1)))  # the radius moves most: 25 %
+    mid = lunar_fast.between(a, b, 0.5)
+    assert mid.r_target_m == pytest.approx(np.sqrt(4000e3 * 5000e3))
+    assert mid.tf_days == b.tf_days  # the time bounds are taken at once
+    assert lunar_fast.between(a, b, 1.0) == b
+    assert lunar_fast.steps(a, dataclasses.replace(a, isp_s=1050.0)) == 1
+    assert lunar_fast.changed(a, b) == {
+        "isp_s": (1000.0, 1100.0),
+        "r_target_m": (4000e3, 5000e3),
+        "tf_days": ((100.0, 200.0), (100.0, 180.0)),
+    }
+
+
+def _isp_step_on_the_first_mesh() -> dict:
+    """The stored 3 kg transfer's first mesh (1670 segments) re-solved by a bang-bang pass at
+    its own Isp and at Isp 1050 s, from its point: what the test below asserts on."""
+    from formulations import lunar_casadi as lc
+    from formulations import lunar_transfer as lt
+    from sizing import transfer_store
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar, lunar_fast
+
+    cat = load_catalog(DATA)
+    (scn,) = load_scenarios(cat.root, cat, ["lunar-transfer-3kg"])
+    cfg = lunar.config(scn, cat)
+    coarse = transfer_store.find(cat.root, cfg).coarse
+    out = {"stored_mf": float(coarse["mr"][-1])}
+    for key, c in (("same", cfg), ("isp", dataclasses.replace(cfg, isp_s=1050.0))):
+        bb = lunar_fast.bang_bang_pass(c, coarse, label=key)
+        sol = bb["sol"]
+        nlp = lc.TransferNLP(c, lt.mesh_of(sol))
+        f, g = (np.asarray(v).ravel() for v in nlp.functions()(nlp.pack(sol)))
+        viol = np.max(np.maximum(nlp.lbg - g, g - nlp.ubg))
+        out[key] = {
+            "ok": bb["ok"],
+            "mf": float(sol["mr"][-1]),
+            "violation": float(viol),
+            "pi": lt.segment_throttle(sol),
+            "iterations": bb["iterations"],
+            "rounds": bb["rounds"],
+        }
+    return out
+
+
+in_background("lunar-bang-bang-pass", _isp_step_on_the_first_mesh)
+
+
+@pytest.mark.solver
+def test_a_bang_bang_pass_puts_every_arc_on_its_bound_and_walks_to_a_changed_isp():
+    """On the stored 3 kg first mesh: re-solved at its own Isp, the pass keeps the stored
+    optimum's m_f/m_0 to within the first-order gain it leaves in its fixed arcs
+    (``STRUCTURE_GAIN``) with every coasting and full-thrust throttle exactly on its bound;
+    at Isp 1050 s the same family keeps more mass, feasible to 1e-8."""
+    from sizing.studies import lunar_fast
+
+    got = from_background("lunar-bang-bang-pass")
+    same, isp = got["same"], got["isp"]
+    assert same["ok"] and isp["ok"], (same["rounds"], isp["rounds"])
+    assert same["mf"] >= got["stored_mf"] - lunar_fast.STRUCTURE_GAIN, (same["mf"], got["stored_mf"])
+    for run in (same, isp):
+        pi = run["pi"]
+        on_bound = (pi == 0.0) | (pi == 1.0)
+        assert on_bound.mean() > 0.9, on_bound.mean()
+        assert run["violation"] < 1e-8
+    # Isp up 5 %: the propellant of the same trajectory falls by ~1/1.05
+    used, used_isp = 1 - same["mf"], 1 - isp["mf"]
+    assert used_isp < used and used_isp == pytest.approx(used / 1.05, rel=0.02)
