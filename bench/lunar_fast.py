@@ -145,7 +145,7 @@ def _edited(tmp: Path, file: str, pattern: str, repl: str) -> Path:
     return data
 
 
-def edits() -> list[dict]:
+def edits(saved=lambda row: None) -> list[dict]:
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
     from sizing.studies import lunar
@@ -190,21 +190,31 @@ def edits() -> list[dict]:
                 "passes": passes,
             }
         )
+        saved(rows[-1])
     return rows
+
+
+OUT = ROOT / "bench" / "lunar-fast.json"
+
+
+def _save(rows: list[dict]) -> list[dict]:
+    """Write ``rows`` over the same-named rows of the last run (a partial run, or one stopped
+    part way, keeps the others)."""
+    kept = json.loads(OUT.read_text()) if OUT.exists() else []
+    names = {x["name"] for x in rows}
+    out = [r for r in kept if r["name"] not in names] + rows
+    OUT.write_text(json.dumps(out, indent=1))
+    return out
 
 
 def main(argv=()) -> list[dict]:
     rows = []
     if "--edits-only" not in argv:
         rows += iterations()
+        _save(rows)
     if "--iterations-only" not in argv:
-        rows += edits()
-    out = ROOT / "bench" / "lunar-fast.json"
-    if out.exists() and argv:  # a partial run keeps the other part's rows
-        kept = [r for r in json.loads(out.read_text()) if r["name"] not in {x["name"] for x in rows}]
-        rows = kept + rows
-    out.write_text(json.dumps(rows, indent=1))
-    return rows
+        rows += edits(lambda row: _save(rows + [row]))
+    return _save(rows)
 
 
 if __name__ == "__main__":

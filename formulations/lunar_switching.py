@@ -84,6 +84,24 @@ def structure(pi: np.ndarray, phase: np.ndarray, keep_free=None, window: int = W
     return Structure(lo & ~free, hi & ~free)
 
 
+def stretched(pi: np.ndarray, stretch: float) -> np.ndarray:
+    """Segments to free before a solve in which every full-thrust arc must lengthen by the
+    share ``stretch`` (a heavier spacecraft or a weaker thruster: the ratio of the
+    full-throttle accelerations less one): the coasting segments within
+    ``ceil(stretch * length) + 1`` of each end of every arc of throttles at 1."""
+    pi = np.asarray(pi, float)
+    full = pi >= 1 - ON_BOUND
+    out = np.zeros(pi.size, bool)
+    if stretch <= 0 or not full.any():
+        return out
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], full.astype(int), [0]])))
+    for a, e in zip(edges[0::2], edges[1::2]):  # arc [a, e)
+        k = int(np.ceil(stretch * (e - a))) + 1
+        out[max(0, a - k) : a] = True
+        out[e : min(pi.size, e + k)] = True
+    return out & ~full
+
+
 def moved(pi: np.ndarray, s: Structure, reach: int = 1) -> np.ndarray:
     """Segments to free next: the fixed neighbours of a free segment that a switch went past,
     i.e. where the free segment's solved throttle is on the other bound than its fixed

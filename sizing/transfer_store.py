@@ -11,9 +11,9 @@ A later solve of the same problem starts from them and takes nothing else on tru
 solves the parent mesh again from its point, then the split from the stored split (so the
 change of m_f/m_0 between the two is measured again), and verifies the result with DOP853
 segment by segment like any other (:func:`sizing.studies.lunar.solve`). A different problem
-(another mass, thruster, target, time of flight) finds no stored transfer and is solved
-from the guess. Measured on the 3 kg transfer: from the stored 6649-segment optimum IPOPT
-was ``optimal`` again after 3 iterations (48 s with the model build).
+(another mass, thrust, Isp, target radius, time bounds) starts from the nearest stored
+transfer (:func:`nearest`) and walks to its own (:mod:`sizing.studies.lunar_fast`); only a
+problem with none within reach is solved from the guess.
 
 A solve that is stopped before it is verified can keep its **progress** in
 ``transfers/partial/`` (``--store-transfer`` writes it after every mesh pass): the last

@@ -178,3 +178,14 @@ def test_a_switch_that_moved_frees_as_many_segments_past_the_edge_as_its_reach()
     assert np.flatnonzero(sw.moved(solved, s)).tolist() == [7]
     # three past the edge (7, 8, 9), and the window widened by two on its other side (5)
     assert np.flatnonzero(sw.moved(solved, s, reach=3)).tolist() == [5, 7, 8, 9]
+
+
+@pytest.mark.unit
+def test_a_weaker_full_throttle_frees_the_coasting_ends_of_every_arc_in_proportion_to_its_length():
+    from formulations import lunar_switching as sw
+
+    pi = np.array([0.0] * 5 + [1.0] * 10 + [0.0] * 5 + [1.0] * 2 + [0.0] * 3)
+    out = sw.stretched(pi, 0.2)
+    # the 10-segment arc: ceil(0.2 * 10) + 1 = 3 each side; the 2-segment arc: ceil(0.4) + 1 = 2
+    assert np.flatnonzero(out).tolist() == [2, 3, 4, 15, 16, 17, 18, 19, 22, 23]
+    assert not sw.stretched(pi, 0.0).any() and not sw.stretched(pi, -0.1).any()

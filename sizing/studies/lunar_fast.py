@@ -236,13 +236,17 @@ def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: flo
         nxt = min(1.0, share + step)
         cfg = between(cfg_from, cfg_to, nxt)
         label = f"walk {nxt:.0%} of the way" if n > 1 or nxt < 1 else "re-solve"
+        here = between(cfg_from, cfg_to, share)
+        started = same_force(sol, here, cfg)
+        # a weaker full throttle must thrust longer: its arcs' ends are freed before the solve
+        longer = sw.stretched(lt.segment_throttle(sol), here.a_max / cfg.a_max - 1)
         bb = bang_bang_pass(
             cfg,
-            same_force(sol, between(cfg_from, cfg_to, share), cfg),
+            started,
             label=label,
             progress=progress,
             guard_s=guard_s - (time.perf_counter() - t0),
-            keep_free=keep,
+            keep_free=longer if keep is None else keep | longer,
         )
         done.append({"share": nxt, "ok": bb["ok"], "iterations": bb["iterations"], "wall_s": bb["wall_s"]})
         if bb["sol"] is not None and bb["ok"]:
