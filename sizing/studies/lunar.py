@@ -36,6 +36,7 @@ from sizing.errors import InputError, InputIssue
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
 from sizing.solvers import Divergence, Multipliers, iteration_rows, log_text, solve_nlp
+from sizing.studies import lunar_fast
 from sizing.studies.upstream import other_result, other_scenario
 
 
@@ -251,15 +252,9 @@ m_f/m_0 0.917 and had to climb again."""
 
 
 RESAMPLED_START = {
-    "mu_strategy": "monotone",
-    "mu_init": 1e-9,
-    "bound_push": 1e-10,
-    "bound_frac": 1e-10,
-    "slack_bound_push": 1e-10,
-    "slack_bound_frac": 1e-10,
-    "OF_bound_mult_init_method": "mu-based",
-    "OF_constr_mult_init_max": 1e20,
-}
+    ("OF_" + k if k in ("bound_mult_init_method", "constr_mult_init_max") else k): v
+    for k, v in lunar_fast.FROM_POINT.items()
+}  # the AMPL driver of IPOPT 3.11 takes those two from an options file only
 """IPOPT options of a pass that starts from the last pass's optimum moved onto a finer mesh
 (every refinement pass after the first, and the every-segment split): from the primal
 point alone, the constraint multipliers are IPOPT's least-squares estimate, the bound
@@ -1651,8 +1646,6 @@ def solve(
 def _from_neighbour(scn: Scenario, cfg: lt.TransferConfig, near: transfer_store.Neighbour, progress) -> dict:
     """:func:`sizing.studies.lunar_fast.refine_from_neighbour` from the stored transfer
     ``near``: its mesh before the split, walked to ``cfg`` in steps."""
-    from sizing.studies import lunar_fast
-
     progress(f"  starting from {near.describe()}")
     stored = transfer_store.load(near.path)
     return lunar_fast.refine_from_neighbour(

@@ -34,11 +34,11 @@ FROM_POINT = {
     "slack_bound_frac": 1e-10,
     "bound_mult_init_method": "mu-based",
     "constr_mult_init_max": 1e20,
-    "constr_viol_tol": 1e-9,
 }
 """IPOPT options of a pass from a neighbouring optimum's primal point: the barrier fixed at
 tol/10 from the start and the point pushed only 1e-10 off its bounds, so IPOPT works on the
-final barrier problem at once (as :data:`sizing.studies.lunar.RESAMPLED_START`)."""
+final barrier problem at once (:data:`sizing.studies.lunar.RESAMPLED_START` is the same for
+the AMPL executable)."""
 
 NEXT_STRUCTURE = {
     **FROM_POINT,
@@ -95,7 +95,7 @@ def bang_bang_pass(
     """
     t0 = time.perf_counter()
     nlp = lc.TransferNLP(cfg, lt.mesh_of(start))
-    limits = {"max_iter": max_iter, "tol": 1e-8}
+    limits = {"max_iter": max_iter, "tol": 1e-8, "constr_viol_tol": 1e-9}
     cold = ipopt_inprocess.Solver(nlp, {**FROM_POINT, **limits})
     first = ipopt_inprocess.Solver(nlp, {**FROM_POINT, **limits, "max_iter": min(max_iter, FIRST_STRUCTURE_ITER)})
     warm = ipopt_inprocess.Solver(nlp, {**NEXT_STRUCTURE, **limits})
@@ -106,32 +106,28 @@ def bang_bang_pass(
     for r in range(MAX_ROUNDS):
         s = sw.structure(nlp.throttles(z), nlp.mesh.phase, keep_free, sides=False)
         lbx, ubx = nlp.bounds_fixing(z, s.coast, s.full, s.fixed_angle_points())
-        if r == 0:
-            solver, given = first, {}
-        else:
-            solver, given = (cold, {}) if lam is None else (warm, {"lam_x0": lam[0], "lam_g0": lam[1]})
-        res = solver(
-            np.clip(z, lbx, ubx),
-            lbx,
-            ubx,
-            nlp.lbg,
-            nlp.ubg,
-            guard_s=max(1.0, guard_s - (time.perf_counter() - t0)),
-            label=f"{label}, structure {r + 1}",
-            progress=progress,
-            **given,
-        )
-        if not res.ok and lam is not None:  # from the last multipliers it failed: from the point alone
-            res = cold(
+
+        def run(solver, **given):
+            return solver(
                 np.clip(z, lbx, ubx),
                 lbx,
                 ubx,
                 nlp.lbg,
                 nlp.ubg,
+                guard_s=max(1.0, guard_s - (time.perf_counter() - t0)),
                 label=f"{label}, structure {r + 1}",
                 progress=progress,
-                guard_s=max(1.0, guard_s - (time.perf_counter() - t0)),
+                **given,
             )
+
+        if r == 0:
+            res = run(first)
+        elif lam is None:
+            res = run(cold)
+        else:
+            res = run(warm, lam_x0=lam[0], lam_g0=lam[1])
+            if not res.ok:  # from the last multipliers it failed: from the point alone
+                res = run(cold)
         rec = {"round": r + 1, **s.counts(), "iterations": res.iterations, "wall_s": res.wall_s, "status": res.status}
         rounds.append(rec)
         handed = (
