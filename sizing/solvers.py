@@ -354,18 +354,32 @@ class _QuietWhenStopped(logging.Filter):
         return self.watch.tripped_at is None
 
 
-class _DivergenceWatch(threading.Thread):
-    """Reads a running IPOPT's log every :data:`WATCH_PERIOD_S` and stops the process when
-    ``rule`` trips (IPOPT 3.11's AMPL executable has no callback to stop it from within)."""
+PROGRESS_PERIOD_S = 20.0
+"""Longest silence of a watched IPOPT run on its progress channel, s."""
 
-    def __init__(self, live: Path, rule: Divergence, executable: str):
+
+class _DivergenceWatch(threading.Thread):
+    """Reads a running IPOPT's log every :data:`WATCH_PERIOD_S`: stops the process when
+    ``rule`` trips (IPOPT 3.11's AMPL executable has no callback to stop it from within) and
+    hands ``progress`` a line with the last iteration every :data:`PROGRESS_PERIOD_S`."""
+
+    def __init__(self, live: Path, rule: Divergence | None, executable: str, progress=None, label: str = "IPOPT"):
         super().__init__(daemon=True)
         self.live, self.rule, self.executable = live, rule, executable
+        self.progress, self.label = progress, label
         self.done = threading.Event()
         self.tripped_at: int | None = None
 
+    def _report(self, rows, t0: float) -> None:
+        k, objective, inf_pr = rows[-1]
+        self.progress(
+            f"    {self.label}: iteration {k}, objective {objective:.7g}, inf_pr {inf_pr:.2g}, "
+            f"{time.perf_counter() - t0:.0f} s"
+        )
+
     def run(self) -> None:
         offset, rows, tail = 0, [], ""
+        t0 = last = time.perf_counter()
         while not self.done.wait(WATCH_PERIOD_S):
             try:
                 with open(self.live, errors="replace") as f:
@@ -377,6 +391,11 @@ class _DivergenceWatch(threading.Thread):
             lines = (tail + chunk).split("\n")
             tail = lines.pop()  # a line still being written
             rows += iteration_rows("\n".join(lines))
+            if self.progress is not None and rows and time.perf_counter() - last >= PROGRESS_PERIOD_S:
+                self._report(rows, t0)
+                last = time.perf_counter()
+            if self.rule is None:
+                continue
             self.tripped_at = self.rule.tripped_at(rows)
             if self.tripped_at is not None:
                 for pid in _children_writing(self.executable, self.live):
@@ -405,6 +424,7 @@ def solve_nlp(
     keep_multipliers: bool = False,
     load_last_iterate: bool = False,
     divergence: Divergence | None = None,
+    progress=None,
 ) -> SolveResult:
     """Solve an NLP with IPOPT, loading the solution into the model when one is found.
 
@@ -425,6 +445,8 @@ def solve_nlp(
         divergence: stop the run when this rule trips (:class:`Divergence`); it is then
             ``error`` with the termination ``diverged`` and ``iterations`` the iteration
             where the rule tripped.
+        progress: called with a line (iteration, objective, inf_pr, elapsed) at least every
+            :data:`PROGRESS_PERIOD_S` while IPOPT runs, read from its log.
     """
     executable = ipopt_path()
     ipopt = pyo.SolverFactory("ipopt", executable=executable)
@@ -445,7 +467,8 @@ def solve_nlp(
     opts.update(options or {})
     for k, v in opts.items():
         ipopt.options[k] = v
-    watch = _DivergenceWatch(live, divergence, executable) if divergence is not None else None
+    watched = divergence is not None or progress is not None
+    watch = _DivergenceWatch(live, divergence, executable, progress, name) if watched else None
     quiet = _QuietWhenStopped(watch) if watch is not None else None
     t0 = time.perf_counter()
     try:

@@ -229,3 +229,24 @@ def test_the_resampled_start_takes_a_primal_point_alone_to_a_neighbours_optimum(
     used = {ln.split()[0]: ln.split()[-1] for ln in log.splitlines() if ln.strip().endswith((" yes", " no"))}
     for name in lunar.RESAMPLED_START:
         assert used.get(name.removeprefix("OF_")) == "yes", (name, used)
+
+
+@pytest.mark.solver
+def test_a_watched_ipopt_run_says_where_it_is_while_it_runs(tmp_path, monkeypatch):
+    """A solve given ``progress`` hands it a line with the last iteration, objective and
+    inf_pr read from IPOPT's log while the run goes on (here every watch period)."""
+    import pyomo.environ as pyo
+
+    from sizing import solvers
+
+    monkeypatch.setattr(solvers, "PROGRESS_PERIOD_S", 0.0)
+    monkeypatch.setattr(solvers, "WATCH_PERIOD_S", 0.05)
+    m = pyo.ConcreteModel()
+    m.I = pyo.RangeSet(0, 3999)
+    m.x = pyo.Var(m.I, initialize=-1.2, bounds=(-5, 5))
+    m.obj = pyo.Objective(expr=sum(100 * (m.x[i + 1] - m.x[i] ** 2) ** 2 + (1 - m.x[i]) ** 2 for i in range(3999)))
+    lines = []
+    res = solvers.solve_nlp(m, name="watched", log_dir=tmp_path, progress=lines.append, max_iter=300)
+    assert res.iterations > 20, res.message
+    assert lines, "no progress line"
+    assert all(ln.startswith("    watched: iteration ") and "inf_pr" in ln for ln in lines)

@@ -347,6 +347,7 @@ def solve_collocation(
     load_last_iterate: bool = False,
     options: dict | None = None,
     divergence: Divergence | None = None,
+    progress=None,
 ):
     """Build the block on ``start``'s mesh, load it (and, from a neighbouring optimum, its
     multipliers) and solve with IPOPT under the guard of :func:`guard_s`; ``options`` are
@@ -372,6 +373,7 @@ def solve_collocation(
         keep_multipliers=True,
         load_last_iterate=load_last_iterate,
         divergence=divergence,
+        progress=progress,
     )
     return m, res, build_s
 
@@ -681,6 +683,7 @@ def refine(
             # a stopped split is kept to say how far m_f/m_0 had moved, never as the result;
             # a stopped converge pass is handed on to be converged further (next_pass)
             load_last_iterate=True,
+            progress=progress,
         )
         starts = pass_starts(kind, mult_in, resampled, carried, origin)
         for n, (mult_try, opts, held, label, trial) in enumerate(starts):
@@ -1179,7 +1182,7 @@ def continue_in_mass(
     adaptive barrier: still creeping at a barrier of 1e-11 after 247 iterations (m_f/m_0
     0.938673, primal infeasibility 2e-4, dual 0.1-0.3)."""
     steps: list[dict] = list(resume["steps"]) if resume is not None else []
-    common = dict(tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir)
+    common = dict(tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir, progress=progress)
 
     def step_to(
         m_kg: float, start: dict, mult, accept_stopped=False, settle=False, refining=False, fine_mesh=False, **kw
