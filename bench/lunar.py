@@ -1,7 +1,7 @@
 """Benchmark: a verified minimum-fuel lunar transfer (seed 002 Sec 3), 3 kg, side by side from
 the built-in guess and from the stored verified transfer of the same problem.
 
-Target (issue 17): the study of ``lunar-transfer-3kg`` from the built-in guess (scan, capture
+Target: the study of ``lunar-transfer-3kg`` from the built-in guess (scan, capture
 guess, the multi-phase collocation refined until every segment meets the verification rule,
 the every-segment split and the DOP853 verification) in at most 300 s on this 2-core
 machine. The same study from the stored transfer (``data/transfers``, solved and verified

@@ -1,5 +1,5 @@
 """Benchmark: is the IPOPT 3.11 AMPL executable what stands between the lunar transfer and
-its 300 s target (issue 17)? One NL file of the transfer's first mesh, solved side by side
+its 300 s target? One NL file of the transfer's first mesh, solved side by side
 for the same number of IPOPT iterations by
 
 - ``tools/bin/ipopt`` (IPOPT 3.11.9, MUMPS, derivatives by the AMPL solver library), as
@@ -175,7 +175,7 @@ def main() -> list[dict]:
             "peer": cas["stack"],
             "peer_s": cas["per_iteration_s"],
             "ratio": ampl["per_iteration_s"] / cas["per_iteration_s"],
-            "target": "keep the faster stack in the set-up (issue 17)",
+            "target": "keep the faster stack in the set-up",
             "met": ampl["per_iteration_s"] <= cas["per_iteration_s"],
             "note": (
                 f"CPU s per iteration over {ITERATIONS} iterations; the AMPL executable's algorithm part "

@@ -35,7 +35,7 @@ STATE_ROWS = ("t", "x", "y", "vx", "vy")
 
 @dataclass(frozen=True)
 class Tolerance:
-    """The verification rule a flown transfer must meet (issue 17).
+    """The verification rule a flown transfer must meet.
 
     Attributes:
         position_km, velocity_ms, mass_rel: largest jump of any segment (mass as a share of m0).

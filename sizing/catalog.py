@@ -24,7 +24,7 @@ U_M3 = 1e-3  # m^3 per CubeSat unit (10 cm cube)
 
 SOURCE = Column("source", "str", doc="where every number of the row comes from, or 'assumption: ...'")
 
-# Physical ceilings of catalog numbers (issue 20): generous for any small spacecraft, so a
+# Physical ceilings of catalog numbers: generous for any small spacecraft, so a
 # typing slip (1e300, a unit off by 1e6) is an input error, not a crash or hang in a solve.
 MASS_MAX_KG = 500.0  # a part, or a whole small spacecraft: above ESPA Grande's 320 kg
 VOLUME_MAX_U = 1000.0  # 1 m^3

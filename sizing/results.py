@@ -103,7 +103,7 @@ class StudyResult:
 def budget_entry(used: float, limit: float, cbe: float | None = None) -> dict[str, float]:
     """One line of a budget (mass, volume, power, energy): used, limit and the margin left.
 
-    With ``cbe`` (issue 21) ``used`` is the maximum expected value, and the entry also
+    With ``cbe`` ``used`` is the maximum expected value, and the entry also
     holds the current best estimate and the growth allowance between the two."""
     out = {"used": float(used), "limit": float(limit), "margin": float(limit - used)}
     if cbe is not None:

@@ -1,7 +1,7 @@
 """Verified lunar transfers kept as the start of the next solve of the same problem.
 
-The pipeline of :mod:`sizing.studies.lunar` takes about 110 minutes on this 2-core machine
-from the built-in guess to a verified 3 kg transfer (issue 17). A verified transfer can be
+A solve from the built-in guess (:mod:`sizing.studies.lunar`) takes hours for a verified
+transfer (the benchmark's figure is in ``bench/results.json``). A verified transfer can be
 kept in the catalog folder's ``transfers/`` (``sizing solve NAME --store-transfer``) as
 two solutions: the mesh that met the rule (``parent``) and its every-segment split
 (``fine``), with the problem they solve (:class:`formulations.lunar_transfer.TransferConfig`

@@ -1,4 +1,4 @@
-"""Monte Carlo uncertainty of a design (issue 21): how likely it meets its requirement.
+"""Monte Carlo uncertainty of a design: how likely it meets its requirement.
 
 An uncertainty file (TOML, ``data/uncertainty/*.toml``)::
 

@@ -8,7 +8,7 @@ Bookkeeping only (sums of catalog rows); the physics that uses these numbers liv
   chosen thruster's own mass and volume when ``thrusters.csv`` has them) + storage units;
 * propellant volume = propellant mass / storage density, on top of the minimum tank row.
 
-Growth allowances (issue 21; the practice of AIAA S-120A, with the per cents of
+Growth allowances (the practice of AIAA S-120A, with the per cents of
 ``growth_allowances.csv``): every mass line carries the allowance of its maturity, its
 maximum expected value (MEV) = current best estimate (CBE) x (1 + allowance), and so does
 the always-on bus load. With ``[vehicle] use_growth_allowance`` (the default) the studies

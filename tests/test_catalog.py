@@ -174,7 +174,7 @@ def test_cli_catalog_check_exit_codes(cli, data_copy):
 
 def test_bytes_that_are_not_utf8_name_their_line(cli, data_copy):
     """A Latin-1 export or a gzip by mistake, in a catalog file or a scenario: exit 2 with
-    the file and the line of the first bad byte, never a traceback (issue 20)."""
+    the file and the line of the first bad byte, never a traceback."""
     path = data_copy / "thrusters.csv"
     lines = path.read_bytes().split(b"\n")
     lines[2] = lines[2].replace(b"ECR", "ÉCR".encode("latin-1"), 1)
@@ -228,7 +228,7 @@ def test_a_missing_key_column_or_a_short_row_is_a_schema_error(cli, data_copy):
 
 def test_cross_column_rules(data_copy):
     """A thruster's minimum, nominal and maximum power may not decrease, nor a form factor's
-    waiver limit fall below its standard limit (issue 20)."""
+    waiver limit fall below its standard limit."""
     edit_csv(data_copy / "thrusters.csv", 2, "power_min_W", "400")
     edit_csv(data_copy / "form_factors.csv", 2, "mass_max_waiver_kg", "4")
     msgs = issues_of(data_copy)
@@ -239,7 +239,7 @@ def test_cross_column_rules(data_copy):
 
 
 def test_numbers_no_real_part_has_are_refused(data_copy):
-    """A typing slip far outside any small spacecraft's parts (issue 20): a 1e300 kg
+    """A typing slip far outside any small spacecraft's parts: a 1e300 kg
     component, a mass flow per power of 1.8e308, a depth of discharge of 1e-9."""
     edit_csv(data_copy / "components.csv", 3, "mass_kg", "1e300")
     edit_csv(data_copy / "thruster_propellants.csv", 2, "delta_mg_per_Ws", "1.8e308")

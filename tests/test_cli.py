@@ -335,7 +335,7 @@ def test_bad_input_writes_nothing(cli, tmp_path, data_copy):
 @pytest.mark.unit
 def test_unwritable_output_is_an_input_error_before_solving(cli, tmp_path):
     """`--out` naming a file, or a folder that cannot be written, is exit 2 at once, naming
-    it (issue 20): nothing is solved first."""
+    it: nothing is solved first."""
     import os
     import time
 
@@ -359,7 +359,7 @@ def test_unwritable_output_is_an_input_error_before_solving(cli, tmp_path):
 @pytest.mark.unit
 def test_a_full_disk_is_a_message_not_a_traceback():
     """`sizing scenarios --format json > /dev/full`: exit 1 and one line on what could not be
-    written (issue 20), in a real process, since the failure is at the file descriptor."""
+    written, in a real process, since the failure is at the file descriptor."""
     import subprocess
     import sys
 

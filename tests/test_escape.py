@@ -234,7 +234,7 @@ def test_the_count_search_interpolates_the_escape_time_in_one_over_n():
 @pytest.mark.solver
 def test_a_spiral_beyond_the_horizon_is_infeasible_at_once(catalog):
     """At 1 mW the CAT spiral would take thousands of years and millions of orbits: an
-    answer (infeasible, with the time), reached without flying them (issue 20)."""
+    answer (infeasible, with the time), reached without flying them."""
     _, res = run(catalog, "escape-spiral-10w", strategy={"power_W": 0.001})
     assert res.status == "infeasible" and "schedule" not in res.sections
     assert "beyond the horizon of 3650 days (strategy.horizon_days)" in res.message

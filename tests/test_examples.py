@@ -1,4 +1,4 @@
-"""The examples of examples/ run, and the suite's Pyomo blocks have consistent units (issue 18)."""
+"""The examples of examples/ run, and the suite's Pyomo blocks have consistent units."""
 
 from __future__ import annotations
 

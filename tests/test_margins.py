@@ -1,4 +1,4 @@
-"""Growth allowances by maturity (issue 21): budgets on maximum expected values."""
+"""Growth allowances by maturity: budgets on maximum expected values."""
 
 from __future__ import annotations
 

@@ -71,7 +71,7 @@ def test_good_scenario(data_copy, catalog):
             ":2: kind: expected one of 'escape', 'sizing', 'lunar', 'lps', got 'mars'",
         ),
         ("[strategy]", "[warp]", ":12: [warp]: unknown section; expected one of [orbit]"),
-        # TOML allows nan and inf; a model would drop the eclipses or size nothing (issue 20)
+        # TOML allows nan and inf; a model would drop the eclipses or size nothing
         ("beta_deg = 0", "beta_deg = nan", ":6: orbit.beta_deg: expected a finite number (deg), got nan"),
         ("power_W = 10", "power_W = inf", ":14: strategy.power_W: expected a finite number (W), got inf"),
         (
@@ -158,7 +158,7 @@ def test_catalog_check_resolves_references_as_a_solve_would(cli, data_copy):
     """`sizing catalog check` refuses what a solve would refuse for an input reason: a
     thruster-propellant pair with no performance row, a `continue_from` naming no scenario,
     the scenario itself or one of the wrong kind, a `transfer_scenario` naming no scenario,
-    and a cycle of continuations (issue 20)."""
+    and a cycle of continuations."""
     scns = data_copy / "scenarios"
 
     def edit(name, old, new):

@@ -1,4 +1,4 @@
-"""Vehicle sizing (issue 4): the constant-thrust MINLP certified by enumeration, the
+"""Vehicle sizing: the constant-thrust MINLP certified by enumeration, the
 infeasibility diagnosis, the perigee branch and the strategy choice, the Pareto fronts."""
 
 from __future__ import annotations

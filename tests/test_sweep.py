@@ -1,4 +1,4 @@
-"""Sensitivity sweeps (issue 7): validation, executors that agree, failed points recorded,
+"""Sensitivity sweeps: validation, executors that agree, failed points recorded,
 the `sizing sweep` command and the report section."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Monte Carlo uncertainty (issue 21): samples, statistics, executors, input errors."""
+"""Monte Carlo uncertainty: samples, statistics, executors, input errors."""
 
 from __future__ import annotations
 

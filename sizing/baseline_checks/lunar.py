@@ -174,7 +174,7 @@ def _per_launch(ctx):
 
 @check("con.walker", "input")
 def _walker(ctx):
-    return Outcome("60:24/4/1", "scenario lps-constellation (issue 6) flies this pattern")
+    return Outcome("60:24/4/1", "scenario lps-constellation flies this pattern")
 
 
 _NOT_RUN = (
@@ -186,7 +186,7 @@ TABLE3_CASES = {"3kg": ("lunar-transfer-3kg", 3.0), "65kg": ("lunar-transfer-6p5
 
 
 TABLE3_PAPER_TIME = {"3kg": "lunar-transfer-3kg-paper-time", "65kg": "lunar-transfer-6p5kg-paper-time"}
-"""The Table 3 cases also solved at the paper's own time of flight (issue 17). When that
+"""The Table 3 cases also solved at the paper's own time of flight. When that
 transfer is in the run and verified, the case's ``mf_m0`` record compares it, like with like,
 and names the free-time optimum in its note; otherwise the free-time one, as before."""
 

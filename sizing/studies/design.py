@@ -1,4 +1,4 @@
-"""Sizing study: vehicle and constant-thrust flight chosen together by a MINLP (issue 4).
+"""Sizing study: vehicle and constant-thrust flight chosen together by a MINLP.
 
 The scenario's ``[choices]`` list the allowed form factors, storage technologies and
 propellants (empty = the vehicle's own); the MINLP (:mod:`formulations.vehicle_sizing`),

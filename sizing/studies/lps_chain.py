@@ -1,4 +1,4 @@
-"""The Lunar Positioning System as one chain (issue 7): satellite sizing (a MINLP) -> the
+"""The Lunar Positioning System as one chain: satellite sizing (a MINLP) -> the
 lunar transfer at the sized wet mass -> the constellation's fuel, lifetime and budgets.
 
 The coupling quantities pass one way per pass: the sizing takes the transfer's delta-V

@@ -75,7 +75,7 @@ def config(scn: Scenario, cat: Catalog) -> lt.TransferConfig:
 
 
 TOLERANCE = lv.Tolerance()
-"""The verification rule every shipped transfer meets (issue 17)."""
+"""The verification rule every shipped transfer meets."""
 
 
 def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -> dict:
