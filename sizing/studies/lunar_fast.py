@@ -244,7 +244,15 @@ def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: flo
             guard_s=guard_s - (time.perf_counter() - t0),
             keep_free=longer if keep is None else keep | longer,
         )
-        done.append({"share": nxt, "ok": bb["ok"], "iterations": bb["iterations"], "wall_s": bb["wall_s"]})
+        done.append(
+            {
+                "share": nxt,
+                "ok": bb["ok"],
+                "iterations": bb["iterations"],
+                "wall_s": bb["wall_s"],
+                "rounds": bb["rounds"],
+            }
+        )
         if bb["sol"] is not None and bb["ok"]:
             share, sol, keep = nxt, bb["sol"], bb["keep_free"]
             continue
@@ -301,8 +309,13 @@ def refine_from_neighbour(
     if not walked["ok"]:
         return {**out, "status": "failed", "message": f"continuation from the neighbour: {walked['message']}"}
     sol, passes = walked["sol"], out["passes"]
-    bb = {"iterations": sum(x["iterations"] for x in walked["steps"]), "wall_s": time.perf_counter() - t0}
-    bb.update(ok=True, rounds=[None] * len(walked["steps"]))
+    # the walk stands as the first pass: its steps' iterations, time and structures together
+    bb = {
+        "iterations": sum(x["iterations"] for x in walked["steps"]),
+        "wall_s": time.perf_counter() - t0,
+        "ok": True,
+        "rounds": [r for x in walked["steps"] for r in x["rounds"]],
+    }
     origin, keep = "neighbour", walked["keep_free"]
     for k in range(MAX_REFINEMENTS + 1):
         est = lv.fast_segment_errors(sol, cfg)
