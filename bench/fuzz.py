@@ -1,7 +1,11 @@
 """The input-contract fuzz test at length: ``python bench/fuzz.py [CASES] [SEED]``
 (default 5000 cases). The suite runs 300 of the same generator (tests/test_fuzz.py); this
 run prints every case that breaks the contract (exit 0 or 2, no traceback, an exit 2 that
-names the file) and the count of refused and accepted cases. Exit 1 when any breaks."""
+names the file) and the count of refused and accepted cases. Exit 1 when any breaks.
+
+``python bench/fuzz.py --magnitudes`` solves every magnitude case of the escape studies
+(each numeric key at and beyond its edges; the suite runs a sample) and of the LPS
+constellation through ``sizing solve``: exit 0, 1 or 2, no traceback, a consistent status."""
 
 from __future__ import annotations
 
@@ -48,5 +52,23 @@ def main(cases: int = 5000, seed: int = 1) -> int:
     return 1 if broken else 0
 
 
+def magnitudes() -> int:
+    from tests.fuzzing import cheap_magnitudes, magnitude_breaks
+
+    cases = [c for per_scenario in cheap_magnitudes() for c in per_scenario]
+    t0 = time.perf_counter()
+    broken, outcomes = magnitude_breaks(str(ROOT / "data"), tuple(cases))
+    for line in broken:
+        print(line)
+    codes = collections.Counter(code for code, _ in outcomes)
+    print(
+        f"{len(cases)} magnitude cases in {time.perf_counter() - t0:.0f} s: {codes[2]} refused (exit 2), "
+        f"{codes[0]} answered, {codes[1]} errors (exit 1), {len(broken)} break the contract"
+    )
+    return 1 if broken else 0
+
+
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--magnitudes"]:
+        sys.exit(magnitudes())
     sys.exit(main(*(int(a) for a in sys.argv[1:3])))

@@ -37,6 +37,15 @@ ENERGY_MAX_WH = 1e5  # one storage unit
 ENERGY_MAX_KJ = 3.6e5  # the same 100 kWh, in kJ (Eq. 11 coefficients)
 COST_MAX_KUSD = 1e6  # a billion dollars
 DOD_MIN = 0.01  # a unit allowed under 1 % depth of discharge stores nothing usable
+ATOMIC_MASS_MAX_U = 300.0  # above the heaviest element known (oganesson, 294 u)
+IONIZATION_MAX_EV = 30.0  # above the highest first ionization energy (helium, 24.6 eV)
+DENSITY_MAX_KG_M3 = 25000.0  # above the densest element (osmium, 22,590 kg/m3)
+PRESSURE_MAX_MPa = 100.0  # above any flight propellant tank (xenon tanks: 15-30 MPa)
+TTPR_MAX_MN_KW = 1000.0  # above any electric thruster (gridded ion and Hall: 20-80 mN/kW)
+CYCLE_LIFE_MAX = 1e8  # above any ultracapacitor's rated cycles (1e6)
+DEG_B_MAX = 1.0  # a fade exponent per cycle of 1 empties a cell within a few cycles
+LAUNCH_MASS_MAX_KG = 2e5  # above any launcher's payload to LEO
+PRICE_MAX_KUSD_KG = 1e4  # ten million dollars a kilogram
 
 
 def _num(name, unit, doc, **kw) -> Column:
@@ -88,7 +97,14 @@ THRUSTERS = TableSchema(
         _num("power_nom_W", "W", "nominal input power", positive=True, maximum=POWER_MAX_W),
         _num("thrust_nom_mN", "mN", "thrust at nominal power", positive=True, required=False, maximum=THRUST_MAX_MN),
         _num("mdot_nom_mg_s", "mg/s", "propellant mass flow at nominal power", positive=True, maximum=MDOT_MAX_MG_S),
-        _num("ttpr_mN_kW", "mN/kW", "thrust-to-power ratio as printed", positive=True, required=False),
+        _num(
+            "ttpr_mN_kW",
+            "mN/kW",
+            "thrust-to-power ratio as printed",
+            positive=True,
+            required=False,
+            maximum=TTPR_MAX_MN_KW,
+        ),
         _num("efficiency_pct", "%", "thruster efficiency as printed", minimum=0, maximum=100, required=False),
         _num("mass_kg", "kg", "thruster mass", positive=True, required=False, maximum=MASS_MAX_KG),
         _num("volume_U", "U", "thruster volume", positive=True, required=False, maximum=VOLUME_MAX_U),
@@ -105,11 +121,11 @@ PROPELLANTS = TableSchema(
     (
         Column("name", "str", doc="propellant name (I2, Xe, Ar)"),
         Column("element", "str", doc="element"),
-        _num("atomic_mass_u", "u", "atomic mass", positive=True),
-        _num("ionization_energy_eV", "eV", "first ionization energy", positive=True),
+        _num("atomic_mass_u", "u", "atomic mass", positive=True, maximum=ATOMIC_MASS_MAX_U),
+        _num("ionization_energy_eV", "eV", "first ionization energy", positive=True, maximum=IONIZATION_MAX_EV),
         Column("phase", "enum", choices=("solid", "liquid", "gas", "supercritical"), doc="storage phase"),
-        _num("density_kg_m3", "kg/m3", "storage density in the tank", positive=True),
-        _num("storage_pressure_MPa", "MPa", "storage pressure", minimum=0),
+        _num("density_kg_m3", "kg/m3", "storage density in the tank", positive=True, maximum=DENSITY_MAX_KG_M3),
+        _num("storage_pressure_MPa", "MPa", "storage pressure", minimum=0, maximum=PRESSURE_MAX_MPa),
         SOURCE,
     ),
     key=("name",),
@@ -151,7 +167,7 @@ ENERGY_STORAGE = TableSchema(
         _num("mass_kg", "kg", "mass of one unit", positive=True, maximum=MASS_MAX_KG),
         _num("volume_U", "U", "volume of one unit", positive=True, maximum=VOLUME_MAX_U),
         _num("max_dod", "-", "largest depth of discharge allowed", minimum=DOD_MIN, maximum=1),
-        _num("cycle_life", "cycle", "rated cycle life", positive=True, required=False),
+        _num("cycle_life", "cycle", "rated cycle life", positive=True, required=False, maximum=CYCLE_LIFE_MAX),
         _num(
             "deg_A_kJ",
             "kJ",
@@ -160,7 +176,7 @@ ENERGY_STORAGE = TableSchema(
             required=False,
             maximum=ENERGY_MAX_KJ,
         ),
-        _num("deg_B_per_cycle", "1/cycle", "B of Eq. 11", minimum=0, required=False),
+        _num("deg_B_per_cycle", "1/cycle", "B of Eq. 11", minimum=0, required=False, maximum=DEG_B_MAX),
         _num("deg_C_kJ", "kJ", "C of Eq. 11", minimum=0, required=False, maximum=ENERGY_MAX_KJ),
         Column("maturity", "str", doc="design maturity, a row of growth_allowances.csv"),
         SOURCE,
@@ -202,8 +218,8 @@ LAUNCH_VEHICLES = TableSchema(
     (
         Column("name", "str", doc="launch vehicle"),
         Column("provider", "str", doc="provider"),
-        _num("leo_capacity_kg", "kg", "payload mass to LEO", positive=True),
-        _num("price_kusd_per_kg", "kusd/kg", "price per kg to LEO", positive=True),
+        _num("leo_capacity_kg", "kg", "payload mass to LEO", positive=True, maximum=LAUNCH_MASS_MAX_KG),
+        _num("price_kusd_per_kg", "kusd/kg", "price per kg to LEO", positive=True, maximum=PRICE_MAX_KUSD_KG),
         SOURCE,
     ),
     key=("name",),

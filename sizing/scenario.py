@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from formulations.core.constants import R_EARTH
-from sizing.catalog import Catalog
+from sizing.catalog import ENERGY_MAX_WH, MASS_MAX_KG, POWER_MAX_W, Catalog
 from sizing.errors import InputError, InputIssue
 
 KINDS = ("escape", "sizing", "lunar", "lps")
@@ -91,7 +91,7 @@ class Orbit:
         unit="km",
         lo=100.0,
         hi=1e6,
-        doc="initial circular altitude above the Earth's equatorial radius",
+        doc="initial circular altitude above the Earth's equatorial radius (below the target radius)",
     )
     inclination_deg: float = spec(90.0, kind="float", unit="deg", lo=0.0, hi=180.0, doc="inclination")
     beta_deg: float = spec(
@@ -124,7 +124,10 @@ class Orbit:
         kind="float",
         unit="km",
         positive=True,
-        doc="escape target: apogee (or radius) to reach; Earth SOI of seed 000",
+        hi=1.5e6,
+        doc="escape target: apogee (or radius) to reach, above the start orbit; Earth SOI of seed 000 "
+        "(at most 1.5 million km, the Earth's Hill sphere: beyond it the Sun, which the escape model "
+        "leaves out, dominates)",
     )
 
     @property
@@ -159,16 +162,28 @@ class VehicleSpec:
     storage: str = spec("18650 Li-ion", kind="str", ref="energy_storage", doc="extra energy-storage unit type")
     n_storage_units: int = spec(0, kind="int", lo=0, hi=400, doc="extra storage units carried")
     bus_battery_Wh: float = spec(
-        25.0, kind="float", unit="W h", lo=0.0, doc="bus battery energy (XB1: 25 W h, seed 000 Sec II.B)"
+        25.0,
+        kind="float",
+        unit="W h",
+        lo=0.0,
+        hi=ENERGY_MAX_WH,
+        doc="bus battery energy (XB1: 25 W h, seed 000 Sec II.B); at most the catalog's ceiling for one "
+        "storage unit (sizing.catalog.ENERGY_MAX_WH)",
     )
     battery_fade: bool = spec(
         True, kind="bool", doc="Li-ion capacity fades with cycles (Eq. 11); seed 000 Sec IV.C treats it as constant"
     )
     m0_kg: float = spec(
-        0.0, kind="float", unit="kg", lo=0.0, doc="initial mass; 0 = dry mass from components + storage + propellant"
+        0.0,
+        kind="float",
+        unit="kg",
+        lo=0.0,
+        hi=MASS_MAX_KG,
+        doc="initial mass; 0 = dry mass from components + storage + propellant (at most the catalog's "
+        "small-spacecraft ceiling)",
     )
     propellant_kg: float = spec(
-        0.0, kind="float", unit="kg", lo=0.0, doc="propellant loaded; 0 = as much as the mission needs"
+        0.0, kind="float", unit="kg", lo=0.0, hi=MASS_MAX_KG, doc="propellant loaded; 0 = as much as the mission needs"
     )
     use_growth_allowance: bool = spec(
         True,
@@ -188,13 +203,20 @@ class Strategy:
         kind="float",
         unit="W",
         positive=True,
-        doc="constant-thrust power (an upper bound when the battery limits it)",
+        hi=POWER_MAX_W,
+        doc="constant-thrust power (an upper bound when the battery limits it); outside the thruster's "
+        "power range the study is infeasible and names the range",
     )
     battery_limited: bool = spec(
         False, kind="bool", doc="constant thrust at the largest power the energy constraints allow each orbit"
     )
     pointing_error_deg: float = spec(
-        0.0, kind="float", unit="deg", lo=0.0, hi=89.0, doc="thrust pointing error (cos loss)"
+        0.0,
+        kind="float",
+        unit="deg",
+        lo=0.0,
+        hi=89.0,
+        doc="thrust pointing error (cos loss); below 90 deg, where the thrust still has a component along the velocity",
     )
     max_burn_min: float = spec(180.0, kind="float", unit="min", positive=True, doc="longest perigee burn")
     horizon_days: float = spec(
@@ -212,8 +234,12 @@ class Strategy:
 class Power:
     """Power generation and consumption (seed 000 Sec V.A)."""
 
-    solar_W: float = spec(30.0, kind="float", unit="W", positive=True, doc="solar power collected in sun")
-    bus_W: float = spec(3.0, kind="float", unit="W", lo=0.0, doc="bus power, always on (current best estimate)")
+    solar_W: float = spec(
+        30.0, kind="float", unit="W", positive=True, hi=POWER_MAX_W, doc="solar power collected in sun"
+    )
+    bus_W: float = spec(
+        3.0, kind="float", unit="W", lo=0.0, hi=POWER_MAX_W, doc="bus power, always on (current best estimate)"
+    )
     bus_maturity: str = spec(
         "off-the-shelf", kind="str", ref="growth_allowances", doc="maturity of the bus load, for its power allowance"
     )
@@ -306,21 +332,31 @@ class Constellation:
     """Lunar Positioning System constellation and its budgets (seed 002 Sec 4)."""
 
     inclination_deg: float = spec(60.0, kind="float", unit="deg", lo=0.0, hi=180.0, doc="Walker inclination i")
-    satellites: int = spec(24, kind="int", lo=1, hi=400, doc="Walker T, satellites")
+    satellites: int = spec(24, kind="int", lo=1, hi=400, doc="Walker T, satellites (a multiple of planes)")
     planes: int = spec(4, kind="int", lo=1, hi=100, doc="Walker P, planes")
-    phasing: int = spec(1, kind="int", lo=0, hi=99, doc="Walker F, phasing")
+    phasing: int = spec(1, kind="int", lo=0, hi=99, doc="Walker F, phasing (0 to planes - 1)")
     radius_km: float = spec(4000.0, kind="float", unit="km", lo=1800.0, hi=60000.0, doc="orbital radius")
     min_elev_deg: float = spec(10.0, kind="float", unit="deg", lo=0.0, hi=60.0, doc="elevation mask")
-    grid_deg: float = spec(5.0, kind="float", unit="deg", positive=True, doc="lunar-surface grid step")
+    grid_deg: float = spec(
+        5.0,
+        kind="float",
+        unit="deg",
+        lo=1.0,
+        hi=30.0,
+        doc="lunar-surface grid step (1-30 deg: a finer grid holds hundreds of millions of visibility "
+        "samples; a coarser one can miss the worst latitude)",
+    )
     time_steps: int = spec(48, kind="int", lo=4, hi=2000, doc="time samples over one orbital period")
-    tx_power_W: float = spec(10.0, kind="float", unit="W", positive=True, doc="transmit power")
+    tx_power_W: float = spec(10.0, kind="float", unit="W", positive=True, hi=POWER_MAX_W, doc="transmit power")
     tx_gain_dB: float = spec(0.0, kind="float", unit="dB", doc="transmit antenna gain (isotropic: 0)")
     rx_gain_dB: float = spec(0.0, kind="float", unit="dB", doc="receive antenna gain")
     rx_threshold_dBW: float = spec(-160.0, kind="float", unit="dBW", doc="receiver threshold (GPS receiver limit)")
     link_margin_dB: float = spec(5.0, kind="float", unit="dB", lo=0.0, doc="link margin")
     frequency_MHz: float = spec(1575.42, kind="float", unit="MHz", positive=True, doc="carrier (GPS L1)")
-    m0_kg: float = spec(6.5, kind="float", unit="kg", positive=True, doc="wet mass at GEO departure")
-    dry_mass_kg: float = spec(4.5, kind="float", unit="kg", positive=True, doc="dry mass (seed 002 Table 4)")
+    m0_kg: float = spec(6.5, kind="float", unit="kg", positive=True, hi=MASS_MAX_KG, doc="wet mass at GEO departure")
+    dry_mass_kg: float = spec(
+        4.5, kind="float", unit="kg", positive=True, hi=MASS_MAX_KG, doc="dry mass (seed 002 Table 4)"
+    )
     transfer_scenario: str = spec(
         "",
         kind="str",
@@ -364,9 +400,23 @@ class Constellation:
     )
     launch_leo_kg: float = spec(400.0, kind="float", unit="kg", positive=True, doc="launcher capacity to LEO")
     geo_leo_ratio: float = spec(0.4, kind="float", lo=0.0, hi=1.0, doc="GEO/LEO payload ratio")
-    kick_isp_s: float = spec(300.0, kind="float", unit="s", positive=True, doc="third-stage Isp")
+    kick_isp_s: float = spec(
+        300.0,
+        kind="float",
+        unit="s",
+        lo=50.0,
+        hi=500.0,
+        doc="third-stage Isp (50-500 s: chemical stages, cold gas to hydrogen-oxygen)",
+    )
     kick_structure: float = spec(0.2, kind="float", lo=0.0, hi=0.9, doc="third-stage structure fraction")
-    dv0_kms: float = spec(1.2, kind="float", unit="km/s", lo=0.0, doc="GEO departure impulse given by the third stage")
+    dv0_kms: float = spec(
+        1.2,
+        kind="float",
+        unit="km/s",
+        lo=0.0,
+        hi=10.0,
+        doc="GEO departure impulse given by the third stage (at most 10 km/s: Earth escape from GEO is 1.3)",
+    )
     search: bool = spec(
         False, kind="bool", doc="search Walker patterns for the fewest satellites with 4 usable everywhere"
     )
@@ -387,7 +437,9 @@ class Constellation:
 class Transfer:
     """Minimum-fuel GEO-to-lunar-orbit low-thrust transfer (seed 002 Sec 3)."""
 
-    m0_kg: float = spec(3.0, kind="float", unit="kg", positive=True, doc="mass after the GEO departure impulse")
+    m0_kg: float = spec(
+        3.0, kind="float", unit="kg", positive=True, hi=MASS_MAX_KG, doc="mass after the GEO departure impulse"
+    )
     departure_segments: int = spec(
         20,
         kind="int",
@@ -440,7 +492,9 @@ class Transfer:
         50.0, kind="float", unit="km", positive=True, doc="half-width of the final-radius band (Eq. 8)"
     )
     tf_min_days: float = spec(100.0, kind="float", unit="day", positive=True, doc="shortest transfer allowed")
-    tf_max_days: float = spec(240.0, kind="float", unit="day", positive=True, doc="longest transfer allowed")
+    tf_max_days: float = spec(
+        240.0, kind="float", unit="day", positive=True, doc="longest transfer allowed (at least tf_min_days)"
+    )
     dv0_max_kms: float = spec(
         0.0, kind="float", unit="km/s", lo=0.0, doc="largest departure impulse; 0 = V_GEO / 2 as in Eq. 7"
     )
@@ -571,11 +625,10 @@ def _check_value(meta: dict, value: Any, catalog: Catalog | None) -> str | None:
         if meta["positive"] and value <= 0:
             return f"expected a positive number{unit}, got {value!r}"
         if (lo is not None and value < lo) or (hi is not None and value > hi):
-            return (
-                f"expected a number in [{lo:g}, {hi:g}]{unit}, got {value!r}"
-                if hi is not None
-                else f"expected a number >= {lo:g}{unit}, got {value!r}"
-            )
+            if hi is None:
+                return f"expected a number >= {lo:g}{unit}, got {value!r}"
+            low = f"[{lo:g}" if lo is not None else "(0" if meta["positive"] else "(-inf"
+            return f"expected a number in {low}, {hi:g}]{unit}, got {value!r}"
         return None
     if kind == "date":
         if isinstance(value, str) and re.match(r"^\d{4}-\d{2}-\d{2}$", value):
@@ -637,8 +690,60 @@ def check_scenario(scn: "Scenario", catalog: Catalog | None = None) -> None:
             err = _check_value(f.metadata, list(value) if isinstance(value, tuple) else value, catalog)
             if err:
                 issues.append(InputIssue(str(scn.path), None, f"{sec}.{f.name}", err))
+    if not issues:
+        sections = {sec: getattr(scn, sec) for sec in SECTIONS}
+        issues = [InputIssue(str(scn.path), None, f"{sec}.{key}", m) for sec, key, m in _order_issues(sections)]
     if issues:
         raise InputError(issues)
+
+
+def _order_issues(sections: dict[str, Any]) -> list[tuple[str, str, str]]:
+    """Values each valid on its own that contradict each other: ``(section, key, message)``."""
+    o, t, c = sections["orbit"], sections["transfer"], sections["constellation"]
+    out = []
+    if c.satellites % c.planes:
+        out.append(
+            (
+                "constellation",
+                "satellites",
+                f"expected a multiple of constellation.planes = {c.planes}, got {c.satellites!r}",
+            )
+        )
+    if c.phasing >= c.planes:
+        out.append(
+            (
+                "constellation",
+                "phasing",
+                f"expected a Walker phasing 0 to constellation.planes - 1 = {c.planes - 1}, got {c.phasing!r}",
+            )
+        )
+    if o.target_m <= o.r0_m:
+        out.append(
+            (
+                "orbit",
+                "target_radius_km",
+                f"expected a radius above the start orbit's, {o.r0_m / 1e3:.6g} km (the Earth's radius plus "
+                f"orbit.altitude_km = {o.altitude_km:g}), got {o.target_radius_km!r}",
+            )
+        )
+    if t.tf_max_days < t.tf_min_days:
+        out.append(
+            (
+                "transfer",
+                "tf_max_days",
+                f"expected at least transfer.tf_min_days = {t.tf_min_days:g}, got {t.tf_max_days!r}",
+            )
+        )
+    if t.r_target_km + t.band_km >= t.r_capture_km:
+        out.append(
+            (
+                "transfer",
+                "r_target_km",
+                f"expected the target orbit and its band (transfer.band_km = {t.band_km:g}) inside the capture "
+                f"radius transfer.r_capture_km = {t.r_capture_km:g}, got {t.r_target_km!r}",
+            )
+        )
+    return out
 
 
 _REF_FILES = {
@@ -756,6 +861,12 @@ def load_scenario(path: str | Path, catalog: Catalog | None = None) -> Scenario:
                 f"expected true or false, got {in_default!r}",
             )
         )
+    if not issues:
+        full = {sec: sections.get(sec) or cls() for sec, cls in SECTIONS.items()}
+        for sec, key, message in _order_issues(full):
+            issues.append(
+                InputIssue(spath, _locate(text, sec, key) or _locate(text, sec, None), f"{sec}.{key}", message)
+            )
     if issues:
         raise InputError(issues)
     return Scenario(

@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -135,6 +136,10 @@ class Row:
         return self.values[name]
 
 
+_ASCII_NUMBER = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?")
+"""A number as a CSV user writes it: ASCII digits, an optional sign, point and exponent."""
+
+
 def parse_cell(col: Column, raw: str) -> tuple[Any, str | None]:
     """Convert one cell; return (value, None) or (None, error message)."""
     text = raw.strip()
@@ -148,6 +153,11 @@ def parse_cell(col: Column, raw: str) -> tuple[Any, str | None]:
         if text in col.choices:
             return text, None
         return None, f"expected {col.expectation()}, got {raw!r}"
+    if not _ASCII_NUMBER.fullmatch(text):
+        # Python's float() also reads other scripts' digits (Arabic-Indic, full-width) and
+        # underscores; a spreadsheet does not, so neither does a catalog
+        why = " (digits 0-9 only)" if any(ch.isdigit() and not ch.isascii() for ch in text) else ""
+        return None, f"expected {col.expectation()}{why}, got {raw!r}"
     try:
         value: float | int = int(text) if col.kind == "int" else float(text)
     except ValueError:

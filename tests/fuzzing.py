@@ -231,3 +231,182 @@ def contract_breaks(case: Case, code: int, out: str, err: str) -> str | None:
     if code == 2 and name not in text:
         return f"exit 2 without naming {name}"
     return None
+
+
+# --------------------------------------------------------------------------- magnitudes
+
+MAGNITUDES = (0.0, 1e-300, 1e308, -1e308)
+"""Values tried on every numeric key besides its own edges."""
+
+
+@dataclass(frozen=True)
+class Magnitude:
+    """One numeric scenario key set to one value: ``section.key = value``."""
+
+    scenario: str
+    section: str
+    key: str
+    value: float | int
+
+    def toml(self) -> str:
+        v = self.value
+        return str(v) if isinstance(v, int) else repr(float(v))
+
+
+def magnitude_cases(scenario: str, sections: tuple[str, ...], extra: dict[str, tuple] | None = None) -> list[Magnitude]:
+    """Every numeric key of ``sections`` at and beyond its edges (its bounds, a step past
+    each, :data:`MAGNITUDES`) and any ``extra`` values by ``section.key`` (a thruster's
+    power limits): the values a person or a sweep can write."""
+    import dataclasses
+
+    from sizing.scenario import SECTIONS
+
+    out = []
+    for sec in sections:
+        for f in dataclasses.fields(SECTIONS[sec]):
+            m = f.metadata
+            if not m or m["kind"] not in ("float", "int"):
+                continue
+            values = list(MAGNITUDES)
+            for edge in (m["lo"], m["hi"]):
+                if edge is not None:
+                    values += [edge, edge - max(1.0, abs(edge)) * 1e-6, edge + max(1.0, abs(edge)) * 1e-6]
+            values += list((extra or {}).get(f"{sec}.{f.name}", ()))
+            if m["kind"] == "int":
+                values = [int(v) for v in values if abs(v) < 2**62] + [2**63]
+            for v in dict.fromkeys(values):
+                out.append(Magnitude(scenario, sec, f.name, v))
+    return out
+
+
+def write_magnitude(data: Path, dst: Path, case: Magnitude) -> None:
+    """Copy ``data`` to ``dst`` (without its stored transfers) with ``case`` set in its scenario."""
+    import re
+
+    shutil.copytree(data, dst, ignore=shutil.ignore_patterns("transfers"))
+    path = dst / "scenarios" / f"{case.scenario}.toml"
+    lines, current, done = path.read_text().splitlines(), None, False
+    out = []
+    for line in lines:
+        head = re.match(r"^\[([^\]]+)\]", line.strip())
+        if head:
+            if current == case.section and not done:
+                out.append(f"{case.key} = {case.toml()}")
+                done = True
+            current = head.group(1).strip()
+        elif current == case.section and re.match(rf"^{case.key}\s*=", line.strip()):
+            line, done = f"{case.key} = {case.toml()}", True
+        out.append(line)
+    if not done:
+        if current != case.section:
+            out.append(f"[{case.section}]")
+        out.append(f"{case.key} = {case.toml()}")
+    path.write_text("\n".join(out) + "\n")
+
+
+def run_solve(folder: Path, scenario: str) -> tuple[int, str, str]:
+    """``sizing solve SCENARIO --catalog FOLDER --format json`` in this process."""
+    import contextlib
+
+    from sizing.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["solve", scenario, "--catalog", str(folder), "--format", "json"])
+    return code, out.getvalue(), err.getvalue()
+
+
+def solve_breaks(case: Magnitude, code: int, out: str, err: str) -> str | None:
+    """Why a solve of a magnitude case breaks the contract (exit 0, 1 or 2, no traceback;
+    exit 2 names the key; exit 0 gives a status whose binding constraints agree), or None."""
+    import json
+
+    if code not in (0, 1, 2):
+        return f"exit {code}"
+    if "Traceback" in out + err:
+        return "a traceback"
+    if code == 2:
+        return None if f"{case.section}.{case.key}" in err else "exit 2 without naming the key"
+    if code == 1:
+        last = [line for line in err.splitlines() if line.strip()]
+        doc = json.loads(out) if out.strip() else {}
+        return None if doc.get("message") or last else "exit 1 without a reason"
+    doc = json.loads(out)
+    status, binding = doc.get("status"), doc.get("binding") or []
+    if status == "optimal" and binding:
+        return f"optimal with binding constraints {[b['constraint'] for b in binding]}"
+    if status == "infeasible" and not (binding or doc.get("message")):
+        return "infeasible without a binding constraint or a reason"
+    if status not in ("optimal", "infeasible"):
+        return f"exit 0 with status {status!r}"
+    return None
+
+
+ESCAPE_SECTIONS = ("orbit", "vehicle", "strategy", "power", "objective", "radiation")
+"""The sections an escape study reads (its solver limits aside)."""
+
+CAT_POWER = {"strategy.power_W": (2.9, 3.0, 300.0, 300.1)}
+"""The CAT thruster's power range, its edges and a step past each (data/thrusters.csv)."""
+
+REPORTED = (
+    Magnitude("escape-spiral-10w", "strategy", "power_W", 1e308),
+    Magnitude("escape-spiral-10w", "strategy", "power_W", 1e12),
+    Magnitude("escape-spiral-10w", "strategy", "power_W", 5000.0),
+    Magnitude("escape-spiral-10w", "orbit", "target_radius_km", 1e308),
+    Magnitude("escape-spiral-10w", "orbit", "target_radius_km", 1.0),
+    Magnitude("escape-spiral-10w", "orbit", "altitude_km", 1e6),
+    Magnitude("escape-spiral-10w", "strategy", "pointing_error_deg", 89.0),
+    Magnitude("escape-spiral-10w", "vehicle", "m0_kg", 1e-6),
+    Magnitude("escape-battery-25wh", "vehicle", "bus_battery_Wh", 1e308),
+    Magnitude("escape-battery-25wh", "vehicle", "propellant_kg", 500.0),
+    Magnitude("lps-constellation", "constellation", "satellites", 1),
+    Magnitude("lps-constellation", "constellation", "grid_deg", 1e-300),
+    Magnitude("lps-constellation", "constellation", "geo_leo_ratio", 0.0),
+)
+"""Values that once ended in a traceback or in an answer with no word of what binds."""
+
+
+def suite_magnitudes(seed: int, per_scenario: int) -> tuple[Magnitude, ...]:
+    """:data:`REPORTED` and a fixed-seed sample of ``per_scenario`` magnitude cases of each
+    cheap study: the constant-thrust and the battery-limited escape, the LPS constellation
+    (``bench/fuzz.py --magnitudes`` runs all of them)."""
+    rng = random.Random(seed)
+    out = list(REPORTED)
+    for cases in cheap_magnitudes():
+        out += rng.sample(cases, min(per_scenario, len(cases)))
+    return tuple(out)
+
+
+def cheap_magnitudes() -> list[list[Magnitude]]:
+    """Every magnitude case of each cheap study kind, by scenario."""
+    return [
+        magnitude_cases("escape-spiral-10w", ESCAPE_SECTIONS, CAT_POWER),
+        magnitude_cases("escape-battery-25wh", ESCAPE_SECTIONS, CAT_POWER),
+        magnitude_cases("lps-constellation", ("constellation",)),
+    ]
+
+
+def magnitude_breaks(data: str, cases: tuple[Magnitude, ...]) -> tuple[list[str], list[tuple[int, str | None]]]:
+    """Solve every case on a copy of ``data``: the cases that break the contract
+    (:func:`solve_breaks`), and each case's exit code and study status (None without one)."""
+    import json
+    import tempfile
+
+    broken, outcomes = [], []
+    with tempfile.TemporaryDirectory(prefix="sizing-magnitudes-") as tmp:
+        for i, case in enumerate(cases):
+            folder = Path(tmp, f"case{i}")
+            write_magnitude(Path(data), folder, case)
+            status = None
+            try:
+                code, out, err = run_solve(folder, case.scenario)
+                why = solve_breaks(case, code, out, err)
+                if code in (0, 1) and out.strip().startswith("{"):
+                    status = json.loads(out).get("status")
+            except BaseException as exc:  # an exception escaping the command is a traceback
+                code, why = -1, f"{type(exc).__name__}: {exc}"
+            outcomes.append((code, status))
+            if why:
+                broken.append(f"{case.scenario}: {case.section}.{case.key} = {case.toml()}: {why}")
+            shutil.rmtree(folder)
+    return broken, outcomes

@@ -273,3 +273,30 @@ def test_a_catalog_file_reads_into_a_typed_frame_indexed_by_its_lines(data_copy)
     assert isinstance(frame.loc[5, "isp_s"], float) and frame.loc[5, "isp_s"] == float(rows[3][header.index("isp_s")])
     assert frame.loc[4, "isp_s"] is None and not ok[4] and ok[2] and ok[5]
     assert [str(i) for i in issues] == [f"{path}:4: isp_s: expected a positive number <= 20000 (s), got 'abc'"]
+
+
+def test_numbers_are_ascii_numbers_and_physical(data_copy):
+    """The forms a CSV user writes are read (a leading sign, an exponent, a bare point); other
+    scripts' digits, which Python's float() would read, and underscores are refused with the
+    reason; an ionization energy of 1.8e308 eV is beyond any element's."""
+    edit_csv(data_copy / "thrusters.csv", 2, "isp_s", "+1.01e3")
+    edit_csv(data_copy / "propellants.csv", 2, "ionization_energy_eV", "1.8e308")
+    edit_csv(data_copy / "propellants.csv", 3, "atomic_mass_u", "\u0661\u0663\u0661")  # Arabic-Indic 131
+    edit_csv(data_copy / "form_factors.csv", 2, "mass_max_kg", "\uff14")  # full-width 4
+    edit_csv(data_copy / "launch_vehicles.csv", 2, "leo_capacity_kg", "1_000")
+    msgs = issues_of(data_copy)
+    assert not any("thrusters.csv:2:" in m for m in msgs), msgs
+    assert any(
+        m.endswith("propellants.csv:2: ionization_energy_eV: expected a positive number <= 30 (eV), got '1.8e308'")
+        for m in msgs
+    ), msgs
+    assert any("propellants.csv:3: atomic_mass_u:" in m and "(digits 0-9 only)" in m for m in msgs), msgs
+    assert any("form_factors.csv:2: mass_max_kg:" in m and "(digits 0-9 only)" in m for m in msgs), msgs
+    assert any("launch_vehicles.csv:2: leo_capacity_kg:" in m and "'1_000'" in m for m in msgs), msgs
+    from sizing.catalog import load_catalog
+
+    edit_csv(data_copy / "propellants.csv", 2, "ionization_energy_eV", "10.45")
+    edit_csv(data_copy / "propellants.csv", 3, "atomic_mass_u", "131")
+    edit_csv(data_copy / "form_factors.csv", 2, "mass_max_kg", "4")
+    edit_csv(data_copy / "launch_vehicles.csv", 2, "leo_capacity_kg", "1000")
+    assert load_catalog(data_copy).thrusters["CAT"].isp_s == 1010.0

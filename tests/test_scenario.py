@@ -80,6 +80,38 @@ def test_good_scenario(data_copy, catalog):
             ":7: orbit.start_date: expected a date YYYY-MM-DD that exists, got '2027-02-30'",
         ),
         ("altitude_km = 500", "altitude_km = -inf", ":5: orbit.altitude_km: expected a finite number (km), got -inf"),
+        # values each legal alone, or beyond what any study can use
+        (
+            "beta_deg = 0",
+            "beta_deg = 0\ntarget_radius_km = 1",
+            ":7: orbit.target_radius_km: expected a radius above the start orbit's, 6878.14 km",
+        ),
+        ("altitude_km = 500", "altitude_km = 1e6", ":4: orbit.target_radius_km: expected a radius above the start"),
+        (
+            "beta_deg = 0",
+            "beta_deg = 0\ntarget_radius_km = 1e308",
+            ":7: orbit.target_radius_km: expected a number in (0, 1.5e+06] (km), got 1e+308",
+        ),
+        (
+            "power_W = 10",
+            "power_W = 1e12",
+            ":14: strategy.power_W: expected a number in (0, 10000] (W), got 1000000000000.0",
+        ),
+        (
+            'propellant = "I2"',
+            'propellant = "I2"\nbus_battery_Wh = 1e308',
+            ":11: vehicle.bus_battery_Wh: expected a number in [0, 100000] (W h), got 1e+308",
+        ),
+        (
+            "power_W = 10",
+            "power_W = 10\npointing_error_deg = 90",
+            ":15: strategy.pointing_error_deg: expected a number in [0, 89] (deg), got 90",
+        ),
+        (
+            'kind = "escape"',
+            'kind = "escape"\n[transfer]\ntf_min_days = 200\ntf_max_days = 150',
+            ":5: transfer.tf_max_days: expected at least transfer.tf_min_days = 200, got 150",
+        ),
     ],
 )
 def test_bad_values(data_copy, catalog, old, new, expected):

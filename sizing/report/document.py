@@ -18,6 +18,7 @@ import pandas as pd  # noqa: E402
 from markdown_it import MarkdownIt  # noqa: E402
 
 from formulations.core.constants import DAY  # noqa: E402
+from sizing.report.safe_text import csv_text, markdown_prose, markdown_text  # noqa: E402
 
 _MD = MarkdownIt("commonmark", {"html": False, "typographer": False})
 """The report's Markdown renderer (CommonMark: paragraphs, lists, links, code, emphasis); raw
@@ -143,29 +144,30 @@ class Document:
         (folder / "index.html").write_text(self.html(), encoding="utf-8")
 
     def markdown(self) -> str:
+        t = markdown_text
         out = [f"# {self.title}", "", "Every table is also a CSV and a sheet of [report.xlsx](report.xlsx).", ""]
         sections = [h for h in self.items if isinstance(h, Heading) and h.level == 2]
         if len(sections) > 1:
-            out += ["Contents: " + " · ".join(f"[{h.title}](#{_slug(h.title)})" for h in sections), ""]
+            out += ["Contents: " + " · ".join(f"[{t(h.title)}](#{_slug(h.title)})" for h in sections), ""]
         for item in self.items:
             if isinstance(item, Heading):
-                out += ["#" * item.level + " " + item.title, ""]
+                out += ["#" * item.level + " " + t(item.title), ""]
             elif isinstance(item, Text):
-                out += [item.markdown, ""]
+                out += [markdown_prose(item.markdown), ""]
             elif isinstance(item, Table):
-                out += [f"**{item.title}** ([csv](tables/{item.name}.csv))", ""]
+                out += [f"**{t(item.title)}** ([csv](tables/{item.name}.csv))", ""]
                 shown = item.shown_frame
-                out.append("| " + " | ".join(shown.columns) + " |")
+                out.append("| " + " | ".join(t(c) for c in shown.columns) + " |")
                 out.append("|" + "---|" * len(shown.columns))
                 for cells in shown.itertuples(index=False):
-                    out.append("| " + " | ".join(v.replace("|", "\\|") for v in cells) + " |")
+                    out.append("| " + " | ".join(t(v).replace("|", "\\|") for v in cells) + " |")
                 out.append("")
                 if item.note or item.more:
-                    out += [" ".join(t for t in (item.more, item.note) if t), ""]
+                    out += [markdown_prose(" ".join(s for s in (item.more, item.note) if s)), ""]
             elif isinstance(item, Figure):
-                out += [f"**{item.title}**", "", f"![{item.title}](figures/{item.name}.png)", ""]
+                out += [f"**{t(item.title)}**", "", f"![{t(item.title)}](figures/{item.name}.png)", ""]
                 if item.caption:
-                    out += [item.caption, ""]
+                    out += [markdown_prose(item.caption), ""]
         return "\n".join(out)
 
     def html(self) -> str:
@@ -288,8 +290,11 @@ def table_frame(rows: list[dict[str, Any]], columns: list[str] | None = None) ->
 
 
 def write_frame(path: Path, frame: pd.DataFrame) -> None:
-    """A table's frame as a CSV with a header (the line ends of Python's csv module)."""
-    frame.to_csv(path, index=False, lineterminator="\r\n")
+    """A table's frame as a CSV with a header (the line ends of Python's csv module); a text
+    a spreadsheet would run as a formula is written as text (:func:`~sizing.report.safe_text.csv_text`)."""
+    safe = frame.map(lambda v: csv_text(v) if isinstance(v, str) else v)
+    safe.columns = [csv_text(str(c)) for c in frame.columns]
+    safe.to_csv(path, index=False, lineterminator="\r\n")
 
 
 def write_csv(path: Path, rows: list[dict[str, Any]], columns: list[str] | None = None) -> None:

@@ -2,7 +2,9 @@
 
 The first sheet, ``Contents``, lists every table's sheet, CSV file and title. Headers are the
 tables' column names, which carry their units (``mass_kg``, ``escape_days``); values stay
-in those units, numbers as numbers. A row with a ``status`` is coloured by it, as in the
+in those units, numbers as numbers, and every text a text cell: a name from a catalog that
+starts like a formula (``=cmd|...``) is stored as text with Excel's quote prefix, never as a
+formula (:mod:`sizing.report.safe_text`). A row with a ``status`` is coloured by it, as in the
 HTML report (the baseline reconciliation: reproduced, explained, open, not evaluated;
 the studies: infeasible, error).
 """
@@ -13,6 +15,8 @@ import math
 import re
 from pathlib import Path
 from typing import Any
+
+from sizing.report.safe_text import starts_formula
 
 FILLS = {
     "reproduced": "E2F0D9",
@@ -46,6 +50,16 @@ def _value(v: Any) -> Any:
     return str(v)
 
 
+def _as_text(cells) -> None:
+    """Every text cell of ``cells`` a text cell (openpyxl makes a str that starts with ``=`` a
+    formula), with the quote prefix where a spreadsheet would read a formula on editing."""
+    for cell in cells:
+        if isinstance(cell.value, str):
+            cell.data_type = "s"
+            if starts_formula(cell.value):
+                cell.quotePrefix = True
+
+
 def write_workbook(path: Path, tables: list) -> dict[str, str]:
     """Write every :class:`~sizing.report.document.Table` of ``tables`` to ``path``;
     returns the sheet name of each table by its name."""
@@ -67,10 +81,12 @@ def write_workbook(path: Path, tables: list) -> dict[str, str]:
         sheets[t.name] = name
         ws = wb.create_sheet(name)
         ws.append(list(t.columns))
+        _as_text(ws[1])
         for cell in ws[1]:
             cell.font = bold
         for r in t.rows:
             ws.append([_value(r.get(c)) for c in t.columns])
+            _as_text(ws[ws.max_row])
             fill = fills.get(str(r.get("status")))
             if fill is not None:
                 for cell in ws[ws.max_row]:
@@ -80,6 +96,7 @@ def write_workbook(path: Path, tables: list) -> dict[str, str]:
             width = max([len(str(col))] + [len(str(_value(r.get(col)) or "")) for r in t.rows[:200]])
             ws.column_dimensions[ws.cell(1, i).column_letter].width = min(60, max(8, width + 2))
         contents.append([name, f"tables/{t.name}.csv", t.title, len(t.rows)])
+        _as_text(contents[contents.max_row])
         contents.cell(contents.max_row, 1).hyperlink = f"#'{name}'!A1"
     contents.column_dimensions["A"].width = 34
     contents.column_dimensions["B"].width = 40

@@ -5,15 +5,19 @@ A study takes a validated scenario and catalog and returns a
 :class:`~sizing.errors.InputError`; an infeasible design is a result with status
 ``infeasible`` and its binding constraints; a solver failure is a result with status
 ``error`` (or a :class:`~sizing.errors.SolverError`, which :func:`run` folds into one).
+Any other failure inside a study is also an ``error`` result, with its reason and where it
+was raised: a value the validation lets through never ends in a traceback.
 """
 
 from __future__ import annotations
 
 import time
+import traceback
+from pathlib import Path
 from typing import Callable
 
 from sizing.catalog import Catalog
-from sizing.errors import SolverError
+from sizing.errors import InputError, SolverError
 from sizing.results import StudyResult
 from sizing.scenario import Scenario, check_scenario
 from sizing.studies import design, escape, lps, lunar
@@ -38,5 +42,23 @@ def run(scn: Scenario, cat: Catalog, **options) -> StudyResult:
         res = solver(scn, cat, **options)
     except SolverError as exc:
         res = StudyResult(scn.name, scn.kind, "error", message=str(exc))
+    except InputError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - every other failure is an answer with its reason
+        res = StudyResult(scn.name, scn.kind, "error", message=internal_failure(exc))
     res.wall_s = time.perf_counter() - t0
     return res
+
+
+def internal_failure(exc: BaseException) -> str:
+    """One line for a failure inside a study: what was raised and the last frame of the
+    project's code it came from (``formulations/core/propagate.py:68``)."""
+    where = ""
+    for f in reversed(traceback.extract_tb(exc.__traceback__)):
+        parts = Path(f.filename).parts
+        roots = [i for i, part in enumerate(parts) if part in ("sizing", "formulations")]
+        if roots and "site-packages" not in parts:
+            where = f" (at {'/'.join(parts[roots[-1] :])}:{f.lineno})"
+            break
+    text = " ".join(str(exc).split()) or "no message"
+    return f"internal failure: {type(exc).__name__}: {text}{where}"

@@ -103,6 +103,10 @@ def budgets(veh: Vehicle, m_prop: float, p_peak: float) -> dict[str, dict[str, f
 def budget_bindings(scn: Scenario, veh: Vehicle, b: dict) -> list[Binding]:
     ff = f"{veh.form_factor.name}"
     out = []
+    held = veh.dry_mass_kg + scn.vehicle.propellant_kg  # the propellant a scenario loads, if it does
+    if 0 < scn.vehicle.m0_kg < held:
+        what = "dry mass and loaded propellant" if scn.vehicle.propellant_kg else "dry mass"
+        out.append(Binding(f"initial mass (vehicle.m0_kg) holds the {what}", held, scn.vehicle.m0_kg, "kg"))
     if b["mass_kg"]["margin"] < -1e-9:
         out.append(
             Binding(f"mass ({ff}, {scn.vehicle.mass_limit} limit)", b["mass_kg"]["used"], b["mass_kg"]["limit"], "kg")
@@ -292,7 +296,7 @@ def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> Study
             sp.t_f,
             sp.propellant,
         )
-        if validate
+        if validate and not binding  # an infeasible design is not flown (its propellant may run out)
         else None
     )
     return _result(

@@ -186,8 +186,8 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     con_mass = c.satellites * c.m0_kg
     # the launch count is ceil(mass / capacity); a sized design sits exactly on a capacity
     # multiple, which rounding must not push to one launch more
-    launches = math.ceil(con_mass / per_launch - 1e-9)
-    launches_eq12 = math.ceil(con_mass / per_launch_eq12)
+    launches = math.ceil(con_mass / per_launch - 1e-9) if per_launch > 0 else None
+    launches_eq12 = math.ceil(con_mass / per_launch_eq12) if per_launch_eq12 > 0 else None
     summary = {
         "walker": cov["walker"].label,
         "radius_km": c.radius_km,
@@ -223,8 +223,8 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         "launches": launches,
         "launches_eq12_as_printed": launches_eq12,
         "launch_vehicle": cheapest.name if cheapest else None,
-        "launch_cost_musd": launches * launch_price / 1e3,
-        "launch_cost_musd_eq12_as_printed": launches_eq12 * launch_price / 1e3,
+        "launch_cost_musd": launches * launch_price / 1e3 if launches is not None else None,
+        "launch_cost_musd_eq12_as_printed": launches_eq12 * launch_price / 1e3 if launches_eq12 is not None else None,
         "constellation_cost_musd": c.satellites * c.sat_cost_kusd / 1e3,
     }
     sections = {}
@@ -260,6 +260,9 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
             )
         )
         words.append(f"coverage: {int(vis.min())} satellites in view at worst ({where}) against the 4 required")
+    if per_launch < c.m0_kg:  # the third stage spends (nearly) all it lifts on the departure impulse
+        binding.append(Binding("payload one launch delivers to the departure (Eq. 12)", c.m0_kg, per_launch, "kg"))
+        words.append(binding[-1].describe())
     if life["prop_after_plane_change_kg"] < 0:
         binding.append(Binding("propellant for the plane change", life["plane_change_prop_kg"], prop_arrival, "kg"))
         words.append(binding[-1].describe())
