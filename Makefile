@@ -4,7 +4,7 @@ PYTHON ?= python3
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed-stamp
 
-.PHONY: setup report test test-fast lint bench clean
+.PHONY: setup report test test-fast lint bench docs clean
 
 setup: $(STAMP)
 	@bash tools/install-ipopt.sh
@@ -28,9 +28,14 @@ lint: setup
 test-fast: setup
 	$(VENV)/bin/pytest -q -m "not slow"
 
+docs: setup
+	$(PY) -m pip install -q --disable-pip-version-check -e '.[test,docs]'
+	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs docs/_build/html
+	@echo "docs: docs/_build/html/index.html"
+
 bench: setup
 	$(PY) -m pip install -q --disable-pip-version-check -e '.[test,bench]'
 	$(PY) bench/run.py
 
 clean:
-	rm -rf $(VENV) tools/bin
+	rm -rf $(VENV) tools/bin docs/_build docs/generated

@@ -1,9 +1,9 @@
 """Benchmark: the sizing MINLP against exhaustive enumeration of the same catalog.
 
-Issue 4: the default sizing MINLP (constant-thrust branch of ``sizing-open-default``:
+The default sizing MINLP (constant-thrust branch of ``sizing-open-default``:
 2 form factors x 2 storage technologies x 31 unit counts x 4 thruster-propellant pairs) solves in at
 most 120 s; print the ratio of its time to solving the plain NLP of every combination.
-Issue 8's target for the same pair: at least 5x faster, same optimum. Both are run here,
+The target for the same pair: at least 5x faster, same optimum. Both are run here,
 side by side, ``repeats`` times each (the machines are noisy: the median is reported).
 
 Run: ``.venv/bin/python bench/minlp.py [repeats]`` (or ``make bench``).

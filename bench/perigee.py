@@ -82,7 +82,7 @@ def fixed_nlp_suite(prob, t_e, greedy, n):
 
 
 def peers(slsqp_limit_s: float = 300.0) -> list[dict]:
-    """Issue 8, comparison 1: the same fixed perigee NLP in this suite, CasADi and SLSQP."""
+    """Comparison 1: the same fixed perigee NLP in this suite, CasADi and SLSQP."""
     import peers as P
 
     from formulations.core.perigee import simulate_greedy

@@ -1,5 +1,5 @@
 """Benchmark: the default report (`sizing report`) in a fresh process: wall time per study
-and in total (issue 7 target: at most 10 minutes on this 2-core machine) and the peak
+and in total (target: at most 10 minutes on this 2-core machine) and the peak
 resident memory of the run, solver processes included, with the peak of the
 report process itself per study (sampled every 0.2 s while that study runs), so that the
 study that sets the peak is named.

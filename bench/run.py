@@ -1,4 +1,4 @@
-"""All benchmarks of issue 8 in one run: prints one table, writes bench/results.json
+"""All benchmarks in one run: prints one table, writes bench/results.json
 (a list of {name, ours_s, peer, peer_s, ratio, target, met, note}).
 
 Run: ``make bench`` (installs the bench extra: CasADi and Dask).

@@ -1,6 +1,6 @@
 """Benchmark: a 16-point sweep (perigee thrusting, 4 battery sizes x 4 beta angles) run
 serially, on a local process pool of 2, and on a Dask LocalCluster of 2 workers, in one
-run. Issue 8 target: at least 1.7x on 2 workers. The rows must be identical.
+run. Target: at least 1.7x on 2 workers. The rows must be identical.
 
 Run: ``.venv/bin/python bench/sweeps.py`` (or ``make bench``).
 """

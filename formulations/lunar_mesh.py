@@ -22,7 +22,6 @@
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Mapping
 
@@ -198,10 +197,3 @@ def carry_multipliers(values: Mapping[str, float], mesh: lt.Mesh, pieces) -> dic
         scale = {"clock": grow[node_phase[i]], "clock_e": grow[node_phase[i] - 1]}.get(base, 1.0)
         out[f"{pre}{base}[{first[i]}{rest}]"] = v * scale
     return out
-
-
-def pieces_for_counts(mesh: lt.Mesh, counts) -> np.ndarray:
-    """Pieces per segment that turn a uniform phase into one of at least ``counts[p]`` segments."""
-    have = mesh.counts
-    per = [max(1, math.ceil(int(c) / int(h))) for c, h in zip(counts, have)]
-    return np.array([per[p] for p in mesh.phase], int)

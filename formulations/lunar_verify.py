@@ -6,7 +6,7 @@
   are what a spacecraft flying the published nodes would have to correct: the sum of the
   velocity jumps is the correction delta-V. Whole-arc propagation cannot check a 240-day
   weak-stability-boundary transfer (an error at departure grows about 1e20-fold by the
-  arrival, ``bench/lunar_sensitivity.py``); segment by segment it can.
+  arrival, as measured in the design notes); segment by segment it can.
 - :func:`fast_segment_errors`: the same jumps by classical RK4 vectorized over all segments
   (fixed steps): a cheap estimate for mesh refinement, not the verification.
 - :func:`thrust_dv_bound`: a lower bound on the thrust delta-V from the Earth-Moon Jacobi

@@ -956,7 +956,7 @@ def check_references(scenarios: list[Scenario], catalog: Catalog) -> list[InputI
                 want = "a lunar scenario" + (" or an LPS chain (size_satellite = true)" if "lps" in kinds else "")
                 issue(scn, section, key, f"expected {want}, got {name!r} (kind {other.kind!r})")
     if not issues:
-        from sizing.studies.dispatch import in_dependency_order
+        from sizing.scenario_graph import in_dependency_order
 
         try:
             in_dependency_order(scenarios)

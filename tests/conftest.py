@@ -24,8 +24,9 @@ MARKERS = {"unit", "solver", "slow"}
 # session starts a background process at once, and the tests that need every result run
 # last. A test that asks for a scenario the background has not started solves it itself
 # (and the background leaves it); one it has started is waited for.
-NEEDS_ALL = {"solved_results", "baseline_context", "baseline_records", "records"}
-"""Fixtures through which a test may ask for every default scenario's result."""
+NEEDS_ALL = {"solved_results", "baseline_context", "baseline_records", "records", "background"}
+"""Fixtures through which a test may ask for every default scenario's result (or, ``background``,
+for a computation registered with :func:`in_background`)."""
 
 
 def pytest_collection_modifyitems(config, items):
@@ -187,6 +188,13 @@ def from_background(key: str):
             return result
     func, args = _TASKS[key]
     return func(*args)
+
+
+@pytest.fixture(scope="session")
+def background():
+    """:func:`from_background` for a test that reads a registered computation of minutes: the
+    test runs with the last ones, by when the background has computed it on its core."""
+    return from_background
 
 
 REPORT_TASK = "report trade case "

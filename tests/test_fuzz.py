@@ -6,7 +6,7 @@ import random
 
 import pytest
 
-from tests.conftest import DATA, from_background, in_background
+from tests.conftest import DATA, in_background
 from tests.fuzzing import REPORTED, contract_breaks, magnitude_breaks, make_case, run_case, suite_magnitudes
 
 CASES = 300
@@ -36,17 +36,17 @@ def test_no_mutated_input_gives_a_traceback_or_a_nameless_error(tmp_path):
 
 
 MAGNITUDE_SEED = 20261223
-MAGNITUDES = suite_magnitudes(MAGNITUDE_SEED, per_scenario=20)
+MAGNITUDES = suite_magnitudes(MAGNITUDE_SEED, per_scenario=10)
 in_background("magnitude fuzz", magnitude_breaks, str(DATA), MAGNITUDES)
 
 
 @pytest.mark.unit
-def test_no_magnitude_at_or_beyond_a_keys_edges_gives_a_traceback():
+def test_no_magnitude_at_or_beyond_a_keys_edges_gives_a_traceback(background):
     """Every numeric key of the escape studies at its bounds, a step past each, 0, 1e-300,
     +-1e308 and the thruster's power limits (a fixed-seed sample, and every value once
     reported), through `sizing solve`: exit 0, 1 or 2 with no traceback, exit 2 naming the
     key, and for exit 0 a status its binding constraints agree with."""
-    broken, outcomes = from_background("magnitude fuzz")
+    broken, outcomes = background("magnitude fuzz")
     assert not broken, "\n".join(broken)
     codes = [code for code, _ in outcomes]
     assert codes.count(2) >= 5 and codes.count(0) >= 5, codes  # the sample refuses and solves

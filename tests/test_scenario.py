@@ -246,3 +246,13 @@ def test_a_scenario_made_in_python_is_checked_before_any_solve(catalog):
         with pytest.raises(InputError) as err:
             studies.run(bad, catalog)
         assert f"{section}.{key}" in str(err.value) and "escape-spiral-10w.toml" in str(err.value)
+
+
+def test_toml_numbers_are_read_as_a_toml_user_writes_them(data_copy, catalog):
+    """A leading plus, an exponent and digit separators are TOML numbers; other scripts' digits
+    are not TOML at all, and the file is refused naming its line."""
+    scn = load_scenario(write(data_copy, "t", GOOD.replace("power_W = 10", "power_W = +1_0.0e0")), catalog)
+    assert scn.strategy.power_W == 10.0
+    path = write(data_copy, "bad", GOOD.replace("power_W = 10", "power_W = \u0661\u0660"))
+    msgs = issues(path, catalog)
+    assert len(msgs) == 1 and msgs[0].startswith(f"{path}:14"), msgs

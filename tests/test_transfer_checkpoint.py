@@ -327,7 +327,7 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     assert _first_barriers(tmp_path / "refined") == [-9.0] * 5
     first = _first_barriers(tmp_path / "first")
     assert len(first) == 2 and -9.0 not in first  # IPOPT prints 0.0 there for the adaptive barrier
-    assert starts() == [(mult, lunar.MASS_STEP_OPTIONS)] * 2
+    assert starts() == [(mult, {})] * 2  # the warm start's own adaptive barrier
 
     # a stopped step not seen to settle is not handed on, refined mesh or not: a one-iteration
     # run is shorter than a window of two

@@ -1,4 +1,4 @@
-"""Baseline checks, one module per paper area, each with its :class:`~sizing.baselines.CheckSet`."""
+"""Baseline checks, one module per paper area, each with its :class:`~sizing.baseline_checks.framework.CheckSet`."""
 
 from sizing.baseline_checks import escape, lunar, vehicle
 

@@ -7,7 +7,7 @@ import numpy as np
 from formulations.core import constants as K
 from formulations.core.eclipse import beta_no_eclipse, radius_no_eclipse
 from formulations.core.spiral import spiral, spiral_dv
-from sizing.baselines import CheckSet, Context, Outcome
+from sizing.baseline_checks.framework import CheckSet, Context, Outcome
 
 check = CheckSet()
 

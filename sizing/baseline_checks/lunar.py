@@ -16,7 +16,7 @@ from formulations.core.propulsion import (
     efficiency_decomposition,
     thruster_efficiency,
 )
-from sizing.baselines import CheckSet, Context, NotEvaluated, Outcome
+from sizing.baseline_checks.framework import CheckSet, Context, NotEvaluated, Outcome
 
 check = CheckSet()
 

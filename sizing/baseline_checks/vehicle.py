@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sizing.baselines import CheckSet, Context, Outcome
+from sizing.baseline_checks.framework import CheckSet, Context, Outcome
 
 check = CheckSet()
 

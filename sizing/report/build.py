@@ -826,8 +826,8 @@ def _lunar_section(
             "Not in this run: " + ", ".join(named) + ". "
             "Each solves lunar transfers verified segment by segment. The transfers in this report are "
             "stored ones (`data/transfers`), each verified again by DOP853 in seconds (`resolve_stored = "
-            "false`) or solved again in minutes; without a stored transfer a solve takes about 110 minutes "
-            "from the guess here (the 3 kg pipeline: 6622 s in `bench/lunar.py`), more after a continuation in mass. "
+            "false`) or solved again from the nearest stored transfer when an input changed; without any stored "
+            "transfer a solve starts from the built-in guess and takes hours (the benchmarks give the figures). "
             "`sizing report` adds those not flagged, `sizing report --all` adds them all, and "
             "`sizing solve NAME --store-transfer` keeps the result."
         )
@@ -844,9 +844,9 @@ def _time_bound(doc: Document, r: StudyResult) -> None:
         doc.text(
             f"`{r.scenario}` began at its upper time bound, {freed['time_freed_from_days']:g} d: passes "
             f"{', '.join(map(str, pinned))} were solved with the time fixed there "
-            "(`sizing.studies.lunar.time_pinned`). The last of them was optimal with multipliers "
+            "as the free-time solve had crept to it. The last of them was optimal with multipliers "
             "saying one more day would lose mass, so the bound does not bind "
-            f"(`sizing.studies.lunar.bound_released`), and from pass {freed['pass']} on the time "
+            f"and from pass {freed['pass']} on the time "
             f"is free: the transfer takes {r.summary['transfer_days']:.1f} d."
         )
     if not r.summary.get("time_pinned_at_bound"):
@@ -857,7 +857,7 @@ def _time_bound(doc: Document, r: StudyResult) -> None:
     doc.text(
         f"`{r.scenario}` ends at its upper time bound, {r.summary['transfer_days']:.1f} d: passes "
         f"{', '.join(map(str, pinned))} started there and were solved with the time fixed at it "
-        f"(`sizing.studies.lunar.time_pinned`, where the free-time solve had crept). One more day would change "
+        "(where the free-time solve had crept). One more day would change "
         f"m_f/m_0 by {said} (IPOPT's multipliers of the time constraint and bounds), so the bound "
         + (
             "binds and the transfer is a KKT point of the free-time problem with the bound active."
@@ -875,7 +875,7 @@ def _stored_start(doc: Document, r: StudyResult) -> None:
         doc.text(
             f"`{r.scenario}` was solved in {len(resumed) + 1} runs: it resumed from the checkpoint or the "
             f"stored progress of a stopped solve ({'; then '.join(resumed)}), the state that solve would have "
-            "handed on to its next step (`sizing.transfer_checkpoint`, `sizing.transfer_store`)."
+            "handed on to its next step."
         )
     st = r.sections["solver"].get("stored_start")
     if not st:
@@ -897,7 +897,7 @@ def _stored_start(doc: Document, r: StudyResult) -> None:
     doc.text(
         f"`{r.scenario}` started from {made}. This run solved both of "
         f"its meshes again ({r.summary['nlp_iterations']} iterations) and verified the result anew: nothing "
-        "but the start comes from the file (`sizing.transfer_store`)."
+        "but the start comes from the file."
     )
     if st.get("passes"):
         doc.table(

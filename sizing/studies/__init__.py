@@ -11,6 +11,7 @@ was raised: a value the validation lets through never ends in a traceback.
 
 from __future__ import annotations
 
+import importlib
 import time
 import traceback
 from pathlib import Path
@@ -20,14 +21,18 @@ from sizing.catalog import Catalog
 from sizing.errors import InputError, SolverError
 from sizing.results import StudyResult
 from sizing.scenario import Scenario, check_scenario
-from sizing.studies import design, escape, lps, lunar
 
-SOLVERS: dict[str, Callable[..., StudyResult]] = {
-    "escape": escape.solve,
-    "lps": lps.solve,
-    "lunar": lunar.solve,
-    "sizing": design.solve,
-}
+SOLVERS: dict[str, str] = {"escape": "escape", "lps": "lps", "lunar": "lunar", "sizing": "design"}
+"""The module of :mod:`sizing.studies` whose ``solve`` solves each scenario kind, imported when a
+study of its kind runs: a study that starts from another's result (an LPS chain from a lunar
+transfer, a transfer from a chain) runs it through :func:`run`, which so depends on no
+study module at import."""
+
+
+def solver(kind: str) -> Callable[..., StudyResult] | None:
+    """The ``solve`` function of study kind ``kind``, or None for a kind with no study."""
+    module = SOLVERS.get(kind)
+    return importlib.import_module(f"sizing.studies.{module}").solve if module else None
 
 
 def run(scn: Scenario, cat: Catalog, **options) -> StudyResult:
@@ -35,11 +40,11 @@ def run(scn: Scenario, cat: Catalog, **options) -> StudyResult:
     also for a scenario made in Python with a value its file could not hold)."""
     check_scenario(scn, cat)
     t0 = time.perf_counter()
-    solver = SOLVERS.get(scn.kind)
-    if solver is None:
+    solve = solver(scn.kind)
+    if solve is None:
         return StudyResult(scn.name, scn.kind, "error", message=f"study kind {scn.kind!r} is not implemented yet")
     try:
-        res = solver(scn, cat, **options)
+        res = solve(scn, cat, **options)
     except SolverError as exc:
         res = StudyResult(scn.name, scn.kind, "error", message=str(exc))
     except InputError:

@@ -27,8 +27,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+from sizing import scenario_graph
 from sizing.results import StudyResult
 from sizing.scenario import Scenario
+from sizing.scenario_graph import declared_dependencies
 
 
 def process_pool(workers: int) -> ProcessPoolExecutor:
@@ -42,12 +44,9 @@ def dependencies(scn: Scenario, cat=None) -> tuple[str, ...]:
     """Names of the scenarios whose results ``scn`` starts from. Given the catalog ``cat``,
     a transfer with a stored transfer of its problem there starts from that alone
     (:func:`sizing.studies.lunar.solve`), not from its ``continue_from``."""
-    names = []
-    if scn.kind == "lunar" and scn.transfer.continue_from and not (cat is not None and starts_stored(scn, cat)):
-        names.append(scn.transfer.continue_from)
-    if scn.kind == "lps" and scn.constellation.transfer_scenario:
-        names.append(scn.constellation.transfer_scenario)
-    return tuple(names)
+    if scn.kind == "lunar" and cat is not None and starts_stored(scn, cat):
+        return ()
+    return declared_dependencies(scn)
 
 
 def starts_stored(scn: Scenario, cat) -> bool:
@@ -224,23 +223,12 @@ def with_dependencies(scenarios: list[Scenario], cat) -> list[Scenario]:
 
 def in_dependency_order(scenarios: list[Scenario], cat=None) -> list[Scenario]:
     """``scenarios`` reordered so that each comes after those of the list it starts from
-    (:func:`dependencies`, given ``cat``; otherwise in the order given).
+    (:func:`dependencies`, given ``cat``; :func:`sizing.scenario_graph.in_dependency_order`).
 
     Raises:
         ValueError: the scenarios start from each other in a cycle.
     """
-    names = {s.name for s in scenarios}
-    deps = {s.name: dependencies(s, cat) for s in scenarios}
-    out: list[Scenario] = []
-    left = list(scenarios)
-    while left:
-        placed = {s.name for s in out}
-        ready = [s for s in left if all(d in placed or d not in names for d in deps[s.name])]
-        if not ready:
-            raise ValueError(f"scenarios start from each other: {sorted(s.name for s in left)}")
-        out.append(ready[0])
-        left.remove(ready[0])
-    return out
+    return scenario_graph.in_dependency_order(scenarios, lambda s: dependencies(s, cat))
 
 
 def _depth(tasks: dict[str, Task]) -> dict[str, int]:

@@ -206,6 +206,10 @@ def _infeasible(scn, reason: str, t0: float) -> StudyResult:
 # --------------------------------------------------------------------------- constant thrust
 
 
+ENERGY_CONSTRAINTS = ("energy balance (Eq. 8)", "battery depth of discharge (Eq. 10)")
+"""The per-orbit energy constraints of a constant-thrust spiral (seed 000)."""
+
+
 def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> StudyResult:
     """Constant-thrust tangential spiral at the scenario's power, with the energy
     constraints of every orbit checked along the way (Eqs. 8 and 10).
@@ -237,10 +241,7 @@ def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> Study
     p_n, p_s = veh.bus_power_W, scn.power.solar_W
     binding: list[Binding] = []
     orbit = rows["orbit"]
-    for name, used, limit in (
-        ("energy balance (Eq. 8)", (p + p_n) * (t_s + t_e), p_s * t_s),
-        ("battery depth of discharge (Eq. 10)", (p + p_n) * t_e, e_b),
-    ):
+    for name, used, limit in zip(ENERGY_CONSTRAINTS, ((p + p_n) * (t_s + t_e), (p + p_n) * t_e), (p_s * t_s, e_b)):
         bad = np.flatnonzero(used > limit * (1 + 1e-12))
         if bad.size:
             k = bad[np.argmax((used - limit)[bad])]
@@ -260,6 +261,9 @@ def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> Study
         binding.append(Binding("propellant", sp.propellant, m_prop, "kg"))
     bud = budgets(veh, sp.propellant, p)
     binding += budget_bindings(scn, veh, bud)
+    # re-propagated only a design that can be built and carries its propellant: a broken
+    # energy constraint still flies (the paper's 10 W spiral), a broken budget does not
+    flyable = all(b.constraint in ENERGY_CONSTRAINTS for b in binding)
     schedule = {
         "orbit": orbit,
         "t_s": rows["t"],
@@ -296,7 +300,7 @@ def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> Study
             sp.t_f,
             sp.propellant,
         )
-        if validate and not binding  # an infeasible design is not flown (its propellant may run out)
+        if validate and flyable
         else None
     )
     return _result(

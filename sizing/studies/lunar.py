@@ -1044,7 +1044,7 @@ MASS_STEP_MIN_KG = 0.02
 """Shortest mass step tried before the continuation is given up as failed."""
 
 MASS_STEP_MAX_ITER = 500
-"""Iterations a mass step gets: the steps that converged took 86-386 (:data:`MASS_STEP_OPTIONS`)."""
+"""Iterations a mass step gets: the steps that converged took 86-386 (the warm start's adaptive barrier)."""
 
 MASS_WALK_REFINEMENTS = 2
 """Times a continuation in mass refines its mesh where it stalls: when no step of
@@ -1097,24 +1097,6 @@ def settled(res) -> bool:
     return len(tail) > SETTLED_WINDOW and max(tail) - min(tail) <= SETTLED_SWING
 
 
-MASS_STEP_OPTIONS: dict = {}
-"""IPOPT options of a mass step beyond :data:`sizing.solvers.WARM_START` (from the last step's
-multipliers, the adaptive barrier from 1e-4, as every warm start). A monotone barrier from
-1e-8 was measured and is not the default: the adaptive barrier first lets m_f/m_0 fall by
-about 1e-2 and climbs back, the monotone one does not, but it cannot free the throttles
-from their bounds when a step moves a switch. Side by side (1670 segments, from the same
-optimum): 3 -> 3.125 kg 196 iterations monotone; 3 -> 3.25 kg 171 against 140 adaptive;
-3.25 -> 3.5 kg monotone fell into the restoration phase (m_f/m_0 0.68 by iteration 158,
-0.845 by 266) where adaptive converged in 386; 3.125 -> 3.253 kg monotone crept at a barrier
-of 1e-9 (m_f/m_0 +1e-5 over 200 iterations, 0.948339 at 329); 3.75 -> 3.875 kg 157 against
-227 and 3.75 -> 4.0 kg 429 against 583, ending 2e-6 and 1.5e-5 of m_f/m_0 apart on
-neighbouring local optima of the first mesh. In the adaptive continuation 3 -> 4.5 kg with
-the old step rule (0.25 kg, x1.5 after a success), steps of 0.09-0.25 kg from 3.8125 kg
-failed within 400 iterations (one diverged, inf_pr 954 by iteration 274) and 3.8125 ->
-3.922 and 3.922 -> 3.992 kg converged in 131 and 189: 60 minutes to 3.99 kg, 43 of them
-in the four failed steps."""
-
-
 MASS_STEP_OPTIONS_REFINED = RESAMPLED_START
 """IPOPT options of a mass step on a mesh the walk has refined: from the last step's primal
 point alone (no multipliers), with the barrier fixed at 1e-9, as a refinement pass starts
@@ -1127,10 +1109,10 @@ to 5.952 kg was optimal after 71 iterations (263 s, 0.940105), to 5.967 kg after
 0.940032) and to 5.997 kg after 90 (281 s, 0.939887). From multipliers, the steps there had
 taken 180 iterations when optimal (5.827 -> 5.847 kg) and had otherwise stopped at their
 limit, handed on settled (5.877, 5.907, 5.937 kg: 400 iterations, 11-15 minutes each). Before
-that, from multipliers with the adaptive barrier of :data:`MASS_STEP_OPTIONS`, steps of
+that, from multipliers with the adaptive barrier of a warm start, steps of
 0.01-0.036 kg from 5.796-5.827 kg had diverged, m_f/m_0 falling to 0.91 (the barrier
 re-centres a step off the optimum's active set). On the first mesh the warm start stays
-(:data:`MASS_STEP_OPTIONS`)."""
+(the warm start's adaptive barrier)."""
 
 
 def continue_in_mass(
@@ -1264,9 +1246,8 @@ def continue_in_mass(
                 divergence=FIXED_BARRIER_DIVERGENCE,
                 accept_stopped=True,
             )
-        return dict(
-            mult=multipliers, options=MASS_STEP_OPTIONS, max_iter=MASS_STEP_MAX_ITER, divergence=WARM_DIVERGENCE
-        )
+        # the adaptive barrier of every warm start (sizing.solvers.WARM_START): see the design notes
+        return dict(mult=multipliers, options={}, max_iter=MASS_STEP_MAX_ITER, divergence=WARM_DIVERGENCE)
 
     while m != cfg.m0_kg:
         # within a rounding of the step, the last one ends at the mass itself (not 1e-15 short)
