@@ -74,7 +74,7 @@ def main() -> list[dict]:
     # benchmark process ever waited for (the SLSQP child's dense Jacobians, sweep workers),
     # which measured 2.6 GB where the report itself never passed 0.6 GB.
     peak_mb = max(peaks.values()) if peaks else float("nan")
-    # the report's progress lines (sizing.report.build.solve_studies): "NAME: STATUS, solved in X s"
+    # the report's progress lines (sizing.report.run.solve_studies): "NAME: STATUS, solved in X s"
     studies = re.findall(r"^\[\d+/\d+ done\] (\S+): (\w+), solved in ([\d.]+) s", proc.stderr, re.M)
     other = re.findall(
         r"^\[\d+/\d+ done\] (battery-size trade, .+?): (\d+) solves, solved in ([\d.]+) s", proc.stderr, re.M

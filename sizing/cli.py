@@ -218,7 +218,7 @@ def cmd_report(args) -> int:
     if args.everything and args.scenario:
         raise InputError([InputIssue("command line", None, "--all", "--all and --scenario exclude each other")])
     if args.explain:
-        from sizing.report.build import explain_report
+        from sizing.report.run import explain_report
 
         rows = explain_report(args.out, args.catalog, args.scenario or None, args.everything, args.cache)
         if args.format == "json":

@@ -164,19 +164,22 @@ def _start_background() -> None:
     todo = dispatch.in_dependency_order(sorted(default, key=dispatch.expected_cost, reverse=True))
     if todo:
         # the report's trade cases last: only the last tests need them
-        _BACKGROUND.append(_Background(todo, {**_TASKS, **_report_tasks(default)}))
+        _BACKGROUND.append(_Background(todo, {**_TASKS, **_report_tasks(default), **_LATE_TASKS}))
 
 
 _TASKS: dict = {}
+_LATE_TASKS: dict = {}
 
 
-def in_background(key: str, func, *args) -> None:
+def in_background(key: str, func, *args, late: bool = False) -> None:
     """Register a computation a test module will ask for by ``key`` (:func:`from_background`),
     at its import (collection comes before the background starts): the background runs it on
     its core after the scenarios and before the report's trade cases (which only the last
     tests need), where it would otherwise idle while this core computes it. ``func`` is a module
-    function and its result picklable."""
-    _TASKS[key] = (func, args)
+    function and its result picklable. A ``late`` one (read only by the session's last tests,
+    through the ``background`` fixture) runs after the report's trade cases, so that the tests
+    before those do not wait for it."""
+    (_LATE_TASKS if late else _TASKS)[key] = (func, args)
 
 
 def from_background(key: str):
@@ -186,7 +189,7 @@ def from_background(key: str):
         started, result = _BACKGROUND[0].claim_task(key)
         if started:
             return result
-    func, args = _TASKS[key]
+    func, args = {**_TASKS, **_LATE_TASKS}[key]
     return func(*args)
 
 
@@ -203,18 +206,18 @@ REPORT_TASK = "report trade case "
 
 def _report_tasks(default) -> dict:
     """The default report's battery-size trade cases (seed 000 Fig. 13) as background tasks,
-    called as the report's own tasks call them (:func:`sizing.report.build.solve_studies`), into
+    called as the report's own tasks call them (:func:`sizing.report.run.solve_studies`), into
     the session's cache, results unused: two to three minutes of perigee solves that the
     full-report test finds there instead of making them last."""
-    from sizing.report import build
+    from sizing.report import run
     from sizing.studies import escape
 
-    per = next((s for s in default if s.name == build.TRADE_SCENARIO), None)
+    per = next((s for s in default if s.name == run.TRADE_SCENARIO), None)
     if per is None:
         return {}
     return {
         f"{REPORT_TASK}{k}": (
-            build._trade_case,
+            run._trade_case,
             (per, str(DATA.resolve()), case, None, study_cache(), cache_solvers(), False),
         )
         for k, case in enumerate(escape.TRADE_CASES)

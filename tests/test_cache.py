@@ -128,7 +128,7 @@ def test_two_processes_sharing_a_cache_do_not_corrupt_it(tmp_path, catalog):
 
 
 def _explain(catalog_dir, names=None):
-    from sizing.report.build import explain_report
+    from sizing.report.run import explain_report
     from tests.conftest import study_cache
 
     return {r["scenario"]: r for r in explain_report("unused", catalog_dir, names, cache_dir=study_cache().folder)}

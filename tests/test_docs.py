@@ -55,7 +55,7 @@ def run_python_examples(pages: tuple[str, ...]) -> list[str]:
 
 
 PYTHON_PAGES = tuple(sorted({str(page) for page, _ in blocks("python")}))
-in_background("docs python examples", run_python_examples, PYTHON_PAGES)
+in_background("docs python examples", run_python_examples, PYTHON_PAGES, late=True)
 
 
 @pytest.mark.unit

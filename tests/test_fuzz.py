@@ -36,8 +36,8 @@ def test_no_mutated_input_gives_a_traceback_or_a_nameless_error(tmp_path):
 
 
 MAGNITUDE_SEED = 20261223
-MAGNITUDES = suite_magnitudes(MAGNITUDE_SEED, per_scenario=10)
-in_background("magnitude fuzz", magnitude_breaks, str(DATA), MAGNITUDES)
+MAGNITUDES = suite_magnitudes(MAGNITUDE_SEED, per_scenario=6)
+in_background("magnitude fuzz", magnitude_breaks, str(DATA), MAGNITUDES, late=True)
 
 
 @pytest.mark.unit

@@ -37,6 +37,36 @@ from sizing.results import StudyResult
 from sizing.scenario import Scenario
 from sizing.solvers import Divergence, Multipliers, iteration_rows, log_text, solve_nlp
 from sizing.studies import lunar_fast
+from sizing.studies.lunar_policy import (  # noqa: F401 - the policy, read here and by the tests
+    CARRIED_TRIAL_ITER,
+    CARRY_BELOW,
+    CONVERGE_START,
+    FIXED_BARRIER_DIVERGENCE,
+    GUARD_FACTOR,
+    INTERMEDIATE_MAX_ITER,
+    IPOPT_OPTIONS,
+    ITERATE_INF_PR,
+    MASS_REFINE_MAX_ITER,
+    MASS_STEP_GROWTH,
+    MASS_STEP_KG,
+    MASS_STEP_MAX_ITER,
+    MASS_STEP_MAX_ITER_REFINED,
+    MASS_STEP_MIN_KG,
+    MASS_STEP_OPTIONS_REFINED,
+    MASS_WALK_REFINEMENTS,
+    OBJECTIVE_SCALING,
+    PIN_TOL_DAYS,
+    RESAMPLED_START,
+    SECONDS_PER_SEGMENT_ITERATION,
+    SETTLED_SWING,
+    SETTLED_WINDOW,
+    SMALL_REFINEMENT,
+    SPLIT_MAX_ITER,
+    SPLIT_PIECE_ITER,
+    TOLERANCE,
+    WARM_DIVERGENCE,
+    WARM_MAX_ITER,
+)
 from sizing.studies.upstream import other_result, other_scenario
 
 
@@ -72,10 +102,6 @@ def config(scn: Scenario, cat: Catalog) -> lt.TransferConfig:
         r_departure_m=tr.r_departure_km * 1e3,
         r_capture_m=tr.r_capture_km * 1e3,
     )
-
-
-TOLERANCE = lv.Tolerance()
-"""The verification rule every shipped transfer meets."""
 
 
 def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -> dict:
@@ -192,146 +218,12 @@ def chosen_start(records: list) -> int | None:
     return -max(ok)[1] if ok else None
 
 
-IPOPT_OPTIONS = {"mu_strategy": "adaptive", "mu_max": 1e-2, "constr_viol_tol": 1e-9}
-"""IPOPT options of the collocation solve beyond the solver layer's defaults. The cap on the
-barrier parameter is measured, not derived: from the same 3 kg guess the transfer converged
-in 1135 iterations with ``mu_max`` 1e-2, 1828 without a cap (the adaptive rule raises mu to
-about 0.03 in the first ten iterations and the throttles leave their bounds) and more slowly
-again with 1e-3 (m_f/m_0 0.945 after 668 iterations, where 1e-2 had 0.951 by 600)."""
-
-
-WARM_MAX_ITER = 1500
-"""Iterations a pass on an unchanged mesh gets from the last pass's point (the ``converge``
-pass, :func:`pass_starts`: the optimum of the mesh that met the rule, when the refinement
-pass that reached it stopped at :data:`INTERMEDIATE_MAX_ITER`). Measured on the 3 kg
-transfer: the 5359-segment mesh's optimum took 366 iterations from its stopped pass's
-multipliers.
-Before :func:`continue_in_mass` the mass continuation used it too, on the source's
-refined mesh."""
-
-
-SPLIT_MAX_ITER = 1500
-"""Iterations one solve gives the every-segment split (from :data:`RESAMPLED_START`, then in
-pieces of :data:`SPLIT_PIECE_ITER`). It measures how much m_f/m_0 still moves, so it must
-converge; a split that stops here leaves the mesh that met the rule as the result,
-unverified, with how far m_f/m_0 had moved, and its last iterate is kept with the progress
-(``--store-transfer``), where the next solve goes on with it. Measured on the 3 kg
-transfer: the split of the converged 5359-segment mesh (10,718 segments) was optimal after
-150 + 3 iterations; the split of the pipeline's 6649-segment optimum (13,298 segments) crept
-(m_f/m_0 from 0.949881 to 0.949894 by iteration 372, about 3e-8 an iteration, many
-throttles 1e-4 off their bounds, where the objective is nearly flat in them) and was
-optimal after 512 iterations, m_f/m_0 0.949898 (+1.8e-5)."""
-
-
-SPLIT_PIECE_ITER = 300
-"""Iterations of one piece of the every-segment split: a piece that stops short is kept
-(``keep``: the progress with ``--store-transfer``, and the checkpoint) and the next piece
-goes on from its iterate, from the point alone first (:func:`pass_starts`). IPOPT 3.11's AMPL driver
-writes no iterate when it is killed, so without pieces a solve stopped during a creeping
-split lost all of it: the 3 kg free-time split (11,700 segments, about 5 s an iteration
-beside another solve) had moved m_f/m_0 from 0.954262 to 0.954294 by iteration 430, still
-creeping at 5e-8 an iteration."""
-
-
-INTERMEDIATE_MAX_ITER = 500
-"""Iterations an intermediate refinement pass gets from the last pass's multipliers. Its
-solution is only the start of the next, finer pass, so a pass that stops at this limit
-with a feasible iterate (:data:`ITERATE_INF_PR`) hands that iterate on; the mesh that
-meets the rule is then solved to optimality before the every-segment split. Measured on
-the 3 kg transfer: the first refined mesh (5100 segments) had reached m_f/m_0 0.94986 of
-its 0.94990 after 600 of 1400 iterations, the rest spent creeping at mu 1e-11."""
-
-ITERATE_INF_PR = 1e-2
-"""Largest primal infeasibility (DU, DU/TU) of a stopped iterate that a refinement pass hands
-on: about what the next pass starts from anyway on a freshly split mesh (resampled from an
-optimum: 1.6e-3), so starting again from the last pass's point alone would only lose the
-iterations. Measured on the 3 kg transfer: near their limit the iterates of the refined
-meshes swing between 1e-7 and 4e-4 (3337 segments stopped at 500 iterations with 8.9e-5,
-6300 segments with 3.8e-4), while a start from the primal point alone fell back to
-m_f/m_0 0.917 and had to climb again."""
-
-
-RESAMPLED_START = {
-    ("OF_" + k if k in ("bound_mult_init_method", "constr_mult_init_max") else k): v
-    for k, v in lunar_fast.FROM_POINT.items()
-}  # the AMPL driver of IPOPT 3.11 takes those two from an options file only
-"""IPOPT options of a pass that starts from the last pass's optimum moved onto a finer mesh
-(every refinement pass after the first, and the every-segment split): from the primal
-point alone, the constraint multipliers are IPOPT's least-squares estimate, the bound
-multipliers mu/slack (which gives back the last optimum's where its points are kept), the
-point is pushed only 1e-10 off its bounds, and the barrier is fixed at tol/10 from the start
-(monotone), so IPOPT works on the final barrier problem at once.
-
-Why not the last pass's multipliers carried onto the new mesh (as densities; the code did
-so until this was measured): a Simpson multiplier is the discrete costate, and in the
-capture spiral it turns by about h df/dx, of order one, over a segment, so giving both
-pieces their segment's is a poor start. Measured on the 3 kg transfer:
-
-- the converged 5359-segment mesh split to 10,718 segments: from the carried multipliers
-  the dual infeasibility started at 2.16 (1.2e-3 on the same mesh) and the run diverged
-  (primal infeasibility 1.7-4.2 at iteration 200); from the least-squares multipliers it
-  started at 4.3e-2 and, with the adaptive barrier, still wandered (1e-3 after 150
-  iterations); with these options it was back within 1e-9 of feasibility by iteration 145
-  and `optimal` 3 iterations later, from that iterate, at m_f/m_0 0.949911 (4.2e-6 below
-  the coarse optimum);
-- the first refinement (1670 -> 3317 segments): from the carried multipliers (dual
-  infeasibility 7.0 at the start) IPOPT fell into its restoration phase at m_f/m_0 0.9417
-  by iteration 153; with these options m_f/m_0 rose steadily from the first pass's 0.949638
-  to 0.949806 at the 500-iteration limit (iterate within 8.9e-4 of feasibility; largest
-  jumps 0.175 km and 0.0072 m/s, correction 2.16 m/s), where the carried multipliers had
-  given 0.949782 and 4.97 m/s in the last stop's run."""
-
-
-SECONDS_PER_SEGMENT_ITERATION = 2.5e-4
-"""IPOPT's time per iteration and segment on this 2-core machine, idle: 539 s for 1385
-iterations on 1670 segments (2.3e-4), 1051 s for 799 on 5250 (2.5e-4)."""
-
-
-GUARD_FACTOR = 10.0
-"""How many times the idle rate (:data:`SECONDS_PER_SEGMENT_ITERATION`) a transfer solve
-may take before its wall-clock guard stops it. Three was not enough: beside a test suite and
-another transfer solve on this 2-core machine, the paper-time 3 kg transfer's second pass
-(3187 segments) ran at 9.7e-4 s a segment-iteration, 3.9 times the idle rate, and its guard
-stopped it after 387 of its 500 iterations."""
-
-
 def guard_s(time_limit_s: float, segments: int, max_iter: int) -> float:
     """The wall-clock guard of a transfer solve: the scenario's ``time_limit_s`` or, when
     larger, :data:`GUARD_FACTOR` times what ``max_iter`` iterations take on this mesh at the
     measured rate, so that the iteration limit, not the clock or the machine's load, ends a
     solve."""
     return max(time_limit_s, GUARD_FACTOR * SECONDS_PER_SEGMENT_ITERATION * segments * max_iter)
-
-
-WARM_DIVERGENCE = Divergence(inf_pr=1.0, iterations=50, objective_rise=0.05)
-"""When a mass step on the walk's first mesh (from the multipliers of an optimum, within about
-1e-6 of feasibility, with the adaptive barrier) is given up as diverged: 50 iterations in a
-row over a primal infeasibility of 1 or with m_f/m_0 more than 0.05 below its start. Measured
-on the IPOPT logs of the 6.5 kg walks: the 13 converged mass steps on 3179 segments had at
-most 5 iterations in a row over a primal infeasibility of 1 (14.7 at most) and let m_f/m_0
-fall by at most 0.026 (the adaptive barrier's dip), the converge passes 9-12 neither; the
-5.397 kg step, which went on to a Hessian perturbation of 1e2 and 30 s an iteration (stopped
-by hand at iteration 273, 17 minutes), trips at iteration 148; the 5.728 kg step (m_f/m_0
-0.82, primal infeasibility 17) at 124; the 5.152 kg step, which failed at its 1000-iteration
-limit, at 439; the 5.903 kg step, feasible to 5e-2 but at m_f/m_0 0.80 from 0.941, at 191;
-and the 6.5 kg converge pass 7, which fell into the restoration phase and stayed at 1.35
-(stopped by hand at iteration 841), at 721. Refinement passes, which start from a point
-moved onto a finer mesh, are not held to it: none of theirs was measured. A run from a
-barrier fixed at 1e-9 is held to :data:`FIXED_BARRIER_DIVERGENCE`."""
-
-FIXED_BARRIER_DIVERGENCE = Divergence(inf_pr=1.0, iterations=50, objective_rise=0.005)
-"""When a converge pass (either start, :func:`pass_starts`) or a mass step on a refined mesh
-(:data:`MASS_STEP_OPTIONS_REFINED`), each from a barrier fixed at 1e-9, is
-given up as diverged: as :data:`WARM_DIVERGENCE`, but m_f/m_0 may fall only 0.005 below its
-start, since from a fixed barrier it does not dip. Measured on the 6.5 kg logs: the
-free-time converge passes 8-16 (and pass 7 run again) never fell below their start by more
-than 1.2e-7, the fixed-barrier mass steps 5.827 -> 5.847 -> 5.877 -> 5.907 -> 5.937 kg by
-at most 1.5e-4, where the adaptive ones from the same 5.827 kg optimum fell by 0.036-0.136. The
-free-time converge pass 17
-fell into IPOPT's restoration phase at iteration 129, came back at m_f/m_0 0.934 (0.0105
-under its start) with steps of 1e5-1e6, and was stopped by hand at 335 before its limit
-could hand that iterate on: this rule trips it at 273, the 0.05 one not at all; pass 7 it
-trips at 718."""
 
 
 def solve_collocation(
@@ -404,49 +296,6 @@ def solve_from_primal(
     )
 
 
-OBJECTIVE_SCALING = 100.0
-"""IPOPT's ``obj_scaling_factor`` in a pass that goes on from its last pass's multipliers
-(:data:`CONVERGE_START`). A throttle's gradient of the objective is about its segment's
-``mdot h``, 1e-5 to 1e-4, so its bound multiplier is as small, and at a barrier of 1e-9 a
-throttle on a bound sits mu/z, 1e-5 to 1e-4, inside it, where the objective is nearly flat
-in it. Scaling the objective scales those multipliers with it, so that the same barrier
-holds the throttles 100 times nearer their bounds. Measured side by side from the 6.5 kg
-free-time transfer's pass 6 (6342 segments, m_f/m_0 0.943690, inf_pr 3.6e-3), 300
-iterations with :data:`CONVERGE_START` each: unscaled, m_f/m_0 0.943863 bought with
-infeasibility (inf_pr 3.0e-3); scaled by 100, 0.943769 at inf_pr 2.2e-5, 234 segments
-over the rule and an estimated correction of 0.74 m/s (0.943875, 2.1e-5, 235, 0.75 m/s at
-900 iterations). From the 3 kg free-time transfer's first-mesh optimum (1670 segments),
-re-solved from its point to 0.953958: optimal again after 1 iteration unscaled, after 12
-scaled, at 0.953960 (the stored optimum's figure). Not in :data:`RESAMPLED_START`: the 3 kg
-transfer's first refinement (3307 segments, from that optimum's point) stopped at its
-500 iterations at m_f/m_0 0.954084 with it, 0.954105 without, feasible to 4.2e-8 against
-6.2e-3 but 2233 segments over the rule; nor larger: 1e4 from the 6.5 kg pass 7 crept at the
-same rate as 100 (0.943942 and 0.943941 after 150 iterations)."""
-
-CONVERGE_START = {"mu_strategy": "monotone", "mu_init": 1e-9, "obj_scaling_factor": OBJECTIVE_SCALING}
-"""IPOPT options of a ``converge`` pass's second start (the same mesh again, from a stopped
-pass's point and multipliers, :func:`pass_starts`) and of a split piece's: the barrier
-fixed at tol/10 from the start, so IPOPT goes on from where the stopped pass was instead of
-re-centring. Measured from the 3 kg transfer's pass 4 (5815
-segments, stopped at its limit within 9e-6 of feasibility): with the adaptive barrier the
-barrier rose from 1e-11 to 1e-6 by iteration 2 and the run diverged (primal infeasibility
-9.7 by iteration 38, 15.6 by 118, m_f/m_0 down to 0.9446), and so did the 6.5 kg pass 4's
-(493 by iteration 96); with these options the 3 kg run stayed within 3e-3 of feasibility,
-m_f/m_0 rising slowly (0.954194 to 0.954228 by iteration 500), and was optimal after 1045
-iterations at 0.954262 (before :data:`OBJECTIVE_SCALING`)."""
-
-
-SMALL_REFINEMENT = 0.01
-"""Fraction of a stopped pass's segments below which a refinement does not follow it at
-once (:func:`next_pass`): the next mesh is almost its own, so that pass would only repeat
-the stopped one from a worse start (the primal point). Measured: the three refinements that
-added under 1 % of the segments all stopped at their 500-iteration limit (3 kg: 21 segments
-added to 5815, then 2 to 5836; 6.5 kg: 24 to 6318), the last two swinging out to 5.5e-3 and
-8.2e-3 of infeasibility, while the 5359-segment mesh's optimum took 366 iterations from its
-stopped pass's multipliers (:data:`WARM_MAX_ITER`); the refinements that added 3.5-98 %
-were no such repeats."""
-
-
 def before_split(passes: list[dict], over: bool, handed: int | None, max_passes: int) -> str:
     """What :func:`refine` does next before its every-segment split, ``over`` saying whether
     segments of the last pass are over the rule: ``refine`` while they are and passes are left
@@ -493,28 +342,6 @@ def next_pass(passes: list[dict], added: int) -> str:
         if share[1] > share[0]:
             return "converge"
     return "refine"
-
-
-CARRY_BELOW = 0.05
-"""Largest fraction of a converged pass's segments a refinement may split for the next pass
-to try the optimum's multipliers carried onto the new mesh first
-(:func:`formulations.lunar_mesh.carry_multipliers`, with :data:`CONVERGE_START`, for at most
-:data:`CARRIED_TRIAL_ITER` iterations), before the resampled point alone
-(:func:`pass_starts`). Below it almost every constraint keeps its exact multiplier. Measured
-on the 3 kg free-time transfer: from the primal point, refinements of 21 and then 2 of
-about 5800 segments each stopped at their 500-iteration limit; the large first refinements
-(a third to a half of the segments split) keep the measured primal start."""
-
-
-CARRIED_TRIAL_ITER = 100
-"""Iterations a refinement's start from carried multipliers (:data:`CARRY_BELOW`) gets to
-reach an optimum before the pass starts again from the resampled point alone
-(:func:`pass_starts`). Measured: on the 3 kg free-time transfer (32 of 5400 segments split)
-the carried start was optimal after 15 iterations, where the point alone was still swinging
-(primal infeasibility 5e-3) at iteration 86; on the 6.5 kg paper-time transfer (21 of 5536
-split) the carried start was still creeping 166 iterations in (dual infeasibility 12-14,
-steps of 1e-3), as pass 2 had to its 500-iteration limit (161 split), where the point alone
-was optimal after 127 iterations (about 270 s) at m_f/m_0 0.937451."""
 
 
 def carried_start(passes: list[dict], multipliers: Multipliers | None, mesh: lt.Mesh, pieces) -> Multipliers | None:
@@ -874,11 +701,6 @@ def first_pass(solver: dict) -> str:
     return "converge" if any("refined_segments" in s or s.get("fine_mesh") for s in steps) else "refine"
 
 
-PIN_TOL_DAYS = 1e-3
-"""A free-time pass whose start ends this close to the upper time bound solves with the time
-fixed there (:func:`time_pinned`)."""
-
-
 def time_pinned(cfg: lt.TransferConfig, start: dict) -> lt.TransferConfig:
     """``cfg`` with the time fixed at its upper bound when the time is free and ``start`` ends
     within :data:`PIN_TOL_DAYS` of that bound; else ``cfg`` itself.
@@ -1019,100 +841,11 @@ def continuation_source(scn: Scenario, cat: Catalog, upstream, progress) -> Stud
     return base.artifacts.get("transfer", base) if base.kind == "lps" else base
 
 
-MASS_STEP_KG = 0.25
-"""Longest step of a continuation in mass. Measured on the 3 kg transfer's first mesh (1670
-segments, each step from the last one's multipliers, adaptive barrier): converged 3 ->
-3.5 kg after 299 iterations, 3 -> 3.25 after 140, 3.25 ->
-3.4375 after 225, 3.5 -> 3.625 after 224, 3.625 -> 3.75 after 269; not within 300-400:
-3.5 -> 4, 3.5 -> 3.75, 3.25 -> 3.625, 3.4375 -> 3.71875. Steps over 0.25 kg failed more
-often than not, each failure costing its whole iteration limit (m_f/m_0 0.949638 at 3 kg,
-0.948339 at 3.25, 0.947049 at 3.5, 0.945725 at 3.75). On the refined meshes a step is
-worse: 3 -> 4.5 kg from the 5359-segment optimum's multipliers diverged (dual
-infeasibility 8e7 by iteration 87)."""
-
-MASS_STEP_GROWTH = 1.5
-"""A continuation in mass starts with :data:`MASS_STEP_KG`; after a step that does not
-converge the next is half as long, after one that does this many times longer, up to
-:data:`MASS_STEP_KG` again. Measured against a rule that starts at 0.125 kg and scales
-each step by 200 over the last one's iterations (0.5-1.5 times), from the same 3 kg
-optimum: that rule stopped at 3.211 kg (3 -> 3.125 in 146 iterations, 3.125 -> 3.296
-failed, -> 3.211 in 229, then 3.285 and 3.248 failed and the step fell below
-:data:`MASS_STEP_MIN_KG`), where this one reached 3.99 kg: small steps follow an optimum
-to where its branch ends, longer ones reach another."""
-
-MASS_STEP_MIN_KG = 0.02
-"""Shortest mass step tried before the continuation is given up as failed."""
-
-MASS_STEP_MAX_ITER = 500
-"""Iterations a mass step gets: the steps that converged took 86-386 (the warm start's adaptive barrier)."""
-
-MASS_WALK_REFINEMENTS = 2
-"""Times a continuation in mass refines its mesh where it stalls: when no step of
-:data:`MASS_STEP_MIN_KG` or more converges, the last optimum is refined at its own mass
-where its segments are over :data:`TOLERANCE` (as a refinement pass is, from its primal
-point, :data:`RESAMPLED_START`), and the walk goes on on the finer mesh from that optimum's
-multipliers, with the step that failed last. Measured on the 6.5 kg paper-time walk, stalled
-at 4.688 kg on the 3 kg transfer's first mesh (1670 segments; 4.688 -> 4.712 kg stopped at
-500 iterations, scaled objective or not): refined once (3179 segments) it was optimal after
-481 iterations (m_f/m_0 0.945822), and from there the same step was optimal after 571
-(:data:`MASS_STEP_MAX_ITER_REFINED`)."""
-
-MASS_REFINE_MAX_ITER = 1000
-"""Iterations the walk's refinement gets (481 in the measurement of :data:`MASS_WALK_REFINEMENTS`)."""
-
-MASS_STEP_MAX_ITER_REFINED = 200
-"""Iterations a mass step gets on a mesh the walk has refined, where a step stopped at this
-limit within :data:`ITERATE_INF_PR` of feasibility is handed on (:func:`continue_in_mass`).
-There a step's m_f/m_0 is settled long before IPOPT's tolerance is met: the rest is the creep
-of the converge passes. With the barrier fixed (:data:`MASS_STEP_OPTIONS_REFINED`), measured
-on the 6.5 kg paper-time walk's steps of 0.03 kg on 5375 segments, run to 400 iterations
-(11-15 minutes): at iteration 200 the steps to 5.877, 5.907 and 5.937 kg were within 1.1e-5,
-3e-6 and 1e-6 of the m_f/m_0 where they stopped, had moved at most 2.3e-6 over the 50
-iterations before (:func:`settled`) and were within 1e-5 of feasibility; the step to 5.967 kg,
-0.011 under its start at iteration 150 and climbing 1e-3 per 50 iterations, was not settled at
-any of them. Before, with the adaptive barrier and 1000 iterations a step (3179 and 5375
-segments): of the ten that ran past 400, nine
-were at iteration 400 within 1.1e-4 of the m_f/m_0 where they ended (six within 1e-5) at a
-primal infeasibility of at most 2e-3; the tenth (to 5.152 kg) was diverging there
-(infeasibility 20, stopped by :data:`WARM_DIVERGENCE` at 439). The step to 5.796 kg was at
-0.940830 by iteration 300 and ended, at 1000, at 0.940831 (28 minutes). The walk's first
-refinement needed 571 iterations for the step that had failed, but then a stopped step
-failed; now it is handed on."""
-
-SETTLED_WINDOW = 50
-SETTLED_SWING = 1e-4
-"""A mass step stopped at its limit on a refined mesh is handed on only when its m_f/m_0 has
-settled: over its last :data:`SETTLED_WINDOW` iterations it moved within this (the largest
-less the smallest, from IPOPT's log). Measured at iteration 400 on the 6.5 kg paper-time
-walk's steps that ran past it (:data:`MASS_STEP_MAX_ITER_REFINED`): the nine that went on to
-converge, or crept, had moved 4e-7 to 2.1e-5 over their last 50 iterations; the one that
-diverged 6.9e-3; and the step 5.796 -> 5.832 kg, 3.3e-3 below its start's m_f/m_0 by
-iteration 230 and climbing 5e-6 an iteration, about 2.5e-4."""
-
-
 def settled(res) -> bool:
     """Whether the run of ``res`` ended with its objective within :data:`SETTLED_SWING` over
     its last :data:`SETTLED_WINDOW` iterations."""
     tail = [objective for _, objective, _ in iteration_rows(log_text(res))[-(SETTLED_WINDOW + 1) :]]
     return len(tail) > SETTLED_WINDOW and max(tail) - min(tail) <= SETTLED_SWING
-
-
-MASS_STEP_OPTIONS_REFINED = RESAMPLED_START
-"""IPOPT options of a mass step on a mesh the walk has refined: from the last step's primal
-point alone (no multipliers), with the barrier fixed at 1e-9, as a refinement pass starts
-(:data:`RESAMPLED_START`). Measured on the 6.5 kg paper-time walk's second refined mesh
-(5375 segments), from the 5.937 kg step (m_f/m_0 0.940181), where from its multipliers with
-the barrier fixed (:data:`CONVERGE_START`) the step to 5.967 kg and then the half step to
-5.952 kg diverged (dual infeasibility 1e3-1e6, then IPOPT's restoration phase; cut by
-:data:`FIXED_BARRIER_DIVERGENCE` at iterations 124 and 99): from the primal point the step
-to 5.952 kg was optimal after 71 iterations (263 s, 0.940105), to 5.967 kg after 65 (206 s,
-0.940032) and to 5.997 kg after 90 (281 s, 0.939887). From multipliers, the steps there had
-taken 180 iterations when optimal (5.827 -> 5.847 kg) and had otherwise stopped at their
-limit, handed on settled (5.877, 5.907, 5.937 kg: 400 iterations, 11-15 minutes each). Before
-that, from multipliers with the adaptive barrier of a warm start, steps of
-0.01-0.036 kg from 5.796-5.827 kg had diverged, m_f/m_0 falling to 0.91 (the barrier
-re-centres a step off the optimum's active set). On the first mesh the warm start stays
-(the warm start's adaptive barrier)."""
 
 
 def continue_in_mass(
