@@ -33,14 +33,18 @@ def _anchor(heading: str) -> str:
 
 
 def run_python_examples(pages: tuple[str, ...]) -> list[str]:
-    """Run every Python block of ``pages`` in the repository folder; the failures, one line each."""
+    """Run every Python block of ``pages`` in a folder of its own that holds the catalog folder
+    ``data`` (what a block writes stays there); the failures, one line each."""
     import contextlib
     import io
     import os
+    import tempfile
 
     failed = []
     here = os.getcwd()
-    os.chdir(ROOT)
+    work = tempfile.mkdtemp(prefix="sizing-docs-")
+    os.symlink(DATA.resolve(), Path(work, "data"))
+    os.chdir(work)
     try:
         for page in pages:
             for i, m in enumerate(m for m in _FENCE.finditer(Path(page).read_text()) if m.group(1) == "python"):
@@ -51,6 +55,7 @@ def run_python_examples(pages: tuple[str, ...]) -> list[str]:
                     failed.append(f"{Path(page).name} block {i + 1}: {type(exc).__name__}: {exc}")
     finally:
         os.chdir(here)
+        shutil.rmtree(work, ignore_errors=True)
     return failed
 
 

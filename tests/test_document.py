@@ -40,7 +40,7 @@ def test_seed002_table3_and_its_verification_wrap_their_heads_and_fit_the_page(t
     """Seed 002's Table 3 analogue and its verification table have columns named like
     ``max_position_jump_km``: their heads break after an underscore, so that at 1000 px
     neither scrolls in its box; with the heads unbroken both would."""
-    from sizing.report import build
+    from sizing.report.sections import lunar as sections_lunar
     from sizing.results import StudyResult
     from tests import browser
 
@@ -65,8 +65,8 @@ def test_seed002_table3_and_its_verification_wrap_their_heads_and_fit_the_page(t
     }
     res = [StudyResult("lunar-transfer-6p5kg-paper-time", "lunar", "optimal", summary)]
     doc = Document("t")
-    doc.table("t3", "Table 3", build._table3_lunar(catalog, res))
-    doc.table("t3v", "Verification", build._table3_verification(res))
+    doc.table("t3", "Table 3", sections_lunar._table3_lunar(catalog, res))
+    doc.table("t3v", "Verification", sections_lunar._table3_verification(res))
     assert doc.items[0].rows[0]["paper_mf_m0"] == float(catalog.baselines["lun.t3_65kg_mf_m0"].value)
     (tmp_path / "index.html").write_text(doc.html())
     assert browser.check_in_browser(tmp_path, width=1000)["scrolled_tables"] == 0

@@ -482,7 +482,8 @@ def test_report_shows_a_transfers_verification(tmp_path, catalog):
     """The report's lunar pieces from a transfer's result: the Table 3 row with the rule's
     figures, the mesh passes, the nodes with their phase, and the jumps figure as a PNG."""
     from formulations import lunar_verify as LV
-    from sizing.report import build, figures
+    from sizing.report import figures
+    from sizing.report.sections import lunar as sections_lunar
     from sizing.results import StudyResult
     from sizing.studies import lunar
 
@@ -519,34 +520,34 @@ def test_report_shows_a_transfers_verification(tmp_path, catalog):
         summary,
         sections={"nodes": nodes, "segments": lunar.segment_table(sol, jumps), "solver": {"passes": passes}},
     )
-    (row,) = build._table3_lunar(catalog, [res])
-    (check,) = build._table3_verification([res])
+    (row,) = sections_lunar._table3_lunar(catalog, [res])
+    (check,) = sections_lunar._table3_verification([res])
     assert check["segments"] == 40 and check["correction_dv_ms"] == pytest.approx(jumps["velocity_ms"].sum())
     # the paper's row beside a transfer of a paper mass, from the baselines
     paper = catalog.baselines
     if round(summary["m0_kg"], 3) == 3.0:
         assert row["paper_mf_m0"] == float(paper["lun.t3_3kg_mf_m0"].value)
-    (heavy,) = build._table3_lunar(catalog, [dataclasses.replace(res, summary={**summary, "m0_kg": 6.5})])
+    (heavy,) = sections_lunar._table3_lunar(catalog, [dataclasses.replace(res, summary={**summary, "m0_kg": 6.5})])
     want = tuple(float(paper[f"lun.t3_65kg_{k}"].value) for k in ("dv0", "days", "mf_m0"))
     assert (heavy["paper_dv0_kms"], heavy["paper_days"], heavy["paper_mf_m0"]) == want and want[2] < 0.9
-    assert build._mesh_passes(res)[0]["segments"] == 40
+    assert sections_lunar._mesh_passes(res)[0]["segments"] == 40
     assert nodes["phase"][0] == "departure" and nodes["phase"][-1] == "capture" and len(nodes["phase"]) == 81
     assert nodes["phase"][20] == "cruise" and nodes["s"][20] == 0.0 and nodes["s"][19] > 0
     # a transfer from a stored start says where the start came from and how it was made
     from sizing.report.document import Document
 
     doc = Document("t")
-    build._stored_start(doc, res)
+    sections_lunar._stored_start(doc, res)
     assert doc.items == []
     made = {"file": "transfers/coast.npz", "date": "2026-12-16", "nlp_iterations": 2581, "nlp_wall_s": 5700.0}
     stored = dataclasses.replace(
         res, sections={**res.sections, "solver": {"passes": passes, "stored_start": {**made, "passes": passes}}}
     )
-    build._stored_start(doc, stored)
+    sections_lunar._stored_start(doc, stored)
     resumed = dataclasses.replace(
         res, sections={**res.sections, "solver": {"passes": passes, "resumed_from": ["mesh pass 3 (5119 segments)"]}}
     )
-    build._stored_start(doc, resumed)
+    sections_lunar._stored_start(doc, resumed)
     page = doc.html()
     assert (
         "was solved in 2 runs: it resumed from the checkpoint or the stored progress of a stopped solve "
@@ -715,8 +716,8 @@ def test_a_time_at_its_upper_bound_is_pinned_and_a_days_worth_is_read_from_the_m
 
 @pytest.mark.unit
 def test_the_report_says_which_passes_pinned_the_time_and_whether_the_bound_binds():
-    from sizing.report import build
     from sizing.report.document import Document
+    from sizing.report.sections import lunar as sections_lunar
     from sizing.results import StudyResult
 
     passes = [{"pass": 17, "mf_m0": 0.9447}, {"pass": 18, "mf_m0": 0.9448, "time_pinned_days": 240.0}]
@@ -729,23 +730,23 @@ def test_the_report_says_which_passes_pinned_the_time_and_whether_the_bound_bind
         }
         r = StudyResult("t", "lunar", "optimal", summary, sections={"solver": {"passes": passes}})
         doc = Document("t")
-        build._time_bound(doc, r)
+        sections_lunar._time_bound(doc, r)
         text = doc.markdown()
         assert "ends at its upper time bound, 240.0 d: passes 18 started there" in text and says in text, text
-        assert build._pass_rows(passes)[1]["time_pinned_days"] == 240.0
+        assert sections_lunar._pass_rows(passes)[1]["time_pinned_days"] == 240.0
     doc = Document("t")
-    build._time_bound(doc, StudyResult("t", "lunar", "optimal", {"time_pinned_at_bound": False}))
+    sections_lunar._time_bound(doc, StudyResult("t", "lunar", "optimal", {"time_pinned_at_bound": False}))
     assert "upper time bound" not in doc.markdown()
-    assert "time_pinned_days" not in build._pass_rows(passes[:1])[0]
+    assert "time_pinned_days" not in sections_lunar._pass_rows(passes[:1])[0]
     # a bound that did not bind, freed again: the passes after it are free, and the page says so
     freed = [*passes, {"pass": 19, "mf_m0": 0.9450, "time_freed_from_days": 240.0}]
     r = StudyResult("t", "lunar", "optimal", {"transfer_days": 221.4}, sections={"solver": {"passes": freed}})
     doc = Document("t")
-    build._time_bound(doc, r)
+    sections_lunar._time_bound(doc, r)
     text = doc.markdown()
     assert "passes 18 were solved with the time fixed there" in text and "from pass 19 on the time is free" in text
     assert "takes 221.4 d" in text and "ends at its upper time bound" not in text, text
-    assert [p["time_freed_from_days"] for p in build._pass_rows(freed)] == [None, None, 240.0]
+    assert [p["time_freed_from_days"] for p in sections_lunar._pass_rows(freed)] == [None, None, 240.0]
 
 
 @pytest.mark.unit
@@ -774,8 +775,8 @@ def test_the_report_names_the_transfers_left_out_of_its_run(catalog):
     """A transfer scenario not in the run (``in_default_report = false``) is named under the
     lunar section with how to add it; one that solves no transfer is not, and none left out
     says nothing."""
-    from sizing.report import build
     from sizing.report.document import Document
+    from sizing.report.sections import lunar as sections_lunar
     from sizing.scenario import load_scenarios
 
     every = {s.name: s for s in load_scenarios(DATA, catalog)}
@@ -785,13 +786,13 @@ def test_the_report_names_the_transfers_left_out_of_its_run(catalog):
     ]
     for left_out, says in ((out, True), ([], False)):
         doc = Document("t")
-        build._lunar_section(doc, catalog, [], [], left_out)
+        sections_lunar._lunar_section(doc, catalog, [], [], left_out)
         text = doc.markdown()
         assert ("Not in this run: `lunar-transfer-4p5kg` (`in_default_report = false`)" in text) == says, text
         assert "escape-spiral-10w" not in text and ("`sizing report --all` adds them" in text) == says
     # a run of chosen scenarios leaves out default-report ones too: named, not flagged
     doc = Document("t")
-    build._lunar_section(doc, catalog, [], [], [every["lunar-transfer-3kg"], *out])
+    sections_lunar._lunar_section(doc, catalog, [], [], [every["lunar-transfer-3kg"], *out])
     text = doc.markdown()
     assert "Not in this run: `lunar-transfer-3kg`, `lunar-transfer-4p5kg` (`in_default_report = false`)." in text
 

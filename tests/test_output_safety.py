@@ -28,7 +28,7 @@ def test_a_report_from_an_injection_catalog_has_no_formula_cell_and_no_markup(cl
     from openpyxl import load_workbook
 
     for p in (data_copy / "scenarios").glob("*.toml"):
-        if p.name != "escape-spiral-25w-sso.toml":
+        if p.name != "lps-constellation.toml":  # the cheapest study; Table 1 comes from the catalog
             p.unlink()
     path = data_copy / "components.csv"
     with path.open(newline="") as f:

@@ -101,7 +101,7 @@ def test_the_code_hash_ignores_docstrings_and_comments_but_not_code(tmp_path):
         shutil.copy(TC.PACKAGE_ROOT / rel, tmp_path / rel)
     base = TC.source_hash(tmp_path)
     assert base == TC.source_hash()
-    lunar = tmp_path / "sizing/studies/lunar.py"
+    lunar = tmp_path / "sizing/studies/lunar_policy.py"
     text = lunar.read_text()
     assert '"""Iterations a mass step gets' in text
     lunar.write_text(

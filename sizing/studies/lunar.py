@@ -323,11 +323,7 @@ def next_pass(passes: list[dict], added: int) -> str:
       a finer mesh has more segments to be over). A stopped pass is handed on at any primal
       infeasibility within :data:`ITERATE_INF_PR`, and the iterate it stops on may be
       mid-swing, buying m_f/m_0 with infeasibility; the error estimate then measures the
-      infeasibility, not the mesh. Measured: the 3 kg transfer's pass 6 stopped at inf_pr
-      5.5e-3 with 2018 segments over the rule where pass 5 had left 2, the 6.5 kg transfer's
-      pass 4 at 8.2e-3 with 4219 where pass 3 had left 24; splitting on them would have grown
-      the meshes by a third or more.
-    """
+      infeasibility, not the mesh."""
     last = passes[-1]
     if last["converged"]:
         return "refine"
@@ -412,13 +408,7 @@ def pass_starts(kind: str, multipliers, resampled: bool, carried: bool, origin: 
     - ``converge`` (the same mesh again): from the stopped pass's point alone
       (:data:`RESAMPLED_START`), then from its multipliers (:data:`CONVERGE_START`), each held
       to :data:`FIXED_BARRIER_DIVERGENCE`, as the walk's steps on a refined mesh are
-      (:data:`MASS_STEP_OPTIONS_REFINED`). Measured on the 6.5 kg paper-time transfer (5375
-      and 5536 segments): from the point alone, the walk's last step's problem and then pass
-      2's (stopped at 500 iterations, inf_pr 1.1e-4) each reached IPOPT's acceptable level,
-      after 69 iterations (m_f/m_0 0.937206 -> 0.937228) and 67 (0.937421 -> 0.937426); from
-      their multipliers, both crept, dual infeasibility 0.3-16: 800 iterations later at
-      0.937480, 100 later at 0.937442. The creep finds better neighbours (the problem is
-      nonconvex), but never an optimum to verify.
+      (:data:`MASS_STEP_OPTIONS_REFINED`).
     - a refinement with multipliers ``carried`` onto it (:func:`carried_start`): from them
       (:data:`CONVERGE_START`) as a trial of :data:`CARRIED_TRIAL_ITER`, then from the
       resampled point alone.
@@ -689,14 +679,7 @@ def first_pass(solver: dict) -> str:
     ``refine``. Such a walk ends on its fine mesh with a step from the last one's point
     alone (:data:`MASS_STEP_OPTIONS_REFINED`), optimal or stopped at its limit and handed
     on; the first pass solves that step's problem once more, on the same mesh, the same way
-    (:data:`RESAMPLED_START`, as every converge pass begins: :func:`pass_starts`). Measured
-    on the 6.5 kg paper-time walk's last step (5375 segments, stopped at 200 iterations at
-    m_f/m_0 0.937206, creeping 3e-7 an iteration), side by side: from its primal point,
-    IPOPT's acceptable level (an NLP error of 1.4e-8) after 69 iterations (228 s) at
-    0.937228; from its multipliers with the barrier fixed (:data:`CONVERGE_START`), 800
-    iterations (20 minutes) later still creeping, dual infeasibility 0.3-16, at 0.937480.
-    Before that, the adaptive barrier of a warm-started refinement pass had re-centred the
-    walk's steps on that mesh off their active set (m_f/m_0 down to 0.91 in 189 iterations)."""
+    (:data:`RESAMPLED_START`, as every converge pass begins: :func:`pass_starts`)."""
     steps = solver.get("mass_steps", ())
     return "converge" if any("refined_segments" in s or s.get("fine_mesh") for s in steps) else "refine"
 
@@ -725,9 +708,7 @@ def bound_released(rec: dict, multipliers: Multipliers | None) -> bool:
     """True when the pass ``rec`` was solved with the time pinned at its upper bound
     (:func:`time_pinned`), converged, and its multipliers say one more day would lose mass
     (:func:`time_bound_gain` negative): the free-time optimum lies inside the bounds, so
-    :func:`refine` solves the same mesh again with the time free. Measured on the 4.5 kg
-    transfer walked down from the 6.5 kg one at 240 d: its pass 4 (6645 segments, optimal,
-    pinned since the walk) had -5.3e-5 a day, and its split -5.6e-5."""
+    :func:`refine` solves the same mesh again with the time free."""
     if rec.get("time_pinned_days") is None or not rec.get("converged") or multipliers is None:
         return False
     return time_bound_gain(multipliers) < 0
@@ -882,20 +863,12 @@ def continue_in_mass(
     on as the next step's start (the next step no longer), as an intermediate refinement
     pass is, for there the steps creep as the converge passes do; and there a step starts
     from the last one's primal point alone with a barrier fixed at 1e-9
-    (:data:`MASS_STEP_OPTIONS_REFINED`), not from its multipliers. Measured on the 6.5 kg
-    paper-time walk, refined a second time at 5.76 kg (5375 segments, optimal after 60
-    iterations at m_f/m_0 0.940993): the step to 5.796 kg was feasible to 3e-9 by iteration
-    803 and then crept at a barrier of 1e-9 to 1e-11 (m_f/m_0 0.940824 -> 0.940831) to its
-    1000-iteration limit (primal infeasibility 3.2e-5), where the walk, its refinements
-    used, failed. On the first mesh a stopped step is a failed one: the walk's refinement
-    follows.
+    (:data:`MASS_STEP_OPTIONS_REFINED`), not from its multipliers. On the first mesh a stopped
+    step is a failed one: the walk's refinement follows.
 
     A source finer than the scenario's first mesh (:func:`initial_counts`: a stored transfer's
     first-pass optimum, as the LPS chain's transfer at its sized mass starts from) is walked
-    as a refined mesh from its first step (a step record with ``fine_mesh``). Measured from the
-    6.5 kg paper-time transfer's (5375 segments) to 6.25 kg, from its multipliers with the
-    adaptive barrier: still creeping at a barrier of 1e-11 after 247 iterations (m_f/m_0
-    0.938673, primal infeasibility 2e-4, dual 0.1-0.3)."""
+    as a refined mesh from its first step (a step record with ``fine_mesh``)."""
     steps: list[dict] = list(resume["steps"]) if resume is not None else []
     common = dict(tol=scn.solver.tol, time_limit_s=scn.solver.time_limit_s, log_dir=log_dir, progress=progress)
 
