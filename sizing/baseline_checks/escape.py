@@ -36,7 +36,7 @@ def _dv(ctx):
 
 @check("esc.soi_radius", "input")
 def _soi(ctx):
-    return Outcome(K.R_SOI / 1e3, "formulations.core.constants.R_SOI, the escape target")
+    return Outcome(K.R_SOI / 1e3, "the escape target the model uses (the constant R_SOI)")
 
 
 def _table3_days(p, paper_days):

@@ -1487,7 +1487,7 @@ def store(res: StudyResult, root) -> Path:
         )
     solver = res.sections["solver"]
     record = {
-        "made_by": "sizing.studies.lunar.solve, " + res.summary["start"],
+        "made_by": "the lunar-transfer study, " + res.summary["start"],
         "date": datetime.date.today().isoformat(),
         "scenario": res.scenario,
         "passes": solver["passes"],

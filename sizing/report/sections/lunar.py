@@ -211,8 +211,9 @@ def _stored_start(doc: Document, r: StudyResult) -> None:
     st = r.sections["solver"].get("stored_start")
     if not st:
         return
+    made_by = str(st.get("made_by", "?")).removeprefix("sizing.studies.lunar.solve, ")  # the files' provenance
     made = (
-        f"the stored verified transfer `{st['file']}`, made {st.get('date', '?')} ({st.get('made_by', '?')}) in "
+        f"the stored verified transfer `{st['file']}`, made {st.get('date', '?')} ({made_by}) in "
         f"{st.get('nlp_iterations', '?')} IPOPT iterations ({st.get('nlp_wall_s', 0) / 60:.0f} min of IPOPT wall "
         "time where it was made)"
     )
