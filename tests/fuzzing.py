@@ -210,13 +210,18 @@ def make_case(rng: random.Random, index: int, data: Path, dst: Path) -> Case:
 def run_case(folder: Path) -> tuple[int, str, str]:
     """``sizing catalog check FOLDER`` in this process: (exit code, stdout, stderr). An
     exception escaping the command is re-raised (a traceback breaks the contract)."""
+    return _command(["catalog", "check", str(folder)])
+
+
+def _command(argv: list[str]) -> tuple[int, str, str]:
+    """``sizing ARGV`` in this process: (exit code, stdout, stderr)."""
     import contextlib
 
     from sizing.cli import main
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(["catalog", "check", str(folder)])
+        code = main(argv)
     return code, out.getvalue(), err.getvalue()
 
 
@@ -306,14 +311,7 @@ def write_magnitude(data: Path, dst: Path, case: Magnitude) -> None:
 
 def run_solve(folder: Path, scenario: str) -> tuple[int, str, str]:
     """``sizing solve SCENARIO --catalog FOLDER --format json`` in this process."""
-    import contextlib
-
-    from sizing.cli import main
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(["solve", scenario, "--catalog", str(folder), "--format", "json"])
-    return code, out.getvalue(), err.getvalue()
+    return _command(["solve", scenario, "--catalog", str(folder), "--format", "json"])
 
 
 def solve_breaks(case: Magnitude, code: int, out: str, err: str) -> str | None:
