@@ -13,7 +13,7 @@ Two parts, each side by side in one run on this machine:
    refines, splits and verifies by DOP853. Target: each at most 120 s, verified.
 
 Writes ``bench/lunar-fast.json``; ``make bench`` copies its rows into ``bench/results.json``.
-Run: ``.venv/bin/python bench/lunar_fast.py [--edits-only | --iterations-only]``.
+Run: ``.venv/bin/python bench/lunar_fast.py [--edits-only | --iterations-only] [--only=LABEL ...]``.
 """
 
 from __future__ import annotations
@@ -145,13 +145,15 @@ def _edited(tmp: Path, file: str, pattern: str, repl: str) -> Path:
     return data
 
 
-def edits(saved=lambda row: None) -> list[dict]:
+def edits(saved=lambda row: None, only=()) -> list[dict]:
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
     from sizing.studies import lunar
 
     rows = []
     for label, name, file, pattern, repl in EDITS:
+        if only and label not in only:
+            continue
         with tempfile.TemporaryDirectory() as tmp:
             data = _edited(Path(tmp), file, pattern, repl)
             cat = load_catalog(data)
@@ -213,7 +215,8 @@ def main(argv=()) -> list[dict]:
         rows += iterations()
         _save(rows)
     if "--iterations-only" not in argv:
-        rows += edits(lambda row: _save(rows + [row]))
+        only = [a.split("=", 1)[1] for a in argv if a.startswith("--only=")]
+        rows += edits(lambda row: _save(rows + [row]), only)
     return _save(rows)
 
 

@@ -109,6 +109,21 @@ def refine_pieces(error_ratio: np.ndarray, order: float = 4.0, max_pieces: int =
     return np.clip(k, 1, max_pieces).astype(int)
 
 
+def pieces_within(coarse: lt.Mesh, fine: lt.Mesh) -> np.ndarray:
+    """Segments of ``fine`` inside every segment of ``coarse``, a mesh it refines (every
+    segment edge of ``coarse`` is one of ``fine``'s, to 1e-9 of a phase): the pieces that
+    cut ``coarse`` into as many segments as ``fine`` has there."""
+    out = []
+    for p in range(len(lt.PHASES)):
+        ec = np.cumsum(coarse.ell[coarse.phase == p])
+        ef = np.cumsum(fine.ell[fine.phase == p])
+        at = np.searchsorted(ef, ec - 1e-9)
+        if ec.size and (np.any(at >= ef.size) or np.any(np.abs(ef[np.minimum(at, ef.size - 1)] - ec) > 1e-9)):
+            raise ValueError(f"phase {lt.PHASES[p]}: the fine mesh does not refine the coarse one")
+        out.append(np.diff(np.concatenate([[-1], at])))
+    return np.concatenate(out).astype(int)
+
+
 def resample(sol: dict, cfg: lt.TransferConfig, pieces) -> dict:
     """``sol`` on its mesh with every segment j cut into ``pieces[j]`` equal segments."""
     old = lt.mesh_of(sol)

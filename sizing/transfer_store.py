@@ -12,7 +12,7 @@ solves the parent mesh again from its point, then the split from the stored spli
 change of m_f/m_0 between the two is measured again), and verifies the result with DOP853
 segment by segment like any other (:func:`sizing.studies.lunar.solve`). A different problem
 (another mass, thrust, Isp, target radius, time bounds) starts from the nearest stored
-transfer (:func:`nearest`) and walks to its own (:mod:`sizing.studies.lunar_fast`); only a
+transfer (:func:`nearest`) and walks to its own (:mod:`sizing.studies.lunar.fast`); only a
 problem with none within reach is solved from the guess.
 
 A solve that is stopped before it is verified can keep its **progress** in
@@ -274,7 +274,7 @@ def find(root: str | Path, cfg: lt.TransferConfig) -> StoredTransfer | None:
 
 NEIGHBOUR_INPUTS = ("m0_kg", "tmax_N", "isp_s", "r_target_m", "band_m")
 """Inputs in which a stored transfer may differ from the problem it starts (a continuation
-walks them, :mod:`sizing.studies.lunar_fast`); with ``tf_days`` the others must be equal."""
+walks them, :mod:`sizing.studies.lunar.fast`); with ``tf_days`` the others must be equal."""
 
 NEIGHBOUR_REACH = 1.0
 """Largest distance (:func:`neighbour_distance`) at which a stored transfer is a start:

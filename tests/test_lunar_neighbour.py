@@ -77,7 +77,7 @@ def test_an_unchanged_problem_takes_its_own_stored_transfer_and_a_far_one_none(t
 @pytest.mark.unit
 def test_a_walk_takes_steps_of_at_most_a_tenth_and_ends_on_the_problem_itself():
     from formulations import lunar_transfer as lt
-    from sizing.studies import lunar_fast
+    from sizing.studies.lunar import fast as lunar_fast
 
     a = lt.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0, r_target_m=4000e3)
     b = dataclasses.replace(a, isp_s=1100.0, r_target_m=5000e3, tf_days=(100.0, 180.0))
@@ -103,7 +103,8 @@ def _isp_step_on_the_first_mesh() -> dict:
     from sizing import transfer_store
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
-    from sizing.studies import lunar, lunar_fast
+    from sizing.studies import lunar
+    from sizing.studies.lunar import fast as lunar_fast
 
     cat = load_catalog(DATA)
     (scn,) = load_scenarios(cat.root, cat, ["lunar-transfer-3kg"])
@@ -136,12 +137,12 @@ def test_a_bang_bang_pass_puts_every_arc_on_its_bound_and_walks_to_a_changed_isp
     optimum's m_f/m_0 to within the first-order gain it leaves in its fixed arcs
     (``STRUCTURE_GAIN``) with every coasting and full-thrust throttle exactly on its bound;
     at Isp 1050 s the same family keeps more mass, feasible to 1e-8."""
-    from sizing.studies import lunar_fast
+    from sizing.studies import lunar
 
     got = from_background("lunar-bang-bang-pass")
     same, isp = got["same"], got["isp"]
     assert same["ok"] and isp["ok"], (same["rounds"], isp["rounds"])
-    assert same["mf"] >= got["stored_mf"] - lunar_fast.STRUCTURE_GAIN, (same["mf"], got["stored_mf"])
+    assert same["mf"] >= got["stored_mf"] - lunar.STRUCTURE_GAIN, (same["mf"], got["stored_mf"])
     for run in (same, isp):
         pi = run["pi"]
         on_bound = (pi == 0.0) | (pi == 1.0)

@@ -11,6 +11,7 @@ import pytest
 
 from formulations import lunar_transfer as lt
 from formulations import lunar_verify as lv
+from formulations.core.constants import DAY
 from sizing import transfer_checkpoint as TC
 from sizing import transfer_store
 from tests.test_lunar import _laid
@@ -101,14 +102,14 @@ def test_the_code_hash_ignores_docstrings_and_comments_but_not_code(tmp_path):
         shutil.copy(TC.PACKAGE_ROOT / rel, tmp_path / rel)
     base = TC.source_hash(tmp_path)
     assert base == TC.source_hash()
-    lunar = tmp_path / "sizing/studies/lunar_policy.py"
+    lunar = tmp_path / "sizing/studies/lunar/policy.py"
     text = lunar.read_text()
     assert '"""Iterations a mass step gets' in text
     lunar.write_text(
         text.replace('"""Iterations a mass step gets', '"""How many iterations a mass step gets') + "# x\n"
     )
     assert TC.source_hash(tmp_path) == base
-    lunar.write_text(text.replace("MASS_STEP_MAX_ITER = 500", "MASS_STEP_MAX_ITER = 501"))
+    lunar.write_text(text.replace("MASS_STEP_MAX_ITER: int = 500", "MASS_STEP_MAX_ITER: int = 501"))
     assert TC.source_hash(tmp_path) != base
 
 
@@ -184,7 +185,7 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
-    monkeypatch.setattr(lunar, "SMALL_REFINEMENT", small)
+    monkeypatch.setattr(lunar.policy, "SMALL_REFINEMENT", small)
     mult = Multipliers({"transfer.tf": 1.0}, {}, {})
     stopped = {"kind": "refine", "segments": 14, "converged": False, "iterations": 500, "wall_s": 2.0}
     passes = [{**stopped, "pass": 1, "segments_over_tolerance": 3}]
@@ -212,7 +213,7 @@ def test_a_stopped_pass_is_converged_on_its_mesh_when_splitting_on_it_would_not_
     done = [{**p, "converged": True} for p in passes]
     assert lunar.next_pass(done, 0) == "refine"
     # a converged pass's multipliers start a small refinement only (1 of 14 split: 7 %)
-    monkeypatch.setattr(lunar, "CARRY_BELOW", 0.1)
+    monkeypatch.setattr(lunar.policy, "CARRY_BELOW", 0.1)
     pieces = np.r_[np.full(13, 1), 2]
     assert lunar.carried_start(done, mult, lt.mesh_of(sol), pieces) == mult
     assert lunar.carried_start(passes, mult, lt.mesh_of(sol), pieces) is None
@@ -234,9 +235,9 @@ def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_
     steps = [{"m0_kg": 4.25, "status": "optimal", "iterations": 190, "mf_m0": 0.94}]
     scn, cat, sol, mult = _kept_walk(data_copy, monkeypatch, steps, 4.25)
     seen = _spy_on_solves(monkeypatch)
-    monkeypatch.setattr(lunar, "continuation_source", lambda *a: pytest.fail("the source was solved again"))
-    monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
-    monkeypatch.setattr(lunar, "MASS_REFINE_MAX_ITER", 1)
+    monkeypatch.setattr(lunar.mass, "continuation_source", lambda *a: pytest.fail("the source was solved again"))
+    monkeypatch.setattr(lunar.policy, "MASS_STEP_MAX_ITER", 1)
+    monkeypatch.setattr(lunar.policy, "MASS_REFINE_MAX_ITER", 1)
     res = lunar.solve(scn, cat)
     assert res.status == "error" and "no mass step of 0.0312 kg or more from 4.25 kg" in res.message, res.message
     assert "within 1 iterations on 14 segments" in res.message and "refined" not in res.message
@@ -253,7 +254,7 @@ def test_a_continuation_goes_on_from_the_stored_progress_of_its_mass_steps(data_
     assert seen[0][2]["multipliers"] == mult
     # the refinement: at the last optimum's mass, on a finer mesh, from its primal point alone
     seen.clear()
-    monkeypatch.setattr(lunar, "TOLERANCE", lv.Tolerance(position_km=1e-6, velocity_ms=1e-9))
+    monkeypatch.setattr(lunar.policy, "TOLERANCE", lv.Tolerance(position_km=1e-6, velocity_ms=1e-9))
     res = lunar.solve(scn, cat)
     assert "within 1 iterations on 14 segments" in res.message and "; the mesh refined there (" in res.message
     solver = res.sections["solver"]
@@ -278,11 +279,11 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
     scn = _continuation(catalog.root, catalog)
     cfg = lunar.config(scn, catalog)
     sol, _ = _laid((4, 6, 4))
-    monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
-    monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER_REFINED", 1)
-    monkeypatch.setattr(lunar, "ITERATE_INF_PR", 1e6)  # the laid start is far from feasible
-    monkeypatch.setattr(lunar, "SETTLED_WINDOW", 1)  # a one-iteration run has two rows
-    monkeypatch.setattr(lunar, "SETTLED_SWING", math.inf)
+    monkeypatch.setattr(lunar.policy, "MASS_STEP_MAX_ITER", 1)
+    monkeypatch.setattr(lunar.policy, "MASS_STEP_MAX_ITER_REFINED", 1)
+    monkeypatch.setattr(lunar.policy, "ITERATE_INF_PR", 1e6)  # the laid start is far from feasible
+    monkeypatch.setattr(lunar.policy, "SETTLED_WINDOW", 1)  # a one-iteration run has two rows
+    monkeypatch.setattr(lunar.policy, "SETTLED_SWING", math.inf)
     refinement = {"m0_kg": 4.25, "status": "optimal", "iterations": 60, "refined_segments": 14, "mf_m0": 0.94}
     mult = Multipliers({"transfer.tf": 1.0}, {}, {})
     resume = dict(sol=sol, multipliers=mult, m_kg=4.25, step_kg=0.05)
@@ -331,8 +332,8 @@ def test_a_walk_hands_on_a_stopped_step_only_on_a_mesh_it_has_refined(catalog, m
 
     # a stopped step not seen to settle is not handed on, refined mesh or not: a one-iteration
     # run is shorter than a window of two
-    monkeypatch.setattr(lunar, "SETTLED_WINDOW", 2)
-    monkeypatch.setattr(lunar, "MASS_WALK_REFINEMENTS", 1)
+    monkeypatch.setattr(lunar.policy, "SETTLED_WINDOW", 2)
+    monkeypatch.setattr(lunar.policy, "MASS_WALK_REFINEMENTS", 1)
     walked = lunar.continue_in_mass(scn, cfg, sol, None, 3.0, resume={**resume, "steps": [refinement]})
     assert walked["status"] == "error" and "no mass step of 0.025 kg or more from 4.25 kg" in walked["message"]
     assert [s["m0_kg"] for s in walked["steps"][1:]] == pytest.approx([4.3, 4.275])
@@ -348,9 +349,9 @@ def test_a_mass_step_from_an_optimum_at_its_upper_time_bound_fixes_the_time_ther
 
     scn = _continuation(catalog.root, catalog)
     sol, _ = _laid((4, 6, 4))
-    end_days = float(sol["t"][-1]) * P.TU / lunar.DAY
-    monkeypatch.setattr(lunar, "MASS_STEP_MAX_ITER", 1)
-    monkeypatch.setattr(lunar, "MASS_WALK_REFINEMENTS", 0)
+    end_days = float(sol["t"][-1]) * P.TU / DAY
+    monkeypatch.setattr(lunar.policy, "MASS_STEP_MAX_ITER", 1)
+    monkeypatch.setattr(lunar.policy, "MASS_WALK_REFINEMENTS", 0)
     resume = dict(sol=sol, multipliers=None, m_kg=4.25, step_kg=0.25, steps=[])
     seen = _spy_on_solves(monkeypatch)
     for hi, pinned in ((end_days, True), (end_days + 10 * lunar.PIN_TOL_DAYS, False)):
@@ -367,13 +368,13 @@ def _spy_on_solves(monkeypatch) -> list:
     from sizing.studies import lunar
 
     seen = []
-    solve_collocation = lunar.solve_collocation
+    solve_collocation = lunar.collocation.solve_collocation
 
     def spy(cfg_, start, **kw):
         seen.append((cfg_, start, kw))
         return solve_collocation(cfg_, start, **kw)
 
-    monkeypatch.setattr(lunar, "solve_collocation", spy)
+    monkeypatch.setattr(lunar.collocation, "solve_collocation", spy)
     return seen
 
 
@@ -430,8 +431,8 @@ def test_a_stopped_step_has_settled_when_its_objective_stays_within_the_swing(tm
     from sizing.solvers import SolveResult
     from sizing.studies import lunar
 
-    monkeypatch.setattr(lunar, "SETTLED_WINDOW", 3)
-    monkeypatch.setattr(lunar, "SETTLED_SWING", 1e-4)
+    monkeypatch.setattr(lunar.policy, "SETTLED_WINDOW", 3)
+    monkeypatch.setattr(lunar.policy, "SETTLED_SWING", 1e-4)
 
     def run(*objectives):
         log = tmp_path / f"run{len(objectives)}-{objectives[-1]}.log"
@@ -483,14 +484,14 @@ def test_a_small_refinement_of_a_converged_pass_tries_its_multipliers_carried_fi
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
-    monkeypatch.setattr(lunar, "CARRY_BELOW", carry_below)
+    monkeypatch.setattr(lunar.policy, "CARRY_BELOW", carry_below)
     mult = Multipliers({"transfer.tf": 1.0, "transfer.simpson[13,0]": 2.0}, {}, {})
     passes = [{"kind": "refine", "segments": 14, "converged": True, "iterations": 50, "wall_s": 2.0, "pass": 1}]
     passes[0]["segments_over_tolerance"] = 2
     # every stopped iterate is feasible enough to hand on: only a trial's stop is not
-    monkeypatch.setattr(lunar, "ITERATE_INF_PR", 1e6)
-    monkeypatch.setattr(lunar, "CARRIED_TRIAL_ITER", 1)
-    monkeypatch.setattr(lunar, "SPLIT_MAX_ITER", 1)
+    monkeypatch.setattr(lunar.policy, "ITERATE_INF_PR", 1e6)
+    monkeypatch.setattr(lunar.policy, "CARRIED_TRIAL_ITER", 1)
+    monkeypatch.setattr(lunar.policy, "SPLIT_MAX_ITER", 1)
     *_, res, seen = _resumed_from_progress(data_copy, monkeypatch, passes, mult)
     (start, kw), (then_start, then), *_ = seen
     added = lt.mesh_of(start).n_segments - 14
@@ -519,7 +520,7 @@ def test_a_stopped_split_goes_on_in_pieces_from_its_kept_iterate_and_keeps_each(
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
-    monkeypatch.setattr(lunar, "SPLIT_MAX_ITER", 2)
+    monkeypatch.setattr(lunar.policy, "SPLIT_MAX_ITER", 2)
     sol, cfg = _laid((4, 6, 4))
     fine = lm.resample(sol, cfg, np.full(14, 2))
     fine_mult = Multipliers({"transfer.tf": 1.0}, {}, {})
@@ -609,9 +610,9 @@ def test_after_a_walk_that_refined_its_mesh_the_first_pass_is_a_converge_pass(da
     steps.append({"m0_kg": 4.5, "status": "error", "iterations": 200, "mf_m0": 0.93})
     scn, cat, _, mult = _kept_walk(data_copy, monkeypatch, steps, 4.5, refine_passes=1)
     seen = _spy_on_solves(monkeypatch)
-    monkeypatch.setattr(lunar, "WARM_MAX_ITER", 2)
-    monkeypatch.setattr(lunar, "INTERMEDIATE_MAX_ITER", 1)
-    monkeypatch.setattr(lunar, "ITERATE_INF_PR", 1e6)  # the laid start is far from feasible
+    monkeypatch.setattr(lunar.policy, "WARM_MAX_ITER", 2)
+    monkeypatch.setattr(lunar.policy, "INTERMEDIATE_MAX_ITER", 1)
+    monkeypatch.setattr(lunar.policy, "ITERATE_INF_PR", 1e6)  # the laid start is far from feasible
     res = lunar.solve(scn, cat)
     first = res.sections["solver"]["passes"][0]
     assert lunar.first_pass(res.sections["solver"]) == first["kind"] == ("converge" if refined else "refine")
@@ -634,10 +635,10 @@ def test_a_resumed_pass_pinned_at_a_bound_that_does_not_bind_is_solved_again_wit
     from sizing.solvers import Multipliers
     from sizing.studies import lunar
 
-    monkeypatch.setattr(lunar, "ITERATE_INF_PR", 1e6)  # a stopped pass is handed on and kept
-    monkeypatch.setattr(lunar, "SPLIT_MAX_ITER", 1)
+    monkeypatch.setattr(lunar.policy, "ITERATE_INF_PR", 1e6)  # a stopped pass is handed on and kept
+    monkeypatch.setattr(lunar.policy, "SPLIT_MAX_ITER", 1)
     kept, seen = [], []
-    keep_progress, solve_collocation = lunar._keep_progress, lunar.solve_collocation
+    keep_progress, solve_collocation = lunar.persist._keep_progress, lunar.collocation.solve_collocation
 
     def keep_spy(*a, **kw):
         kept.append((kw["passes"][-1]["pass"], kw["sol"]["x"].copy()))
@@ -648,8 +649,8 @@ def test_a_resumed_pass_pinned_at_a_bound_that_does_not_bind_is_solved_again_wit
         seen.append((cfg_, start, lt.solution(m.transfer)["x"].copy()))
         return m, res, build_s
 
-    monkeypatch.setattr(lunar, "_keep_progress", keep_spy)
-    monkeypatch.setattr(lunar, "solve_collocation", solve_spy)
+    monkeypatch.setattr(lunar.persist, "_keep_progress", keep_spy)
+    monkeypatch.setattr(lunar.collocation, "solve_collocation", solve_spy)
     mult = Multipliers({"transfer.tf_fixed": 1e-3}, {}, {})
     pinned = {"kind": "converge", "segments": 14, "converged": True, "iterations": 400, "wall_s": 2.0}
     passes = [{**pinned, "pass": 1, "segments_over_tolerance": 0, "time_pinned_days": 240.0}]

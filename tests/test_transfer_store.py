@@ -8,6 +8,7 @@ import json
 import numpy as np
 import pytest
 
+from formulations.core import pbrfbp as P
 from sizing import transfer_store as TS
 from sizing.errors import InputError
 from tests.test_lunar import _laid
@@ -327,7 +328,7 @@ def test_a_stored_transfer_taken_as_stored_is_verified_by_propagation_and_a_doct
     assert _store_transfers(res, data_copy) is True and st.path.read_bytes() == made
     fine = {k: np.array(v, copy=True) for k, v in st.fine.items()}
     k = 2 * (len(fine["phase"]) // 2)  # a node (the points are node, midpoint, node, ...)
-    fine["vx"][k] += 1.0 / lunar.P.VU  # 1 m/s at a node
+    fine["vx"][k] += 1.0 / P.VU  # 1 m/s at a node
     TS.save(st.path, cfg, st.parent, fine, st.record, st.coarse)
     bad = lunar.solve(scn, cat)
     assert bad.status == "error" and "verification failed" in bad.message, bad.message

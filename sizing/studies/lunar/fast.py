@@ -24,54 +24,21 @@ from formulations import lunar_switching as sw
 from formulations import lunar_transfer as lt
 from formulations import lunar_verify as lv
 from sizing import ipopt_inprocess
+from sizing.studies.lunar import policy
 
-FROM_POINT = {
-    "mu_strategy": "monotone",
-    "mu_init": 1e-9,
-    "bound_push": 1e-10,
-    "bound_frac": 1e-10,
-    "slack_bound_push": 1e-10,
-    "slack_bound_frac": 1e-10,
-    "bound_mult_init_method": "mu-based",
-    "constr_mult_init_max": 1e20,
-}
-"""IPOPT options of a pass from a neighbouring optimum's primal point: the barrier fixed at
-tol/10 from the start and the point pushed only 1e-10 off its bounds, so IPOPT works on the
-final barrier problem at once (:data:`sizing.studies.lunar.RESAMPLED_START` is the same for
-the AMPL executable)."""
 
-NEXT_STRUCTURE = {
-    **FROM_POINT,
-    "warm_start_init_point": "yes",
-    "warm_start_bound_push": 1e-10,
-    "warm_start_bound_frac": 1e-10,
-    "warm_start_slack_bound_push": 1e-10,
-    "warm_start_slack_bound_frac": 1e-10,
-    "warm_start_mult_bound_push": 1e-10,
-}
-"""IPOPT options of a widened structure's solve: from the last structure's optimum and its
-multipliers (a freed throttle starts on its bound, where the last optimum had it)."""
-
-PASS_MAX_ITER = 300
-"""Iterations of one structure's solve."""
-
-FIRST_STRUCTURE_ITER = 80
-"""Iterations of a pass's first structure: where a changed input leaves many throttles in
-between (a stronger thruster's arcs, :func:`same_force`), its iterate after these is handed
-on within :data:`HANDED_VIOLATION` of feasibility, and the next structure fixes what reached
-a bound. On the Isp 1100 s edit the first structure converged in 43."""
-
-HANDED_VIOLATION = 1e-4
-"""Largest constraint violation (DU, DU/TU) of a stopped first structure's iterate that is
-handed on to the next."""
-
-MAX_ROUNDS = 6
-"""Structures a pass tries before it keeps the last one's solution."""
-
-STRUCTURE_GAIN = 1e-5
-"""A pass keeps its structure once its fixed throttles' first-order gain (their bound
-multipliers, in m_f/m_0) is below this, a tenth of the rule's 1e-4 on the split's change;
-it frees the fewest that leave less than this fixed."""
+def settled(pi: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """Free segments whose throttle has settled on a bound inside an arc: within
+    :data:`SETTLED` of 0 or 1 with both neighbours on the same bound. A window freed about a
+    switch that has moved on is fixed again, so that the free throttles are the switching
+    ones and not a crowd creeping on their bounds."""
+    pi = np.asarray(pi, float)
+    level = np.where(pi <= sw.ON_BOUND, 0, np.where(pi >= 1 - sw.ON_BOUND, 2, 1))
+    near = (pi <= policy.SETTLED) | (pi >= 1 - policy.SETTLED)
+    same = np.ones(pi.size, bool)
+    same[1:] &= level[1:] == level[:-1]
+    same[:-1] &= level[:-1] == level[1:]
+    return free & near & same & (level != 1)
 
 
 def bang_bang_pass(
@@ -80,7 +47,7 @@ def bang_bang_pass(
     *,
     label: str = "pass",
     progress=lambda s: None,
-    max_iter: int = PASS_MAX_ITER,
+    max_iter: int = policy.ROUND_MAX_ITER,
     guard_s: float = 3600.0,
     keep_free=None,
 ) -> dict:
@@ -96,14 +63,13 @@ def bang_bang_pass(
     t0 = time.perf_counter()
     nlp = lc.TransferNLP(cfg, lt.mesh_of(start))
     limits = {"max_iter": max_iter, "tol": 1e-8, "constr_viol_tol": 1e-9}
-    cold = ipopt_inprocess.Solver(nlp, {**FROM_POINT, **limits})
-    first = ipopt_inprocess.Solver(nlp, {**FROM_POINT, **limits, "max_iter": min(max_iter, FIRST_STRUCTURE_ITER)})
-    warm = ipopt_inprocess.Solver(nlp, {**NEXT_STRUCTURE, **limits})
+    cold = ipopt_inprocess.Solver(nlp, {**policy.FROM_POINT, **limits})
+    warm = ipopt_inprocess.Solver(nlp, {**policy.NEXT_STRUCTURE, **limits})
     z = nlp.pack(start)
     n = nlp.mesh.n_segments
     keep_free = np.zeros(n, bool) if keep_free is None else np.asarray(keep_free, bool).copy()
     rounds, sol, ok, lam = [], None, False, None
-    for r in range(MAX_ROUNDS):
+    for r in range(policy.MAX_ROUNDS):
         s = sw.structure(nlp.throttles(z), nlp.mesh.phase, keep_free, sides=False)
         lbx, ubx = nlp.bounds_fixing(z, s.coast, s.full, s.fixed_angle_points())
 
@@ -120,9 +86,7 @@ def bang_bang_pass(
                 **given,
             )
 
-        if r == 0:
-            res = run(first)
-        elif lam is None:
+        if lam is None:
             res = run(cold)
         else:
             res = run(warm, lam_x0=lam[0], lam_g0=lam[1])
@@ -131,15 +95,20 @@ def bang_bang_pass(
         rec = {"round": r + 1, **s.counts(), "iterations": res.iterations, "wall_s": res.wall_s, "status": res.status}
         rounds.append(rec)
         handed = (
-            r == 0 and res.termination == "maxIterations" and res.extra.get("violation", np.inf) <= HANDED_VIOLATION
+            r + 1 < policy.MAX_ROUNDS
+            and res.termination == "maxIterations"
+            and res.extra.get("violation", np.inf) <= policy.HANDED_VIOLATION
         )
-        if handed:  # a first structure stopped near feasibility: its iterate is the next one's start
+        if handed:  # stopped near feasibility: the next structure fixes what reached a bound
             z, lam = res.extra["x"], None
+            again = settled(nlp.throttles(z), s.free)
+            keep_free &= ~again
             rec["status"] = f"stopped at {res.iterations} iterations, handed on"
+            rec["settled"] = int(again.sum())
             progress(
-                f"    {label}, structure 1 ({s.counts()['free']} free throttles): stopped at its {res.iterations} "
-                f"iterations within {res.extra['violation']:.1e} of feasibility, m_f/m_0 {-res.extra['f']:.6f}; "
-                "its iterate goes on to the next structure"
+                f"    {label}, structure {r + 1} ({s.counts()['free']} free throttles): stopped at its "
+                f"{res.iterations} iterations within {res.extra['violation']:.1e} of feasibility, m_f/m_0 "
+                f"{-res.extra['f']:.6f}; {rec['settled']} throttles settled on a bound are fixed for the next"
             )
             continue
         if not res.ok:
@@ -152,7 +121,7 @@ def bang_bang_pass(
         pi = nlp.throttles(z)
         lam_pi = res.extra["lam_x"][nlp._pi_slice]
         rec["fixed_gain"] = float(sw.first_order_gain(lam_pi, s).sum())
-        grow = sw.moved(pi, s, reach=2**r) | sw.wants_off(lam_pi, s, STRUCTURE_GAIN)
+        grow = sw.moved(pi, s, reach=2**r) | sw.wants_off(lam_pi, s, policy.STRUCTURE_GAIN)
         rec["freed"] = int(grow.sum())
         said = f"{rec['freed']} more throttles freed" if grow.any() else "every switch inside its window"
         progress(
@@ -162,7 +131,7 @@ def bang_bang_pass(
         )
         if not grow.any():
             break
-        keep_free |= grow
+        keep_free = (keep_free & ~settled(pi, s.free)) | grow
     return {
         "sol": sol,
         "ok": ok,
@@ -179,34 +148,20 @@ def changed(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> dict:
     return {k: (a[k], b[k]) for k in a if a[k] != b[k]}
 
 
-MAX_REFINEMENTS = 3
-"""Refinements of the mesh a re-solve makes before its every-segment split."""
-
-WALKED = ("m0_kg", "tmax_N", "isp_s", "r_target_m", "band_m")
-"""Inputs a walk moves in steps; the others (time bounds, clock) are taken at once."""
-
-STEP_SHARE = 0.1
-"""Largest relative change of a walked input in one step (mass, thrust, Isp, radius): a
-step's optimum must lie near the last one's for the pass from its point to reach it."""
-
-MIN_STEP_SHARE = 0.01
-"""A walk whose step halved below this is given up."""
-
-
 def steps(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> int:
     """Steps of a walk from ``cfg_from`` to ``cfg_to``: enough that no walked input changes by
     more than :data:`STEP_SHARE` of itself in one."""
     worst = max(
-        (abs(np.log(getattr(cfg_to, k) / getattr(cfg_from, k))) for k in WALKED if getattr(cfg_from, k) > 0),
+        (abs(np.log(getattr(cfg_to, k) / getattr(cfg_from, k))) for k in policy.WALKED if getattr(cfg_from, k) > 0),
         default=0.0,
     )
-    return max(1, int(np.ceil(worst / np.log1p(STEP_SHARE) - 1e-9)))
+    return max(1, int(np.ceil(worst / np.log1p(policy.STEP_SHARE) - 1e-9)))
 
 
 def between(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig, share: float) -> lt.TransferConfig:
     """The problem ``share`` (0..1) of the way from ``cfg_from`` to ``cfg_to``: walked inputs
     geometrically in between, the others those of ``cfg_to``."""
-    moved = {k: getattr(cfg_from, k) * (getattr(cfg_to, k) / getattr(cfg_from, k)) ** share for k in WALKED}
+    moved = {k: getattr(cfg_from, k) * (getattr(cfg_to, k) / getattr(cfg_from, k)) ** share for k in policy.WALKED}
     return dataclasses.replace(cfg_to, **moved) if share < 1 else cfg_to
 
 
@@ -257,9 +212,20 @@ def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: flo
             share, sol, keep = nxt, bb["sol"], bb["keep_free"]
             continue
         step /= 2
-        if step < MIN_STEP_SHARE or time.perf_counter() - t0 > guard_s:
+        if step < policy.MIN_STEP_SHARE or time.perf_counter() - t0 > guard_s:
             return {"sol": None, "ok": False, "steps": done, "message": f"the walk stopped {share:.0%} of the way"}
     return {"sol": sol, "ok": True, "steps": done, "message": "", "keep_free": keep}
+
+
+def walks_coarse(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> bool:
+    """Whether a change moves the switches so far that the walk is cheaper on the
+    neighbour's first mesh: a weaker full throttle (a heavier spacecraft, a weaker
+    thruster) lengthens every thrust arc, and a new target orbit moves every arc of the
+    capture spiral. A stronger or lighter one, or another Isp, starts feasible
+    (:func:`same_force`) on the finer mesh."""
+    weaker = cfg_to.a_max < cfg_from.a_max * (1 - 1e-9)
+    target = (cfg_to.r_target_m, cfg_to.band_m) != (cfg_from.r_target_m, cfg_from.band_m)
+    return weaker or target
 
 
 def _record(k: int, kind: str, sol: dict, bb: dict, start: str, est: dict, ratio: np.ndarray) -> dict:
@@ -288,6 +254,7 @@ def refine_from_neighbour(
     start: dict,
     tolerance: lv.Tolerance,
     *,
+    coarse: dict | None = None,
     progress=lambda s: None,
     guard_s: float = 3600.0,
     max_pieces: int = 4,
@@ -304,11 +271,30 @@ def refine_from_neighbour(
     def left():
         return max(1.0, guard_s - (time.perf_counter() - t0))
 
-    walked = walk(cfg_from, cfg, start, progress=progress, guard_s=left())
-    out = {"multipliers": None, "walk": walked["steps"], "passes": []}
+    on_coarse = coarse is not None and walks_coarse(cfg_from, cfg)
+    if on_coarse:
+        progress(f"  the walk runs on the neighbour's first mesh ({len(coarse['phase'])} segments)")
+    walked = walk(cfg_from, cfg, coarse if on_coarse else start, progress=progress, guard_s=left())
+    out = {"multipliers": None, "walk": walked["steps"], "passes": [], "walked_on": "first" if on_coarse else "parent"}
     if not walked["ok"]:
         return {**out, "status": "failed", "message": f"continuation from the neighbour: {walked['message']}"}
     sol, passes = walked["sol"], out["passes"]
+    if on_coarse:  # onto the neighbour's refinement of that mesh, solved there once
+        pieces = lm.pieces_within(lt.mesh_of(coarse), lt.mesh_of(start))
+        bb = bang_bang_pass(
+            cfg,
+            lm.resample(sol, cfg, pieces),
+            label="the neighbour's refined mesh",
+            progress=progress,
+            guard_s=left(),
+            keep_free=np.repeat(walked["keep_free"], pieces),
+        )
+        if not bb["ok"]:
+            msg = bb["rounds"][-1].get("message", "")
+            return {**out, "status": "failed", "message": f"the neighbour's refined mesh: {msg}"}
+        onto = {k: bb[k] for k in ("ok", "iterations", "wall_s", "rounds")}
+        out["walk"] = walked["steps"] = walked["steps"] + [{"share": 1.0, "mesh": "the neighbour's refined", **onto}]
+        sol, walked["keep_free"] = bb["sol"], bb["keep_free"]
     # the walk stands as the first pass: its steps' iterations, time and structures together
     bb = {
         "iterations": sum(x["iterations"] for x in walked["steps"]),
@@ -317,7 +303,7 @@ def refine_from_neighbour(
         "rounds": [r for x in walked["steps"] for r in x["rounds"]],
     }
     origin, keep = "neighbour", walked["keep_free"]
-    for k in range(MAX_REFINEMENTS + 1):
+    for k in range(policy.MAX_REFINEMENTS + 1):
         est = lv.fast_segment_errors(sol, cfg)
         ratio = tolerance.error_ratio(est)
         passes.append(_record(k + 1, "refine", sol, bb, origin, est, ratio))
@@ -328,7 +314,7 @@ def refine_from_neighbour(
         )
         if not over.any():
             break
-        if k == MAX_REFINEMENTS:
+        if k == policy.MAX_REFINEMENTS:
             return {**out, "status": "failed", "message": f"{int(over.sum())} segments still over the rule"}
         pieces = lm.refine_pieces(ratio, max_pieces=max_pieces)
         sol = lm.resample(sol, cfg, pieces)
