@@ -333,6 +333,18 @@ def segment_derivatives(sol: dict, cfg: TransferConfig) -> np.ndarray:
     return np.array(out, float)
 
 
+def canonical_units():
+    """The Earth-Moon canonical units as named Pyomo units ``(DU, TU)``: DU the Earth-Moon
+    distance and TU the time unit of :mod:`formulations.core.pbrfbp`, defined once in Pyomo's
+    unit registry, so that a variable in DU converts to metres like any other."""
+    u = pyo.units
+    try:
+        return u.DU, u.TU
+    except AttributeError:
+        u.load_definitions_from_strings([f"DU = {P.DU!r} * m", f"TU = {P.TU!r} * s"])
+        return u.DU, u.TU
+
+
 def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     """Add variables, collocation constraints, boundary conditions and the objective to ``b``."""
     n = mesh.n_segments
@@ -341,18 +353,16 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     b.J = pyo.RangeSet(0, n - 1)  # segments (midpoints)
     b.PH = pyo.RangeSet(0, len(PHASES) - 1)
     bounds = state_bounds(cfg)
-    # Units: Eq. (3) is written in the Earth-Moon canonical units (DU = Earth-Moon distance,
-    # TU = 1/mean motion), in which every state is a pure number; the Pyomo unit of those
-    # variables is therefore dimensionless, and each doc names the canonical unit.
+    du, tu = canonical_units()
     one, rad = pyo.units.dimensionless, pyo.units.rad
-    docs = {"x": "DU", "y": "DU", "vx": "DU/TU", "vy": "DU/TU", "mr": "m / m0, -", "t": "TU"}
+    unit = {"x": du, "y": du, "vx": du / tu, "vy": du / tu, "mr": one, "t": tu}
     for s in STATES:
-        doc = f"{s} at the nodes, {docs[s]}"
-        setattr(b, s, pyo.Var(b.K, bounds=bounds[s], initialize=0.5, units=one, doc=doc))
+        doc = f"{s} at the nodes, {unit[s]}"
+        setattr(b, s, pyo.Var(b.K, bounds=bounds[s], initialize=0.5, units=unit[s], doc=doc))
         setattr(
             b,
             s + "_c",
-            pyo.Var(b.J, bounds=bounds[s], initialize=0.5, units=one, doc=doc.replace("nodes", "midpoints")),
+            pyo.Var(b.J, bounds=bounds[s], initialize=0.5, units=unit[s], doc=doc.replace("nodes", "midpoints")),
         )
     b.pi = pyo.Var(b.J, bounds=(0.0, 1.0), initialize=0.0, units=one, doc="throttle of segment j, constant over it, -")
     b.th = pyo.Var(b.K, initialize=0.0, units=rad, doc="thrust angle from the synodic x axis, rad")
@@ -360,6 +370,14 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     b.phi0 = pyo.Var(initialize=0.0, units=rad, doc="Sun phase at departure, rad")
     b.S = pyo.Var(b.PH, bounds=(1e-3, 1e5), initialize=10.0, units=one, doc="each phase's total regularized time s, -")
 
+    # Eq. (3) and the boundary conditions are functions of numbers in canonical units: they
+    # are called with every variable divided by its unit and their results given the unit
+    # of what they define, so the formulas exist once and the block's units check.
+    def pure(v, name):
+        return v / unit[name]
+
+    phi0 = b.phi0 / rad
+    acc = du / tu**2
     counts = mesh.counts
     own = mesh.node_phase()
     bnd = mesh.boundaries
@@ -368,32 +386,35 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     # equalities, so each is written (and differentiated) once, not in every constraint
     # that uses it: this cuts IPOPT's function-evaluation time several-fold.
     for suffix, idx in (("", b.K), ("_c", b.J)):
-        b.add_component("ax" + suffix, pyo.Var(idx, initialize=0.0, units=one, doc="dOmega4/dx, DU/TU^2"))
-        b.add_component("ay" + suffix, pyo.Var(idx, initialize=0.0, units=one, doc="dOmega4/dy, DU/TU^2"))
+        b.add_component("ax" + suffix, pyo.Var(idx, initialize=0.0, units=acc, doc="dOmega4/dx, DU/TU^2"))
+        b.add_component("ay" + suffix, pyo.Var(idx, initialize=0.0, units=acc, doc="dOmega4/dy, DU/TU^2"))
         x, y, t = (getattr(b, v + suffix) for v in ("x", "y", "t"))
         ax, ay = getattr(b, "ax" + suffix), getattr(b, "ay" + suffix)
 
         def grav(_, i, k, x=x, y=y, t=t, ax=ax, ay=ay):
-            g = P.accel_gravity(x[i], y[i], t[i], b.phi0, sqrt=pyo.sqrt, cos=pyo.cos, sin=pyo.sin)
-            return (ax, ay)[k][i] == g[k]
+            xi, yi, ti = pure(x[i], "x"), pure(y[i], "y"), pure(t[i], "t")
+            g = P.accel_gravity(xi, yi, ti, phi0, sqrt=pyo.sqrt, cos=pyo.cos, sin=pyo.sin)
+            return (ax, ay)[k][i] == g[k] * acc
 
         b.add_component("grav" + suffix, pyo.Constraint(idx, range(2), rule=grav))
 
     def clock(p, x, y):
         """w = (S_p / n_p) dt/ds of phase p: the only place S_p enters the dynamics."""
-        return b.S[p] / int(counts[p]) * cfg.clock(p, x, y, sqrt=pyo.sqrt)
+        return b.S[p] / int(counts[p]) * cfg.clock(p, pure(x, "x"), pure(y, "y"), sqrt=pyo.sqrt) * tu
 
-    b.w = pyo.Var(b.K, bounds=(0.0, None), initialize=0.1, units=one, doc="clock dt/dsigma of the node's phase, TU")
-    b.w_c = pyo.Var(b.J, bounds=(0.0, None), initialize=0.1, units=one)
+    b.w = pyo.Var(b.K, bounds=(0.0, None), initialize=0.1, units=tu, doc="clock dt/dsigma of the node's phase, TU")
+    b.w_c = pyo.Var(b.J, bounds=(0.0, None), initialize=0.1, units=tu)
     b.w_e = pyo.Var(
-        b.B, bounds=(0.0, None), initialize=0.1, units=one, doc="clock of the phase a boundary node ends, TU"
+        b.B, bounds=(0.0, None), initialize=0.1, units=tu, doc="clock of the phase a boundary node ends, TU"
     )
     b.clock = pyo.Constraint(b.K, rule=lambda _, i: b.w[i] == clock(int(own[i]), b.x[i], b.y[i]))
     b.clock_c = pyo.Constraint(b.J, rule=lambda _, j: b.w_c[j] == clock(int(mesh.phase[j]), b.x_c[j], b.y_c[j]))
     b.clock_e = pyo.Constraint(b.B, rule=lambda _, i: b.w_e[i] == clock(int(own[i]) - 1, b.x[i], b.y[i]))
 
     def g_at(ax, ay, vx, vy, mr, th, j):
-        return _g(ax, ay, vx, vy, mr, th, b.pi[j], cfg, pyo.cos, pyo.sin)
+        """d/dt of every state, in its unit per TU."""
+        g = _g(ax / acc, ay / acc, pure(vx, "vx"), pure(vy, "vy"), mr, th, b.pi[j], cfg, pyo.cos, pyo.sin)
+        return [gk * unit[s] / tu for gk, s in zip(g, STATES)]
 
     # d/dt at every segment's first node, midpoint and end node, all under its own throttle
     # (a node between two segments has one derivative for each)
@@ -438,10 +459,14 @@ def build(b: pyo.Block, cfg: TransferConfig, mesh: Mesh) -> None:
     b.interp = pyo.Constraint(b.J, range(6), rule=lambda _, j, k: collocation(j, k)[0] == 0)
     b.simpson = pyo.Constraint(b.J, range(6), rule=lambda _, j, k: collocation(j, k)[1] == 0)
 
+    def pure_node(i):
+        return tuple(pure(v, s) for v, s in zip(node(i), STATES))
+
+    def pure_xy(i):
+        return (pure(b.x[i], "x"), pure(b.y[i], "y"))
+
     i_dep, i_cap = bnd
-    conditions = boundary_conditions(
-        cfg, node(0), node(n), (b.x[i_dep], b.y[i_dep]), (b.x[i_cap], b.y[i_cap]), sqrt=pyo.sqrt
-    )
+    conditions = boundary_conditions(cfg, pure_node(0), pure_node(n), pure_xy(i_dep), pure_xy(i_cap), sqrt=pyo.sqrt)
     for name, (lo, body, hi) in conditions.items():
         if name == "tf":  # the name tells a fixed time from a bounded one
             name = "tf_fixed" if lo == hi else "tf_bounds"

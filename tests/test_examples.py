@@ -104,12 +104,20 @@ def test_the_sizing_blocks_have_consistent_units(catalog):
 
 @pytest.mark.unit
 def test_the_lunar_transfer_block_has_consistent_units():
-    """Eq. (3) in the Earth-Moon canonical units: states are pure numbers, angles radians."""
+    """Eq. (3) in the Earth-Moon canonical units, named in Pyomo's registry: positions in
+    DU, velocities DU/TU, time TU, the gravity gradient DU/TU^2, angles radians."""
     from formulations import lunar_transfer as LT
+    from formulations.core import pbrfbp as P
 
     m = pyo.ConcreteModel()
     m.b = pyo.Block()
     LT.build(m.b, LT.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0), LT.Mesh.uniform((2, 3, 2)))
     assert_units_consistent(m)
     assert str(pyo.units.get_units(m.b.th[0])) == "rad" and str(pyo.units.get_units(m.b.phi0)) == "rad"
-    assert str(pyo.units.get_units(m.b.x[0])) == "dimensionless" and "DU" in m.b.x.doc
+    assert str(pyo.units.get_units(m.b.x[0])) == "DU" and str(pyo.units.get_units(m.b.vx[0])) == "DU/TU"
+    assert str(pyo.units.get_units(m.b.ax[0])) == "DU/TU**2" and str(pyo.units.get_units(m.b.w[0])) == "TU"
+    assert str(pyo.units.get_units(m.b.mr[0])) == "dimensionless"
+    m.b.x[0].set_value(1.0)
+    m.b.t[0].set_value(1.0)
+    assert pyo.value(pyo.units.convert(m.b.x[0], pyo.units.m)) == pytest.approx(P.DU, rel=1e-12)
+    assert pyo.value(pyo.units.convert(m.b.t[0], pyo.units.s)) == pytest.approx(P.TU, rel=1e-12)
