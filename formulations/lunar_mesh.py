@@ -124,8 +124,32 @@ def pieces_within(coarse: lt.Mesh, fine: lt.Mesh) -> np.ndarray:
     return np.concatenate(out).astype(int)
 
 
-def resample(sol: dict, cfg: lt.TransferConfig, pieces) -> dict:
-    """``sol`` on its mesh with every segment j cut into ``pieces[j]`` equal segments."""
+def sharpened(pi_segment, pieces) -> np.ndarray:
+    """Throttles of the pieces of every segment cut into ``pieces[j]``, bang-bang within it:
+    a segment's throttle p over k pieces becomes floor(p k) pieces at full throttle, one at
+    the remainder and the rest coasting, the full ones on the side of the neighbour that
+    thrusts more. The impulse of every segment is kept; a minimum-fuel throttle that a
+    coarse segment averaged becomes the switch it stands for."""
+    pi = np.asarray(pi_segment, float)
+    k = np.asarray(pieces, int)
+    out = []
+    for j, (p, n) in enumerate(zip(pi, k)):
+        full = p * n
+        whole = min(int(np.floor(full + 1e-12)), n)
+        row = np.zeros(n)
+        row[:whole] = 1.0
+        if whole < n:
+            row[whole] = full - whole
+        left = pi[j - 1] if j > 0 else p
+        right = pi[j + 1] if j + 1 < pi.size else p
+        out.append(row if left >= right else row[::-1])
+    return np.concatenate(out)
+
+
+def resample(sol: dict, cfg: lt.TransferConfig, pieces, sharpen: bool = False) -> dict:
+    """``sol`` on its mesh with every segment j cut into ``pieces[j]`` equal segments; each
+    piece keeps its segment's throttle, or with ``sharpen`` the bang-bang split of it
+    (:func:`sharpened`)."""
     old = lt.mesh_of(sol)
     new = old.split(pieces)
     k = np.asarray(pieces, int)
@@ -155,8 +179,8 @@ def resample(sol: dict, cfg: lt.TransferConfig, pieces) -> dict:
     l0, l1, l2 = 2 * (tau - 0.5) * (tau - 1), -4 * tau * (tau - 1), 2 * tau * (tau - 0.5)
     a = np.asarray(sol["th"])
     out["th"] = l0 * a[2 * jp] + l1 * a[2 * jp + 1] + l2 * a[2 * jp + 2]
-    # every piece keeps its segment's throttle
-    out["pi"] = lt.throttle_at_points(np.repeat(lt.segment_throttle(sol), k))
+    seg_pi = lt.segment_throttle(sol)
+    out["pi"] = lt.throttle_at_points(sharpened(seg_pi, k) if sharpen else np.repeat(seg_pi, k))
     return out
 
 

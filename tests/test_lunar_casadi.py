@@ -189,3 +189,14 @@ def test_a_weaker_full_throttle_frees_the_coasting_ends_of_every_arc_in_proporti
     # the 10-segment arc: ceil(0.2 * 10) + 1 = 3 each side; the 2-segment arc: ceil(0.4) + 1 = 2
     assert np.flatnonzero(out).tolist() == [2, 3, 4, 15, 16, 17, 18, 19, 22, 23]
     assert not sw.stretched(pi, 0.0).any() and not sw.stretched(pi, -0.1).any()
+
+
+@pytest.mark.unit
+def test_a_split_segment_keeps_its_impulse_with_its_thrust_on_the_side_that_thrusts():
+    from formulations import lunar_mesh as lm
+
+    pi = np.array([1.0, 0.5, 0.0, 0.25, 1.0, 0.7])
+    got = lm.sharpened(pi, [2, 2, 1, 4, 1, 3])
+    assert np.allclose(got, [1, 1, 1, 0, 0, 0, 0, 0, 1, 1, 1, 1, 0.1], rtol=0, atol=1e-12)
+    # the impulse of every segment (its throttle times its width) is kept
+    assert np.allclose(np.add.reduceat(got, [0, 2, 4, 5, 9, 10]) / [2, 2, 1, 4, 1, 3], pi)

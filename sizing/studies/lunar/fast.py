@@ -68,7 +68,7 @@ def bang_bang_pass(
     z = nlp.pack(start)
     n = nlp.mesh.n_segments
     keep_free = np.zeros(n, bool) if keep_free is None else np.asarray(keep_free, bool).copy()
-    rounds, sol, ok, lam = [], None, False, None
+    rounds, sol, ok, lam, widened = [], None, False, None, 0
     for r in range(policy.MAX_ROUNDS):
         s = sw.structure(nlp.throttles(z), nlp.mesh.phase, keep_free, sides=False)
         lbx, ubx = nlp.bounds_fixing(z, s.coast, s.full, s.fixed_angle_points())
@@ -113,6 +113,10 @@ def bang_bang_pass(
             continue
         if not res.ok:
             rec["message"] = res.message
+            progress(
+                f"    {label}, structure {r + 1} ({s.counts()['free']} free throttles): {res.status} after "
+                f"{res.iterations} iterations, {res.wall_s:.0f} s ({res.message})"
+            )
             break
         z = res.extra["x"]
         lam = (res.extra["lam_x"], res.extra["lam_g"])
@@ -121,9 +125,15 @@ def bang_bang_pass(
         pi = nlp.throttles(z)
         lam_pi = res.extra["lam_x"][nlp._pi_slice]
         rec["fixed_gain"] = float(sw.first_order_gain(lam_pi, s).sum())
-        grow = sw.moved(pi, s, reach=2**r) | sw.wants_off(lam_pi, s, policy.STRUCTURE_GAIN)
+        if rec["fixed_gain"] < policy.STRUCTURE_GAIN:
+            # the fixed throttles' multipliers all (nearly) hold them on their bounds: a KKT
+            # point of the whole problem to within the budget, wherever the switches sit
+            grow = np.zeros(n, bool)
+        else:  # a window reached by its switch grows faster each time it is widened
+            grow = sw.moved(pi, s, reach=2**widened) | sw.wants_off(lam_pi, s, policy.STRUCTURE_GAIN)
+            widened += 1
         rec["freed"] = int(grow.sum())
-        said = f"{rec['freed']} more throttles freed" if grow.any() else "every switch inside its window"
+        said = f"{rec['freed']} more throttles freed" if grow.any() else "the structure is kept"
         progress(
             f"    {label}, structure {r + 1} ({s.counts()['free']} free throttles): {res.status} after "
             f"{res.iterations} iterations, {res.wall_s:.0f} s, m_f/m_0 {rec['mf_m0']:.6f}, first-order gain of "
@@ -212,6 +222,7 @@ def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: flo
             share, sol, keep = nxt, bb["sol"], bb["keep_free"]
             continue
         step /= 2
+        progress(f"    {label} failed: the walk goes on from {share:.0%} of the way in steps of {step:.1%}")
         if step < policy.MIN_STEP_SHARE or time.perf_counter() - t0 > guard_s:
             return {"sol": None, "ok": False, "steps": done, "message": f"the walk stopped {share:.0%} of the way"}
     return {"sol": sol, "ok": True, "steps": done, "message": "", "keep_free": keep}
@@ -281,13 +292,13 @@ def refine_from_neighbour(
     sol, passes = walked["sol"], out["passes"]
     if on_coarse:  # onto the neighbour's refinement of that mesh, solved there once
         pieces = lm.pieces_within(lt.mesh_of(coarse), lt.mesh_of(start))
+        # the first mesh's throttles split bang-bang, the structure taken from them alone
         bb = bang_bang_pass(
             cfg,
-            lm.resample(sol, cfg, pieces),
+            lm.resample(sol, cfg, pieces, sharpen=True),
             label="the neighbour's refined mesh",
             progress=progress,
             guard_s=left(),
-            keep_free=np.repeat(walked["keep_free"], pieces),
         )
         if not bb["ok"]:
             msg = bb["rounds"][-1].get("message", "")
@@ -317,7 +328,7 @@ def refine_from_neighbour(
         if k == policy.MAX_REFINEMENTS:
             return {**out, "status": "failed", "message": f"{int(over.sum())} segments still over the rule"}
         pieces = lm.refine_pieces(ratio, max_pieces=max_pieces)
-        sol = lm.resample(sol, cfg, pieces)
+        sol = lm.resample(sol, cfg, pieces, sharpen=True)
         bb = bang_bang_pass(
             cfg, sol, label=f"mesh pass {k + 2}", progress=progress, guard_s=left(), keep_free=np.repeat(keep, pieces)
         )
@@ -326,7 +337,7 @@ def refine_from_neighbour(
             return {**out, "status": "failed", "message": f"mesh pass {k + 2}: {bb['rounds'][-1].get('message', '')}"}
         sol, keep = bb["sol"], bb["keep_free"]
     parent = sol
-    fine = lm.resample(parent, cfg, np.full(len(parent["phase"]), 2))
+    fine = lm.resample(parent, cfg, np.full(len(parent["phase"]), 2), sharpen=True)
     bb = bang_bang_pass(
         cfg, fine, label="every-segment split", progress=progress, guard_s=left(), keep_free=np.repeat(keep, 2)
     )
