@@ -9,7 +9,7 @@ again) runs beside it, with the ratio. Prints iterations and time per mesh pass 
 writes ``bench/lunar.json``; the run from the guess is also stored (``bench/lunar-store/``)
 and compared with the shipped store.
 
-Run: ``.venv/bin/python bench/lunar.py [--stored-only]`` (or ``make bench``). From the guess
+Run: ``.venv/bin/python bench/lunar.py [--stored-only | --compiled-guess]`` (or ``make bench``). From the guess
 it takes about 110 minutes here (6622 s, 2581 IPOPT iterations, in ``bench/results.json``),
 and finds the guess's own family (m_f/m_0 0.9499 at 240 d),
 not the shipped transfer's (the paper-time optimum with its time freed, ``continue_from``).
@@ -123,6 +123,52 @@ def main(name: str = "lunar-transfer-3kg", stored_only: bool = False) -> list[di
     return rows
 
 
+AMPL_FROM_GUESS_S = 6622.0
+"""The AMPL path's verified 3 kg transfer from the built-in guess (``bench/results.json``,
+2026-12-22): the peer of :func:`compiled_from_guess`, too long to run beside it again."""
+
+
+def compiled_from_guess(name: str = "lunar-transfer-3kg", source: str = "lunar-transfer-3kg-paper-time") -> dict:
+    """The same study from the built-in guess on the compiled path (``[transfer] compiled``),
+    its guess laid with the scan settings of ``source`` (the family of the shipped transfer:
+    a lunar pass by about 100 d, the capture law at 0.3), the time free. Writes
+    ``bench/lunar-guess-compiled.json``."""
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+
+    cat = load_catalog(ROOT / "data")
+    scn, src = load_scenarios(ROOT / "data", cat, [name, source])
+    tr = dataclasses.replace(
+        scn.transfer,
+        use_stored=False,
+        continue_from=None,
+        compiled=True,
+        scan_window_days=src.transfer.scan_window_days,
+        capture_efficiency=src.transfer.capture_efficiency,
+    )
+    run = _run(dataclasses.replace(scn, transfer=tr), cat, "compiled guess")
+    s = run["res"].summary
+    verified = run["res"].status == "optimal" and bool(s.get("verified"))
+    row = {
+        "name": f"verified lunar transfer from the built-in guess on the compiled path ({name})",
+        "ours_s": run["wall_s"],
+        "peer": "the AMPL path from the built-in guess (its own scan settings; bench/lunar.py, 2026-12-22)",
+        "peer_s": AMPL_FROM_GUESS_S,
+        "ratio": AMPL_FROM_GUESS_S / run["wall_s"],
+        "target": f"<= {TARGET_S:.0f} s from the guess, verified, m_f/m_0 >= 0.9543",
+        "met": bool(verified and run["wall_s"] <= TARGET_S and s.get("mf_m0", 0) >= 0.9543),
+        "note": f"scan window {list(tr.scan_window_days)} d and capture efficiency {tr.capture_efficiency} "
+        f"(those of {source}); " + _note(run),
+        "passes": run["passes"],
+    }
+    (ROOT / "bench" / "lunar-guess-compiled.json").write_text(json.dumps(row, indent=1, default=str))
+    print(f"{row['name']}: {row['ours_s']:.0f} s, target {row['target']}: {'met' if row['met'] else 'MISSED'}")
+    return row
+
+
 if __name__ == "__main__":
     args = [a for a in sys.argv[1:] if not a.startswith("--")]
-    main(*args[:1], stored_only="--stored-only" in sys.argv)
+    if "--compiled-guess" in sys.argv:
+        compiled_from_guess(*args[:1])
+    else:
+        main(*args[:1], stored_only="--stored-only" in sys.argv)

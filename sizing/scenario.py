@@ -538,6 +538,14 @@ class Transfer:
         "and verify the result; false = take its every-segment split as it is and verify that by DOP853 "
         "segment by segment (seconds, where solving again takes minutes: the shipped scenarios' choice)",
     )
+    compiled: bool = spec(
+        False,
+        kind="bool",
+        doc="from the built-in guess, solve on the compiled path (CasADi derivatives, IPOPT in-process, "
+        "the bang-bang structure: minutes) rather than the Pyomo block and the AMPL executable (hours; "
+        "the path the shipped transfers were made on); a changed problem with a stored neighbour takes "
+        "the compiled path either way",
+    )
     continue_from: str = spec(
         "",
         kind="str",

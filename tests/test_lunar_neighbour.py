@@ -151,3 +151,60 @@ def test_a_bang_bang_pass_puts_every_arc_on_its_bound_and_walks_to_a_changed_isp
     # Isp up 5 %: the propellant of the same trajectory falls by ~1/1.05
     used, used_isp = 1 - same["mf"], 1 - isp["mf"]
     assert used_isp < used and used_isp == pytest.approx(used / 1.05, rel=0.02)
+
+
+def _heavier_walk_on_the_first_mesh() -> dict:
+    """The stored 3 kg transfer's first mesh walked to 3.1 kg (a weaker full throttle: every
+    thrust arc must lengthen), and the walk's optimum cut as finely as the stored refined mesh."""
+    from formulations import lunar_casadi as lc
+    from formulations import lunar_mesh as lm
+    from formulations import lunar_transfer as lt
+    from sizing import transfer_store
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+    from sizing.studies.lunar import fast as lunar_fast
+
+    cat = load_catalog(DATA)
+    (scn,) = load_scenarios(cat.root, cat, ["lunar-transfer-3kg"])
+    cfg = lunar.config(scn, cat)
+    stored = transfer_store.find(cat.root, cfg)
+    heavier = dataclasses.replace(cfg, m0_kg=3.1)
+    walked = lunar_fast.walk(cfg, heavier, stored.coarse)
+    sol = walked["sol"]
+    nlp = lc.TransferNLP(heavier, lt.mesh_of(sol))
+    _, g = (np.asarray(v).ravel() for v in nlp.functions()(nlp.pack(sol)))
+    pieces = lm.pieces_within(lt.mesh_of(stored.coarse), lt.mesh_of(stored.parent))
+    onto = lm.resample(sol, heavier, pieces, sharpen=True)
+    return {
+        "coarse": lunar_fast.walks_coarse(cfg, heavier),
+        "ok": walked["ok"],
+        "stored_mf": float(stored.coarse["mr"][-1]),
+        "mf": float(sol["mr"][-1]),
+        "violation": float(np.max(np.maximum(nlp.lbg - g, g - nlp.ubg))),
+        "pi": lt.segment_throttle(sol),
+        "onto_counts": (lt.mesh_of(onto).counts.tolist(), lt.mesh_of(stored.parent).counts.tolist()),
+        "impulse": (lt.segment_throttle(sol) @ lt.mesh_of(sol).ell, lt.segment_throttle(onto) @ lt.mesh_of(onto).ell),
+    }
+
+
+in_background("lunar-heavier-walk", _heavier_walk_on_the_first_mesh)
+
+
+@pytest.mark.solver
+def test_a_heavier_spacecraft_walks_on_the_first_mesh_and_lands_on_the_refined_one_bang_bang():
+    """3 kg to 3.1 kg: the walk runs on the stored first mesh and converges, feasible to 1e-8,
+    bang-bang and with less mass kept (the same thrust moves more mass); cut as finely as the
+    stored refined mesh, it has its segment counts and keeps every segment's impulse."""
+    got = from_background("lunar-heavier-walk")
+    assert got["coarse"] and got["ok"]
+    assert got["violation"] < 1e-8
+    assert got["mf"] < got["stored_mf"]
+    pi = got["pi"]
+    # bang-bang: the throttles sit on a bound (the free ones about the switches within 1e-3
+    # of it), and hardly any in between
+    near = (pi <= 1e-3) | (pi >= 1 - 1e-3)
+    assert near.mean() > 0.95, near.mean()
+    assert ((pi > 0.01) & (pi < 0.99)).mean() < 0.01
+    assert got["onto_counts"][0] == got["onto_counts"][1]  # as many segments as the refined mesh, phase by phase
+    assert got["impulse"][1] == pytest.approx(got["impulse"][0], rel=1e-12)

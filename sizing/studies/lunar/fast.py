@@ -269,6 +269,7 @@ def refine_from_neighbour(
     progress=lambda s: None,
     guard_s: float = 3600.0,
     max_pieces: int = 4,
+    max_refinements: int | None = None,
 ) -> dict:
     """A transfer of ``cfg`` from ``start``, a verified optimum of the neighbouring problem
     ``cfg_from`` (its mesh before the every-segment split): :func:`walk` to ``cfg`` on that
@@ -290,21 +291,23 @@ def refine_from_neighbour(
     if not walked["ok"]:
         return {**out, "status": "failed", "message": f"continuation from the neighbour: {walked['message']}"}
     sol, passes = walked["sol"], out["passes"]
-    if on_coarse:  # onto the neighbour's refinement of that mesh, solved there once
+    out["walked"] = sol  # the walk's optimum on the mesh it ran on
+    if on_coarse:  # cut as finely as the neighbour's refinement of that mesh, solved there once
         pieces = lm.pieces_within(lt.mesh_of(coarse), lt.mesh_of(start))
         # the first mesh's throttles split bang-bang, the structure taken from them alone
         bb = bang_bang_pass(
             cfg,
             lm.resample(sol, cfg, pieces, sharpen=True),
-            label="the neighbour's refined mesh",
+            label="as fine as the neighbour's refined mesh",
             progress=progress,
             guard_s=left(),
         )
         if not bb["ok"]:
             msg = bb["rounds"][-1].get("message", "")
-            return {**out, "status": "failed", "message": f"the neighbour's refined mesh: {msg}"}
+            return {**out, "status": "failed", "message": f"as fine as the neighbour's refined mesh: {msg}"}
         onto = {k: bb[k] for k in ("ok", "iterations", "wall_s", "rounds")}
-        out["walk"] = walked["steps"] = walked["steps"] + [{"share": 1.0, "mesh": "the neighbour's refined", **onto}]
+        onto["mesh"] = "as fine as the neighbour's refined"
+        out["walk"] = walked["steps"] = walked["steps"] + [{"share": 1.0, **onto}]
         sol, walked["keep_free"] = bb["sol"], bb["keep_free"]
     # the walk stands as the first pass: its steps' iterations, time and structures together
     bb = {
@@ -314,7 +317,8 @@ def refine_from_neighbour(
         "rounds": [r for x in walked["steps"] for r in x["rounds"]],
     }
     origin, keep = "neighbour", walked["keep_free"]
-    for k in range(policy.MAX_REFINEMENTS + 1):
+    refinements = policy.MAX_REFINEMENTS if max_refinements is None else max_refinements
+    for k in range(refinements + 1):
         est = lv.fast_segment_errors(sol, cfg)
         ratio = tolerance.error_ratio(est)
         passes.append(_record(k + 1, "refine", sol, bb, origin, est, ratio))
@@ -325,7 +329,7 @@ def refine_from_neighbour(
         )
         if not over.any():
             break
-        if k == policy.MAX_REFINEMENTS:
+        if k == refinements:
             return {**out, "status": "failed", "message": f"{int(over.sum())} segments still over the rule"}
         pieces = lm.refine_pieces(ratio, max_pieces=max_pieces)
         sol = lm.resample(sol, cfg, pieces, sharpen=True)
@@ -349,3 +353,60 @@ def refine_from_neighbour(
     change = float(fine["mr"][-1] - parent["mr"][-1])
     progress(f"  every-segment split ({len(fine['phase'])} segments): m_f/m_0 {fine['mr'][-1]:.6f} ({change:+.2g})")
     return {**out, "status": "ok", "message": "", "sol": fine, "parent": parent, "mf_change": change}
+
+
+def solve_from_guess(
+    cfg: lt.TransferConfig,
+    laid: dict,
+    tolerance: lv.Tolerance,
+    *,
+    progress=lambda s: None,
+    guard_s: float = 3600.0,
+    max_pieces: int = 4,
+    max_refinements: int | None = None,
+) -> dict:
+    """A transfer of ``cfg`` from the built-in guess ``laid`` (the capture law's trajectory on
+    the first mesh): one solve with every throttle free and IPOPT's adaptive barrier (a
+    smooth problem: the guess's throttles are the law's ramps), then
+    :func:`refine_from_neighbour` from that optimum as from a neighbour of the same problem
+    (the bang-bang structure, the refinement rule, the every-segment split). Returns what
+    :func:`refine_from_neighbour` returns, with the free solve's record as ``first_solve``."""
+    t0 = time.perf_counter()
+    nlp = lc.TransferNLP(cfg, lt.mesh_of(laid))
+    options = {**policy.IPOPT_OPTIONS, "tol": 1e-8, "max_iter": policy.GUESS_MAX_ITER}
+    res = ipopt_inprocess.Solver(nlp, options)(
+        nlp.pack(laid),
+        nlp.lbx,
+        nlp.ubx,
+        nlp.lbg,
+        nlp.ubg,
+        guard_s=guard_s,
+        label="first mesh from the guess, every throttle free",
+        progress=progress,
+    )
+    first = {"iterations": res.iterations, "wall_s": res.wall_s, "status": res.status}
+    if not res.ok:
+        msg = f"the first mesh from the guess: {res.status} after {res.iterations} iterations ({res.message})"
+        return {"status": "failed", "message": msg, "passes": [], "multipliers": None, "first_solve": first}
+    sol = nlp.unpack(res.extra["x"])
+    progress(
+        f"  first mesh from the guess ({nlp.mesh.n_segments} segments): {res.status} after {res.iterations} "
+        f"iterations, {res.wall_s:.0f} s, m_f/m_0 {sol['mr'][-1]:.6f}"
+    )
+    out = refine_from_neighbour(
+        cfg,
+        cfg,
+        sol,
+        tolerance,
+        progress=progress,
+        guard_s=max(1.0, guard_s - (time.perf_counter() - t0)),
+        max_pieces=max_pieces,
+        max_refinements=max_refinements,
+    )
+    if out["passes"]:  # the first pass holds the free solve's iterations and time too
+        p = out["passes"][0]
+        p["iterations"] += res.iterations
+        p["wall_s"] += res.wall_s
+        p["start"] = "guess"
+    coarse = {"solution": out["walked"], "multipliers": None} if out.get("walked") is not None else None
+    return {**out, "first_solve": first, "coarse": coarse}

@@ -67,6 +67,10 @@ NEXT_STRUCTURE: dict[str, float | str] = {
 multipliers (a freed throttle starts on its bound, where the last optimum had it)."""
 
 
+GUESS_MAX_ITER: int = 3000
+"""Iterations of the compiled path's first solve from the built-in guess, every throttle free
+(:func:`sizing.studies.lunar.fast.solve_from_guess`); the 3 kg paper-time guess took 289."""
+
 ROUND_MAX_ITER: int = 80
 """Iterations of one structure's solve. A solve stopped there within
 :data:`HANDED_VIOLATION` of feasibility hands its iterate on: the next structure fixes the

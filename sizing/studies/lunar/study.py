@@ -214,6 +214,18 @@ def solve(
     if near is not None:
         solver["continued_from_stored"] = {"file": near.path.name, "changed": near.changed, "walk": out["walk"]}
         solver["path"] = "compiled derivatives, bang-bang structure (sizing.studies.lunar.fast)"
+    elif tr.compiled and state is None and stored is None and start is laid and multipliers is None:
+        solver["path"] = "compiled derivatives from the guess, bang-bang structure (sizing.studies.lunar.fast)"
+        out = fast.solve_from_guess(
+            cfg,
+            laid,
+            policy.TOLERANCE,
+            progress=progress,
+            guard_s=collocation.guard_s(scn.solver.time_limit_s, 2 * len(laid["phase"]), policy.WARM_MAX_ITER),
+            max_pieces=tr.refine_max_pieces,
+            max_refinements=tr.refine_passes,
+        )
+        solver["first_solve"] = out["first_solve"]
     elif stored is not None and not tr.resolve_stored and state is None:
         progress("  not solved again (resolve_stored = false): its split is verified as stored")
         out = persist.as_stored(stored)
