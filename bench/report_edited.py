@@ -38,10 +38,16 @@ def main() -> dict:
         out = Path(tmp) / "report"
         cmd = [str(ROOT / ".venv" / "bin" / "sizing"), "report", "--catalog", str(data), "--out", str(out)]
         t0 = time.perf_counter()
-        proc = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        lines = []
+        with subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) as proc:
+            for line in proc.stderr:  # the report's progress, shown as it comes
+                lines.append(line)
+                print(f"[{time.perf_counter() - t0:7.1f} s] {line}", end="", flush=True)
         wall = time.perf_counter() - t0
-        done = re.findall(r"^\[\d+/\d+ done\] (.+?): (.*)$", proc.stderr, flags=re.M)
-        results = json.loads((out / "results.json").read_text())["results"] if proc.returncode == 0 else []
+        done = re.findall(r"^\[\d+/\d+ done\] (.+?): (.*)$", "".join(lines), flags=re.M)
+        # the dated folder the run wrote (latest/ moves only when no study failed)
+        dated = sorted(p for p in out.glob("2*") if p.is_dir())
+        results = json.loads((dated[-1] / "results.json").read_text())["results"] if dated else []
     transfers = {
         r["scenario"]: r for r in results if r["scenario"].startswith("lunar-transfer") or r["scenario"] == "lps-chain"
     }

@@ -1,14 +1,18 @@
-"""A lunar transfer re-solved from a neighbouring one in minutes: compiled derivatives and an exact bang-bang throttle.
+"""A lunar transfer solved in minutes: compiled derivatives and an exact bang-bang throttle.
 
 The transfer NLP is the one of :mod:`formulations.lunar_transfer`, evaluated by
 :mod:`formulations.lunar_casadi` and solved by IPOPT in-process
-(:mod:`sizing.ipopt_inprocess`). A pass solves it on a fixed mesh with the throttle's
-bang-bang structure (:mod:`formulations.lunar_switching`): coasting and full-thrust arcs
-fixed on their bounds, a window free about every switch, widened and solved again while a
-switch reaches the edge of its window or a fixed throttle's multiplier says it would leave
-its bound. A changed problem (thrust, Isp, mass, target radius, time bounds) walks from a
-neighbour's verified transfer to its own in steps (:func:`walk`); the refinement rule and
-verification of :mod:`sizing.studies.lunar` then apply unchanged.
+(:mod:`sizing.ipopt_inprocess`). A pass (:func:`bang_bang_pass`) solves it on a fixed mesh
+with the throttle's bang-bang structure (:mod:`formulations.lunar_switching`): coasting and
+full-thrust arcs fixed on their bounds, the switching segments free; each structure's solve
+is capped, and the structure is widened where the fixed throttles' bound multipliers say
+leaving a bound would gain, until that gain is below the policy's budget. A changed problem
+(thrust, Isp, mass, target radius, time bounds) walks from a neighbour's verified transfer
+to its own in steps (:func:`walk`), on the neighbour's first mesh when its switches all move
+(:func:`walks_coarse`); a problem with no neighbour starts from the built-in guess with one
+smooth solve (:func:`solve_from_guess`). The refinement rule, the every-segment split and
+the verification of :mod:`sizing.studies.lunar` then apply unchanged
+(:func:`refine_from_neighbour`).
 """
 
 from __future__ import annotations
