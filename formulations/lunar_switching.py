@@ -64,6 +64,11 @@ def _grow(mask: np.ndarray, k: int) -> np.ndarray:
     return out
 
 
+def _levels(pi: np.ndarray) -> np.ndarray:
+    """Per segment: 0 on the lower bound, 2 on the upper, 1 in between (:data:`ON_BOUND`)."""
+    return np.where(pi <= ON_BOUND, 0, np.where(pi >= 1 - ON_BOUND, 2, 1))
+
+
 def structure(pi: np.ndarray, phase: np.ndarray, keep_free=None, window: int = WINDOW, sides: bool = True) -> Structure:
     """The structure of segment throttles ``pi``: on a bound within :data:`ON_BOUND`, free
     within ``window`` segments of a switch (a change of bound, or an in-between throttle)
@@ -71,7 +76,7 @@ def structure(pi: np.ndarray, phase: np.ndarray, keep_free=None, window: int = W
     since the mesh is cut there."""
     pi = np.asarray(pi, float)
     lo, hi = pi <= ON_BOUND, pi >= 1 - ON_BOUND
-    level = np.where(lo, 0, np.where(hi, 2, 1))
+    level = _levels(pi)
     switch = level == 1
     if sides:
         change = np.flatnonzero(np.diff(level) != 0)
@@ -82,6 +87,20 @@ def structure(pi: np.ndarray, phase: np.ndarray, keep_free=None, window: int = W
     if keep_free is not None:
         free |= np.asarray(keep_free, bool)
     return Structure(lo & ~free, hi & ~free)
+
+
+def settled(pi: np.ndarray, free: np.ndarray, near: float) -> np.ndarray:
+    """Free segments whose throttle has settled on a bound inside an arc: within ``near`` of 0
+    or 1 with both neighbours on the same bound. A window freed about a switch that has moved
+    on is fixed again, so that the free throttles are the switching ones and not a crowd
+    creeping on their bounds."""
+    pi = np.asarray(pi, float)
+    level = _levels(pi)
+    close = (pi <= near) | (pi >= 1 - near)
+    same = np.ones(pi.size, bool)
+    same[1:] &= level[1:] == level[:-1]
+    same[:-1] &= level[:-1] == level[1:]
+    return np.asarray(free, bool) & close & same & (level != 1)
 
 
 def stretched(pi: np.ndarray, stretch: float) -> np.ndarray:

@@ -106,12 +106,12 @@ def test_the_refinement_of_a_mesh_is_counted_piece_by_piece():
 
 @pytest.mark.unit
 def test_a_free_throttle_settled_inside_an_arc_is_fixed_again_and_a_switching_one_is_not():
-    from sizing.studies.lunar import fast
+    from formulations import lunar_switching as sw
 
     pi = np.array([0.0, 1e-4, 0.0, 0.0, 0.5, 1.0, 1 - 1e-4, 1.0, 1e-4, 0.0])
     free = np.array([False, True, True, False, True, True, True, False, True, True])
-    got = fast.settled(pi, free)
+    got = sw.settled(pi, free, 1e-3)
     # 1 and 2 sit at 0 between zeros; 4 is in between; 5 borders the in-between 4; 6 sits at 1
     # inside the arc; 8 borders the arc's end (a switch); 9 is the last, at 0 beside a 0
     assert got.tolist() == [False, True, True, False, False, False, True, False, False, True]
-    assert not fast.settled(pi, np.zeros(pi.size, bool)).any()
+    assert not sw.settled(pi, np.zeros(pi.size, bool), 1e-3).any()

@@ -31,20 +31,6 @@ from sizing import ipopt_inprocess
 from sizing.studies.lunar import policy
 
 
-def settled(pi: np.ndarray, free: np.ndarray) -> np.ndarray:
-    """Free segments whose throttle has settled on a bound inside an arc: within
-    :data:`SETTLED` of 0 or 1 with both neighbours on the same bound. A window freed about a
-    switch that has moved on is fixed again, so that the free throttles are the switching
-    ones and not a crowd creeping on their bounds."""
-    pi = np.asarray(pi, float)
-    level = np.where(pi <= sw.ON_BOUND, 0, np.where(pi >= 1 - sw.ON_BOUND, 2, 1))
-    near = (pi <= policy.SETTLED) | (pi >= 1 - policy.SETTLED)
-    same = np.ones(pi.size, bool)
-    same[1:] &= level[1:] == level[:-1]
-    same[:-1] &= level[:-1] == level[1:]
-    return free & near & same & (level != 1)
-
-
 def bang_bang_pass(
     cfg: lt.TransferConfig,
     start: dict,
@@ -56,7 +42,8 @@ def bang_bang_pass(
     keep_free=None,
 ) -> dict:
     """Solve ``cfg`` on ``start``'s mesh from its point with the bang-bang structure of its
-    throttles, widened until no switch leaves its window (module docstring); ``keep_free``
+    throttles, widened until its fixed throttles' first-order gain is below the policy's
+    budget (module docstring); ``keep_free``
     marks segments free from the first structure on (those a coarser pass freed).
 
     Returns ``sol`` (the last solution, or None when no round converged), ``ok``,
@@ -105,7 +92,7 @@ def bang_bang_pass(
         )
         if handed:  # stopped near feasibility: the next structure fixes what reached a bound
             z, lam = res.extra["x"], None
-            again = settled(nlp.throttles(z), s.free)
+            again = sw.settled(nlp.throttles(z), s.free, policy.SETTLED)
             keep_free &= ~again
             rec["status"] = f"stopped at {res.iterations} iterations, handed on"
             rec["settled"] = int(again.sum())
@@ -145,7 +132,7 @@ def bang_bang_pass(
         )
         if not grow.any():
             break
-        keep_free = (keep_free & ~settled(pi, s.free)) | grow
+        keep_free = (keep_free & ~sw.settled(pi, s.free, policy.SETTLED)) | grow
     return {
         "sol": sol,
         "ok": ok,
