@@ -22,6 +22,7 @@ def main() -> list[dict]:
     import minlp
     import perigee
     import report
+    import robust
     import sweeps
 
     rows = []
@@ -33,6 +34,7 @@ def main() -> list[dict]:
     rows += lunar_ipopt.main()
     rows += lunar_fast.main()
     rows += report.main()
+    rows += robust.main()
     (ROOT / "bench" / "results.json").write_text(json.dumps(rows, indent=1))
     print()
     print(f"{'comparison':44s} {'ours s':>8s} {'peer s':>8s} {'ratio':>7s}  met  target")

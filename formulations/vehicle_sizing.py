@@ -53,6 +53,7 @@ from pyomo.environ import units as u
 
 from formulations.core.constants import DAY, G0
 from formulations.core.energy import degradation_factor
+from formulations.core.propulsion import margined_dv, margined_load, rocket_propellant
 
 YEAR = 365.25 * DAY
 U = u.L
@@ -104,10 +105,6 @@ class PropellantOption:
     def label(self) -> str:
         return f"{self.thruster} {self.name}".strip()
 
-    def per_dry_kg(self, dv: float) -> float:
-        """Propellant per kg of dry mass for ``dv`` (m/s): e^{dV / (g0 Isp)} - 1 (rocket equation)."""
-        return math.exp(dv / (G0 * self.isp_s)) - 1
-
 
 @dataclass(frozen=True)
 class SizingConfig:
@@ -139,6 +136,16 @@ class SizingConfig:
     t_max_s: float = 5 * YEAR
     objective: str = "min_time"
     tangents: int = 8
+    dv_margin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Delta-V margin: fraction of ``dv`` and least m/s (the larger applies), and an extra
+    fraction on top; the propellant is loaded for the margined delta-V (margins.csv)."""
+    residual: float = 0.0
+    """Propellant residuals, a fraction of the need, loaded on top and never burned."""
+
+    @property
+    def dv_load(self) -> float:
+        """The delta-V the propellant is loaded for, m/s."""
+        return float(margined_dv(self.dv, *self.dv_margin))
 
     @property
     def p_eq8(self) -> float:
@@ -173,10 +180,11 @@ class Combination:
     """One storage technology, unit count and propellant, and its constants (SI, volume U).
 
     Attributes:
-        m_dry, m_p, mass: dry mass, propellant (rocket equation on Eq. 1's dV), wet mass, kg.
+        m_dry, m_p, mass: dry mass, propellant loaded (rocket equation on Eq. 1's dV, with
+            the margins), wet mass, kg; ``m_burn`` the propellant the nominal flight burns.
         volume: vehicle volume with the tank, U; ``propulsion_volume`` the units' and tank's.
         a, e0: stored energy at end of life ``E = a w + e0``, J (``a`` the fading part).
-        b: ``e0 - p_n t_e0``, J; k_eclipse: ``m_p t_e0 / delta``, J s.
+        b: ``e0 - p_n t_e0``, J; k_eclipse: ``m_burn t_e0 / delta``, J s.
         t_lo, t_hi: the escape-time domain, s: fastest at the power cap, slowest at
             ``p_min``, the scenario bound, or the convexity bound ``t_convex``.
     """
@@ -187,6 +195,7 @@ class Combination:
     thruster: str
     m_dry: float
     m_p: float
+    m_burn: float
     volume: float
     propulsion_volume: float
     storage_volume: float
@@ -234,8 +243,11 @@ def combinations(cfg: SizingConfig) -> list[Combination]:
                 t_convex = cfg.period0_s / B * math.log(a / b) if b < a else 0.0
             for k in cfg.propellants:
                 m_dry = k.base_mass_kg + j * s.unit_mass_kg
-                m_p = k.per_dry_kg(cfg.dv) * m_dry
-                energy = m_p / k.delta_kg_per_J  # p T, J
+                c_ex = G0 * k.isp_s
+                m_p = float(margined_load(m_dry, cfg.dv_load, c_ex, cfg.residual))
+                # the nominal flight burns the unmargined need from the margined wet mass
+                m_burn = float(rocket_propellant(m_dry + m_p, cfg.dv, c_ex))
+                energy = m_burn / k.delta_kg_per_J  # p T, J
                 vol_p = j * s.unit_volume_U + m_p * k.volume_U_per_kg
                 out.append(
                     Combination(
@@ -245,6 +257,7 @@ def combinations(cfg: SizingConfig) -> list[Combination]:
                         k.thruster,
                         m_dry,
                         m_p,
+                        m_burn,
                         k.base_volume_U + vol_p,
                         vol_p,
                         j * s.unit_volume_U,
@@ -467,7 +480,7 @@ def chosen(b: pyo.Block, cfg: SizingConfig) -> dict:
 def design_of(c: Combination, f: FormFactorOption, t: float, cfg: SizingConfig) -> dict:
     """Choices and continuous decisions of one design flown for ``t`` s: power
     ``m_p / (delta T)`` (Eq. 4), end-of-life storage against the eclipse load (Eq. 10)."""
-    p = c.m_p / (c.delta * t)
+    p = c.m_burn / (c.delta * t)
     st = next(s for s in cfg.storages if s.name == c.storage)
     cycles = t / cfg.period0_s
     e_eol = cfg.bus_battery_J * fade(cycles, cfg.bus_fade) + c.n * st.unit_energy_J * st.max_dod * fade(cycles, st.fade)
@@ -532,7 +545,7 @@ def build_direct(b: pyo.Block, cfg: SizingConfig, fixed: dict, convex_domain: bo
     b.p = pyo.Var(bounds=(k.p_min, k.p_max), initialize=cfg.p_cap(k), units=u.W, doc="thrust power, W")
     b.T = pyo.Var(bounds=(0, t_hi / YEAR), initialize=min(c.t_lo, t_hi) / YEAR, units=u.year, doc="escape time, yr")
     # Eq. 4, normalized: T p delta / m_p = 1
-    b.burn = pyo.Constraint(expr=b.T * S_PER_YEAR * b.p * (c.delta * u.kg / u.J) / (c.m_p * u.kg) == 1)
+    b.burn = pyo.Constraint(expr=b.T * S_PER_YEAR * b.p * (c.delta * u.kg / u.J) / (c.m_burn * u.kg) == 1)
     p_bus = cfg.p_bus * u.W
     b.eq8 = pyo.Constraint(
         expr=cfg.p_solar * u.W * (cfg.period0_s - cfg.t_e0_s) * u.s >= (b.p + p_bus) * cfg.period0_s * u.s

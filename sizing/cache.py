@@ -239,6 +239,11 @@ def scenario_document(scn) -> dict:
         if dataclasses.is_dataclass(value):
             value = {g.name: _canonical(g, getattr(value, g.name)) for g in dataclasses.fields(value)}
         doc[f.name] = value
+    obj = getattr(scn, "objective", None)
+    if getattr(obj, "probability", 0) > 0 and scn.path is not None:
+        # a sizing to a probability reads its uncertainty file: its text is an input too
+        spreads = Path(scn.path).parent.parent / "uncertainty" / f"{obj.uncertainty}.toml"
+        doc["uncertainty_file"] = file_digest(spreads) if spreads.is_file() else None
     return doc
 
 

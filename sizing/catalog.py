@@ -198,6 +198,20 @@ GROWTH_ALLOWANCES = TableSchema(
     key=("maturity",),
 )
 
+MARGINS = TableSchema(
+    "margins.csv",
+    "margins carried on a computed need: delta-V and propellant, by the standard",
+    (
+        Column("name", "str", doc="margin (low-thrust transfer, deterministic manoeuvre, propellant residuals)"),
+        Column("kind", "enum", choices=("delta_v", "propellant"), doc="what the margin is on"),
+        _num("pct", "%", "margin, per cent of the computed need", minimum=0, maximum=100),
+        _num("minimum", "m/s", "least margin on a delta-V (the larger applies); 0 for none", minimum=0, maximum=1000),
+        Column("meaning", "str", doc="where the margin applies"),
+        SOURCE,
+    ),
+    key=("name",),
+)
+
 FORM_FACTORS = TableSchema(
     "form_factors.csv",
     "CubeSat form factors",
@@ -247,6 +261,7 @@ SCHEMAS: tuple[TableSchema, ...] = (
     THRUSTER_PROPELLANTS,
     ENERGY_STORAGE,
     GROWTH_ALLOWANCES,
+    MARGINS,
     FORM_FACTORS,
     LAUNCH_VEHICLES,
     BASELINES,
@@ -291,6 +306,23 @@ class GrowthAllowance:
     @property
     def power(self) -> float:
         return self.power_pct / 100.0
+
+
+@dataclass(frozen=True)
+class Margin:
+    """A row of margins.csv: a delta-V margin (``pct`` of the need, at least ``minimum``
+    m/s) or a propellant margin (``pct`` of the margined need)."""
+
+    name: str
+    kind: str
+    pct: float
+    minimum: float
+    meaning: str
+    source: str
+
+    def on_dv(self, dv: float) -> float:
+        """The margined delta-V, m/s: dv plus the larger of pct and the minimum."""
+        return dv + max(self.pct / 100.0 * dv, self.minimum)
 
 
 @dataclass(frozen=True)
@@ -421,6 +453,7 @@ class Catalog:
     thruster_propellants: Mapping[tuple[str, str], ThrusterPropellant]
     energy_storage: Mapping[str, EnergyStorage]
     growth_allowances: Mapping[str, GrowthAllowance]
+    margins: Mapping[str, Margin]
     form_factors: Mapping[str, FormFactor]
     launch_vehicles: Mapping[str, LaunchVehicle]
     baselines: Mapping[str, Baseline]
@@ -544,6 +577,7 @@ def load_catalog(root: str | Path) -> Catalog:
         growth_allowances=by(
             lambda r: r["maturity"], tables[GROWTH_ALLOWANCES.filename], lambda r: GrowthAllowance(**r.values)
         ),
+        margins=by(lambda r: r["name"], tables[MARGINS.filename], lambda r: Margin(**r.values)),
         form_factors=by(lambda r: r["name"], tables[FORM_FACTORS.filename], lambda r: FormFactor(**r.values)),
         launch_vehicles=by(lambda r: r["name"], tables[LAUNCH_VEHICLES.filename], lambda r: LaunchVehicle(**r.values)),
         baselines=by(lambda r: r["id"], tables[BASELINES.filename], lambda r: Baseline(**r.values)),
@@ -570,6 +604,8 @@ def assumptions(catalog: Catalog) -> list[dict[str, str]]:
         add(ENERGY_STORAGE.filename, s.name, s.source)
     for g in catalog.growth_allowances.values():
         add(GROWTH_ALLOWANCES.filename, g.maturity, g.source)
+    for m in catalog.margins.values():
+        add(MARGINS.filename, m.name, m.source)
     for f in catalog.form_factors.values():
         add(FORM_FACTORS.filename, f.name, f.source)
     return out

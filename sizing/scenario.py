@@ -259,6 +259,57 @@ class Objective:
         choices=("min_propellant", "min_storage_volume"),
         doc="sizing: epsilon-constraint fronts of escape time against these",
     )
+    probability: float = spec(
+        0.0,
+        kind="float",
+        lo=0.0,
+        hi=1.0,
+        doc="sizing: the best design feasible (and within max_escape_days) with at least this probability "
+        "under the uncertainty file objective.uncertainty; 0 = size on the nominal inputs",
+    )
+    uncertainty: str = spec(
+        "", kind="str", doc="sizing to a probability: the uncertainty file (data/uncertainty/NAME.toml) of the spreads"
+    )
+    samples: int = spec(
+        200, kind="int", lo=10, hi=100_000, doc="sizing to a probability: samples the design is sized on"
+    )
+    seed: int = spec(1, kind="int", lo=0, doc="sizing to a probability: seed of those samples")
+    confidence: float = spec(
+        0.95,
+        kind="float",
+        lo=0.5,
+        hi=0.999,
+        doc="sizing to a probability: the samples must show the probability with this one-sided confidence",
+    )
+    fresh_samples: int = spec(
+        200,
+        kind="int",
+        lo=10,
+        hi=100_000,
+        doc="sizing to a probability: fresh samples (seed + 1) the chosen design is checked on",
+    )
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Margins carried on the computed delta-V and propellant (rows of margins.csv)."""
+
+    enabled: bool = spec(True, kind="bool", doc="carry the margins; false = the computed need only, as the papers size")
+    delta_v: str = spec(
+        "low-thrust transfer", kind="str", ref="margins", doc="the delta-V margin, a delta_v row of margins.csv"
+    )
+    propellant: str = spec(
+        "propellant residuals", kind="str", ref="margins", doc="the propellant margin, a propellant row of margins.csv"
+    )
+    extra_pct: float = spec(
+        0.0,
+        kind="float",
+        unit="%",
+        lo=0.0,
+        hi=1000.0,
+        doc="a further delta-V margin on top of the standard's, per cent of the delta-V (what a sizing "
+        "to a probability chooses)",
+    )
 
 
 @dataclass(frozen=True)
@@ -562,6 +613,7 @@ SECTIONS: dict[str, type] = {
     "power": Power,
     "objective": Objective,
     "choices": Choices,
+    "margins": Margins,
     "solver": SolverOptions,
     "radiation": Radiation,
     "constellation": Constellation,
@@ -583,6 +635,7 @@ class Scenario:
     power: Power = field(default_factory=Power)
     objective: Objective = field(default_factory=Objective)
     choices: Choices = field(default_factory=Choices)
+    margins: Margins = field(default_factory=Margins)
     solver: SolverOptions = field(default_factory=SolverOptions)
     radiation: Radiation = field(default_factory=Radiation)
     constellation: Constellation = field(default_factory=Constellation)
@@ -760,6 +813,7 @@ _REF_FILES = {
     "energy_storage": "energy_storage.csv",
     "form_factors": "form_factors.csv",
     "growth_allowances": "growth_allowances.csv",
+    "margins": "margins.csv",
     "vehicles": "components.csv (vehicle column)",
 }
 

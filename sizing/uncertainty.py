@@ -11,6 +11,7 @@ An uncertainty file (TOML, ``data/uncertainty/*.toml``)::
     samples = 40
     seed = 20261216
     requirement_days = 365              # optional; default: objective.max_escape_days
+    sampling = "random"                 # optional; or "latin" (a Latin hypercube)
 
     [[input]]                           # a catalog cell, in its file's unit
     file = "thruster_propellants.csv"
@@ -84,6 +85,23 @@ class Input:
     bounds: tuple[float | None, float | None, bool] = (None, None, False)
     """The column's (minimum, maximum, positive) rule; a draw outside fails its sample."""
 
+    def quantile(self, u: np.ndarray) -> np.ndarray:
+        """The value at cumulative probability ``u`` (the inverse CDF)."""
+        from scipy.stats import norm
+
+        p = dict(self.params)
+        u = np.asarray(u, dtype=float)
+        if self.distribution == "normal":
+            return self.nominal + p["sd"] * norm.ppf(u)
+        lo, hi = p["low"], p["high"]
+        if self.distribution == "uniform":
+            return lo + (hi - lo) * u
+        mode = p.get("mode", self.nominal)
+        cut = (mode - lo) / (hi - lo) if hi > lo else 0.0
+        return np.where(
+            u < cut, lo + np.sqrt(u * (hi - lo) * (mode - lo)), hi - np.sqrt((1 - u) * (hi - lo) * (hi - mode))
+        )
+
     def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
         p = dict(self.params)
         if self.distribution == "normal":
@@ -121,14 +139,20 @@ class UncertaintySpec:
     in_default_report: bool
     path: Path
 
+    sampling: str = "random"
+    """``random`` (independent draws) or ``latin`` (a Latin hypercube: each input's range cut
+    into ``samples`` strata of equal probability, one draw at each stratum's middle, the
+    strata paired across inputs at random)."""
+
     def draws(self) -> np.ndarray:
         """samples x inputs, from the seed, input by input."""
         rng = np.random.default_rng(self.seed)
-        return (
-            np.column_stack([i.draw(rng, self.samples) for i in self.inputs])
-            if self.inputs
-            else np.zeros((self.samples, 0))
-        )
+        if not self.inputs:
+            return np.zeros((self.samples, 0))
+        if self.sampling == "latin":
+            mid = (np.arange(self.samples) + 0.5) / self.samples
+            return np.column_stack([i.quantile(rng.permutation(mid)) for i in self.inputs])
+        return np.column_stack([i.draw(rng, self.samples) for i in self.inputs])
 
 
 # --------------------------------------------------------------------------- reading
@@ -282,14 +306,24 @@ def load_uncertainty(path: str | Path, catalog, catalog_dir: str | Path) -> Unce
             )
         )
         req = None
+    sampling = u.get("sampling", "random")
+    if sampling not in ("random", "latin"):
+        issues.append(
+            InputIssue(
+                sp,
+                line_of(text, r"^\s*sampling\s*="),
+                "uncertainty.sampling",
+                f"expected random or latin, got {sampling!r}",
+            )
+        )
     for k in u:
-        if k not in ("samples", "seed", "requirement_days"):
+        if k not in ("samples", "seed", "requirement_days", "sampling"):
             issues.append(
                 InputIssue(
                     sp,
                     line_of(text, rf"^\s*{re.escape(k)}\s*="),
                     f"uncertainty.{k}",
-                    "unknown key; expected samples, seed or requirement_days",
+                    "unknown key; expected samples, seed, requirement_days or sampling",
                 )
             )
     metrics = data.get("metrics", list(DEFAULT_METRICS))
@@ -316,6 +350,7 @@ def load_uncertainty(path: str | Path, catalog, catalog_dir: str | Path) -> Unce
         None if req is None else float(req),
         bool(data.get("in_default_report", False)),
         path,
+        sampling,
     )
 
 
@@ -366,7 +401,7 @@ def cell_values(cat, inputs: tuple[Input, ...]) -> list[float | None]:
 
 def flight_scenario(scn, result):
     """The scenario every sample flies: ``scn`` itself, or for a sizing the chosen design
-    carrying the propellant the nominal loads."""
+    carrying the propellant the nominal loads (with its margins)."""
     if scn.kind != "sizing":
         return scn
     from sizing.studies.design import design_scenario
@@ -375,9 +410,15 @@ def flight_scenario(scn, result):
     s = design_scenario(scn, {**d, "power_W": d.get("power_W", scn.strategy.power_W)})
     return dataclasses.replace(
         s,
-        vehicle=dataclasses.replace(s.vehicle, m0_kg=0.0, propellant_kg=float(result.summary["propellant_kg"])),
+        vehicle=dataclasses.replace(s.vehicle, m0_kg=0.0, propellant_kg=loaded_propellant(result.summary)),
         strategy=dataclasses.replace(s.strategy, kind=d["strategy"]),
     )
+
+
+def loaded_propellant(summary: dict) -> float:
+    """The propellant a solved design carries, kg: its load (need, margins, residuals), or
+    what it burns when the study reports no load."""
+    return float(summary.get("propellant_loaded_kg") or summary["propellant_kg"])
 
 
 def sample_metrics(res, metrics: tuple[str, ...]) -> dict[str, float | None]:
@@ -448,6 +489,7 @@ class UncertaintyResult:
                 "base": s.base,
                 "samples": s.samples,
                 "seed": s.seed,
+                "sampling": s.sampling,
                 "requirement_days": s.requirement_days,
                 "inputs": [
                     {"input": i.label, "nominal": i.nominal, "distribution": i.distribution, **dict(i.params)}

@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping
 
+from formulations.core.propulsion import margined_dv
 from sizing.catalog import (
     WH,
     Catalog,
@@ -203,4 +204,72 @@ def assemble(
         allowances=cat.growth_allowances if v.use_growth_allowance else None,
         bus_power_cbe_W=scn.power.bus_W,
         bus_maturity=scn.power.bus_maturity,
+    )
+
+
+@dataclass(frozen=True)
+class PropellantMargins:
+    """The margins a scenario carries (``[margins]`` and margins.csv): the delta-V margin as
+    a fraction and a least m/s, the extra fraction a sizing to a probability adds, and
+    the residual fraction. All zero when ``[margins] enabled = false``."""
+
+    dv_fraction: float = 0.0
+    dv_min: float = 0.0
+    extra: float = 0.0
+    residual: float = 0.0
+    dv_source: str = ""
+    residual_source: str = ""
+
+    def dv_load(self, dv: float) -> float:
+        """The delta-V the propellant is loaded for, m/s."""
+        return float(margined_dv(dv, self.dv_fraction, self.dv_min, self.extra))
+
+    def usable(self, loaded: float) -> float:
+        """The part of a load a flight can burn, kg."""
+        return loaded / (1.0 + self.residual)
+
+    def lines(self, used: float, loaded: float) -> dict[str, float]:
+        """The propellant budget: computed need, margin (delta-V margin, or the reserve of a
+        given load), residuals, loaded; kg."""
+        usable = self.usable(loaded)
+        return {
+            "need_kg": used,
+            "margin_kg": usable - used,
+            "residual_kg": loaded - usable,
+            "loaded_kg": loaded,
+        }
+
+
+def propellant_margins(scn: Scenario, cat: Catalog) -> PropellantMargins:
+    """The scenario's margins from margins.csv.
+
+    Raises:
+        InputError: a ``[margins]`` row of the wrong kind.
+    """
+    m = scn.margins
+    if not m.enabled:
+        return PropellantMargins()
+    rows = {}
+    for key, kind in (("delta_v", "delta_v"), ("propellant", "propellant")):
+        row = cat.margins[getattr(m, key)]
+        if row.kind != kind:
+            raise InputError(
+                [
+                    InputIssue(
+                        str(scn.path),
+                        None,
+                        f"margins.{key}",
+                        f"expected a {kind} row of margins.csv, got {row.name!r} (a {row.kind} margin)",
+                    )
+                ]
+            )
+        rows[key] = row
+    dv, prop = rows["delta_v"], rows["propellant"]
+    return PropellantMargins(
+        dv.pct / 100.0,
+        dv.minimum,
+        m.extra_pct / 100.0,
+        prop.pct / 100.0,
+        f"{dv.name}: {dv.source}",
+        f"{prop.name}: {prop.source}",
     )

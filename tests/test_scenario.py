@@ -6,7 +6,7 @@ import pytest
 
 from sizing.errors import InputError
 from sizing.scenario import key_reference, load_scenario, load_scenarios, scenario_paths
-from tests.conftest import DATA
+from tests.conftest import DATA, ROOT
 
 pytestmark = pytest.mark.unit
 
@@ -175,8 +175,10 @@ def test_in_default_report_flag(data_copy, catalog):
     assert load_scenario(write(data_copy, "u", GOOD), catalog).in_default_report is True
     (msg,) = issues(write(data_copy, "v", 'in_default_report = "no"\n' + GOOD), catalog)
     assert msg.endswith(":1: in_default_report: expected true or false, got 'no'")
-    # every shipped study is in the default report
-    assert [s.name for s in load_scenarios(DATA, catalog) if not s.in_default_report] == []
+    # every shipped study is in the default report but the open sizing's robust twin, which
+    # bench/robust.py runs (its rounds of perigee solves do not fit the report's ten minutes)
+    assert [s.name for s in load_scenarios(DATA, catalog) if not s.in_default_report] == ["sizing-open-default-p90"]
+    assert "sizing-open-default-p90" in (ROOT / "bench" / "robust.py").read_text()
     # those in it with a stored transfer take it as stored, verified by DOP853 (seconds)
     from sizing import transfer_store
     from sizing.studies import lunar

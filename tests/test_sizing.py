@@ -30,8 +30,13 @@ def open_cfg(catalog):
 
 
 def cbe(scn):
-    """The scenario sized on current best estimates (no growth allowance)."""
-    return dataclasses.replace(scn, vehicle=dataclasses.replace(scn.vehicle, use_growth_allowance=False))
+    """The scenario sized on current best estimates (no growth allowance) and on the
+    computed need (no margins), as the papers size."""
+    return dataclasses.replace(
+        scn,
+        vehicle=dataclasses.replace(scn.vehicle, use_growth_allowance=False),
+        margins=dataclasses.replace(scn.margins, enabled=False),
+    )
 
 
 def _enumerations() -> dict:
@@ -181,8 +186,9 @@ def test_oa_converges_in_few_master_iterations(open_cfg):
 @pytest.mark.solver
 def test_3u_constant_thrust_is_infeasible_and_says_what_binds(catalog):
     """On 3U no constant-thrust design exists (every plain NLP fails). The elastic MINLP
-    names the binding budget and by how much, and that relaxation is enough: the same
-    design with the mass limit raised to the reported mass solves."""
+    names the binding budgets and by how much (with the margins' propellant, the mass and
+    the volume), and that relaxation is enough: the same design with the limits raised to
+    the reported figures solves."""
     from formulations import vehicle_sizing as vs
     from sizing.scenario import load_scenarios
     from sizing.studies import design as S
@@ -191,10 +197,13 @@ def test_3u_constant_thrust_is_infeasible_and_says_what_binds(catalog):
     cfg = S.config(scn, catalog)
     assert not [r for r in S.enumerate_designs(cfg) if r["status"] == "optimal"]
     binding, relaxed, text = S.diagnose(cfg)
-    assert [b.constraint for b in binding] == ["mass (3U)"]
-    assert binding[0].used == pytest.approx(relaxed["mass_kg"]) and binding[0].limit == 7.0
-    assert binding[0].excess > 0 and "exceeds 7 kg" in text
-    looser = dataclasses.replace(cfg, form_factors=(vs.FormFactorOption("3U", 3.28, binding[0].used + 1e-9),))
+    by = {b.constraint: b for b in binding}
+    assert set(by) == {"mass (3U)", "volume (3U)"}
+    assert by["mass (3U)"].used == pytest.approx(relaxed["mass_kg"]) and by["mass (3U)"].limit == 7.0
+    assert by["volume (3U)"].used == pytest.approx(relaxed["volume_U"]) and by["volume (3U)"].limit == 3.28
+    assert all(b.excess > 0 for b in binding) and "exceeds 7 kg" in text
+    raised = vs.FormFactorOption("3U", by["volume (3U)"].used + 1e-9, by["mass (3U)"].used + 1e-9)
+    looser = dataclasses.replace(cfg, form_factors=(raised,))
     row = S.solve_direct(
         looser,
         {

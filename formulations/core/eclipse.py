@@ -90,3 +90,22 @@ def sun_perifocal_worst(beta_rad=0.0):
     """Sun direction in the perifocal frame that shades the apogee side most at a beta:
     the Sun's in-plane projection over perigee, tilted out of the plane by beta."""
     return np.array([np.cos(beta_rad), 0.0, np.sin(beta_rad)])
+
+
+def tabulated_eclipse(eclipse, r_p, r_a_max, nodes=4000):
+    """An elliptic-orbit eclipse function ``eclipse(r_p, r_a, t)`` that does not depend on
+    time, tabulated for one perigee radius on ``nodes`` apogees spaced in log r_a and
+    interpolated linearly: a perigee-thrusting flight asks it a few times per orbit for
+    thousands of orbits. At 4000 nodes the table is within 0.03 s of the function at beta 0
+    (of 2-4 h of shadow) and within 10 s where the orbit first meets the shadow at a
+    nonzero beta; calls outside the table go to ``eclipse`` itself."""
+    x = np.linspace(np.log(r_p), np.log(r_a_max), nodes)
+    y = np.concatenate([eclipse(np.full(c.size, r_p), np.exp(c), np.zeros(c.size)) for c in np.array_split(x, 16)])
+
+    def table(rp, ra, t):
+        ra = np.asarray(ra, dtype=float)
+        if (np.asarray(rp) != r_p).any() or ra.max() > r_a_max or ra.min() < r_p:
+            return eclipse(rp, ra, t)
+        return np.interp(np.log(ra), x, y)
+
+    return table

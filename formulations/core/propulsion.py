@@ -85,3 +85,30 @@ def ecr_resonance_field(frequency_hz):
     from formulations.core.constants import E_CHARGE, M_ELECTRON
 
     return 2.0 * np.pi * np.asarray(frequency_hz, dtype=float) * M_ELECTRON / E_CHARGE
+
+
+def margined_load(m_dry, dv_margined, v_ex, residual=0.0):
+    """Propellant loaded on a dry mass, kg: the rocket-equation need on the margined
+    delta-V, carried with its residuals (a fraction ``residual`` of the need, unusable and
+    so flown all the way): ``need = m_dry (e^x - 1) / (1 - r (e^x - 1))``, ``x = dV / v_ex``,
+    loaded ``need (1 + r)``."""
+    k = np.expm1(np.asarray(dv_margined, dtype=float) / v_ex)
+    return m_dry * k * (1.0 + residual) / (1.0 - residual * k)
+
+
+def required_load(m_dry, used_fraction, residual=0.0):
+    """Least load, kg, whose usable part covers a flight that burns ``used_fraction`` of
+    its wet mass: ``L / (1 + r) >= (m_dry + L) f``, so ``L = m_dry f / (1/(1 + r) - f)``
+    (inf when no load suffices). The fraction does not depend on the load when the
+    delta-V does not (impulsive perigee burns; a spiral to within its orbit steps)."""
+    f = np.asarray(used_fraction, dtype=float)
+    room = 1.0 / (1.0 + residual) - f
+    with np.errstate(divide="ignore"):
+        return np.where(room > 0, m_dry * f / np.where(room > 0, room, 1.0), np.inf)
+
+
+def margined_dv(dv, fraction=0.0, least=0.0, extra=0.0):
+    """The delta-V a propellant load is sized for, m/s: ``dv`` plus the larger of
+    ``fraction dv`` and ``least`` (a margin of the standard, margins.csv), plus ``extra dv``."""
+    dv = np.asarray(dv, dtype=float)
+    return dv + np.maximum(fraction * dv, least) + extra * dv

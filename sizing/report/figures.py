@@ -562,3 +562,45 @@ def tornado(doc: dict, metric: str | None = None):
     ax.grid(alpha=0.3, axis="x")
     fig.tight_layout()
     return fig
+
+
+def probability_against_load(name: str, robust: dict, nominal_load: float | None = None):
+    """The price of robustness: the share of the sized samples that fly feasibly against the
+    propellant loaded on the robust design (each sample's least load, from its flight), the
+    target, the robust load with its fresh-sample check, and the nominal design's load."""
+    c = robust["curve"]
+    chosen = robust["rounds"][robust["chosen_round"] - 1]
+    fig, ax = plt.subplots(figsize=(7.2, 4.0))
+    ax.step(c["load_kg"], c["probability"], where="post", color="C0", label=f"{robust['samples']} sized samples")
+    ax.axhline(robust["target"], color="C3", ls="--", lw=1.2, label=f"target P = {robust['target']:g}")
+    ax.axhline(
+        robust["required_count"] / robust["samples"],
+        color="C3",
+        ls=":",
+        lw=1.0,
+        label=f"asked of the samples ({robust['required_count']}/{robust['samples']}, "
+        f"confidence {robust['confidence']:g})",
+    )
+    f = robust["fresh"]
+    load = chosen["propellant_loaded_kg"]
+    ax.errorbar(
+        [load],
+        [f["p"]],
+        yerr=[[f["se"]], [f["se"]]],
+        fmt="o",
+        color="C2",
+        capsize=4,
+        label=f"robust load {load:.3f} kg: fresh P = {f['p']:.3f} ± {f['se']:.3f}",
+    )
+    if nominal_load is not None:
+        ax.axvline(nominal_load, color="0.4", ls="-.", lw=1.0, label=f"nominal design's load {nominal_load:.3f} kg")
+    lo = min([x for x in c["load_kg"] if x > 0] + [load]) * 0.95
+    ax.set_xlim(lo, max(c["load_kg"][-1], load) * 1.03)
+    ax.set_ylim(0, 1.02)
+    ax.set_xlabel("propellant loaded on the robust design, kg")
+    ax.set_ylabel("share of samples flying feasibly")
+    ax.set_title(f"{name}: probability of a feasible flight against the propellant load", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return fig

@@ -29,9 +29,12 @@ transfer, a transfer from a chain) runs it through :func:`run`, which so depends
 study module at import."""
 
 
-def solver(kind: str) -> Callable[..., StudyResult] | None:
-    """The ``solve`` function of study kind ``kind``, or None for a kind with no study."""
+def solver(kind: str, scn: Scenario | None = None) -> Callable[..., StudyResult] | None:
+    """The ``solve`` function of study kind ``kind``, or None for a kind with no study; a
+    sizing to a probability (``[objective] probability``) is :mod:`sizing.studies.robust`'s."""
     module = SOLVERS.get(kind)
+    if module == "design" and scn is not None and scn.objective.probability > 0:
+        module = "robust"
     return importlib.import_module(f"sizing.studies.{module}").solve if module else None
 
 
@@ -40,7 +43,7 @@ def run(scn: Scenario, cat: Catalog, **options) -> StudyResult:
     also for a scenario made in Python with a value its file could not hold)."""
     check_scenario(scn, cat)
     t0 = time.perf_counter()
-    solve = solver(scn.kind)
+    solve = solver(scn.kind, scn)
     if solve is None:
         return StudyResult(scn.name, scn.kind, "error", message=f"study kind {scn.kind!r} is not implemented yet")
     try:

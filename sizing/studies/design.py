@@ -35,7 +35,7 @@ from sizing.errors import InputError, InputIssue
 from sizing.results import Binding, StudyResult, budget_entry
 from sizing.scenario import OBJECTIVE_KINDS, Scenario
 from sizing.solvers import solve_minlp, solve_nlp
-from sizing.vehicle import assemble
+from sizing.vehicle import assemble, propellant_margins
 
 DEFAULT_MAX_DAYS = 5 * 365.25
 UNITS = {**vs.OBJECTIVE_UNITS, "min_storage_volume": "U", "min_dose": OBJECTIVE_KINDS["min_dose"].unit}
@@ -135,6 +135,7 @@ def config(scn: Scenario, cat: Catalog) -> vs.SizingConfig:
         )
     r0, rf, beta = scn.orbit.r0_m, scn.orbit.target_m, scn.orbit.beta_rad
     bus = base.bus_cell
+    mg = propellant_margins(scn, cat)
     days = scn.objective.max_escape_days or DEFAULT_MAX_DAYS
     cfg = vs.SizingConfig(
         form_factors=form,
@@ -150,6 +151,8 @@ def config(scn: Scenario, cat: Catalog) -> vs.SizingConfig:
         n_max=ch.n_storage_max,
         t_max_s=days * K.DAY,
         objective=scn.objective.kind,
+        dv_margin=(mg.dv_fraction, mg.dv_min, mg.extra),
+        residual=mg.residual,
     )
     try:
         cfg.fade_rate
@@ -451,6 +454,7 @@ def _sizing_result(
         sections={
             "design": design,
             "budgets": budgets,
+            "propellant_budget": flown.sections.get("propellant_budget"),
             "solver": solver,
             "bill_of_materials": bill_of_materials(scn, cat, d),
             "validation": flown.sections.get("validation"),
@@ -586,6 +590,7 @@ def perigee_candidates(cfg_p: vs.SizingConfig, e_need_J: float) -> list[dict]:
                 "propellant": c.propellant,
                 "thruster": c.thruster,
                 "propellant_kg": c.m_p,
+                "propellant_burned_kg": c.m_burn,
                 "mass_kg": c.mass,
                 "mass_limit_kg": f.mass_kg,
                 "volume_U": c.volume,
@@ -604,7 +609,7 @@ def burn_time_bound_s(cfg_p: vs.SizingConfig, d: dict) -> float:
     000 (mdot = delta p) at p_max. Every burn's power is at most p_max, so the burns alone
     take at least this long."""
     k = next(k for k in cfg_p.propellants if k.thruster == d["thruster"] and k.name == d["propellant"])
-    return d["propellant_kg"] / (k.delta_kg_per_J * k.p_max)
+    return d.get("propellant_burned_kg", d["propellant_kg"]) / (k.delta_kg_per_J * k.p_max)
 
 
 def perigee_branch(scn: Scenario, cat: Catalog, cfg: vs.SizingConfig, progress=lambda s: None) -> StudyResult:

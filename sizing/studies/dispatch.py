@@ -371,6 +371,8 @@ def expected_cost(scn: Scenario) -> float:
         return 2.0
     if solves_transfer(scn):
         return COST["lunar"]
+    if scn.kind == "sizing" and scn.objective.probability > 0:
+        return 9.0  # two or three sizings and as many flights of every sample (minutes)
     return COST.get(scn.kind, 1.0)
 
 

@@ -9,16 +9,17 @@ result with status ``infeasible`` naming each broken constraint and by how much.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 
 import numpy as np
 
 from formulations.core import constants as K
-from formulations.core.eclipse import eclipse_duration, ellipse_eclipse_time, sun_perifocal_worst
+from formulations.core.eclipse import eclipse_duration, ellipse_eclipse_time, sun_perifocal_worst, tabulated_eclipse
 from formulations.core.orbits import circular_velocity, perigee_velocity
 from formulations.core.perigee import PerigeeProblem, Storage
-from formulations.core.propulsion import exhaust_velocity
+from formulations.core.propulsion import exhaust_velocity, margined_load, rocket_propellant
 from formulations.core.spiral import LIMITS, battery_limited_spiral, per_orbit, spiral
 from formulations.core.sun import EphemerisEclipse, raan_for_ltan, sso_inclination
 from sizing.catalog import Catalog
@@ -26,7 +27,7 @@ from sizing.results import Binding, StudyResult, budget_entry
 from sizing.scenario import OBJECTIVE_KINDS, Scenario
 from sizing.studies import perigee as perigee_solver
 from sizing.validate import validate_perigee, validate_spiral
-from sizing.vehicle import Vehicle, assemble
+from sizing.vehicle import PropellantMargins, Vehicle, assemble, propellant_margins
 
 # --------------------------------------------------------------------------- shared pieces
 
@@ -58,7 +59,11 @@ def circular_eclipse(scn: Scenario):
     return lambda r, t=0.0: float(eclipse_duration(r, beta))
 
 
-def ellipse_eclipse(scn: Scenario, samples: int = 721):
+ELLIPSE_SAMPLES = 721
+"""Eccentric-anomaly samples of an elliptic orbit's shadow quadrature."""
+
+
+def ellipse_eclipse(scn: Scenario, samples: int = ELLIPSE_SAMPLES):
     """Eclipse of an elliptic orbit ``f(r_p, r_a, t)``: at the scenario's beta with the
     apogee on the night side (the worst in-plane orientation; at beta 0 the paper's worst
     case), or with the real Sun (``ephemeris``)."""
@@ -68,21 +73,47 @@ def ellipse_eclipse(scn: Scenario, samples: int = 721):
     return lambda r_p, r_a, t: ellipse_eclipse_time(r_p, r_a, sun, samples=samples)
 
 
+@functools.lru_cache(maxsize=8)
+def _forward_eclipse(r0: float, rf: float, beta_rad: float):
+    """:func:`ellipse_eclipse` at this beta, tabulated for perigee ``r0`` up to 1.05 ``rf``."""
+    sun = sun_perifocal_worst(beta_rad)
+    return tabulated_eclipse(
+        lambda r_p, r_a, t: ellipse_eclipse_time(r_p, r_a, sun, samples=ELLIPSE_SAMPLES), r0, 1.05 * rf
+    )
+
+
 def useful_exhaust_velocity(scn: Scenario, veh: Vehicle) -> float:
     return float(exhaust_velocity(veh.performance.isp_s)) * np.cos(np.radians(scn.strategy.pointing_error_deg))
 
 
-def initial_mass(scn: Scenario, veh: Vehicle, dv: float) -> tuple[float, float]:
+def initial_mass(scn: Scenario, veh: Vehicle, dv: float, mg: PropellantMargins | None = None) -> tuple[float, float]:
     """(m0, propellant loaded), kg: the scenario's m0 if given, else dry + propellant,
-    with the propellant the delta-V needs when the scenario does not load a quantity."""
+    with the propellant the margined delta-V needs (and its residuals, ``mg``) when the
+    scenario does not load a quantity."""
+    mg = mg or PropellantMargins()
     c = useful_exhaust_velocity(scn, veh)
+    dv_load = mg.dv_load(dv)
     if scn.vehicle.m0_kg > 0:
         m0 = scn.vehicle.m0_kg
-        return m0, scn.vehicle.propellant_kg or m0 * (1 - np.exp(-dv / c))
+        return m0, scn.vehicle.propellant_kg or float(rocket_propellant(m0, dv_load, c)) * (1 + mg.residual)
     if scn.vehicle.propellant_kg > 0:
         return veh.dry_mass_kg + scn.vehicle.propellant_kg, scn.vehicle.propellant_kg
-    m0 = veh.dry_mass_kg * np.exp(dv / c)
-    return m0, m0 - veh.dry_mass_kg
+    m_prop = float(margined_load(veh.dry_mass_kg, dv_load, c, mg.residual))
+    return veh.dry_mass_kg + m_prop, m_prop
+
+
+def propellant_check(
+    scn: Scenario, veh: Vehicle, mg: PropellantMargins, used: float, loaded: float, tol: float = 1e-9
+) -> tuple[list[Binding], dict[str, float], float]:
+    """(bindings, propellant budget lines, propellant the mass budget carries): the flight
+    burns ``used`` of the usable part of ``loaded``. With margins or a loaded quantity the
+    vehicle carries its load; otherwise (the papers) exactly what it burns."""
+    usable = mg.usable(loaded)
+    binding = []
+    if usable + tol < used:
+        binding.append(Binding("propellant", used, usable, "kg", "the usable part of the load" if mg.residual else ""))
+    carried = loaded if scn.margins.enabled or scn.vehicle.propellant_kg > 0 else used
+    return binding, mg.lines(used, loaded), carried
 
 
 def budgets(veh: Vehicle, m_prop: float, p_peak: float) -> dict[str, dict[str, float]]:
@@ -222,7 +253,8 @@ def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> Study
     r0, rf = scn.orbit.r0_m, scn.orbit.target_m
     err = np.radians(scn.strategy.pointing_error_deg)
     dv = float(circular_velocity(r0) - circular_velocity(rf))
-    m0, m_prop = initial_mass(scn, veh, dv)
+    mg = propellant_margins(scn, cat)
+    m0, m_prop = initial_mass(scn, veh, dv, mg)
     sp = spiral(r0, rf, m0, veh.performance.delta_kg_per_J, p, veh.performance.isp_s, err)
     if sp.t_f > scn.strategy.horizon_days * K.DAY:
         # an answer, reached at once: flying millions of orbits one by one would take hours
@@ -257,9 +289,9 @@ def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> Study
     lo, hi = veh.thruster.power_range_W
     if p < lo:
         binding.append(Binding("thrust power range (minimum)", lo, p, "W"))
-    if m_prop + 1e-9 < sp.propellant:
-        binding.append(Binding("propellant", sp.propellant, m_prop, "kg"))
-    bud = budgets(veh, sp.propellant, p)
+    short, lines, carried = propellant_check(scn, veh, mg, sp.propellant, m_prop)
+    binding += short
+    bud = budgets(veh, carried, p)
     binding += budget_bindings(scn, veh, bud)
     # re-propagated only a design that can be built and carries its propellant: a broken
     # energy constraint still flies (the paper's 10 W spiral), a broken budget does not
@@ -283,6 +315,7 @@ def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> Study
         "escape_days": sp.t_f / K.DAY,
         "orbits": sp.orbits,
         "propellant_kg": sp.propellant,
+        "propellant_loaded_kg": m_prop,
         "m0_kg": m0,
         "mf_kg": sp.m_f,
         "dose_krad": None,
@@ -309,7 +342,7 @@ def solve_spiral(scn: Scenario, cat: Catalog, *, validate: bool = True) -> Study
         summary,
         schedule,
         binding,
-        {"budgets": bud, "validation": check},
+        {"budgets": bud, "propellant_budget": lines, "validation": check},
         {"spiral": sp},
         t0,
     )
@@ -321,7 +354,8 @@ def solve_battery_limited(scn: Scenario, cat: Catalog) -> StudyResult:
     veh = assemble(scn, cat)
     r0, rf = scn.orbit.r0_m, scn.orbit.target_m
     dv = float(circular_velocity(r0) - circular_velocity(rf))
-    m0, m_prop = initial_mass(scn, veh, dv)
+    mg = propellant_margins(scn, cat)
+    m0, m_prop = initial_mass(scn, veh, dv, mg)
     store = storage_of(scn, veh)
     lo, hi = veh.thruster.power_range_W
     try:
@@ -343,10 +377,8 @@ def solve_battery_limited(scn: Scenario, cat: Catalog) -> StudyResult:
         return _infeasible(scn, str(exc), t0)
     n = len(run["t"])
     m_used = m0 - run["m_f"]
-    binding = []
-    if m_prop + 1e-9 < m_used:
-        binding.append(Binding("propellant", m_used, m_prop, "kg"))
-    bud = budgets(veh, m_used, float(run["p"].max()))
+    binding, lines, carried = propellant_check(scn, veh, mg, m_used, m_prop)
+    bud = budgets(veh, carried, float(run["p"].max()))
     binding += budget_bindings(scn, veh, bud)
     t_e = run["t_e"]
     m_after = np.concatenate([run["m"][1:], [run["m_f"]]])
@@ -371,6 +403,7 @@ def solve_battery_limited(scn: Scenario, cat: Catalog) -> StudyResult:
         "escape_years": run["T"] / K.YEAR,
         "orbits": n,
         "propellant_kg": m_used,
+        "propellant_loaded_kg": m_prop,
         "m0_kg": m0,
         "mf_kg": run["m_f"],
         "dose_krad": None,
@@ -382,7 +415,14 @@ def solve_battery_limited(scn: Scenario, cat: Catalog) -> StudyResult:
         "battery_fade": scn.vehicle.battery_fade,
     }
     return _result(
-        scn, "infeasible" if binding else "optimal", summary, schedule, binding, {"budgets": bud}, {"run": run}, t0
+        scn,
+        "infeasible" if binding else "optimal",
+        summary,
+        schedule,
+        binding,
+        {"budgets": bud, "propellant_budget": lines},
+        {"run": run},
+        t0,
     )
 
 
@@ -544,9 +584,14 @@ def solve_perigee(
     # Idealized impulsive perigee burns: the delta-V is exactly v_p(r0, rf) - v_c(r0),
     # whatever the schedule, so the propellant follows from the rocket equation.
     dv = float(perigee_velocity(r0, rf) - circular_velocity(r0))
-    m0, m_prop = initial_mass(scn, veh, dv)
+    mg = propellant_margins(scn, cat)
+    m0, m_prop = initial_mass(scn, veh, dv, mg)
     prob = perigee_problem(scn, veh, m0)
     eclipse = ellipse_eclipse(scn)
+    if policy == "forward" and scn.orbit.eclipse != "ephemeris":
+        # a sample's thousands of orbits at one perigee: the shadow tabulated in apogee,
+        # once per process for every sample of the same orbit
+        eclipse = _forward_eclipse(r0, rf, scn.orbit.beta_rad)
     objective = scn.objective.kind if scn.objective.kind in ("min_propellant", "min_dose") else "min_time"
     surrogate = dose_surrogate(scn, r0, rf) if objective == "min_dose" else None
     try:
@@ -571,9 +616,7 @@ def solve_perigee(
     s = sol.solution
     n = len(s["tau"])
     used = m0 - s["m"][-1]
-    binding = []
-    if m_prop + 1e-6 < used:
-        binding.append(Binding("propellant", used, m_prop, "kg"))
+    binding, lines, carried = propellant_check(scn, veh, mg, used, m_prop, tol=1e-6)
     # The bus must also ride through every eclipse on the battery.
     short = np.flatnonzero(s["e_b"] < veh.bus_power_W * s["t_e"])
     if short.size:
@@ -587,7 +630,7 @@ def solve_perigee(
                 f"from orbit {short[0] + 1}, worst at orbit {k + 1}",
             )
         )
-    bud = budgets(veh, used, float(s["p"].max()))
+    bud = budgets(veh, carried, float(s["p"].max()))
     binding += budget_bindings(scn, veh, bud)
     ecl0 = float(eclipse(np.array([r0]), np.array([r0]), np.array([0.0]))[0])
     P0 = float(2 * np.pi * np.sqrt(r0**3 / K.MU_EARTH))
@@ -610,6 +653,7 @@ def solve_perigee(
         "escape_days": s["T"] / K.DAY,
         "orbits": n,
         "propellant_kg": used,
+        "propellant_loaded_kg": m_prop,
         "m0_kg": m0,
         "mf_kg": float(s["m"][-1]),
         "dose_krad": None,
@@ -644,7 +688,7 @@ def solve_perigee(
         summary,
         schedule,
         binding,
-        {"budgets": bud, "solver": solver, "validation": check},
+        {"budgets": bud, "propellant_budget": lines, "solver": solver, "validation": check},
         {"perigee": sol, "problem": prob},
         t0,
     )

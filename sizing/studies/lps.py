@@ -27,6 +27,7 @@ from sizing.results import Binding, StudyResult
 from sizing.scenario import Scenario
 from sizing.studies import lps_chain
 from sizing.studies.upstream import other_result
+from sizing.vehicle import propellant_margins
 
 
 def coverage(c, lat, lon) -> dict:
@@ -168,9 +169,12 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     # ------------------------------------------------------------------ fuel and lifetime
     perf = cat.performance(scn.vehicle.thruster, scn.vehicle.propellant)
     v_exh = K.G0 * perf.isp_s
-    v0, dv_pc, dv_sk = lps_chain.maneuver_dv(c)
+    mg = propellant_margins(scn, cat)
+    v0, dv_pc, dv_sk = lps_chain.maneuver_dv(c, mg)
     m_arrival = c.m0_kg * mf_m0
-    prop_arrival = (c.m0_kg - c.dry_mass_kg) - c.m0_kg * (1 - mf_m0)
+    loaded = c.m0_kg - c.dry_mass_kg
+    # the residuals (a share of the load) are never burned: what is left to use on arrival
+    prop_arrival = mg.usable(loaded) - c.m0_kg * (1 - mf_m0)
     life = lifetime_budget(m_arrival, prop_arrival, dv_pc, dv_sk, v_exh)
     # ------------------------------------------------------------------ satellite budgets
     rows = cat.vehicle(scn.vehicle.components)

@@ -28,6 +28,7 @@ from sizing.results import Binding, StudyResult
 from sizing.scenario import Scenario
 from sizing.solvers import solve_minlp
 from sizing.studies.upstream import other_result, other_scenario
+from sizing.vehicle import PropellantMargins, propellant_margins
 
 M0_TOL_KG = 1e-4
 """Wet masses closer than this are the same design: the chain has converged."""
@@ -51,14 +52,15 @@ def launch_offer(c, cat: Catalog) -> dict:
     return {"m_geo_kg": m_geo, "per_launch_kg": per_launch, "vehicle": cheapest, "price_kusd": price}
 
 
-def maneuver_dv(c) -> tuple[float, float, float]:
+def maneuver_dv(c, mg: PropellantMargins | None = None) -> tuple[float, float, float]:
     """Circular speed of the orbit, plane change (Eq. 11, Edelbaum) and yearly
-    station-keeping delta-V there, m/s."""
+    station-keeping delta-V there, m/s; the two delta-Vs with the margins ``mg``."""
+    mg = mg or PropellantMargins()
     v0 = float(circular_velocity(c.radius_km * 1e3, K.MU_MOON))
     return (
         v0,
-        float(edelbaum_plane_change(v0, np.radians(c.plane_change_deg))),
-        float(edelbaum_plane_change(v0, np.radians(c.drift_deg_per_year))),
+        mg.dv_load(float(edelbaum_plane_change(v0, np.radians(c.plane_change_deg)))),
+        mg.dv_load(float(edelbaum_plane_change(v0, np.radians(c.drift_deg_per_year)))),
     )
 
 
@@ -67,7 +69,8 @@ def budget_config(scn: Scenario, cat: Catalog, dv_transfer_ms: float) -> cb.Budg
     c = scn.constellation
     perf = cat.performance(scn.vehicle.thruster, scn.vehicle.propellant)
     offer = launch_offer(c, cat)
-    _, dv_pc, dv_sk = maneuver_dv(c)
+    mg = propellant_margins(scn, cat)
+    _, dv_pc, dv_sk = maneuver_dv(c, mg)
     return cb.BudgetConfig(
         satellites=c.satellites,
         m_dry_kg=c.dry_mass_kg,
@@ -76,7 +79,7 @@ def budget_config(scn: Scenario, cat: Catalog, dv_transfer_ms: float) -> cb.Budg
         launch_price_kusd=offer["price_kusd"],
         sat_cost_kusd=c.sat_cost_kusd,
         c_ms=K.G0 * perf.isp_s,
-        dv_transfer_ms=dv_transfer_ms,
+        dv_transfer_ms=mg.dv_load(dv_transfer_ms) if dv_transfer_ms > 0 else 0.0,
         dv_plane_ms=dv_pc,
         dv_sk_ms_per_year=dv_sk,
         life_min_years=c.life_min_years,
@@ -176,10 +179,11 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
             "message": f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}",
         }
     cfg = budget_config(scn, cat, 0.0)
+    mg = propellant_margins(scn, cat)
     dv = dv_of(transfer, cfg.c_ms)
     design = None
     for k in range(1, c.chain_passes + 1):
-        cfg = dataclasses.replace(cfg, dv_transfer_ms=dv)
+        cfg = dataclasses.replace(cfg, dv_transfer_ms=mg.dv_load(dv))
         sized = size(cfg, name=f"{scn.name}-sizing-{k}", log_dir=log_dir)
         if sized["status"] not in ("optimal", "feasible"):
             return {**sized, "passes": passes, "transfer": transfer, "derived": derived, "config": cfg}

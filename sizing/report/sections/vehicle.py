@@ -124,6 +124,132 @@ def _allowance_rows(sizing: list[StudyResult]) -> list[dict]:
     return rows
 
 
+def _propellant_margins(doc: Document, cat: Catalog, sizing: list[StudyResult]) -> None:
+    """The standard's delta-V and propellant margins, and each sizing design's propellant
+    budget: the need its flight computes, the margin, the residuals, the load."""
+    doc.text(
+        "**Delta-V and propellant margins.** Every escape, sizing and LPS study loads its propellant for the "
+        "delta-V with the margin of `[margins] delta_v` (a row of margins.csv; by default the low-thrust "
+        "margin of the ESA margin philosophy) and carries the residuals of `[margins] propellant` on top, "
+        "which it never burns; the paper reproductions turn the margins off (`[margins] enabled = false`). "
+        "A sizing to a probability adds an extra delta-V margin on top of the standard's, chosen by its "
+        "samples (below)."
+    )
+    doc.table(
+        "margins",
+        "Margins on delta-V and propellant (margins.csv)",
+        [dataclasses.asdict(m) for m in cat.margins.values()],
+    )
+    rows = []
+    for r in sizing:
+        b = r.sections.get("propellant_budget")
+        if not b:
+            continue
+        rows.append(
+            {
+                "scenario": r.scenario,
+                "propellant": r.sections.get("design", {}).get("propellant"),
+                "computed_need_kg": b["need_kg"],
+                "margin_kg": b["margin_kg"],
+                "residuals_kg": b["residual_kg"],
+                "loaded_kg": b["loaded_kg"],
+                "extra_dv_margin_pct": r.summary.get("extra_dv_margin_pct", 0.0),
+            }
+        )
+    if rows:
+        doc.table(
+            "propellant-budgets",
+            "Propellant budgets of the sizing designs",
+            rows,
+            note="computed_need: what the nominal flight burns; margin: the usable propellant left after it (the "
+            "delta-V margin, with a sizing to a probability's extra margin); residuals: loaded, never burned.",
+        )
+
+
+def _robust_rows(r: StudyResult, nominal: StudyResult | None, mc: dict | None) -> list[dict]:
+    """The nominal design beside the robust one: what the probability costs."""
+
+    def row(what, res, p, se, how):
+        d = res.sections.get("design", {})
+        b = res.sections.get("budgets", {})
+        return {
+            "design": what,
+            "scenario": res.scenario,
+            "cells": d.get("n_storage_units"),
+            "storage": d.get("storage"),
+            "propellant": d.get("propellant"),
+            "form_factor": d.get("form_factor"),
+            "strategy": d.get("strategy"),
+            "propellant_loaded_kg": res.summary.get("propellant_loaded_kg"),
+            "mass_kg": b.get("mass_kg", {}).get("used"),
+            "volume_U": b.get("volume_U", {}).get("used"),
+            "escape_days": res.summary.get("escape_days"),
+            "probability": p,
+            "probability_se": se,
+            "estimated_on": how,
+        }
+
+    out = []
+    if nominal is not None:
+        feas = (mc or {}).get("statistics", {}).get("feasible", {})
+        how = f"Monte Carlo, {mc['samples']} samples (seed {mc['seed']})" if mc else "not sampled"
+        out.append(row("nominal", nominal, feas.get("p"), feas.get("se"), how))
+    f = r.sections["robust"]["fresh"]
+    out.append(row("robust", r, f["p"], f["se"], f"fresh samples, {f['n']} (seed {f['seed']})"))
+    return out
+
+
+def _robust_section(doc: Document, r: StudyResult, nominal: StudyResult | None, mc: dict | None) -> None:
+    rb = r.sections["robust"]
+    if "fresh" not in rb:  # no design reaches the target: the answer and the rounds tried
+        doc.heading(f"Sized to a probability: {r.scenario}", level=3)
+        doc.text(
+            f"**Infeasible.** Sized on {rb['samples']} common draws of `{rb['uncertainty']}` (seed {rb['seed']}), "
+            f"of which {rb['required_count']} must fly for P >= {rb['target']:g} with {rb['confidence']:g} "
+            f"one-sided confidence: {r.message}. " + " ".join(b.describe() + "." for b in r.binding)
+        )
+        doc.table(f"robust-{r.scenario}-rounds", "Rounds of the search (common draws)", rb["rounds"])
+        return
+    f = rb["fresh"]
+    chosen = rb["rounds"][rb["chosen_round"] - 1]
+    doc.heading(f"Sized to a probability: {r.scenario}", level=3)
+    verdict = "meets" if f["p"] >= rb["target"] else "**falls short of**"
+    doc.text(
+        f"The best design by the scenario's objective that flies feasibly with probability at least "
+        f"{rb['target']:g} under the spreads of `{rb['uncertainty']}`. Sized on {rb['samples']} common draws "
+        f"(seed {rb['seed']}), of which {rb['required_count']} must fly, so that the probability holds with "
+        f"{rb['confidence']:g} one-sided confidence; found in {len(rb['rounds'])} rounds (each: the sizing at a "
+        f"trial margin, then every sample flown on its design; the next margin loads the order statistic of the "
+        f"samples' least loads). The chosen design, flown on {f['n']} fresh samples (seed {f['seed']}), "
+        f"{verdict} the target: **P = {f['p']:.3f} ± {f['se']:.3f}** (one-sided {rb['confidence']:g} lower "
+        f"bound {f['lower']:.3f}), with an extra delta-V margin of {chosen['extra_dv_margin_pct']:.1f} % on "
+        "top of the standard's."
+    )
+    if rb.get("fresh_binding"):
+        doc.text(
+            "What breaks in the fresh samples that fail: "
+            + "; ".join(f"{k} ({v} of {f['n']})" for k, v in rb["fresh_binding"].items())
+            + "."
+        )
+    doc.table(
+        f"robust-{r.scenario}", "The price of robustness: nominal and robust designs", _robust_rows(r, nominal, mc)
+    )
+    nominal_load = nominal.summary.get("propellant_loaded_kg") if nominal is not None else None
+    doc.figure(
+        f"robust-{r.scenario}",
+        f"Probability against propellant load: {r.scenario}",
+        figures.probability_against_load(r.scenario, rb, nominal_load),
+        caption="Each sized sample's least load follows from its flight (the share of the wet mass it burns does "
+        "not depend on the load); a sample that fails something else (eclipse energy, time) never counts. "
+        "The curve is for the robust design's dry mass; the nominal design's load is marked for comparison.",
+    )
+    doc.table(
+        f"robust-{r.scenario}-rounds",
+        "Rounds of the search (common draws)",
+        rb["rounds"],
+    )
+
+
 def _forward_note(u: dict) -> str:
     nom, study = u["nominal"].get("escape_days"), u["nominal"].get("study", {}).get("escape_days")
     if nom is None or study is None or abs(nom - study) < 1e-9 * study:
@@ -154,6 +280,7 @@ def _margins_section(doc: Document, cat: Catalog, sizing: list[StudyResult], unc
         "Growth allowance by maturity (growth_allowances.csv)",
         [dataclasses.asdict(g) for g in cat.growth_allowances.values()],
     )
+    _propellant_margins(doc, cat, sizing)
     rows = _allowance_rows(sizing)
     if rows:
         doc.table(
@@ -164,6 +291,12 @@ def _margins_section(doc: Document, cat: Catalog, sizing: list[StudyResult], unc
             "it is infeasible, the smallest relaxation of its budgets (the amount by which the allowances "
             "break it). The line-by-line budgets are the bills of materials above.",
         )
+    by_name = {r.scenario: r for r in sizing}
+    for r in sizing:
+        if "rounds" in r.sections.get("robust", {}):
+            base = r.sections["robust"].get("base")
+            mc = next((u for u in uncertainty if u["base"] == base), None)
+            _robust_section(doc, r, by_name.get(base), mc)
     for u in uncertainty:
         st = u["statistics"]
         worst_se = 0.5 / np.sqrt(max(st["flown"], 1))
