@@ -49,8 +49,8 @@ def run(name: str) -> dict:
             f"%, {res.summary['escape_days']:.1f} d; {len(rounds)} rounds"
         )
     else:
-        # an infeasible answer is one when it names the sample constraint that binds
-        ok = res.status == "infeasible" and bool(res.binding)
+        # no design reaches the target: not met, and the answer says which sample constraint binds
+        ok = False
         note = f"{res.status}: {res.message}"
     return {
         "name": f"sizing to P >= {TARGET_P}: {name}",
@@ -58,8 +58,7 @@ def run(name: str) -> dict:
         "peer": None,
         "peer_s": None,
         "ratio": None,
-        "target": f"<= {TARGET_S:g} s on two workers; P >= {TARGET_P}, SE <= {TARGET_SE} on fresh samples "
-        "(or an infeasible answer naming its binding sample constraint)",
+        "target": f"<= {TARGET_S:g} s on two workers; P >= {TARGET_P}, SE <= {TARGET_SE} on fresh samples",
         "met": wall <= TARGET_S and ok,
         "note": note,
     }

@@ -203,10 +203,24 @@ def _robust_section(doc: Document, r: StudyResult, nominal: StudyResult | None, 
     rb = r.sections["robust"]
     if "fresh" not in rb:  # no design reaches the target: the answer and the rounds tried
         doc.heading(f"Sized to a probability: {r.scenario}", level=3)
+        tried = []
+        for q in rb["rounds"]:
+            words = f"round {q['round']}, {q['n_storage_units']} x {q['storage']} with "
+            words += f"{q['propellant_loaded_kg']:.3f} kg: {q['feasible']} fly"
+            if q["fails_whatever_the_load"]:
+                words += f", and whatever the load these break: {q['fails_whatever_the_load']}"
+            need = q["load_needed_kg"]
+            if need is not None and np.isfinite(need) and need > q["propellant_loaded_kg"]:
+                words += f"; the {need:.3f} kg that {rb['required_count']} samples need leaves room for fewer cells"
+            tried.append(words)
         doc.text(
-            f"**Infeasible.** Sized on {rb['samples']} common draws of `{rb['uncertainty']}` (seed {rb['seed']}), "
-            f"of which {rb['required_count']} must fly for P >= {rb['target']:g} with {rb['confidence']:g} "
-            f"one-sided confidence: {r.message}. " + " ".join(b.describe() + "." for b in r.binding)
+            f"**Infeasible: no design flies in {rb['required_count']} of the {rb['samples']} common draws of "
+            f"`{rb['uncertainty']}` (seed {rb['seed']}), which P >= {rb['target']:g} with {rb['confidence']:g} "
+            f"one-sided confidence asks.** "
+            + "; ".join(tried)
+            + ". What binds: "
+            + "; ".join(b.describe() for b in r.binding)
+            + "."
         )
         doc.table(f"robust-{r.scenario}-rounds", "Rounds of the search (common draws)", rb["rounds"])
         return
