@@ -44,21 +44,26 @@ def omega4(x, y, t, phi0):
     return omega3 + MS / r3 - MS / RHO**2 * (x * np.cos(WS * t + phi0) + y * np.sin(WS * t + phi0))
 
 
-def accel_gravity(x, y, t, phi0, sqrt=np.sqrt, cos=np.cos, sin=np.sin):
+def accel_gravity(x, y, t, phi0, sqrt=np.sqrt, cos=np.cos, sin=np.sin, z=None):
     """Gradient of Omega_4, Eq. (3) of seed 002: (dOmega4/dx, dOmega4/dy), DU/TU^2.
 
     ``t`` in TU, ``phi0`` the Sun's phase at t = 0, rad. Pass Pyomo's ``sqrt``, ``cos``
-    and ``sin`` to build the same expression in a model.
+    and ``sin`` to build the same expression in a model. With ``z`` (DU) the spatial
+    problem, the Sun in the Earth-Moon plane as Eq. (3) has it: ``(ax, ay, az)``; without,
+    the planar one, term for term as before.
     """
     xs = RHO * cos(WS * t + phi0)
     ys = RHO * sin(WS * t + phi0)
-    r1 = sqrt((x + MU) ** 2 + y**2)
-    r2 = sqrt((x - 1 + MU) ** 2 + y**2)
-    r3 = sqrt((x - xs) ** 2 + (y - ys) ** 2)
+    d1, d2, d3 = (x + MU) ** 2 + y**2, (x - 1 + MU) ** 2 + y**2, (x - xs) ** 2 + (y - ys) ** 2
+    if z is not None:
+        d1, d2, d3 = d1 + z**2, d2 + z**2, d3 + z**2
+    r1, r2, r3 = sqrt(d1), sqrt(d2), sqrt(d3)
     r13, r23, r33 = r1**3, r2**3, r3**3
     ax = x - (1 - MU) * (x + MU) / r13 - MU * (x - 1 + MU) / r23 - MS * (x - xs) / r33 - MS / RHO**2 * xs / RHO
     ay = y - (1 - MU) * y / r13 - MU * y / r23 - MS * (y - ys) / r33 - MS / RHO**2 * ys / RHO
-    return ax, ay
+    if z is None:
+        return ax, ay
+    return ax, ay, -(1 - MU) * z / r13 - MU * z / r23 - MS * z / r33
 
 
 def rhs(t, state, phi0, throttle=0.0, theta=0.0, tmax_N=0.0, isp_s=1.0):
@@ -76,6 +81,27 @@ def rhs(t, state, phi0, throttle=0.0, theta=0.0, tmax_N=0.0, isp_s=1.0):
             vy,
             ax + 2 * vy + a_t * np.cos(theta),
             ay - 2 * vx + a_t * np.sin(theta),
+            -throttle * tmax_N / (isp_s * G0) * TU,
+        ]
+    )
+
+
+def rhs_spatial(t, state, phi0, throttle=0.0, theta=0.0, beta=0.0, tmax_N=0.0, isp_s=1.0):
+    """Time derivative of ``(x, y, z, vx, vy, vz, m)`` in the spatial bicircular problem
+    (Eq. (3) of seed 002 with z; the Sun in the Earth-Moon plane); m in kg, t in TU.
+    Thrust ``throttle * tmax_N`` (N) at azimuth ``theta`` from the synodic x axis and
+    elevation ``beta`` out of the Earth-Moon plane, rad. In the plane it is :func:`rhs`."""
+    x, y, z, vx, vy, vz, m = state
+    ax, ay, az = accel_gravity(x, y, t, phi0, z=z)
+    a_t = throttle * tmax_N / m / AU_ACC
+    return np.array(
+        [
+            vx,
+            vy,
+            vz,
+            ax + 2 * vy + a_t * np.cos(beta) * np.cos(theta),
+            ay - 2 * vx + a_t * np.cos(beta) * np.sin(theta),
+            az + a_t * np.sin(beta),
             -throttle * tmax_N / (isp_s * G0) * TU,
         ]
     )
