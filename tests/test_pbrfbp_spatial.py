@@ -63,3 +63,38 @@ def test_out_of_the_plane_it_agrees_with_an_independent_inertial_propagation():
     got = _to_inertial(3.0, syn.y[:6, -1])
     assert abs(syn.y[2, -1]) > 0.01  # the arc leaves the plane
     np.testing.assert_allclose(got, inert.y[:, -1], atol=1e-9)
+
+
+def _circular(r, inc, raan, u):
+    """A state (synodic frame) on the circular Moon-centred orbit of radius r (DU),
+    inclination and RAAN (rad) at argument of latitude u."""
+    p = np.array([np.cos(raan), np.sin(raan), 0.0])
+    q = np.array([-np.cos(inc) * np.sin(raan), np.cos(inc) * np.cos(raan), np.sin(inc)])
+    d = r * (np.cos(u) * p + np.sin(u) * q)
+    w = np.sqrt(P.MU / r) * (-np.sin(u) * p + np.cos(u) * q)
+    pos = d + np.array([1 - P.MU, 0.0, 0.0])
+    vel = w - np.cross([0.0, 0.0, 1.0], d)  # seen from the rotating frame
+    return np.concatenate([pos, vel])
+
+
+@pytest.mark.unit
+def test_a_target_plane_is_read_back_and_its_plane_change_is_edelbaums():
+    """A state on a circular orbit of given inclination and RAAN reads back as that plane;
+    in it no plane change is left, 30 deg away it is Edelbaum's on 30 deg; in the Earth-Moon
+    plane the Moon-relative state is the planar one."""
+    from formulations.core.maneuvers import edelbaum_plane_change
+
+    r = 4000e3 / P.DU
+    for inc, raan in ((np.radians(60), np.radians(40)), (np.radians(20), np.radians(250)), (np.radians(89), 0.3)):
+        s = _circular(r, inc, raan, 1.1)
+        got = P.lunar_plane(s)
+        assert got[0] == pytest.approx(inc, abs=1e-12) and got[1] == pytest.approx(raan, abs=1e-12)
+        assert P.plane_change_left(s, inc, raan) == pytest.approx(0.0, abs=1e-4)
+        v_c = np.sqrt(P.MU / r) * P.VU
+        want = float(edelbaum_plane_change(v_c, np.radians(30)))
+        assert P.plane_change_left(s, inc - np.radians(30), raan) == pytest.approx(want, rel=1e-9)
+    planar = _circular(r, 0.0, 0.0, 0.7)
+    d, w = P.moon_relative_spatial(planar)
+    dx, dy, wx, wy, r2, _ = P.moon_relative(planar[[0, 1, 3, 4]])
+    assert np.allclose([dx, dy, wx, wy], [d[0], d[1], w[0], w[1]], atol=1e-15) and d[2] == w[2] == 0.0
+    assert P.lunar_plane(planar)[0] == pytest.approx(0.0, abs=1e-12)

@@ -165,6 +165,44 @@ def arrival_residual(state) -> tuple[float, float]:
     return r2 * DU, math.hypot(wx + v_c * math.sin(gamma), wy - v_c * math.cos(gamma)) * VU
 
 
+def moon_relative_spatial(state):
+    """Moon-centred position and velocity seen from a non-rotating frame (DU, DU/TU) of a
+    spatial state ``(x, y, z, vx, vy, vz, ...)``: ``d = r - r_moon``, ``w = v + z_hat x d``."""
+    x, y, z, vx, vy, vz = state[:6]
+    d = np.array([x - 1 + MU, y, z])
+    return d, np.array([vx - y, vy + d[0], vz])
+
+
+def orbit_normal(inclination_rad, raan_rad):
+    """Unit normal of a Moon-centred orbit plane. The frame: the Moon's centre, axes those of
+    the synodic frame at the arrival time (x from the Earth to the Moon, z along the
+    Earth-Moon angular momentum); the inclination from that z, the RAAN from that x."""
+    si = np.sin(inclination_rad)
+    return np.array([si * np.sin(raan_rad), -si * np.cos(raan_rad), np.cos(inclination_rad)])
+
+
+def lunar_plane(state) -> tuple[float, float]:
+    """Inclination and RAAN (rad) of the osculating Moon-centred orbit of a spatial state,
+    in the frame of :func:`orbit_normal`."""
+    d, w = moon_relative_spatial(state)
+    h = np.cross(d, w)
+    h = h / np.linalg.norm(h)
+    return float(np.arccos(np.clip(h[2], -1.0, 1.0))), float(np.arctan2(h[0], -h[1]) % (2 * np.pi))
+
+
+def plane_change_left(state, inclination_rad, raan_rad) -> float:
+    """Low-thrust delta-V (m/s) still needed after arrival to turn the osculating orbit of
+    ``state`` into the target plane: Edelbaum's Eq. 11 of seed 002 on the angle between the
+    two normals, at the circular speed of the arrival radius (zero when it arrives in plane)."""
+    from formulations.core.maneuvers import edelbaum_plane_change
+
+    d, w = moon_relative_spatial(state)
+    h = np.cross(d, w)
+    angle = float(np.arccos(np.clip(np.dot(h / np.linalg.norm(h), orbit_normal(inclination_rad, raan_rad)), -1, 1)))
+    v_c = math.sqrt(MU / float(np.linalg.norm(d)))
+    return float(edelbaum_plane_change(v_c * VU, angle))
+
+
 def sundman_rate(x, y, c0, sqrt=np.sqrt, k_earth: float = 1.0, k_moon: float = 1.0):
     """dt/ds of the regularized clock: 1 / (c0 + k_E n_E + k_M n_M), TU per unit of s.
 
