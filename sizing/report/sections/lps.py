@@ -80,22 +80,108 @@ def _table5(cat: Catalog) -> list[dict]:
     ]
 
 
+BUDGET_LINES = (
+    ("coverage", "walker", "Walker pattern (i:T/P/F)", ""),
+    ("coverage", "radius_km", "orbit radius", "km"),
+    ("coverage", "min_elev_deg", "elevation mask", "deg"),
+    ("coverage", "min_visible", "satellites in view, worst point and time", ""),
+    ("coverage", "mean_visible", "satellites in view, mean", ""),
+    ("coverage", "min_visible_pole", "satellites in view at the poles, worst", ""),
+    ("coverage", "worst_point_lat_deg", "worst point, latitude", "deg"),
+    ("coverage", "worst_point_lon_deg", "worst point, longitude", "deg"),
+    ("coverage", "min_usable", "usable satellites (in view and in link range), worst", ""),
+    ("coverage", "mean_usable", "usable satellites, mean", ""),
+    ("coverage", "min_usable_pole", "usable satellites at the poles, worst", ""),
+    ("coverage", "fraction_time_4_usable", "share of points and times with 4 usable", ""),
+    ("coverage", "link_max_distance_km", "link range", "km"),
+    ("coverage", "link_max_radius_km", "link range as a radius from the Moon's centre", "km"),
+    ("fuel and lifetime", "transfer_source", "lunar transfer from", ""),
+    ("fuel and lifetime", "transfer_mf_m0", "transfer m_f/m_0", ""),
+    ("fuel and lifetime", "transfer_dv_ms", "transfer delta-V", "m/s"),
+    ("fuel and lifetime", "v0_kms", "circular speed of the orbit", "km/s"),
+    (
+        "fuel and lifetime",
+        "plane_change_dv_kms",
+        "plane change after arrival (Edelbaum, Eq. 11; margined by [margins])",
+        "km/s",
+    ),
+    ("fuel and lifetime", "sk_dv_ms_per_year", "station keeping (margined by [margins])", "m/s per year"),
+    ("fuel and lifetime", "m_arrival_kg", "mass on arrival", "kg"),
+    ("fuel and lifetime", "prop_after_transfer_kg", "usable propellant on arrival", "kg"),
+    ("fuel and lifetime", "plane_change_prop_kg", "propellant for the plane change", "kg"),
+    ("fuel and lifetime", "prop_after_plane_change_kg", "propellant left after it", "kg"),
+    ("fuel and lifetime", "sk_prop_kg_per_year", "station-keeping propellant, first year", "kg per year"),
+    ("fuel and lifetime", "lifetime_years", "lifetime on the propellant left", "years"),
+    ("satellite and launch", "sat_dry_mass_kg", "satellite dry mass", "kg"),
+    ("satellite and launch", "mass_per_launch_kg", "mass one launch injects (Eq. 12, exact)", "kg"),
+    ("satellite and launch", "mass_per_launch_eq12_as_printed_kg", "the same, Eq. 12 as printed", "kg"),
+    ("satellite and launch", "constellation_mass_kg", "constellation mass", "kg"),
+    ("satellite and launch", "launches", "launches", ""),
+    ("satellite and launch", "launches_eq12_as_printed", "launches, Eq. 12 as printed", ""),
+    ("satellite and launch", "launch_vehicle", "launch vehicle", ""),
+    ("cost", "sat_known_cost_kusd", "satellite hardware cost (priced items)", "k$"),
+    ("cost", "sat_unpriced_items", "satellite items without a price", ""),
+    ("cost", "launch_cost_musd", "launch cost", "M$"),
+    ("cost", "launch_cost_musd_eq12_as_printed", "launch cost, Eq. 12 as printed", "M$"),
+    ("cost", "constellation_cost_musd", "constellation hardware cost", "M$"),
+    ("chain", "sized_m0_kg", "sized wet mass", "kg"),
+    ("chain", "sized_propellant_kg", "sized propellant", "kg"),
+    ("chain", "sized_launches", "sized launches", ""),
+    ("chain", "sized_lifetime_years", "sized lifetime", "years"),
+    ("chain", "sizing_objective", "sizing objective", ""),
+    ("chain", "life_min_years", "lifetime required", "years"),
+    ("chain", "wet_mass_limit_kg", "wet-mass limit", "kg"),
+    ("chain", "chain_passes", "chain passes", ""),
+    ("chain", "chain_converged", "chain converged", ""),
+    ("design search", "search_walker", "pattern found", ""),
+    ("design search", "search_radius_km", "its radius", "km"),
+    ("design search", "search_tx_power_W", "its transmit power", "W"),
+    ("design search", "search_min_usable", "its usable satellites, worst", ""),
+    ("design search", "search_mean_usable", "its usable satellites, mean", ""),
+    ("design search", "search_constellation_mass_kg", "its constellation mass", "kg"),
+    ("design search", "search_constellation_cost_musd", "its constellation hardware cost", "M$"),
+    ("design search", "search_patterns_tried", "patterns tried", ""),
+    ("design search", "search_s", "search time", "s"),
+)
+"""The LPS budgets as a reader sees them: group, label and unit of each summary key, in order."""
+
+
+def budget_rows(summary: dict) -> list[dict]:
+    """An LPS study's summary as labelled rows with units (keys not listed keep their name)."""
+    known = {k for _, k, _, _ in BUDGET_LINES}
+    rows = [
+        {"group": g, "quantity": label, "value": summary[k], "unit": unit}
+        for g, k, label, unit in BUDGET_LINES
+        if k in summary
+    ]
+    return rows + [
+        {"group": "other", "quantity": k, "value": v, "unit": ""} for k, v in summary.items() if k not in known
+    ]
+
+
 def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> None:
     """The constellation studies and seed 002's catalog tables."""
     doc.heading("Seed 002: Lunar Positioning System")
     for r in results:
         if r.kind == "lps" and "coverage" in r.artifacts:
+            found = r.summary.get("search_walker")
             doc.figure(
                 f"fig4-coverage-{r.scenario}",
-                f"Fig. 4 analogue: coverage of {r.summary['walker']}",
+                f"Fig. 4 analogue: coverage of {r.summary['walker']} ({r.scenario}'s own pattern)",
                 figures.lps_coverage(r),
                 caption="Usable: in view above the mask and within the link's reach "
-                f"({r.summary['link_max_distance_km']:.0f} km for the scenario's transmitter).",
+                f"({r.summary['link_max_distance_km']:.0f} km for the scenario's transmitter)."
+                + (
+                    f" The design search's pattern, {found} at {r.summary['search_radius_km']:g} km, is in the "
+                    "budget table's design-search lines; the figure is of the scenario's starting pattern."
+                    if found
+                    else ""
+                ),
             )
             doc.table(
                 f"lps-budgets-{r.scenario}",
-                "LPS coverage, fuel, lifetime, launch and cost budgets",
-                [{"quantity": k, "value": v} for k, v in r.summary.items()],
+                f"LPS coverage, fuel, lifetime, launch and cost budgets: {r.scenario}",
+                budget_rows(r.summary),
             )
         if r.kind == "lps" and r.sections.get("chain"):
             doc.text(
