@@ -257,3 +257,17 @@ def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_sto
     assert _store_transfers(res, root) is False
     assert "only a verified transfer" in capsys.readouterr().err
     assert not (root / "transfers" / f"{derived.name}.npz").exists()
+
+
+@pytest.mark.solver
+def test_every_lps_budget_line_has_a_label_and_a_unit_in_the_report(catalog):
+    """The report's LPS budget table reads as labelled lines, grouped: no summary key of the
+    constellation or the design search is left under its raw name."""
+    from sizing.report.sections.lps import budget_rows
+
+    for name in ("lps-constellation", "lps-design-search"):
+        _, res = solved(catalog, name)
+        rows = budget_rows(res.summary)
+        assert len(rows) == len(res.summary)
+        assert [r["quantity"] for r in rows if r["group"] == "other"] == []
+        assert {r["group"] for r in rows} >= {"coverage", "fuel and lifetime", "cost"}
