@@ -260,13 +260,14 @@ def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_sto
 
 
 @pytest.mark.solver
-def test_every_lps_budget_line_has_a_label_and_a_unit_in_the_report(catalog):
+def test_every_lps_budget_line_has_a_label_and_a_unit_in_the_report(solved_results):
     """The report's LPS budget table reads as labelled lines, grouped: no summary key of the
-    constellation or the design search is left under its raw name."""
+    constellation or the design search is left under its raw name (the background's results:
+    the test runs with the last ones)."""
     from sizing.report.sections.lps import budget_rows
 
     for name in ("lps-constellation", "lps-design-search"):
-        _, res = solved(catalog, name)
+        res = solved_results[name]
         rows = budget_rows(res.summary)
         assert len(rows) == len(res.summary)
         assert [r["quantity"] for r in rows if r["group"] == "other"] == []
