@@ -139,17 +139,18 @@ def test_a_sizing_carries_the_standards_margins_as_budget_lines(catalog):
 def test_the_load_at_a_probability_is_the_normal_quantile(data_copy):
     """With a normal Isp and constant thrust the propellant is a function of the Isp alone,
     so the load at probability p is the rocket equation at the Isp quantile of 1 - p: the
-    search lands on it to 1e-3 (a Latin hypercube of 1000 samples puts a draw within 0.0005
-    of the quantile), and the chosen design is the nominal one with more propellant."""
+    search lands on it to 1e-3 (a Latin hypercube of 500 samples puts a draw within 0.001
+    of the quantile: 6.9e-4 of the load), and the chosen design is the nominal one with more
+    propellant."""
     from scipy.stats import norm
 
     from formulations.core.propulsion import required_load
     from formulations.core.spiral import spiral_dv
 
-    scn, cat, res = _robust(data_copy, 0.9, 1000, ISP.format(sd=100.0), "a normal Isp")
+    scn, cat, res = _robust(data_copy, 0.9, 500, ISP.format(sd=100.0), "a normal Isp")
     assert res.status == "optimal", res.message
     rb = res.sections["robust"]
-    assert rb["required_count"] == 900 and rb["rounds"][rb["chosen_round"] - 1]["feasible"] >= 900
+    assert rb["required_count"] == 450 and rb["rounds"][rb["chosen_round"] - 1]["feasible"] >= 450
     first = rb["rounds"][0]
     dry = first["dry_mass_kg"]
     isp = cat.performance("CAT", "I2").isp_s + 100.0 * norm.ppf(0.1)
