@@ -198,7 +198,7 @@ def simulate(
     return sol, bool(sol.t_events[0].size)
 
 
-def coast_to(sim, arc: Arc, law: CaptureLaw, t_days: float, c0: float = 3.0, rtol: float = 1e-10):
+def coast_to(sim, phi0: float, law: CaptureLaw, t_days: float, c0: float = 3.0, rtol: float = 1e-10, clock=None):
     """A simulation that reached the target orbit, extended by a coast on it to ``t_days``
     (a guess for a fixed time of flight then ends at that time, on the orbit: the Earth's
     tide on a 4000 km lunar orbit is about 1e-4 of the Moon's pull). Returns the joined
@@ -206,7 +206,7 @@ def coast_to(sim, arc: Arc, law: CaptureLaw, t_days: float, c0: float = 3.0, rto
     from the arrival (``t_off_days``), which is the control of the joined trajectory."""
     z = sim.y[:, -1]
     held = dataclasses.replace(law, t_off_days=float(z[0] * P.TU / DAY))
-    tail = _fly(z, float(sim.t[-1]), arc.phi0, 0.0, 1.0, held, c0, t_days, rtol, stop_on_target=False)
+    tail = _fly(z, float(sim.t[-1]), phi0, 0.0, 1.0, held, c0, t_days, rtol, stop_on_target=False, clock=clock)
     joined = OdeSolution(
         np.concatenate([sim.sol.ts, tail.sol.ts[1:]]), list(sim.sol.interpolants) + list(tail.sol.interpolants)
     )
@@ -223,14 +223,31 @@ def coast_to(sim, arc: Arc, law: CaptureLaw, t_days: float, c0: float = 3.0, rto
     return out, held
 
 
-def _fly(z0, s0: float, phi0: float, tmax_N, isp_s, law: CaptureLaw, c0, t_max_days, rtol, *, stop_on_target):
+def capture_from(
+    state, t: float, m_kg: float, phi0: float, tmax_N, isp_s, law: CaptureLaw, clock, t_max_days, rtol=1e-10
+):
+    """The capture law flown from ``state`` ``(x, y, vx, vy)`` at time ``t`` (TU) with mass
+    ``m_kg``, by DOP853 in the clock ``clock(x, y)`` (dt/ds, TU per unit of s; a phase's own,
+    so that its samples are uniform in that phase's regularized time), to the target orbit,
+    ``t_max_days`` or a crash. Returns ``(sol, reached)`` as :func:`simulate`, ``sol`` over
+    s from 0 of ``(t, x, y, vx, vy, m)``: a capture phase laid anew from a point of a known
+    trajectory (:func:`formulations.lunar_mesh.relaid_capture`)."""
+    z0 = np.concatenate([[t], np.asarray(state, float)[:4], [m_kg]])
+    sol = _fly(z0, 0.0, phi0, tmax_N, isp_s, law, None, t_max_days, rtol, stop_on_target=True, clock=clock)
+    return sol, bool(sol.t_events[0].size)
+
+
+def _fly(
+    z0, s0: float, phi0: float, tmax_N, isp_s, law: CaptureLaw, c0, t_max_days, rtol, *, stop_on_target, clock=None
+):
     """DOP853 in s of ``(t, x, y, vx, vy, m)`` from ``z0`` at ``s0`` under ``law``, to the
-    target orbit (when ``stop_on_target``), ``t_max_days``, or a crash."""
+    target orbit (when ``stop_on_target``), ``t_max_days``, or a crash; s is the Sundman
+    clock with ``c0``, or ``clock(x, y)`` when given."""
 
     def f(_s, z):
         t, *st = z
         pi, th = law.control(t, st)
-        w = P.sundman_rate(z[1], z[2], c0)
+        w = clock(z[1], z[2]) if clock is not None else P.sundman_rate(z[1], z[2], c0)
         d = P.rhs(t, np.asarray(st), phi0, pi, th, tmax_N, isp_s)
         return np.concatenate([[w], w * d])
 

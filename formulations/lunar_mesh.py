@@ -101,6 +101,70 @@ def lay_trajectory(
     }
 
 
+def capture_join(sol: dict, r_target_m: float, ratio: float) -> int:
+    """Node where a capture phase laid anew for the target radius ``r_target_m`` joins
+    ``sol``: the first node of its capture phase bound to the Moon with an osculating
+    semi-major axis below ``ratio`` times that radius (the spiral down to there serves any
+    smaller orbit), else the phase's first node."""
+    first = lt.mesh_of(sol).boundaries[-1]
+    nodes = np.arange(first, len(sol["phase"]) + 1)
+    state = np.array([np.asarray(sol[k])[2 * nodes] for k in ("x", "y", "vx", "vy")])
+    *_, energy = P.moon_relative(state)
+    a = np.where(energy < 0, -P.MU / (2 * np.minimum(energy, -1e-300)), np.inf) * P.DU
+    below = np.flatnonzero(a < ratio * r_target_m)
+    return int(nodes[below[0]]) if below.size else first
+
+
+def relaid_capture(sol: dict, join: int, dense, s_end: float, controls, m0_kg: float) -> dict:
+    """``sol`` kept up to node ``join`` of its capture phase and the rest of that phase laid
+    anew from a simulation that starts there: ``dense(s)`` gives ``(t, x, y, vx, vy, m)`` (m
+    in kg) over ``[0, s_end]`` of the capture phase's own regularized time
+    (:func:`formulations.lunar_guess.capture_from`), ``controls(t, state)`` its throttle and
+    angle. The new segments are as long in that time as the kept capture segments were on
+    average, so a uniform capture mesh stays about uniform; the angle is unwrapped on from
+    the kept one. Returns a guess in :mod:`formulations.lunar_transfer`'s layout."""
+    mesh = lt.mesh_of(sol)
+    first = mesh.boundaries[-1]
+    if not first <= join < mesh.n_segments:
+        raise ValueError(f"node {join} is not a node of the capture phase before its end")
+    ds = lt.segment_ds(sol)
+    width = float(ds[first:].mean())
+    m = max(1, int(round(s_end / width)))
+    s_pts = np.linspace(0.0, s_end, 2 * m + 1)[1:]
+    zp = dense(s_pts)
+    pi, th = np.array([controls(zp[0, k], zp[1:5, k]) for k in range(s_pts.size)]).T
+    keep = 2 * join + 1
+    out = {"phi0": sol["phi0"]}
+    for r, name in enumerate(("t", "x", "y", "vx", "vy")):
+        out[name] = np.concatenate([np.asarray(sol[name])[:keep], zp[r]])
+    out["mr"] = np.concatenate([np.asarray(sol["mr"])[:keep], zp[5] / m0_kg])
+    kept_th = np.asarray(sol["th"])[:keep]
+    tail_th = np.unwrap(np.concatenate([[kept_th[-1]], th]))[1:]
+    out["th"] = np.concatenate([kept_th, tail_th])
+    out["pi"] = lt.throttle_at_points(np.concatenate([lt.segment_throttle(sol)[:join], pi[0::2]]))
+    seg_ds = np.concatenate([ds[:join], np.full(m, s_end / m)])
+    phase = np.concatenate([mesh.phase[:join], np.full(m, len(lt.PHASES) - 1)])
+    S = np.array([seg_ds[phase == p].sum() for p in range(len(lt.PHASES))])
+    out.update({"S": S, "phase": phase, "ell": seg_ds / S[phase]})
+    return out
+
+
+def relaid_pieces(pieces, mesh: lt.Mesh, join: int, n_segments: int) -> np.ndarray:
+    """Pieces for a mesh of ``n_segments`` whose capture phase was laid anew from node
+    ``join`` of ``mesh`` (:func:`relaid_capture`), from ``pieces`` that refine ``mesh``: the
+    kept segments keep theirs, the new ones take those of ``mesh``'s capture segments counted
+    from its end (the spiral's last revolutions are alike whatever its radius; the first
+    capture segment's count repeats where the new spiral is the longer)."""
+    k = np.asarray(pieces, int)
+    cap = k[mesh.boundaries[-1] :]
+    tail = n_segments - join
+    if tail <= cap.size:
+        new = cap[cap.size - tail :]
+    else:
+        new = np.concatenate([np.full(tail - cap.size, cap[0]), cap])
+    return np.concatenate([k[:join], new])
+
+
 def refine_pieces(error_ratio: np.ndarray, order: float = 4.0, max_pieces: int = 4) -> np.ndarray:
     """Pieces to cut every segment into: ``ceil(e^(1/order))`` where its error is ``e`` > 1
     times the tolerance, at most ``max_pieces``; 1 (kept) where ``e <= 1``."""

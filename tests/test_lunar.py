@@ -113,7 +113,7 @@ def test_a_guess_for_a_fixed_time_coasts_on_the_target_orbit_to_that_time():
     vc = math.sqrt(P.MU / r)
     z0 = np.array([1.0 * 86400 / P.TU, 1 - P.MU + r, 0.0, 0.0, vc - r, 3.0])  # on the circle at 1 d
     sim = L._fly(z0, 0.0, arc.phi0, 1e-3, 1000.0, law, 3.0, 1.5, 1e-10, stop_on_target=False)
-    joined, held = L.coast_to(sim, arc, law, 2.0)
+    joined, held = L.coast_to(sim, arc.phi0, law, 2.0)
     assert held.t_off_days == pytest.approx(1.5) and held.control(1.7 * 86400 / P.TU, z0[1:5])[0] == 0.0
     assert joined.y[0, -1] * P.TU / 86400 == pytest.approx(2.0, abs=1e-9)
     assert joined.y[5, -1] == sim.y[5, -1] and law.done(joined.y[1:5, -1])

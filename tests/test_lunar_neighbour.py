@@ -208,3 +208,126 @@ def test_a_heavier_spacecraft_walks_on_the_first_mesh_and_lands_on_the_refined_o
     assert ((pi > 0.01) & (pi < 0.99)).mean() < 0.01
     assert got["onto_counts"][0] == got["onto_counts"][1]  # as many segments as the refined mesh, phase by phase
     assert got["impulse"][1] == pytest.approx(got["impulse"][0], rel=1e-12)
+
+
+def _relaid_to(r_target_m: float) -> dict:
+    """The stored 3 kg first mesh with its capture phase laid anew for ``r_target_m`` by the
+    capture law from the join (no solve)."""
+    import functools
+
+    from formulations import lunar_guess as guess
+    from formulations import lunar_mesh as lm
+    from formulations import lunar_transfer as lt
+    from sizing import transfer_store
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+
+    cat = load_catalog(DATA)
+    (scn,) = load_scenarios(cat.root, cat, ["lunar-transfer-3kg"])
+    cfg = lunar.config(scn, cat)
+    coarse = transfer_store.find(cat.root, cfg).coarse
+    new = dataclasses.replace(cfg, r_target_m=r_target_m)
+    join = lm.capture_join(coarse, r_target_m, 2.0)
+    law = guess.CaptureLaw(r_target_m=r_target_m, tol_m=new.band_m, r_on_m=np.inf, t_on_days=0.0, efficiency=0.3)
+    clock = functools.partial(new.clock, 2)
+    j = 2 * join
+    sim, reached = guess.capture_from(
+        [coarse[k][j] for k in ("x", "y", "vx", "vy")],
+        coarse["t"][j],
+        coarse["mr"][j] * new.m0_kg,
+        coarse["phi0"],
+        new.tmax_N,
+        new.isp_s,
+        law,
+        clock,
+        new.tf_days[1],
+    )
+    laid = lm.relaid_capture(coarse, join, sim.sol, float(sim.t[-1]), law.control, new.m0_kg)
+    return {"cfg": cfg, "new": new, "coarse": coarse, "join": join, "reached": reached, "laid": laid}
+
+
+@pytest.mark.unit
+def test_a_new_target_radius_lays_the_capture_anew_from_the_neighbours_spiral():
+    """5000 km from the stored 4000 km transfer: the neighbour is kept exactly down to the
+    first node whose osculating semi-major axis is below 10,000 km; the capture law flown from
+    there ends in the new Eq. (8) band on a circular orbit (Eq. 9); the re-laid guess satisfies
+    the collocation defects (to what a segment's throttle held constant can leave), where the
+    neighbour itself misses the new band by about 950 km."""
+    from formulations import lunar_casadi as lc
+    from formulations import lunar_transfer as lt
+    from formulations.core import pbrfbp as P
+
+    got = _relaid_to(5000e3)
+    laid, coarse, join, new = got["laid"], got["coarse"], got["join"], got["new"]
+    assert got["reached"]
+    first = lt.mesh_of(coarse).boundaries[-1]
+    a = [
+        P.lunar_elements(np.array([coarse[k][2 * i] for k in ("x", "y", "vx", "vy")]))[0] * P.DU
+        for i in (join - 1, join)
+    ]
+    assert first < join and a[0] >= 10000e3 > a[1]
+    for k in ("t", "x", "y", "vx", "vy", "mr", "th"):
+        assert np.array_equal(laid[k][: 2 * join + 1], coarse[k][: 2 * join + 1]), k
+    mesh = lt.mesh_of(laid)  # a valid mesh: every phase's shares sum to 1
+    assert np.array_equal(mesh.counts[:2], lt.mesh_of(coarse).counts[:2])
+    end = np.array([laid[k][-1] for k in ("x", "y", "vx", "vy")])
+    r_m, dv_ms = P.arrival_residual(end)
+    # the law stops once |a - a_t| and a e are within the band: at most e v_c off circular
+    v_c = np.sqrt(P.MU / (r_m / P.DU)) * P.VU
+    assert abs(r_m - 5000e3) <= new.band_m and dv_ms < 1.05 * new.band_m / (5000e3 - new.band_m) * v_c
+    nlp = lc.TransferNLP(new, mesh)
+    _, g = (np.asarray(v).ravel() for v in nlp.functions()(nlp.pack(laid)))
+    # per re-laid segment its twelve defects (interpolation, then Simpson; x, y, vx, vy, mr, t):
+    # the law's throttle held at its midpoint value over a segment leaves at most what a
+    # segment of full thrust can do, and the clock (t) only the truncation error
+    d = np.abs(g[: 12 * mesh.n_segments].reshape(-1, 12)[join:]).reshape(-1, 2, 6).max(axis=1)
+    dt = np.diff(laid["t"][::2])[join:]
+    assert np.all(d[:, 2:4].max(axis=1) <= new.a_max * dt)
+    assert np.all(d[:, 0:2].max(axis=1) <= new.a_max * dt**2)
+    assert np.all(d[:, 4] <= new.mdot * dt)
+    assert d[:, 5].max() < 1e-5
+    old_end = np.array([coarse[k][-1] for k in ("x", "y", "vx", "vy")])
+    assert abs(P.arrival_residual(old_end)[0] - 5000e3) > 900e3
+
+
+def _radius_relay() -> dict:
+    """The stored 3 kg first mesh re-laid for 5000 km and solved (:func:`fast.relay`)."""
+    from formulations import lunar_casadi as lc
+    from formulations import lunar_transfer as lt
+    from sizing.studies.lunar import fast as lunar_fast
+
+    got = _relaid_to(5000e3)
+    out = lunar_fast.relay(got["cfg"], got["new"], got["coarse"], guard_s=600.0)
+    sol = out["sol"]
+    nlp = lc.TransferNLP(got["new"], lt.mesh_of(sol))
+    _, g = (np.asarray(v).ravel() for v in nlp.functions()(nlp.pack(sol)))
+    return {
+        "ok": out["ok"],
+        "join": out["join"],
+        "laid_mf": float(got["laid"]["mr"][-1]),
+        "stored_mf": float(got["coarse"]["mr"][-1]),
+        "mf": float(sol["mr"][-1]),
+        "violation": float(np.max(np.maximum(nlp.lbg - g, g - nlp.ubg))),
+        "pi": lt.segment_throttle(sol),
+        "rounds": out["steps"][0]["rounds"],
+    }
+
+
+in_background("lunar-radius-relay", _radius_relay)
+
+
+@pytest.mark.solver
+def test_a_re_laid_capture_solves_to_a_bang_bang_optimum_at_the_new_radius():
+    """The re-laid 5000 km guess, solved with every throttle free and then bang-bang on its
+    mesh: feasible to 1e-8, far above the capture law's mass (a fuel-optimal spiral thrusts
+    only where it pays) and above the 4000 km neighbour's (a higher orbit needs less of the
+    spiral), with its throttles on their bounds."""
+    got = from_background("lunar-radius-relay")
+    assert got["ok"], got["rounds"]
+    assert got["violation"] < 1e-8
+    assert got["mf"] > got["laid_mf"] + 0.01
+    assert got["mf"] > got["stored_mf"]
+    pi = got["pi"]
+    assert ((pi <= 1e-3) | (pi >= 1 - 1e-3)).mean() > 0.95
+    assert got["rounds"][0]["free"] == len(pi) and got["rounds"][0]["iterations"] > 0

@@ -18,15 +18,20 @@ the verification of :mod:`sizing.studies.lunar` then apply unchanged
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
 import time
 
 import numpy as np
 
 from formulations import lunar_casadi as lc
+from formulations import lunar_guess as guess
 from formulations import lunar_mesh as lm
 from formulations import lunar_switching as sw
 from formulations import lunar_transfer as lt
 from formulations import lunar_verify as lv
+from formulations.core import pbrfbp as P
+from formulations.core.constants import DAY
 from sizing import ipopt_inprocess
 from sizing.studies.lunar import policy
 
@@ -130,9 +135,10 @@ def bang_bang_pass(
             f"{res.iterations} iterations, {res.wall_s:.0f} s, m_f/m_0 {rec['mf_m0']:.6f}, first-order gain of "
             f"the fixed arcs {rec['fixed_gain']:.1e}; {said}"
         )
+        # a throttle that settled on a bound inside an arc is fixed again, here and in the next pass
+        keep_free = (keep_free & ~sw.settled(pi, s.free, policy.SETTLED)) | grow
         if not grow.any():
             break
-        keep_free = (keep_free & ~sw.settled(pi, s.free, policy.SETTLED)) | grow
     return {
         "sol": sol,
         "ok": ok,
@@ -219,6 +225,100 @@ def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: flo
     return {"sol": sol, "ok": True, "steps": done, "message": "", "keep_free": keep}
 
 
+def free_solve(cfg: lt.TransferConfig, start: dict, *, label: str, progress, guard_s: float):
+    """``cfg`` solved on ``start``'s mesh from its point with every throttle free and IPOPT's
+    adaptive barrier: a smooth start (a capture law's ramps) led to a local optimum.
+    Returns ``(result, solution or None, record)``."""
+    nlp = lc.TransferNLP(cfg, lt.mesh_of(start))
+    options = {**policy.IPOPT_OPTIONS, "tol": 1e-8, "max_iter": policy.GUESS_MAX_ITER}
+    res = ipopt_inprocess.Solver(nlp, options)(
+        nlp.pack(start), nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg, guard_s=guard_s, label=label, progress=progress
+    )
+    rec = {"round": 0, "free": nlp.mesh.n_segments, "iterations": res.iterations, "wall_s": res.wall_s}
+    rec["status"] = res.status
+    if not res.ok:
+        rec["message"] = res.message
+        return res, None, rec
+    sol = nlp.unpack(res.extra["x"])
+    rec["mf_m0"] = float(sol["mr"][-1])
+    progress(
+        f"  {label} ({nlp.mesh.n_segments} segments): {res.status} after {res.iterations} iterations, "
+        f"{res.wall_s:.0f} s, m_f/m_0 {sol['mr'][-1]:.6f}"
+    )
+    return res, sol, rec
+
+
+def target_changed(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> bool:
+    """Whether two problems ask for different final orbits (radius or band, Eq. 8)."""
+    return (cfg_to.r_target_m, cfg_to.band_m) != (cfg_from.r_target_m, cfg_from.band_m)
+
+
+def relay(
+    cfg_from: lt.TransferConfig, cfg: lt.TransferConfig, coarse: dict, *, progress=lambda s: None, guard_s: float
+) -> dict:
+    """``coarse`` (an optimum of ``cfg_from`` on its first mesh) with its capture phase laid
+    anew for ``cfg``'s target orbit: kept down to the join (:func:`formulations.lunar_mesh.capture_join`),
+    the capture law flown from there to the new orbit (coasting on it to the shortest time
+    allowed when it arrives earlier), then one solve with every throttle free
+    (:func:`free_solve`). A new radius changes the spiral's revolutions and with them every
+    switch, which no walk of a fixed structure follows. Returns what :func:`walk` returns,
+    with ``join`` (the node) and ``segments`` (the re-laid mesh's)."""
+    t0 = time.perf_counter()
+    start = same_force(coarse, cfg_from, cfg)
+    join = lm.capture_join(start, cfg.r_target_m, policy.RELAY_JOIN_RATIO)
+    j = 2 * join
+    law = guess.CaptureLaw(
+        r_target_m=cfg.r_target_m,
+        tol_m=max(20e3, cfg.band_m),
+        r_on_m=math.inf,
+        t_on_days=0.0,
+        efficiency=policy.RELAY_EFFICIENCY,
+    )
+    clock = functools.partial(cfg.clock, len(lt.PHASES) - 1)
+    state = [float(start[k][j]) for k in ("x", "y", "vx", "vy")]
+    t_join = float(start["t"][j])
+    sim, reached = guess.capture_from(
+        state,
+        t_join,
+        float(start["mr"][j]) * cfg.m0_kg,
+        float(start["phi0"]),
+        cfg.tmax_N,
+        cfg.isp_s,
+        law,
+        clock,
+        cfg.tf_days[1],
+    )
+    t_end = float(sim.y[0, -1]) * P.TU / DAY
+    fail = {"sol": None, "ok": False, "steps": [], "join": join}
+    if not reached:
+        why = f"the capture law flown from {t_join * P.TU / DAY:.1f} d did not reach the orbit by {t_end:.1f} d"
+        return {**fail, "message": why}
+    if t_end < cfg.tf_days[0]:
+        sim, law = guess.coast_to(sim, float(start["phi0"]), law, cfg.tf_days[0], clock=clock)
+    laid = lm.relaid_capture(start, join, sim.sol, float(sim.t[-1]), law.control, cfg.m0_kg)
+    progress(
+        f"  capture laid anew from {t_join * P.TU / DAY:.1f} d (node {join}) to the {cfg.r_target_m / 1e3:g} km "
+        f"orbit at {t_end:.1f} d by the capture law: m_f/m_0 {laid['mr'][-1]:.4f}, "
+        f"{len(laid['phase'])} segments"
+    )
+    res, sol, rec = free_solve(
+        cfg, laid, label="re-laid capture, every throttle free", progress=progress, guard_s=guard_s
+    )
+    step = {"share": 1.0, "ok": sol is not None, "iterations": res.iterations, "wall_s": time.perf_counter() - t0}
+    step.update({"rounds": [rec], "mesh": "re-laid first"})
+    if sol is None:
+        return {**fail, "steps": [step], "message": f"the re-laid capture: {res.status} ({res.message})"}
+    # its bang-bang structure on that mesh, so the finer mesh starts from switches, not ramps
+    bb = bang_bang_pass(cfg, sol, label="re-laid capture", progress=progress, guard_s=guard_s - step["wall_s"])
+    if bb["ok"]:
+        sol = bb["sol"]
+    step["rounds"] += bb["rounds"]
+    step["iterations"] += bb["iterations"]
+    step["wall_s"] = time.perf_counter() - t0
+    n = len(sol["phase"])
+    return {"sol": sol, "ok": True, "steps": [step], "message": "", "keep_free": np.zeros(n, bool), "join": join}
+
+
 def walks_coarse(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> bool:
     """Whether a change moves the switches so far that the walk is cheaper on the
     neighbour's first mesh: a weaker full throttle (a heavier spacecraft, a weaker
@@ -226,8 +326,7 @@ def walks_coarse(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> bool
     capture spiral. A stronger or lighter one, or another Isp, starts feasible
     (:func:`same_force`) on the finer mesh."""
     weaker = cfg_to.a_max < cfg_from.a_max * (1 - 1e-9)
-    target = (cfg_to.r_target_m, cfg_to.band_m) != (cfg_from.r_target_m, cfg_from.band_m)
-    return weaker or target
+    return weaker or target_changed(cfg_from, cfg_to)
 
 
 def _record(k: int, kind: str, sol: dict, bb: dict, start: str, est: dict, ratio: np.ndarray) -> dict:
@@ -275,16 +374,28 @@ def refine_from_neighbour(
         return max(1.0, guard_s - (time.perf_counter() - t0))
 
     on_coarse = coarse is not None and walks_coarse(cfg_from, cfg)
-    if on_coarse:
+    walked = None
+    if coarse is not None and target_changed(cfg_from, cfg):
+        walked = relay(cfg_from, cfg, coarse, progress=progress, guard_s=left())
+        if not walked["ok"]:
+            progress(f"  {walked['message']}: the walk goes on from the neighbour instead")
+            walked = None
+    relaid = walked is not None
+    if on_coarse and not relaid:
         progress(f"  the walk runs on the neighbour's first mesh ({len(coarse['phase'])} segments)")
-    walked = walk(cfg_from, cfg, coarse if on_coarse else start, progress=progress, guard_s=left())
+    if walked is None:
+        walked = walk(cfg_from, cfg, coarse if on_coarse else start, progress=progress, guard_s=left())
     out = {"multipliers": None, "walk": walked["steps"], "passes": [], "walked_on": "first" if on_coarse else "parent"}
+    if relaid:
+        out["walked_on"] = "first, capture re-laid"
     if not walked["ok"]:
         return {**out, "status": "failed", "message": f"continuation from the neighbour: {walked['message']}"}
     sol, passes = walked["sol"], out["passes"]
     out["walked"] = sol  # the walk's optimum on the mesh it ran on
     if on_coarse:  # cut as finely as the neighbour's refinement of that mesh, solved there once
         pieces = lm.pieces_within(lt.mesh_of(coarse), lt.mesh_of(start))
+        if relaid:
+            pieces = lm.relaid_pieces(pieces, lt.mesh_of(coarse), walked["join"], len(sol["phase"]))
         # the first mesh's throttles split bang-bang, the structure taken from them alone
         bb = bang_bang_pass(
             cfg,
@@ -363,27 +474,13 @@ def solve_from_guess(
     (the bang-bang structure, the refinement rule, the every-segment split). Returns what
     :func:`refine_from_neighbour` returns, with the free solve's record as ``first_solve``."""
     t0 = time.perf_counter()
-    nlp = lc.TransferNLP(cfg, lt.mesh_of(laid))
-    options = {**policy.IPOPT_OPTIONS, "tol": 1e-8, "max_iter": policy.GUESS_MAX_ITER}
-    res = ipopt_inprocess.Solver(nlp, options)(
-        nlp.pack(laid),
-        nlp.lbx,
-        nlp.ubx,
-        nlp.lbg,
-        nlp.ubg,
-        guard_s=guard_s,
-        label="first mesh from the guess, every throttle free",
-        progress=progress,
+    res, sol, _ = free_solve(
+        cfg, laid, label="first mesh from the guess, every throttle free", progress=progress, guard_s=guard_s
     )
     first = {"iterations": res.iterations, "wall_s": res.wall_s, "status": res.status}
-    if not res.ok:
+    if sol is None:
         msg = f"the first mesh from the guess: {res.status} after {res.iterations} iterations ({res.message})"
         return {"status": "failed", "message": msg, "passes": [], "multipliers": None, "first_solve": first}
-    sol = nlp.unpack(res.extra["x"])
-    progress(
-        f"  first mesh from the guess ({nlp.mesh.n_segments} segments): {res.status} after {res.iterations} "
-        f"iterations, {res.wall_s:.0f} s, m_f/m_0 {sol['mr'][-1]:.6f}"
-    )
     out = refine_from_neighbour(
         cfg,
         cfg,

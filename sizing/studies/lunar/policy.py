@@ -115,6 +115,17 @@ MIN_STEP_SHARE: float = 0.01
 """A walk whose step halved below this is given up."""
 
 
+RELAY_JOIN_RATIO: float = 2.0
+"""A changed target orbit keeps the neighbour's capture spiral down to the first point whose
+osculating semi-major axis is below this times the new radius, and flies the capture law
+from there (:func:`sizing.studies.lunar.fast.relay`)."""
+
+
+RELAY_EFFICIENCY: float = 0.3
+"""The capture law's efficiency threshold (:class:`formulations.lunar_guess.CaptureLaw`) on a
+re-laid capture: the paper-time scenario's, which thrusts near perilune."""
+
+
 RESAMPLED_START: dict[str, float | str] = {
     ("OF_" + k if k in ("bound_mult_init_method", "constr_mult_init_max") else k): v for k, v in FROM_POINT.items()
 }  # the AMPL driver of IPOPT 3.11 takes those two from an options file only

@@ -94,7 +94,7 @@ def find_guess(scn: Scenario, cfg: lt.TransferConfig, progress=lambda s: None) -
         tried += 1
         if reached and fixed:
             # the time of flight is fixed: the guess coasts on the orbit to it (lunar_guess.coast_to)
-            sol, law = guess.coast_to(sol, arc, law, cfg.tf_days[1], c0=cfg.c0)
+            sol, law = guess.coast_to(sol, arc.phi0, law, cfg.tf_days[1], c0=cfg.c0)
         if reached:
             captured.append((arc, sol, law))
     if not captured:
