@@ -217,7 +217,6 @@ def _relaid_to(r_target_m: float) -> dict:
 
     from formulations import lunar_guess as guess
     from formulations import lunar_mesh as lm
-    from formulations import lunar_transfer as lt
     from sizing import transfer_store
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
