@@ -149,6 +149,46 @@ def relaid_capture(sol: dict, join: int, dense, s_end: float, controls, m0_kg: f
     return out
 
 
+def coarsened_capture(sol: dict, cfg: lt.TransferConfig, factor: int) -> dict:
+    """``sol`` with its capture phase's segments merged ``factor`` at a time (the phase's last
+    group may hold fewer): a merged segment keeps its first and last node, takes as its
+    midpoint ``sol`` at the middle of its regularized time (the old segment's interpolant,
+    :func:`_within`), and the length-weighted mean of its throttles (the impulse is kept). A
+    start for a re-laid capture on a mesh as coarse as a first mesh (:func:`relaid_capture`);
+    its edges are ``sol``'s, so :func:`pieces_within` maps it back."""
+    mesh = lt.mesh_of(sol)
+    first = mesh.boundaries[-1]
+    n = mesh.n_segments
+    starts = np.concatenate([np.arange(first), np.arange(first, n, factor)])
+    ends = np.append(starts[1:], n)  # segment j of the new mesh spans old segments starts[j]:ends[j]
+    ds = lt.segment_ds(sol)
+    edge = np.concatenate([[0.0], np.cumsum(ds)])  # s along the whole mesh (phases joined)
+    mid_s = (edge[starts] + edge[ends]) / 2
+    seg = np.clip(np.searchsorted(edge, mid_s, side="right") - 1, starts, ends - 1)  # old segment holding it
+    mid = _within(sol, cfg, seg, (mid_s - edge[seg]) / ds[seg])
+    # where the middle is an old point (a segment kept, or the middle of an odd group on a
+    # uniform mesh), that point itself
+    point_s = np.empty(2 * n + 1)
+    point_s[0::2], point_s[1::2] = edge, edge[:-1] + ds / 2
+    near = np.searchsorted(point_s, mid_s).clip(0, 2 * n)
+    near = np.where(np.abs(point_s[near - 1] - mid_s) < np.abs(point_s[near] - mid_s), near - 1, near)
+    on_point = np.abs(point_s[near] - mid_s) <= 1e-9 * ds[seg]
+    nodes = np.append(2 * starts, 2 * n)
+    out = {}
+    for k in (*lt.STATES, "th"):
+        v = np.empty(2 * starts.size + 1)
+        v[0::2], v[1::2] = np.asarray(sol[k])[nodes], np.where(on_point, np.asarray(sol[k])[near], mid[k])
+        out[k] = v
+    seg_pi = lt.segment_throttle(sol)
+    merged_ds = np.add.reduceat(ds, starts)
+    mean = np.add.reduceat(seg_pi * ds, starts) / merged_ds
+    out["pi"] = lt.throttle_at_points(np.where(ends - starts == 1, seg_pi[starts], mean))
+    phase = mesh.phase[starts]
+    S = np.asarray(sol["S"], float)
+    out.update({"S": S.copy(), "phi0": sol["phi0"], "phase": phase, "ell": merged_ds / S[phase]})
+    return out
+
+
 def relaid_pieces(pieces, mesh: lt.Mesh, join: int, n_segments: int) -> np.ndarray:
     """Pieces for a mesh of ``n_segments`` whose capture phase was laid anew from node
     ``join`` of ``mesh`` (:func:`relaid_capture`), from ``pieces`` that refine ``mesh``: the
@@ -210,6 +250,28 @@ def sharpened(pi_segment, pieces) -> np.ndarray:
     return np.concatenate(out)
 
 
+def _within(sol: dict, cfg: lt.TransferConfig, jp, tau) -> dict:
+    """States and angle of ``sol`` at fraction ``tau`` of its segments ``jp``: the states by
+    the segment's cubic Hermite interpolant (node values and derivatives, as Hermite-Simpson
+    collocation assumes), the angle by the segment's quadratic."""
+    # derivative in the segment's fraction tau: ds/dtau * dt/ds * dz/dt
+    d_start, _, d_end = lt.segment_derivatives(sol, cfg)
+    ds = lt.segment_ds(sol)
+    rate0, _, rate1 = lt.segment_clocks(sol, cfg)  # dt/ds at each segment's start and end node
+    h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
+    h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
+    out = {}
+    for r, name in enumerate(lt.STATES):
+        z0, z1 = sol[name][2 * jp], sol[name][2 * jp + 2]
+        d0 = ds[jp] * rate0[jp] * d_start[r, jp]
+        d1 = ds[jp] * rate1[jp] * d_end[r, jp]
+        out[name] = h00 * z0 + h10 * d0 + h01 * z1 + h11 * d1
+    l0, l1, l2 = 2 * (tau - 0.5) * (tau - 1), -4 * tau * (tau - 1), 2 * tau * (tau - 0.5)
+    a = np.asarray(sol["th"])
+    out["th"] = l0 * a[2 * jp] + l1 * a[2 * jp + 1] + l2 * a[2 * jp + 2]
+    return out
+
+
 def resample(sol: dict, cfg: lt.TransferConfig, pieces, sharpen: bool = False) -> dict:
     """``sol`` on its mesh with every segment j cut into ``pieces[j]`` equal segments; each
     piece keeps its segment's throttle, or with ``sharpen`` the bang-bang split of it
@@ -227,22 +289,8 @@ def resample(sol: dict, cfg: lt.TransferConfig, pieces, sharpen: bool = False) -
     frac[-1] = 1.0
     jp = np.empty(2 * new.n_segments + 1, int)
     jp[0:-1:2], jp[1::2], jp[-1] = seg, seg, seg[-1]
-    # derivative in the segment's fraction tau: ds/dtau * dt/ds * dz/dt
-    d_start, _, d_end = lt.segment_derivatives(sol, cfg)
-    ds = lt.segment_ds(sol)
-    rate0, _, rate1 = lt.segment_clocks(sol, cfg)  # dt/ds at each segment's start and end node
-    tau = frac
-    h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
-    h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
     out = {"S": np.asarray(sol["S"], float).copy(), "phi0": sol["phi0"], "phase": new.phase, "ell": new.ell}
-    for r, name in enumerate(lt.STATES):
-        z0, z1 = sol[name][2 * jp], sol[name][2 * jp + 2]
-        d0 = ds[jp] * rate0[jp] * d_start[r, jp]
-        d1 = ds[jp] * rate1[jp] * d_end[r, jp]
-        out[name] = h00 * z0 + h10 * d0 + h01 * z1 + h11 * d1
-    l0, l1, l2 = 2 * (tau - 0.5) * (tau - 1), -4 * tau * (tau - 1), 2 * tau * (tau - 0.5)
-    a = np.asarray(sol["th"])
-    out["th"] = l0 * a[2 * jp] + l1 * a[2 * jp + 1] + l2 * a[2 * jp + 2]
+    out.update(_within(sol, cfg, jp, frac))
     seg_pi = lt.segment_throttle(sol)
     out["pi"] = lt.throttle_at_points(sharpened(seg_pi, k) if sharpen else np.repeat(seg_pi, k))
     return out

@@ -14,7 +14,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from sizing.solvers import SolveResult
+from sizing.solvers import Divergence, SolveResult
 
 PROGRESS_PERIOD_S = 20.0
 """Longest silence of a running solve on the progress channel, s."""
@@ -44,11 +44,11 @@ class _Watch(ca.Callback):
         self.reset([], [], "IPOPT", lambda s: None, 0.0)
         self.construct("watch", {})
 
-    def reset(self, lbg, ubg, label: str, progress, guard_s: float):
+    def reset(self, lbg, ubg, label: str, progress, guard_s: float, divergence: Divergence | None = None):
         self.lbg, self.ubg = np.asarray(lbg), np.asarray(ubg)
-        self.label, self.progress, self.guard_s = label, progress, guard_s
+        self.label, self.progress, self.guard_s, self.divergence = label, progress, guard_s, divergence
         self.t0 = self.last_print = time.perf_counter()
-        self.iterations, self.stopped, self.rows = 0, False, []
+        self.iterations, self.stopped, self.rows, self.off, self.diverged = 0, False, [], 0, None
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -79,6 +79,13 @@ class _Watch(ca.Callback):
                 f"largest violation {viol:.2g}, {now - self.t0:.0f} s"
             )
             self.last_print = now
+        rule = self.divergence
+        if rule is not None and self.iterations > 0:  # counted as Divergence.tripped_at counts
+            off = viol > rule.inf_pr or f > self.rows[0][1] + rule.objective_rise
+            self.off = self.off + 1 if off else 0
+            if self.off >= rule.iterations:
+                self.diverged = self.iterations
+                return [1]
         self.iterations += 1
         if now - self.t0 > self.guard_s:
             self.stopped = True
@@ -115,6 +122,7 @@ class Solver:
         guard_s: float = 3600.0,
         label: str = "IPOPT",
         progress=lambda s: None,
+        divergence: Divergence | None = None,
     ) -> SolveResult:
         """Solve from ``x0`` (and multipliers, when given) within the bounds.
 
@@ -122,8 +130,9 @@ class Solver:
         last iterate's largest constraint violation ``violation`` and the per-iteration
         ``rows`` ``(iteration, objective, violation)``; on a stop at the iteration limit the
         last iterate is returned all the same (status ``error``, termination
-        ``maxIterations``)."""
-        self.watch.reset(lbg, ubg, label, progress, guard_s)
+        ``maxIterations``); a run stopped by ``divergence`` has status ``error`` and
+        termination ``diverged``."""
+        self.watch.reset(lbg, ubg, label, progress, guard_s, divergence)
         args = {"x0": x0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
         if lam_x0 is not None:
             args["lam_x0"] = lam_x0
@@ -139,7 +148,10 @@ class Solver:
         viol = float(np.max(np.maximum(np.asarray(lbg) - g, g - np.asarray(ubg)), initial=0.0))
         iterations = int(stats.get("iter_count", self.watch.iterations))
         message = ""
-        if self.watch.stopped:
+        if self.watch.diverged is not None:
+            status, term = "error", "diverged"
+            message = f"diverged: {divergence.describe()} by iteration {self.watch.diverged}"
+        elif self.watch.stopped:
             message = f"stopped by the wall-clock guard ({guard_s:.0f} s) after {iterations} iterations"
         elif status == "error":
             message = f"{ret} after {iterations} iterations (violation {viol:.2g})"

@@ -200,7 +200,10 @@ def test_chain_sizes_the_satellite_and_budgets_from_the_transfer_at_that_mass(ca
     )
     scn2 = dataclasses.replace(scn, constellation=c)
     transfer = StudyResult(
-        "lunar-transfer-6p5kg", "lunar", "optimal", {"mf_m0": 0.8668, "m0_kg": 6.5, "transfer_days": 156.0}
+        "lunar-transfer-6p5kg",
+        "lunar",
+        "optimal",
+        {"mf_m0": 0.8668, "m0_kg": 6.5, "transfer_days": 156.0, "r_final_target_km": 4000.0},
     )
     res = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": transfer})
     s = res.summary
@@ -234,7 +237,10 @@ def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_sto
     c = dataclasses.replace(scn.constellation, transfer_scenario="lunar-transfer-6p5kg", grid_deg=30.0, time_steps=8)
     scn2 = dataclasses.replace(scn, constellation=c)
     source = StudyResult(
-        "lunar-transfer-6p5kg", "lunar", "optimal", {"mf_m0": 0.9375, "m0_kg": 6.5, "transfer_days": 156.0}
+        "lunar-transfer-6p5kg",
+        "lunar",
+        "optimal",
+        {"mf_m0": 0.9375, "m0_kg": 6.5, "transfer_days": 156.0, "r_final_target_km": 4000.0},
     )
     asked = []
 
@@ -257,6 +263,75 @@ def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_sto
     assert _store_transfers(res, root) is False
     assert "only a verified transfer" in capsys.readouterr().err
     assert not (root / "transfers" / f"{derived.name}.npz").exists()
+
+
+def _searching_chain(catalog, **search):
+    import dataclasses
+
+    from sizing.scenario import load_scenarios
+
+    (scn,) = load_scenarios(catalog.root, catalog, ["lps-chain"])
+    c = dataclasses.replace(
+        scn.constellation,
+        transfer_scenario="lunar-transfer-6p5kg",
+        grid_deg=30.0,
+        time_steps=8,
+        search=True,
+        search_radii_km=(4000.0, 5000.0),
+        search_powers_W=(40.0,),
+        search_inclinations_deg=(60.0,),
+        **search,
+    )
+    return dataclasses.replace(scn, constellation=c)
+
+
+@pytest.mark.solver
+def test_a_searching_chain_flies_the_pattern_it_found_and_solves_its_transfer_to_that_radius(catalog, monkeypatch):
+    """With ``search = true`` the chain takes the design search's pattern, radius and power:
+    its coverage is that pattern's (4 usable everywhere, where the paper's 60:24/4/1 at
+    4000 km has 2 in view), and its transfer is solved at the sized mass to the pattern's
+    radius, named for both; a transfer to the old radius never counts as converged."""
+    from sizing.results import StudyResult
+    from sizing.studies import lps as lps_study
+    from sizing.studies import lunar
+
+    scn = _searching_chain(catalog)
+    source = StudyResult(
+        "lunar-transfer-6p5kg",
+        "lunar",
+        "optimal",
+        {"mf_m0": 0.94, "m0_kg": 6.5, "transfer_days": 240.0, "r_final_target_km": 4000.0},
+    )
+    asked = []
+
+    def transfer_at(derived, cat, *, upstream, progress):
+        asked.append(derived)
+        t = derived.transfer
+        return StudyResult(
+            derived.name, "lunar", "optimal", {**source.summary, "m0_kg": t.m0_kg, "r_final_target_km": t.r_target_km}
+        )
+
+    monkeypatch.setattr(lunar, "solve", transfer_at)
+    res = lps_study.solve(scn, catalog, upstream={"lunar-transfer-6p5kg": source})
+    s = res.summary
+    assert s["walker"] == s["search_walker"] and s["radius_km"] == s["search_radius_km"] == 5000.0
+    assert s["min_usable"] >= 4 and res.status == "optimal", res.message
+    assert asked and all(d.transfer.r_target_km == 5000.0 for d in asked)
+    assert asked[0].name == f"lunar-transfer-6p5kg@{asked[0].transfer.m0_kg:.4f}kg@5000km"
+    assert s["transfer_source"] == asked[-1].name and s["chain_converged"]
+
+
+@pytest.mark.unit
+def test_a_searching_chain_with_no_pattern_in_reach_is_infeasible_by_coverage(catalog):
+    """Up to 6 satellites no Walker pattern gives 4 usable everywhere: the chain is
+    infeasible before any sizing or transfer, and says which constraint binds."""
+    from sizing.studies import lps as lps_study
+
+    res = lps_study.solve(_searching_chain(catalog, search_max_satellites=6), catalog)
+    assert res.status == "infeasible" and res.summary["search_walker"] is None
+    (b,) = res.binding
+    assert b.constraint.startswith("coverage") and (b.used, b.limit) == (4.0, 0.0)
+    assert "up to 6 satellites" in res.message
 
 
 @pytest.mark.solver

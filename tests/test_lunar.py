@@ -224,6 +224,34 @@ def test_resample_keeps_the_nodes_and_interpolates_at_fourth_order():
     assert coarse / fine > 12 and fine < 1e-4
 
 
+@pytest.mark.solver
+def test_a_coarsened_capture_keeps_every_kept_node_the_impulse_and_maps_back_onto_its_mesh():
+    """Merging an exact trajectory's capture segments three at a time: departure and cruise
+    untouched, the merged mesh's nodes are the old ones, its midpoints old points, each
+    phase's shares sum to 1, the impulse (throttle times regularized time) is kept, and
+    :func:`pieces_within` gives back three old segments per merged one (fewer in the last)."""
+    from formulations import lunar_mesh as LM
+    from formulations import lunar_transfer as LT
+
+    guess, cfg = _laid((10, 20, 10), throttle=0.4)
+    guess["pi"] = LT.throttle_at_points(np.linspace(0.0, 1.0, 40))  # a throttle that varies
+    c = LM.coarsened_capture(guess, cfg, 3)
+    mesh, old = LT.mesh_of(c), LT.mesh_of(guess)
+    assert mesh.counts.tolist() == [10, 20, 4]
+    kept = 2 * 30 + 1  # every point of departure and cruise
+    for k in ("x", "vy", "t", "mr", "th"):
+        assert np.array_equal(c[k][:kept], guess[k][:kept]), k
+    # a node's throttle is that of the segment it starts: the first capture node's is merged
+    assert np.array_equal(c["pi"][: kept - 1], guess["pi"][: kept - 1])
+    nodes = [30, 33, 36, 39, 40]
+    assert np.array_equal(c["x"][2 * np.arange(30, 35)], guess["x"][2 * np.array(nodes)])
+    # on a uniform mesh the middle of three segments is the middle segment's midpoint
+    assert np.array_equal(c["y"][1::2][30:33], guess["y"][1::2][[31, 34, 37]])
+    impulse = LT.segment_throttle(guess) @ LT.segment_ds(guess)
+    assert LT.segment_throttle(c) @ LT.segment_ds(c) == pytest.approx(impulse, rel=1e-12)
+    assert LM.pieces_within(mesh, old).tolist() == [1] * 30 + [3, 3, 3, 1]
+
+
 @pytest.mark.unit
 def test_refinement_pieces_grow_as_the_fourth_root_of_the_error_ratio():
     """Pieces grow as the fourth root of the error ratio (Hermite-Simpson's local error is

@@ -167,6 +167,24 @@ def test_the_in_process_solver_prints_its_progress_and_stops_at_its_guard_saying
     assert capped.termination == "maxIterations" and capped.iterations == 3 and "x" in capped.extra
 
 
+@pytest.mark.solver
+def test_the_in_process_solver_gives_up_a_run_that_its_divergence_rule_calls_off_course():
+    """From the unconstrained optimum (1, 1), outside the disc g <= 1.5, every iterate's
+    objective is above the start's: a rule allowing no rise for two iterations stops the run
+    there, saying so, where the run without it (or with any rise allowed) is optimal."""
+    from sizing import ipopt_inprocess
+    from sizing.solvers import Divergence
+
+    solver = ipopt_inprocess.Solver(_Rosenbrock(), {"max_iter": 200})
+    args = ([1.0, 1.0], [-5, -5], [5, 5], [-np.inf], [1.5])
+    strict = Divergence(inf_pr=np.inf, iterations=2, objective_rise=1e-9)
+    stopped = solver(*args, divergence=strict)
+    assert stopped.status == "error" and stopped.termination == "diverged"
+    assert stopped.iterations <= 3 and "diverged: 2 iterations in a row" in stopped.message
+    assert solver(*args).status == "optimal"
+    assert solver(*args, divergence=Divergence(inf_pr=np.inf, iterations=2)).status == "optimal"
+
+
 @pytest.mark.unit
 def test_a_switch_that_moved_frees_as_many_segments_past_the_edge_as_its_reach():
     from formulations import lunar_switching as sw

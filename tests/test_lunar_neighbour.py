@@ -212,38 +212,20 @@ def test_a_heavier_spacecraft_walks_on_the_first_mesh_and_lands_on_the_refined_o
 
 def _relaid_to(r_target_m: float) -> dict:
     """The stored 3 kg first mesh with its capture phase laid anew for ``r_target_m`` by the
-    capture law from the join (no solve)."""
-    import functools
-
-    from formulations import lunar_guess as guess
-    from formulations import lunar_mesh as lm
+    capture law from the join (:func:`fast.relaid`, no solve)."""
     from sizing import transfer_store
     from sizing.catalog import load_catalog
     from sizing.scenario import load_scenarios
     from sizing.studies import lunar
+    from sizing.studies.lunar import fast as lunar_fast
 
     cat = load_catalog(DATA)
     (scn,) = load_scenarios(cat.root, cat, ["lunar-transfer-3kg"])
     cfg = lunar.config(scn, cat)
     coarse = transfer_store.find(cat.root, cfg).coarse
     new = dataclasses.replace(cfg, r_target_m=r_target_m)
-    join = lm.capture_join(coarse, r_target_m, 2.0)
-    law = guess.CaptureLaw(r_target_m=r_target_m, tol_m=new.band_m, r_on_m=np.inf, t_on_days=0.0, efficiency=0.3)
-    clock = functools.partial(new.clock, 2)
-    j = 2 * join
-    sim, reached = guess.capture_from(
-        [coarse[k][j] for k in ("x", "y", "vx", "vy")],
-        coarse["t"][j],
-        coarse["mr"][j] * new.m0_kg,
-        coarse["phi0"],
-        new.tmax_N,
-        new.isp_s,
-        law,
-        clock,
-        new.tf_days[1],
-    )
-    laid = lm.relaid_capture(coarse, join, sim.sol, float(sim.t[-1]), law.control, new.m0_kg)
-    return {"cfg": cfg, "new": new, "coarse": coarse, "join": join, "reached": reached, "laid": laid}
+    got = lunar_fast.relaid(cfg, new, coarse)
+    return {"cfg": cfg, "new": new, "coarse": coarse, "join": got["join"], "laid": got["laid"]}
 
 
 @pytest.mark.unit
@@ -259,7 +241,7 @@ def test_a_new_target_radius_lays_the_capture_anew_from_the_neighbours_spiral():
 
     got = _relaid_to(5000e3)
     laid, coarse, join, new = got["laid"], got["coarse"], got["join"], got["new"]
-    assert got["reached"]
+    assert laid is not None  # the law reached the orbit in time
     first = lt.mesh_of(coarse).boundaries[-1]
     a = [
         P.lunar_elements(np.array([coarse[k][2 * i] for k in ("x", "y", "vx", "vy")]))[0] * P.DU

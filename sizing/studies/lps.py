@@ -96,13 +96,48 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
     return {"design": None, "tried": tried}
 
 
+def _no_pattern(scn: Scenario, c, searched: dict, wall_s: float) -> StudyResult:
+    """A chain whose design search found no pattern: infeasible by coverage."""
+    b = Binding(
+        "coverage: a Walker pattern with 4 usable satellites everywhere",
+        4.0,
+        0.0,
+        "satellites",
+        f"no pattern of the search up to {c.search_max_satellites} satellites and {c.search_max_planes} planes",
+    )
+    return StudyResult(
+        scn.name,
+        "lps",
+        "infeasible",
+        {"search_patterns_tried": searched["tried"], "search_s": searched["search_s"], "search_walker": None},
+        binding=[b],
+        message=f"design search: {b.describe()}",
+        wall_s=wall_s,
+    )
+
+
 def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, log_dir=None, **_) -> StudyResult:
     t0 = time.perf_counter()
     c = scn.constellation
-    chained = None
+    chained = searched = None
     if c.size_satellite:
+        if c.search:
+            # the chain flies the design search's pattern, radius and transmit power
+            t_s = time.perf_counter()
+            searched = design_search(c)
+            searched["search_s"] = time.perf_counter() - t_s
+            if searched["design"] is None:
+                return _no_pattern(scn, c, searched, time.perf_counter() - t0)
+            c = searched["design"]
+            progress(
+                f"  design search: {c.inclination_deg:g}:{c.satellites}/{c.planes}/{c.phasing} at "
+                f"{c.radius_km:g} km with {c.tx_power_W:g} W ({searched['tried']} patterns, "
+                f"{searched['search_s']:.0f} s)"
+            )
         # the chain: satellite sizing -> transfer at the sized mass -> (repeat) -> this budget
-        chained = lps_chain.run(scn, cat, upstream=upstream, progress=progress, log_dir=log_dir)
+        chained = lps_chain.run(
+            dataclasses.replace(scn, constellation=c), cat, upstream=upstream, progress=progress, log_dir=log_dir
+        )
         if chained["status"] == "error":
             return StudyResult(
                 scn.name,
@@ -272,10 +307,10 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         words.append(binding[-1].describe())
     if c.search:
         t_s = time.perf_counter()
-        found = design_search(c)
+        found = searched if searched is not None else design_search(c)
         d = found["design"]
         summary["search_patterns_tried"] = found["tried"]
-        summary["search_s"] = time.perf_counter() - t_s
+        summary["search_s"] = found.get("search_s", time.perf_counter() - t_s)
         if d is not None:
             summary.update(
                 {

@@ -123,24 +123,30 @@ def size(cfg: cb.BudgetConfig, *, name: str, log_dir=None, time_limit_s: float =
     }
 
 
-def derived_scenario(ref_scn: Scenario, m0_kg: float, continue_from: str) -> Scenario:
-    """``ref_scn``'s transfer at wet mass ``m0_kg`` (rounded, :data:`TRANSFER_MASS_DECIMALS`),
-    named ``REF@M.MMMMkg``, continued from ``continue_from``."""
+def derived_scenario(ref_scn: Scenario, m0_kg: float, continue_from: str, radius_km: float | None = None) -> Scenario:
+    """``ref_scn``'s transfer at wet mass ``m0_kg`` (rounded, :data:`TRANSFER_MASS_DECIMALS`)
+    and, when given and not its own, the lunar-orbit radius ``radius_km``, named
+    ``REF@M.MMMMkg`` (``REF@M.MMMMkg@Rkm``), continued from ``continue_from``."""
     m0_kg = round(m0_kg, TRANSFER_MASS_DECIMALS)
+    radius_km = ref_scn.transfer.r_target_km if radius_km is None else radius_km
+    at = "" if radius_km == ref_scn.transfer.r_target_km else f"@{radius_km:g}km"
     return dataclasses.replace(
         ref_scn,
-        name=f"{ref_scn.name}@{m0_kg:.{TRANSFER_MASS_DECIMALS}f}kg",
-        transfer=dataclasses.replace(ref_scn.transfer, m0_kg=m0_kg, continue_from=continue_from),
+        name=f"{ref_scn.name}@{m0_kg:.{TRANSFER_MASS_DECIMALS}f}kg{at}",
+        transfer=dataclasses.replace(ref_scn.transfer, m0_kg=m0_kg, r_target_km=radius_km, continue_from=continue_from),
     )
 
 
-def _transfer_at(ref_scn: Scenario, m0_kg: float, prev: StudyResult, cat: Catalog, progress) -> StudyResult:
-    """The transfer of ``ref_scn`` at wet mass ``m0_kg`` (:func:`derived_scenario`), continued
-    from ``prev``'s optimum or started from its stored transfer."""
+def _transfer_at(
+    ref_scn: Scenario, m0_kg: float, radius_km: float, prev: StudyResult, cat: Catalog, progress
+) -> StudyResult:
+    """The transfer of ``ref_scn`` at wet mass ``m0_kg`` to the orbit of ``radius_km``
+    (:func:`derived_scenario`), from the nearest stored transfer or continued from ``prev``'s
+    optimum."""
     from sizing.studies import lunar
 
-    derived = derived_scenario(ref_scn, m0_kg, prev.scenario)
-    progress(f"  transfer at {derived.transfer.m0_kg:.4f} kg, continued from {prev.scenario} ...")
+    derived = derived_scenario(ref_scn, m0_kg, prev.scenario, radius_km)
+    progress(f"  transfer at {derived.transfer.m0_kg:.4f} kg to {radius_km:g} km, continued from {prev.scenario} ...")
     return lunar.solve(derived, cat, upstream={prev.scenario: prev}, progress=progress)
 
 
@@ -193,7 +199,8 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
             f"  chain pass {k}: transfer delta-V {dv:.1f} m/s -> m0 {design['m0_kg']:.4f} kg, "
             f"{design['launches']} launches, {design['lifetime_years']:.2f} yr"
         )
-        if abs(design["m0_kg"] - transfer.summary["m0_kg"]) <= M0_TOL_KG:
+        same_orbit = transfer.summary["r_final_target_km"] == c.radius_km
+        if same_orbit and abs(design["m0_kg"] - transfer.summary["m0_kg"]) <= M0_TOL_KG:
             row["transfer"] = transfer.scenario
             passes.append(row)
             return {
@@ -205,7 +212,7 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
                 "converged": True,
                 "config": cfg,
             }
-        transfer = _transfer_at(ref_scn, design["m0_kg"], transfer, cat, progress)
+        transfer = _transfer_at(ref_scn, design["m0_kg"], c.radius_km, transfer, cat, progress)
         derived.append(transfer)
         if transfer.status not in ("optimal", "feasible"):
             passes.append(row)

@@ -165,9 +165,12 @@ def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> Non
     for r in results:
         if r.kind == "lps" and "coverage" in r.artifacts:
             found = r.summary.get("search_walker")
+            flown = bool(found) and found == r.summary["walker"] and bool(r.sections.get("chain"))
+            own = "the pattern of its design search, which it flies" if flown else f"{r.scenario}'s own pattern"
+            found = None if flown else found
             doc.figure(
                 f"fig4-coverage-{r.scenario}",
-                f"Fig. 4 analogue: coverage of {r.summary['walker']} ({r.scenario}'s own pattern)",
+                f"Fig. 4 analogue: coverage of {r.summary['walker']} at {r.summary['radius_km']:g} km ({own})",
                 figures.lps_coverage(r),
                 caption="Usable: in view above the mask and within the link's reach "
                 f"({r.summary['link_max_distance_km']:.0f} km for the scenario's transmitter)."
@@ -184,10 +187,20 @@ def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> Non
                 budget_rows(r.summary),
             )
         if r.kind == "lps" and r.sections.get("chain"):
+            searched = r.summary.get("search_walker") == r.summary.get("walker")
             doc.text(
-                f"`{r.scenario}` is solved as a chain: the satellite sizing (wet mass and launches) on the "
-                "delta-V of the last transfer, then the transfer again at the sized wet mass, until the wet "
-                "mass settles; the budgets above fly the last transfer."
+                f"`{r.scenario}` is solved as a chain: "
+                + (
+                    f"the design search's pattern ({r.summary['walker']} at {r.summary['radius_km']:g} km, "
+                    f"{r.summary.get('search_tx_power_W', float('nan')):g} W: the fewest satellites with 4 usable "
+                    "everywhere), then "
+                    if searched
+                    else ""
+                )
+                + "the satellite sizing (wet mass and launches) on the delta-V of the last transfer, then the "
+                "transfer again at the sized wet mass"
+                + (" to the pattern's radius (from the nearest stored transfer)" if searched else "")
+                + ", until the wet mass settles; the budgets above fly the last transfer."
             )
             doc.table(
                 f"lps-chain-{r.scenario}",

@@ -225,14 +225,23 @@ def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: flo
     return {"sol": sol, "ok": True, "steps": done, "message": "", "keep_free": keep}
 
 
-def free_solve(cfg: lt.TransferConfig, start: dict, *, label: str, progress, guard_s: float):
+def free_solve(cfg: lt.TransferConfig, start: dict, *, label: str, progress, guard_s: float, divergence=None):
     """``cfg`` solved on ``start``'s mesh from its point with every throttle free and IPOPT's
-    adaptive barrier: a smooth start (a capture law's ramps) led to a local optimum.
-    Returns ``(result, solution or None, record)``."""
+    adaptive barrier: a smooth start (a capture law's ramps) led to a local optimum, or
+    given up by ``divergence`` (:class:`sizing.solvers.Divergence`). Returns
+    ``(result, solution or None, record)``."""
     nlp = lc.TransferNLP(cfg, lt.mesh_of(start))
     options = {**policy.IPOPT_OPTIONS, "tol": 1e-8, "max_iter": policy.GUESS_MAX_ITER}
     res = ipopt_inprocess.Solver(nlp, options)(
-        nlp.pack(start), nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg, guard_s=guard_s, label=label, progress=progress
+        nlp.pack(start),
+        nlp.lbx,
+        nlp.ubx,
+        nlp.lbg,
+        nlp.ubg,
+        guard_s=guard_s,
+        label=label,
+        progress=progress,
+        divergence=divergence,
     )
     rec = {"round": 0, "free": nlp.mesh.n_segments, "iterations": res.iterations, "wall_s": res.wall_s}
     rec["status"] = res.status
@@ -253,17 +262,12 @@ def target_changed(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> bo
     return (cfg_to.r_target_m, cfg_to.band_m) != (cfg_from.r_target_m, cfg_from.band_m)
 
 
-def relay(
-    cfg_from: lt.TransferConfig, cfg: lt.TransferConfig, coarse: dict, *, progress=lambda s: None, guard_s: float
-) -> dict:
-    """``coarse`` (an optimum of ``cfg_from`` on its first mesh) with its capture phase laid
-    anew for ``cfg``'s target orbit: kept down to the join (:func:`formulations.lunar_mesh.capture_join`),
-    the capture law flown from there to the new orbit (coasting on it to the shortest time
-    allowed when it arrives earlier), then one solve with every throttle free
-    (:func:`free_solve`). A new radius changes the spiral's revolutions and with them every
-    switch, which no walk of a fixed structure follows. Returns what :func:`walk` returns,
-    with ``join`` (the node) and ``segments`` (the re-laid mesh's)."""
-    t0 = time.perf_counter()
+def relaid(cfg_from: lt.TransferConfig, cfg: lt.TransferConfig, coarse: dict) -> dict:
+    """``coarse`` (an optimum of ``cfg_from``) with its capture phase laid anew for ``cfg``'s
+    target orbit: kept down to the join (:func:`formulations.lunar_mesh.capture_join`), the
+    capture law flown from there to the new orbit (coasting on it to the shortest time
+    allowed when it arrives earlier). Returns ``laid`` (None when the law does not arrive in
+    time, with a ``message``), ``join`` (the node), ``t_join_days`` and ``t_arrival_days``."""
     start = same_force(coarse, cfg_from, cfg)
     join = lm.capture_join(start, cfg.r_target_m, policy.RELAY_JOIN_RATIO)
     j = 2 * join
@@ -275,34 +279,46 @@ def relay(
         efficiency=policy.RELAY_EFFICIENCY,
     )
     clock = functools.partial(cfg.clock, len(lt.PHASES) - 1)
+    phi0 = float(start["phi0"])
     state = [float(start[k][j]) for k in ("x", "y", "vx", "vy")]
     t_join = float(start["t"][j])
-    sim, reached = guess.capture_from(
-        state,
-        t_join,
-        float(start["mr"][j]) * cfg.m0_kg,
-        float(start["phi0"]),
-        cfg.tmax_N,
-        cfg.isp_s,
-        law,
-        clock,
-        cfg.tf_days[1],
-    )
-    t_end = float(sim.y[0, -1]) * P.TU / DAY
-    fail = {"sol": None, "ok": False, "steps": [], "join": join}
+    m_join = float(start["mr"][j]) * cfg.m0_kg
+    sim, reached = guess.capture_from(state, t_join, m_join, phi0, cfg.tmax_N, cfg.isp_s, law, clock, cfg.tf_days[1])
+    out = {"laid": None, "join": join, "t_join_days": t_join * P.TU / DAY, "t_arrival_days": sim.y[0, -1] * P.TU / DAY}
     if not reached:
-        why = f"the capture law flown from {t_join * P.TU / DAY:.1f} d did not reach the orbit by {t_end:.1f} d"
-        return {**fail, "message": why}
-    if t_end < cfg.tf_days[0]:
-        sim, law = guess.coast_to(sim, float(start["phi0"]), law, cfg.tf_days[0], clock=clock)
-    laid = lm.relaid_capture(start, join, sim.sol, float(sim.t[-1]), law.control, cfg.m0_kg)
+        when = f"{out['t_join_days']:.1f} d did not reach the orbit by {out['t_arrival_days']:.1f} d"
+        return {**out, "message": f"the capture law flown from {when}"}
+    if out["t_arrival_days"] < cfg.tf_days[0]:
+        sim, law = guess.coast_to(sim, phi0, law, cfg.tf_days[0], clock=clock)
+    out["laid"] = lm.relaid_capture(start, join, sim.sol, float(sim.t[-1]), law.control, cfg.m0_kg)
+    return out
+
+
+def relay(
+    cfg_from: lt.TransferConfig, cfg: lt.TransferConfig, coarse: dict, *, progress=lambda s: None, guard_s: float
+) -> dict:
+    """:func:`relaid` solved: one solve with every throttle free (:func:`free_solve`), then
+    its bang-bang structure on that mesh. A new radius changes the spiral's revolutions and
+    with them every switch, which no walk of a fixed structure follows. Returns what
+    :func:`walk` returns, with ``join`` (the node)."""
+    t0 = time.perf_counter()
+    got = relaid(cfg_from, cfg, coarse)
+    join, laid = got["join"], got["laid"]
+    fail = {"sol": None, "ok": False, "steps": [], "join": join}
+    if laid is None:
+        return {**fail, "message": got["message"]}
     progress(
-        f"  capture laid anew from {t_join * P.TU / DAY:.1f} d (node {join}) to the {cfg.r_target_m / 1e3:g} km "
-        f"orbit at {t_end:.1f} d by the capture law: m_f/m_0 {laid['mr'][-1]:.4f}, "
+        f"  capture laid anew from {got['t_join_days']:.1f} d (node {join}) to the {cfg.r_target_m / 1e3:g} km "
+        f"orbit at {got['t_arrival_days']:.1f} d by the capture law: m_f/m_0 {laid['mr'][-1]:.4f}, "
         f"{len(laid['phase'])} segments"
     )
     res, sol, rec = free_solve(
-        cfg, laid, label="re-laid capture, every throttle free", progress=progress, guard_s=guard_s
+        cfg,
+        laid,
+        label="re-laid capture, every throttle free",
+        progress=progress,
+        guard_s=guard_s,
+        divergence=policy.RELAY_DIVERGENCE,
     )
     step = {"share": 1.0, "ok": sol is not None, "iterations": res.iterations, "wall_s": time.perf_counter() - t0}
     step.update({"rounds": [rec], "mesh": "re-laid first"})
@@ -375,9 +391,15 @@ def refine_from_neighbour(
 
     on_coarse = coarse is not None and walks_coarse(cfg_from, cfg)
     walked = None
-    if coarse is not None and target_changed(cfg_from, cfg):
-        walked = relay(cfg_from, cfg, coarse, progress=progress, guard_s=left())
-        if not walked["ok"]:
+    if target_changed(cfg_from, cfg):
+        base = coarse if coarse is not None else start
+        n_capture = int(lt.mesh_of(base).counts[-1])
+        if n_capture > policy.RELAY_CAPTURE_SEGMENTS:  # as coarse as a first mesh: the free solve is cheap
+            base = lm.coarsened_capture(base, cfg_from, math.ceil(n_capture / policy.RELAY_CAPTURE_SEGMENTS))
+        walked = relay(cfg_from, cfg, base, progress=progress, guard_s=left())
+        if walked["ok"]:
+            coarse, on_coarse = base, True
+        else:
             progress(f"  {walked['message']}: the walk goes on from the neighbour instead")
             walked = None
     relaid = walked is not None

@@ -121,6 +121,19 @@ osculating semi-major axis is below this times the new radius, and flies the cap
 from there (:func:`sizing.studies.lunar.fast.relay`)."""
 
 
+RELAY_CAPTURE_SEGMENTS: int = 1500
+"""A neighbour's capture phase with more segments than this is merged to about this many
+before its capture is re-laid (:func:`formulations.lunar_mesh.coarsened_capture`): the
+first mesh's count, on which the free solve of the 5000 km edit took 208 iterations, 23 s."""
+
+
+RELAY_DIVERGENCE: Divergence = Divergence(inf_pr=1.0, iterations=50, objective_rise=0.02)
+"""When the free solve of a re-laid capture is given up: 50 iterations in a row over a primal
+infeasibility of 1 or with m_f/m_0 more than 0.02 below the laid guess's. The 3 kg transfer
+re-laid for 5000 km rose from 0.942 to 0.961; the 6.5 kg one, on a capture merged four
+segments to one, fell from 0.948 to 0.88 within 100 iterations and wandered on."""
+
+
 RELAY_EFFICIENCY: float = 0.3
 """The capture law's efficiency threshold (:class:`formulations.lunar_guess.CaptureLaw`) on a
 re-laid capture: the paper-time scenario's, which thrusts near perilune."""
