@@ -219,6 +219,28 @@ def test_chain_sizes_the_satellite_and_budgets_from_the_transfer_at_that_mass(ca
         lps_study.solve(dataclasses.replace(scn2, constellation=dataclasses.replace(c, transfer_scenario="")), catalog)
 
 
+def _mocked_transfers(monkeypatch, mf_m0: float, days: float):
+    """The 6.5 kg transfer as a result, and ``lunar.solve`` replaced by one that answers any
+    derived transfer with the same m_f/m_0 at its own mass and radius, recording each
+    ``(derived scenario, upstream names)`` it was asked for."""
+    from sizing.results import StudyResult
+    from sizing.studies import lunar
+
+    summary = {"mf_m0": mf_m0, "m0_kg": 6.5, "transfer_days": days, "r_final_target_km": 4000.0}
+    source = StudyResult("lunar-transfer-6p5kg", "lunar", "optimal", summary)
+    asked = []
+
+    def transfer_at(derived, cat, *, upstream, progress):
+        asked.append((derived, sorted(upstream)))
+        t = derived.transfer
+        return StudyResult(
+            derived.name, "lunar", "optimal", {**summary, "m0_kg": t.m0_kg, "r_final_target_km": t.r_target_km}
+        )
+
+    monkeypatch.setattr(lunar, "solve", transfer_at)
+    return source, asked
+
+
 @pytest.mark.unit
 def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_store(catalog, monkeypatch, capsys):
     """A transfer at a sized mass is asked for at the mass rounded to
@@ -228,27 +250,14 @@ def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_sto
     import dataclasses
 
     from sizing.cli import _store_transfers
-    from sizing.results import StudyResult
     from sizing.scenario import load_scenarios
     from sizing.studies import lps as lps_study
-    from sizing.studies import lps_chain, lunar
+    from sizing.studies import lps_chain
 
     (scn,) = load_scenarios(catalog.root, catalog, ["lps-chain"])
     c = dataclasses.replace(scn.constellation, transfer_scenario="lunar-transfer-6p5kg", grid_deg=30.0, time_steps=8)
     scn2 = dataclasses.replace(scn, constellation=c)
-    source = StudyResult(
-        "lunar-transfer-6p5kg",
-        "lunar",
-        "optimal",
-        {"mf_m0": 0.9375, "m0_kg": 6.5, "transfer_days": 156.0, "r_final_target_km": 4000.0},
-    )
-    asked = []
-
-    def transfer_at(derived, cat, *, upstream, progress):
-        asked.append((derived, sorted(upstream)))
-        return StudyResult(derived.name, "lunar", "optimal", {**source.summary, "m0_kg": derived.transfer.m0_kg})
-
-    monkeypatch.setattr(lunar, "solve", transfer_at)
+    source, asked = _mocked_transfers(monkeypatch, 0.9375, 156.0)
     res = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": source})
     assert len(asked) == 1 and res.summary["chain_converged"] and res.summary["chain_passes"] == 2
     derived, ups = asked[0]
@@ -291,28 +300,12 @@ def test_a_searching_chain_flies_the_pattern_it_found_and_solves_its_transfer_to
     its coverage is that pattern's (4 usable everywhere, where the paper's 60:24/4/1 at
     4000 km has 2 in view), and its transfer is solved at the sized mass to the pattern's
     radius, named for both; a transfer to the old radius never counts as converged."""
-    from sizing.results import StudyResult
     from sizing.studies import lps as lps_study
-    from sizing.studies import lunar
 
     scn = _searching_chain(catalog)
-    source = StudyResult(
-        "lunar-transfer-6p5kg",
-        "lunar",
-        "optimal",
-        {"mf_m0": 0.94, "m0_kg": 6.5, "transfer_days": 240.0, "r_final_target_km": 4000.0},
-    )
-    asked = []
-
-    def transfer_at(derived, cat, *, upstream, progress):
-        asked.append(derived)
-        t = derived.transfer
-        return StudyResult(
-            derived.name, "lunar", "optimal", {**source.summary, "m0_kg": t.m0_kg, "r_final_target_km": t.r_target_km}
-        )
-
-    monkeypatch.setattr(lunar, "solve", transfer_at)
+    source, asked = _mocked_transfers(monkeypatch, 0.94, 240.0)
     res = lps_study.solve(scn, catalog, upstream={"lunar-transfer-6p5kg": source})
+    asked = [d for d, _ in asked]
     s = res.summary
     assert s["walker"] == s["search_walker"] and s["radius_km"] == s["search_radius_km"] == 5000.0
     assert s["min_usable"] >= 4 and res.status == "optimal", res.message
