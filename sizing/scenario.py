@@ -469,7 +469,10 @@ class Constellation:
         doc="GEO departure impulse given by the third stage (at most 10 km/s: Earth escape from GEO is 1.3)",
     )
     search: bool = spec(
-        False, kind="bool", doc="search Walker patterns for the fewest satellites with 4 usable everywhere"
+        False,
+        kind="bool",
+        doc="search Walker patterns for the fewest satellites with 4 usable everywhere; with size_satellite "
+        "the chain flies the pattern found, its transfer solved to the pattern's radius",
     )
     search_radii_km: tuple = spec(
         (3000.0, 3500.0, 4000.0, 5000.0, 6000.0), kind="list_float", unit="km", doc="radii the search tries"
