@@ -312,3 +312,20 @@ def test_a_re_laid_capture_solves_to_a_bang_bang_optimum_at_the_new_radius():
     pi = got["pi"]
     assert ((pi <= 1e-3) | (pi >= 1 - 1e-3)).mean() > 0.95
     assert got["rounds"][0]["free"] == len(pi) and got["rounds"][0]["iterations"] > 0
+
+
+@pytest.mark.unit
+def test_a_transfer_continued_on_its_neighbours_first_mesh_keeps_that_mesh_for_its_successors():
+    """What a stored transfer keeps as its first mesh: a stored one its own; a continuation
+    whose walk (or re-laid capture) ran on the neighbour's first mesh, the walk's optimum
+    there (a first mesh of its own problem, from which the next edit walks cheaply); one
+    walked on the neighbour's refined mesh, none; from the guess, the refinement's."""
+    from sizing.studies.lunar import study
+
+    own = {"solution": "stored first mesh", "multipliers": None}
+    begun = {"stored_coarse": own}
+    assert study._first_mesh(begun, {}, stored=True, near=False) is own
+    walked = {"walked_on": "first, capture re-laid", "walked": "walk optimum"}
+    assert study._first_mesh({"stored_coarse": None}, walked, stored=False, near=True)["solution"] == "walk optimum"
+    assert study._first_mesh({"stored_coarse": None}, {"walked_on": "parent"}, stored=False, near=True) is None
+    assert study._first_mesh({"stored_coarse": None}, {"coarse": own}, stored=False, near=False) is own

@@ -118,10 +118,12 @@ def test_every_shipped_transfer_is_its_scenarios_and_passes_the_rule_when_propag
     shipped = sorted(TS.folder(catalog.root).glob("*.npz"))
     assert {p.stem for p in shipped} >= {"lunar-transfer-3kg", "lunar-transfer-6p5kg-paper-time"}
     for path in shipped:
-        name, _, mass = path.stem.partition("@")
+        name, _, at = path.stem.partition("@")
+        mass, _, radius = at.partition("@")  # the chain's: REF@M.MMMMkg, or REF@M.MMMMkg@Rkm
         (scn,) = load_scenarios(catalog.root, catalog, [name])
         if mass:
-            scn = lps_chain.derived_scenario(scn, float(mass.removesuffix("kg")), name)
+            radius_km = float(radius.removesuffix("km")) if radius else None
+            scn = lps_chain.derived_scenario(scn, float(mass.removesuffix("kg")), name, radius_km)
             assert scn.name == path.stem, path.name
             res = solved_results["lps-chain"].artifacts["transfer"]
         else:

@@ -331,10 +331,21 @@ def solve(
             "guess": laid,
             "config": cfg,
             "multipliers": out["multipliers"],
-            "coarse": begun["stored_coarse"] if stored is not None or near is not None else out.get("coarse"),
+            "coarse": _first_mesh(begun, out, stored is not None, near is not None),
             "guess_summary": g,
         },
     )
+
+
+def _first_mesh(begun: dict, out: dict, stored: bool, near: bool) -> dict | None:
+    """The first-mesh optimum a stored transfer keeps for its successors' walks: a stored
+    one's own; for a continuation from a neighbour, the walk's optimum when it ran on the
+    neighbour's first mesh (a first mesh of this problem); from the guess, the refinement's."""
+    if stored or (near and not out.get("walked_on", "").startswith("first")):
+        return begun["stored_coarse"]
+    if near:
+        return {"solution": out["walked"], "multipliers": None}
+    return out.get("coarse")
 
 
 def _from_neighbour(scn: Scenario, cfg: lt.TransferConfig, near: transfer_store.Neighbour, progress) -> dict:
