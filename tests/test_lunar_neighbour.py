@@ -295,16 +295,17 @@ def _radius_relay() -> dict:
     }
 
 
-in_background("lunar-radius-relay", _radius_relay)
+in_background("lunar-radius-relay", _radius_relay, late=True)
 
 
 @pytest.mark.solver
-def test_a_re_laid_capture_solves_to_a_bang_bang_optimum_at_the_new_radius():
+def test_a_re_laid_capture_solves_to_a_bang_bang_optimum_at_the_new_radius(background):
     """The re-laid 5000 km guess, solved with every throttle free and then bang-bang on its
     mesh: feasible to 1e-8, far above the capture law's mass (a fuel-optimal spiral thrusts
     only where it pays) and above the 4000 km neighbour's (a higher orbit needs less of the
-    spiral), with its throttles on their bounds."""
-    got = from_background("lunar-radius-relay")
+    spiral), with its throttles on their bounds (40 s of solves: the background's, read with
+    the last tests)."""
+    got = background("lunar-radius-relay")
     assert got["ok"], got["rounds"]
     assert got["violation"] < 1e-8
     assert got["mf"] > got["laid_mf"] + 0.01
