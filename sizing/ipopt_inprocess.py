@@ -81,8 +81,7 @@ class _Watch(ca.Callback):
             self.last_print = now
         rule = self.divergence
         if rule is not None and self.iterations > 0:  # counted as Divergence.tripped_at counts
-            off = viol > rule.inf_pr or f > self.rows[0][1] + rule.objective_rise
-            self.off = self.off + 1 if off else 0
+            self.off = self.off + 1 if rule.off_course(f, viol, self.rows[0][1]) else 0
             if self.off >= rule.iterations:
                 self.diverged = self.iterations
                 return [1]

@@ -304,12 +304,17 @@ class Divergence:
             off += f" or an objective over its start's by {self.objective_rise:g}"
         return f"{self.iterations} iterations in a row with {off}"
 
+    def off_course(self, objective: float, inf_pr: float, start_objective: float) -> bool:
+        """Whether one iterate counts towards the run: over :attr:`inf_pr`, or over the start's
+        objective by more than :attr:`objective_rise`."""
+        return inf_pr > self.inf_pr or objective > start_objective + self.objective_rise
+
     def tripped_at(self, rows) -> int | None:
         """The iteration at which ``rows`` (``(iteration, objective, inf_pr)`` in log order,
         the first being the start) complete a run of :attr:`iterations` off course, or None."""
         run = 0
         for n, (k, objective, inf_pr) in enumerate(rows):
-            off = inf_pr > self.inf_pr or objective > rows[0][1] + self.objective_rise
+            off = self.off_course(objective, inf_pr, rows[0][1])
             run = run + 1 if off and n > 0 else 0
             if run >= self.iterations:
                 return k

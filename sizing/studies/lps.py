@@ -60,6 +60,7 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
     """
     import dataclasses
 
+    t0 = time.perf_counter()
     lat_c, lon_c = surface_grid(coarse_deg)
     lat_f, lon_f = surface_grid(c.grid_deg)
     tried = 0
@@ -92,8 +93,9 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
                     "tried": tried,
                     "min_usable": int(cov["usable"].min()),
                     "mean_usable": float(cov["usable"].mean()),
+                    "search_s": time.perf_counter() - t0,
                 }
-    return {"design": None, "tried": tried}
+    return {"design": None, "tried": tried, "search_s": time.perf_counter() - t0}
 
 
 def _no_pattern(scn: Scenario, c, searched: dict, wall_s: float) -> StudyResult:
@@ -123,9 +125,7 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     if c.size_satellite:
         if c.search:
             # the chain flies the design search's pattern, radius and transmit power
-            t_s = time.perf_counter()
             searched = design_search(c)
-            searched["search_s"] = time.perf_counter() - t_s
             if searched["design"] is None:
                 return _no_pattern(scn, c, searched, time.perf_counter() - t0)
             c = searched["design"]
@@ -306,11 +306,10 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         binding.append(Binding("propellant for the plane change", life["plane_change_prop_kg"], prop_arrival, "kg"))
         words.append(binding[-1].describe())
     if c.search:
-        t_s = time.perf_counter()
         found = searched if searched is not None else design_search(c)
         d = found["design"]
         summary["search_patterns_tried"] = found["tried"]
-        summary["search_s"] = found.get("search_s", time.perf_counter() - t_s)
+        summary["search_s"] = found["search_s"]
         if d is not None:
             summary.update(
                 {
