@@ -8,7 +8,7 @@ import pytest
 
 from formulations.core import constants as K
 from formulations.core.maneuvers import lifetime_budget
-from formulations.core.walker import Walker, slant_range, surface_grid, visibility
+from formulations.core.walker import Walker, slant_range, surface_grid, visibility, visibility_by_reach
 from tests.conftest import solved
 
 
@@ -39,6 +39,20 @@ def test_visibility_against_a_direct_elevation_count():
         up = np.array([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)])
         el = [np.degrees(np.arcsin((s - K.R_MOON * up) @ up / np.linalg.norm(s - K.R_MOON * up))) for s in sats]
         assert counts[k] == sum(e >= 10 for e in el)
+
+
+@pytest.mark.unit
+def test_several_link_reaches_count_as_one_reach_at_a_time():
+    """The design search counts every transmit power on one geometry: each reach's counts are
+    those of its own :func:`visibility`, and a longer reach never sees fewer satellites."""
+    w = Walker(60, 21, 3, 1, 5000e3)
+    lat, lon = surface_grid(30.0)
+    t = np.linspace(0.0, w.period, 5, endpoint=False)
+    reaches = [3000e3, 5200e3, None]
+    counts = visibility_by_reach(w, lat, lon, t, 10.0, reaches)
+    for k, r in enumerate(reaches):
+        assert np.array_equal(counts[k], visibility(w, lat, lon, t, 10.0, r))
+    assert (np.diff(counts, axis=0) >= 0).all() and (counts[0] < counts[2]).any()
 
 
 @pytest.mark.unit

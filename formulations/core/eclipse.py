@@ -103,9 +103,11 @@ def tabulated_eclipse(eclipse, r_p, r_a_max, nodes=4000):
     y = np.concatenate([eclipse(np.full(c.size, r_p), np.exp(c), np.zeros(c.size)) for c in np.array_split(x, 16)])
 
     def table(rp, ra, t):
-        ra = np.asarray(ra, dtype=float)
-        if (np.asarray(rp) != r_p).any() or ra.max() > r_a_max or ra.min() < r_p:
-            return eclipse(rp, ra, t)
-        return np.interp(np.log(ra), x, y)
+        rp, ra = np.asarray(rp, dtype=float), np.asarray(ra, dtype=float)
+        if ra.size == 1 == rp.size:  # one orbit's question (a flight asks thousands): no reductions
+            outside = rp.item() != r_p or not r_p <= ra.item() <= r_a_max
+        else:
+            outside = (rp != r_p).any() or ra.max() > r_a_max or ra.min() < r_p
+        return eclipse(rp, ra, t) if outside else np.interp(np.log(ra), x, y)
 
     return table

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from formulations.core.constants import MU_EARTH
@@ -32,11 +34,20 @@ def apogee_after_burn(r_p, v_p, mu=MU_EARTH):
     written as ``r_a = r_p^2 v_p^2 / (2 mu - r_p v_p^2)`` (the other root is r_p).
     Returns inf at or past escape speed.
     """
-    r_p = np.asarray(r_p, dtype=float)
-    v_p = np.asarray(v_p, dtype=float)
+    if isinstance(r_p, float) and isinstance(v_p, float):
+        pass  # one burn, as a perigee flight asks a few times an orbit: no array round trip
+    else:
+        r_p, v_p = np.asarray(r_p, dtype=float), np.asarray(v_p, dtype=float)
     den = 2.0 * mu - r_p * v_p**2
+    return _over_or_inf(r_p**2 * v_p**2, den)
+
+
+def _over_or_inf(num, den):
+    """``num / den`` where ``den > 0``, else inf (floats or arrays)."""
+    if isinstance(den, float):
+        return num / den if den > 0 else math.inf
     with np.errstate(divide="ignore"):
-        return np.where(den > 0, r_p**2 * v_p**2 / np.where(den > 0, den, 1.0), np.inf)
+        return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.inf)
 
 
 def semi_major_axis(r_p, r_a):

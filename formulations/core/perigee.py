@@ -129,12 +129,11 @@ def simulate_greedy(
     m, v, r_a, t = prob.m0, float(circular_velocity(prob.r_p, prob.mu)), prob.r_p, 0.0
     out = {k: [] for k in ("t", "p", "tau", "m", "v_p", "r_a", "P", "t_e", "t_s", "e_b")}
 
-    def orbit_after(tau):
-        """Orbit after a burn of duration tau (array): m, v_p, r_a, P, t_e, Eq. 8 margin."""
-        tau = np.atleast_1d(np.asarray(tau, dtype=float))
-        m1, v1, ra1 = burn(prob, m, v, p, tau)
-        P1 = period(0.5 * (prob.r_p + ra1), prob.mu)
-        te1 = eclipse(np.full_like(ra1, prob.r_p), ra1, np.full_like(ra1, t))
+    def orbit_after(tau: float):
+        """Orbit after a burn of duration tau: m, v_p, r_a, P, t_e, Eq. 8 margin (floats)."""
+        m1, v1, ra1 = (float(x) for x in burn(prob, m, v, p, float(tau)))
+        P1 = float(period(0.5 * (prob.r_p + ra1), prob.mu))
+        te1 = float(np.asarray(eclipse(np.array([prob.r_p]), np.array([ra1]), np.array([t])))[0])
         margin = prob.p_solar * (P1 - te1) - prob.p_bus * P1 - p * tau  # Eq. 8
         return m1, v1, ra1, P1, te1, margin
 
@@ -146,17 +145,17 @@ def simulate_greedy(
         tau_need = (m - m_need) / (prob.delta * p)
         last = tau_need <= tau_hi
         tau = min(tau_hi, tau_need)
-        f_hi = float(orbit_after(tau)[-1][0])
+        f_hi = orbit_after(tau)[-1]
         if f_hi < 0:
             # Eq. 8 binds: the largest tau with a non-negative margin (Illinois regula falsi,
             # keeping the feasible end of the bracket).
-            lo, hi, f_lo = 0.0, tau, float(orbit_after(0.0)[-1][0])
+            lo, hi, f_lo = 0.0, tau, orbit_after(0.0)[-1]
             if f_lo < 0:
                 raise ValueError(f"orbit {k}: the energy balance (Eq. 8) allows no burn")
             side = 0
             for _ in range(60):
                 mid = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-                f_mid = float(orbit_after(mid)[-1][0])
+                f_mid = orbit_after(mid)[-1]
                 if f_mid >= 0:
                     lo, f_lo = mid, f_mid
                     if side == 1:
@@ -170,7 +169,7 @@ def simulate_greedy(
                 if hi - lo < 1e-6 * max(hi, 1.0):
                     break
             tau, last = lo, False
-        state = [float(x[0]) for x in orbit_after(tau)]
+        state = orbit_after(tau)
         if tau <= 0:
             raise ValueError(f"orbit {k}: no burn is feasible")
         m, v, r_a, P, t_e, _ = state

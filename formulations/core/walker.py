@@ -74,22 +74,27 @@ def surface_grid(step_deg: float = 5.0):
 def visibility(w: Walker, lat_deg, lon_deg, t, min_elev_deg: float = 10.0, max_range_m: float | None = None, R=R_MOON):
     """Satellites above the elevation mask (and, with ``max_range_m``, within link reach)
     from each surface point at each time: counts of shape (len(t), n_points)."""
+    return visibility_by_reach(w, lat_deg, lon_deg, t, min_elev_deg, [max_range_m], R)[0]
+
+
+def visibility_by_reach(w: Walker, lat_deg, lon_deg, t, min_elev_deg: float, max_ranges_m, R=R_MOON):
+    """:func:`visibility` for several link reaches at once (None: no reach limit), shape
+    (len(max_ranges_m), len(t), n_points): the geometry is computed once for all of them."""
     lat = np.radians(np.asarray(lat_deg, dtype=float))
     lon = np.radians(np.asarray(lon_deg, dtype=float))
     t = np.atleast_1d(np.asarray(t, dtype=float))
+    reach = [np.inf if r is None else float(r) for r in max_ranges_m]
     sin_min = np.sin(np.radians(min_elev_deg))
-    counts = np.zeros((len(t), len(lat)), dtype=int)
+    counts = np.zeros((len(reach), len(t), len(lat)), dtype=int)
     sats = w.positions(t)  # (nt, T, 3)
     for j, tj in enumerate(t):
         th = lon + MOON_ROTATION * tj  # the surface turns under the inertial constellation
         up = np.stack([np.cos(lat) * np.cos(th), np.cos(lat) * np.sin(th), np.sin(lat)], axis=1)
         d = sats[j][None, :, :] - R * up[:, None, :]  # (npts, T, 3)
         rng = np.linalg.norm(d, axis=2)
-        sin_el = np.einsum("ptk,pk->pt", d, up) / rng
-        ok = sin_el >= sin_min
-        if max_range_m is not None:
-            ok &= rng <= max_range_m
-        counts[j] = ok.sum(axis=1)
+        above = np.einsum("ptk,pk->pt", d, up) / rng >= sin_min
+        for k, r in enumerate(reach):
+            counts[k, j] = (above & (rng <= r)).sum(axis=1)
     return counts
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from formulations.core import constants as K
 from formulations.core.link import dbw, max_distance
 from formulations.core.maneuvers import lifetime_budget, stage_payload
-from formulations.core.walker import Walker, surface_grid, visibility
+from formulations.core.walker import Walker, surface_grid, visibility_by_reach
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import Binding, StudyResult
@@ -30,22 +30,23 @@ from sizing.studies.upstream import other_result
 from sizing.vehicle import propellant_margins
 
 
+def link_reach(c, tx_power_W: float | None = None) -> float:
+    """Longest slant range at which the link closes with its margin, m (seed 002 Sec 2.3)."""
+    p = c.tx_power_W if tx_power_W is None else tx_power_W
+    f = c.frequency_MHz * 1e6
+    return float(max_distance(float(dbw(p)), c.tx_gain_dB, c.rx_gain_dB, c.rx_threshold_dBW, c.link_margin_dB, f))
+
+
+def _walker_and_times(c):
+    w = Walker(c.inclination_deg, c.satellites, c.planes, c.phasing, c.radius_km * 1e3)
+    return w, np.linspace(0.0, w.period, c.time_steps, endpoint=False)
+
+
 def coverage(c, lat, lon) -> dict:
     """Visible and usable satellite counts for the scenario's constellation."""
-    w = Walker(c.inclination_deg, c.satellites, c.planes, c.phasing, c.radius_km * 1e3)
-    t = np.linspace(0.0, w.period, c.time_steps, endpoint=False)
-    d_max = float(
-        max_distance(
-            float(dbw(c.tx_power_W)),
-            c.tx_gain_dB,
-            c.rx_gain_dB,
-            c.rx_threshold_dBW,
-            c.link_margin_dB,
-            c.frequency_MHz * 1e6,
-        )
-    )
-    vis = visibility(w, lat, lon, t, c.min_elev_deg)
-    use = visibility(w, lat, lon, t, c.min_elev_deg, d_max)
+    w, t = _walker_and_times(c)
+    d_max = link_reach(c)
+    vis, use = visibility_by_reach(w, lat, lon, t, c.min_elev_deg, [None, d_max])
     return {"walker": w, "t": t, "visible": vis, "usable": use, "link_max_distance_m": d_max}
 
 
@@ -68,22 +69,28 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
         found = []
         for P in [p for p in range(1, min(c.search_max_planes, T) + 1) if T % p == 0]:
             for F in range(P):
-                for power in sorted(c.search_powers_W):
-                    for radius in sorted(c.search_radii_km):
-                        for inc in c.search_inclinations_deg:
-                            cand = dataclasses.replace(
-                                c,
-                                inclination_deg=inc,
-                                satellites=T,
-                                planes=P,
-                                phasing=F,
-                                radius_km=radius,
-                                tx_power_W=power,
-                                time_steps=coarse_steps,
-                            )
-                            tried += 1
-                            if coverage(cand, lat_c, lon_c)["usable"].min() >= 4:
-                                found.append(cand)
+                powers = sorted(c.search_powers_W)
+                for radius in sorted(c.search_radii_km):
+                    for inc in c.search_inclinations_deg:
+                        geo = dataclasses.replace(
+                            c,
+                            inclination_deg=inc,
+                            satellites=T,
+                            planes=P,
+                            phasing=F,
+                            radius_km=radius,
+                            time_steps=coarse_steps,
+                        )
+                        # the geometry once, every transmit power's link reach on it
+                        w, t = _walker_and_times(geo)
+                        reach = [link_reach(geo, power) for power in powers]
+                        usable = visibility_by_reach(w, lat_c, lon_c, t, geo.min_elev_deg, reach)
+                        tried += len(powers)
+                        found += [
+                            dataclasses.replace(geo, tx_power_W=power)
+                            for power, u in zip(powers, usable)
+                            if u.min() >= 4
+                        ]
         for cand in sorted(found, key=lambda x: (x.tx_power_W, x.radius_km)):
             fine = dataclasses.replace(cand, time_steps=c.time_steps)
             cov = coverage(fine, lat_f, lon_f)
