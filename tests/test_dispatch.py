@@ -103,9 +103,9 @@ def test_dependencies_of_the_shipped_scenarios(catalog):
     assert [s.name for s in chain] == [
         "escape-spiral-10w",
         "lunar-transfer-6p5kg-paper-time",
-        "lps-chain",
         "lunar-transfer-3kg",
         "lunar-transfer-6p5kg",
+        "lps-chain",
         "lunar-transfer-4p5kg",
     ]
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from formulations.core import pbrfbp as P
-from tests.conftest import DATA, from_background, in_background
+from tests.conftest import DATA, in_background
 
 
 @pytest.mark.unit
@@ -673,18 +673,18 @@ def _converge_pass_again() -> dict:
 
 
 # two solves of a minute or so, on the background's core while the tests before this run
-in_background("lunar-converge-pass", _converge_pass_again)
+in_background("lunar-converge-pass", _converge_pass_again, late=True)
 
 
 @pytest.mark.solver
-def test_a_converge_pass_keeps_an_optimum_with_the_scaled_objective():
+def test_a_converge_pass_keeps_an_optimum_with_the_scaled_objective(background):
     """A ``converge`` pass (``CONVERGE_START``, with ``OBJECTIVE_SCALING``) from an optimum's
     own point and multipliers finds it optimal again at once and keeps its m_f/m_0: the
     scaling changes how IPOPT steps, not the problem. The optimum is the stored 3 kg
     transfer's first mesh (1670 segments), solved again from its point for its multipliers."""
     from sizing.studies import lunar
 
-    got = from_background("lunar-converge-pass")
+    got = background("lunar-converge-pass")
     assert got["first"][0], got["first"]
     assert lunar.CONVERGE_START["obj_scaling_factor"] == lunar.OBJECTIVE_SCALING > 1
     ok, status, iterations = got["again"]

@@ -203,9 +203,7 @@ def test_catalog_check_resolves_references_as_a_solve_would(cli, data_copy):
     edit("lunar-transfer-3kg", 'propellant = "Xe"', 'propellant = "I2"')
     edit("lunar-transfer-4p5kg", 'continue_from = "lunar-transfer-6p5kg"', 'continue_from = "lunar-transfer-9kg"')
     edit("lunar-transfer-6p5kg", "band_km = 50\n", 'band_km = 50\ncontinue_from = "lunar-transfer-6p5kg"\n')
-    edit(
-        "lps-chain", 'transfer_scenario = "lunar-transfer-6p5kg-paper-time"', 'transfer_scenario = "escape-spiral-10w"'
-    )
+    edit("lps-chain", 'transfer_scenario = "lunar-transfer-6p5kg"', 'transfer_scenario = "escape-spiral-10w"')
     code, _, err = cli("catalog", "check", data_copy)
     assert code == 2 and "Traceback" not in err
     assert (

@@ -102,8 +102,9 @@ def bang_bang_pass(
             rec["status"] = f"stopped at {res.iterations} iterations, handed on"
             rec["settled"] = int(again.sum())
             progress(
-                f"    {label}, structure {r + 1} ({s.counts()['free']} free throttles): stopped at its "
-                f"{res.iterations} iterations within {res.extra['violation']:.1e} of feasibility, m_f/m_0 "
+                f"    {label}, structure {r + 1} ({s.counts()['free']} free throttles): stopped after "
+                f"{res.iterations} iterations (its limit, or a stall short of restoration) within "
+                f"{res.extra['violation']:.1e} of feasibility, m_f/m_0 "
                 f"{-res.extra['f']:.6f}; {rec['settled']} throttles settled on a bound are fixed for the next"
             )
             continue
