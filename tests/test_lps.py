@@ -118,7 +118,10 @@ def test_fuel_budget_starts_from_the_named_transfer(catalog, lps):
     from sizing.studies import lps as lps_study
 
     scn, _ = solved(catalog, "lps-constellation")
-    c = dataclasses.replace(scn.constellation, transfer_scenario="lunar-transfer-6p5kg", grid_deg=30.0, time_steps=8)
+    # the scenario's own pattern (lps-chain searches its own): the chain in mass alone
+    c = dataclasses.replace(
+        scn.constellation, transfer_scenario="lunar-transfer-6p5kg", grid_deg=30.0, time_steps=8, search=False
+    )
     scn2 = dataclasses.replace(scn, constellation=c)
     transfer = StudyResult("lunar-transfer-6p5kg", "lunar", "optimal", {"mf_m0": 0.9, "m0_kg": 6.5})
     out = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": transfer}).summary
@@ -269,7 +272,10 @@ def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_sto
     from sizing.studies import lps_chain
 
     (scn,) = load_scenarios(catalog.root, catalog, ["lps-chain"])
-    c = dataclasses.replace(scn.constellation, transfer_scenario="lunar-transfer-6p5kg", grid_deg=30.0, time_steps=8)
+    # the scenario's own pattern (lps-chain searches its own): the chain in mass alone
+    c = dataclasses.replace(
+        scn.constellation, transfer_scenario="lunar-transfer-6p5kg", grid_deg=30.0, time_steps=8, search=False
+    )
     scn2 = dataclasses.replace(scn, constellation=c)
     source, asked = _mocked_transfers(monkeypatch, 0.9375, 156.0)
     res = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": source})
@@ -326,6 +332,47 @@ def test_a_searching_chain_flies_the_pattern_it_found_and_solves_its_transfer_to
     assert asked and all(d.transfer.r_target_km == 5000.0 for d in asked)
     assert asked[0].name == f"lunar-transfer-6p5kg@{asked[0].transfer.m0_kg:.4f}kg@5000km"
     assert s["transfer_source"] == asked[-1].name and s["chain_converged"]
+    # the candidates around it: one per searched radius, the flown one with its transfer
+    cands = {r["radius_km"]: r for r in res.sections["candidates"]}
+    assert sorted(cands) == [4000.0, 5000.0] and cands[5000.0]["walker"] == s["walker"]
+    assert cands[5000.0]["transfer_mf_m0"] == s["transfer_mf_m0"] and cands[5000.0]["transfer"] == s["transfer_source"]
+    assert cands[4000.0]["transfer_mf_m0"] is None and cands[4000.0]["lifetime_years"] is None
+
+
+@pytest.mark.unit
+def test_each_radius_candidate_is_the_fewest_satellites_that_cover_and_its_cost_adds_up(catalog):
+    """At each searched radius the candidate covers (4 usable on the scenario's grid), no
+    pattern with one satellite fewer does there, and its cost is its hardware plus its
+    launches (ceil of the constellation's mass over what one launch carries)."""
+    import dataclasses
+    import math
+
+    from sizing.studies import lps as lps_study
+    from sizing.studies import lps_chain
+    from sizing.vehicle import propellant_margins
+
+    scn = _searching_chain(catalog)
+    c = scn.constellation
+    rows = lps_study.radius_candidates(c, catalog, propellant_margins(scn, catalog))
+    assert [r["radius_km"] for r in rows] == [4000.0, 5000.0]
+    lat, lon = surface_grid(c.grid_deg)
+    per_launch = lps_chain.launch_offer(c, catalog)["per_launch_kg"]
+    for r in rows:
+        inc, pattern = r["walker"].split(":")
+        T, P, F = map(int, pattern.split("/"))
+        d = dataclasses.replace(
+            c, inclination_deg=float(inc), satellites=T, planes=P, phasing=F, radius_km=r["radius_km"]
+        )
+        d = dataclasses.replace(d, tx_power_W=r["tx_power_W"])
+        usable = int(lps_study.coverage(d, lat, lon)["usable"].min())
+        assert usable >= 4 and usable == r["min_usable"]
+        fewer = dataclasses.replace(c, search_radii_km=(r["radius_km"],), search_max_satellites=T - 1)
+        assert lps_study.design_search(fewer)["design"] is None
+        assert r["launches"] == math.ceil(T * c.m0_kg / per_launch - 1e-9)
+        assert r["total_cost_musd"] == pytest.approx(r["hardware_cost_musd"] + r["launch_cost_musd"])
+        assert r["transfer"] == "none flown" and r["lifetime_years"] is None
+    # a lower orbit needs more satellites for the same coverage
+    assert rows[0]["satellites"] > rows[1]["satellites"]
 
 
 @pytest.mark.unit

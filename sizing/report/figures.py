@@ -324,6 +324,40 @@ def lps_coverage(res):
     return fig
 
 
+def lps_cost_by_radius(rows, flown_km: float):
+    """Constellation cost (hardware and launches) of the fewest-satellite design at each orbit
+    radius of the design search, each point labelled with its pattern; the flown one ringed."""
+    rows = [r for r in rows if r.get("satellites")]
+    radius = np.array([r["radius_km"] for r in rows], float)
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for key, label, style in (
+        ("total_cost_musd", "total", "-o"),
+        ("launch_cost_musd", "launches", "--s"),
+        ("hardware_cost_musd", "satellite hardware", ":^"),
+    ):
+        ax.plot(radius, [r[key] for r in rows], style, label=label)
+    for r in rows:
+        ax.annotate(
+            f"{r['walker']}, {r['tx_power_W']:g} W",
+            (r["radius_km"], r["total_cost_musd"]),
+            textcoords="offset points",
+            xytext=(0, 8),
+            ha="center",
+            fontsize=7,
+        )
+    here = [r for r in rows if r["radius_km"] == flown_km]
+    if here:
+        ax.plot([flown_km], [here[0]["total_cost_musd"]], "o", ms=14, mfc="none", mec="k", label="closed design")
+    ax.set_xlabel("orbit radius (km)")
+    ax.set_ylabel("cost (M$)")
+    ax.set_ylim(0, 1.15 * max(r["total_cost_musd"] for r in rows))  # room for the labels
+    ax.margins(x=0.08)
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
 def _plane(ax, title, xlabel, ylabel):
     """Equal-axis trajectory plot with its labels, legend and grid."""
     ax.set_title(title)

@@ -105,6 +105,48 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
     return {"design": None, "tried": tried, "search_s": time.perf_counter() - t0}
 
 
+def radius_candidates(c, cat: Catalog, mg, flown: dict | None = None) -> list[dict]:
+    """The design at each radius of the search: :func:`design_search` at that radius alone
+    (fewest satellites, then least power), with the launches and cost of a constellation of
+    ``c.m0_kg`` satellites and the plane change a planar arrival leaves there (Eq. 11).
+
+    ``flown`` (``radius_km``, ``transfer_mf_m0``, ``lifetime_years``, ``transfer_source``)
+    is the chain's closed design: its row carries the verified transfer's figures; the other
+    radii have no transfer flown, so no propellant or lifetime is claimed for them.
+    """
+    offer = lps_chain.launch_offer(c, cat)
+    rows = []
+    for radius in sorted(c.search_radii_km):
+        found = design_search(dataclasses.replace(c, search_radii_km=(radius,)))
+        d = found["design"]
+        row = {"radius_km": radius, "walker": None, "satellites": None}
+        if d is not None:
+            _, dv_pc, _ = lps_chain.maneuver_dv(d, mg)
+            launches = math.ceil(d.satellites * c.m0_kg / offer["per_launch_kg"] - 1e-9)
+            hardware = d.satellites * d.sat_cost_kusd / 1e3
+            launch_cost = launches * offer["price_kusd"] / 1e3
+            row.update(
+                {
+                    "walker": f"{d.inclination_deg:g}:{d.satellites}/{d.planes}/{d.phasing}",
+                    "satellites": d.satellites,
+                    "tx_power_W": d.tx_power_W,
+                    "min_usable": found["min_usable"],
+                    "constellation_mass_kg": d.satellites * c.m0_kg,
+                    "launches": launches,
+                    "hardware_cost_musd": hardware,
+                    "launch_cost_musd": launch_cost,
+                    "total_cost_musd": hardware + launch_cost,
+                    "plane_change_dv_kms": dv_pc / 1e3,
+                }
+            )
+        here = flown is not None and flown["radius_km"] == radius
+        row["transfer"] = flown["transfer_source"] if here else "none flown"
+        row["transfer_mf_m0"] = flown["transfer_mf_m0"] if here else None
+        row["lifetime_years"] = flown["lifetime_years"] if here else None
+        rows.append(row)
+    return rows
+
+
 def _no_pattern(scn: Scenario, c, searched: dict, wall_s: float) -> StudyResult:
     """A chain whose design search found no pattern: infeasible by coverage."""
     b = Binding(
@@ -291,6 +333,9 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
             }
         )
         sections["chain"] = chained["passes"]
+        if scn.constellation.search:
+            flown = {k: summary[k] for k in ("radius_km", "transfer_mf_m0", "lifetime_years", "transfer_source")}
+            sections["candidates"] = radius_candidates(c, cat, mg, flown)
     binding, words = [], []
     if chained is not None and not chained["converged"]:
         words.append(f"chain: {chained['message']}")

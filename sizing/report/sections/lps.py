@@ -207,6 +207,41 @@ def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> Non
                 "LPS chain: sizing and transfer passes",
                 [{k: v for k, v in p.items() if k != "sizing_solver"} for p in r.sections["chain"]],
             )
+        if r.kind == "lps" and r.sections.get("candidates"):
+            rows = r.sections["candidates"]
+            doc.text(
+                f"The candidates around `{r.scenario}`'s closed design: at each orbit radius of its design "
+                "search, the fewest satellites (then the least transmit power) with 4 usable everywhere, "
+                f"each satellite at the sized {r.summary['sized_m0_kg']:g} kg. Cost is the satellites' hardware "
+                "plus their launches. Every satellite arrives in the Moon's orbital plane (the transfer is "
+                "planar) and turns to its plane after arrival by Edelbaum's Eq. 11. Only the closed design's "
+                "transfer is flown and verified, so propellant and lifetime are given for that row alone."
+            )
+            doc.figure(
+                f"lps-cost-by-radius-{r.scenario}",
+                f"LPS constellation cost against orbit radius ({r.scenario})",
+                figures.lps_cost_by_radius(rows, r.summary["radius_km"]),
+                caption="The fewest-satellite pattern at each radius and its transmit power; the ring marks "
+                "the design the chain closed on.",
+            )
+            doc.table(
+                f"lps-candidates-{r.scenario}",
+                "LPS candidate designs by orbit radius",
+                rows,
+                note="The CSV adds each candidate's satellite count, usable satellites, mass and transfer.",
+                shown_columns=[
+                    "radius_km",
+                    "walker",
+                    "tx_power_W",
+                    "launches",
+                    "hardware_cost_musd",
+                    "launch_cost_musd",
+                    "total_cost_musd",
+                    "plane_change_dv_kms",
+                    "transfer_mf_m0",
+                    "lifetime_years",
+                ],
+            )
     doc.table("seed002-table2", "Table 2: thruster performance, efficiency by Eq. 1", _table2(cat))
     doc.table(
         "seed002-efficiency", "ECRA efficiency decomposition (Eq. 2) and the ECR resonance field", _efficiency_rows()
