@@ -58,7 +58,7 @@ def bang_bang_pass(
     """
     t0 = time.perf_counter()
     nlp = lc.TransferNLP(cfg, lt.mesh_of(start))
-    limits = {"max_iter": max_iter, "tol": 1e-8, "constr_viol_tol": 1e-9}
+    limits = {"max_iter": max_iter, "tol": 1e-8, "constr_viol_tol": 1e-9, **policy.NO_RESTORATION}
     cold = ipopt_inprocess.Solver(nlp, {**policy.FROM_POINT, **limits})
     warm = ipopt_inprocess.Solver(nlp, {**policy.NEXT_STRUCTURE, **limits})
     z = nlp.pack(start)

@@ -47,14 +47,17 @@ FROM_POINT: dict[str, float | str] = {
     "slack_bound_frac": 1e-10,
     "bound_mult_init_method": "mu-based",
     "constr_mult_init_max": 1e20,
-    "max_resto_iter": 0,
 }
 """IPOPT options of a pass from a neighbouring optimum's primal point: the barrier fixed at
 tol/10 from the start and the point pushed only 1e-10 off its bounds, so IPOPT works on the
 final barrier problem at once (:data:`sizing.studies.lunar.RESAMPLED_START` is the same for
-the AMPL executable). A pass never enters IPOPT's restoration phase: at 7,000 segments one
-restoration iteration ran for minutes (the 6.5 kg split, 2026-12-24 design note); a stall
-that would go there stops as at the iteration limit and its structure is handed on."""
+the AMPL executable)."""
+
+NO_RESTORATION: dict[str, int] = {"max_resto_iter": 0}
+"""IPOPT option of every bang-bang pass (in-process only): it never enters the restoration
+phase. At 7,000 segments one restoration iteration ran for minutes (the 6.5 kg split,
+2026-12-24 design note); a stall that would go there stops as at the iteration limit, and
+its structure is handed on."""
 
 
 NEXT_STRUCTURE: dict[str, float | str] = {
