@@ -228,7 +228,7 @@ def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> Non
                 f"lps-candidates-{r.scenario}",
                 "LPS candidate designs by orbit radius",
                 rows,
-                note="The CSV adds each candidate's satellite count, usable satellites, mass and transfer.",
+                note="Not shown: each candidate's satellite count, usable satellites, mass and transfer.",
                 shown_columns=[
                     "radius_km",
                     "walker",
