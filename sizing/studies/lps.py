@@ -37,6 +37,13 @@ def link_reach(c, tx_power_W: float | None = None) -> float:
     return float(max_distance(float(dbw(p)), c.tx_gain_dB, c.rx_gain_dB, c.rx_threshold_dBW, c.link_margin_dB, f))
 
 
+def launches_for(mass_kg: float, per_launch_kg: float) -> int | None:
+    """Launches that carry ``mass_kg`` at ``per_launch_kg`` each (None when one carries
+    nothing). A sized design sits exactly on a capacity multiple, which rounding must not
+    push to one launch more."""
+    return math.ceil(mass_kg / per_launch_kg - 1e-9) if per_launch_kg > 0 else None
+
+
 def _walker_and_times(c):
     w = Walker(c.inclination_deg, c.satellites, c.planes, c.phasing, c.radius_km * 1e3)
     return w, np.linspace(0.0, w.period, c.time_steps, endpoint=False)
@@ -122,7 +129,7 @@ def radius_candidates(c, cat: Catalog, mg, flown: dict | None = None) -> list[di
         row = {"radius_km": radius, "walker": None, "satellites": None}
         if d is not None:
             _, dv_pc, _ = lps_chain.maneuver_dv(d, mg)
-            launches = math.ceil(d.satellites * c.m0_kg / offer["per_launch_kg"] - 1e-9)
+            launches = launches_for(d.satellites * c.m0_kg, offer["per_launch_kg"])
             hardware = d.satellites * d.sat_cost_kusd / 1e3
             launch_cost = launches * offer["price_kusd"] / 1e3
             row.update(
@@ -272,9 +279,7 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     )
     per_launch_eq12 = float(stage_payload(m_geo, c.dv0_kms * 1e3, c.kick_isp_s, c.kick_structure, 9.8))
     con_mass = c.satellites * c.m0_kg
-    # the launch count is ceil(mass / capacity); a sized design sits exactly on a capacity
-    # multiple, which rounding must not push to one launch more
-    launches = math.ceil(con_mass / per_launch - 1e-9) if per_launch > 0 else None
+    launches = launches_for(con_mass, per_launch)
     launches_eq12 = math.ceil(con_mass / per_launch_eq12) if per_launch_eq12 > 0 else None
     summary = {
         "walker": cov["walker"].label,
