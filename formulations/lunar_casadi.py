@@ -275,3 +275,27 @@ class TransferNLP:
     def boundary_index(self, name: str) -> int:
         """Index in ``g`` of the boundary condition ``name``."""
         return 12 * self.mesh.n_segments + lt.BOUNDARY.index(name)
+
+
+def carried_multipliers(mesh: lt.Mesh, lam_x, lam_g, pieces) -> tuple[np.ndarray, np.ndarray]:
+    """An optimum's multipliers on ``mesh`` (in :class:`TransferNLP`'s order) moved onto
+    ``mesh.split(pieces)``, the start of a solve on its refinement; the scales follow
+    :func:`formulations.lunar_mesh.carry_multipliers`. Simpson's defect multipliers are the
+    discrete costates: every piece keeps its segment's. The interpolation defects' and the
+    throttle bounds' enter through the segment's width: each piece gets 1/p. A node that stays
+    keeps its bound multipliers; the new points start with none. The boundary conditions'
+    and the phase times' and Sun phase's multipliers stay."""
+    k = np.asarray(pieces, int)
+    n, n_new = mesh.n_segments, int(k.sum())
+    lam_x, lam_g = np.asarray(lam_x, float).ravel(), np.asarray(lam_g, float).ravel()
+    seg = np.repeat(lam_g[: 12 * n].reshape(n, 12), k, axis=0)
+    seg[:, :6] /= np.repeat(k, k)[:, None]
+    g = np.concatenate([seg.ravel(), lam_g[12 * n :]])
+    n_pts, n_pts_new = 2 * n + 1, 2 * n_new + 1
+    pts = np.zeros((n_pts_new, N_POINT))
+    old_nodes = 2 * np.concatenate([[0], np.cumsum(k)])  # new index of every old node
+    pts[old_nodes] = lam_x[: N_POINT * n_pts].reshape(n_pts, N_POINT)[0::2]
+    a = N_POINT * n_pts
+    pi = np.repeat(lam_x[a : a + n] / k, k)
+    x = np.concatenate([pts.ravel(), pi, lam_x[a + n :]])
+    return x, g

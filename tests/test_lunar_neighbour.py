@@ -125,6 +125,41 @@ def _isp_step_on_the_first_mesh() -> dict:
             "iterations": bb["iterations"],
             "rounds": bb["rounds"],
         }
+    out["split"] = _first_structure_of_a_split(c, bb)
+    return out
+
+
+def _first_structure_of_a_split(cfg, bb) -> dict:
+    """The last 400 segments of a bang-bang pass's optimum ``bb`` cut in two, the split's
+    first structure solved once from the point alone and once from the optimum's multipliers
+    carried onto it (:func:`formulations.lunar_casadi.carried_multipliers`)."""
+    from formulations import lunar_casadi as lc
+    from formulations import lunar_mesh as lm
+    from formulations import lunar_switching as sw
+    from formulations import lunar_transfer as lt
+    from sizing import ipopt_inprocess
+    from sizing.studies.lunar import policy
+
+    sol = bb["sol"]
+    n = len(sol["phase"])
+    pieces = np.ones(n, int)
+    pieces[-400:] = 2
+    fine = lm.resample(sol, cfg, pieces, sharpen=True)
+    nlp = lc.TransferNLP(cfg, lt.mesh_of(fine))
+    z = nlp.pack(fine)
+    s = sw.structure(nlp.throttles(z), nlp.mesh.phase, np.repeat(bb["keep_free"], pieces), sides=False)
+    lbx, ubx = nlp.bounds_fixing(z, s.coast, s.full, s.fixed_angle_points())
+    limits = {"max_iter": 200, "tol": 1e-8, "constr_viol_tol": 1e-9}
+    lam_x, lam_g = lc.carried_multipliers(lt.mesh_of(sol), *bb["multipliers"], pieces)
+    out = {}
+    for key, options, given in (
+        ("point", policy.FROM_POINT, {}),
+        ("carried", policy.NEXT_STRUCTURE, {"lam_x0": lam_x, "lam_g0": lam_g}),
+    ):
+        res = ipopt_inprocess.Solver(nlp, {**options, **limits})(
+            np.clip(z, lbx, ubx), lbx, ubx, nlp.lbg, nlp.ubg, **given
+        )
+        out[key] = {"ok": res.ok, "iterations": res.iterations, "mf": -res.extra["f"]}
     return out
 
 
@@ -151,6 +186,55 @@ def test_a_bang_bang_pass_puts_every_arc_on_its_bound_and_walks_to_a_changed_isp
     # Isp up 5 %: the propellant of the same trajectory falls by ~1/1.05
     used, used_isp = 1 - same["mf"], 1 - isp["mf"]
     assert used_isp < used and used_isp == pytest.approx(used / 1.05, rel=0.02)
+
+
+@pytest.mark.solver
+def test_a_refined_mesh_starts_from_its_parents_multipliers_and_reaches_the_same_optimum_sooner():
+    """The Isp 1050 s optimum's last 400 segments cut in two: from the optimum's multipliers
+    carried onto the cut mesh (each piece keeps its segment's Simpson multipliers and half of
+    the rest), the first structure reaches the optimum it reaches from the point alone, in
+    fewer iterations."""
+    split = from_background("lunar-bang-bang-pass")["split"]
+    point, carried = split["point"], split["carried"]
+    assert point["ok"] and carried["ok"], split
+    assert carried["mf"] == pytest.approx(point["mf"], abs=1e-9)
+    assert carried["iterations"] < point["iterations"], split
+
+
+@pytest.mark.unit
+def test_multipliers_carried_onto_a_cut_mesh_keep_costates_and_share_the_width_terms():
+    """On an uncut mesh the carried multipliers are the parent's (but a midpoint's bound
+    multipliers, whose point moves); cut in pieces, Simpson's rows are copied to every piece,
+    the interpolation rows and the throttle bounds' are shared 1/p, and the boundary
+    conditions' and the global variables' are kept."""
+    from formulations import lunar_casadi as lc
+    from formulations import lunar_transfer as lt
+
+    mesh = lt.Mesh(np.array([0, 0, 1, 1, 2, 2, 2]), np.array([0.5, 0.5, 0.5, 0.5, 0.2, 0.3, 0.5]))
+    n, w = mesh.n_segments, lc.N_POINT
+    rng = np.random.default_rng(7)
+    lam_x, lam_g = rng.normal(size=w * (2 * n + 1) + n + 4), rng.normal(size=12 * n + len(lt.BOUNDARY))
+    x, g = lc.carried_multipliers(mesh, lam_x, lam_g, np.ones(n, int))
+    kept = lam_x.copy()
+    kept[: w * (2 * n + 1)].reshape(2 * n + 1, w)[1::2] = 0.0
+    assert np.array_equal(g, lam_g) and np.array_equal(x, kept)
+    pieces = np.array([1, 3, 1, 2, 1, 1, 2])
+    x, g = lc.carried_multipliers(mesh, lam_x, lam_g, pieces)
+    new = mesh.split(pieces)
+    assert x.size == w * (2 * new.n_segments + 1) + new.n_segments + 4
+    rows = g[: 12 * new.n_segments].reshape(-1, 12)
+    parent = np.repeat(lam_g[: 12 * n].reshape(n, 12), pieces, axis=0)
+    share = np.repeat(pieces, pieces)[:, None]
+    assert np.allclose(rows[:, 6:], parent[:, 6:]) and np.allclose(rows[:, :6] * share, parent[:, :6])
+    assert np.array_equal(g[12 * new.n_segments :], lam_g[12 * n :])
+    a, b = w * (2 * n + 1), w * (2 * new.n_segments + 1)
+    assert np.allclose(x[b : b + new.n_segments] * share[:, 0], np.repeat(lam_x[a : a + n], pieces))
+    assert np.array_equal(x[-4:], lam_x[-4:])
+    # every old node keeps its bound multipliers at its new place, the new points none
+    nodes = 2 * np.concatenate([[0], np.cumsum(pieces)])
+    pts = x[:b].reshape(-1, w)
+    assert np.array_equal(pts[nodes], lam_x[:a].reshape(-1, w)[0::2])
+    assert not np.delete(pts, nodes, axis=0).any()
 
 
 def _heavier_walk_on_the_first_mesh() -> dict:

@@ -45,16 +45,19 @@ def bang_bang_pass(
     max_iter: int = policy.ROUND_MAX_ITER,
     guard_s: float = 3600.0,
     keep_free=None,
+    multipliers=None,
 ) -> dict:
     """Solve ``cfg`` on ``start``'s mesh from its point with the bang-bang structure of its
     throttles, widened until its fixed throttles' first-order gain is below the policy's
-    budget (module docstring); ``keep_free``
-    marks segments free from the first structure on (those a coarser pass freed).
+    budget (module docstring); ``keep_free`` marks segments free from the first structure on
+    (those a coarser pass freed); ``multipliers`` (``lam_x, lam_g`` on this mesh, as
+    :func:`formulations.lunar_casadi.carried_multipliers` gives them) start the first
+    structure's solve, which goes on from the point alone if it fails from them.
 
     Returns ``sol`` (the last solution, or None when no round converged), ``ok``,
     ``rounds`` (per round: the structure's counts, iterations, wall time, status, m_f/m_0
     and the segments freed after it), ``keep_free`` (the segments freed by widening),
-    ``iterations`` and ``wall_s``.
+    ``multipliers`` (those of ``sol``), ``iterations`` and ``wall_s``.
     """
     t0 = time.perf_counter()
     nlp = lc.TransferNLP(cfg, lt.mesh_of(start))
@@ -64,7 +67,8 @@ def bang_bang_pass(
     z = nlp.pack(start)
     n = nlp.mesh.n_segments
     keep_free = np.zeros(n, bool) if keep_free is None else np.asarray(keep_free, bool).copy()
-    rounds, sol, ok, lam, widened = [], None, False, None, 0
+    rounds, sol, ok, widened, sol_lam = [], None, False, 0, None
+    lam = None if multipliers is None else tuple(np.asarray(m, float) for m in multipliers)
     for r in range(policy.MAX_ROUNDS):
         s = sw.structure(nlp.throttles(z), nlp.mesh.phase, keep_free, sides=False)
         lbx, ubx = nlp.bounds_fixing(z, s.coast, s.full, s.fixed_angle_points())
@@ -82,13 +86,16 @@ def bang_bang_pass(
                 **given,
             )
 
+        tried = 0
         if lam is None:
             res = run(cold)
         else:
             res = run(warm, lam_x0=lam[0], lam_g0=lam[1])
             if not res.ok:  # from the last multipliers it failed: from the point alone
+                tried = res.iterations
                 res = run(cold)
-        rec = {"round": r + 1, **s.counts(), "iterations": res.iterations, "wall_s": res.wall_s, "status": res.status}
+        rec = {"round": r + 1, **s.counts(), "iterations": tried + res.iterations, "wall_s": res.wall_s}
+        rec["status"] = res.status
         rounds.append(rec)
         handed = (
             r + 1 < policy.MAX_ROUNDS
@@ -117,7 +124,7 @@ def bang_bang_pass(
             break
         z = res.extra["x"]
         lam = (res.extra["lam_x"], res.extra["lam_g"])
-        sol, ok = nlp.unpack(z), True
+        sol, ok, sol_lam = nlp.unpack(z), True, lam
         rec["mf_m0"] = float(sol["mr"][-1])
         pi = nlp.throttles(z)
         lam_pi = res.extra["lam_x"][nlp._pi_slice]
@@ -145,6 +152,7 @@ def bang_bang_pass(
         "ok": ok,
         "rounds": rounds,
         "keep_free": keep_free,
+        "multipliers": sol_lam,
         "iterations": sum(x["iterations"] for x in rounds),
         "wall_s": time.perf_counter() - t0,
     }
@@ -190,13 +198,14 @@ def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: flo
     step: the share of the way, its rounds' figures), ``message``."""
     t0 = time.perf_counter()
     n = steps(cfg_from, cfg_to)
-    share, step, sol, done, keep = 0.0, 1.0 / n, start, [], None
+    share, step, sol, done, keep, lam = 0.0, 1.0 / n, start, [], None, None
     while share < 1.0 - 1e-12:
         nxt = min(1.0, share + step)
         cfg = between(cfg_from, cfg_to, nxt)
         label = f"walk {nxt:.0%} of the way" if n > 1 or nxt < 1 else "re-solve"
         here = between(cfg_from, cfg_to, share)
-        started = same_force(sol, here, cfg)
+        started = same_force(sol, here, cfg)  # from its point alone: from the last step's
+        # multipliers the 3.5 kg walk's steps failed and started again (2026-12-24 design note)
         # a weaker full throttle must thrust longer: its arcs' ends are freed before the solve
         longer = sw.stretched(lt.segment_throttle(sol), here.a_max / cfg.a_max - 1)
         bb = bang_bang_pass(
@@ -217,13 +226,13 @@ def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: flo
             }
         )
         if bb["sol"] is not None and bb["ok"]:
-            share, sol, keep = nxt, bb["sol"], bb["keep_free"]
+            share, sol, keep, lam = nxt, bb["sol"], bb["keep_free"], bb["multipliers"]
             continue
         step /= 2
         progress(f"    {label} failed: the walk goes on from {share:.0%} of the way in steps of {step:.1%}")
         if step < policy.MIN_STEP_SHARE or time.perf_counter() - t0 > guard_s:
             return {"sol": None, "ok": False, "steps": done, "message": f"the walk stopped {share:.0%} of the way"}
-    return {"sol": sol, "ok": True, "steps": done, "message": "", "keep_free": keep}
+    return {"sol": sol, "ok": True, "steps": done, "message": "", "keep_free": keep, "multipliers": lam}
 
 
 def free_solve(cfg: lt.TransferConfig, start: dict, *, label: str, progress, guard_s: float, divergence=None):
@@ -327,13 +336,15 @@ def relay(
         return {**fail, "steps": [step], "message": f"the re-laid capture: {res.status} ({res.message})"}
     # its bang-bang structure on that mesh, so the finer mesh starts from switches, not ramps
     bb = bang_bang_pass(cfg, sol, label="re-laid capture", progress=progress, guard_s=guard_s - step["wall_s"])
+    lam = None
     if bb["ok"]:
-        sol = bb["sol"]
+        sol, lam = bb["sol"], bb["multipliers"]
     step["rounds"] += bb["rounds"]
     step["iterations"] += bb["iterations"]
     step["wall_s"] = time.perf_counter() - t0
     n = len(sol["phase"])
-    return {"sol": sol, "ok": True, "steps": [step], "message": "", "keep_free": np.zeros(n, bool), "join": join}
+    out = {"sol": sol, "ok": True, "steps": [step], "message": "", "keep_free": np.zeros(n, bool), "join": join}
+    return {**out, "multipliers": lam}
 
 
 def walks_coarse(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> bool:
@@ -344,6 +355,13 @@ def walks_coarse(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> bool
     (:func:`same_force`) on the finer mesh."""
     weaker = cfg_to.a_max < cfg_from.a_max * (1 - 1e-9)
     return weaker or target_changed(cfg_from, cfg_to)
+
+
+def carried(sol: dict, multipliers, pieces):
+    """``multipliers`` of ``sol`` moved onto its mesh cut into ``pieces``, or None."""
+    if multipliers is None:
+        return None
+    return lc.carried_multipliers(lt.mesh_of(sol), *multipliers, pieces)
 
 
 def _record(k: int, kind: str, sol: dict, bb: dict, start: str, est: dict, ratio: np.ndarray) -> dict:
@@ -426,6 +444,7 @@ def refine_from_neighbour(
             label="as fine as the neighbour's refined mesh",
             progress=progress,
             guard_s=left(),
+            multipliers=carried(sol, walked["multipliers"], pieces),
         )
         if not bb["ok"]:
             msg = bb["rounds"][-1].get("message", "")
@@ -433,7 +452,7 @@ def refine_from_neighbour(
         onto = {k: bb[k] for k in ("ok", "iterations", "wall_s", "rounds")}
         onto["mesh"] = "as fine as the neighbour's refined"
         out["walk"] = walked["steps"] = walked["steps"] + [{"share": 1.0, **onto}]
-        sol, walked["keep_free"] = bb["sol"], bb["keep_free"]
+        sol, walked["keep_free"], walked["multipliers"] = bb["sol"], bb["keep_free"], bb["multipliers"]
     # the walk stands as the first pass: its steps' iterations, time and structures together
     bb = {
         "iterations": sum(x["iterations"] for x in walked["steps"]),
@@ -441,7 +460,7 @@ def refine_from_neighbour(
         "ok": True,
         "rounds": [r for x in walked["steps"] for r in x["rounds"]],
     }
-    origin, keep = "neighbour", walked["keep_free"]
+    origin, keep, lam = "neighbour", walked["keep_free"], walked["multipliers"]
     refinements = policy.MAX_REFINEMENTS if max_refinements is None else max_refinements
     for k in range(refinements + 1):
         est = lv.fast_segment_errors(sol, cfg)
@@ -457,18 +476,29 @@ def refine_from_neighbour(
         if k == refinements:
             return {**out, "status": "failed", "message": f"{int(over.sum())} segments still over the rule"}
         pieces = lm.refine_pieces(ratio, max_pieces=max_pieces)
-        sol = lm.resample(sol, cfg, pieces, sharpen=True)
         bb = bang_bang_pass(
-            cfg, sol, label=f"mesh pass {k + 2}", progress=progress, guard_s=left(), keep_free=np.repeat(keep, pieces)
+            cfg,
+            lm.resample(sol, cfg, pieces, sharpen=True),
+            label=f"mesh pass {k + 2}",
+            progress=progress,
+            guard_s=left(),
+            keep_free=np.repeat(keep, pieces),
+            multipliers=carried(sol, lam, pieces),
         )
         origin = "resampled"
         if not bb["ok"]:
             return {**out, "status": "failed", "message": f"mesh pass {k + 2}: {bb['rounds'][-1].get('message', '')}"}
-        sol, keep = bb["sol"], bb["keep_free"]
+        sol, keep, lam = bb["sol"], bb["keep_free"], bb["multipliers"]
     parent = sol
-    fine = lm.resample(parent, cfg, np.full(len(parent["phase"]), 2), sharpen=True)
+    halves = np.full(len(parent["phase"]), 2)
     bb = bang_bang_pass(
-        cfg, fine, label="every-segment split", progress=progress, guard_s=left(), keep_free=np.repeat(keep, 2)
+        cfg,
+        lm.resample(parent, cfg, halves, sharpen=True),
+        label="every-segment split",
+        progress=progress,
+        guard_s=left(),
+        keep_free=np.repeat(keep, 2),
+        multipliers=carried(parent, lam, halves),
     )
     if not bb["ok"]:
         return {**out, "status": "failed", "message": f"every-segment split: {bb['rounds'][-1].get('message', '')}"}
