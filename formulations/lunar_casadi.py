@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from formulations import lunar_transfer as lt
+from formulations import native_functions
 from formulations.core import pbrfbp as P
 
 POINT_NAMES = lt.STATES + ("th",)
@@ -37,30 +38,55 @@ POINT_NAMES = lt.STATES + ("th",)
 N_POINT = len(POINT_NAMES)
 
 
-def _derivative(z, pi, sn, phi0, cfg: lt.TransferConfig, phase: int) -> list:
+def _derivative(z, pi, sn, phi0, cfg, phase: int) -> list:
     """d/dsigma of the six states at a point ``z`` (the seven values of :data:`POINT_NAMES`)
-    under throttle ``pi``, with phase ``phase``'s clock scaled by ``sn = S_p / n_p``."""
+    under throttle ``pi``, with phase ``phase``'s clock scaled by ``sn = S_p / n_p``; ``cfg``
+    is a :class:`~formulations.lunar_transfer.TransferConfig` or its :class:`ProblemNumbers`."""
     x, y, vx, vy, mr, t, th = (z[k] for k in range(N_POINT))
     ax, ay = P.accel_gravity(x, y, t, phi0, sqrt=ca.sqrt, cos=ca.cos, sin=ca.sin)
     w = sn * cfg.clock(phase, x, y, sqrt=ca.sqrt)
     return [w * g for g in lt._g(ax, ay, vx, vy, mr, th, pi, cfg, ca.cos, ca.sin)]
 
 
+@dataclass(frozen=True)
+class ProblemNumbers:
+    """The numbers of a problem the segment dynamics read (Eq. 3 of seed 002 and the phase
+    clocks), as symbols: one segment function, and one compiled library, for every thrust,
+    Isp, mass and clock."""
+
+    a_max: ca.SX
+    mdot: ca.SX
+    c0: ca.SX
+    clock = lt.TransferConfig.clock
+
+
 SEGMENT_INPUTS = 3 * N_POINT + 3
 """A segment's local variables: its first node, midpoint and end node (seven values each),
 its throttle, its phase's ``S_p`` and ``phi0``."""
 
+SEGMENT_PARAMS = 5
+"""A segment's parameters: its width ``h`` in sigma, ``1 / n_p`` of its phase, and the
+problem's ``a_max``, ``mdot`` and ``c0`` (:class:`ProblemNumbers`)."""
 
-def segment_function(cfg: lt.TransferConfig, phase: int) -> ca.Function:
+
+def segment_params(cfg: lt.TransferConfig, width, count: int) -> np.ndarray:
+    """The :data:`SEGMENT_PARAMS` rows of a phase's segments of widths ``width`` in sigma."""
+    n = np.size(width)
+    cols = [np.asarray(width, float), np.full(n, 1.0 / count)]
+    return np.vstack(cols + [np.full(n, v) for v in (cfg.a_max, cfg.mdot, cfg.c0)])
+
+
+def segment_function(phase: int) -> ca.Function:
     """One segment's Hermite-Simpson residuals (six interpolation, then six quadrature) as a
-    CasADi Function of its local variables (:data:`SEGMENT_INPUTS`) and its parameters, the
-    width ``h`` in sigma and ``1 / n_p`` of phase ``phase``."""
+    CasADi Function of its local variables (:data:`SEGMENT_INPUTS`) and its parameters
+    (:data:`SEGMENT_PARAMS`) in phase ``phase``."""
     u = ca.SX.sym("u", SEGMENT_INPUTS)
-    q = ca.SX.sym("q", 2)
+    q = ca.SX.sym("q", SEGMENT_PARAMS)
     z0, zc, z1 = (u[k * N_POINT : (k + 1) * N_POINT] for k in range(3))
     pi, s_p, phi0 = u[3 * N_POINT], u[3 * N_POINT + 1], u[3 * N_POINT + 2]
     h, sn = q[0], s_p * q[1]
-    f0, fc, f1 = (_derivative(z, pi, sn, phi0, cfg, phase) for z in (z0, zc, z1))
+    numbers = ProblemNumbers(q[2], q[3], q[4])
+    f0, fc, f1 = (_derivative(z, pi, sn, phi0, numbers, phase) for z in (z0, zc, z1))
     pairs = [lt.hermite_simpson(z0[k], zc[k], z1[k], f0[k], fc[k], f1[k], h) for k in range(6)]
     out = ca.vertcat(*(p[0] for p in pairs), *(p[1] for p in pairs))
     return ca.Function(f"segment_{lt.PHASES[phase]}", [u, q], [out])
@@ -90,6 +116,10 @@ class LocalBlock:
     index: np.ndarray
     params: np.ndarray
     row: int
+    compiled: bool = False
+    """Whether its derivatives are evaluated from compiled code
+    (:func:`formulations.native_functions.native`): a function that is the same for every
+    problem, so that its library is built once."""
 
     @property
     def count(self) -> int:
@@ -117,17 +147,22 @@ def assembled_derivatives(blocks, z: ca.MX, n_g: int) -> tuple[ca.MX, ca.Functio
     ``(g, jac_g, hess_lag)`` in the signatures of CasADi's ``nlpsol`` options."""
     n_x = z.shape[0]
     lam_f, lam_g, p = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", n_g), ca.MX.sym("p", 0)
-    g_parts, j_rows, j_cols, j_vals, h_rows, h_cols, h_vals = [], [], [], [], [], [], []
+    derivs = []
     for b in blocks:
         u, q = ca.SX.sym("u", b.fn.size1_in(0)), ca.SX.sym("q", b.fn.size1_in(1))
         lam = ca.SX.sym("lam", b.n_out)
         r = b.fn(u, q)
         jac = ca.jacobian(r, u)
         hess = ca.triu(ca.hessian(ca.dot(lam, r), u)[0])
-        jr, jc = jac.sparsity().get_triplet()
-        hr, hc = hess.sparsity().get_triplet()
-        jfun = ca.Function("j", [u, q], [ca.vertcat(*jac.nonzeros())])
-        hfun = ca.Function("h", [u, q, lam], [ca.vertcat(*hess.nonzeros())])
+        jfun = ca.Function(f"j_{b.fn.name()}", [u, q], [ca.vertcat(*jac.nonzeros())])
+        hfun = ca.Function(f"h_{b.fn.name()}", [u, q, lam], [ca.vertcat(*hess.nonzeros())])
+        derivs.append([jac.sparsity().get_triplet(), hess.sparsity().get_triplet(), jfun, hfun])
+    fast = [k for k, b in enumerate(blocks) if b.compiled]
+    loaded = iter(native_functions.native([f for k in fast for f in derivs[k][2:]]))
+    for k in fast:
+        derivs[k][2:] = [next(loaded), next(loaded)]
+    g_parts, j_rows, j_cols, j_vals, h_rows, h_cols, h_vals = [], [], [], [], [], [], []
+    for b, ((jr, jc), (hr, hc), jfun, hfun) in zip(blocks, derivs):
         m = b.count
         U = ca.reshape(z[b.index.ravel(order="F").tolist()], b.index.shape[0], m)
         Q = ca.DM(b.params)
@@ -190,8 +225,8 @@ class TransferNLP:
                     np.full((1, on.size), self.size - 1),
                 ]
             )
-            params = np.vstack([width[on], np.full(on.size, 1.0 / counts[p])])
-            blocks.append(LocalBlock(segment_function(cfg, p), index, params, 12 * int(on[0])))
+            params = segment_params(cfg, width[on], int(counts[p]))
+            blocks.append(LocalBlock(segment_function(p), index, params, 12 * int(on[0]), compiled=True))
         i_dep, i_cap = mesh.boundaries
         b_index = np.concatenate([point[0, :6], point[2 * n, :6], point[2 * i_dep, :2], point[2 * i_cap, :2]])
         fn, b_lo, b_hi = boundary_function(cfg)
