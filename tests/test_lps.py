@@ -376,6 +376,23 @@ def test_each_radius_candidate_is_the_fewest_satellites_that_cover_and_its_cost_
 
 
 @pytest.mark.unit
+def test_the_best_of_the_searches_at_each_radius_is_the_whole_searchs_design(catalog):
+    """The chain searches each radius alone (its candidates) and flies the best of them: the
+    design the search over every radius at once finds, with the patterns of all counted."""
+    import dataclasses
+
+    from sizing.studies import lps as lps_study
+
+    c = _searching_chain(catalog).constellation
+    for case in (c, dataclasses.replace(c, search_powers_W=(10.0, 40.0))):
+        by_radius = lps_study.searches_by_radius(case)
+        best, whole = lps_study.best_of(by_radius), lps_study.design_search(case)
+        assert best["design"] == whole["design"], (best["design"], whole["design"])
+        assert best["tried"] == sum(f["tried"] for f in by_radius.values()) >= whole["tried"]
+    assert lps_study.best_of({})["design"] is None
+
+
+@pytest.mark.unit
 def test_a_searching_chain_with_no_pattern_in_reach_is_infeasible_by_coverage(catalog):
     """Up to 6 satellites no Walker pattern gives 4 usable everywhere: the chain is
     infeasible before any sizing or transfer, and says which constraint binds."""

@@ -112,9 +112,28 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
     return {"design": None, "tried": tried, "search_s": time.perf_counter() - t0}
 
 
-def radius_candidates(c, cat: Catalog, mg, flown: dict | None = None) -> list[dict]:
+def searches_by_radius(c) -> dict[float, dict]:
+    """:func:`design_search` at each radius of the scenario alone, by radius."""
+    return {r: design_search(dataclasses.replace(c, search_radii_km=(r,))) for r in sorted(c.search_radii_km)}
+
+
+def best_of(by_radius: dict[float, dict]) -> dict:
+    """What :func:`design_search` over every radius finds, from its searches at each radius
+    alone: the fewest satellites, then the least power, then the lowest orbit, as its own
+    order has it; ``tried`` and ``search_s`` are those of all the searches together."""
+    done = list(by_radius.values())
+    total = {"tried": sum(f["tried"] for f in done), "search_s": sum(f["search_s"] for f in done)}
+    found = [f for f in done if f["design"] is not None]
+    if not found:
+        return {"design": None, **total}
+    best = min(found, key=lambda f: (f["design"].satellites, f["design"].tx_power_W, f["design"].radius_km))
+    return {**best, **total}
+
+
+def radius_candidates(c, cat: Catalog, mg, flown: dict | None = None, by_radius: dict | None = None) -> list[dict]:
     """The design at each radius of the search: :func:`design_search` at that radius alone
-    (fewest satellites, then least power), with the launches and cost of a constellation of
+    (fewest satellites, then least power; ``by_radius`` when already searched,
+    :func:`searches_by_radius`), with the launches and cost of a constellation of
     ``c.m0_kg`` satellites and the plane change a planar arrival leaves there (Eq. 11).
 
     ``flown`` (``radius_km``, ``transfer_mf_m0``, ``lifetime_years``, ``transfer_source``)
@@ -122,9 +141,10 @@ def radius_candidates(c, cat: Catalog, mg, flown: dict | None = None) -> list[di
     radii have no transfer flown, so no propellant or lifetime is claimed for them.
     """
     offer = lps_chain.launch_offer(c, cat)
+    by_radius = searches_by_radius(c) if by_radius is None else by_radius
     rows = []
     for radius in sorted(c.search_radii_km):
-        found = design_search(dataclasses.replace(c, search_radii_km=(radius,)))
+        found = by_radius[radius]
         d = found["design"]
         row = {"radius_km": radius, "walker": None, "satellites": None}
         if d is not None:
@@ -177,11 +197,13 @@ def _no_pattern(scn: Scenario, c, searched: dict, wall_s: float) -> StudyResult:
 def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, log_dir=None, **_) -> StudyResult:
     t0 = time.perf_counter()
     c = scn.constellation
-    chained = searched = None
+    chained = searched = by_radius = None
     if c.size_satellite:
         if c.search:
-            # the chain flies the design search's pattern, radius and transmit power
-            searched = design_search(c)
+            # the chain flies the design search's pattern, radius and transmit power; searched
+            # at each radius alone, which the candidates show too
+            by_radius = searches_by_radius(c)
+            searched = best_of(by_radius)
             if searched["design"] is None:
                 return _no_pattern(scn, c, searched, time.perf_counter() - t0)
             c = searched["design"]
@@ -340,7 +362,7 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         sections["chain"] = chained["passes"]
         if scn.constellation.search:
             flown = {k: summary[k] for k in ("radius_km", "transfer_mf_m0", "lifetime_years", "transfer_source")}
-            sections["candidates"] = radius_candidates(c, cat, mg, flown)
+            sections["candidates"] = radius_candidates(c, cat, mg, flown, by_radius)
     binding, words = [], []
     if chained is not None and not chained["converged"]:
         words.append(f"chain: {chained['message']}")
