@@ -113,8 +113,15 @@ def design_search(c, coarse_deg: float = 15.0, coarse_steps: int = 16) -> dict:
 
 
 def searches_by_radius(c) -> dict[float, dict]:
-    """:func:`design_search` at each radius of the scenario alone, by radius."""
-    return {r: design_search(dataclasses.replace(c, search_radii_km=(r,))) for r in sorted(c.search_radii_km)}
+    """:func:`design_search` at each radius of the scenario alone, by radius; each design
+    keeps the scenario's searched radii."""
+    out = {}
+    for r in sorted(c.search_radii_km):
+        found = design_search(dataclasses.replace(c, search_radii_km=(r,)))
+        if found["design"] is not None:
+            found["design"] = dataclasses.replace(found["design"], search_radii_km=c.search_radii_km)
+        out[r] = found
+    return out
 
 
 def best_of(by_radius: dict[float, dict]) -> dict:
