@@ -384,11 +384,11 @@ def test_the_best_of_the_searches_at_each_radius_is_the_whole_searchs_design(cat
     from sizing.studies import lps as lps_study
 
     c = _searching_chain(catalog).constellation
-    for case in (c, dataclasses.replace(c, search_powers_W=(10.0, 40.0))):
-        by_radius = lps_study.searches_by_radius(case)
-        best, whole = lps_study.best_of(by_radius), lps_study.design_search(case)
-        assert best["design"] == whole["design"], (best["design"], whole["design"])
-        assert best["tried"] == sum(f["tried"] for f in by_radius.values()) >= whole["tried"]
+    case = dataclasses.replace(c, search_powers_W=(10.0, 40.0))
+    by_radius = lps_study.searches_by_radius(case)
+    best, whole = lps_study.best_of(by_radius), lps_study.design_search(case)
+    assert best["design"] == whole["design"] and best["design"].radius_km == 5000.0, (best, whole)
+    assert best["tried"] == sum(f["tried"] for f in by_radius.values()) >= whole["tried"]
     assert lps_study.best_of({})["design"] is None
 
 

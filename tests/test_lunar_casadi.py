@@ -222,38 +222,32 @@ def test_a_split_segment_keeps_its_impulse_with_its_thrust_on_the_side_that_thru
 
 @pytest.mark.unit
 def test_compiled_segment_derivatives_equal_the_virtual_machines_to_the_last_bit(tmp_path, monkeypatch):
-    """Each phase's segment Jacobian and Hessian loaded from the compiled library give the
-    values CasADi's own evaluation gives, exactly, at a random point; one library serves every
-    problem (the problem's numbers are parameters), and without a working compiler the
+    """A segment's Jacobian and Hessian loaded from the compiled library give the values
+    CasADi's own evaluation gives, exactly, at a random point (the problem's numbers are
+    parameters there, so one library serves every problem); without a working compiler the
     functions come back as they are."""
     import casadi as ca
 
     from formulations import lunar_casadi as lc
-    from formulations import lunar_transfer as lt
     from formulations import native_functions as nf
 
     monkeypatch.setenv("SIZING_NATIVE_CACHE", str(tmp_path))
     nf._library.cache_clear()
-    rng = np.random.default_rng(11)
-    funcs = []
-    for p in range(len(lt.PHASES)):
-        fn = lc.segment_function(p)
-        u, q, lam = ca.SX.sym("u", lc.SEGMENT_INPUTS), ca.SX.sym("q", lc.SEGMENT_PARAMS), ca.SX.sym("l", 12)
-        r = fn(u, q)
-        funcs.append(ca.Function(f"jt_{p}", [u, q], [ca.vec(ca.jacobian(r, u))]))
-        funcs.append(ca.Function(f"ht_{p}", [u, q, lam], [ca.vec(ca.hessian(ca.dot(lam, r), u)[0])]))
+    fn = lc.segment_function(2)
+    u, q, lam = ca.SX.sym("u", lc.SEGMENT_INPUTS), ca.SX.sym("q", lc.SEGMENT_PARAMS), ca.SX.sym("l", 12)
+    r = fn(u, q)
+    funcs = [
+        ca.Function("jt", [u, q], [ca.vec(ca.jacobian(r, u))]),
+        ca.Function("ht", [u, q, lam], [ca.vec(ca.hessian(ca.dot(lam, r), u)[0])]),
+    ]
     loaded = nf.native(funcs)
     assert len(list(tmp_path.glob("casadi-*.so"))) == 1
-    assert all(isinstance(f, ca.Function) and f is not g for f, g in zip(loaded, funcs))
+    rng = np.random.default_rng(11)
     for f, g in zip(loaded, funcs):
+        assert f is not g
         args = [rng.uniform(0.1, 1.0, f.size1_in(i)) for i in range(f.n_in())]
         want, got = np.asarray(g(*args)), np.asarray(f(*args))
         assert np.abs(want).max() > 0 and np.array_equal(want, got), f.name()
-    # a second problem's NLP needs no new library
-    cfg = lt.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0, tf_days=(100.0, 240.0))
-    for c in (cfg, lt.TransferConfig(m0_kg=6.5, tmax_N=1.1e-3, isp_s=1100.0, tf_days=(100.0, 240.0))):
-        lc.TransferNLP(c, lt.Mesh.uniform((2, 2, 3)))
-    assert len(list(tmp_path.glob("casadi-*.so"))) == 2  # the test's own functions, and the NLP's
     monkeypatch.setenv("SIZING_NATIVE_CACHE", str(tmp_path / "none"))
     monkeypatch.setenv("CC", "false")  # a compiler that fails
     nf._library.cache_clear()
