@@ -28,22 +28,66 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from formulations import lunar_spatial as ls
 from formulations import lunar_transfer as lt
 from formulations import native_functions
 from formulations.core import pbrfbp as P
 
-POINT_NAMES = lt.STATES + ("th",)
-"""The values at every collocation point, in the order of the decision vector."""
+
+@dataclass(frozen=True)
+class Layout:
+    """The values at every collocation point: the states, then the thrust angles."""
+
+    states: tuple
+    angles: tuple
+
+    @property
+    def names(self) -> tuple:
+        """In the order of the decision vector."""
+        return self.states + self.angles
+
+    @property
+    def n_point(self) -> int:
+        return len(self.names)
+
+    @property
+    def n_residuals(self) -> int:
+        """A segment's interpolation and quadrature residuals (one pair per state)."""
+        return 2 * len(self.states)
+
+    @property
+    def segment_inputs(self) -> int:
+        """A segment's local variables: its first node, midpoint and end node, its throttle,
+        its phase's ``S_p`` and ``phi0``."""
+        return 3 * self.n_point + 3
+
+
+PLANAR = Layout(lt.STATES, ("th",))
+SPATIAL = Layout(ls.STATES, ls.ANGLES)
+
+
+def layout_of(cfg: lt.TransferConfig) -> Layout:
+    return SPATIAL if ls.is_spatial(cfg) else PLANAR
+
+
+POINT_NAMES = PLANAR.names
+"""The values at every collocation point of the planar problem, in the order of the decision vector."""
 
 N_POINT = len(POINT_NAMES)
 
 
-def _derivative(z, pi, sn, phi0, cfg, phase: int) -> list:
-    """d/dsigma of the six states at a point ``z`` (the seven values of :data:`POINT_NAMES`)
-    under throttle ``pi``, with phase ``phase``'s clock scaled by ``sn = S_p / n_p``; ``cfg``
-    is a :class:`~formulations.lunar_transfer.TransferConfig` or its :class:`ProblemNumbers`."""
+def _derivative(z, pi, sn, phi0, cfg, phase: int, layout: Layout = PLANAR) -> list:
+    """d/dsigma of the states at a point ``z`` (the values of ``layout``) under throttle ``pi``,
+    with phase ``phase``'s clock scaled by ``sn = S_p / n_p``; ``cfg`` is a
+    :class:`~formulations.lunar_transfer.TransferConfig` or its :class:`ProblemNumbers`."""
+    math_ = {"sqrt": ca.sqrt, "cos": ca.cos, "sin": ca.sin}
+    if layout is SPATIAL:
+        x, y, zz, vx, vy, vz, mr, t, th, beta = (z[k] for k in range(layout.n_point))
+        ax, ay, az = P.accel_gravity(x, y, t, phi0, z=zz, **math_)
+        w = sn * cfg.clock(phase, x, y, sqrt=ca.sqrt, z=zz)
+        return [w * g for g in ls._g(ax, ay, az, vx, vy, vz, mr, th, beta, pi, cfg, ca.cos, ca.sin)]
     x, y, vx, vy, mr, t, th = (z[k] for k in range(N_POINT))
-    ax, ay = P.accel_gravity(x, y, t, phi0, sqrt=ca.sqrt, cos=ca.cos, sin=ca.sin)
+    ax, ay = P.accel_gravity(x, y, t, phi0, **math_)
     w = sn * cfg.clock(phase, x, y, sqrt=ca.sqrt)
     return [w * g for g in lt._g(ax, ay, vx, vy, mr, th, pi, cfg, ca.cos, ca.sin)]
 
@@ -60,9 +104,9 @@ class ProblemNumbers:
     clock = lt.TransferConfig.clock
 
 
-SEGMENT_INPUTS = 3 * N_POINT + 3
-"""A segment's local variables: its first node, midpoint and end node (seven values each),
-its throttle, its phase's ``S_p`` and ``phi0``."""
+SEGMENT_INPUTS = PLANAR.segment_inputs
+"""A planar segment's local variables: its first node, midpoint and end node (seven values
+each), its throttle, its phase's ``S_p`` and ``phi0``."""
 
 SEGMENT_PARAMS = 5
 """A segment's parameters: its width ``h`` in sigma, ``1 / n_p`` of its phase, and the
@@ -76,31 +120,39 @@ def segment_params(cfg: lt.TransferConfig, width, count: int) -> np.ndarray:
     return np.vstack(cols + [np.full(n, v) for v in (cfg.a_max, cfg.mdot, cfg.c0)])
 
 
-def segment_function(phase: int) -> ca.Function:
-    """One segment's Hermite-Simpson residuals (six interpolation, then six quadrature) as a
-    CasADi Function of its local variables (:data:`SEGMENT_INPUTS`) and its parameters
-    (:data:`SEGMENT_PARAMS`) in phase ``phase``."""
-    u = ca.SX.sym("u", SEGMENT_INPUTS)
+def segment_function(phase: int, layout: Layout = PLANAR) -> ca.Function:
+    """One segment's Hermite-Simpson residuals (one interpolation per state, then one
+    quadrature per state) as a CasADi Function of its local variables
+    (``layout.segment_inputs``) and its parameters (:data:`SEGMENT_PARAMS`) in phase ``phase``."""
+    n_point, n_states = layout.n_point, len(layout.states)
+    u = ca.SX.sym("u", layout.segment_inputs)
     q = ca.SX.sym("q", SEGMENT_PARAMS)
-    z0, zc, z1 = (u[k * N_POINT : (k + 1) * N_POINT] for k in range(3))
-    pi, s_p, phi0 = u[3 * N_POINT], u[3 * N_POINT + 1], u[3 * N_POINT + 2]
+    z0, zc, z1 = (u[k * n_point : (k + 1) * n_point] for k in range(3))
+    pi, s_p, phi0 = u[3 * n_point], u[3 * n_point + 1], u[3 * n_point + 2]
     h, sn = q[0], s_p * q[1]
     numbers = ProblemNumbers(q[2], q[3], q[4])
-    f0, fc, f1 = (_derivative(z, pi, sn, phi0, numbers, phase) for z in (z0, zc, z1))
-    pairs = [lt.hermite_simpson(z0[k], zc[k], z1[k], f0[k], fc[k], f1[k], h) for k in range(6)]
+    f0, fc, f1 = (_derivative(z, pi, sn, phi0, numbers, phase, layout) for z in (z0, zc, z1))
+    pairs = [lt.hermite_simpson(z0[k], zc[k], z1[k], f0[k], fc[k], f1[k], h) for k in range(n_states)]
     out = ca.vertcat(*(p[0] for p in pairs), *(p[1] for p in pairs))
-    return ca.Function(f"segment_{lt.PHASES[phase]}", [u, q], [out])
+    prefix = "segment" if layout is PLANAR else "segment3d"
+    return ca.Function(f"{prefix}_{lt.PHASES[phase]}", [u, q], [out])
+
+
+def boundary_names(cfg: lt.TransferConfig) -> tuple:
+    return ls.BOUNDARY if ls.is_spatial(cfg) else lt.BOUNDARY
 
 
 def boundary_function(cfg: lt.TransferConfig) -> tuple[ca.Function, np.ndarray, np.ndarray]:
-    """The boundary conditions' bodies (:data:`~formulations.lunar_transfer.BOUNDARY` order) as
-    a CasADi Function of the first and last node's states and the two phase events' ``(x, y)``
-    (16 values), with an empty parameter, and their lower and upper bounds (infinite where
-    there is none)."""
-    u = ca.SX.sym("u", 16)
+    """The boundary conditions' bodies (:func:`boundary_names` order) as a CasADi Function of
+    the first and last node's states and the two phase events' positions (16 values in the
+    plane, 22 in space), with an empty parameter, and their lower and upper bounds (infinite
+    where there is none)."""
+    k, e = (8, 3) if ls.is_spatial(cfg) else (6, 2)
+    u = ca.SX.sym("u", 2 * (k + e))
     q = ca.SX.sym("q", 0)
     v = ca.vertsplit(u)
-    cond = lt.boundary_conditions(cfg, v[0:6], v[6:12], v[12:14], v[14:16], sqrt=ca.sqrt)
+    conditions = ls.boundary_conditions if ls.is_spatial(cfg) else lt.boundary_conditions
+    cond = conditions(cfg, v[0:k], v[k : 2 * k], v[2 * k : 2 * k + e], v[2 * k + e :], sqrt=ca.sqrt)
     lo = np.array([-np.inf if lo is None else lo for lo, _, _ in cond.values()])
     hi = np.array([np.inf if hi is None else hi for _, _, hi in cond.values()])
     return ca.Function("boundary", [u, q], [ca.vertcat(*(body for _, body, _ in cond.values()))]), lo, hi
@@ -208,10 +260,12 @@ class TransferNLP:
     def __post_init__(self):
         cfg, mesh = self.cfg, self.mesh
         n = mesh.n_segments
+        self.layout = lay = layout_of(cfg)
+        n_res = lay.n_residuals
         self.n_points = 2 * n + 1
         self.z = ca.MX.sym("z", self.size)
         width, counts = mesh.sigma_width(), mesh.counts
-        point = np.arange(self.n_points * N_POINT).reshape(self.n_points, N_POINT)
+        point = np.arange(self.n_points * lay.n_point).reshape(self.n_points, lay.n_point)
         blocks = []
         for p in range(len(lt.PHASES)):
             (on,) = np.nonzero(mesh.phase == p)
@@ -226,25 +280,26 @@ class TransferNLP:
                 ]
             )
             params = segment_params(cfg, width[on], int(counts[p]))
-            blocks.append(LocalBlock(segment_function(p), index, params, 12 * int(on[0]), compiled=True))
+            blocks.append(LocalBlock(segment_function(p, lay), index, params, n_res * int(on[0]), compiled=True))
         i_dep, i_cap = mesh.boundaries
-        b_index = np.concatenate([point[0, :6], point[2 * n, :6], point[2 * i_dep, :2], point[2 * i_cap, :2]])
+        k, e = len(lay.states), lay.states.index("vx")  # the states, and the position's components
+        b_index = np.concatenate([point[0, :k], point[2 * n, :k], point[2 * i_dep, :e], point[2 * i_cap, :e]])
         fn, b_lo, b_hi = boundary_function(cfg)
-        blocks.append(LocalBlock(fn, b_index[:, None], np.zeros((0, 1)), 12 * n))
-        self.g, self.jac_g, self.hess_lag = assembled_derivatives(blocks, self.z, 12 * n + b_lo.size)
-        self.lbg = np.concatenate([np.zeros(12 * n), b_lo])
-        self.ubg = np.concatenate([np.zeros(12 * n), b_hi])
-        self.f = -self.z[int(point[-1, lt.STATES.index("mr")])]
+        blocks.append(LocalBlock(fn, b_index[:, None], np.zeros((0, 1)), n_res * n))
+        self.g, self.jac_g, self.hess_lag = assembled_derivatives(blocks, self.z, n_res * n + b_lo.size)
+        self.lbg = np.concatenate([np.zeros(n_res * n), b_lo])
+        self.ubg = np.concatenate([np.zeros(n_res * n), b_hi])
+        self.f = -self.z[int(point[-1, lay.states.index("mr")])]
         self.lbx, self.ubx = self._bounds()
 
     @property
     def size(self) -> int:
         """Length of the decision vector."""
-        return N_POINT * (2 * self.mesh.n_segments + 1) + self.mesh.n_segments + len(lt.PHASES) + 1
+        return layout_of(self.cfg).n_point * (2 * self.mesh.n_segments + 1) + self.mesh.n_segments + len(lt.PHASES) + 1
 
     @property
     def _pi_slice(self) -> slice:
-        a = N_POINT * self.n_points
+        a = self.layout.n_point * self.n_points
         return slice(a, a + self.mesh.n_segments)
 
     @property
@@ -253,10 +308,12 @@ class TransferNLP:
         return slice(a, a + len(lt.PHASES))
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        box = lt.state_bounds(self.cfg)
-        lo = np.full((self.n_points, N_POINT), -np.inf)
-        hi = np.full((self.n_points, N_POINT), np.inf)
-        for k, name in enumerate(lt.STATES):
+        lay = self.layout
+        box = ls.state_bounds(self.cfg) if lay is SPATIAL else lt.state_bounds(self.cfg)
+        box = {**box, **ls.ANGLE_BOUNDS}
+        lo = np.full((self.n_points, lay.n_point), -np.inf)
+        hi = np.full((self.n_points, lay.n_point), np.inf)
+        for k, name in enumerate(lay.names):
             lo[:, k], hi[:, k] = box[name]
         n = self.mesh.n_segments
         lbx = np.concatenate([lo.ravel(), np.zeros(n), np.full(3, 1e-3), [-np.inf]])
@@ -267,9 +324,9 @@ class TransferNLP:
         """Every segment's throttle in a decision vector."""
         return np.asarray(z, float).ravel()[self._pi_slice]
 
-    def angle_index(self) -> np.ndarray:
-        """Index of the thrust angle at every collocation point."""
-        return np.arange(self.n_points) * N_POINT + POINT_NAMES.index("th")
+    def angle_index(self, name: str = "th") -> np.ndarray:
+        """Index of thrust angle ``name`` at every collocation point."""
+        return np.arange(self.n_points) * self.layout.n_point + self.layout.names.index(name)
 
     def bounds_fixing(self, z, coast, full, angle_points) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds with the throttles of ``coast`` segments fixed at 0 and of ``full``
@@ -278,23 +335,28 @@ class TransferNLP:
         i_pi = np.arange(self._pi_slice.start, self._pi_slice.stop)
         lbx[i_pi[coast]] = ubx[i_pi[coast]] = 0.0
         lbx[i_pi[full]] = ubx[i_pi[full]] = 1.0
-        i_th = self.angle_index()[angle_points]
-        lbx[i_th] = ubx[i_th] = np.asarray(z, float)[i_th]
+        for name in self.layout.angles:
+            i_th = self.angle_index(name)[angle_points]
+            lbx[i_th] = ubx[i_th] = np.clip(np.asarray(z, float)[i_th], self.lbx[i_th], self.ubx[i_th])
         return lbx, ubx
 
     def pack(self, sol: dict) -> np.ndarray:
-        """The decision vector of a solution or guess laid on this mesh (clipped into the bounds)."""
+        """The decision vector of a solution or guess laid on this mesh (clipped into the bounds);
+        a planar one lifted into the spatial problem (:func:`formulations.lunar_spatial.lifted`)."""
         if not self.mesh.same_as(lt.mesh_of(sol)):
             raise ValueError("the solution is laid on another mesh")
-        pts = np.stack([np.asarray(sol[name], float) for name in POINT_NAMES], axis=1)
+        if self.layout is SPATIAL:
+            sol = ls.lifted(sol)
+        pts = np.stack([np.asarray(sol[name], float) for name in self.layout.names], axis=1)
         z = np.concatenate([pts.ravel(), lt.segment_throttle(sol), np.asarray(sol["S"], float), [float(sol["phi0"])]])
         return np.clip(z, self.lbx, self.ubx)
 
     def unpack(self, z) -> dict:
         """The solution layout of :mod:`formulations.lunar_transfer` from a decision vector."""
         z = np.asarray(z, float).ravel()
-        pts = z[: N_POINT * self.n_points].reshape(self.n_points, N_POINT)
-        out = {name: pts[:, k].copy() for k, name in enumerate(POINT_NAMES)}
+        lay = self.layout
+        pts = z[: lay.n_point * self.n_points].reshape(self.n_points, lay.n_point)
+        out = {name: pts[:, k].copy() for k, name in enumerate(lay.names)}
         out["th"] = np.unwrap(out["th"])  # as lt.solution: the angle turns the short way between points
         out["pi"] = lt.throttle_at_points(z[self._pi_slice])
         out["S"] = z[self._s_slice].copy()
@@ -309,10 +371,10 @@ class TransferNLP:
 
     def boundary_index(self, name: str) -> int:
         """Index in ``g`` of the boundary condition ``name``."""
-        return 12 * self.mesh.n_segments + lt.BOUNDARY.index(name)
+        return self.layout.n_residuals * self.mesh.n_segments + boundary_names(self.cfg).index(name)
 
 
-def carried_multipliers(mesh: lt.Mesh, lam_x, lam_g, pieces) -> tuple[np.ndarray, np.ndarray]:
+def carried_multipliers(mesh: lt.Mesh, lam_x, lam_g, pieces, layout: Layout = PLANAR) -> tuple[np.ndarray, np.ndarray]:
     """An optimum's multipliers on ``mesh`` (in :class:`TransferNLP`'s order) moved onto
     ``mesh.split(pieces)``, the start of a solve on its refinement; the scales follow
     :func:`formulations.lunar_mesh.carry_multipliers`. Simpson's defect multipliers are the
@@ -322,15 +384,16 @@ def carried_multipliers(mesh: lt.Mesh, lam_x, lam_g, pieces) -> tuple[np.ndarray
     and the phase times' and Sun phase's multipliers stay."""
     k = np.asarray(pieces, int)
     n, n_new = mesh.n_segments, int(k.sum())
+    r, w = layout.n_residuals, layout.n_point
     lam_x, lam_g = np.asarray(lam_x, float).ravel(), np.asarray(lam_g, float).ravel()
-    seg = np.repeat(lam_g[: 12 * n].reshape(n, 12), k, axis=0)
-    seg[:, :6] /= np.repeat(k, k)[:, None]
-    g = np.concatenate([seg.ravel(), lam_g[12 * n :]])
+    seg = np.repeat(lam_g[: r * n].reshape(n, r), k, axis=0)
+    seg[:, : r // 2] /= np.repeat(k, k)[:, None]
+    g = np.concatenate([seg.ravel(), lam_g[r * n :]])
     n_pts, n_pts_new = 2 * n + 1, 2 * n_new + 1
-    pts = np.zeros((n_pts_new, N_POINT))
+    pts = np.zeros((n_pts_new, w))
     old_nodes = 2 * np.concatenate([[0], np.cumsum(k)])  # new index of every old node
-    pts[old_nodes] = lam_x[: N_POINT * n_pts].reshape(n_pts, N_POINT)[0::2]
-    a = N_POINT * n_pts
+    pts[old_nodes] = lam_x[: w * n_pts].reshape(n_pts, w)[0::2]
+    a = w * n_pts
     pi = np.repeat(lam_x[a : a + n] / k, k)
     x = np.concatenate([pts.ravel(), pi, lam_x[a + n :]])
     return x, g

@@ -29,8 +29,14 @@ import numpy as np
 from scipy.integrate import cumulative_simpson
 from scipy.interpolate import CubicSpline
 
+from formulations import lunar_spatial as ls
 from formulations import lunar_transfer as lt
 from formulations.core import pbrfbp as P
+
+
+def _names(sol: dict) -> tuple[tuple, tuple]:
+    """The states and thrust angles of a solution: the planar problem's, or the spatial one's."""
+    return (ls.STATES, ls.ANGLES) if "z" in sol else (lt.STATES, ("th",))
 
 
 def _cumulative(y: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -175,7 +181,7 @@ def coarsened_capture(sol: dict, cfg: lt.TransferConfig, factor: int) -> dict:
     on_point = np.abs(point_s[near] - mid_s) <= 1e-9 * ds[seg]
     nodes = np.append(2 * starts, 2 * n)
     out = {}
-    for k in (*lt.STATES, "th"):
+    for k in (*_names(sol)[0], *_names(sol)[1]):
         v = np.empty(2 * starts.size + 1)
         v[0::2], v[1::2] = np.asarray(sol[k])[nodes], np.where(on_point, np.asarray(sol[k])[near], mid[k])
         out[k] = v
@@ -255,20 +261,22 @@ def _within(sol: dict, cfg: lt.TransferConfig, jp, tau) -> dict:
     the segment's cubic Hermite interpolant (node values and derivatives, as Hermite-Simpson
     collocation assumes), the angle by the segment's quadratic."""
     # derivative in the segment's fraction tau: ds/dtau * dt/ds * dz/dt
-    d_start, _, d_end = lt.segment_derivatives(sol, cfg)
+    states, angles = _names(sol)
+    d_start, _, d_end = (ls.segment_derivatives if "z" in sol else lt.segment_derivatives)(sol, cfg)
     ds = lt.segment_ds(sol)
     rate0, _, rate1 = lt.segment_clocks(sol, cfg)  # dt/ds at each segment's start and end node
     h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
     h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
     out = {}
-    for r, name in enumerate(lt.STATES):
+    for r, name in enumerate(states):
         z0, z1 = sol[name][2 * jp], sol[name][2 * jp + 2]
         d0 = ds[jp] * rate0[jp] * d_start[r, jp]
         d1 = ds[jp] * rate1[jp] * d_end[r, jp]
         out[name] = h00 * z0 + h10 * d0 + h01 * z1 + h11 * d1
     l0, l1, l2 = 2 * (tau - 0.5) * (tau - 1), -4 * tau * (tau - 1), 2 * tau * (tau - 0.5)
-    a = np.asarray(sol["th"])
-    out["th"] = l0 * a[2 * jp] + l1 * a[2 * jp + 1] + l2 * a[2 * jp + 2]
+    for name in angles:
+        a = np.asarray(sol[name])
+        out[name] = l0 * a[2 * jp] + l1 * a[2 * jp + 1] + l2 * a[2 * jp + 2]
     return out
 
 

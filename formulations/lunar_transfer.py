@@ -110,10 +110,10 @@ class TransferConfig:
         """GEO circular speed, DU/TU (Eq. 7)."""
         return math.sqrt((1 - P.MU) / (self.r_geo_m / P.DU))
 
-    def clock(self, phase: int, x, y, sqrt=np.sqrt):
-        """dt/ds of phase ``phase`` at (x, y), TU per unit of s."""
+    def clock(self, phase: int, x, y, sqrt=np.sqrt, z=None):
+        """dt/ds of phase ``phase`` at (x, y) (and ``z`` in the spatial problem), TU per unit of s."""
         k_e, k_m = PHASE_CLOCK_WEIGHTS[phase]
-        return P.sundman_rate(x, y, self.c0, sqrt=sqrt, k_earth=k_e, k_moon=k_m)
+        return P.sundman_rate(x, y, self.c0, sqrt=sqrt, k_earth=k_e, k_moon=k_m, z=z)
 
 
 @dataclass(frozen=True, eq=False)
@@ -199,13 +199,13 @@ def point_phase(mesh: Mesh) -> np.ndarray:
     return out
 
 
-def clock_of(cfg: TransferConfig, phase: np.ndarray, x, y) -> np.ndarray:
-    """dt/ds at points (x, y), each with the clock of its own ``phase``."""
+def clock_of(cfg: TransferConfig, phase: np.ndarray, x, y, z=None) -> np.ndarray:
+    """dt/ds at points (x, y) (and ``z`` in space), each with the clock of its own ``phase``."""
     x, y, phase = np.asarray(x, float), np.asarray(y, float), np.asarray(phase)
     out = np.empty(np.broadcast(x, phase).shape)
     for p in range(len(PHASES)):
         on = phase == p
-        out[on] = cfg.clock(p, x[on], y[on])
+        out[on] = cfg.clock(p, x[on], y[on], z=None if z is None else np.asarray(z, float)[on])
     return out
 
 
@@ -214,10 +214,10 @@ def segment_clocks(sol: dict, cfg: TransferConfig) -> tuple[np.ndarray, np.ndarr
     segment's own phase clock (a boundary node ends one phase and starts the next)."""
     ph = np.asarray(sol["phase"])
     x, y = np.asarray(sol["x"]), np.asarray(sol["y"])
-    return (
-        clock_of(cfg, ph, x[0:-1:2], y[0:-1:2]),
-        clock_of(cfg, ph, x[1::2], y[1::2]),
-        clock_of(cfg, ph, x[2::2], y[2::2]),
+    z = sol.get("z")  # a spatial solution's
+    return tuple(
+        clock_of(cfg, ph, x[sl], y[sl], None if z is None else np.asarray(z)[sl])
+        for sl in (slice(0, -1, 2), slice(1, None, 2), slice(2, None, 2))
     )
 
 

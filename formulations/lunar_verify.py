@@ -26,11 +26,18 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from formulations import lunar_spatial as ls
 from formulations import lunar_transfer as lt
 from formulations.core import pbrfbp as P
 from formulations.core.constants import G0
 
 STATE_ROWS = ("t", "x", "y", "vx", "vy")
+SPATIAL_ROWS = ("t", "x", "y", "z", "vx", "vy", "vz")
+"""The propagated states before the mass (kg), in the plane and in space."""
+
+
+def _rows(cfg: lt.TransferConfig) -> tuple:
+    return SPATIAL_ROWS if ls.is_spatial(cfg) else STATE_ROWS
 
 
 @dataclass(frozen=True)
@@ -94,30 +101,52 @@ class Tolerance:
 
 
 def _starts(sol: dict, cfg: lt.TransferConfig) -> np.ndarray:
-    """(t, x, y, vx, vy, m in kg) at every segment's first node, shape (6, N)."""
-    return np.array([sol[k][0:-1:2] for k in STATE_ROWS] + [sol["mr"][0:-1:2] * cfg.m0_kg])
+    """(t, x, y, vx, vy, m in kg) at every segment's first node, shape (6, N); in space
+    (t, x, y, z, vx, vy, vz, m), shape (8, N)."""
+    return np.array([sol[k][0:-1:2] for k in _rows(cfg)] + [sol["mr"][0:-1:2] * cfg.m0_kg])
 
 
 def _ends(sol: dict, cfg: lt.TransferConfig) -> np.ndarray:
-    return np.array([sol[k][2::2] for k in STATE_ROWS] + [sol["mr"][2::2] * cfg.m0_kg])
+    return np.array([sol[k][2::2] for k in _rows(cfg)] + [sol["mr"][2::2] * cfg.m0_kg])
 
 
-def _rhs_s(z, rate, pi, th, phi0, cfg: lt.TransferConfig):
-    """d/ds of ``(t, x, y, vx, vy, m)`` at clock rate ``rate = dt/ds``."""
-    d = P.rhs(z[0], z[1:6], phi0, pi, th, cfg.tmax_N, cfg.isp_s)
+def _rhs_s(z, rate, pi, angles, phi0, cfg: lt.TransferConfig):
+    """d/ds of the propagated states at clock rate ``rate = dt/ds``, the thrust at ``angles``
+    (``th``, and ``beta`` in space): pbrfbp's own right-hand side, not the collocation's."""
+    if ls.is_spatial(cfg):
+        d = P.rhs_spatial(z[0], z[1:8], phi0, pi, angles[0], angles[1], cfg.tmax_N, cfg.isp_s)
+    else:
+        d = P.rhs(z[0], z[1:6], phi0, pi, angles[0], cfg.tmax_N, cfg.isp_s)
     return rate * np.concatenate([np.ones((1,) + np.shape(z[0])), d])
 
 
+def _controls(sol: dict, cfg: lt.TransferConfig, j, tau):
+    """Throttle and thrust angles at fraction ``tau`` of segments ``j``
+    (:func:`formulations.lunar_transfer.segment_controls`)."""
+    pi, th = lt.segment_controls(sol["pi"], sol["th"], j, tau)
+    if not ls.is_spatial(cfg):
+        return pi, (th,)
+    return pi, (th, lt.segment_controls(sol["pi"], sol["beta"], j, tau)[1])
+
+
+def _clock(cfg: lt.TransferConfig, phase, z):
+    """dt/ds of the propagated states ``z`` (rows of :func:`_starts`) with the clock of ``phase``."""
+    zz = z[3] if ls.is_spatial(cfg) else None
+    if np.ndim(phase) == 0:
+        return cfg.clock(int(phase), z[1], z[2], z=zz)
+    return lt.clock_of(cfg, phase, z[1], z[2], zz)
+
+
 def propagate_segment(sol: dict, cfg: lt.TransferConfig, j: int, z0=None, rtol: float = 1e-12) -> np.ndarray:
-    """(t, x, y, vx, vy, m) at the end of segment j, by DOP853 from ``z0`` (default: its
-    first node) under the segment's collocated controls."""
+    """The propagated states (:func:`_starts`' rows) at the end of segment j, by DOP853 from
+    ``z0`` (default: its first node) under the segment's collocated controls."""
     ds = float(lt.segment_ds(sol)[j])
     p = int(sol["phase"][j])
     phi0 = float(sol["phi0"])
 
     def f(s, z):
-        pi, th = lt.segment_controls(sol["pi"], sol["th"], j, s / ds)
-        return _rhs_s(z, cfg.clock(p, z[1], z[2]), pi, th, phi0, cfg)
+        pi, angles = _controls(sol, cfg, j, s / ds)
+        return _rhs_s(z, _clock(cfg, p, z), pi, angles, phi0, cfg)
 
     z = _starts(sol, cfg)[:, j] if z0 is None else np.asarray(z0, float)
     return solve_ivp(f, (0.0, ds), z, method="DOP853", rtol=rtol, atol=rtol * 1e-3).y[:, -1]
@@ -125,12 +154,13 @@ def propagate_segment(sol: dict, cfg: lt.TransferConfig, j: int, z0=None, rtol: 
 
 def _jumps(ends: np.ndarray, sol: dict, cfg: lt.TransferConfig) -> dict:
     d = ends - _ends(sol, cfg)
+    k = (len(d) - 2) // 2  # position components
     return {
-        "position_km": np.hypot(d[1], d[2]) * P.DU / 1e3,
+        "position_km": np.sqrt(np.sum(d[1 : 1 + k] ** 2, axis=0)) * P.DU / 1e3,
         # a synodic velocity difference at (nearly) one point: the inertial one to
         # within omega x (position jump), under 0.3 mm/s per 100 m
-        "velocity_ms": np.hypot(d[3], d[4]) * P.VU,
-        "mass_rel": np.abs(d[5]) / cfg.m0_kg,
+        "velocity_ms": np.sqrt(np.sum(d[1 + k : 1 + 2 * k] ** 2, axis=0)) * P.VU,
+        "mass_rel": np.abs(d[-1]) / cfg.m0_kg,
         "time_s": np.abs(d[0]) * P.TU,
     }
 
@@ -152,8 +182,8 @@ def fast_segment_errors(sol: dict, cfg: lt.TransferConfig, substeps: int = 64) -
     phi0 = float(sol["phi0"])
 
     def f(tau, z):
-        pi, th = lt.segment_controls(sol["pi"], sol["th"], j, tau)
-        return ds * _rhs_s(z, lt.clock_of(cfg, ph, z[1], z[2]), pi, th, phi0, cfg)
+        pi, angles = _controls(sol, cfg, j, tau)
+        return ds * _rhs_s(z, _clock(cfg, ph, z), pi, angles, phi0, cfg)
 
     d = 1.0 / substeps
     for k in range(substeps):
@@ -178,10 +208,17 @@ def thrust_dv_bound(sol: dict, cfg: lt.TransferConfig, windows: int = 16) -> dic
     a valid bound; a finer one a tighter bound, since each window has its own ``v_max``); the
     bound is the sum over all windows, given per phase."""
     x, y, vx, vy, t = (np.asarray(sol[k]) for k in ("x", "y", "vx", "vy", "t"))
-    sx, sy = P.accel_sun(x, y, t, float(sol["phi0"]))
-    power = vx * sx + vy * sy  # v . a_sun, DU^2/TU^3
-    C = P.jacobi(x, y, vx, vy)
-    speed = np.hypot(vx, vy)
+    if ls.is_spatial(cfg):
+        z, vz = np.asarray(sol["z"]), np.asarray(sol["vz"])
+        sx, sy, sz = P.accel_sun(x, y, t, float(sol["phi0"]), z=z)
+        power = vx * sx + vy * sy + vz * sz  # v . a_sun, DU^2/TU^3
+        C = P.jacobi(x, y, vx, vy, z, vz)
+        speed = np.sqrt(vx**2 + vy**2 + vz**2)
+    else:
+        sx, sy = P.accel_sun(x, y, t, float(sol["phi0"]))
+        power = vx * sx + vy * sy  # v . a_sun, DU^2/TU^3
+        C = P.jacobi(x, y, vx, vy)
+        speed = np.hypot(vx, vy)
     ph = np.asarray(sol["phase"])
     ds = lt.segment_ds(sol)
     # Simpson per segment of v . a_sun dt, every point with its segment's phase clock

@@ -55,7 +55,7 @@ class _Background:
     not started yet can still be taken back (:meth:`claim`). A multiprocessing pool, so that a
     session ending early can terminate a solve still running."""
 
-    def __init__(self, scenarios, tasks=None):
+    def __init__(self, scenarios, tasks=None, early=None):
         import multiprocessing
         import threading
 
@@ -66,6 +66,9 @@ class _Background:
         # modules registered (in_background), claimed by key (claim_task), then the report's
         # trade cases (waited for by key, wait_tasks)
         self.tasks = dict(tasks or {})
+        # {key: (function, args)} run before the scenarios: computations a test in the middle of
+        # the run asks for, which this core would otherwise wait for
+        self.early = dict(early or {})
         self.tasks_started: dict = {}
         self.started: dict = {}
         self.stopped = False
@@ -79,9 +82,13 @@ class _Background:
 
         while True:
             with self.lock:
-                if self.stopped or not (self.todo or self.tasks):
+                if self.stopped or not (self.todo or self.tasks or self.early):
                     return
-                if self.todo:
+                if self.early:
+                    key = next(iter(self.early))
+                    func, args = self.early.pop(key)
+                    pending = self.tasks_started[key] = self.pool.apply_async(func, args)
+                elif self.todo:
                     scn = self.todo.pop(0)
                     pending = self.pool.apply_async(dispatch.solve_after_earlier, (scn, *self.args))
                     self.started[scn.name] = (scn, pending)
@@ -97,6 +104,7 @@ class _Background:
         with self.lock:
             for key in keys:
                 self.tasks.pop(key, None)
+                self.early.pop(key, None)
             under_way = [self.tasks_started[key] for key in keys if key in self.tasks_started]
         for pending in under_way:
             pending.wait()
@@ -117,6 +125,7 @@ class _Background:
         with self.lock:
             if key not in self.tasks_started:
                 self.tasks.pop(key, None)
+                self.early.pop(key, None)
                 return False, None
             pending = self.tasks_started[key]
         return True, pending.get()
@@ -128,7 +137,7 @@ class _Background:
     def keys(self) -> list:
         """Keys of every task, started or not."""
         with self.lock:
-            return [*self.tasks_started, *self.tasks]
+            return [*self.tasks_started, *self.early, *self.tasks]
 
     def close(self) -> None:
         with self.lock:
@@ -164,22 +173,24 @@ def _start_background() -> None:
     todo = dispatch.in_dependency_order(sorted(default, key=dispatch.expected_cost, reverse=True))
     if todo:
         # the report's trade cases last: only the last tests need them
-        _BACKGROUND.append(_Background(todo, {**_TASKS, **_report_tasks(default), **_LATE_TASKS}))
+        _BACKGROUND.append(_Background(todo, {**_TASKS, **_report_tasks(default), **_LATE_TASKS}, _EARLY_TASKS))
 
 
+_EARLY_TASKS: dict = {}
 _TASKS: dict = {}
 _LATE_TASKS: dict = {}
 
 
-def in_background(key: str, func, *args, late: bool = False) -> None:
+def in_background(key: str, func, *args, late: bool = False, early: bool = False) -> None:
     """Register a computation a test module will ask for by ``key`` (:func:`from_background`),
     at its import (collection comes before the background starts): the background runs it on
     its core after the scenarios and before the report's trade cases (which only the last
     tests need), where it would otherwise idle while this core computes it. ``func`` is a module
     function and its result picklable. A ``late`` one (read only by the session's last tests,
     through the ``background`` fixture) runs after the report's trade cases, so that the tests
-    before those do not wait for it."""
-    (_LATE_TASKS if late else _TASKS)[key] = (func, args)
+    before those do not wait for it; an ``early`` one (read by a test in the middle of the
+    run, which would otherwise wait for it) before the scenarios."""
+    (_LATE_TASKS if late else _EARLY_TASKS if early else _TASKS)[key] = (func, args)
 
 
 def from_background(key: str):
@@ -189,7 +200,7 @@ def from_background(key: str):
         started, result = _BACKGROUND[0].claim_task(key)
         if started:
             return result
-    func, args = {**_TASKS, **_LATE_TASKS}[key]
+    func, args = {**_EARLY_TASKS, **_TASKS, **_LATE_TASKS}[key]
     return func(*args)
 
 

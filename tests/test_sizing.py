@@ -48,8 +48,9 @@ def _enumerations() -> dict:
     return {"domain": S.enumerate_designs(cfg), "free": S.enumerate_designs(cfg, convex_domain=False)}
 
 
-# a minute or two of NLPs, on the background's core while the tests before these run
-in_background("sizing-enumerations", _enumerations)
+# a minute of NLPs, on the background's core before its scenarios: after them, this module's
+# tests waited 40 s for it (2026-12-24 design note on the suite's time)
+in_background("sizing-enumerations", _enumerations, early=True)
 
 
 @pytest.fixture(scope="module")

@@ -203,8 +203,9 @@ def plane_change_left(state, inclination_rad, raan_rad) -> float:
     return float(edelbaum_plane_change(v_c * VU, angle))
 
 
-def sundman_rate(x, y, c0, sqrt=np.sqrt, k_earth: float = 1.0, k_moon: float = 1.0):
-    """dt/ds of the regularized clock: 1 / (c0 + k_E n_E + k_M n_M), TU per unit of s.
+def sundman_rate(x, y, c0, sqrt=np.sqrt, k_earth: float = 1.0, k_moon: float = 1.0, z=None):
+    """dt/ds of the regularized clock: 1 / (c0 + k_E n_E + k_M n_M), TU per unit of s
+    (with ``z``, the distances of the spatial problem).
 
     ``n_E = sqrt((1-mu)/r1^3)`` and ``n_M = sqrt(mu/r2^3)`` are the local two-body mean
     motions about the Earth and the Moon (1/TU): equal steps in s are equal steps in time
@@ -212,8 +213,10 @@ def sundman_rate(x, y, c0, sqrt=np.sqrt, k_earth: float = 1.0, k_moon: float = 1
     resolves the GEO departure and the lunar spiral as well as the long coast. A phase
     dominated by one body weighs only that body (``k_earth`` or ``k_moon`` zero).
     """
-    r1 = sqrt((x + MU) ** 2 + y**2)
-    r2 = sqrt((x - 1 + MU) ** 2 + y**2)
+    d1, d2 = (x + MU) ** 2 + y**2, (x - 1 + MU) ** 2 + y**2
+    if z is not None:
+        d1, d2 = d1 + z**2, d2 + z**2
+    r1, r2 = sqrt(d1), sqrt(d2)
     rate = c0
     if k_earth:
         rate = rate + k_earth * sqrt((1 - MU) / r1**3)
@@ -222,20 +225,24 @@ def sundman_rate(x, y, c0, sqrt=np.sqrt, k_earth: float = 1.0, k_moon: float = 1
     return 1.0 / rate
 
 
-def jacobi(x, y, vx, vy):
-    """Earth-Moon Jacobi constant ``C = 2 Omega_3 - v^2`` of the synodic state, DU^2/TU^2.
+def jacobi(x, y, vx, vy, z=0.0, vz=0.0):
+    """Earth-Moon Jacobi constant ``C = 2 Omega_3 - v^2`` of the synodic state, DU^2/TU^2
+    (``z``, ``vz`` of the spatial problem; zero in the plane).
 
-    Constant in the PCR3BP; along Eq. (3) of seed 002 it changes only by the Sun's and the
+    Constant in the CR3BP; along Eq. (3) of seed 002 it changes only by the Sun's and the
     thrust's work: ``dC/dt = -2 v . (a_sun + a_T)`` with ``a_sun = grad(Omega_4 - Omega_3)``.
     """
-    r1 = np.sqrt((x + MU) ** 2 + y**2)
-    r2 = np.sqrt((x - 1 + MU) ** 2 + y**2)
+    r1 = np.sqrt((x + MU) ** 2 + y**2 + z**2)
+    r2 = np.sqrt((x - 1 + MU) ** 2 + y**2 + z**2)
     omega3 = 0.5 * (x**2 + y**2) + (1 - MU) / r1 + MU / r2 + 0.5 * MU * (1 - MU)
-    return 2 * omega3 - (vx**2 + vy**2)
+    return 2 * omega3 - (vx**2 + vy**2 + vz**2)
 
 
-def accel_sun(x, y, t, phi0):
-    """The Sun's part of the gravity gradient, ``grad(Omega_4 - Omega_3)``, DU/TU^2."""
+def accel_sun(x, y, t, phi0, z=None):
+    """The Sun's part of the gravity gradient, ``grad(Omega_4 - Omega_3)``, DU/TU^2 (with
+    ``z``, the spatial problem's three components)."""
     xs, ys = RHO * np.cos(WS * t + phi0), RHO * np.sin(WS * t + phi0)
-    r33 = ((x - xs) ** 2 + (y - ys) ** 2) ** 1.5
-    return (-MS * (x - xs) / r33 - MS / RHO**2 * xs / RHO, -MS * (y - ys) / r33 - MS / RHO**2 * ys / RHO)
+    d3 = (x - xs) ** 2 + (y - ys) ** 2 + (0.0 if z is None else z**2)
+    r33 = d3**1.5
+    planar = (-MS * (x - xs) / r33 - MS / RHO**2 * xs / RHO, -MS * (y - ys) / r33 - MS / RHO**2 * ys / RHO)
+    return planar if z is None else (*planar, -MS * z / r33)

@@ -27,6 +27,7 @@ import numpy as np
 from formulations import lunar_casadi as lc
 from formulations import lunar_guess as guess
 from formulations import lunar_mesh as lm
+from formulations import lunar_spatial as ls
 from formulations import lunar_switching as sw
 from formulations import lunar_transfer as lt
 from formulations import lunar_verify as lv
@@ -164,21 +165,43 @@ def changed(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> dict:
     return {k: (a[k], b[k]) for k in a if a[k] != b[k]}
 
 
+def _plane(cfg: lt.TransferConfig, like: lt.TransferConfig) -> tuple[float, float]:
+    """Target inclination and RAAN of ``cfg``; a planar one's inclination 0 with ``like``'s RAAN."""
+    if ls.is_spatial(cfg):
+        return cfg.inclination_rad, cfg.raan_rad
+    return 0.0, like.raan_rad if ls.is_spatial(like) else 0.0
+
+
+def plane_turn(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> float:
+    """Angle between the two problems' target orbit planes, rad (0 when both are planar)."""
+    n = [P.orbit_normal(*_plane(c, o)) for c, o in ((cfg_from, cfg_to), (cfg_to, cfg_from))]
+    return float(np.arccos(np.clip(np.dot(n[0], n[1]), -1.0, 1.0)))
+
+
 def steps(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> int:
     """Steps of a walk from ``cfg_from`` to ``cfg_to``: enough that no walked input changes by
-    more than :data:`STEP_SHARE` of itself in one."""
+    more than :data:`STEP_SHARE` of itself in one, nor the target plane turns by more than
+    :data:`PLANE_STEP_RAD`."""
     worst = max(
         (abs(np.log(getattr(cfg_to, k) / getattr(cfg_from, k))) for k in policy.WALKED if getattr(cfg_from, k) > 0),
         default=0.0,
     )
-    return max(1, int(np.ceil(worst / np.log1p(policy.STEP_SHARE) - 1e-9)))
+    n_plane = int(np.ceil(plane_turn(cfg_from, cfg_to) / policy.PLANE_STEP_RAD - 1e-9))
+    return max(1, int(np.ceil(worst / np.log1p(policy.STEP_SHARE) - 1e-9)), n_plane)
 
 
 def between(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig, share: float) -> lt.TransferConfig:
     """The problem ``share`` (0..1) of the way from ``cfg_from`` to ``cfg_to``: walked inputs
-    geometrically in between, the others those of ``cfg_to``."""
+    geometrically in between, the target plane's inclination and RAAN linearly (a planar
+    problem's as inclination 0), the others those of ``cfg_to``."""
+    if share >= 1:
+        return cfg_to
     moved = {k: getattr(cfg_from, k) * (getattr(cfg_to, k) / getattr(cfg_from, k)) ** share for k in policy.WALKED}
-    return dataclasses.replace(cfg_to, **moved) if share < 1 else cfg_to
+    if ls.is_spatial(cfg_to):
+        (i0, o0), (i1, o1) = _plane(cfg_from, cfg_to), _plane(cfg_to, cfg_from)
+        turn = (o1 - o0 + np.pi) % (2 * np.pi) - np.pi  # the short way round
+        moved.update(inclination_rad=i0 + share * (i1 - i0), raan_rad=o0 + share * turn)
+    return dataclasses.replace(cfg_to, **moved)
 
 
 def same_force(sol: dict, cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> dict:
@@ -347,6 +370,43 @@ def relay(
     return {**out, "multipliers": lam}
 
 
+def turn(
+    cfg_from: lt.TransferConfig, cfg: lt.TransferConfig, coarse: dict, *, progress=lambda s: None, guard_s: float
+) -> dict:
+    """From ``coarse`` (an optimum of ``cfg_from`` on its first mesh) to a transfer into
+    ``cfg``'s target plane: the plane turned in :func:`steps` steps, each one solve with every
+    throttle free from the last step's optimum (a new plane moves where and which way the
+    spiral thrusts, which no fixed structure follows), then the bang-bang structure of the
+    last. Returns what :func:`walk` returns."""
+    t0 = time.perf_counter()
+    n = steps(cfg_from, cfg)
+    sol, done = coarse, []
+    for k in range(1, n + 1):
+        here = between(cfg_from, cfg, k / n)
+        label = f"plane turned {math.degrees(plane_turn(cfg_from, here)):.0f} deg, every throttle free"
+        res, got, rec = free_solve(
+            here,
+            sol,
+            label=label,
+            progress=progress,
+            guard_s=guard_s - (time.perf_counter() - t0),
+            divergence=policy.TURN_DIVERGENCE,
+        )
+        done.append({"share": k / n, "ok": got is not None, "iterations": res.iterations, "wall_s": res.wall_s})
+        done[-1].update({"rounds": [rec], "mesh": "first"})
+        if got is None:
+            return {"sol": None, "ok": False, "steps": done, "message": f"{label}: {res.status} ({res.message})"}
+        sol = got
+    bb = bang_bang_pass(cfg, sol, label="turned plane", progress=progress, guard_s=guard_s - (time.perf_counter() - t0))
+    lam = None
+    if bb["ok"]:
+        sol, lam = bb["sol"], bb["multipliers"]
+    done[-1]["rounds"] += bb["rounds"]
+    done[-1]["iterations"] += bb["iterations"]
+    out = {"sol": sol, "ok": True, "steps": done, "message": "", "keep_free": np.zeros(len(sol["phase"]), bool)}
+    return {**out, "multipliers": lam}
+
+
 def walks_coarse(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> bool:
     """Whether a change moves the switches so far that the walk is cheaper on the
     neighbour's first mesh: a weaker full throttle (a heavier spacecraft, a weaker
@@ -354,14 +414,15 @@ def walks_coarse(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> bool
     capture spiral. A stronger or lighter one, or another Isp, starts feasible
     (:func:`same_force`) on the finer mesh."""
     weaker = cfg_to.a_max < cfg_from.a_max * (1 - 1e-9)
-    return weaker or target_changed(cfg_from, cfg_to)
+    return weaker or target_changed(cfg_from, cfg_to) or plane_turn(cfg_from, cfg_to) > 0
 
 
 def carried(sol: dict, multipliers, pieces):
     """``multipliers`` of ``sol`` moved onto its mesh cut into ``pieces``, or None."""
     if multipliers is None:
         return None
-    return lc.carried_multipliers(lt.mesh_of(sol), *multipliers, pieces)
+    layout = lc.SPATIAL if "z" in sol else lc.PLANAR
+    return lc.carried_multipliers(lt.mesh_of(sol), *multipliers, pieces, layout)
 
 
 def _record(k: int, kind: str, sol: dict, bb: dict, start: str, est: dict, ratio: np.ndarray) -> dict:
@@ -424,6 +485,8 @@ def refine_from_neighbour(
     relaid = walked is not None
     if on_coarse and not relaid:
         progress(f"  the walk runs on the neighbour's first mesh ({len(coarse['phase'])} segments)")
+    if walked is None and on_coarse and plane_turn(cfg_from, cfg) > 0:
+        walked = turn(cfg_from, cfg, coarse, progress=progress, guard_s=left())
     if walked is None:
         walked = walk(cfg_from, cfg, coarse if on_coarse else start, progress=progress, guard_s=left())
     out = {"multipliers": None, "walk": walked["steps"], "passes": [], "walked_on": "first" if on_coarse else "parent"}

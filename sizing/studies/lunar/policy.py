@@ -4,6 +4,8 @@ what was measured to choose it is in ``docs/design-notes/2026-12-23-lunar-policy
 
 from __future__ import annotations
 
+import math
+
 from formulations import lunar_verify as lv
 from sizing.solvers import Divergence
 
@@ -115,6 +117,15 @@ WALKED: tuple[str, ...] = ("m0_kg", "tmax_N", "isp_s", "r_target_m", "band_m")
 STEP_SHARE: float = 0.1
 """Largest relative change of a walked input in one step (mass, thrust, Isp, radius): a
 step's optimum must lie near the last one's for the pass from its point to reach it."""
+
+
+PLANE_STEP_RAD: float = math.radians(10.0)
+"""Largest turn of the target orbit plane (the angle between its normals) in one walk step
+of the spatial transfer."""
+
+
+TURN_DIVERGENCE: Divergence = Divergence(inf_pr=1.0, iterations=50, objective_rise=0.05)
+"""When a step of a turned target plane is given up (:func:`sizing.studies.lunar.fast.turn`)."""
 
 
 MIN_STEP_SHARE: float = 0.01

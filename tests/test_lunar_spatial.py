@@ -1,0 +1,113 @@
+"""The spatial lunar transfer (formulations.lunar_spatial): its planar special case, its
+dynamics against an independent propagation, and a target plane reached."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.test_lunar_casadi import _point
+
+
+def _residuals(nlp, sol):
+    f, g = (np.asarray(v).ravel() for v in nlp.functions()(nlp.pack(sol)))
+    return f, g
+
+
+@pytest.mark.unit
+def test_in_the_plane_the_spatial_nlp_has_the_planar_residuals_and_objective():
+    from formulations import lunar_casadi as lc
+    from formulations import lunar_spatial as ls
+    from formulations import lunar_transfer as lt
+
+    guess, cfg = _point()
+    mesh = lt.mesh_of(guess)
+    planar = lc.TransferNLP(cfg, mesh)
+    space = lc.TransferNLP(ls.spatial(cfg, inclination_rad=0.0, raan_rad=1.3), mesh)
+    f2, g2 = _residuals(planar, guess)
+    f3, g3 = _residuals(space, guess)  # lifted: z = vz = beta = 0
+    n = mesh.n_segments
+    r2, r3 = g2[: 12 * n].reshape(n, 12), g3[: 16 * n].reshape(n, 16)
+    rows = [ls.STATES.index(k) for k in lt.STATES]
+    assert np.abs(r2).max() > 1e-4  # no solution: every term is exercised
+    assert np.abs(r3[:, rows] - r2[:, :6]).max() < 1e-12
+    assert np.abs(r3[:, [8 + k for k in rows]] - r2[:, 6:]).max() < 1e-12
+    assert np.abs(r3[:, [2, 5, 10, 13]]).max() == 0.0  # z and vz stay in the plane
+    for name in lt.BOUNDARY:
+        assert abs(g3[space.boundary_index(name)] - g2[planar.boundary_index(name)]) < 1e-12, name
+    for name in ("z0", "vz0", "circ_z", "in_plane"):
+        assert g3[space.boundary_index(name)] == 0.0, name
+    assert f3[0] == f2[0]
+    # out of the plane the same point breaks the new plane's conditions
+    tilted = lc.TransferNLP(ls.spatial(cfg, inclination_rad=0.5, raan_rad=1.3), mesh)
+    _, g4 = _residuals(tilted, guess)
+    assert abs(g4[tilted.boundary_index("in_plane")]) > 1e-3
+
+
+@pytest.mark.unit
+def test_the_spatial_derivative_is_the_independent_right_hand_side():
+    """The collocation's d/dt of the states (lunar_spatial._g over accel_gravity) against
+    pbrfbp.rhs_spatial at a point well out of the plane, thrusting up and sideways."""
+    from formulations import lunar_spatial as ls
+    from formulations import lunar_transfer as lt
+    from formulations.core import pbrfbp as P
+
+    cfg = ls.spatial(lt.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0), 0.7, 0.2)
+    x, y, z, vx, vy, vz, mr, t = 0.6, 0.3, 0.15, -0.2, 0.4, 0.1, 0.93, 2.0
+    th, beta, pi, phi0 = 0.8, -0.4, 0.6, 1.1
+    ax, ay, az = P.accel_gravity(x, y, t, phi0, z=z)
+    g = ls._g(ax, ay, az, vx, vy, vz, mr, th, beta, pi, cfg)
+    ref = P.rhs_spatial(t, np.array([x, y, z, vx, vy, vz, mr * cfg.m0_kg]), phi0, pi, th, beta, cfg.tmax_N, cfg.isp_s)
+    assert np.allclose(g[:6], ref[:6], rtol=1e-13, atol=0)
+    assert g[6] * cfg.m0_kg == pytest.approx(ref[6], rel=1e-13)
+    assert g[7] == 1.0
+
+
+def _flown(cfg, ds: float, n: int, controls):
+    """``n`` segments of length ``ds`` (in the cruise clock's s) of a thrusting arc well out of
+    the Earth-Moon plane, flown by DOP853 on pbrfbp.rhs_spatial: the values at every node and
+    midpoint, in the layout of the spatial NLP's points."""
+    from scipy.integrate import solve_ivp
+
+    from formulations.core import pbrfbp as P
+
+    pi, th, beta, phi0 = controls
+
+    def f(s, y):
+        rate = cfg.clock(1, y[1], y[2], z=y[3])
+        return rate * np.concatenate([[1.0], P.rhs_spatial(y[0], y[1:], phi0, pi, th, beta, cfg.tmax_N, cfg.isp_s)])
+
+    y0 = [0.3, 0.55, 0.42, 0.08, -0.35, 0.28, 0.12, 0.97 * cfg.m0_kg]  # t, x, y, z, vx, vy, vz, m
+    s = np.linspace(0.0, n * ds, 2 * n + 1)
+    y = solve_ivp(f, (0.0, s[-1]), y0, method="DOP853", rtol=1e-13, atol=1e-15, t_eval=s).y
+    t, x, yy, z, vx, vy, vz, m = y
+    pts = np.array([x, yy, z, vx, vy, vz, m / cfg.m0_kg, t, np.full_like(t, th), np.full_like(t, beta)]).T
+    return pts
+
+
+@pytest.mark.unit
+def test_the_spatial_collocation_residuals_of_a_flown_arc_vanish_at_fourth_order():
+    """The spatial segment function (dynamics, three-dimensional clock, Hermite-Simpson) on an
+    arc flown by an independent integrator: its residuals are the method's truncation error,
+    which halving the segments cuts 16 to 32 times; a wrong term of the dynamics would leave
+    a residual of the segment's length itself."""
+    from formulations import lunar_casadi as lc
+    from formulations import lunar_spatial as ls
+    from formulations import lunar_transfer as lt
+
+    cfg = ls.spatial(lt.TransferConfig(m0_kg=3.0, tmax_N=30e-3, isp_s=1000.0), 0.7, 0.2)
+    controls = (0.8, 0.9, -0.6, 1.1)
+    fn = lc.segment_function(1, lc.SPATIAL)
+    worst = []
+    for n, ds in ((4, 0.08), (8, 0.04)):
+        pts = _flown(cfg, ds, n, controls)
+        res = []
+        for j in range(n):
+            u = np.concatenate([pts[2 * j], pts[2 * j + 1], pts[2 * j + 2], [controls[0], ds, controls[3]]])
+            q = [1.0, 1.0, cfg.a_max, cfg.mdot, cfg.c0]
+            res.append(np.asarray(fn(u, q)).ravel())
+        worst.append(np.abs(res).max(axis=0))
+    # every state's interpolation and quadrature residual, z and vz among them, falls with h^4-h^5
+    assert np.all(worst[0] > 0)
+    assert np.all(worst[1] < worst[0] / 12), worst[0] / worst[1]
+    assert worst[1].max() < 1e-8
