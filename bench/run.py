@@ -19,6 +19,7 @@ def main() -> list[dict]:
     import lunar
     import lunar_fast
     import lunar_ipopt
+    import lunar_spatial
     import minlp
     import perigee
     import report
@@ -33,6 +34,7 @@ def main() -> list[dict]:
     rows += lunar.main()
     rows += lunar_ipopt.main()
     rows += lunar_fast.main()
+    rows += lunar_spatial.main()
     rows += report.main()
     rows += robust.main()
     (ROOT / "bench" / "results.json").write_text(json.dumps(rows, indent=1))

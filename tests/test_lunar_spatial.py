@@ -111,3 +111,47 @@ def test_the_spatial_collocation_residuals_of_a_flown_arc_vanish_at_fourth_order
     assert np.all(worst[0] > 0)
     assert np.all(worst[1] < worst[0] / 12), worst[0] / worst[1]
     assert worst[1].max() < 1e-8
+
+
+@pytest.mark.unit
+def test_a_walk_turns_the_target_plane_in_steps_of_at_most_ten_degrees():
+    import math
+
+    from formulations import lunar_spatial as ls
+    from formulations import lunar_transfer as lt
+    from sizing.studies.lunar import fast, policy
+
+    planar = lt.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0)
+    to = ls.spatial(planar, math.radians(60), math.radians(120))
+    assert fast.plane_turn(planar, planar) == 0.0
+    assert fast.plane_turn(planar, to) == pytest.approx(math.radians(60), abs=1e-12)
+    assert fast.steps(planar, to) == math.ceil(math.radians(60) / policy.PLANE_STEP_RAD - 1e-9) == 6
+    half = fast.between(planar, to, 0.5)
+    assert ls.is_spatial(half) and half.raan_rad == to.raan_rad
+    assert half.inclination_rad == pytest.approx(math.radians(30), abs=1e-15)
+    assert fast.walks_coarse(planar, to)  # every arc of the spiral moves: on the first mesh
+    # between two planes the RAAN turns the short way round
+    a, b = ls.spatial(planar, 0.5, math.radians(350)), ls.spatial(planar, 0.5, math.radians(10))
+    assert math.degrees(fast.between(a, b, 0.5).raan_rad) % 360 == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.unit
+def test_the_planar_arrival_turns_to_the_papers_plane_for_the_papers_1_62_km_s():
+    """The shipped planar transfer's arrival, turned by Edelbaum at its final radius to the
+    paper's 60 deg (seed 002 Sec 4.1.1): the 1.62 km/s that a spatial arrival would save."""
+    import math
+
+    from sizing import transfer_store
+    from sizing.catalog import load_catalog
+    from sizing.scenario import load_scenarios
+    from sizing.studies import lunar
+    from sizing.studies.lunar import spatial
+    from tests.conftest import DATA
+
+    cat = load_catalog(DATA)
+    (scn,) = load_scenarios(cat.root, cat, ["lunar-transfer-3kg"])
+    cfg = lunar.config(scn, cat)
+    stored = transfer_store.find(cat.root, cfg)
+    out = spatial.planar_and_edelbaum(cfg, stored.fine, math.radians(60), math.radians(120))
+    assert out["plane_change_dv_ms"] == pytest.approx(1620, rel=0.01)
+    assert out["mf_m0_after_plane_change"] < out["mf_m0"] * math.exp(-1600 / (9.80665 * cfg.isp_s))

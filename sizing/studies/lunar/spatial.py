@@ -1,0 +1,118 @@
+"""A lunar transfer that arrives in its orbit plane, beside the planar transfer and Edelbaum.
+
+The planar transfer arrives in the Moon's orbital plane and then turns to its constellation
+plane at the final radius, Edelbaum's Eq. (11) of seed 002 (1.62 km/s for the paper's 60
+deg at 4000 km). :func:`into_plane` solves the same satellite's transfer with the target
+orbit in that plane (:mod:`formulations.lunar_spatial`), from the stored verified planar
+transfer of the same problem: the plane turned in steps on its first mesh
+(:func:`sizing.studies.lunar.fast.turn`), then the refinement rule, the every-segment split
+and the DOP853 verification on six states as for every transfer. Its figures are the
+spatial transfer's propellant against the planar one's plus the plane change.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from formulations import lunar_spatial as ls
+from formulations import lunar_transfer as lt
+from formulations import lunar_verify as lv
+from formulations.core import pbrfbp as P
+from formulations.core.constants import DAY, G0
+from sizing import transfer_store
+from sizing.studies.lunar import fast, policy
+
+FINAL = ("x", "y", "z", "vx", "vy", "vz")
+
+
+def final_state(sol: dict) -> np.ndarray:
+    """The last node's ``(x, y, z, vx, vy, vz)`` (a planar solution's with ``z = vz = 0``)."""
+    sol = ls.lifted(sol) if "z" not in sol else sol
+    return np.array([float(np.asarray(sol[k])[-1]) for k in FINAL])
+
+
+def planar_and_edelbaum(cfg: lt.TransferConfig, planar: dict, inclination_rad: float, raan_rad: float) -> dict:
+    """The planar transfer's figures with the plane change left after its arrival (Edelbaum at
+    the final radius, :func:`formulations.core.pbrfbp.plane_change_left`)."""
+    mf = float(planar["mr"][-1])
+    dv = P.plane_change_left(final_state(planar), inclination_rad, raan_rad)
+    return {
+        "mf_m0": mf,
+        "transfer_dv_ms": G0 * cfg.isp_s * math.log(1.0 / mf),
+        "plane_change_dv_ms": dv,
+        "mf_m0_after_plane_change": mf * math.exp(-dv / (G0 * cfg.isp_s)),
+        "transfer_days": float(planar["t"][-1]) * P.TU / DAY,
+    }
+
+
+def into_plane(
+    cfg: lt.TransferConfig,
+    root,
+    inclination_rad: float,
+    raan_rad: float,
+    *,
+    tolerance: lv.Tolerance = policy.TOLERANCE,
+    progress=lambda s: None,
+    guard_s: float = 7200.0,
+) -> dict:
+    """The transfer of ``cfg``'s satellite into the circular orbit of its radius in the plane
+    ``(inclination_rad, raan_rad)``, from the stored verified planar transfer of ``cfg`` in
+    the catalog at ``root``; verified. Returns ``status`` (``ok``, ``failed`` or
+    ``no stored transfer``), ``message``, ``sol`` (the split's solution), ``verification``
+    (the figures of :func:`formulations.lunar_verify.verify` without the per-segment jumps),
+    ``failures`` (of ``tolerance``'s rule), ``spatial`` and ``planar`` (the two arrivals'
+    figures side by side: m_f/m_0, delta-V, plane change left, days), ``saving_ms`` (the
+    planar transfer's delta-V plus its plane change, less the spatial one's), ``passes``,
+    ``walk`` and ``wall_s``."""
+    t0 = time.perf_counter()
+    stored = transfer_store.find(root, cfg)
+    if stored is None or stored.coarse is None:
+        return {"status": "no stored transfer", "message": "no stored planar transfer with its first mesh"}
+    target = ls.spatial(cfg, inclination_rad, raan_rad)
+    progress(
+        f"  into the plane of inclination {math.degrees(inclination_rad):g} deg, RAAN "
+        f"{math.degrees(raan_rad):g} deg, from the stored planar transfer"
+    )
+    out = fast.refine_from_neighbour(
+        target, cfg, stored.parent, tolerance, coarse=stored.coarse, progress=progress, guard_s=guard_s
+    )
+    planar = planar_and_edelbaum(cfg, stored.fine, inclination_rad, raan_rad)
+    res = {"planar": planar, "passes": out["passes"], "walk": out["walk"]}
+    if out["status"] != "ok":
+        return {**res, "status": "failed", "message": out["message"], "wall_s": time.perf_counter() - t0}
+    sol = out["sol"]
+    t_v = time.perf_counter()
+    v = lv.verify(sol, target)
+    v["mf_m0_change_last_refinement"] = out["mf_change"]
+    failures = tolerance.failures(v)
+    progress(
+        f"  verification (DOP853 per segment on six states, {time.perf_counter() - t_v:.0f} s): largest jumps "
+        f"{v['max_position_jump_km']:.3g} km, {v['max_velocity_jump_ms']:.3g} m/s; correction "
+        f"{v['correction_dv_ms']:.3g} m/s; {'passed' if not failures else '; '.join(failures)}"
+    )
+    inc, raan = P.lunar_plane(final_state(sol))
+    mf = float(sol["mr"][-1])
+    spatial = {
+        "mf_m0": mf,
+        "transfer_dv_ms": G0 * cfg.isp_s * math.log(1.0 / mf),
+        "plane_change_dv_ms": P.plane_change_left(final_state(sol), inclination_rad, raan_rad),
+        "transfer_days": float(sol["t"][-1]) * P.TU / DAY,
+        "inclination_deg": math.degrees(inc),
+        "raan_deg": math.degrees(raan),
+        "segments": len(sol["phase"]),
+    }
+    spent = spatial["transfer_dv_ms"] + spatial["plane_change_dv_ms"]
+    return {
+        **res,
+        "status": "ok",
+        "message": "",
+        "sol": sol,
+        "verification": {k: x for k, x in v.items() if k != "jumps"},
+        "failures": failures,
+        "spatial": spatial,
+        "saving_ms": planar["transfer_dv_ms"] + planar["plane_change_dv_ms"] - spent,
+        "wall_s": time.perf_counter() - t0,
+    }
