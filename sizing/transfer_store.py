@@ -32,6 +32,10 @@ mass step on the first mesh: the step's mass and solution, the next step's lengt
 steps so far and IPOPT's multipliers at that step (a mass step starts from them: from the
 primal point alone the 3 kg source took 2856 iterations to converge again, a step 86-386).
 The solve goes on with the next mass step.
+
+A transfer into an inclined lunar orbit plane (:mod:`formulations.lunar_spatial`) is kept the
+same way in ``transfers/spatial/``, its solutions with ``z``, ``vz`` and ``beta`` besides;
+a planar problem never reads one.
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from formulations import lunar_spatial as ls
 from formulations import lunar_transfer as lt
 from sizing.errors import InputError, InputIssue
 from sizing.solvers import Multipliers
@@ -58,6 +63,17 @@ FORMAT = 1
 
 SOLUTION_KEYS = ("pi", "x", "y", "vx", "vy", "mr", "t", "th", "S", "phi0", "phase", "ell")
 """Arrays of a solution dict (:func:`formulations.lunar_transfer.solution`)."""
+
+SPATIAL_KEYS = ("z", "vz", "beta")
+"""The further arrays of a spatial transfer's solution (:mod:`formulations.lunar_spatial`)."""
+
+SPATIAL = "spatial"
+"""Subfolder of :data:`FOLDER` with the transfers into an inclined lunar orbit plane."""
+
+
+def _keys(sol) -> tuple[str, ...]:
+    return SOLUTION_KEYS + (SPATIAL_KEYS if "z" in sol else ())
+
 
 MESHES = ("parent", "fine")
 
@@ -151,6 +167,16 @@ def folder(root: str | Path) -> Path:
     return Path(root) / FOLDER
 
 
+def config_of(problem: dict) -> lt.TransferConfig:
+    """A stored problem as a config: a spatial one's when it names a target plane."""
+    cls = ls.SpatialTransferConfig if "inclination_rad" in problem else lt.TransferConfig
+    return cls(**{**problem, "tf_days": tuple(problem["tf_days"])})
+
+
+def _folder_of(root: str | Path, cfg: lt.TransferConfig) -> Path:
+    return folder(root) / SPATIAL if ls.is_spatial(cfg) else folder(root)
+
+
 def save(
     path: str | Path, cfg: lt.TransferConfig, parent: dict, fine: dict, record: dict, coarse: dict | None = None
 ) -> Path:
@@ -165,7 +191,7 @@ def save(
 def _write(path: str | Path, cfg: lt.TransferConfig, sols: dict, record: dict, multipliers: dict | None = None) -> Path:
     """``multipliers``: sets of :class:`sizing.solvers.Multipliers` by the prefix they are
     kept under (:data:`MULTIPLIER_SETS`), None ones left out."""
-    arrays = {f"{m}.{k}": np.asarray(sol[k]) for m, sol in sols.items() for k in SOLUTION_KEYS}
+    arrays = {f"{m}.{k}": np.asarray(sol[k]) for m, sol in sols.items() for k in _keys(sol)}
     for prefix, mult in (multipliers or {}).items():
         if mult is None:
             continue
@@ -202,7 +228,7 @@ def _read(path: Path, what: str, required: tuple[str, ...], optional: tuple[str,
             if meta.get("format") != FORMAT:
                 raise bad(f"format {meta.get('format')!r}, this version reads {FORMAT}")
             kept = required + tuple(m for m in optional if f"{m}.x" in z.files)
-            sols = {m: {k: z[f"{m}.{k}"] for k in SOLUTION_KEYS} for m in kept}
+            sols = {m: {k: z[f"{m}.{k}"] for k in _keys({"z"} if f"{m}.z" in z.files else ())} for m in kept}
             mult = {
                 prefix: Multipliers(
                     *(
@@ -226,7 +252,7 @@ def _read(path: Path, what: str, required: tuple[str, ...], optional: tuple[str,
         except ValueError as exc:
             raise bad(f"{m} mesh: {exc}") from None
         n = mesh.n_segments
-        for k in SOLUTION_KEYS[:8]:
+        for k in (*SOLUTION_KEYS[:8], *(SPATIAL_KEYS if "z" in sol else ())):
             if sol[k].shape != (2 * n + 1,):
                 raise bad(f"{m}.{k} has shape {sol[k].shape}, expected ({2 * n + 1},) for {n} segments")
     return meta, {**sols, **mult}
@@ -268,7 +294,7 @@ def _find_in(paths, cfg: lt.TransferConfig, what: str) -> Path | None:
 
 def find(root: str | Path, cfg: lt.TransferConfig) -> StoredTransfer | None:
     """The stored transfer of ``cfg``'s problem in ``root``'s :data:`FOLDER`, if there is one."""
-    path = _find_in(folder(root).glob("*.npz"), cfg, "a stored lunar transfer")
+    path = _find_in(_folder_of(root, cfg).glob("*.npz"), cfg, "a stored lunar transfer")
     return load(path) if path is not None else None
 
 
@@ -309,7 +335,7 @@ class Neighbour:
 
     def config(self) -> lt.TransferConfig:
         """The stored problem as a config."""
-        return lt.TransferConfig(**{**self.problem, "tf_days": tuple(self.problem["tf_days"])})
+        return config_of(self.problem)
 
     def describe(self) -> str:
         if not self.changed:
@@ -342,7 +368,7 @@ def nearest(root: str | Path, cfg: lt.TransferConfig) -> Neighbour | None:
 
 def stored_path(root: str | Path, cfg: lt.TransferConfig) -> Path | None:
     """The file :func:`find` would read for ``cfg``'s problem (read from the problems alone)."""
-    return _find_in(folder(root).glob("*.npz"), cfg, "a stored lunar transfer")
+    return _find_in(_folder_of(root, cfg).glob("*.npz"), cfg, "a stored lunar transfer")
 
 
 def has_stored(root: str | Path, cfg: lt.TransferConfig) -> bool:

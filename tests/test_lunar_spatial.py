@@ -155,3 +155,31 @@ def test_the_planar_arrival_turns_to_the_papers_plane_for_the_papers_1_62_km_s()
     out = spatial.planar_and_edelbaum(cfg, stored.fine, math.radians(60), math.radians(120))
     assert out["plane_change_dv_ms"] == pytest.approx(1620, rel=0.01)
     assert out["mf_m0_after_plane_change"] < out["mf_m0"] * math.exp(-1600 / (9.80665 * cfg.isp_s))
+
+
+@pytest.mark.unit
+def test_a_spatial_transfer_is_stored_apart_and_read_back_with_its_plane(tmp_path):
+    """A transfer into an inclined plane is kept in transfers/spatial/ with z, vz and beta;
+    its own problem finds it, the planar problem of the same satellite does not."""
+    import math
+
+    from formulations import lunar_spatial as ls
+    from formulations import lunar_transfer as lt
+    from sizing import transfer_store as ts
+
+    guess, cfg = _point()
+    parent = ls.lifted(guess)
+    parent = {**parent, "z": parent["x"] * 1e-3, "beta": parent["th"] * 0.1}
+    mesh = lt.mesh_of(parent)
+    from formulations import lunar_mesh as lm
+
+    fine = lm.resample(parent, cfg, [2] * mesh.n_segments)
+    target = ls.spatial(cfg, math.radians(60), math.radians(120))
+    path = ts.save(tmp_path / ts.FOLDER / ts.SPATIAL / "t.npz", target, parent, fine, {"note": "test"})
+    got = ts.find(tmp_path, target)
+    assert got is not None and got.path == path
+    assert np.array_equal(got.parent["z"], parent["z"]) and np.array_equal(got.fine["beta"], fine["beta"])
+    again = ts.config_of(got.problem)
+    assert ls.is_spatial(again) and again.inclination_rad == target.inclination_rad
+    assert ts.find(tmp_path, cfg) is None and ts.nearest(tmp_path, cfg) is None
+    assert ts.find(tmp_path, ls.spatial(cfg, math.radians(60), math.radians(0))) is None  # another plane

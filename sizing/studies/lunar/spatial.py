@@ -7,7 +7,9 @@ orbit in that plane (:mod:`formulations.lunar_spatial`), from the stored verifie
 transfer of the same problem: the plane turned in steps on its first mesh
 (:func:`sizing.studies.lunar.fast.turn`), then the refinement rule, the every-segment split
 and the DOP853 verification on six states as for every transfer. Its figures are the
-spatial transfer's propellant against the planar one's plus the plane change.
+spatial transfer's propellant against the planar one's plus the plane change. A verified
+one can be kept in the catalog's ``transfers/spatial/`` (``store=True``), from where the same
+problem is read and verified again by propagation, not solved.
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ def into_plane(
     tolerance: lv.Tolerance = policy.TOLERANCE,
     progress=lambda s: None,
     guard_s: float = 7200.0,
+    store: bool = False,
 ) -> dict:
     """The transfer of ``cfg``'s satellite into the circular orbit of its radius in the plane
     ``(inclination_rad, raan_rad)``, from the stored verified planar transfer of ``cfg`` in
@@ -66,27 +69,33 @@ def into_plane(
     ``failures`` (of ``tolerance``'s rule), ``spatial`` and ``planar`` (the two arrivals'
     figures side by side: m_f/m_0, delta-V, plane change left, days), ``saving_ms`` (the
     planar transfer's delta-V plus its plane change, less the spatial one's), ``passes``,
-    ``walk`` and ``wall_s``."""
+    ``walk``, ``wall_s`` and ``path`` (the stored file read or written, else None)."""
     t0 = time.perf_counter()
     stored = transfer_store.find(root, cfg)
     if stored is None or stored.coarse is None:
         return {"status": "no stored transfer", "message": "no stored planar transfer with its first mesh"}
     target = ls.spatial(cfg, inclination_rad, raan_rad)
-    progress(
-        f"  into the plane of inclination {math.degrees(inclination_rad):g} deg, RAAN "
-        f"{math.degrees(raan_rad):g} deg, from the stored planar transfer"
-    )
-    out = fast.refine_from_neighbour(
-        target, cfg, stored.parent, tolerance, coarse=stored.coarse, progress=progress, guard_s=guard_s
-    )
     planar = planar_and_edelbaum(cfg, stored.fine, inclination_rad, raan_rad)
-    res = {"planar": planar, "passes": out["passes"], "walk": out["walk"]}
-    if out["status"] != "ok":
-        return {**res, "status": "failed", "message": out["message"], "wall_s": time.perf_counter() - t0}
-    sol = out["sol"]
+    own = transfer_store.find(root, target)
+    where = f"the plane of inclination {math.degrees(inclination_rad):g} deg, RAAN {math.degrees(raan_rad):g} deg"
+    path = None
+    if own is not None:  # verified again by propagation, as stored
+        progress(f"  into {where}: the stored transfer {own.path.name}")
+        sol, path = own.fine, own.path
+        res = {"planar": planar, "passes": own.record.get("passes", []), "walk": own.record.get("walk", [])}
+        change = float(sol["mr"][-1] - own.parent["mr"][-1])
+    else:
+        progress(f"  into {where}, from the stored planar transfer")
+        out = fast.refine_from_neighbour(
+            target, cfg, stored.parent, tolerance, coarse=stored.coarse, progress=progress, guard_s=guard_s
+        )
+        res = {"planar": planar, "passes": out["passes"], "walk": out["walk"]}
+        if out["status"] != "ok":
+            return {**res, "status": "failed", "message": out["message"], "wall_s": time.perf_counter() - t0}
+        sol, change = out["sol"], out["mf_change"]
     t_v = time.perf_counter()
     v = lv.verify(sol, target)
-    v["mf_m0_change_last_refinement"] = out["mf_change"]
+    v["mf_m0_change_last_refinement"] = change
     failures = tolerance.failures(v)
     progress(
         f"  verification (DOP853 per segment on six states, {time.perf_counter() - t_v:.0f} s): largest jumps "
@@ -105,6 +114,12 @@ def into_plane(
         "segments": len(sol["phase"]),
     }
     spent = spatial["transfer_dv_ms"] + spatial["plane_change_dv_ms"]
+    if store and own is None and not failures:
+        name = f"{stored.path.stem}@{math.degrees(inclination_rad):g}deg@{math.degrees(raan_rad):g}deg.npz"
+        record = {"passes": res["passes"], "walk": _plain(res["walk"]), "wall_s": time.perf_counter() - t0}
+        path = transfer_store.folder(root) / transfer_store.SPATIAL / name
+        transfer_store.save(path, target, out["parent"], sol, record, coarse=out.get("walked"))
+        progress(f"  kept as {path}")
     return {
         **res,
         "status": "ok",
@@ -115,4 +130,12 @@ def into_plane(
         "spatial": spatial,
         "saving_ms": planar["transfer_dv_ms"] + planar["plane_change_dv_ms"] - spent,
         "wall_s": time.perf_counter() - t0,
+        "path": path,
     }
+
+
+def _plain(steps: list) -> list:
+    """A walk's steps as JSON numbers and strings (its rounds' records hold numpy scalars)."""
+    import json
+
+    return json.loads(json.dumps(steps, default=float))
