@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.conftest import in_background
 from tests.test_lunar_casadi import _point
 
 
@@ -183,3 +184,54 @@ def test_a_spatial_transfer_is_stored_apart_and_read_back_with_its_plane(tmp_pat
     assert ls.is_spatial(again) and again.inclination_rad == target.inclination_rad
     assert ts.find(tmp_path, cfg) is None and ts.nearest(tmp_path, cfg) is None
     assert ts.find(tmp_path, ls.spatial(cfg, math.radians(60), math.radians(0))) is None  # another plane
+
+
+def _stored_spatial_checked() -> dict:
+    """The shipped spatial transfer read back and verified again by DOP853 on six states."""
+    from formulations import lunar_verify as lv
+    from sizing import transfer_store as ts
+    from tests.conftest import DATA
+
+    out = {}
+    for path in sorted((DATA / ts.FOLDER / ts.SPATIAL).glob("*.npz")):
+        st = ts.load(path)
+        cfg = ts.config_of(st.problem)
+        v = lv.verify(st.fine, cfg)
+        v["mf_m0_change_last_refinement"] = float(st.fine["mr"][-1] - st.parent["mr"][-1])
+        out[path.name] = {"cfg": cfg, "fine": st.fine, "failures": lv.Tolerance().failures(v), "v": v}
+    return out
+
+
+in_background("stored spatial transfers", _stored_spatial_checked, late=True)
+
+
+@pytest.mark.slow
+def test_every_shipped_spatial_transfer_arrives_in_its_plane_and_passes_the_rule(background):
+    """Each stored transfer into an inclined plane (the paper's 60 deg among them) reaches its
+    plane's inclination and RAAN, needs no plane change after arrival, passes the
+    verification rule when propagated again segment by segment, and beats the planar
+    arrival plus Edelbaum's plane change by more than 1 km/s."""
+    import math
+
+    from formulations.core import pbrfbp as P
+    from sizing import transfer_store as ts
+    from sizing.studies.lunar import spatial
+    from tests.conftest import DATA
+
+    checked = background("stored spatial transfers")
+    assert "lunar-transfer-3kg@60deg@0deg.npz" in checked
+    for name, c in checked.items():
+        cfg, fine = c["cfg"], c["fine"]
+        assert not c["failures"], (name, c["failures"])
+        last = spatial.final_state(fine)
+        inc, raan = P.lunar_plane(last)
+        assert abs(inc - cfg.inclination_rad) < 1e-6, name
+        assert abs((raan - cfg.raan_rad + math.pi) % (2 * math.pi) - math.pi) < 1e-6, name
+        assert P.plane_change_left(last, cfg.inclination_rad, cfg.raan_rad) < 1e-3, name
+        planar_cfg = ts.config_of(
+            {k: v for k, v in ts.problem_of(cfg).items() if k not in ("inclination_rad", "raan_rad")}
+        )
+        planar = ts.find(DATA, planar_cfg)
+        side = spatial.planar_and_edelbaum(planar_cfg, planar.fine, cfg.inclination_rad, cfg.raan_rad)
+        dv = 9.80665 * cfg.isp_s * math.log(1 / float(fine["mr"][-1]))
+        assert side["transfer_dv_ms"] + side["plane_change_dv_ms"] - dv > 1000.0, name
