@@ -4,7 +4,8 @@ The same problem as the Pyomo block, built from the same functions of numbers: E
 seed 002 (:func:`formulations.core.pbrfbp.accel_gravity` and the block's right-hand side),
 each phase's Sundman clock, the Hermite-Simpson residuals
 (:func:`~formulations.lunar_transfer.hermite_simpson`) and the boundary conditions
-(:func:`~formulations.lunar_transfer.boundary_conditions`). One segment's twelve residuals
+(:func:`~formulations.lunar_transfer.boundary_conditions`); the spatial problem of
+:mod:`formulations.lunar_spatial` likewise, from its :class:`Layout`. One segment's residuals
 are a CasADi ``Function`` of scalars, ``map``-ped over each phase's segments, so that its
 derivatives are generated once and evaluated at compiled speed over the mesh; IPOPT then
 solves the NLP in-process.
@@ -15,8 +16,8 @@ point. The constraint residuals at a point are the same: ``tests/test_lunar_casa
 holds the two equal.
 
 Decision vector, in this order: the states of :data:`~formulations.lunar_transfer.STATES`
-and the angle ``th`` at every collocation point (point after point, seven values each),
-each segment's throttle, each phase's total regularized time ``S`` and the Sun phase
+and the angle ``th`` at every collocation point (point after point, seven values each; in
+space the ten of :data:`SPATIAL`), each segment's throttle, each phase's total regularized time ``S`` and the Sun phase
 ``phi0``. :meth:`TransferNLP.pack` and :meth:`TransferNLP.unpack` translate to and from the
 solution layout of :mod:`formulations.lunar_transfer`.
 """
@@ -242,9 +243,9 @@ class TransferNLP:
     bounds (``lbx``, ``ubx``, ``lbg``, ``ubg``) and the assembled derivative functions
     ``jac_g`` and ``hess_lag`` (:func:`assembled_derivatives`).
 
-    Constraints, in this order: for every segment its six interpolation and six quadrature
-    residuals (segment after segment), then the boundary conditions of
-    :data:`~formulations.lunar_transfer.BOUNDARY`.
+    Constraints, in this order: for every segment its interpolation and quadrature
+    residuals (six each in the plane, eight in space; segment after segment), then the
+    boundary conditions of :func:`boundary_names`.
     """
 
     cfg: lt.TransferConfig

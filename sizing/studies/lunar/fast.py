@@ -9,10 +9,11 @@ is capped, and the structure is widened where the fixed throttles' bound multipl
 leaving a bound would gain, until that gain is below the policy's budget. A changed problem
 (thrust, Isp, mass, target radius, time bounds) walks from a neighbour's verified transfer
 to its own in steps (:func:`walk`), on the neighbour's first mesh when its switches all move
-(:func:`walks_coarse`); a problem with no neighbour starts from the built-in guess with one
-smooth solve (:func:`solve_from_guess`). The refinement rule, the every-segment split and
-the verification of :mod:`sizing.studies.lunar` then apply unchanged
-(:func:`refine_from_neighbour`).
+(:func:`walks_coarse`); a target orbit in another plane (:mod:`formulations.lunar_spatial`)
+turns to it in steps of free solves there (:func:`turn`); a problem with no neighbour starts
+from the built-in guess with one smooth solve (:func:`solve_from_guess`). The refinement
+rule, the every-segment split and the verification of :mod:`sizing.studies.lunar` then
+apply unchanged (:func:`refine_from_neighbour`).
 """
 
 from __future__ import annotations
@@ -410,9 +411,9 @@ def turn(
 def walks_coarse(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> bool:
     """Whether a change moves the switches so far that the walk is cheaper on the
     neighbour's first mesh: a weaker full throttle (a heavier spacecraft, a weaker
-    thruster) lengthens every thrust arc, and a new target orbit moves every arc of the
-    capture spiral. A stronger or lighter one, or another Isp, starts feasible
-    (:func:`same_force`) on the finer mesh."""
+    thruster) lengthens every thrust arc, and a new target orbit (radius or plane) moves
+    every arc of the capture spiral. A stronger or lighter one, or another Isp, starts
+    feasible (:func:`same_force`) on the finer mesh."""
     weaker = cfg_to.a_max < cfg_from.a_max * (1 - 1e-9)
     return weaker or target_changed(cfg_from, cfg_to) or plane_turn(cfg_from, cfg_to) > 0
 
