@@ -14,7 +14,7 @@ from formulations import lunar_transfer as lt
 
 PACKAGE = Path(__file__).resolve().parents[1] / "sizing" / "studies" / "lunar"
 
-ORDER = ("policy", "collocation", "start", "refinement", "fast", "mass", "summary", "persist", "study")
+ORDER = ("policy", "collocation", "start", "refinement", "fast", "spatial", "mass", "summary", "persist", "study")
 """The package's modules, each importing only those before it."""
 
 
