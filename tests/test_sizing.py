@@ -49,7 +49,7 @@ def _enumerations() -> dict:
 
 
 # a minute of NLPs, on the background's core before its scenarios: after them, this module's
-# tests waited 40 s for it (2026-12-24 design note on the suite's time)
+# tests waited 40 s for it (design note 2026-12-23-test-suite-time, section 2026-12-24)
 in_background("sizing-enumerations", _enumerations, early=True)
 
 
