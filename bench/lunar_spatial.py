@@ -32,6 +32,21 @@ def _arg(argv, name: str, default: float) -> float:
     return next((float(a.split("=", 1)[1]) for a in argv if a.startswith(f"--{name}=")), default)
 
 
+def _time_row(what: str, wall: float, met: bool, note: str, **more) -> dict:
+    """The row of the transfer's time from the stored planar transfer."""
+    return {
+        "name": f"spatial lunar transfer into the {what} plane, from the stored planar transfer",
+        "ours_s": wall,
+        "peer": None,
+        "peer_s": None,
+        "ratio": None,
+        "target": "reported (issue 53: a cold store's time per transfer)",
+        "met": met,
+        "note": note,
+        **more,
+    }
+
+
 def run(inclination_deg: float, raan_deg: float, save: bool = False) -> list[dict]:
     import numpy as np
 
@@ -55,18 +70,7 @@ def run(inclination_deg: float, raan_deg: float, save: bool = False) -> list[dic
     what = f"{inclination_deg:g} deg, RAAN {raan_deg:g} deg"
     if res["status"] != "ok":
         print(f"{what}: {res['status']}: {res['message']}")
-        return [
-            {
-                "name": f"spatial lunar transfer into the {what} plane, from the stored planar transfer",
-                "ours_s": wall,
-                "peer": None,
-                "peer_s": None,
-                "ratio": None,
-                "target": "reported (issue 53: a cold store's time per transfer)",
-                "met": False,
-                "note": f"{res['status']}: {res['message']}",
-            }
-        ]
+        return [_time_row(what, wall, False, f"{res['status']}: {res['message']}")]
     sol = res.pop("sol")
     if save:
         path = ROOT / "bench" / f"lunar-spatial-{inclination_deg:g}-{raan_deg:g}.npz"
@@ -102,21 +106,17 @@ def run(inclination_deg: float, raan_deg: float, save: bool = False) -> list[dic
                 f"{arrival}; {checks}"
             ),
         },
-        {
-            "name": f"spatial lunar transfer into the {what} plane, from the stored planar transfer",
-            "ours_s": wall,
-            "peer": None,
-            "peer_s": None,
-            "ratio": None,
-            "target": "reported (issue 53: a cold store's time per transfer)",
-            "met": verified,
-            "note": (
+        _time_row(
+            what,
+            wall,
+            verified,
+            (
                 f"plane turned in {len(steps)} steps on the first mesh: "
                 + ", ".join(f"{s['iterations']} iterations {s['wall_s']} s" for s in steps)
                 + f"; {len(res['passes'])} mesh passes after it; {checks}"
             ),
-            "passes": res["passes"],
-        },
+            passes=res["passes"],
+        ),
     ]
     print(json.dumps(rows, indent=1))
     return rows

@@ -213,6 +213,7 @@ def test_every_shipped_spatial_transfer_arrives_in_its_plane_and_passes_the_rule
     arrival plus Edelbaum's plane change by more than 1 km/s."""
     import math
 
+    from formulations import lunar_verify as lv
     from formulations.core import pbrfbp as P
     from sizing import transfer_store as ts
     from sizing.studies.lunar import spatial
@@ -233,5 +234,5 @@ def test_every_shipped_spatial_transfer_arrives_in_its_plane_and_passes_the_rule
         )
         planar = ts.find(DATA, planar_cfg)
         side = spatial.planar_and_edelbaum(planar_cfg, planar.fine, cfg.inclination_rad, cfg.raan_rad)
-        dv = 9.80665 * cfg.isp_s * math.log(1 / float(fine["mr"][-1]))
+        dv = lv.thrust_dv(fine, cfg)
         assert side["transfer_dv_ms"] + side["plane_change_dv_ms"] - dv > 1000.0, name

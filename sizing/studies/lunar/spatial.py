@@ -14,6 +14,7 @@ problem is read and verified again by propagation, not solved.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -43,7 +44,7 @@ def planar_and_edelbaum(cfg: lt.TransferConfig, planar: dict, inclination_rad: f
     dv = P.plane_change_left(final_state(planar), inclination_rad, raan_rad)
     return {
         "mf_m0": mf,
-        "transfer_dv_ms": G0 * cfg.isp_s * math.log(1.0 / mf),
+        "transfer_dv_ms": lv.thrust_dv(planar, cfg),
         "plane_change_dv_ms": dv,
         "mf_m0_after_plane_change": mf * math.exp(-dv / (G0 * cfg.isp_s)),
         "transfer_days": float(planar["t"][-1]) * P.TU / DAY,
@@ -106,7 +107,7 @@ def into_plane(
     mf = float(sol["mr"][-1])
     spatial = {
         "mf_m0": mf,
-        "transfer_dv_ms": G0 * cfg.isp_s * math.log(1.0 / mf),
+        "transfer_dv_ms": lv.thrust_dv(sol, target),
         "plane_change_dv_ms": P.plane_change_left(final_state(sol), inclination_rad, raan_rad),
         "transfer_days": float(sol["t"][-1]) * P.TU / DAY,
         "inclination_deg": math.degrees(inc),
@@ -136,6 +137,4 @@ def into_plane(
 
 def _plain(steps: list) -> list:
     """A walk's steps as JSON numbers and strings (its rounds' records hold numpy scalars)."""
-    import json
-
     return json.loads(json.dumps(steps, default=float))
