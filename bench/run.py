@@ -16,6 +16,7 @@ sys.path.insert(0, str(ROOT))
 
 
 def main() -> list[dict]:
+    import lps_cold
     import lunar
     import lunar_fast
     import lunar_ipopt
@@ -35,6 +36,7 @@ def main() -> list[dict]:
     rows += lunar_ipopt.main()
     rows += lunar_fast.main()
     rows += lunar_spatial.main()
+    rows += lps_cold.main()
     rows += report.main()
     rows += robust.main()
     (ROOT / "bench" / "results.json").write_text(json.dumps(rows, indent=1))

@@ -103,7 +103,13 @@ def _store_transfers(res, root) -> bool:
 
     if res.kind == "lps":
         transfers = res.artifacts.get("chain_transfers", [])
-        if not transfers:
+        spatial = res.artifacts.get("spatial_to_store")
+        if spatial is not None:  # verified by the chain's arrival (sizing.studies.lunar.spatial.into_plane)
+            from sizing.studies.lunar.spatial import keep
+
+            path = keep(root, spatial)
+            print(f"stored {path}: the chain's next run flies it as stored", file=sys.stderr)
+        if not transfers and spatial is None:
             print(f"{res.scenario}: no transfer was solved at a sized mass, nothing to store", file=sys.stderr)
     else:
         transfers = [res]

@@ -444,6 +444,22 @@ class Constellation:
         hi=10,
         doc="sizing -> transfer passes at most (each re-sizes on the last transfer's delta-V)",
     )
+    arrival: str = spec(
+        "planar",
+        kind="enum",
+        choices=("planar", "spatial"),
+        doc="how the chain's satellites reach their planes: a planar transfer then the plane change "
+        "after arrival (Eq. 11), or a spatial transfer into the first plane, flown again a whole "
+        "number of synodic months later into each of the others (needs size_satellite)",
+    )
+    plane_wait_months_max: int = spec(
+        12,
+        kind="int",
+        lo=0,
+        hi=36,
+        doc="most synodic months a plane's satellites may wait in GEO after the first plane's "
+        "departure (spatial arrival)",
+    )
     plane_change_deg: float = spec(60.0, kind="float", unit="deg", lo=0.0, hi=180.0, doc="plane change after arrival")
     drift_deg_per_year: float = spec(2.0, kind="float", unit="deg/yr", lo=0.0, doc="inclination drift corrected yearly")
     sat_cost_kusd: float = spec(

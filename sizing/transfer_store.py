@@ -456,6 +456,6 @@ def folder_digest(root: str | Path) -> str:
     """Hash of the stored transfers and progress (names and bytes): a study's cache key includes it."""
     h = hashlib.sha256()
     base = folder(root)
-    for p in sorted(base.glob("*.npz")) + sorted((base / PARTIAL).glob("*.npz")):
+    for p in [p for sub in ("", PARTIAL, SPATIAL) for p in sorted((base / sub).glob("*.npz"))]:
         h.update(str(p.relative_to(base)).encode() + b"\0" + p.read_bytes() + b"\0")
     return h.hexdigest()

@@ -224,7 +224,9 @@ def test_report_writes_a_complete_report(
         assert docs[name]["status"] == "optimal" and docs[name]["summary"]["verified"], name
         assert float(checked[name]["correction_dv_ms"]) <= 1.0, name
     assert "not solved again in this run (`resolve_stored = false`)" in md
-    assert docs["lps-chain"]["summary"]["transfer_source"] == "lunar-transfer-6p5kg@6.5000kg@5000km"
+    chain = docs["lps-chain"]["summary"]
+    assert chain["transfer_source"] == "lunar-transfer-6p5kg@6.5000kg@5000km, into each plane (spatial)"
+    assert chain["arrival"] == "spatial" and "LPS arrival in each Walker plane" in md
     assert docs["lps-chain"]["status"] == "optimal" and docs["lps-chain"]["summary"]["min_usable"] >= 4
     assert "Not in this run" not in md
     dated = [p for p in out.iterdir() if p.name[0].isdigit()]

@@ -120,7 +120,12 @@ def test_fuel_budget_starts_from_the_named_transfer(catalog, lps):
     scn, _ = solved(catalog, "lps-constellation")
     # the scenario's own pattern (lps-chain searches its own): the chain in mass alone
     c = dataclasses.replace(
-        scn.constellation, transfer_scenario="lunar-transfer-6p5kg", grid_deg=30.0, time_steps=8, search=False
+        scn.constellation,
+        transfer_scenario="lunar-transfer-6p5kg",
+        grid_deg=30.0,
+        time_steps=8,
+        search=False,
+        arrival="planar",
     )
     scn2 = dataclasses.replace(scn, constellation=c)
     transfer = StudyResult("lunar-transfer-6p5kg", "lunar", "optimal", {"mf_m0": 0.9, "m0_kg": 6.5})
@@ -274,7 +279,12 @@ def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_sto
     (scn,) = load_scenarios(catalog.root, catalog, ["lps-chain"])
     # the scenario's own pattern (lps-chain searches its own): the chain in mass alone
     c = dataclasses.replace(
-        scn.constellation, transfer_scenario="lunar-transfer-6p5kg", grid_deg=30.0, time_steps=8, search=False
+        scn.constellation,
+        transfer_scenario="lunar-transfer-6p5kg",
+        grid_deg=30.0,
+        time_steps=8,
+        search=False,
+        arrival="planar",
     )
     scn2 = dataclasses.replace(scn, constellation=c)
     source, asked = _mocked_transfers(monkeypatch, 0.9375, 156.0)
@@ -309,7 +319,7 @@ def _searching_chain(catalog, **search):
         search_radii_km=(4000.0, 5000.0),
         search_powers_W=(40.0,),
         search_inclinations_deg=(60.0,),
-        **search,
+        **{"arrival": "planar", **search},
     )
     return dataclasses.replace(scn, constellation=c)
 
@@ -337,6 +347,110 @@ def test_a_searching_chain_flies_the_pattern_it_found_and_solves_its_transfer_to
     assert sorted(cands) == [4000.0, 5000.0] and cands[5000.0]["walker"] == s["walker"]
     assert cands[5000.0]["transfer_mf_m0"] == s["transfer_mf_m0"] and cands[5000.0]["transfer"] == s["transfer_source"]
     assert cands[4000.0]["transfer_mf_m0"] is None and cands[4000.0]["lifetime_years"] is None
+
+
+def _mocked_spatial(monkeypatch, mf_m0: float, days: float):
+    """``spatial.into_plane`` replaced by one that arrives exactly in the asked plane (a final
+    state on the target circle) with ``mf_m0``, recording each ``(cfg, inclination, raan)``."""
+    import math
+
+    import numpy as np
+
+    from formulations.core import pbrfbp as P
+    from sizing.studies.lunar import spatial
+
+    asked = []
+
+    def into_plane(cfg, root, inclination_rad, raan_rad, **_):
+        asked.append((cfg, inclination_rad, raan_rad))
+        r = cfg.r_target_m / P.DU
+        n = P.orbit_normal(inclination_rad, raan_rad)
+        d = np.cross(n, [0.0, 0.0, 1.0]) if inclination_rad else np.array([1.0, 0.0, 0.0])
+        d = r * d / np.linalg.norm(d)
+        w = math.sqrt(P.MU / r) * np.cross(n, d) / r  # circular, Moon-relative, non-rotating
+        v = w - np.cross([0.0, 0.0, 1.0], d)  # in the synodic frame
+        sol = {"x": np.array([1 - P.MU + d[0]]), "y": np.array([d[1]]), "z": np.array([d[2]])}
+        sol.update({"vx": np.array([v[0]]), "vy": np.array([v[1]]), "vz": np.array([v[2]]), "mr": np.array([mf_m0])})
+        planar = {"mf_m0": mf_m0 + 0.002, "plane_change_dv_ms": 1500.0}
+        sp = {"mf_m0": mf_m0, "transfer_days": days, "plane_change_dv_ms": 0.0}
+        figures = {"max_position_jump_km": 0.003, "max_velocity_jump_ms": 1e-4, "correction_dv_ms": 0.03}
+        return {
+            "status": "ok",
+            "failures": [],
+            "sol": sol,
+            "spatial": sp,
+            "planar": planar,
+            "saving_ms": 1450.0,
+            "verification": {**figures, "mf_m0_change_last_refinement": 1e-5},
+            "path": None,
+        }
+
+    monkeypatch.setattr(spatial, "into_plane", into_plane)
+    return asked
+
+
+@pytest.mark.solver
+def test_a_spatial_chain_sizes_on_the_spatial_transfer_and_the_plane_change_left(catalog, monkeypatch):
+    """With ``arrival = "spatial"`` the chain flies a spatial transfer once its transfer is at
+    the design's own orbit, re-sizes on its delta-V and on the worst plane's RAAN left after
+    the month-by-month departures (a fixed point one pass later), and the budget uses both:
+    3 planes depart 0, 4 and 8 synodic months apart, each left 3.57 deg at most of RAAN,
+    under 100 m/s where the planar arrival turns 1.6 km/s."""
+    import math
+
+    from formulations.core import plane_phasing as pp
+    from sizing.studies import lps as lps_study
+
+    scn = _searching_chain(catalog, arrival="spatial")
+    source, asked = _mocked_transfers(monkeypatch, 0.94, 240.0)
+    flown = _mocked_spatial(monkeypatch, 0.935, 250.0)
+    res = lps_study.solve(scn, catalog, upstream={"lunar-transfer-6p5kg": source})
+    s, chain, planes = res.summary, res.sections["chain"], res.sections["planes"]
+    assert res.status == "optimal" and s["chain_converged"], res.message
+    # the spatial transfer is flown from the transfer to 5000 km, into the design's inclination
+    assert len(flown) == 1 and flown[0][0].r_target_m == 5000e3 and flown[0][1] == math.radians(60.0)
+    assert asked and flown[0][0].m0_kg == asked[-1][0].transfer.m0_kg
+    # the pass after it sizes on the spatial transfer's delta-V and converges there
+    v_exh = K.G0 * catalog.performance(scn.vehicle.thruster, scn.vehicle.propellant).isp_s
+    assert chain[0]["dv_assumed_ms"] == pytest.approx(v_exh * math.log(1 / 0.94))
+    assert chain[-1]["dv_assumed_ms"] == pytest.approx(v_exh * math.log(1 / 0.935)) and len(chain) == 2
+    assert s["transfer_mf_m0"] == 0.935 and s["arrival"] == "spatial"
+    assert [p["departure_month"] for p in planes] == [0, 4, 8]
+    assert max(abs(p["raan_left_deg"]) for p in planes) == pytest.approx(3.57, abs=0.01)
+    left = max(p["plane_change_left_ms"] for p in planes)
+    assert 50.0 < left < 100.0
+    # what each plane is left to turn is Eq. 11 on the angle between the planes
+    v0 = s["v0_kms"] * 1e3
+    angle = pp.plane_angle(math.radians(60.0), math.radians(3.57))
+    assert left == pytest.approx(v0 * math.sqrt(2 - 2 * math.cos(math.pi / 2 * angle)), rel=2e-3)
+    assert s["plane_change_dv_kms"] * 1e3 < 1.2 * left  # the margined residual, not the 1.6 km/s
+    # the candidates show the closed design twice: planar + Eq. 11 and spatial
+    here = [r for r in res.sections["candidates"] if r["radius_km"] == 5000.0]
+    assert [r["arrival"] for r in here] == ["planar + Eq. 11", "spatial, into each plane"]
+    assert here[0]["plane_change_dv_kms"] > 1.4 and here[1]["plane_change_dv_kms"] < 0.12
+    assert here[1]["lifetime_years"] > here[0]["lifetime_years"]
+
+
+@pytest.mark.solver
+def test_the_default_chain_flies_every_plane_by_its_stored_verified_spatial_transfer(solved_results):
+    """The default report's chain, from the stored transfers: its closed design reaches each
+    of its planes by the stored spatial transfer, verified again by DOP853 on six states to the
+    issue's rule, leaves under 100 m/s of plane change to any plane where the planar arrival
+    leaves over 1.4 km/s, and so lives longer on the same satellite."""
+    from pathlib import Path
+
+    res = solved_results["lps-chain"]
+    s, planes = res.summary, res.sections["planes"]
+    assert res.status == "optimal" and s["chain_converged"] and s["min_usable"] >= 4, res.message
+    assert s["arrival"] == "spatial" and Path(s["spatial_transfer_file"]).parent.name == "spatial"
+    assert s["spatial_max_position_jump_km"] <= 0.1 and s["spatial_max_velocity_jump_ms"] <= 0.01
+    assert s["spatial_correction_dv_ms"] <= 1.0 and abs(s["spatial_split_change"]) <= 1e-4
+    assert len(planes) == int(s["walker"].split("/")[1]) and len({p["departure_month"] for p in planes}) == len(planes)
+    assert max(p["plane_change_left_ms"] for p in planes) < 100.0 < 1400.0 < s["planar_plane_change_dv_ms"]
+    assert s["arrival_saving_ms"] >= 1000.0
+    planar, spatial = (r for r in res.sections["candidates"] if r["radius_km"] == s["radius_km"])
+    assert planar["arrival"].startswith("planar") and spatial["arrival"].startswith("spatial")
+    assert spatial["lifetime_years"] == s["lifetime_years"] > planar["lifetime_years"] > s["life_min_years"]
 
 
 @pytest.mark.unit

@@ -137,6 +137,48 @@ def test_a_walk_turns_the_target_plane_in_steps_of_at_most_ten_degrees():
 
 
 @pytest.mark.unit
+def test_a_turn_halves_a_step_it_gives_up_and_stops_at_the_smallest(monkeypatch):
+    """The turn's control flow, with a solver that reaches a plane only within 5 deg of its
+    start: the 10 deg steps are halved once and the turn goes on in 5 deg steps to 60 deg;
+    with a solver that reaches nothing, the step halves down to PLANE_STEP_MIN_RAD and the
+    turn is given up, saying which step failed."""
+    import math
+
+    from formulations import lunar_spatial as ls
+    from formulations import lunar_transfer as lt
+    from sizing.solvers import SolveResult
+    from sizing.studies.lunar import fast, policy
+
+    planar = lt.TransferConfig(m0_kg=3.0, tmax_N=1e-3, isp_s=1000.0)
+    to = ls.spatial(planar, math.radians(60), 0.0)
+    asked = []
+
+    def solver(reach_deg):
+        def free_solve(cfg, start, **_):
+            was = start.get("deg", 0.0)
+            now = math.degrees(cfg.inclination_rad)
+            asked.append(round(now, 6))
+            ok = now - was <= reach_deg + 1e-9
+            res = SolveResult("optimal" if ok else "error", "", 10, 0.1, None, "" if ok else "diverged")
+            return res, ({**start, "deg": now} if ok else None), {}
+
+        return free_solve
+
+    bang_bang = {"ok": False, "rounds": [], "iterations": 0}
+    monkeypatch.setattr(fast, "bang_bang_pass", lambda *a, **k: bang_bang)
+    monkeypatch.setattr(fast, "free_solve", solver(5.0))
+    out = fast.turn(planar, to, {"phase": [0, 1, 2]}, guard_s=1e9)
+    assert out["ok"] and out["sol"]["deg"] == pytest.approx(60.0)
+    assert asked == [10.0] + [5.0 * k for k in range(1, 13)]
+    assert [s["ok"] for s in out["steps"]] == [False] + [True] * 12
+    asked.clear()
+    monkeypatch.setattr(fast, "free_solve", solver(0.0))
+    out = fast.turn(planar, to, {"phase": [0, 1, 2]}, guard_s=1e9)
+    assert not out["ok"] and out["sol"] is None and "plane turned 1.2 deg" in out["message"]
+    assert asked == [10.0, 5.0, 2.5, 1.25] and math.radians(asked[-1]) == pytest.approx(policy.PLANE_STEP_MIN_RAD)
+
+
+@pytest.mark.unit
 def test_the_planar_arrival_turns_to_the_papers_plane_for_the_papers_1_62_km_s():
     """The shipped planar transfer's arrival, turned by Edelbaum at its final radius to the
     paper's 60 deg (seed 002 Sec 4.1.1): the 1.62 km/s that a spatial arrival would save."""
@@ -221,6 +263,7 @@ def test_every_shipped_spatial_transfer_arrives_in_its_plane_and_passes_the_rule
 
     checked = background("stored spatial transfers")
     assert "lunar-transfer-3kg@60deg@0deg.npz" in checked
+    assert "lunar-transfer-6p5kg@6.5000kg@5000km@60deg@0deg.npz" in checked  # the LPS chain's first plane
     for name, c in checked.items():
         cfg, fine = c["cfg"], c["fine"]
         assert not c["failures"], (name, c["failures"])

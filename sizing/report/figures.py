@@ -327,7 +327,8 @@ def lps_coverage(res):
 def lps_cost_by_radius(rows, flown_km: float):
     """Constellation cost (hardware and launches) of the fewest-satellite design at each orbit
     radius of the design search, each point labelled with its pattern; the flown one ringed."""
-    rows = [r for r in rows if r.get("satellites")]
+    # one point per radius: the cost does not depend on how the satellites reach their planes
+    rows = [r for r in rows if r.get("satellites") and not r.get("arrival", "").startswith("spatial")]
     radius = np.array([r["radius_km"] for r in rows], float)
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     for key, label, style in (

@@ -143,9 +143,11 @@ def radius_candidates(c, cat: Catalog, mg, flown: dict | None = None, by_radius:
     :func:`searches_by_radius`), with the launches and cost of a constellation of
     ``c.m0_kg`` satellites and the plane change a planar arrival leaves there (Eq. 11).
 
-    ``flown`` (``radius_km``, ``transfer_mf_m0``, ``lifetime_years``, ``transfer_source``)
-    is the chain's closed design: its row carries the verified transfer's figures; the other
-    radii have no transfer flown, so no propellant or lifetime is claimed for them.
+    ``flown`` (``radius_km``, ``transfer``, ``transfer_mf_m0``, ``lifetime_years``,
+    ``plane_change_dv_kms`` and, for a spatial arrival, ``planar``: the same figures of the
+    planar transfer with Eq. 11's plane change) is the chain's closed design: its row (two,
+    planar and spatial, for a spatial arrival) carries the verified transfers' figures; the
+    other radii have no transfer flown, so no propellant or lifetime is claimed for them.
     """
     offer = lps_chain.launch_offer(c, cat)
     by_radius = searches_by_radius(c) if by_radius is None else by_radius
@@ -174,10 +176,22 @@ def radius_candidates(c, cat: Catalog, mg, flown: dict | None = None, by_radius:
                 }
             )
         here = flown is not None and flown["radius_km"] == radius
-        row["transfer"] = flown["transfer_source"] if here else "none flown"
-        row["transfer_mf_m0"] = flown["transfer_mf_m0"] if here else None
-        row["lifetime_years"] = flown["lifetime_years"] if here else None
+        row["arrival"] = "planar + Eq. 11"
+        row["transfer"] = "none flown"
+        row["transfer_mf_m0"] = row["lifetime_years"] = None
+        if here and flown.get("planar") is not None:  # the closed design's planar transfer, flown too
+            row.update(flown["planar"])
+        elif here:
+            row.update({k: flown[k] for k in ("transfer", "transfer_mf_m0", "lifetime_years")})
         rows.append(row)
+        if here and flown.get("planar") is not None:
+            rows.append(
+                {
+                    **row,
+                    "arrival": "spatial, into each plane",
+                    **{k: flown[k] for k in ("transfer", "transfer_mf_m0", "lifetime_years", "plane_change_dv_kms")},
+                }
+            )
     return rows
 
 
@@ -269,7 +283,14 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
             "error",
             message=f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}",
         )
-    mf_m0 = transfer.summary["mf_m0"] if transfer is not None else c.transfer_mf_m0
+    arrival = chained["arrival"] if chained is not None else None
+    mf_m0 = (
+        arrival["mf_m0"]
+        if arrival is not None
+        else transfer.summary["mf_m0"]
+        if transfer is not None
+        else c.transfer_mf_m0
+    )
     if transfer is not None and abs(transfer.summary["m0_kg"] - c.m0_kg) > 1e-9:
         raise InputError(
             [
@@ -291,6 +312,8 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     v_exh = K.G0 * perf.isp_s
     mg = propellant_margins(scn, cat)
     v0, dv_pc, dv_sk = lps_chain.maneuver_dv(c, mg)
+    if arrival is not None:  # each plane reached by the spatial transfer: what is left to turn
+        dv_pc = arrival["dv_plane_ms"]
     m_arrival = c.m0_kg * mf_m0
     loaded = c.m0_kg - c.dry_mass_kg
     # the residuals (a share of the load) are never burned: what is left to use on arrival
@@ -328,7 +351,13 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
         "v0_kms": v0 / 1e3,
         "plane_change_dv_kms": dv_pc / 1e3,
         "sk_dv_ms_per_year": dv_sk,
-        "transfer_source": (transfer.scenario if transfer is not None else "constellation.transfer_mf_m0"),
+        "transfer_source": (
+            f"{transfer.scenario}, into each plane (spatial)"
+            if arrival is not None
+            else transfer.scenario
+            if transfer is not None
+            else "constellation.transfer_mf_m0"
+        ),
         "transfer_mf_m0": mf_m0,
         "m_arrival_kg": m_arrival,
         "prop_after_transfer_kg": prop_arrival,
@@ -363,12 +392,40 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
                 "wet_mass_limit_kg": scn.constellation.m0_kg,
                 "chain_passes": len(chained["passes"]),
                 "chain_converged": chained["converged"],
-                "transfer_dv_ms": lps_chain.dv_of(transfer, v_exh),
+                "transfer_dv_ms": v_exh * math.log(1.0 / mf_m0),
+                "arrival": scn.constellation.arrival,
             }
         )
         sections["chain"] = chained["passes"]
+        if arrival is not None:
+            sections["planes"] = arrival["planes"]
+            summary.update(
+                {
+                    "arrival_saving_ms": arrival["saving_ms"],
+                    "planar_transfer_mf_m0": arrival["planar"]["mf_m0"],
+                    "planar_plane_change_dv_ms": arrival["planar"]["plane_change_dv_ms"],
+                    "spatial_transfer_days": arrival["spatial"]["transfer_days"],
+                    "spatial_max_position_jump_km": arrival["verification"]["max_position_jump_km"],
+                    "spatial_max_velocity_jump_ms": arrival["verification"]["max_velocity_jump_ms"],
+                    "spatial_correction_dv_ms": arrival["verification"]["correction_dv_ms"],
+                    "spatial_split_change": arrival["verification"]["mf_m0_change_last_refinement"],
+                    "spatial_transfer_file": arrival["path"],
+                }
+            )
         if scn.constellation.search:
-            flown = {k: summary[k] for k in ("radius_km", "transfer_mf_m0", "lifetime_years", "transfer_source")}
+            flown = {k: summary[k] for k in ("radius_km", "transfer_mf_m0", "lifetime_years", "plane_change_dv_kms")}
+            flown["transfer"] = summary["transfer_source"]
+            if arrival is not None:  # the same satellite's planar transfer, turned by Eq. 11
+                pl = arrival["planar"]
+                _, dv_planar, _ = lps_chain.maneuver_dv(c, mg)
+                flown["planar"] = {
+                    "transfer": transfer.scenario,
+                    "transfer_mf_m0": pl["mf_m0"],
+                    "plane_change_dv_kms": dv_planar / 1e3,
+                    "lifetime_years": lifetime_budget(
+                        c.m0_kg * pl["mf_m0"], mg.usable(loaded) - c.m0_kg * (1 - pl["mf_m0"]), dv_planar, dv_sk, v_exh
+                    )["lifetime_years"],
+                }
             sections["candidates"] = radius_candidates(c, cat, mg, flown, by_radius)
     binding, words = [], []
     if chained is not None and not chained["converged"]:
@@ -431,5 +488,6 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
             "lat": lat,
             "lon": lon,
             **({"transfer": transfer, "chain_transfers": chained["derived"]} if chained is not None else {}),
+            **({"spatial_to_store": arrival["to_store"]} if arrival is not None and arrival["to_store"] else {}),
         },
     )

@@ -20,6 +20,8 @@ import pyomo.environ as pyo
 
 from formulations import constellation_budget as cb
 from formulations.core import constants as K
+from formulations.core import pbrfbp as P
+from formulations.core import plane_phasing
 from formulations.core.maneuvers import edelbaum_plane_change, lifetime_from_wet_mass, stage_payload_exact
 from formulations.core.orbits import circular_velocity
 from sizing.catalog import Catalog
@@ -139,15 +141,71 @@ def derived_scenario(ref_scn: Scenario, m0_kg: float, continue_from: str, radius
 
 def _transfer_at(
     ref_scn: Scenario, m0_kg: float, radius_km: float, prev: StudyResult, cat: Catalog, progress
-) -> StudyResult:
+) -> tuple[StudyResult, Scenario]:
     """The transfer of ``ref_scn`` at wet mass ``m0_kg`` to the orbit of ``radius_km``
     (:func:`derived_scenario`), from the nearest stored transfer or continued from ``prev``'s
-    optimum."""
+    optimum; with its scenario."""
     from sizing.studies import lunar
 
     derived = derived_scenario(ref_scn, m0_kg, prev.scenario, radius_km)
     progress(f"  transfer at {derived.transfer.m0_kg:.4f} kg to {radius_km:g} km, continued from {prev.scenario} ...")
-    return lunar.solve(derived, cat, upstream={prev.scenario: prev}, progress=progress)
+    return lunar.solve(derived, cat, upstream={prev.scenario: prev}, progress=progress), derived
+
+
+def spatial_arrival(transfer_scn: Scenario, c, cat: Catalog, mg: PropellantMargins, progress) -> dict:
+    """Every Walker plane of ``c`` reached by one spatial transfer: ``transfer_scn``'s satellite
+    flown into the first plane (RAAN 0 in the synodic frame at arrival,
+    :func:`sizing.studies.lunar.spatial.into_plane`, verified), and the same transfer flown a
+    whole number of synodic months later into each other plane
+    (:func:`formulations.core.plane_phasing.plane_schedule`), which leaves each a few degrees of
+    RAAN to turn after arrival (Eq. 11). Returns ``status``, ``mf_m0``, ``dv_plane_ms`` (the
+    worst plane's, margined), ``planes`` (one row each), the side-by-side figures of
+    ``into_plane`` and, on failure, ``message``."""
+    from sizing.studies import lunar
+    from sizing.studies.lunar import spatial
+
+    inc = math.radians(c.inclination_deg)
+    res = spatial.into_plane(lunar.config(transfer_scn, cat), cat.root, inc, 0.0, progress=progress)
+    if res["status"] != "ok" or res["failures"]:
+        why = res.get("message") or "; ".join(res["failures"])
+        return {"status": "error", "message": f"spatial transfer into the first plane: {res['status']}: {why}"}
+    end = spatial.final_state(res["sol"])
+    sp = res["spatial"]
+    where = res["path"].name if res.get("path") else "solved now (not stored)"
+    planes = []
+    for row in plane_phasing.plane_schedule(c.planes, c.plane_wait_months_max):
+        planes.append(
+            {
+                "plane": row["plane"],
+                "raan_place_deg": 360.0 * (row["plane"] - 1) / c.planes,
+                "departure_month": row["month"],
+                "wait_in_geo_days": row["wait_days"],
+                "transfer": where,
+                "transfer_mf_m0": sp["mf_m0"],
+                "transfer_days": sp["transfer_days"],
+                "raan_left_deg": math.degrees(row["raan_left_rad"]),
+                "plane_change_left_ms": P.plane_change_left(end, inc, row["raan_left_rad"]),
+            }
+        )
+    worst = max(p["plane_change_left_ms"] for p in planes)
+    progress(
+        f"  spatial arrival: m_f/m_0 {sp['mf_m0']:.6f} into {c.planes} planes, departures "
+        + ", ".join(f"{p['departure_month']}" for p in planes)
+        + f" synodic months apart; plane change left at most {worst:.1f} m/s "
+        f"(planar + Edelbaum: {res['planar']['plane_change_dv_ms']:.0f} m/s)"
+    )
+    return {
+        "status": "ok",
+        "mf_m0": sp["mf_m0"],
+        "dv_plane_ms": mg.dv_load(worst),
+        "planes": planes,
+        "spatial": sp,
+        "planar": res["planar"],
+        "saving_ms": res["saving_ms"],
+        "verification": res["verification"],
+        "path": str(res["path"]) if res.get("path") else None,
+        "to_store": res.get("to_store"),
+    }
 
 
 def dv_of(transfer: StudyResult, c_ms: float) -> float:
@@ -159,8 +217,12 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
     """Sizing -> transfer passes until the wet mass settles. Returns ``status``, the final
     ``design`` and ``transfer``, the ``passes`` (each: delta-V assumed, design, delta-V of the
     transfer at that mass), ``derived`` (the transfers solved at the sized masses, in order:
-    ``sizing solve --store-transfer`` keeps the verified ones) and, when it fails or is
-    infeasible, ``message`` / ``binding``."""
+    ``sizing solve --store-transfer`` keeps the verified ones), ``arrival`` (with
+    ``constellation.arrival = "spatial"``: :func:`spatial_arrival` of the last transfer, else
+    None) and, when it fails or is infeasible, ``message`` / ``binding``.
+
+    A spatial arrival is flown only from a transfer to the design's own orbit; before that the
+    sizing takes the planar transfer and Edelbaum's whole plane change."""
     c = scn.constellation
     key = "constellation.transfer_scenario"
     if not c.transfer_scenario:
@@ -176,23 +238,28 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
         )
     ref_scn = other_scenario(scn, cat, c.transfer_scenario, key=key, kind="lunar")
     transfer = other_result(scn, cat, c.transfer_scenario, key=key, kind="lunar", upstream=upstream, progress=progress)
+    transfer_scn = ref_scn
     passes: list[dict] = []
     derived: list[StudyResult] = []
+    out = {"passes": passes, "derived": derived, "arrival": None}
     if transfer.status not in ("optimal", "feasible"):
         return {
+            **out,
             "status": "error",
-            "passes": passes,
             "message": f"lunar transfer {c.transfer_scenario}: {transfer.status}: {transfer.message}",
         }
     cfg = budget_config(scn, cat, 0.0)
     mg = propellant_margins(scn, cat)
-    dv = dv_of(transfer, cfg.c_ms)
+    dv, arrival = dv_of(transfer, cfg.c_ms), None
     design = None
     for k in range(1, c.chain_passes + 1):
         cfg = dataclasses.replace(cfg, dv_transfer_ms=mg.dv_load(dv))
+        if arrival is not None:
+            cfg = dataclasses.replace(cfg, dv_plane_ms=arrival["dv_plane_ms"])
         sized = size(cfg, name=f"{scn.name}-sizing-{k}", log_dir=log_dir)
+        out.update(transfer=transfer, config=cfg, arrival=arrival)
         if sized["status"] not in ("optimal", "feasible"):
-            return {**sized, "passes": passes, "transfer": transfer, "derived": derived, "config": cfg}
+            return {**sized, **out}
         design = sized["design"]
         row = {"pass": k, "dv_assumed_ms": dv, **design, "sizing_solver": sized["solver"]}
         progress(
@@ -200,52 +267,52 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
             f"{design['launches']} launches, {design['lifetime_years']:.2f} yr"
         )
         same_orbit = transfer.summary["r_final_target_km"] == c.radius_km
-        if same_orbit and abs(design["m0_kg"] - transfer.summary["m0_kg"]) <= M0_TOL_KG:
+        same_mass = abs(design["m0_kg"] - transfer.summary["m0_kg"]) <= M0_TOL_KG
+        wants_arrival = c.arrival == "spatial" and arrival is None
+        if same_orbit and same_mass and not wants_arrival:
             row["transfer"] = transfer.scenario
             passes.append(row)
-            return {
-                "status": sized["status"],
-                "design": design,
-                "transfer": transfer,
-                "passes": passes,
-                "derived": derived,
-                "converged": True,
-                "config": cfg,
-            }
-        transfer = _transfer_at(ref_scn, design["m0_kg"], c.radius_km, transfer, cat, progress)
-        derived.append(transfer)
-        if transfer.status not in ("optimal", "feasible"):
-            passes.append(row)
-            return {
-                "status": "error",
-                "passes": passes,
-                "transfer": transfer,
-                "derived": derived,
-                "config": cfg,
-                "message": f"transfer at {design['m0_kg']:.4f} kg: {transfer.status}: {transfer.message}",
-            }
-        dv = dv_of(transfer, cfg.c_ms)
+            return {**out, "status": sized["status"], "design": design, "converged": True}
+        if not (same_orbit and same_mass):
+            transfer, transfer_scn = _transfer_at(ref_scn, design["m0_kg"], c.radius_km, transfer, cat, progress)
+            derived.append(transfer)
+            arrival = None
+            if transfer.status not in ("optimal", "feasible"):
+                passes.append(row)
+                return {
+                    **out,
+                    "transfer": transfer,
+                    "status": "error",
+                    "message": f"transfer at {design['m0_kg']:.4f} kg: {transfer.status}: {transfer.message}",
+                }
+        mf = transfer.summary["mf_m0"]
+        if c.arrival == "spatial":
+            arrival = spatial_arrival(transfer_scn, c, cat, mg, progress)
+            if arrival["status"] != "ok":
+                passes.append(row)
+                return {**out, "transfer": transfer, "status": "error", "message": arrival["message"]}
+            mf = arrival["mf_m0"]
+        dv = cfg.c_ms * math.log(1.0 / mf)
+        dv_plane = arrival["dv_plane_ms"] if arrival is not None else cfg.dv_plane_ms
         row.update(
             {
-                "transfer": transfer.scenario,
+                "transfer": transfer.scenario + (" (spatial arrival)" if arrival is not None else ""),
                 "dv_transfer_ms": dv,
-                "transfer_mf_m0": transfer.summary["mf_m0"],
-                "transfer_days": transfer.summary["transfer_days"],
+                "transfer_mf_m0": mf,
+                "transfer_days": arrival["spatial"]["transfer_days"] if arrival else transfer.summary["transfer_days"],
+                "plane_change_dv_ms": dv_plane,
                 "lifetime_with_transfer_years": float(
-                    lifetime_from_wet_mass(
-                        design["m0_kg"], cfg.m_dry_kg, dv, cfg.dv_plane_ms, cfg.dv_sk_ms_per_year, cfg.c_ms
-                    )
+                    lifetime_from_wet_mass(design["m0_kg"], cfg.m_dry_kg, dv, dv_plane, cfg.dv_sk_ms_per_year, cfg.c_ms)
                 ),
             }
         )
         passes.append(row)
     return {
+        **out,
         "status": "feasible",
         "design": design,
         "transfer": transfer,
-        "passes": passes,
-        "derived": derived,
+        "arrival": arrival,
         "converged": False,
-        "config": cfg,
         "message": f"the wet mass had not settled after {c.chain_passes} passes",
     }

@@ -102,7 +102,7 @@ BUDGET_LINES = (
     (
         "fuel and lifetime",
         "plane_change_dv_kms",
-        "plane change after arrival (Edelbaum, Eq. 11; margined by [margins])",
+        "plane change after arrival (Edelbaum, Eq. 11, the worst plane's; margined by [margins])",
         "km/s",
     ),
     ("fuel and lifetime", "sk_dv_ms_per_year", "station keeping (margined by [margins])", "m/s per year"),
@@ -133,6 +133,16 @@ BUDGET_LINES = (
     ("chain", "wet_mass_limit_kg", "wet-mass limit", "kg"),
     ("chain", "chain_passes", "chain passes", ""),
     ("chain", "chain_converged", "chain converged", ""),
+    ("chain", "arrival", "arrival in the planes", ""),
+    ("arrival", "spatial_transfer_file", "spatial transfer (stored)", ""),
+    ("arrival", "spatial_transfer_days", "spatial transfer time of flight", "days"),
+    ("arrival", "spatial_max_position_jump_km", "spatial transfer, largest position jump per segment (DOP853)", "km"),
+    ("arrival", "spatial_max_velocity_jump_ms", "spatial transfer, largest velocity jump per segment", "m/s"),
+    ("arrival", "spatial_correction_dv_ms", "spatial transfer, correction in all", "m/s"),
+    ("arrival", "spatial_split_change", "spatial transfer, m_f/m_0 change at one more split", ""),
+    ("arrival", "planar_transfer_mf_m0", "the same satellite's planar transfer m_f/m_0", ""),
+    ("arrival", "planar_plane_change_dv_ms", "its plane change after arrival (Eq. 11)", "m/s"),
+    ("arrival", "arrival_saving_ms", "delta-V saved by the spatial arrival", "m/s"),
     ("design search", "search_walker", "pattern found", ""),
     ("design search", "search_radius_km", "its radius", "km"),
     ("design search", "search_tx_power_W", "its transmit power", "W"),
@@ -207,15 +217,51 @@ def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> Non
                 "LPS chain: sizing and transfer passes",
                 [{k: v for k, v in p.items() if k != "sizing_solver"} for p in r.sections["chain"]],
             )
+        if r.kind == "lps" and r.sections.get("planes"):
+            s = r.summary
+            doc.text(
+                f"Each of the {len(r.sections['planes'])} planes is reached by one spatial transfer "
+                f"({s['transfer_source']}): flown into the first plane (verified by DOP853 per segment on six "
+                f"states: largest jumps {s['spatial_max_position_jump_km']:.2g} km and "
+                f"{s['spatial_max_velocity_jump_ms']:.2g} m/s, {s['spatial_correction_dv_ms']:.2g} m/s of "
+                f"correction in all), and flown again a whole number of synodic months later into each other "
+                "plane: the bicircular problem repeats every synodic month while the Moon's frame turns 29.1 deg "
+                "further in inertial space, so each plane departs GEO in the month that brings it nearest its "
+                "place and turns the few degrees of RAAN left after arrival (Eq. 11). Against the same "
+                f"satellite's planar transfer and its {s['planar_plane_change_dv_ms']:.0f} m/s plane change "
+                f"the spatial arrival saves {s['arrival_saving_ms']:.0f} m/s of delta-V. Assumptions: the Sun and "
+                "GEO in the Earth-Moon plane (Eq. 3); the satellites wait in GEO for their month."
+            )
+            doc.table(
+                f"lps-planes-{r.scenario}",
+                "LPS arrival in each Walker plane",
+                r.sections["planes"],
+                shown_columns=[
+                    "plane",
+                    "raan_place_deg",
+                    "departure_month",
+                    "wait_in_geo_days",
+                    "transfer_mf_m0",
+                    "transfer_days",
+                    "raan_left_deg",
+                    "plane_change_left_ms",
+                ],
+            )
         if r.kind == "lps" and r.sections.get("candidates"):
             rows = r.sections["candidates"]
             doc.text(
                 f"The candidates around `{r.scenario}`'s closed design: at each orbit radius of its design "
                 "search, the fewest satellites (then the least transmit power) with 4 usable everywhere, "
                 f"each satellite at the sized {r.summary['sized_m0_kg']:g} kg. Cost is the satellites' hardware "
-                "plus their launches. Every satellite arrives in the Moon's orbital plane (the transfer is "
-                "planar) and turns to its plane after arrival by Edelbaum's Eq. 11. Only the closed design's "
-                "transfer is flown and verified, so propellant and lifetime are given for that row alone."
+                "plus their launches. A planar arrival reaches the Moon's orbital plane and turns to its plane "
+                "after arrival by Edelbaum's Eq. 11"
+                + (
+                    "; the closed design is shown with both arrivals, the spatial one flying into each plane"
+                    if r.sections.get("planes")
+                    else ""
+                )
+                + ". Only the closed design's transfers are flown and verified, so propellant and lifetime are "
+                "given for its rows alone."
             )
             doc.figure(
                 f"lps-cost-by-radius-{r.scenario}",
@@ -232,6 +278,7 @@ def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> Non
                 shown_columns=[
                     "radius_km",
                     "walker",
+                    "arrival",
                     "tx_power_W",
                     "launches",
                     "hardware_cost_musd",

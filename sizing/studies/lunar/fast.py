@@ -378,13 +378,16 @@ def turn(
     ``cfg``'s target plane: the plane turned in :func:`steps` steps, each one solve with every
     throttle free from the last step's optimum (a new plane moves where and which way the
     spiral thrusts, which no fixed structure follows), then the bang-bang structure of the
-    last. Returns what :func:`walk` returns."""
+    last. A step given up (:data:`TURN_DIVERGENCE`) is tried again half as far, down to
+    :data:`PLANE_STEP_MIN_RAD`. Returns what :func:`walk` returns."""
     t0 = time.perf_counter()
-    n = steps(cfg_from, cfg)
+    total = plane_turn(cfg_from, cfg)
+    step, at = 1.0 / steps(cfg_from, cfg), 0.0
     sol, done = coarse, []
-    for k in range(1, n + 1):
-        here = between(cfg_from, cfg, k / n)
-        label = f"plane turned {math.degrees(plane_turn(cfg_from, here)):.0f} deg, every throttle free"
+    while at < 1.0:
+        share = min(1.0, at + step)
+        here = between(cfg_from, cfg, share)
+        label = f"plane turned {math.degrees(plane_turn(cfg_from, here)):.1f} deg, every throttle free"
         res, got, rec = free_solve(
             here,
             sol,
@@ -393,11 +396,15 @@ def turn(
             guard_s=guard_s - (time.perf_counter() - t0),
             divergence=policy.TURN_DIVERGENCE,
         )
-        done.append({"share": k / n, "ok": got is not None, "iterations": res.iterations, "wall_s": res.wall_s})
+        done.append({"share": share, "ok": got is not None, "iterations": res.iterations, "wall_s": res.wall_s})
         done[-1].update({"rounds": [rec], "mesh": "first"})
         if got is None:
-            return {"sol": None, "ok": False, "steps": done, "message": f"{label}: {res.status} ({res.message})"}
-        sol = got
+            if step * total / 2 < policy.PLANE_STEP_MIN_RAD * (1 - 1e-9) or "wall-clock guard" in res.message:
+                return {"sol": None, "ok": False, "steps": done, "message": f"{label}: {res.status} ({res.message})"}
+            step /= 2  # from the last step's optimum, half as far
+            progress(f"    {label}: {res.status}; the step halved to {math.degrees(step * total):.2f} deg")
+            continue
+        sol, at = got, share
     bb = bang_bang_pass(cfg, sol, label="turned plane", progress=progress, guard_s=guard_s - (time.perf_counter() - t0))
     lam = None
     if bb["ok"]:

@@ -124,11 +124,16 @@ PLANE_STEP_RAD: float = math.radians(10.0)
 of the spatial transfer."""
 
 
-TURN_DIVERGENCE: Divergence = Divergence(inf_pr=1.0, iterations=50)
-"""When a step of a turned target plane is given up (:func:`sizing.studies.lunar.fast.turn`):
-50 iterations in a row over a primal infeasibility of 1. No rule on the objective: the 3 kg
-transfer's 40 deg step fell from m_f/m_0 0.951 to 0.66 and came back to 0.9505 (2026-12-24
-design note on the spatial transfer)."""
+PLANE_STEP_MIN_RAD: float = math.radians(1.25)
+"""A plane turn whose step halved below this is given up."""
+
+
+TURN_DIVERGENCE: Divergence = Divergence(inf_pr=0.1, iterations=200)
+"""When a step of a turned target plane is given up and halved
+(:func:`sizing.studies.lunar.fast.turn`): 200 iterations in a row over a primal
+infeasibility of 0.1. No rule on the objective: the 3 kg transfer's 40 deg step fell from
+m_f/m_0 0.951 to 0.66 and came back to 0.9505; the 6.5 kg transfer's first 10 deg step at
+5000 km stalled near 0.25 (2026-12-24 design note on the spatial transfer)."""
 
 
 MIN_STEP_SHARE: float = 0.01

@@ -115,13 +115,21 @@ def into_plane(
         "segments": len(sol["phase"]),
     }
     spent = spatial["transfer_dv_ms"] + spatial["plane_change_dv_ms"]
-    if store and own is None and not failures:
-        name = f"{stored.path.stem}@{math.degrees(inclination_rad):g}deg@{math.degrees(raan_rad):g}deg.npz"
-        record = {"passes": res["passes"], "walk": _plain(res["walk"]), "wall_s": time.perf_counter() - t0}
-        path = transfer_store.folder(root) / transfer_store.SPATIAL / name
-        transfer_store.save(path, target, out["parent"], sol, record, coarse=out.get("walked"))
-        progress(f"  kept as {path}")
+    to_store = None
+    if own is None and not failures:
+        to_store = {
+            "name": f"{stored.path.stem}@{math.degrees(inclination_rad):g}deg@{math.degrees(raan_rad):g}deg.npz",
+            "target": target,
+            "parent": out["parent"],
+            "sol": sol,
+            "record": {"passes": res["passes"], "walk": _plain(res["walk"]), "wall_s": time.perf_counter() - t0},
+            "coarse": out.get("walked"),
+        }
+        if store:
+            path, to_store = keep(root, to_store), None
+            progress(f"  kept as {path}")
     return {
+        "to_store": to_store,
         **res,
         "status": "ok",
         "message": "",
@@ -133,6 +141,16 @@ def into_plane(
         "wall_s": time.perf_counter() - t0,
         "path": path,
     }
+
+
+def keep(root, to_store: dict):
+    """Save a verified spatial transfer (``into_plane``'s ``to_store``) in the store at ``root``;
+    returns its path."""
+    path = transfer_store.folder(root) / transfer_store.SPATIAL / to_store["name"]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    t = to_store
+    transfer_store.save(path, t["target"], t["parent"], t["sol"], t["record"], coarse=t["coarse"])
+    return path
 
 
 def _plain(steps: list) -> list:
