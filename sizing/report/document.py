@@ -36,6 +36,9 @@ class Table:
     """Rows the page shows (the first ones); the CSV and the workbook have them all."""
     shown_columns: list[str] | None = None
     """Columns the page shows, in this order; the CSV and the workbook have them all."""
+    labels: dict[str, str] | None = None
+    """Column heads the page shows in words (``"plane change left (m/s)"``); the CSV and the
+    workbook keep the column names."""
 
     @property
     def shown_rows(self) -> list[dict[str, Any]]:
@@ -56,7 +59,7 @@ class Table:
         under the shown column names."""
         return pd.DataFrame(
             [[_shown_value(c, r.get(c)) for c in self.page_columns] for r in self.shown_rows],
-            columns=[_shown(c) for c in self.page_columns],
+            columns=[(self.labels or {}).get(c) or _shown(c) for c in self.page_columns],
             dtype=object,
         )
 
@@ -111,13 +114,16 @@ class Document:
         note: str = "",
         shown: int | None = None,
         shown_columns: list[str] | None = None,
+        labels: dict[str, str] | None = None,
     ) -> None:
         if not rows:
             raise ValueError(f"table {name} has no rows")
         cols = columns or list(rows[0].keys())
         if shown_columns is not None and (missing := [c for c in shown_columns if c not in cols]):
             raise ValueError(f"table {name} has no columns {missing}")
-        self.items.append(Table(name, title, cols, rows, note, shown, shown_columns))
+        if labels is not None and (missing := [c for c in labels if c not in cols]):
+            raise ValueError(f"table {name} has no columns {missing} to label")
+        self.items.append(Table(name, title, cols, rows, note, shown, shown_columns, labels))
 
     def figure(self, name: str, title: str, fig, caption: str = "") -> None:
         # rendered now and closed, so that a long report does not hold every figure open

@@ -359,6 +359,31 @@ def lps_cost_by_radius(rows, flown_km: float):
     return fig
 
 
+def lps_arrival_dv(summary: dict, planes: list[dict]):
+    """Delta-V to reach each Walker plane: the planar transfer with Edelbaum's whole plane
+    change (Eq. 11) beside the spatial transfer with the RAAN each plane is left to turn."""
+    # both transfers' delta-V by the rocket equation on the one exhaust speed (unmargined)
+    ratio = np.log(1 / summary["planar_transfer_mf_m0"]) / np.log(1 / summary["transfer_mf_m0"])
+    planar_dv = summary["transfer_dv_ms"] * ratio
+    labels = ["planar + Eq. 11"] + [f"spatial, plane {p['plane']}\n(month {p['departure_month']})" for p in planes]
+    transfer = [planar_dv] + [summary["transfer_dv_ms"]] * len(planes)
+    turn = [summary["planar_plane_change_dv_ms"]] + [p["plane_change_left_ms"] for p in planes]
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    x = np.arange(len(labels))
+    ax.bar(x, transfer, label="transfer (GEO to lunar orbit)", color="#4c72b0")
+    ax.bar(x, turn, bottom=transfer, label="plane change after arrival (Eq. 11)", color="#dd8452")
+    for k in x:
+        total = transfer[k] + turn[k]
+        ax.annotate(f"{total:.0f} m/s", (k, total), ha="center", va="bottom", fontsize=8)
+    ax.set_xticks(x, labels, fontsize=8)
+    ax.set_ylabel("delta-V (m/s)")
+    ax.set_ylim(0, 1.12 * max(a + b for a, b in zip(transfer, turn)))
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    return fig
+
+
 def _plane(ax, title, xlabel, ylabel):
     """Equal-axis trajectory plot with its labels, legend and grid."""
     ax.set_title(title)

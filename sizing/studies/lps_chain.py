@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pyomo.environ as pyo
@@ -189,9 +190,9 @@ def spatial_arrival(transfer_scn: Scenario, c, cat: Catalog, mg: PropellantMargi
         )
     worst = max(p["plane_change_left_ms"] for p in planes)
     progress(
-        f"  spatial arrival: m_f/m_0 {sp['mf_m0']:.6f} into {c.planes} planes, departures "
+        f"  spatial arrival: m_f/m_0 {sp['mf_m0']:.6f} into {c.planes} planes, departing in synodic months "
         + ", ".join(f"{p['departure_month']}" for p in planes)
-        + f" synodic months apart; plane change left at most {worst:.1f} m/s "
+        + f"; plane change left at most {worst:.1f} m/s "
         f"(planar + Edelbaum: {res['planar']['plane_change_dv_ms']:.0f} m/s)"
     )
     return {
@@ -203,7 +204,7 @@ def spatial_arrival(transfer_scn: Scenario, c, cat: Catalog, mg: PropellantMargi
         "planar": res["planar"],
         "saving_ms": res["saving_ms"],
         "verification": res["verification"],
-        "path": str(res["path"]) if res.get("path") else None,
+        "path": str(Path(res["path"]).relative_to(cat.root)) if res.get("path") else None,
         "to_store": res.get("to_store"),
     }
 

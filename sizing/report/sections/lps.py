@@ -156,6 +156,52 @@ BUDGET_LINES = (
 """The LPS budgets as a reader sees them: group, label and unit of each summary key, in order."""
 
 
+PLANE_LABELS = {
+    "plane": "plane",
+    "raan_place_deg": "RAAN of its place (deg)",
+    "departure_month": "departs in synodic month",
+    "wait_in_geo_days": "waits in GEO (days)",
+    "transfer_mf_m0": "transfer m_f/m_0",
+    "transfer_days": "transfer (days)",
+    "raan_left_deg": "RAAN left (deg)",
+    "plane_change_left_ms": "plane change left, Eq. 11 (m/s)",
+}
+"""The per-plane arrival table's columns, as the page heads them."""
+
+CANDIDATE_LABELS = {
+    "radius_km": "radius (km)",
+    "walker": "Walker i:T/P/F",
+    "arrival": "arrival",
+    "tx_power_W": "transmit (W)",
+    "launches": "launches",
+    "hardware_cost_musd": "hardware (M$)",
+    "launch_cost_musd": "launches (M$)",
+    "total_cost_musd": "total (M$)",
+    "plane_change_dv_kms": "plane change after arrival (km/s)",
+    "transfer_mf_m0": "transfer m_f/m_0",
+    "lifetime_years": "lifetime (years)",
+}
+"""The candidate table's columns, as the page heads them."""
+
+CHAIN_LABELS = {
+    "pass": "pass",
+    "dv_assumed_ms": "transfer delta-V sized on (m/s)",
+    "m0_kg": "wet mass (kg)",
+    "propellant_kg": "propellant (kg)",
+    "launches": "launches",
+    "lifetime_years": "sized lifetime (years)",
+    "cost_kusd": "cost (k$)",
+    "constellation_mass_kg": "constellation mass (kg)",
+    "transfer": "transfer solved at that mass",
+    "dv_transfer_ms": "its delta-V (m/s)",
+    "transfer_mf_m0": "its m_f/m_0",
+    "transfer_days": "its time (days)",
+    "plane_change_dv_ms": "plane change after arrival, margined (m/s)",
+    "lifetime_with_transfer_years": "lifetime on it (years)",
+}
+"""The chain table's columns, as the page heads them (others keep their names)."""
+
+
 def budget_rows(summary: dict) -> list[dict]:
     """An LPS study's summary as labelled rows with units (keys not listed keep their name)."""
     known = {k for _, k, _, _ in BUDGET_LINES}
@@ -172,7 +218,8 @@ def budget_rows(summary: dict) -> list[dict]:
 def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> None:
     """The constellation studies and seed 002's catalog tables."""
     doc.heading("Seed 002: Lunar Positioning System")
-    for r in results:
+    # the design the chain closes on first, then the studies of the paper's own pattern
+    for r in sorted(results, key=lambda r: not r.sections.get("chain")):
         if r.kind == "lps" and "coverage" in r.artifacts:
             found = r.summary.get("search_walker")
             flown = bool(found) and found == r.summary["walker"] and bool(r.sections.get("chain"))
@@ -210,19 +257,28 @@ def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> Non
                 + "the satellite sizing (wet mass and launches) on the delta-V of the last transfer, then the "
                 "transfer again at the sized wet mass"
                 + (" to the pattern's radius (from the nearest stored transfer)" if searched else "")
+                + (
+                    ", flown into each plane by a spatial transfer (below), and the sizing again on its delta-V "
+                    "and the plane change it leaves"
+                    if r.sections.get("planes")
+                    else ""
+                )
                 + ", until the wet mass settles; the budgets above fly the last transfer."
             )
+            passes = [{k: v for k, v in p.items() if k != "sizing_solver"} for p in r.sections["chain"]]
             doc.table(
                 f"lps-chain-{r.scenario}",
                 "LPS chain: sizing and transfer passes",
-                [{k: v for k, v in p.items() if k != "sizing_solver"} for p in r.sections["chain"]],
+                passes,
+                columns=list(dict.fromkeys(k for p in passes for k in p)),
+                labels={k: v for k, v in CHAIN_LABELS.items() if any(k in p for p in passes)},
             )
         if r.kind == "lps" and r.sections.get("planes"):
             s = r.summary
             doc.text(
-                f"Each of the {len(r.sections['planes'])} planes is reached by one spatial transfer "
-                f"({s['transfer_source']}): flown into the first plane (verified by DOP853 per segment on six "
-                f"states: largest jumps {s['spatial_max_position_jump_km']:.2g} km and "
+                f"Each of the {len(r.sections['planes'])} planes is reached by one spatial transfer of the "
+                f"satellite of `{r.sections['chain'][-1]['transfer']}`: flown into the first plane (verified "
+                f"by DOP853 per segment on six states: largest jumps {s['spatial_max_position_jump_km']:.2g} km and "
                 f"{s['spatial_max_velocity_jump_ms']:.2g} m/s, {s['spatial_correction_dv_ms']:.2g} m/s of "
                 f"correction in all), and flown again a whole number of synodic months later into each other "
                 "plane: the bicircular problem repeats every synodic month while the Moon's frame turns 29.1 deg "
@@ -232,20 +288,20 @@ def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> Non
                 f"the spatial arrival saves {s['arrival_saving_ms']:.0f} m/s of delta-V. Assumptions: the Sun and "
                 "GEO in the Earth-Moon plane (Eq. 3); the satellites wait in GEO for their month."
             )
+            doc.figure(
+                f"lps-arrival-dv-{r.scenario}",
+                f"Delta-V to reach each plane: planar + Eq. 11 against the spatial arrival ({r.scenario})",
+                figures.lps_arrival_dv(s, r.sections["planes"]),
+                caption="The same satellite at the closed design's wet mass and radius. The spatial transfer "
+                "arrives in the first plane; the other planes fly it a whole number of synodic months later "
+                "and turn the RAAN left after arrival.",
+            )
             doc.table(
                 f"lps-planes-{r.scenario}",
                 "LPS arrival in each Walker plane",
                 r.sections["planes"],
-                shown_columns=[
-                    "plane",
-                    "raan_place_deg",
-                    "departure_month",
-                    "wait_in_geo_days",
-                    "transfer_mf_m0",
-                    "transfer_days",
-                    "raan_left_deg",
-                    "plane_change_left_ms",
-                ],
+                shown_columns=list(PLANE_LABELS),
+                labels=PLANE_LABELS,
             )
         if r.kind == "lps" and r.sections.get("candidates"):
             rows = r.sections["candidates"]
@@ -275,19 +331,8 @@ def _lps_section(doc: Document, cat: Catalog, results: list[StudyResult]) -> Non
                 "LPS candidate designs by orbit radius",
                 rows,
                 note="Not shown: each candidate's satellite count, usable satellites, mass and transfer.",
-                shown_columns=[
-                    "radius_km",
-                    "walker",
-                    "arrival",
-                    "tx_power_W",
-                    "launches",
-                    "hardware_cost_musd",
-                    "launch_cost_musd",
-                    "total_cost_musd",
-                    "plane_change_dv_kms",
-                    "transfer_mf_m0",
-                    "lifetime_years",
-                ],
+                shown_columns=list(CANDIDATE_LABELS),
+                labels=CANDIDATE_LABELS,
             )
     doc.table("seed002-table2", "Table 2: thruster performance, efficiency by Eq. 1", _table2(cat))
     doc.table(
