@@ -88,7 +88,6 @@ def test_a_table_shows_its_chosen_columns_on_the_page_and_keeps_them_all_in_the_
         doc.table("u", "U", rows, shown_columns=["a_days", "e"])
 
 
-
 @pytest.mark.unit
 def test_a_table_heads_its_columns_in_words_on_the_page_and_keeps_the_names_in_the_csv(tmp_path):
     rows = [{"plane_change_left_ms": 83.45, "plane": 1}]
@@ -100,6 +99,7 @@ def test_a_table_heads_its_columns_in_words_on_the_page_and_keeps_the_names_in_t
     assert (tmp_path / "tables" / "t.csv").read_text().splitlines()[0] == "plane_change_left_ms,plane"
     with pytest.raises(ValueError, match=r"has no columns \['e'\] to label"):
         doc.table("u", "U", rows, labels={"e": "E"})
+
 
 @pytest.mark.unit
 def test_the_page_shows_large_numbers_whole_with_separators():
