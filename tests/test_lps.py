@@ -432,6 +432,39 @@ def test_a_spatial_chain_sizes_on_the_spatial_transfer_and_the_plane_change_left
 
 
 @pytest.mark.solver
+def test_a_lifetime_only_the_spatial_arrival_gives_and_one_it_cannot(catalog, monkeypatch):
+    """A lifetime the planar arrival's plane change cannot leave room for does not end a
+    spatial chain: it flies the spatial arrival at the heaviest satellite the launches allow
+    and sizes again on it (feasible). A lifetime beyond even that is infeasible, and the
+    binding constraint is the lifetime, with what the spatial arrival gives against it."""
+    from sizing.studies import lps as lps_study
+
+    planar = _searching_chain(catalog, arrival="planar", life_min_years=35.0)
+    source, _ = _mocked_transfers(monkeypatch, 0.94, 240.0)
+    res = lps_study.solve(planar, catalog, upstream={"lunar-transfer-6p5kg": source})
+    assert res.status == "infeasible" and res.binding[0].constraint.startswith("lifetime"), res.message
+    _mocked_spatial(monkeypatch, 0.935, 250.0)
+    res = lps_study.solve(
+        _searching_chain(catalog, arrival="spatial", life_min_years=35.0),
+        catalog,
+        upstream={"lunar-transfer-6p5kg": source},
+    )
+    s, chain = res.summary, res.sections["chain"]
+    assert res.status == "optimal" and s["chain_converged"] and s["sized_lifetime_years"] >= 35.0, res.message
+    assert "lifetime" in chain[0]["sizing"] and chain[0]["m0_kg"] == 6.5
+    assert chain[-1]["m0_kg"] == pytest.approx(6.5, abs=1e-6)
+    res = lps_study.solve(
+        _searching_chain(catalog, arrival="spatial", life_min_years=400.0),
+        catalog,
+        upstream={"lunar-transfer-6p5kg": source},
+    )
+    (b,) = res.binding
+    assert res.status == "infeasible" and b.constraint.startswith("lifetime")
+    assert b.used == 400.0 and 35.0 < b.limit < 400.0, b
+    assert "yr at most against 400 yr required" in res.message
+
+
+@pytest.mark.solver
 def test_the_default_chain_flies_every_plane_by_its_stored_verified_spatial_transfer(solved_results):
     """The default report's chain, from the stored transfers: its closed design reaches each
     of its planes by the stored spatial transfer, verified again by DOP853 on six states to the

@@ -104,6 +104,7 @@ def size(cfg: cb.BudgetConfig, *, name: str, log_dir=None, time_limit_s: float =
         limit = "wet-mass limit" if m0_cap == cfg.m_wet_max_kg else f"{cfg.launches_max} launches"
         return {
             "status": "infeasible",
+            "m0_cap_kg": m0_cap,
             "binding": Binding(
                 f"lifetime (m0 <= {m0_cap:.3f} kg by the {limit})",
                 cfg.life_min_years,
@@ -259,17 +260,27 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
             cfg = dataclasses.replace(cfg, dv_plane_ms=arrival["dv_plane_ms"])
         sized = size(cfg, name=f"{scn.name}-sizing-{k}", log_dir=log_dir)
         out.update(transfer=transfer, config=cfg, arrival=arrival)
-        if sized["status"] not in ("optimal", "feasible"):
+        wants_arrival = c.arrival == "spatial" and arrival is None
+        if sized["status"] == "infeasible" and wants_arrival:
+            # the planar arrival's plane change leaves too little: try the spatial one on the
+            # heaviest satellite the launches allow, then size again on what it leaves
+            design = {"m0_kg": sized["m0_cap_kg"]}
+            row = {"pass": k, "dv_assumed_ms": dv, "m0_kg": design["m0_kg"], "sizing": sized["binding"].describe()}
+            progress(
+                f"  chain pass {k}: infeasible with the planar arrival ({sized['binding'].describe()}); "
+                f"the spatial arrival is flown at {design['m0_kg']:.4f} kg"
+            )
+        elif sized["status"] not in ("optimal", "feasible"):
             return {**sized, **out}
-        design = sized["design"]
-        row = {"pass": k, "dv_assumed_ms": dv, **design, "sizing_solver": sized["solver"]}
-        progress(
-            f"  chain pass {k}: transfer delta-V {dv:.1f} m/s -> m0 {design['m0_kg']:.4f} kg, "
-            f"{design['launches']} launches, {design['lifetime_years']:.2f} yr"
-        )
+        else:
+            design = sized["design"]
+            row = {"pass": k, "dv_assumed_ms": dv, **design, "sizing_solver": sized["solver"]}
+            progress(
+                f"  chain pass {k}: transfer delta-V {dv:.1f} m/s -> m0 {design['m0_kg']:.4f} kg, "
+                f"{design['launches']} launches, {design['lifetime_years']:.2f} yr"
+            )
         same_orbit = transfer.summary["r_final_target_km"] == c.radius_km
         same_mass = abs(design["m0_kg"] - transfer.summary["m0_kg"]) <= M0_TOL_KG
-        wants_arrival = c.arrival == "spatial" and arrival is None
         if same_orbit and same_mass and not wants_arrival:
             row["transfer"] = transfer.scenario
             passes.append(row)
@@ -295,6 +306,7 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
             mf = arrival["mf_m0"]
         dv = cfg.c_ms * math.log(1.0 / mf)
         dv_plane = arrival["dv_plane_ms"] if arrival is not None else cfg.dv_plane_ms
+        life = lifetime_from_wet_mass(design["m0_kg"], cfg.m_dry_kg, dv, dv_plane, cfg.dv_sk_ms_per_year, cfg.c_ms)
         row.update(
             {
                 "transfer": transfer.scenario + (" (spatial arrival)" if arrival is not None else ""),
@@ -302,12 +314,12 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
                 "transfer_mf_m0": mf,
                 "transfer_days": arrival["spatial"]["transfer_days"] if arrival else transfer.summary["transfer_days"],
                 "plane_change_dv_ms": dv_plane,
-                "lifetime_with_transfer_years": float(
-                    lifetime_from_wet_mass(design["m0_kg"], cfg.m_dry_kg, dv, dv_plane, cfg.dv_sk_ms_per_year, cfg.c_ms)
-                ),
+                "lifetime_with_transfer_years": float(life),
             }
         )
         passes.append(row)
+    if "launches" not in design:  # the last pass was infeasible on the planar arrival
+        return {**sized, **out}
     return {
         **out,
         "status": "feasible",

@@ -198,6 +198,7 @@ CHAIN_LABELS = {
     "transfer_days": "its time (days)",
     "plane_change_dv_ms": "plane change after arrival, margined (m/s)",
     "lifetime_with_transfer_years": "lifetime on it (years)",
+    "sizing": "sizing (when infeasible on the planar arrival)",
 }
 """The chain table's columns, as the page heads them (others keep their names)."""
 
