@@ -279,3 +279,19 @@ def test_every_shipped_spatial_transfer_arrives_in_its_plane_and_passes_the_rule
         side = spatial.planar_and_edelbaum(planar_cfg, planar.fine, cfg.inclination_rad, cfg.raan_rad)
         dv = lv.thrust_dv(fine, cfg)
         assert side["transfer_dv_ms"] + side["plane_change_dv_ms"] - dv > 1000.0, name
+
+
+@pytest.mark.unit
+def test_a_pass_ends_when_two_stopped_structures_in_a_row_agree():
+    """A structure stopped at its iteration limit ends the pass on its point only when the one
+    before it stopped too, on a feasible point whose m_f/m_0 it repeats within SETTLED_GAIN."""
+    from sizing.studies.lunar import fast, policy
+
+    handed = [{"handed_mf_m0": 0.9466681}, {}]
+    gain, tight = policy.SETTLED_GAIN, policy.SETTLED_VIOLATION
+    assert fast.settled_since(handed, 0.9466681 + 0.5 * gain, tight / 10)
+    assert not fast.settled_since(handed, 0.9466681 + 2 * gain, tight / 10)  # still moving
+    assert not fast.settled_since(handed, 0.9466681, 10 * tight)  # not feasible enough
+    assert not fast.settled_since([{"mf_m0": 0.9466681}, {}], 0.9466681, tight / 10)  # the last one converged
+    assert not fast.settled_since([{}], 0.9466681, tight / 10)  # the first structure
+    assert not fast.settled_since(handed, None, tight / 10)

@@ -104,7 +104,21 @@ def bang_bang_pass(
             and res.termination == "maxIterations"
             and res.extra.get("violation", np.inf) <= policy.HANDED_VIOLATION
         )
+        mf_now = -res.extra["f"] if "f" in res.extra else None
+        if handed and settled_since(rounds, mf_now, res.extra.get("violation", np.inf)):
+            # two structures in a row stopped on a feasible point whose m_f/m_0 no longer moves:
+            # more rounds would only fix a few throttles each (the last one's point is kept)
+            z, lam = res.extra["x"], (res.extra["lam_x"], res.extra["lam_g"])
+            sol, ok, sol_lam = nlp.unpack(z), True, lam
+            rec.update(status=f"stopped at {res.iterations} iterations, m_f/m_0 settled", mf_m0=mf_now)
+            progress(
+                f"    {label}, structure {r + 1} ({s.counts()['free']} free throttles): stopped after "
+                f"{res.iterations} iterations within {res.extra['violation']:.1e} of feasibility, m_f/m_0 "
+                f"{mf_now:.6f}, within {policy.SETTLED_GAIN:g} of the last structure's: kept"
+            )
+            break
         if handed:  # stopped near feasibility: the next structure fixes what reached a bound
+            rec["handed_mf_m0"] = mf_now
             z, lam = res.extra["x"], None
             again = sw.settled(nlp.throttles(z), s.free, policy.SETTLED)
             keep_free &= ~again
@@ -158,6 +172,19 @@ def bang_bang_pass(
         "iterations": sum(x["iterations"] for x in rounds),
         "wall_s": time.perf_counter() - t0,
     }
+
+
+def settled_since(rounds: list[dict], mf_m0: float | None, violation: float) -> bool:
+    """Whether a structure stopped at its iteration limit on ``mf_m0``, within
+    :data:`SETTLED_VIOLATION` of feasibility, has settled: the round before it (the last of
+    ``rounds`` but this one's record) was handed on too, within :data:`SETTLED_GAIN` of it."""
+    before = rounds[-2].get("handed_mf_m0") if len(rounds) >= 2 else None
+    return (
+        mf_m0 is not None
+        and before is not None
+        and violation <= policy.SETTLED_VIOLATION
+        and abs(mf_m0 - before) < policy.SETTLED_GAIN
+    )
 
 
 def changed(cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig) -> dict:

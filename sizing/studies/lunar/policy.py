@@ -102,6 +102,17 @@ multipliers, in m_f/m_0) is below this, a tenth of the rule's 1e-4 on the split'
 it frees the fewest that leave less than this fixed."""
 
 
+SETTLED_GAIN: float = 1e-6
+"""Two structures in a row stopped at their iteration limit whose m_f/m_0 differ by less than
+this (a hundredth of the split rule's 1e-4) end the pass on the second's point: the 6.5 kg
+spatial transfer's split spent seven such rounds of 80 iterations for 3e-6 (2026-12-24 design
+note on the constellation planes)."""
+
+
+SETTLED_VIOLATION: float = 1e-8
+"""Largest constraint violation of a settled structure's point that ends a pass."""
+
+
 SETTLED: float = 1e-3
 """A freed throttle this near a bound, inside an arc of that bound, is fixed again."""
 
