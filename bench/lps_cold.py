@@ -7,8 +7,8 @@ nearest stored transfer and verified. Reports the chain's status, its design and
 transfer, the time, m_f/m_0 and how it started.
 
 Writes ``bench/lps-cold.json``. Run: ``.venv/bin/python bench/lps_cold.py [--keep=DIR]``
-(``--keep``: the catalog copy is kept there, with the transfers it solved, instead of a
-temporary folder).
+(``--keep``: the catalog copy is kept there, with the verified transfers it solved stored
+in it, instead of a temporary folder).
 """
 
 from __future__ import annotations
@@ -62,6 +62,10 @@ def run(keep: str | None = None) -> list[dict]:
     t0 = time.perf_counter()
     res = lps.solve(scn, cat, progress=lambda s: print(f"[{time.perf_counter() - t0:7.1f} s] {s}", flush=True))
     wall = time.perf_counter() - t0
+    if keep:  # the verified transfers it solved, kept in the copy (as `sizing solve --store-transfer`)
+        from sizing.cli import _store_transfers
+
+        _store_transfers(res, cat.root)
     per = []
     for t in times:
         out = t.pop("out")
