@@ -109,16 +109,11 @@ def test_finer_grid_does_not_find_more_coverage(lps, catalog):
     assert fine["visible"].min() <= lps.summary["min_visible"]
 
 
-@pytest.mark.unit
-def test_fuel_budget_starts_from_the_named_transfer(catalog, lps):
-    """With transfer_scenario set, the arrival mass is the transfer result's, not the Table 3 input."""
+def _in_mass_alone(scn):
+    """``scn`` as a chain in mass alone: the scenario's own pattern (lps-chain searches its
+    own), from the 6.5 kg transfer, arriving planar, on a coarse grid."""
     import dataclasses
 
-    from sizing.results import StudyResult
-    from sizing.studies import lps as lps_study
-
-    scn, _ = solved(catalog, "lps-constellation")
-    # the scenario's own pattern (lps-chain searches its own): the chain in mass alone
     c = dataclasses.replace(
         scn.constellation,
         transfer_scenario="lunar-transfer-6p5kg",
@@ -127,7 +122,18 @@ def test_fuel_budget_starts_from_the_named_transfer(catalog, lps):
         search=False,
         arrival="planar",
     )
-    scn2 = dataclasses.replace(scn, constellation=c)
+    return dataclasses.replace(scn, constellation=c)
+
+
+@pytest.mark.unit
+def test_fuel_budget_starts_from_the_named_transfer(catalog, lps):
+    """With transfer_scenario set, the arrival mass is the transfer result's, not the Table 3 input."""
+
+    from sizing.results import StudyResult
+    from sizing.studies import lps as lps_study
+
+    scn, _ = solved(catalog, "lps-constellation")
+    scn2 = _in_mass_alone(scn)
     transfer = StudyResult("lunar-transfer-6p5kg", "lunar", "optimal", {"mf_m0": 0.9, "m0_kg": 6.5})
     out = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": transfer}).summary
     assert out["transfer_mf_m0"] == 0.9 and out["m_arrival_kg"] == pytest.approx(5.85)
@@ -269,7 +275,6 @@ def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_sto
     TRANSFER_MASS_DECIMALS (the same problem on every machine, so its stored transfer is
     found), continued from the last transfer, and handed on in ``chain_transfers`` for
     ``sizing solve --store-transfer``, which refuses one that is not verified."""
-    import dataclasses
 
     from sizing.cli import _store_transfers
     from sizing.scenario import load_scenarios
@@ -277,16 +282,7 @@ def test_chain_solves_its_transfer_at_the_sized_mass_rounded_and_keeps_it_to_sto
     from sizing.studies import lps_chain
 
     (scn,) = load_scenarios(catalog.root, catalog, ["lps-chain"])
-    # the scenario's own pattern (lps-chain searches its own): the chain in mass alone
-    c = dataclasses.replace(
-        scn.constellation,
-        transfer_scenario="lunar-transfer-6p5kg",
-        grid_deg=30.0,
-        time_steps=8,
-        search=False,
-        arrival="planar",
-    )
-    scn2 = dataclasses.replace(scn, constellation=c)
+    scn2 = _in_mass_alone(scn)
     source, asked = _mocked_transfers(monkeypatch, 0.9375, 156.0)
     res = lps_study.solve(scn2, catalog, upstream={"lunar-transfer-6p5kg": source})
     assert len(asked) == 1 and res.summary["chain_converged"] and res.summary["chain_passes"] == 2
