@@ -154,9 +154,25 @@ def _transfer_at(
     return lunar.solve(derived, cat, upstream={prev.scenario: prev}, progress=progress), derived
 
 
-def spatial_arrival(transfer_scn: Scenario, c, cat: Catalog, mg: PropellantMargins, progress) -> dict:
-    """Every Walker plane of ``c`` reached by one spatial transfer: ``transfer_scn``'s satellite
-    flown into the first plane (RAAN 0 in the synodic frame at arrival,
+def _as_stored(transfer: StudyResult, root):
+    """A transfer just solved (not stored) as :func:`sizing.studies.lunar.spatial.into_plane`
+    starts from one stored, or None when it kept no solution."""
+    from sizing import transfer_store
+
+    a = transfer.artifacts
+    if a.get("parent") is None or a.get("solution") is None:
+        return None
+    path = transfer_store.folder(root) / f"{transfer.scenario}.npz"
+    coarse = (a.get("coarse") or {}).get("solution")
+    return transfer_store.StoredTransfer(path, {}, a["parent"], a["solution"], {}, coarse)
+
+
+def spatial_arrival(
+    transfer: StudyResult, transfer_scn: Scenario, c, cat: Catalog, mg: PropellantMargins, progress
+) -> dict:
+    """Every Walker plane of ``c`` reached by one spatial transfer: the satellite of
+    ``transfer`` (of scenario ``transfer_scn``, stored or just solved) flown into the first
+    plane (RAAN 0 in the synodic frame at arrival,
     :func:`sizing.studies.lunar.spatial.into_plane`, verified), and the same transfer flown a
     whole number of synodic months later into each other plane
     (:func:`formulations.core.plane_phasing.plane_schedule`), which leaves each a few degrees of
@@ -167,7 +183,8 @@ def spatial_arrival(transfer_scn: Scenario, c, cat: Catalog, mg: PropellantMargi
     from sizing.studies.lunar import spatial
 
     inc = math.radians(c.inclination_deg)
-    res = spatial.into_plane(lunar.config(transfer_scn, cat), cat.root, inc, 0.0, progress=progress)
+    cfg = lunar.config(transfer_scn, cat)
+    res = spatial.into_plane(cfg, cat.root, inc, 0.0, progress=progress, solved=_as_stored(transfer, cat.root))
     if res["status"] != "ok" or res["failures"]:
         why = res.get("message") or "; ".join(res["failures"])
         return {"status": "error", "message": f"spatial transfer into the first plane: {res['status']}: {why}"}
@@ -299,7 +316,7 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
                 }
         mf = transfer.summary["mf_m0"]
         if c.arrival == "spatial":
-            arrival = spatial_arrival(transfer_scn, c, cat, mg, progress)
+            arrival = spatial_arrival(transfer, transfer_scn, c, cat, mg, progress)
             if arrival["status"] != "ok":
                 passes.append(row)
                 return {**out, "transfer": transfer, "status": "error", "message": arrival["message"]}

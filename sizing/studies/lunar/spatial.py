@@ -14,12 +14,14 @@ problem is read and verified again by propagation, not solved.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
 
 import numpy as np
 
+from formulations import lunar_mesh as lm
 from formulations import lunar_spatial as ls
 from formulations import lunar_transfer as lt
 from formulations import lunar_verify as lv
@@ -61,6 +63,7 @@ def into_plane(
     progress=lambda s: None,
     guard_s: float = 7200.0,
     store: bool = False,
+    solved=None,
 ) -> dict:
     """The transfer of ``cfg``'s satellite into the circular orbit of its radius in the plane
     ``(inclination_rad, raan_rad)``, from the stored verified planar transfer of ``cfg`` in
@@ -70,11 +73,20 @@ def into_plane(
     ``failures`` (of ``tolerance``'s rule), ``spatial`` and ``planar`` (the two arrivals'
     figures side by side: m_f/m_0, delta-V, plane change left, days), ``saving_ms`` (the
     planar transfer's delta-V plus its plane change, less the spatial one's), ``passes``,
-    ``walk``, ``wall_s`` and ``path`` (the stored file read or written, else None)."""
+    ``walk``, ``wall_s``, ``path`` (the stored file read or written, else None) and
+    ``to_store`` (a verified transfer solved here and not stored: :func:`keep` stores it).
+
+    ``solved`` (a :class:`sizing.transfer_store.StoredTransfer`) is the planar transfer when
+    the store has none. The plane turns on its first mesh, or on its capture merged to
+    :data:`RELAY_CAPTURE_SEGMENTS` segments when it has none."""
     t0 = time.perf_counter()
-    stored = transfer_store.find(root, cfg)
-    if stored is None or stored.coarse is None:
-        return {"status": "no stored transfer", "message": "no stored planar transfer with its first mesh"}
+    stored = transfer_store.find(root, cfg) or solved
+    if stored is None:
+        return {"status": "no stored transfer", "message": "no stored planar transfer of this problem"}
+    if stored.coarse is None:  # walked on a refined mesh: its capture merged to a first mesh's count
+        n_capture = int(lt.mesh_of(stored.parent).counts[-1])
+        factor = max(1, math.ceil(n_capture / policy.RELAY_CAPTURE_SEGMENTS))
+        stored = dataclasses.replace(stored, coarse=lm.coarsened_capture(stored.parent, cfg, factor))
     target = ls.spatial(cfg, inclination_rad, raan_rad)
     planar = planar_and_edelbaum(cfg, stored.fine, inclination_rad, raan_rad)
     own = transfer_store.find(root, target)
