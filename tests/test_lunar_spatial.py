@@ -166,6 +166,10 @@ def test_a_turn_halves_a_step_it_gives_up_and_stops_at_the_smallest(monkeypatch)
 
     bang_bang = {"ok": False, "rounds": [], "iterations": 0}
     monkeypatch.setattr(fast, "bang_bang_pass", lambda *a, **k: bang_bang)
+    monkeypatch.setattr(fast, "free_solve", solver(10.0))
+    assert fast.turn(planar, to, {"phase": [0, 1, 2]}, guard_s=1e9)["ok"]
+    assert asked == [10.0, 20.0, 30.0, 40.0, 50.0, 60.0]  # six sixths end on the last, once
+    asked.clear()
     monkeypatch.setattr(fast, "free_solve", solver(5.0))
     out = fast.turn(planar, to, {"phase": [0, 1, 2]}, guard_s=1e9)
     assert out["ok"] and out["sol"]["deg"] == pytest.approx(60.0)

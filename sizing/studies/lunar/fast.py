@@ -411,8 +411,8 @@ def turn(
     total = plane_turn(cfg_from, cfg)
     step, at = 1.0 / steps(cfg_from, cfg), 0.0
     sol, done = coarse, []
-    while at < 1.0:
-        share = min(1.0, at + step)
+    while at < 1.0 - 1e-9:  # steps of 1/n add up to 1 only to rounding
+        share = 1.0 if at + step > 1.0 - 1e-9 else at + step
         here = between(cfg_from, cfg, share)
         label = f"plane turned {math.degrees(plane_turn(cfg_from, here)):.1f} deg, every throttle free"
         res, got, rec = free_solve(
