@@ -85,9 +85,13 @@ def run(keep: str | None = None) -> list[dict]:
         "target": "reported (issue 53: from a cold store, its time per transfer)",
         "met": bool(verified and s.get("chain_converged")),
         "note": (
-            f"{res.status}: {s.get('walker')} at {s.get('radius_km')} km, {s.get('arrival')} arrival, "
-            f"m0 {s.get('sized_m0_kg')} kg, {s.get('sized_launches')} launches, "
-            f"lifetime {s.get('lifetime_years', 0):.1f} yr; "
+            (
+                f"{res.status}: {s.get('walker')} at {s.get('radius_km')} km, {s.get('arrival')} arrival, "
+                f"m0 {s.get('sized_m0_kg')} kg, {s.get('sized_launches')} launches, "
+                f"lifetime {s.get('lifetime_years', 0):.1f} yr; "
+                if res.status == "optimal"
+                else f"{res.status}: {res.message}; "
+            )
             + "; ".join(f"{t['kind']} {t['transfer']}: {t['status']} in {t['wall_s']:.0f} s" for t in per)
         ),
         "transfers": per,
