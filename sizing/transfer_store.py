@@ -353,7 +353,7 @@ def nearest(root: str | Path, cfg: lt.TransferConfig) -> Neighbour | None:
     none solves ``cfg``'s own problem; read from the problems alone."""
     want = problem_of(cfg)
     best = None
-    for path in sorted(folder(root).glob("*.npz")):
+    for path in sorted(_folder_of(root, cfg).glob("*.npz")):  # a spatial one: into the same plane
         problem = _problem_in(path, "a stored lunar transfer")
         d = neighbour_distance(problem, want)
         if d is None or d > NEIGHBOUR_REACH:

@@ -76,8 +76,11 @@ def into_plane(
     ``walk``, ``wall_s``, ``path`` (the stored file read or written, else None) and
     ``to_store`` (a verified transfer solved here and not stored: :func:`keep` stores it).
 
-    ``solved`` (a :class:`sizing.transfer_store.StoredTransfer`) is the planar transfer when
-    the store has none. The plane turns on its first mesh, or on its capture merged to
+    A stored spatial transfer into the same plane of a neighbouring problem (another Isp,
+    thrust, mass or radius: :func:`sizing.transfer_store.nearest`) is walked to this one;
+    else the plane is turned from the planar transfer. ``solved`` (a
+    :class:`sizing.transfer_store.StoredTransfer`) is the planar transfer when the store has
+    none. The plane turns on its first mesh, or on its capture merged to
     :data:`RELAY_CAPTURE_SEGMENTS` segments when it has none."""
     t0 = time.perf_counter()
     stored = transfer_store.find(root, cfg) or solved
@@ -98,9 +101,16 @@ def into_plane(
         res = {"planar": planar, "passes": own.record.get("passes", []), "walk": own.record.get("walk", [])}
         change = float(sol["mr"][-1] - own.parent["mr"][-1])
     else:
-        progress(f"  into {where}, from the stored planar transfer")
+        near = transfer_store.nearest(root, target)
+        if near is not None:  # into the same plane from a neighbouring problem: a walk
+            progress(f"  into {where}, from {near.describe()}")
+            st = transfer_store.load(near.path)
+            start_cfg, start, coarse = near.config(), st.parent, st.coarse
+        else:
+            progress(f"  into {where}, from the stored planar transfer")
+            start_cfg, start, coarse = cfg, stored.parent, stored.coarse
         out = fast.refine_from_neighbour(
-            target, cfg, stored.parent, tolerance, coarse=stored.coarse, progress=progress, guard_s=guard_s
+            target, start_cfg, start, tolerance, coarse=coarse, progress=progress, guard_s=guard_s
         )
         res = {"planar": planar, "passes": out["passes"], "walk": out["walk"]}
         if out["status"] != "ok":
