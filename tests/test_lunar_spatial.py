@@ -299,3 +299,27 @@ def test_a_pass_ends_when_two_stopped_structures_in_a_row_agree():
     assert not fast.settled_since([{"mf_m0": 0.9466681}, {}], 0.9466681, tight / 10)  # the last one converged
     assert not fast.settled_since([{}], 0.9466681, tight / 10)  # the first structure
     assert not fast.settled_since(handed, None, tight / 10)
+
+
+@pytest.mark.unit
+def test_the_nearest_of_a_spatial_problem_is_a_spatial_transfer_into_the_same_plane():
+    """After an edit (here the Isp) a spatial problem starts from the stored spatial transfer
+    into its own plane; into another plane there is none to walk from (a plane is not walked
+    in steps from a neighbour's refined mesh), and a planar problem never starts from a
+    spatial file."""
+    import dataclasses
+    import math
+
+    from formulations import lunar_spatial as ls
+    from sizing import transfer_store as ts
+    from tests.conftest import DATA
+
+    st = ts.load(DATA / ts.FOLDER / ts.SPATIAL / "lunar-transfer-6p5kg@6.5000kg@5000km@60deg@0deg.npz")
+    shipped = ts.config_of(st.problem)
+    edited = dataclasses.replace(shipped, isp_s=1100.0)
+    near = ts.nearest(DATA, edited)
+    assert near is not None and near.path.parent.name == ts.SPATIAL and set(near.changed) == {"isp_s"}
+    assert ts.nearest(DATA, dataclasses.replace(edited, raan_rad=math.radians(10))) is None
+    planar = ts.config_of({k: v for k, v in st.problem.items() if k not in ("inclination_rad", "raan_rad")})
+    near = ts.nearest(DATA, dataclasses.replace(planar, isp_s=1100.0))
+    assert near is not None and near.path.parent.name == ts.FOLDER and not ls.is_spatial(near.config())
