@@ -163,6 +163,14 @@ before its capture is re-laid (:func:`formulations.lunar_mesh.coarsened_capture`
 first mesh's count, on which the free solve of the 5000 km edit took 208 iterations, 23 s."""
 
 
+TURN_CAPTURE_SEGMENTS: int = 3000
+"""A planar transfer with no first mesh has its capture merged to about this many segments
+before its plane is turned (:func:`sizing.studies.lunar.spatial.into_plane`). At 1500 the
+turn leaned on the coarse mesh's own error (m_f/m_0 0.968 against 0.958) and the first
+refined pass failed; at about 2000 it went to 40 deg soundly, 1317 s (2026-12-24 design note
+on the constellation planes)."""
+
+
 RELAY_DIVERGENCE: Divergence = Divergence(inf_pr=1.0, iterations=50, objective_rise=0.02)
 """When the free solve of a re-laid capture is given up: 50 iterations in a row over a primal
 infeasibility of 1 or with m_f/m_0 more than 0.02 below the laid guess's. The 3 kg transfer

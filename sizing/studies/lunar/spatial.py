@@ -81,14 +81,14 @@ def into_plane(
     else the plane is turned from the planar transfer. ``solved`` (a
     :class:`sizing.transfer_store.StoredTransfer`) is the planar transfer when the store has
     none. The plane turns on its first mesh, or on its capture merged to
-    :data:`RELAY_CAPTURE_SEGMENTS` segments when it has none."""
+    :data:`TURN_CAPTURE_SEGMENTS` segments when it has none."""
     t0 = time.perf_counter()
     stored = transfer_store.find(root, cfg) or solved
     if stored is None:
         return {"status": "no stored transfer", "message": "no stored planar transfer of this problem"}
     if stored.coarse is None:  # walked on a refined mesh: its capture merged to a first mesh's count
         n_capture = int(lt.mesh_of(stored.parent).counts[-1])
-        factor = max(1, math.ceil(n_capture / policy.RELAY_CAPTURE_SEGMENTS))
+        factor = max(1, math.ceil(n_capture / policy.TURN_CAPTURE_SEGMENTS))
         stored = dataclasses.replace(stored, coarse=lm.coarsened_capture(stored.parent, cfg, factor))
     target = ls.spatial(cfg, inclination_rad, raan_rad)
     planar = planar_and_edelbaum(cfg, stored.fine, inclination_rad, raan_rad)
