@@ -314,11 +314,16 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
     v0, dv_pc, dv_sk = lps_chain.maneuver_dv(c, mg)
     if arrival is not None:  # each plane reached by the spatial transfer: what is left to turn
         dv_pc = arrival["dv_plane_ms"]
-    m_arrival = c.m0_kg * mf_m0
     loaded = c.m0_kg - c.dry_mass_kg
-    # the residuals (a share of the load) are never burned: what is left to use on arrival
-    prop_arrival = mg.usable(loaded) - c.m0_kg * (1 - mf_m0)
-    life = lifetime_budget(m_arrival, prop_arrival, dv_pc, dv_sk, v_exh)
+
+    def arrived(mf: float, dv_plane: float) -> tuple[float, float, dict]:
+        """Mass and usable propellant on arrival after a transfer of ``mf`` and the lifetime
+        budget after ``dv_plane`` of plane change (the residuals, a share of the load, are
+        never burned)."""
+        m, prop = c.m0_kg * mf, mg.usable(loaded) - c.m0_kg * (1 - mf)
+        return m, prop, lifetime_budget(m, prop, dv_plane, dv_sk, v_exh)
+
+    m_arrival, prop_arrival, life = arrived(mf_m0, dv_pc)
     # ------------------------------------------------------------------ satellite budgets
     rows = cat.vehicle(scn.vehicle.components)
     sat_mass = sum(r.mass_kg for r in rows)
@@ -422,9 +427,7 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
                     "transfer": transfer.scenario,
                     "transfer_mf_m0": pl["mf_m0"],
                     "plane_change_dv_kms": dv_planar / 1e3,
-                    "lifetime_years": lifetime_budget(
-                        c.m0_kg * pl["mf_m0"], mg.usable(loaded) - c.m0_kg * (1 - pl["mf_m0"]), dv_planar, dv_sk, v_exh
-                    )["lifetime_years"],
+                    "lifetime_years": arrived(pl["mf_m0"], dv_planar)[2]["lifetime_years"],
                 }
             sections["candidates"] = radius_candidates(c, cat, mg, flown, by_radius)
     binding, words = [], []
