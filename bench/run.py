@@ -33,6 +33,7 @@ def main() -> list[dict]:
     rows.append(minlp.main())
     rows += sweeps.main()
     rows += lunar.main()
+    rows.append(lunar.compiled_from_guess())
     rows += lunar_ipopt.main()
     rows += lunar_fast.main()
     rows += lunar_spatial.main()

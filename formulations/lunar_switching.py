@@ -89,6 +89,12 @@ def structure(pi: np.ndarray, phase: np.ndarray, keep_free=None, window: int = W
     return Structure(lo & ~free, hi & ~free)
 
 
+def switching(pi: np.ndarray) -> np.ndarray:
+    """Segments whose throttle ``pi`` is between its bounds (:data:`ON_BOUND`): on a coarse
+    mesh, a switch the segment averages, somewhere inside it."""
+    return _levels(pi) == 1
+
+
 def settled(pi: np.ndarray, free: np.ndarray, near: float) -> np.ndarray:
     """Free segments whose throttle has settled on a bound inside an arc: within ``near`` of 0
     or 1 with both neighbours on the same bound. A window freed about a switch that has moved

@@ -134,6 +134,16 @@ def test_a_switch_that_reaches_its_window_edge_or_a_multiplier_that_pulls_off_a_
     assert not sw.wants_off(lam, s, 1e-2).any()
 
 
+@pytest.mark.unit
+def test_a_coarse_segment_between_its_bounds_holds_a_switch_and_its_pieces_stay_free():
+    from formulations import lunar_switching as sw
+
+    pi = np.array([0.0, 0.005, 0.3, 1.0, 0.995, 0.7, 0.0])
+    assert np.flatnonzero(sw.switching(pi)).tolist() == [2, 5]
+    # the pieces of a cut mesh that a pass frees from the first structure on
+    assert np.flatnonzero(np.repeat(sw.switching(pi), [1, 1, 3, 1, 1, 2, 1])).tolist() == [2, 3, 4, 7, 8]
+
+
 class _Rosenbrock:
     """A small NLP in the shape :class:`sizing.ipopt_inprocess.Solver` takes."""
 

@@ -323,3 +323,33 @@ def test_the_nearest_of_a_spatial_problem_is_a_spatial_transfer_into_the_same_pl
     planar = ts.config_of({k: v for k, v in st.problem.items() if k not in ("inclination_rad", "raan_rad")})
     near = ts.nearest(DATA, dataclasses.replace(planar, isp_s=1100.0))
     assert near is not None and near.path.parent.name == ts.FOLDER and not ls.is_spatial(near.config())
+
+
+@pytest.mark.unit
+def test_a_pass_keeps_its_structure_once_a_widening_gains_less_than_the_budget():
+    """The measured gain of the last widening, not the multipliers' first-order promise, ends
+    the widening once it is below STRUCTURE_GAIN; a round after a handed or unwidened one has
+    no such gain to judge by."""
+    from sizing.studies.lunar import fast, policy
+
+    budget = policy.STRUCTURE_GAIN
+    assert fast.widened_gain([{"mf_m0": 0.953259, "freed": 262}, {"mf_m0": 0.953259 + 0.2 * budget}]) == (
+        pytest.approx(0.2 * budget)
+    )
+    assert fast.widened_gain([{"mf_m0": 0.953259, "freed": 0}, {"mf_m0": 0.9533}]) is None  # not widened
+    assert fast.widened_gain([{"handed_mf_m0": 0.953259}, {"mf_m0": 0.9533}]) is None  # handed on
+    assert fast.widened_gain([{"mf_m0": 0.953259}]) is None  # the first round
+
+
+@pytest.mark.unit
+def test_only_a_solve_stopped_at_its_limit_near_feasibility_is_handed_on():
+    from sizing.solvers import SolveResult
+    from sizing.studies.lunar import fast
+
+    def stopped(termination, violation):
+        return SolveResult("error", termination, 80, 1.0, None, "", extra={"violation": violation})
+
+    assert fast.stopped_near(stopped("maxIterations", 5e-4), 1e-3)
+    assert not fast.stopped_near(stopped("maxIterations", 2e-3), 1e-3)  # too far from feasibility
+    assert not fast.stopped_near(stopped("diverged", 5e-4), 1e-3)  # given up, not stopped
+    assert not fast.stopped_near(SolveResult("error", "maxIterations", 80, 1.0, None, ""), 1e-3)  # no iterate

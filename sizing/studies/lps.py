@@ -20,6 +20,7 @@ import numpy as np
 from formulations.core import constants as K
 from formulations.core.link import dbw, max_distance
 from formulations.core.maneuvers import lifetime_budget, stage_payload
+from formulations.core.propulsion import rocket_dv
 from formulations.core.walker import Walker, surface_grid, visibility_by_reach
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
@@ -397,7 +398,7 @@ def solve(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None
                 "wet_mass_limit_kg": scn.constellation.m0_kg,
                 "chain_passes": len(chained["passes"]),
                 "chain_converged": chained["converged"],
-                "transfer_dv_ms": v_exh * math.log(1.0 / mf_m0),
+                "transfer_dv_ms": float(rocket_dv(1.0, mf_m0, v_exh)),
                 "arrival": scn.constellation.arrival,
             }
         )

@@ -25,6 +25,7 @@ from formulations.core import pbrfbp as P
 from formulations.core import plane_phasing
 from formulations.core.maneuvers import edelbaum_plane_change, lifetime_from_wet_mass, stage_payload_exact
 from formulations.core.orbits import circular_velocity
+from formulations.core.propulsion import rocket_dv
 from sizing.catalog import Catalog
 from sizing.errors import InputError, InputIssue
 from sizing.results import Binding, StudyResult
@@ -229,7 +230,7 @@ def spatial_arrival(
 
 def dv_of(transfer: StudyResult, c_ms: float) -> float:
     """Delta-V of a solved transfer, m/s: ``c ln(m_0 / m_f)``."""
-    return c_ms * math.log(1.0 / transfer.summary["mf_m0"])
+    return float(rocket_dv(1.0, transfer.summary["mf_m0"], c_ms))
 
 
 def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, log_dir=None) -> dict:
@@ -321,7 +322,7 @@ def run(scn: Scenario, cat: Catalog, *, upstream=None, progress=lambda s: None, 
                 passes.append(row)
                 return {**out, "transfer": transfer, "status": "error", "message": arrival["message"]}
             mf = arrival["mf_m0"]
-        dv = cfg.c_ms * math.log(1.0 / mf)
+        dv = float(rocket_dv(1.0, mf, cfg.c_ms))
         dv_plane = arrival["dv_plane_ms"] if arrival is not None else cfg.dv_plane_ms
         life = lifetime_from_wet_mass(design["m0_kg"], cfg.m_dry_kg, dv, dv_plane, cfg.dv_sk_ms_per_year, cfg.c_ms)
         row.update(

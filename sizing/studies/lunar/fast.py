@@ -99,11 +99,7 @@ def bang_bang_pass(
         rec = {"round": r + 1, **s.counts(), "iterations": tried + res.iterations, "wall_s": res.wall_s}
         rec["status"] = res.status
         rounds.append(rec)
-        handed = (
-            r + 1 < policy.MAX_ROUNDS
-            and res.termination == "maxIterations"
-            and res.extra.get("violation", np.inf) <= policy.HANDED_VIOLATION
-        )
+        handed = r + 1 < policy.MAX_ROUNDS and stopped_near(res, policy.HANDED_VIOLATION)
         mf_now = -res.extra["f"] if "f" in res.extra else None
         if handed and settled_since(rounds, mf_now, res.extra.get("violation", np.inf)):
             # two structures in a row stopped on a feasible point whose m_f/m_0 no longer moves:
@@ -145,15 +141,19 @@ def bang_bang_pass(
         pi = nlp.throttles(z)
         lam_pi = res.extra["lam_x"][nlp._pi_slice]
         rec["fixed_gain"] = float(sw.first_order_gain(lam_pi, s).sum())
-        if rec["fixed_gain"] < policy.STRUCTURE_GAIN:
+        gained = widened_gain(rounds)
+        if rec["fixed_gain"] < policy.STRUCTURE_GAIN or (gained is not None and gained < policy.STRUCTURE_GAIN):
             # the fixed throttles' multipliers all (nearly) hold them on their bounds: a KKT
-            # point of the whole problem to within the budget, wherever the switches sit
+            # point of the whole problem to within the budget, wherever the switches sit; or
+            # the last widening gained less than that budget, whatever the multipliers promise
             grow = np.zeros(n, bool)
         else:  # a window reached by its switch grows faster each time it is widened
             grow = sw.moved(pi, s, reach=2**widened) | sw.wants_off(lam_pi, s, policy.STRUCTURE_GAIN)
             widened += 1
         rec["freed"] = int(grow.sum())
         said = f"{rec['freed']} more throttles freed" if grow.any() else "the structure is kept"
+        if not grow.any() and rec["fixed_gain"] >= policy.STRUCTURE_GAIN:
+            said = f"the last widening gained {gained:.1e}: the structure is kept"
         progress(
             f"    {label}, structure {r + 1} ({s.counts()['free']} free throttles): {res.status} after "
             f"{res.iterations} iterations, {res.wall_s:.0f} s, m_f/m_0 {rec['mf_m0']:.6f}, first-order gain of "
@@ -172,6 +172,21 @@ def bang_bang_pass(
         "iterations": sum(x["iterations"] for x in rounds),
         "wall_s": time.perf_counter() - t0,
     }
+
+
+def stopped_near(res, violation: float) -> bool:
+    """Whether a solve stopped at its iteration limit (or a stall short of restoration) on an
+    iterate within ``violation`` of feasibility, which a next solve can go on from."""
+    return res.termination == "maxIterations" and res.extra.get("violation", np.inf) <= violation
+
+
+def widened_gain(rounds: list[dict]) -> float | None:
+    """The gain in m_f/m_0 of the last round of ``rounds`` over the one before, when both
+    converged and the last was solved on a widened structure; else None."""
+    if len(rounds) < 2 or not rounds[-2].get("freed"):
+        return None
+    now, before = rounds[-1].get("mf_m0"), rounds[-2].get("mf_m0")
+    return None if now is None or before is None else now - before
 
 
 def settled_since(rounds: list[dict], mf_m0: float | None, violation: float) -> bool:
@@ -242,7 +257,15 @@ def same_force(sol: dict, cfg_from: lt.TransferConfig, cfg_to: lt.TransferConfig
     return {**sol, "pi": np.clip(np.asarray(sol["pi"], float) * ratio, 0.0, 1.0)}
 
 
-def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: float = 3600.0) -> dict:
+def walk(
+    cfg_from,
+    cfg_to,
+    start: dict,
+    *,
+    progress=lambda s: None,
+    guard_s: float = 3600.0,
+    max_iter: int = policy.ROUND_MAX_ITER,
+) -> dict:
     """From ``start`` (an optimum of ``cfg_from``) to an optimum of ``cfg_to`` on the same
     mesh, in :func:`steps` steps, each a :func:`bang_bang_pass` from the last one's point; a
     step that fails is halved. Returns ``sol`` (None on failure), ``ok``, ``steps`` (per
@@ -266,6 +289,7 @@ def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: flo
             progress=progress,
             guard_s=guard_s - (time.perf_counter() - t0),
             keep_free=longer if keep is None else keep | longer,
+            max_iter=max_iter,
         )
         done.append(
             {
@@ -286,13 +310,25 @@ def walk(cfg_from, cfg_to, start: dict, *, progress=lambda s: None, guard_s: flo
     return {"sol": sol, "ok": True, "steps": done, "message": "", "keep_free": keep, "multipliers": lam}
 
 
-def free_solve(cfg: lt.TransferConfig, start: dict, *, label: str, progress, guard_s: float, divergence=None):
+def free_solve(
+    cfg: lt.TransferConfig,
+    start: dict,
+    *,
+    label: str,
+    progress,
+    guard_s: float,
+    divergence=None,
+    max_iter: int = policy.GUESS_MAX_ITER,
+    hand_on: bool = False,
+):
     """``cfg`` solved on ``start``'s mesh from its point with every throttle free and IPOPT's
     adaptive barrier: a smooth start (a capture law's ramps) led to a local optimum, or
-    given up by ``divergence`` (:class:`sizing.solvers.Divergence`). Returns
+    given up by ``divergence`` (:class:`sizing.solvers.Divergence`). With ``hand_on`` a solve
+    stopped at ``max_iter`` within :data:`policy.GUESS_HANDED_VIOLATION` of feasibility gives
+    its iterate as the solution, for a bang-bang pass to finish. Returns
     ``(result, solution or None, record)``."""
     nlp = lc.TransferNLP(cfg, lt.mesh_of(start))
-    options = {**policy.IPOPT_OPTIONS, "tol": 1e-8, "max_iter": policy.GUESS_MAX_ITER}
+    options = {**policy.IPOPT_OPTIONS, "tol": 1e-8, "max_iter": max_iter}
     res = ipopt_inprocess.Solver(nlp, options)(
         nlp.pack(start),
         nlp.lbx,
@@ -306,14 +342,17 @@ def free_solve(cfg: lt.TransferConfig, start: dict, *, label: str, progress, gua
     )
     rec = {"round": 0, "free": nlp.mesh.n_segments, "iterations": res.iterations, "wall_s": res.wall_s}
     rec["status"] = res.status
-    if not res.ok:
+    handed = hand_on and stopped_near(res, policy.GUESS_HANDED_VIOLATION)
+    if not res.ok and not handed:
         rec["message"] = res.message
         return res, None, rec
     sol = nlp.unpack(res.extra["x"])
+    if handed:
+        rec["status"] = f"stopped at {res.iterations} iterations, handed on"
     rec["mf_m0"] = float(sol["mr"][-1])
     progress(
-        f"  {label} ({nlp.mesh.n_segments} segments): {res.status} after {res.iterations} iterations, "
-        f"{res.wall_s:.0f} s, m_f/m_0 {sol['mr'][-1]:.6f}"
+        f"  {label} ({nlp.mesh.n_segments} segments): {rec['status']} after {res.iterations} iterations, "
+        f"{res.wall_s:.0f} s, m_f/m_0 {sol['mr'][-1]:.6f}, largest violation {res.extra['violation']:.1e}"
     )
     return res, sol, rec
 
@@ -491,6 +530,7 @@ def refine_from_neighbour(
     guard_s: float = 3600.0,
     max_pieces: int = 4,
     max_refinements: int | None = None,
+    round_max_iter: int = policy.ROUND_MAX_ITER,
 ) -> dict:
     """A transfer of ``cfg`` from ``start``, a verified optimum of the neighbouring problem
     ``cfg_from`` (its mesh before the every-segment split): :func:`walk` to ``cfg`` on that
@@ -523,7 +563,9 @@ def refine_from_neighbour(
     if walked is None and on_coarse and plane_turn(cfg_from, cfg) > 0:
         walked = turn(cfg_from, cfg, coarse, progress=progress, guard_s=left())
     if walked is None:
-        walked = walk(cfg_from, cfg, coarse if on_coarse else start, progress=progress, guard_s=left())
+        walked = walk(
+            cfg_from, cfg, coarse if on_coarse else start, progress=progress, guard_s=left(), max_iter=round_max_iter
+        )
     out = {"multipliers": None, "walk": walked["steps"], "passes": [], "walked_on": "first" if on_coarse else "parent"}
     if relaid:
         out["walked_on"] = "first, capture re-laid"
@@ -535,13 +577,15 @@ def refine_from_neighbour(
         pieces = lm.pieces_within(lt.mesh_of(coarse), lt.mesh_of(start))
         if relaid:
             pieces = lm.relaid_pieces(pieces, lt.mesh_of(coarse), walked["join"], len(sol["phase"]))
-        # the first mesh's throttles split bang-bang, the structure taken from them alone
+        # the first mesh's throttles split bang-bang; every piece of a segment whose switch
+        # it averaged stays free, since the switch may sit anywhere inside it
         bb = bang_bang_pass(
             cfg,
             lm.resample(sol, cfg, pieces, sharpen=True),
             label="as fine as the neighbour's refined mesh",
             progress=progress,
             guard_s=left(),
+            keep_free=np.repeat(sw.switching(lt.segment_throttle(sol)), pieces),
             multipliers=carried(sol, walked["multipliers"], pieces),
         )
         if not bb["ok"]:
@@ -580,7 +624,7 @@ def refine_from_neighbour(
             label=f"mesh pass {k + 2}",
             progress=progress,
             guard_s=left(),
-            keep_free=np.repeat(keep, pieces),
+            keep_free=np.repeat(keep | sw.switching(lt.segment_throttle(sol)), pieces),
             multipliers=carried(sol, lam, pieces),
         )
         origin = "resampled"
@@ -595,7 +639,7 @@ def refine_from_neighbour(
         label="every-segment split",
         progress=progress,
         guard_s=left(),
-        keep_free=np.repeat(keep, 2),
+        keep_free=np.repeat(keep | sw.switching(lt.segment_throttle(parent)), 2),
         multipliers=carried(parent, lam, halves),
     )
     if not bb["ok"]:
@@ -626,7 +670,13 @@ def solve_from_guess(
     :func:`refine_from_neighbour` returns, with the free solve's record as ``first_solve``."""
     t0 = time.perf_counter()
     res, sol, _ = free_solve(
-        cfg, laid, label="first mesh from the guess, every throttle free", progress=progress, guard_s=guard_s
+        cfg,
+        laid,
+        label="first mesh from the guess, every throttle free",
+        progress=progress,
+        guard_s=guard_s,
+        max_iter=policy.GUESS_FREE_ITER,
+        hand_on=True,
     )
     first = {"iterations": res.iterations, "wall_s": res.wall_s, "status": res.status}
     if sol is None:
@@ -641,6 +691,7 @@ def solve_from_guess(
         guard_s=max(1.0, guard_s - (time.perf_counter() - t0)),
         max_pieces=max_pieces,
         max_refinements=max_refinements,
+        round_max_iter=policy.GUESS_ROUND_MAX_ITER,
     )
     if out["passes"]:  # the first pass holds the free solve's iterations and time too
         p = out["passes"][0]

@@ -76,8 +76,20 @@ multipliers (a freed throttle starts on its bound, where the last optimum had it
 
 
 GUESS_MAX_ITER: int = 3000
-"""Iterations of the compiled path's first solve from the built-in guess, every throttle free
-(:func:`sizing.studies.lunar.fast.solve_from_guess`); the 3 kg paper-time guess took 289."""
+"""Iterations of a free solve to convergence, every throttle free (a re-laid capture, a plane
+turn's step; :func:`sizing.studies.lunar.fast.free_solve`)."""
+
+GUESS_FREE_ITER: int = 300
+"""Iterations of the free solve from the built-in guess before its iterate is handed to the
+bang-bang structure (:func:`sizing.studies.lunar.fast.solve_from_guess`): run to convergence,
+it creeps for thousands (2026-12-24 design note, from the guess)."""
+
+GUESS_ROUND_MAX_ITER: int = 200
+"""Iterations of one structure's solve on the first mesh from the guess: its free solve's
+iterate is further from a bang-bang optimum than a neighbour's walk step."""
+
+GUESS_HANDED_VIOLATION: float = 1e-2
+"""Largest constraint violation of the free solve's stopped iterate that is handed on."""
 
 ROUND_MAX_ITER: int = 80
 """Iterations of one structure's solve. A solve stopped there within
@@ -87,7 +99,7 @@ throttles that reached a bound, where an interior-point solve would creep on
 converged in 43."""
 
 
-HANDED_VIOLATION: float = 1e-4
+HANDED_VIOLATION: float = 1e-3
 """Largest constraint violation (DU, DU/TU) of a stopped structure's iterate that is handed
 on to the next."""
 
