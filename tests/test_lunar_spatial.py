@@ -326,22 +326,6 @@ def test_the_nearest_of_a_spatial_problem_is_a_spatial_transfer_into_the_same_pl
 
 
 @pytest.mark.unit
-def test_a_pass_keeps_its_structure_once_a_widening_gains_less_than_the_budget():
-    """The measured gain of the last widening, not the multipliers' first-order promise, ends
-    the widening once it is below STRUCTURE_GAIN; a round after a handed or unwidened one has
-    no such gain to judge by."""
-    from sizing.studies.lunar import fast, policy
-
-    budget = policy.STRUCTURE_GAIN
-    assert fast.widened_gain([{"mf_m0": 0.953259, "freed": 262}, {"mf_m0": 0.953259 + 0.2 * budget}]) == (
-        pytest.approx(0.2 * budget)
-    )
-    assert fast.widened_gain([{"mf_m0": 0.953259, "freed": 0}, {"mf_m0": 0.9533}]) is None  # not widened
-    assert fast.widened_gain([{"handed_mf_m0": 0.953259}, {"mf_m0": 0.9533}]) is None  # handed on
-    assert fast.widened_gain([{"mf_m0": 0.953259}]) is None  # the first round
-
-
-@pytest.mark.unit
 def test_only_a_solve_stopped_at_its_limit_near_feasibility_is_handed_on():
     from sizing.solvers import SolveResult
     from sizing.studies.lunar import fast

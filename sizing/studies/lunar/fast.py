@@ -141,19 +141,15 @@ def bang_bang_pass(
         pi = nlp.throttles(z)
         lam_pi = res.extra["lam_x"][nlp._pi_slice]
         rec["fixed_gain"] = float(sw.first_order_gain(lam_pi, s).sum())
-        gained = widened_gain(rounds)
-        if rec["fixed_gain"] < policy.STRUCTURE_GAIN or (gained is not None and gained < policy.STRUCTURE_GAIN):
+        if rec["fixed_gain"] < policy.STRUCTURE_GAIN:
             # the fixed throttles' multipliers all (nearly) hold them on their bounds: a KKT
-            # point of the whole problem to within the budget, wherever the switches sit; or
-            # the last widening gained less than that budget, whatever the multipliers promise
+            # point of the whole problem to within the budget, wherever the switches sit
             grow = np.zeros(n, bool)
         else:  # a window reached by its switch grows faster each time it is widened
             grow = sw.moved(pi, s, reach=2**widened) | sw.wants_off(lam_pi, s, policy.STRUCTURE_GAIN)
             widened += 1
         rec["freed"] = int(grow.sum())
         said = f"{rec['freed']} more throttles freed" if grow.any() else "the structure is kept"
-        if not grow.any() and rec["fixed_gain"] >= policy.STRUCTURE_GAIN:
-            said = f"the last widening gained {gained:.1e}: the structure is kept"
         progress(
             f"    {label}, structure {r + 1} ({s.counts()['free']} free throttles): {res.status} after "
             f"{res.iterations} iterations, {res.wall_s:.0f} s, m_f/m_0 {rec['mf_m0']:.6f}, first-order gain of "
@@ -178,15 +174,6 @@ def stopped_near(res, violation: float) -> bool:
     """Whether a solve stopped at its iteration limit (or a stall short of restoration) on an
     iterate within ``violation`` of feasibility, which a next solve can go on from."""
     return res.termination == "maxIterations" and res.extra.get("violation", np.inf) <= violation
-
-
-def widened_gain(rounds: list[dict]) -> float | None:
-    """The gain in m_f/m_0 of the last round of ``rounds`` over the one before, when both
-    converged and the last was solved on a widened structure; else None."""
-    if len(rounds) < 2 or not rounds[-2].get("freed"):
-        return None
-    now, before = rounds[-1].get("mf_m0"), rounds[-2].get("mf_m0")
-    return None if now is None or before is None else now - before
 
 
 def settled_since(rounds: list[dict], mf_m0: float | None, violation: float) -> bool:
