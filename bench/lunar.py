@@ -13,7 +13,7 @@ Run: ``.venv/bin/python bench/lunar.py [--stored-only | --compiled-guess]`` (or 
 on the AMPL path it takes about 110 minutes here (6622 s, 2581 IPOPT iterations, in
 ``bench/results.json``) and finds the guess's own family (m_f/m_0 0.9499 at 240 d), not the
 shipped transfer's (the paper-time optimum with its time freed, ``continue_from``); on the
-compiled path (``--compiled-guess``, also in ``bench/run.py``) about 10 minutes.
+compiled path (``--compiled-guess``, also in ``bench/run.py``) about 16 minutes.
 """
 
 from __future__ import annotations
