@@ -140,8 +140,16 @@ def test_a_coarse_segment_between_its_bounds_holds_a_switch_and_its_pieces_stay_
 
     pi = np.array([0.0, 0.005, 0.3, 1.0, 0.995, 0.7, 0.0])
     assert np.flatnonzero(sw.switching(pi)).tolist() == [2, 5]
-    # the pieces of a cut mesh that a pass frees from the first structure on
-    assert np.flatnonzero(np.repeat(sw.switching(pi), [1, 1, 3, 1, 1, 2, 1])).tolist() == [2, 3, 4, 7, 8]
+    # the pieces of a cut mesh that a pass frees from the first structure on, with those kept
+    from formulations import lunar_transfer as lt
+    from sizing.studies.lunar import fast
+
+    sol = {"pi": lt.throttle_at_points(pi)}
+    pieces = [1, 1, 3, 1, 1, 2, 1]
+    assert np.flatnonzero(fast.free_when_cut(sol, None, pieces)).tolist() == [2, 3, 4, 7, 8]
+    kept = np.zeros(7, bool)
+    kept[0] = True
+    assert np.flatnonzero(fast.free_when_cut(sol, kept, pieces)).tolist() == [0, 2, 3, 4, 7, 8]
 
 
 class _Rosenbrock:

@@ -170,6 +170,14 @@ def bang_bang_pass(
     }
 
 
+def free_when_cut(sol: dict, keep, pieces) -> np.ndarray:
+    """Segments free from the first structure on once ``sol``'s mesh is cut into ``pieces``:
+    those of ``keep`` (on ``sol``'s mesh, or None) and every piece of a segment whose throttle
+    is between its bounds, since the switch it averages may sit anywhere inside it."""
+    free = sw.switching(lt.segment_throttle(sol))
+    return np.repeat(free if keep is None else keep | free, pieces)
+
+
 def stopped_near(res, violation: float) -> bool:
     """Whether a solve stopped at its iteration limit (or a stall short of restoration) on an
     iterate within ``violation`` of feasibility, which a next solve can go on from."""
@@ -564,15 +572,14 @@ def refine_from_neighbour(
         pieces = lm.pieces_within(lt.mesh_of(coarse), lt.mesh_of(start))
         if relaid:
             pieces = lm.relaid_pieces(pieces, lt.mesh_of(coarse), walked["join"], len(sol["phase"]))
-        # the first mesh's throttles split bang-bang; every piece of a segment whose switch
-        # it averaged stays free, since the switch may sit anywhere inside it
+        # the first mesh's throttles split bang-bang, the pieces about its switches free
         bb = bang_bang_pass(
             cfg,
             lm.resample(sol, cfg, pieces, sharpen=True),
             label="as fine as the neighbour's refined mesh",
             progress=progress,
             guard_s=left(),
-            keep_free=np.repeat(sw.switching(lt.segment_throttle(sol)), pieces),
+            keep_free=free_when_cut(sol, None, pieces),
             multipliers=carried(sol, walked["multipliers"], pieces),
         )
         if not bb["ok"]:
@@ -611,7 +618,7 @@ def refine_from_neighbour(
             label=f"mesh pass {k + 2}",
             progress=progress,
             guard_s=left(),
-            keep_free=np.repeat(keep | sw.switching(lt.segment_throttle(sol)), pieces),
+            keep_free=free_when_cut(sol, keep, pieces),
             multipliers=carried(sol, lam, pieces),
         )
         origin = "resampled"
@@ -626,7 +633,7 @@ def refine_from_neighbour(
         label="every-segment split",
         progress=progress,
         guard_s=left(),
-        keep_free=np.repeat(keep | sw.switching(lt.segment_throttle(parent)), 2),
+        keep_free=free_when_cut(parent, keep, halves),
         multipliers=carried(parent, lam, halves),
     )
     if not bb["ok"]:
@@ -656,7 +663,7 @@ def solve_from_guess(
     (the bang-bang structure, the refinement rule, the every-segment split). Returns what
     :func:`refine_from_neighbour` returns, with the free solve's record as ``first_solve``."""
     t0 = time.perf_counter()
-    res, sol, _ = free_solve(
+    res, sol, rec = free_solve(
         cfg,
         laid,
         label="first mesh from the guess, every throttle free",
@@ -665,7 +672,7 @@ def solve_from_guess(
         max_iter=policy.GUESS_FREE_ITER,
         hand_on=True,
     )
-    first = {"iterations": res.iterations, "wall_s": res.wall_s, "status": res.status}
+    first = {"iterations": res.iterations, "wall_s": res.wall_s, "status": rec["status"]}
     if sol is None:
         msg = f"the first mesh from the guess: {res.status} after {res.iterations} iterations ({res.message})"
         return {"status": "failed", "message": msg, "passes": [], "multipliers": None, "first_solve": first}

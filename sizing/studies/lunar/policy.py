@@ -101,7 +101,8 @@ converged in 43."""
 
 HANDED_VIOLATION: float = 1e-3
 """Largest constraint violation (DU, DU/TU) of a stopped structure's iterate that is handed
-on to the next."""
+on to the next: at 1e-4 a walk step stopped at 2.1e-4 failed and was halved (2026-12-24
+design note, from the guess)."""
 
 
 MAX_ROUNDS: int = 8
